@@ -1,0 +1,10 @@
+"""OMPL optimization objectives on a field: energy (J) and planar / surface distance (m).
+
+Installed as ``ompl_field.objectives``.
+"""
+
+from .distance import PlanarDistanceObjective, SurfaceDistanceObjective
+from .energy import EnergyNoLandcoverObjective, EnergyObjective
+
+__all__ = ["EnergyObjective", "EnergyNoLandcoverObjective", "PlanarDistanceObjective",
+           "SurfaceDistanceObjective"]

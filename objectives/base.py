@@ -1,0 +1,53 @@
+"""Shared machinery: a motion's cost is the physics cost of its sampled vertices."""
+
+from __future__ import annotations
+
+import math
+
+import ompl.base as ob
+
+from ompl_field.physics import Physics
+from ompl_field.validators.motion import motion_points
+
+__all__ = ["FieldObjective"]
+
+
+class FieldObjective(ob.OptimizationObjective):
+    """Base of the field objectives: ``stateCost`` is zero, ``motionCost`` is the cost of
+    the motion's pieces (straight for SE2, along the curve for Dubins) under ``kind``."""
+
+    kind = "energy"
+    unit = "J"
+
+    def __init__(self, si: ob.SpaceInformation, physics: Physics, dubins: bool = False,
+                 goal_xy: tuple[float, float] | None = None) -> None:
+        super().__init__(si)
+        self.si_ = si
+        self.physics = physics
+        self.dubins = dubins
+        self.goal_xy = goal_xy
+        self.h_a, self.h_b = physics.heuristic_params(self.kind)
+
+    def stateCost(self, state) -> ob.Cost:
+        return ob.Cost(0.0)
+
+    def motionCost(self, s1, s2) -> ob.Cost:
+        xs, ys, _ = motion_points(self.si_, s1, s2, self.physics, self.dubins)
+        return ob.Cost(self.physics.cost(xs, ys, self.kind, subdivide=False))
+
+    def _lower_bound(self, x1, y1, x2, y2) -> float:
+        d = math.hypot(x2 - x1, y2 - y1)
+        if self.h_b == 0.0:
+            return self.h_a * d
+        dz = float(self.physics.field.elevation_at(x2, y2) - self.physics.field.elevation_at(x1, y1))
+        return max(0.0, self.h_a * d + self.h_b * dz)
+
+    def motionCostHeuristic(self, s1, s2) -> ob.Cost:
+        """Admissible lower bound ``m g max(0, mu_min d + dz)`` (distance objectives: ``d``)."""
+        return ob.Cost(self._lower_bound(s1.getX(), s1.getY(), s2.getX(), s2.getY()))
+
+    def costToGo(self, state, goal) -> ob.Cost:
+        """Admissible cost-to-go to the goal position (any heading)."""
+        if self.goal_xy is None:
+            return ob.Cost(0.0)
+        return ob.Cost(self._lower_bound(state.getX(), state.getY(), *self.goal_xy))

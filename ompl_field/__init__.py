@@ -1,0 +1,25 @@
+"""ompl-field: energy-efficient routes for ground vehicles on DEM + landcover rasters,
+as an OMPL plugin (validators, objectives, an optimal lattice A* planner, tours)."""
+
+import logging as _logging
+
+from . import datasets
+from .errors import (FieldError, FrictionError, ImpassablePointError, NoRouteError, OutOfBoundsError,
+                     RasterError, TourError, VehicleError)
+from .physics import OBJECTIVES, Physics
+from .planner import EnergyAStar, PAPER_BASELINES
+from .problem import FieldProblem, make_setup, problem_of
+from .route import Route
+from .terrain import FieldModel
+from .vehicles import VEHICLES, Vehicle, vehicle
+
+_logging.getLogger("ompl_field").addHandler(_logging.NullHandler())
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "FieldModel", "Vehicle", "vehicle", "VEHICLES", "Physics", "OBJECTIVES", "make_setup", "FieldProblem",
+    "problem_of", "EnergyAStar", "PAPER_BASELINES", "Route", "datasets",
+    "FieldError", "RasterError", "FrictionError", "OutOfBoundsError", "ImpassablePointError", "VehicleError",
+    "NoRouteError", "TourError",
+]

@@ -1,0 +1,191 @@
+"""Compiled A* / Dijkstra kernel on plain arrays (private; see ompl_field.search).
+
+Grid rules: ``cost[k, r, c]`` is the cost of the move from cell (r, c) in heading k
+(``inf`` = not allowed); headings 0..7 = E, NE, N, NW, W, SW, S, SE with row offsets
+``DR`` and column offsets ``DC`` (row 0 is north). A state is a cell (``heading=False``)
+or ``cell * 8 + arrival heading`` (``heading=True``); in heading mode the start is the
+extra state ``n_cells * 8``, which has no arrival heading, so every first move is allowed.
+
+The kernel runs at most ``max_expansions`` expansions per call and keeps all of its
+state in the arrays it is handed, so the caller can check a termination condition
+between calls and resume.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+DR = np.array([0, -1, -1, -1, 0, 1, 1, 1], dtype=np.int64)
+DC = np.array([1, 1, 0, -1, -1, -1, 0, 1], dtype=np.int64)
+STEP = np.array([1.0, math.sqrt(2.0), 1.0, math.sqrt(2.0), 1.0, math.sqrt(2.0), 1.0, math.sqrt(2.0)])
+
+RUNNING, DONE, EXHAUSTED = 0, 1, 2
+H_NONE, H_LINEAR, H_PAPER = 0, 1, 2
+
+
+@njit(cache=True, nogil=True)
+def _heap_push(hf, hs, n, f, s):
+    i = n
+    hf[i] = f
+    hs[i] = s
+    while i > 0:
+        p = (i - 1) >> 1
+        if hf[p] <= hf[i]:
+            break
+        hf[p], hf[i] = hf[i], hf[p]
+        hs[p], hs[i] = hs[i], hs[p]
+        i = p
+    return n + 1
+
+
+@njit(cache=True, nogil=True)
+def _heap_pop(hf, hs, n):
+    s = hs[0]
+    n -= 1
+    if n > 0:
+        hf[0] = hf[n]
+        hs[0] = hs[n]
+        i = 0
+        while True:
+            left = 2 * i + 1
+            if left >= n:
+                break
+            m = left
+            right = left + 1
+            if right < n and hf[right] < hf[left]:
+                m = right
+            if hf[i] <= hf[m]:
+                break
+            hf[m], hf[i] = hf[i], hf[m]
+            hs[m], hs[i] = hs[i], hs[m]
+            i = m
+    return s, n
+
+
+@njit(cache=True, nogil=True)
+def _h(hmode, h_a, h_b, zc, zg, r, c, gr, gc, cell_size, edge_cost, k):
+    if hmode == H_LINEAR:
+        dr = abs(r - gr)
+        dc = abs(c - gc)
+        if dr > dc:
+            oct_ = dr + (math.sqrt(2.0) - 1.0) * dc
+        else:
+            oct_ = dc + (math.sqrt(2.0) - 1.0) * dr
+        v = h_a * oct_ * cell_size + h_b * (zg - zc)
+        return v if v > 0.0 else 0.0
+    if hmode == H_PAPER:
+        dist = math.hypot(r - gr, c - gc) * cell_size
+        return edge_cost / (STEP[k] * cell_size) * dist
+    return 0.0
+
+
+@njit(cache=True, nogil=True)
+def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, goal_r, goal_c,
+                 cell_size, g, parent, closed, hf, hs, counters, settled, max_expansions,
+                 start_cell, start_allowed):
+    """Advance the search by at most ``max_expansions`` expansions.
+
+    ``start_allowed[k]`` says whether the first move may go in heading k (the vehicle
+    must be able to stand at the start facing it). ``counters`` = [heap size, settled
+    goals, expansions so far]. Returns
+    ``(status, hf, hs)`` (the heap arrays may have grown).
+    """
+    rows = cost.shape[1]
+    cols = cost.shape[2]
+    n_cells = rows * cols
+    start_state = n_cells * 8
+    n = counters[0]
+    zg = z[goal_r, goal_c]
+    done = 0
+    while done < max_expansions:
+        if n == 0:
+            counters[0] = n
+            counters[2] += done
+            return EXHAUSTED, hf, hs
+        s, n = _heap_pop(hf, hs, n)
+        if closed[s]:
+            continue
+        closed[s] = 1
+        done += 1
+        if heading:
+            if s == start_state:
+                cell = -1
+                hk = -1
+            else:
+                cell = s >> 3
+                hk = s & 7
+        else:
+            cell = s
+            hk = -1
+        if cell == -1:
+            cell = parent[s]  # the start slot stores its cell in parent as -(cell + 2)
+            cell = -cell - 2
+        else:
+            gid = goal_id[cell]
+            if gid >= 0 and settled[gid] < 0:
+                settled[gid] = s
+                counters[1] += 1
+                if counters[1] >= n_goals:
+                    counters[0] = n
+                    counters[2] += done
+                    return DONE, hf, hs
+        r = cell // cols
+        c = cell - r * cols
+        gs = g[s]
+        at_start = (s == start_state) if heading else (s == start_cell)
+        for k in range(8):
+            if hk >= 0 and heading and not allowed[hk, k]:
+                continue
+            if at_start and not start_allowed[k]:
+                continue
+            ce = cost[k, r, c]
+            if not (ce < np.inf):
+                continue
+            rq = r + DR[k]
+            cq = c + DC[k]
+            q = rq * cols + cq
+            ns = q * 8 + k if heading else q
+            if closed[ns]:
+                continue
+            ng = gs + ce
+            if ng < g[ns]:
+                g[ns] = ng
+                parent[ns] = s
+                if n >= hf.shape[0]:
+                    hf2 = np.empty(hf.shape[0] * 2, dtype=hf.dtype)
+                    hs2 = np.empty(hs.shape[0] * 2, dtype=hs.dtype)
+                    hf2[:n] = hf[:n]
+                    hs2[:n] = hs[:n]
+                    hf = hf2
+                    hs = hs2
+                f = ng + _h(hmode, h_a, h_b, z[rq, cq], zg, rq, cq, goal_r, goal_c, cell_size, ce, k)
+                n = _heap_push(hf, hs, n, f, ns)
+    counters[0] = n
+    counters[2] += done
+    return RUNNING, hf, hs
+
+
+@njit(cache=True, nogil=True)
+def trace(parent, state, heading, n_cells):
+    """States from the start to ``state`` (inclusive), following parents."""
+    out = np.empty(64, dtype=np.int64)
+    m = 0
+    s = state
+    start_state = n_cells * 8
+    while True:
+        if m >= out.shape[0]:
+            o2 = np.empty(out.shape[0] * 2, dtype=np.int64)
+            o2[:m] = out[:m]
+            out = o2
+        out[m] = s
+        m += 1
+        if heading and s == start_state:
+            break
+        p = parent[s]
+        if p < 0:
+            break
+        s = p
+    return out[:m][::-1].copy()

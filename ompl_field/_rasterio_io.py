@@ -1,0 +1,169 @@
+"""Raster IO through rasterio: read, reproject, align, resample and write fields."""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from .errors import RasterError
+
+log = logging.getLogger("ompl_field")
+
+
+def utm_crs_for(lon: float, lat: float):
+    from rasterio.crs import CRS
+
+    zone = int(math.floor((lon + 180.0) / 6.0)) % 60 + 1
+    return CRS.from_epsg((32600 if lat >= 0 else 32700) + zone)
+
+
+def _open(path: Path, what: str):
+    import rasterio
+    from rasterio.errors import RasterioIOError
+
+    if not path.exists():
+        raise RasterError(f"{path}: {what} file does not exist")
+    try:
+        return rasterio.open(path)
+    except RasterioIOError as exc:
+        raise RasterError(f"{path}: cannot read {what} raster ({str(exc).splitlines()[0]})") from None
+
+
+def read_field(cls, dem: Path, landcover: Path, friction, cell_size: Optional[float]):
+    from rasterio.enums import Resampling
+    from rasterio.warp import calculate_default_transform, reproject, transform_bounds
+
+    with _open(dem, "DEM") as src:
+        if src.crs is None:
+            raise RasterError(f"{dem}: DEM has no CRS (georeference it, e.g. gdal_edit.py -a_srs)")
+        try:
+            z = src.read(1, masked=True).astype(np.float64).filled(np.nan)
+        except Exception as exc:  # rasterio raises several types for corrupt blocks
+            raise RasterError(f"{dem}: cannot read DEM band 1 ({exc})") from None
+        src_crs, src_tf = src.crs, src.transform
+        src_h, src_w = src.height, src.width
+        if src_h < 2 or src_w < 2:
+            raise RasterError(f"{dem}: DEM must have at least 2x2 cells, has {src_h}x{src_w}")
+        if abs(src_tf.b) > 1e-12 or abs(src_tf.d) > 1e-12:
+            raise RasterError(f"{dem}: rotated rasters are not supported")
+        src_bounds = src.bounds
+
+    dst_crs = src_crs
+    if src_crs.is_geographic:
+        cx, cy = (src_bounds.left + src_bounds.right) / 2, (src_bounds.bottom + src_bounds.top) / 2
+        lon, lat = cx, cy
+        if not src_crs.to_epsg() == 4326:
+            from rasterio.warp import transform as wtransform
+
+            xs, ys = wtransform(src_crs, "EPSG:4326", [cx], [cy])
+            lon, lat = xs[0], ys[0]
+        dst_crs = utm_crs_for(lon, lat)
+        log.info("%s: geographic CRS, reprojecting to %s", dem, dst_crs)
+    else:
+        unit_factor = src_crs.linear_units_factor[1] if src_crs.linear_units_factor else 1.0
+        if abs(unit_factor - 1.0) > 1e-9:
+            raise RasterError(f"{dem}: DEM CRS units are not metres ({src_crs.linear_units})")
+    square = abs(abs(src_tf.a) - abs(src_tf.e)) <= 1e-6 * abs(src_tf.a) and src_tf.e < 0
+    if dst_crs == src_crs and square and cell_size is None:
+        tf, dst = src_tf, z
+        s = abs(src_tf.a)
+    else:
+        if cell_size is None:
+            t0, _, _ = calculate_default_transform(src_crs, dst_crs, src_w, src_h, *src_bounds)
+            cell_size = float(min(abs(t0.a), abs(t0.e)))
+        s = float(cell_size)
+        tf, w, h = calculate_default_transform(src_crs, dst_crs, src_w, src_h, *src_bounds, resolution=s)
+        dst = np.full((h, w), np.nan)
+        reproject(z, dst, src_transform=src_tf, src_crs=src_crs, dst_transform=tf, dst_crs=dst_crs,
+                  resampling=Resampling.bilinear, src_nodata=np.nan, dst_nodata=np.nan)
+    rows, cols = dst.shape
+
+    with _open(landcover, "landcover") as lsrc:
+        if lsrc.crs is None:
+            raise RasterError(f"{landcover}: landcover has no CRS")
+        lb = transform_bounds(lsrc.crs, dst_crs, *lsrc.bounds)
+        left, top = tf.c, tf.f
+        right, bottom = left + cols * s, top - rows * s
+        if lb[0] >= right or lb[2] <= left or lb[1] >= top or lb[3] <= bottom:
+            raise RasterError(f"{landcover}: landcover does not overlap the DEM {dem}")
+        try:
+            lc_src = lsrc.read(1)
+        except Exception as exc:
+            raise RasterError(f"{landcover}: cannot read landcover band 1 ({exc})") from None
+        lnodata = lsrc.nodata
+        fill = -32768
+        lc = np.full((rows, cols), fill, dtype=np.int64)
+        src_arr = lc_src.astype(np.int64)
+        if lnodata is not None:
+            src_arr[lc_src == lnodata] = fill
+        reproject(src_arr, lc, src_transform=lsrc.transform, src_crs=lsrc.crs, dst_transform=tf,
+                  dst_crs=dst_crs, resampling=Resampling.nearest, src_nodata=fill, dst_nodata=fill)
+    from affine import Affine
+
+    tf = Affine(s, 0.0, tf.c, 0.0, -s, tf.f)
+    return cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=fill)
+
+
+def resample_field(field, cell_size: float):
+    from affine import Affine
+    from rasterio.enums import Resampling
+    from rasterio.warp import reproject
+
+    if not (math.isfinite(cell_size) and cell_size > 0):
+        raise RasterError(f"cell_size must be positive, got {cell_size}")
+    left, bottom, right, top = field.bounds
+    cols = max(2, int(round((right - left) / cell_size)))
+    rows = max(2, int(round((top - bottom) / cell_size)))
+    tf = Affine(cell_size, 0.0, left, 0.0, -cell_size, top)
+    crs = field.crs if field.crs is not None else "EPSG:3857"  # any metric CRS works for a pure resample
+    z = np.full((rows, cols), np.nan)
+    reproject(field.elevation, z, src_transform=field.transform, src_crs=crs, dst_transform=tf,
+              dst_crs=crs, resampling=Resampling.bilinear, src_nodata=np.nan, dst_nodata=np.nan)
+    fill = -32768
+    src_lc = field.landcover.copy()
+    if field.landcover_nodata is not None:
+        src_lc[src_lc == field.landcover_nodata] = fill
+    lc = np.full((rows, cols), fill, dtype=np.int64)
+    reproject(src_lc, lc, src_transform=field.transform, src_crs=crs, dst_transform=tf, dst_crs=crs,
+              resampling=Resampling.nearest, src_nodata=fill, dst_nodata=fill)
+    out = type(field)(z, lc, field.friction_table, float(cell_size), tf, field.crs,
+                      class_names=field.class_names, name=f"{field.name}@{cell_size:g}m", landcover_nodata=fill)
+    return out
+
+
+def atomic_path(dest: Path):
+    """A temporary path beside ``dest``; the caller renames it into place with os.replace."""
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=dest.suffix, dir=dest.parent)
+    os.close(fd)
+    return Path(tmp)
+
+
+def write_field(field, dem_path: Path, lc_path: Path) -> None:
+    import rasterio
+
+    z = np.where(np.isfinite(field.elevation), field.elevation, -9999.0).astype(np.float32)
+    lc = field.landcover.copy()
+    if field.landcover_nodata is not None:
+        lc[lc == field.landcover_nodata] = -1
+    crs = field.crs
+    if crs is None:
+        raise RasterError(f"{field.name}: cannot write GeoTIFFs of a field without a CRS")
+    for path, arr, dtype, nodata in ((dem_path, z, "float32", -9999.0), (lc_path, lc.astype(np.int16), "int16", -1)):
+        tmp = atomic_path(path)
+        try:
+            with rasterio.open(tmp, "w", driver="GTiff", width=arr.shape[1], height=arr.shape[0], count=1,
+                               dtype=dtype, crs=crs, transform=field.transform, nodata=nodata,
+                               compress="deflate") as dst:
+                dst.write(arr, 1)
+            os.replace(tmp, path)
+        finally:
+            if tmp.exists():
+                tmp.unlink()

@@ -1,0 +1,105 @@
+"""Embedded data: the Jacksboro fault DEM shipped in matplotlib, and seeded synthetic terrain.
+
+``demo_field()`` is the real USGS DEM of the Jacksboro fault, Tennessee (3 arc-second,
+344x403 cells, 236-1076 m) from ``matplotlib.cbook.get_sample_data``, reprojected to
+UTM zone 16N. Its landcover is **synthetic**: derived from the terrain by the
+deterministic rules of :func:`landcover_from_terrain`, so that all six classes of the
+paper's Table 1 occur. No download happens at run time.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import Optional
+
+import numpy as np
+
+from .friction import PAPER_FRICTION
+from .terrain import FieldModel
+
+__all__ = ["demo_field", "synthetic_field", "landcover_from_terrain", "DEMO_POINTS"]
+
+#: Named demo points (UTM 16N metres) used by ``ompl-field demo`` and the examples;
+#: chosen on passable cells spread over the area (A->B, D->F, F->H as in Table 5).
+DEMO_POINTS: dict = {}
+
+
+def _slope_deg(z: np.ndarray, s: float) -> np.ndarray:
+    gy, gx = np.gradient(z, s)
+    return np.degrees(np.arctan(np.hypot(gx, gy)))
+
+
+def landcover_from_terrain(z: np.ndarray, cell_size: float) -> np.ndarray:
+    """Paper class codes (1 road .. 6 water) from elevation by deterministic rules.
+
+    - water (6): the lowest 3 % of elevations where the slope is under 6 deg;
+    - stone (4): slope over 22 deg, or the highest 8 % of elevations;
+    - road (1): two fixed tracks (a sine along the rows and one along the columns),
+      two cells wide, where the slope is under 15 deg;
+    - bush (5): slope 10-22 deg; grass (3): slope 4-10 deg; soil (2): the rest.
+    """
+    z = np.asarray(z, float)
+    zf = np.where(np.isfinite(z), z, np.nanmean(z))
+    slope = _slope_deg(zf, cell_size)
+    rows, cols = z.shape
+    lc = np.full(z.shape, 2, dtype=np.int16)
+    lc[slope >= 4] = 3
+    lc[slope >= 10] = 5
+    r, c = np.mgrid[0:rows, 0:cols]
+    track1 = np.abs(r - (rows * (0.5 + 0.25 * np.sin(2 * math.pi * c / cols)))) <= 1.0
+    track2 = np.abs(c - (cols * (0.35 + 0.15 * np.sin(3 * math.pi * r / rows)))) <= 1.0
+    lc[(track1 | track2) & (slope < 15)] = 1
+    hi = np.nanpercentile(zf, 92)
+    lc[(slope >= 22) | (zf >= hi)] = 4
+    lo = np.nanpercentile(zf, 3)
+    lc[(zf <= lo) & (slope < 6)] = 6
+    return lc
+
+
+@lru_cache(maxsize=4)
+def _demo_cached(cell_size: float) -> FieldModel:
+    import matplotlib.cbook as cbook
+    from affine import Affine
+    from rasterio.crs import CRS
+    from rasterio.enums import Resampling
+    from rasterio.warp import calculate_default_transform, reproject
+
+    with cbook.get_sample_data("jacksboro_fault_dem.npz") as d:
+        z = d["elevation"].astype(np.float64)
+        dx, dy = float(d["dx"]), float(d["dy"])
+        west, north = float(d["xmin"]), float(d["ymin"])  # the file labels the top edge 'ymin'
+    rows, cols = z.shape
+    src_tf = Affine(dx, 0.0, west, 0.0, -dy, north)
+    src_crs = CRS.from_epsg(4326)
+    dst_crs = CRS.from_epsg(32616)
+    bounds = (west, north - rows * dy, west + cols * dx, north)
+    tf, w, h = calculate_default_transform(src_crs, dst_crs, cols, rows, *bounds, resolution=cell_size)
+    dst = np.full((h, w), np.nan)
+    reproject(z, dst, src_transform=src_tf, src_crs=src_crs, dst_transform=tf, dst_crs=dst_crs,
+              resampling=Resampling.bilinear, src_nodata=np.nan, dst_nodata=np.nan)
+    lc = landcover_from_terrain(dst, cell_size)
+    lc = np.where(np.isfinite(dst), lc, -1)
+    return FieldModel(dst, lc, PAPER_FRICTION, float(cell_size), Affine(cell_size, 0, tf.c, 0, -cell_size, tf.f),
+                      dst_crs, name=f"jacksboro-demo@{cell_size:g}m", landcover_nodata=-1)
+
+
+def demo_field(cell_size: float = 90.0) -> FieldModel:
+    """The embedded Jacksboro fault terrain in UTM 16N at ``cell_size`` metres (synthetic landcover)."""
+    if not (isinstance(cell_size, (int, float)) and math.isfinite(cell_size) and cell_size > 0):
+        raise ValueError(f"cell_size must be a positive number of metres, got {cell_size}")
+    return _demo_cached(float(cell_size))
+
+
+def synthetic_field(rows: int = 64, cols: int = 64, cell_size: float = 30.0, seed: int = 0,
+                    relief_m: float = 300.0, smooth: float = 4.0, crs: Optional[str] = "EPSG:32616") -> FieldModel:
+    """Seeded smooth random terrain with landcover from :func:`landcover_from_terrain`."""
+    from scipy.ndimage import gaussian_filter
+
+    if rows < 2 or cols < 2:
+        raise ValueError(f"rows and cols must be at least 2, got {rows}x{cols}")
+    rng = np.random.default_rng(seed)
+    z = gaussian_filter(rng.standard_normal((rows, cols)), smooth, mode="reflect")
+    z = (z - z.min()) / max(z.max() - z.min(), 1e-12) * relief_m + 200.0
+    lc = landcover_from_terrain(z, cell_size)
+    return FieldModel.from_arrays(z, lc, cell_size, "paper", crs=crs, name=f"synthetic-seed{seed}")

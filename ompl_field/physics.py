@@ -1,0 +1,247 @@
+"""One physics for a straight segment p -> q, used by the lattice, validators and objectives.
+
+For a segment of horizontal length ``d`` (m) and elevation change ``dz = z(q) - z(p)``:
+
+- driving-direction slope ``alpha = atan(dz / d)`` (ascent when dz > 0);
+- cross slope ``theta``: the terrain slope perpendicular to the driving direction, from
+  Horn's gradient, the larger of the values at the segment's two end cells;
+- friction ``mu``: the mean of the two end cells' landcover coefficients;
+- ``V_theta`` = 1 for theta < 15 deg, 2 for theta < 30 deg, 3 above (eq. 9);
+- energy ``E = V_theta * m * g * max(0, mu * d + dz)`` joules (eq. 6-8 times the 3-D
+  length; nothing is recovered downhill);
+- passable iff both end cells are passable, ``alpha <= max_ascent`` when climbing,
+  ``-alpha <= max_descent`` when descending and ``theta < max_cross_slope``.
+
+Longer segments (sampling planners) are cut into pieces no longer than one diagonal
+lattice step ``s * sqrt(2)``; a lattice move is exactly one piece, so its energy is the
+same number whichever component asks. Points between cell centres take bilinear
+elevation (exact at centres) and the friction, gradient and passability of their cell.
+
+Headings 0..7 = E, NE, N, NW, W, SW, S, SE; a move in heading ``k`` changes
+``(row, col)`` by ``(DR[k], DC[k])`` (row 0 is north).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from .terrain import FieldModel
+from .vehicles import Vehicle
+
+__all__ = ["DR", "DC", "UX", "UY", "STEP", "OBJECTIVES", "v_theta", "Physics", "Pieces", "LatticeArrays"]
+
+DR = np.array([0, -1, -1, -1, 0, 1, 1, 1], dtype=np.int64)
+DC = np.array([1, 1, 0, -1, -1, -1, 0, 1], dtype=np.int64)
+_ANG = np.arange(8) * (math.pi / 4.0)
+UX = np.round(np.cos(_ANG), 15)
+UY = np.round(np.sin(_ANG), 15)
+#: Length of a move in heading k, in cells.
+STEP = np.where(np.arange(8) % 2 == 1, math.sqrt(2.0), 1.0)
+
+#: Objectives the paper compares (Table 4); units: J, J, m, m.
+OBJECTIVES = ("energy", "energy-no-landcover", "planar", "surface")
+
+
+def v_theta(theta_deg):
+    """Cross-slope factor of eq. 9: 1 below 15 deg, 2 below 30 deg, 3 from 30 deg on."""
+    t = np.asarray(theta_deg)
+    return np.where(t < 15.0, 1.0, np.where(t < 30.0, 2.0, 3.0))
+
+
+@dataclass
+class Pieces:
+    """Per-piece figures of a polyline (arrays of equal length)."""
+
+    d: np.ndarray          # horizontal length, m
+    dz: np.ndarray         # elevation change, m
+    alpha_deg: np.ndarray  # driving-direction slope
+    theta_deg: np.ndarray  # cross slope
+    mu: np.ndarray         # mean friction of the end cells (NaN if impassable)
+    energy: np.ndarray     # J
+    passable: np.ndarray   # bool: cells passable (landcover, nodata, inside)
+    slope_ok: np.ndarray   # bool: ascent, descent and cross slope within limits
+    class_mid: np.ndarray  # landcover code at the piece's midpoint
+
+    @property
+    def valid(self) -> np.ndarray:
+        return self.passable & self.slope_ok
+
+
+@dataclass
+class LatticeArrays:
+    """Edge costs of the 8-connected lattice: ``cost[k, r, c]`` for the move from (r, c)
+    in heading k (``inf`` = not allowed), and the parameters of the admissible
+    heuristic ``h = max(0, h_a * D + h_b * (z_goal - z))``."""
+
+    cost: np.ndarray
+    h_a: float
+    h_b: float
+    kind: str
+    constraints: bool
+
+
+class Physics:
+    """Segment physics of one vehicle on one field (read-only after construction)."""
+
+    def __init__(self, field: FieldModel, vehicle: Vehicle, uniform_mu: Optional[float] = None) -> None:
+        self.field = field
+        self.vehicle = vehicle
+        self.weight = vehicle.weight_n
+        if uniform_mu is None:
+            vals = sorted(v for v in field.friction_table.values() if v is not None)
+            uniform_mu = float(np.median(vals))
+        self.uniform_mu = float(uniform_mu)
+        self.tan_asc = math.tan(math.radians(vehicle.max_ascent_deg))
+        self.tan_desc = math.tan(math.radians(vehicle.max_descent_deg))
+        self.max_cross = vehicle.max_cross_slope_deg
+        self._lattice: dict = {}
+
+    # -------------------------------------------------------------- core formula
+    def _core(self, d, dz, mu_p, mu_q, tcross_p, tcross_q, pass_p, pass_q, kind="energy", constraints=True):
+        """Energy/cost and validity of pieces from end-cell values (vectorised)."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            alpha = np.degrees(np.arctan2(dz, d))
+            theta = np.degrees(np.arctan(np.maximum(tcross_p, tcross_q)))
+            mu = 0.5 * (mu_p + mu_q)
+            if kind == "energy-no-landcover":
+                mu_used = np.full_like(mu, self.uniform_mu)
+            else:
+                mu_used = mu
+            energy = v_theta(theta) * self.weight * np.maximum(0.0, mu_used * d + dz)
+        passable = pass_p & pass_q
+        # compare tangents rather than degrees so the lattice and segments agree bit for bit
+        slope_ok = (dz <= self.tan_asc * d) & (-dz <= self.tan_desc * d) & (theta < self.max_cross)
+        if kind in ("energy", "energy-no-landcover"):
+            cost = energy
+        elif kind == "planar":
+            cost = np.asarray(d, dtype=np.float64) * np.ones_like(energy)
+        elif kind == "surface":
+            cost = np.hypot(d, dz)
+        else:
+            raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {kind!r}")
+        ok = passable & slope_ok if constraints else passable
+        return cost, energy, passable, slope_ok, ok, alpha, theta, mu
+
+    def _cross_tan(self, row, col, ux, uy):
+        gx, gy = self.field.gradient
+        return np.abs(-gx[row, col] * uy + gy[row, col] * ux)
+
+    # -------------------------------------------------------------- polylines
+    def subdivide(self, xs, ys) -> tuple[np.ndarray, np.ndarray]:
+        """Cut a polyline into pieces no longer than one diagonal lattice step."""
+        xs = np.asarray(xs, dtype=np.float64)
+        ys = np.asarray(ys, dtype=np.float64)
+        step = self.field.cell_size * math.sqrt(2.0)
+        out_x, out_y = [xs[:1]], [ys[:1]]
+        for i in range(len(xs) - 1):
+            d = math.hypot(xs[i + 1] - xs[i], ys[i + 1] - ys[i])
+            n = max(1, math.ceil(d / step - 1e-9))
+            t = np.arange(1, n + 1) / n
+            out_x.append(xs[i] + (xs[i + 1] - xs[i]) * t)
+            out_y.append(ys[i] + (ys[i + 1] - ys[i]) * t)
+        return np.concatenate(out_x), np.concatenate(out_y)
+
+    def pieces(self, xs, ys, kind: str = "energy") -> Pieces:
+        """Figures of the consecutive pieces of a polyline given by its vertices (no subdivision)."""
+        f = self.field
+        xs = np.asarray(xs, dtype=np.float64)
+        ys = np.asarray(ys, dtype=np.float64)
+        row, col, inside = f.cells_of(xs, ys)
+        z = f.elevation_at(xs, ys)
+        dx, dy = np.diff(xs), np.diff(ys)
+        d = np.hypot(dx, dy)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ux = np.where(d > 0, dx / np.where(d > 0, d, 1.0), 1.0)
+            uy = np.where(d > 0, dy / np.where(d > 0, d, 1.0), 0.0)
+        p_ok = inside & f.passable[row, col]
+        mu = np.where(p_ok, f.friction[row, col], np.nan)
+        mu_filled = np.where(np.isfinite(mu), mu, self.uniform_mu)
+        rp, cp, rq, cq = row[:-1], col[:-1], row[1:], col[1:]
+        tp = self._cross_tan(rp, cp, ux, uy)
+        tq = self._cross_tan(rq, cq, ux, uy)
+        _, energy, passable, slope_ok, _, alpha, theta, mu_mean = self._core(
+            d, np.diff(z), mu_filled[:-1], mu_filled[1:], tp, tq, p_ok[:-1], p_ok[1:], kind=kind)
+        mr, mc, _ = f.cells_of(0.5 * (xs[:-1] + xs[1:]), 0.5 * (ys[:-1] + ys[1:]))
+        mu_mean = np.where(passable, mu_mean, np.nan)
+        return Pieces(d, np.diff(z), alpha, theta, mu_mean, energy, passable, slope_ok, f.landcover[mr, mc])
+
+    def cost(self, xs, ys, kind: str = "energy", subdivide: bool = True) -> float:
+        """Total cost of a polyline under an objective (J for energy, m for distances)."""
+        if subdivide:
+            xs, ys = self.subdivide(xs, ys)
+        p = self.pieces(xs, ys, kind)
+        if kind in ("energy", "energy-no-landcover"):
+            return float(p.energy.sum())
+        if kind == "planar":
+            return float(p.d.sum())
+        if kind == "surface":
+            return float(np.hypot(p.d, p.dz).sum())
+        raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {kind!r}")
+
+    def segment_valid(self, xs, ys, subdivide: bool = True) -> bool:
+        if subdivide:
+            xs, ys = self.subdivide(xs, ys)
+        return bool(self.pieces(xs, ys).valid.all())
+
+    # -------------------------------------------------------------- states
+    def state_ok(self, x: float, y: float, yaw: float) -> bool:
+        """A vehicle may stand at (x, y) facing ``yaw``: passable cell, slope along yaw and
+        cross slope (from the cell's gradient) within the vehicle's limits."""
+        f = self.field
+        row, col, inside = f.cells_of(np.array([x]), np.array([y]))
+        if not inside[0] or not f.passable[row[0], col[0]]:
+            return False
+        return bool(self._state_ok_cells(row, col, math.cos(yaw), math.sin(yaw))[0])
+
+    def _state_ok_cells(self, row, col, ux, uy):
+        gx, gy = self.field.gradient
+        along = gx[row, col] * ux + gy[row, col] * uy
+        cross = np.degrees(np.arctan(np.abs(-gx[row, col] * uy + gy[row, col] * ux)))
+        return (along <= self.tan_asc) & (-along <= self.tan_desc) & (cross < self.max_cross)
+
+    # -------------------------------------------------------------- lattice
+    def heuristic_params(self, kind: str) -> tuple[float, float]:
+        if kind == "energy":
+            return self.weight * self.field.mu_min, self.weight
+        if kind == "energy-no-landcover":
+            return self.weight * self.uniform_mu, self.weight
+        if kind in ("planar", "surface"):
+            return 1.0, 0.0
+        raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {kind!r}")
+
+    def lattice(self, kind: str = "energy", constraints: bool = True) -> LatticeArrays:
+        """Per-(heading, cell) move costs; cached. With ``constraints`` off only impassable
+        cells are avoided (the paper's traditional A*)."""
+        key = (kind, constraints)
+        if key in self._lattice:
+            return self._lattice[key]
+        f = self.field
+        rows, cols = f.shape
+        s = f.cell_size
+        mu = np.where(f.passable, f.friction, self.uniform_mu)
+        z = f.z_filled
+        cost = np.full((8, rows, cols), np.inf)
+        for k in range(8):
+            dr, dc = int(DR[k]), int(DC[k])
+            r0, r1 = max(0, -dr), rows - max(0, dr)
+            c0, c1 = max(0, -dc), cols - max(0, dc)
+            P = (slice(r0, r1), slice(c0, c1))
+            Q = (slice(r0 + dr, r1 + dr), slice(c0 + dc, c1 + dc))
+            rp, cp = np.mgrid[r0:r1, c0:c1]
+            rq, cq = rp + dr, cp + dc
+            d = np.full(rp.shape, s * STEP[k])
+            c, _, _, _, ok, _, _, _ = self._core(
+                d, z[Q] - z[P], mu[P], mu[Q], self._cross_tan(rp, cp, UX[k], UY[k]),
+                self._cross_tan(rq, cq, UX[k], UY[k]), f.passable[P], f.passable[Q], kind=kind,
+                constraints=constraints)
+            if constraints:
+                ok = ok & self._state_ok_cells(rq, cq, UX[k], UY[k])
+            cost[k][P] = np.where(ok, c, np.inf)
+        h_a, h_b = self.heuristic_params(kind)
+        out = LatticeArrays(cost, h_a, h_b, kind, constraints)
+        self._lattice[key] = out
+        return out

@@ -1,0 +1,150 @@
+"""EnergyAStar: an OMPL planner running the optimal lattice A* of ompl_field.search.
+
+A* over (cell, arrival heading) on the 8-connected lattice of the field, with the
+vehicle's allowed-turn table and per-direction move costs precomputed by
+:class:`ompl_field.physics.Physics`. With ``heuristic="admissible"`` the heuristic
+``h(n) = m g max(0, mu_min * D(n, goal) + z_goal - z_n)`` (D the octile lattice
+distance; ``D`` alone for the distance objectives) is admissible and consistent, so the
+route is optimal on the lattice. ``heuristic="paper"`` is eq. 5 (the arrival move's
+cost per metre times the straight distance), which is not admissible.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Optional
+
+import numpy as np
+import ompl.base as ob
+import ompl.geometric as og
+
+from .errors import FieldError
+from .physics import OBJECTIVES, UX, UY
+from .problem import lattice_yaw, problem_of
+from .search import HEURISTICS, lattice_search
+
+__all__ = ["EnergyAStar", "PAPER_BASELINES"]
+
+log = logging.getLogger("ompl_field")
+
+#: The paper's experiments as named configurations of EnergyAStar (Table 4 a, b, c),
+#: and ours. ``constraints=False`` avoids only impassable cells (no slope limits).
+PAPER_BASELINES = {
+    "traditional-astar": dict(objective="planar", heuristic="admissible", turning=False, constraints=False),
+    "paper-astar-no-landcover": dict(objective="energy-no-landcover", heuristic="paper", turning=True),
+    "paper-astar": dict(objective="energy", heuristic="paper", turning=True),
+    "energy-astar": dict(objective="energy", heuristic="admissible", turning=True),
+}
+
+
+class EnergyAStar(ob.Planner):
+    """Optimal lattice A* for a problem built by :func:`ompl_field.make_setup`.
+
+    Parameters
+    ----------
+    si : the SpaceInformation of a setup from ``make_setup``.
+    objective : one of ``energy``, ``energy-no-landcover``, ``planar``, ``surface``;
+        default: the setup's objective.
+    heuristic : ``admissible`` (optimal) or ``paper`` (eq. 5, a baseline).
+    turning : apply the vehicle's turning rule (search over headings); False searches
+        cells only.
+    constraints : apply slope limits (False: only impassable cells are avoided).
+    chunk : expansions per kernel call between termination-condition checks.
+    """
+
+    def __init__(self, si: ob.SpaceInformation, objective: Optional[str] = None,
+                 heuristic: str = "admissible", turning: bool = True, constraints: bool = True,
+                 chunk: int = 100_000, name: Optional[str] = None) -> None:
+        if heuristic not in ("admissible", "paper"):
+            raise FieldError(f"heuristic must be 'admissible' or 'paper', got {heuristic!r}")
+        if objective is not None and objective not in OBJECTIVES:
+            raise FieldError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+        if not (isinstance(chunk, int) and chunk > 0):
+            raise FieldError(f"chunk must be a positive integer, got {chunk!r}")
+        problem = problem_of(si)
+        super().__init__(si, name or "EnergyAStar")
+        self.problem = problem
+        self.si_ = si
+        self.objective = objective or self.problem.objective
+        self.heuristic = heuristic
+        self.turning = bool(turning)
+        self.constraints = bool(constraints)
+        self.chunk = chunk
+        self.last_result = None
+        self.last_message = ""
+
+    @classmethod
+    def baseline(cls, si: ob.SpaceInformation, name: str) -> "EnergyAStar":
+        """One of :data:`PAPER_BASELINES` by name."""
+        if name not in PAPER_BASELINES:
+            raise FieldError(f"unknown baseline {name!r}; choose one of {', '.join(PAPER_BASELINES)}")
+        return cls(si, name=name, **PAPER_BASELINES[name])
+
+    def clear(self) -> None:
+        super().clear()
+        self.last_result = None
+        self.last_message = ""
+
+    def _status(self, code, message: str = "") -> ob.PlannerStatus:
+        self.last_message = message
+        if message:
+            log.warning("%s: %s", self.getName(), message)
+        return ob.PlannerStatus(code)
+
+    def solve(self, ptc) -> ob.PlannerStatus:
+        prob = self.problem
+        field = prob.field
+        pdef = self.getProblemDefinition()
+        pis = self.getPlannerInputStates()
+        pis.restart()
+        st = pis.nextStart()
+        if st is None:
+            return self._status(ob.PlannerStatus.INVALID_START, "no start state")
+        sx, sy = st.getX(), st.getY()
+        row, col, inside = field.cells_of(np.array([sx]), np.array([sy]))
+        if not inside[0] or not field.passable[row[0], col[0]]:
+            return self._status(ob.PlannerStatus.INVALID_START, f"start ({sx:.6g}, {sy:.6g}) is not passable")
+        start_cell = (int(row[0]), int(col[0]))
+        goal = pdef.getGoal()
+        try:
+            gst = goal.getState(0) if hasattr(goal, "getStateCount") else goal.getState()
+        except Exception:
+            return self._status(ob.PlannerStatus.UNRECOGNIZED_GOAL_TYPE, "the goal must be a GoalState(s)")
+        gx, gy = gst.getX(), gst.getY()
+        row, col, inside = field.cells_of(np.array([gx]), np.array([gy]))
+        if not inside[0] or not field.passable[row[0], col[0]]:
+            return self._status(ob.PlannerStatus.INVALID_GOAL, f"goal ({gx:.6g}, {gy:.6g}) is not passable")
+        goal_cell = (int(row[0]), int(col[0]))
+        phys = prob.physics
+        lat = phys.lattice(self.objective, self.constraints)
+        start_allowed = None
+        if self.constraints:
+            r, c = start_cell
+            start_allowed = phys._state_ok_cells(np.full(8, r), np.full(8, c), UX, UY)
+        res = lattice_search(lat.cost, start_cell, [goal_cell], cell_size=field.cell_size, z=field.z_filled,
+                             allowed=prob.turn_rule.table if self.turning else None,
+                             heuristic=self.heuristic, h_a=lat.h_a, h_b=lat.h_b,
+                             start_allowed=start_allowed, should_stop=lambda: bool(ptc()), chunk=self.chunk)
+        self.last_result = res
+        if res.status == "timeout":
+            return self._status(ob.PlannerStatus.TIMEOUT)
+        if not np.isfinite(res.costs[0]):
+            return self._status(
+                ob.PlannerStatus.INFEASIBLE,
+                f"no route for vehicle {prob.vehicle.name} from start ({sx:.6g}, {sy:.6g}) "
+                f"to goal ({gx:.6g}, {gy:.6g})")
+        rows, cols, heads = res.paths[0]
+        xs, ys = field.cell_to_world(rows, cols)
+        path = og.PathGeometric(self.si_)
+        tmp = self.si_.allocState()
+        for x, y, h in zip(xs, ys, heads):
+            tmp.setX(float(x))
+            tmp.setY(float(y))
+            tmp.setYaw(lattice_yaw(int(h)))
+            path.append(tmp)
+        if len(xs) == 1:
+            path.append(gst)
+        pdef.addSolutionPath(path, False, 0.0, self.getName())
+        self.last_cost = float(res.costs[0])
+        return self._status(ob.PlannerStatus.EXACT_SOLUTION)

@@ -1,0 +1,169 @@
+"""Problem setup: a field and a vehicle become an OMPL ``SimpleSetup``.
+
+The raster extent bounds an SE(2) space (yaw = driving direction). ``space="lattice"``
+uses straight motions between states (``SE2StateSpace``); ``space="dubins"`` uses
+``DubinsStateSpace(rho)`` with rho the vehicle's minimum turning radius. Start and goal
+are map coordinates, snapped to the centres of their cells (the lattice's states); the
+goal is reached in any heading: it is a ``GoalStates`` holding the goal position in all
+eight lattice headings.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Sequence, Union
+
+import numpy as np
+import ompl.base as ob
+import ompl.geometric as og
+
+from .errors import FieldError, ImpassablePointError
+from .objectives import (EnergyNoLandcoverObjective, EnergyObjective, PlanarDistanceObjective,
+                         SurfaceDistanceObjective)
+from .physics import OBJECTIVES, UX, UY, Physics
+from .terrain import FieldModel
+from .validators import FieldMotionValidator, FieldStateValidityChecker, TurnRule
+from .vehicles import Vehicle, vehicle as get_vehicle
+
+__all__ = ["make_setup", "FieldProblem", "problem_of", "SPACES", "OBJECTIVE_CLASSES", "lattice_yaw"]
+
+SPACES = ("lattice", "dubins")
+OBJECTIVE_CLASSES = {
+    "energy": EnergyObjective,
+    "energy-no-landcover": EnergyNoLandcoverObjective,
+    "planar": PlanarDistanceObjective,
+    "surface": SurfaceDistanceObjective,
+}
+
+
+def lattice_yaw(k: int) -> float:
+    """Yaw in [-pi, pi) of lattice heading k (0 = east, counter-clockwise)."""
+    a = k * math.pi / 4.0
+    return a - 2.0 * math.pi if a >= math.pi else a
+
+
+@dataclass
+class FieldProblem:
+    """Everything the field components share for one planning problem."""
+
+    field: FieldModel
+    vehicle: Vehicle
+    physics: Physics
+    turn_rule: TurnRule
+    objective: str
+    space: str
+    start_xy: tuple[float, float]
+    goal_xy: tuple[float, float]
+    start_cell: tuple[int, int]
+    goal_cell: tuple[int, int]
+    start_yaw: float
+
+    @property
+    def path_width(self) -> float:
+        return self.turn_rule.path_width
+
+
+def problem_of(si) -> FieldProblem:
+    """The FieldProblem attached to a SpaceInformation by :func:`make_setup`."""
+    prob = getattr(si, "field_problem", None)
+    if prob is None:
+        raise FieldError("this SpaceInformation was not built by ompl_field.make_setup")
+    return prob
+
+
+def check_point(field: FieldModel, xy: Sequence[float], what: str) -> tuple[int, int]:
+    """Cell of a start/goal/target; raises OutOfBoundsError or ImpassablePointError."""
+    try:
+        x, y = float(xy[0]), float(xy[1])
+    except (TypeError, ValueError, IndexError):
+        raise FieldError(f"{what} must be a pair of map coordinates (x, y), got {xy!r}") from None
+    r, c = field.world_to_cell(x, y, what)
+    if not field.passable[r, c]:
+        raise ImpassablePointError(f"{what} ({x:.6g}, {y:.6g}) lies on {field.describe_cell(r, c)}, impassable")
+    return r, c
+
+
+def _bounds(field: FieldModel) -> ob.RealVectorBounds:
+    left, bottom, right, top = field.bounds
+    b = ob.RealVectorBounds(2)
+    b.setLow(0, left)
+    b.setHigh(0, right)
+    b.setLow(1, bottom)
+    b.setHigh(1, top)
+    return b
+
+
+def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[float], goal: Sequence[float],
+               objective: str = "energy", space: str = "lattice", path_width: float = 6.0,
+               goal_threshold: Optional[float] = None, uniform_mu: Optional[float] = None) -> og.SimpleSetup:
+    """An ``og.SimpleSetup`` for driving ``vehicle`` across ``field`` from start to goal.
+
+    Parameters
+    ----------
+    objective : ``energy`` (J), ``energy-no-landcover`` (J), ``planar`` or ``surface`` (m).
+    space : ``lattice`` (SE2, straight motions) or ``dubins`` (forward-only car).
+    path_width : width of the path for the turning rule, metres (the paper: 6).
+    goal_threshold : OMPL goal tolerance; default a quarter of a cell.
+
+    The returned setup carries ``setup.field_problem`` (a :class:`FieldProblem`); keep
+    the setup alive while planning: it owns the Python validators and objective.
+    """
+    veh = get_vehicle(vehicle)
+    if objective not in OBJECTIVES:
+        raise FieldError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    if space not in SPACES:
+        raise FieldError(f"space must be one of {', '.join(SPACES)}, got {space!r}")
+    if not (isinstance(path_width, (int, float)) and math.isfinite(path_width) and path_width > 0):
+        raise FieldError(f"path_width must be a positive number of metres, got {path_width}")
+    sr, sc = check_point(field, start, "start")
+    gr, gc = check_point(field, goal, "goal")
+    physics = Physics(field, veh, uniform_mu=uniform_mu)
+    sx, sy = (float(v) for v in field.cell_to_world(sr, sc))
+    gx, gy = (float(v) for v in field.cell_to_world(gr, gc))
+    if len(start) >= 3:
+        syaw = float(start[2])
+    else:
+        # face the goal if the vehicle may stand so, else the first lattice heading it may
+        toward = math.atan2(gy - sy, gx - sx)
+        cands = [toward] + [lattice_yaw(k) for k in range(8)]
+        ok = [a for a in cands if physics.state_ok(sx, sy, a)]
+        if not ok:
+            raise ImpassablePointError(
+                f"start ({start[0]:.6g}, {start[1]:.6g}) is too steep for vehicle {veh.name} in every heading")
+        syaw = ok[0]
+    if space == "lattice":
+        sp = ob.SE2StateSpace()
+    else:
+        sp = ob.DubinsStateSpace(max(veh.min_turning_radius_m, 1e-3))
+    sp.setBounds(_bounds(field))
+    ss = og.SimpleSetup(sp)
+    si = ss.getSpaceInformation()
+    turn_rule = TurnRule(veh, field.cell_size, path_width)
+    prob = FieldProblem(field, veh, physics, turn_rule, objective, space, (sx, sy), (gx, gy),
+                        (sr, sc), (gr, gc), syaw)
+    svc = FieldStateValidityChecker(si, physics)
+    mv = FieldMotionValidator(si, physics, turn_rule, dubins=(space == "dubins"))
+    ss.setStateValidityChecker(svc)
+    si.setMotionValidator(mv)
+    obj = OBJECTIVE_CLASSES[objective](si, physics, dubins=(space == "dubins"), goal_xy=(gx, gy))
+    ss.setOptimizationObjective(obj)
+    st = sp.allocState()
+    st.setX(sx)
+    st.setY(sy)
+    st.setYaw(syaw)
+    ss.setStartState(st)
+    goals = ob.GoalStates(si)
+    for k in range(8):
+        g = sp.allocState()
+        g.setX(gx)
+        g.setY(gy)
+        g.setYaw(lattice_yaw(k))
+        goals.addState(g)
+    goals.setThreshold(goal_threshold if goal_threshold is not None else 0.25 * field.cell_size)
+    ss.setGoal(goals)
+    # keep the Python-side objects alive as long as the setup (nanobind holds no reference)
+    ss.field_problem = prob
+    ss._of_refs = (si, svc, mv, obj, goals, sp)
+    si.field_problem = prob
+    return ss

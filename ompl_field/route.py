@@ -1,0 +1,130 @@
+"""Route figures: the rows of the paper's Table 4 and the passability of a path.
+
+Every figure is computed with the full energy model of :mod:`ompl_field.physics`,
+whatever objective the route was planned with, so routes can be compared.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field as dc_field
+from typing import Optional
+
+import numpy as np
+
+from .physics import Physics
+from .validators.motion import motion_points
+from .validators.turning import TurnRule
+
+__all__ = ["Route", "FLAT_DEG", "SLOPE_BINS"]
+
+#: Pieces with |driving slope| below this count as flat ground (degrees).
+FLAT_DEG = 2.0
+#: Bin edges of the driving-direction slope histogram (Fig. 13), degrees.
+SLOPE_BINS = np.arange(-50.0, 55.0, 5.0)
+
+
+@dataclass
+class Route:
+    """A route's vertices and figures. Lengths in metres, energy in joules."""
+
+    xs: np.ndarray
+    ys: np.ndarray
+    energy_j: float
+    length_m: float
+    surface_length_m: float
+    length_by_class_m: dict
+    ascent_m: float
+    descent_m: float
+    flat_m: float
+    slope_violations: int
+    turn_violations: int
+    slope_histogram: dict
+    turn_counts: dict
+    planner: str = ""
+    objective: str = ""
+    vehicle: str = ""
+    zs: Optional[np.ndarray] = None
+    extra: dict = dc_field(default_factory=dict)
+
+    @classmethod
+    def from_points(cls, physics: Physics, xs, ys, turn_rule: Optional[TurnRule] = None,
+                    planner: str = "", objective: str = "", vertices=None) -> "Route":
+        """Figures of the polyline through ``(xs, ys)``; ``vertices`` (xs, ys) are the
+        planner's own states, where turns are counted (default: the points)."""
+        xs = np.asarray(xs, float)
+        ys = np.asarray(ys, float)
+        fx, fy = physics.subdivide(xs, ys)
+        p = physics.pieces(fx, fy, "energy")
+        names = physics.field.class_names
+        by_class: dict = {}
+        for code in np.unique(p.class_mid):
+            by_class[names.get(int(code), f"class{int(code)}")] = float(p.d[p.class_mid == code].sum())
+        hist, _ = np.histogram(np.clip(p.alpha_deg, -49.999, 49.999), bins=SLOPE_BINS, weights=p.d)
+        tr = turn_rule or TurnRule(physics.vehicle, physics.field.cell_size)
+        vx, vy = (xs, ys) if vertices is None else vertices
+        phis = tr.turn_angles(vx, vy)
+        nearest = np.round(phis / 45.0) * 45.0  # Fig. 14 bins: turns rounded to 45 degrees
+        counts = {f"{a}": int(np.sum(nearest == a)) for a in (0, 45, 90, 135, 180)}
+        flat = np.abs(p.alpha_deg) < FLAT_DEG
+        return cls(
+            xs=xs, ys=ys, zs=physics.field.elevation_at(xs, ys),
+            energy_j=float(p.energy.sum()), length_m=float(p.d.sum()),
+            surface_length_m=float(np.hypot(p.d, p.dz).sum()), length_by_class_m=by_class,
+            ascent_m=float(p.d[(~flat) & (p.alpha_deg > 0)].sum()),
+            descent_m=float(p.d[(~flat) & (p.alpha_deg < 0)].sum()), flat_m=float(p.d[flat].sum()),
+            slope_violations=int((~p.valid).sum()), turn_violations=int(tr.violations(vx, vy)),
+            slope_histogram={f"{lo:g}..{lo + 5:g}": float(w) for lo, w in zip(SLOPE_BINS[:-1], hist)},
+            turn_counts=counts, planner=planner, objective=objective, vehicle=physics.vehicle.name)
+
+    @classmethod
+    def from_setup(cls, setup, path=None) -> "Route":
+        """Figures of the setup's solution path (or ``path``). Dubins paths are sampled
+        along their curves; their turns are smooth by construction."""
+        prob = setup.field_problem
+        if path is None:
+            if not setup.haveSolutionPath():
+                from .errors import NoRouteError
+
+                raise NoRouteError("the setup has no solution path")
+            path = setup.getSolutionPath()
+        states = path.getStates()
+        si = setup.getSpaceInformation()
+        vx = np.array([s.getX() for s in states])
+        vy = np.array([s.getY() for s in states])
+        if prob.space == "dubins" and len(states) > 1:
+            xs, ys = [vx[:1]], [vy[:1]]
+            for a, b in zip(states[:-1], states[1:]):
+                px, py, _ = motion_points(si, a, b, prob.physics, True)
+                xs.append(px[1:])
+                ys.append(py[1:])
+            xs, ys = np.concatenate(xs), np.concatenate(ys)
+            verts = (xs, ys)
+        else:
+            xs, ys, verts = vx, vy, None
+        try:
+            name = setup.getSolutionPlannerName()
+        except Exception:
+            name = ""
+        return cls.from_points(prob.physics, xs, ys, prob.turn_rule, planner=name,
+                               objective=prob.objective, vertices=verts)
+
+    def saving_vs(self, other: "Route") -> float:
+        """Energy saved against ``other`` in percent (positive: this route is cheaper)."""
+        return 100.0 * (other.energy_j - self.energy_j) / other.energy_j if other.energy_j > 0 else 0.0
+
+    @property
+    def passable(self) -> bool:
+        return self.slope_violations == 0 and self.turn_violations == 0
+
+    def stats(self) -> dict:
+        """The figures as a JSON-ready dict (Table 4 rows and passability)."""
+        return {
+            "planner": self.planner, "objective": self.objective, "vehicle": self.vehicle,
+            "energy_j": self.energy_j, "length_m": self.length_m, "surface_length_m": self.surface_length_m,
+            "length_by_class_m": self.length_by_class_m, "ascent_m": self.ascent_m,
+            "descent_m": self.descent_m, "flat_m": self.flat_m, "slope_violations": self.slope_violations,
+            "turn_violations": self.turn_violations, "passable": self.passable,
+            "slope_histogram_m": self.slope_histogram, "turn_counts": self.turn_counts,
+            "n_vertices": int(len(self.xs)), **self.extra,
+        }

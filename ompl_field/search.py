@@ -1,0 +1,167 @@
+"""Lattice search over (cell, arrival heading): the public wrapper of the compiled kernel.
+
+Checks inputs, builds the kernel's arrays, runs it in bounded chunks (so a termination
+condition is honoured between chunks) and turns parent links back into cell paths.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+
+from . import _astar_kernel as K
+
+__all__ = ["SearchResult", "lattice_search", "HEURISTICS"]
+
+HEURISTICS = ("admissible", "paper", "none")
+
+
+@dataclass
+class SearchResult:
+    """Outcome of one search. ``costs[i]`` is ``inf`` where goal i was not reached."""
+
+    status: str                       # "done" | "exhausted" | "timeout"
+    costs: np.ndarray
+    paths: list                       # per goal: (rows, cols, headings) arrays or None
+    expansions: int
+    seconds: float
+    extra: dict = field(default_factory=dict)
+
+
+def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tuple[int, int]], *,
+                   cell_size: float, z: Optional[np.ndarray] = None, allowed: Optional[np.ndarray] = None,
+                   heuristic: str = "admissible", h_a: float = 0.0, h_b: float = 0.0,
+                   start_allowed: Optional[np.ndarray] = None,
+                   should_stop: Optional[Callable[[], bool]] = None, chunk: int = 200_000) -> SearchResult:
+    """Least-cost lattice paths from ``start`` to every cell of ``goals``.
+
+    Parameters
+    ----------
+    cost : (8, rows, cols) float64 array of move costs, ``inf`` = not allowed.
+    start, goals : (row, col) cells.
+    allowed : (8, 8) bool turn table ``[arrival, next]``; None searches cells without
+        headings (no turning rule).
+    heuristic : ``"admissible"`` (``max(0, h_a * octile + h_b * (z_goal - z))``, one goal
+        only), ``"paper"`` (eq. 5: the arrival move's cost per metre times the straight
+        distance; not admissible) or ``"none"`` (Dijkstra). Several goals force ``"none"``.
+    start_allowed : (8,) bool, headings the first move may take (default all).
+    should_stop : called between chunks; True stops the search with status ``"timeout"``.
+    """
+    t0 = time.perf_counter()
+    cost = np.ascontiguousarray(cost, dtype=np.float64)
+    if cost.ndim != 3 or cost.shape[0] != 8:
+        raise ValueError(f"cost must have shape (8, rows, cols), got {cost.shape}")
+    _, rows, cols = cost.shape
+    n_cells = rows * cols
+    if heuristic not in HEURISTICS:
+        raise ValueError(f"heuristic must be one of {', '.join(HEURISTICS)}, got {heuristic!r}")
+    goals = [tuple(map(int, g)) for g in goals]
+    for what, (r, c) in [("start", start)] + [("goal", g) for g in goals]:
+        if not (0 <= r < rows and 0 <= c < cols):
+            raise ValueError(f"{what} cell ({r}, {c}) is outside the {rows}x{cols} grid")
+    if not goals:
+        raise ValueError("at least one goal cell is needed")
+    heading = allowed is not None
+    if heading:
+        allowed = np.ascontiguousarray(allowed, dtype=np.bool_)
+        if allowed.shape != (8, 8):
+            raise ValueError(f"allowed must be an 8x8 table, got {allowed.shape}")
+    else:
+        allowed = np.ones((8, 8), dtype=np.bool_)
+    if z is None:
+        z = np.zeros((rows, cols))
+    z = np.ascontiguousarray(z, dtype=np.float64)
+    start_allowed = (np.ones(8, dtype=np.bool_) if start_allowed is None
+                     else np.ascontiguousarray(start_allowed, dtype=np.bool_))
+    hmode = {"admissible": K.H_LINEAR, "paper": K.H_PAPER, "none": K.H_NONE}[heuristic]
+    if len(set(goals)) > 1:
+        hmode = K.H_NONE
+
+    sr, sc = map(int, start)
+    start_cell = sr * cols + sc
+    goal_id = np.full(n_cells, -1, dtype=np.int32)
+    uniq: dict = {}
+    for g in goals:
+        uniq.setdefault(g, len(uniq))
+    costs = np.full(len(goals), np.inf)
+    paths: list = [None] * len(goals)
+    trivial = []
+    for g, i in uniq.items():
+        if g == (sr, sc):
+            trivial.append(i)
+        else:
+            goal_id[g[0] * cols + g[1]] = i
+    n_goals = len(uniq) - len(trivial)
+    settled = np.full(len(uniq), -1, dtype=np.int64)
+
+    n_states = n_cells * 8 + 1 if heading else n_cells
+    status = "done"
+    expansions = 0
+    if n_goals > 0:
+        g = np.full(n_states, np.inf)
+        parent = np.full(n_states, -1, dtype=np.int64 if n_states >= 2**31 - 1 else np.int32)
+        closed = np.zeros(n_states, dtype=np.uint8)
+        hf = np.empty(1 << 14, dtype=np.float64)
+        hs = np.empty(1 << 14, dtype=np.int64)
+        start_state = n_cells * 8 if heading else start_cell
+        g[start_state] = 0.0
+        if heading:
+            parent[start_state] = -(start_cell + 2)
+        hf[0] = 0.0
+        hs[0] = start_state
+        counters = np.array([1, 0, 0], dtype=np.int64)
+        gr, gc = goals[0]
+        while True:
+            code, hf, hs = K.search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, float(h_a), float(h_b),
+                                          z, gr, gc, float(cell_size), g, parent, closed, hf, hs, counters,
+                                          settled, int(chunk), start_cell, start_allowed)
+            if code == K.DONE:
+                break
+            if code == K.EXHAUSTED:
+                status = "exhausted"
+                break
+            if should_stop is not None and should_stop():
+                status = "timeout"
+                break
+        expansions = int(counters[2])
+        for gg, i in uniq.items():
+            st = settled[i]
+            if st < 0:
+                continue
+            states = K.trace(parent, st, heading, n_cells)
+            if heading:
+                states = states[1:]  # drop the start slot
+                cells = states >> 3
+                heads = (states & 7).astype(np.int64)
+                cells = np.concatenate([[start_cell], cells])
+                heads = np.concatenate([[heads[0] if len(heads) else 0], heads])
+            else:
+                cells = states
+                heads = _headings_of(cells, cols)
+            for j, gj in enumerate(goals):
+                if gj == gg:
+                    costs[j] = g[st]
+                    paths[j] = (cells // cols, cells % cols, heads)
+    for i in trivial:
+        for j, gj in enumerate(goals):
+            if uniq[gj] == i:
+                costs[j] = 0.0
+                paths[j] = (np.array([sr]), np.array([sc]), np.array([0]))
+    if status == "exhausted" and np.all(np.isfinite(costs)):
+        status = "done"
+    return SearchResult(status, costs, paths, expansions, time.perf_counter() - t0)
+
+
+def _headings_of(cells: np.ndarray, cols: int) -> np.ndarray:
+    """Arrival heading of each cell of a path (the first takes the first move's heading)."""
+    if len(cells) < 2:
+        return np.zeros(len(cells), dtype=np.int64)
+    r, c = cells // cols, cells % cols
+    dr, dc = np.diff(r), np.diff(c)
+    lut = {(int(K.DR[k]), int(K.DC[k])): k for k in range(8)}
+    h = np.array([lut[(int(a), int(b))] for a, b in zip(dr, dc)], dtype=np.int64)
+    return np.concatenate([[h[0]], h])

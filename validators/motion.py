@@ -1,0 +1,94 @@
+"""Motion validity: the cells and slopes along a motion and, on the lattice, the turn."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import ompl.base as ob
+
+from ompl_field.physics import Physics
+
+from .turning import TurnRule, heading_index
+
+__all__ = ["FieldMotionValidator", "motion_points"]
+
+
+def motion_points(si, s1, s2, physics: Physics, dubins: bool):
+    """Vertices (xs, ys, yaws) of the motion s1 -> s2, sampled at most one diagonal lattice
+    step apart: straight for SE2, along the Dubins curve for Dubins spaces."""
+    if not dubins:
+        xs, ys = physics.subdivide([s1.getX(), s2.getX()], [s1.getY(), s2.getY()])
+        yaw = math.atan2(s2.getY() - s1.getY(), s2.getX() - s1.getX())
+        return xs, ys, np.full(len(xs), yaw)
+    space = si.getStateSpace()
+    length = space.distance(s1, s2)
+    step = physics.field.cell_size * 0.5
+    n = max(1, math.ceil(length / step))
+    tmp = si.allocState()
+    xs, ys, yaws = [], [], []
+    for i in range(n + 1):
+        space.interpolate(s1, s2, i / n, tmp)
+        xs.append(tmp.getX())
+        ys.append(tmp.getY())
+        yaws.append(tmp.getYaw())
+    return np.array(xs), np.array(ys), np.array(yaws)
+
+
+class FieldMotionValidator(ob.MotionValidator):
+    """Checks a motion's pieces with :class:`Physics` (passable cells, ascent, descent and
+    cross slope), every intermediate state's validity, and on the lattice the turn from
+    the first state's heading (its arrival heading) into the motion.
+
+    For the SE2 space a motion is a straight drive whose heading is its direction; the
+    turn rule applies when both the first state's yaw and the motion are lattice
+    headings and the motion is one lattice step (sampling planners on SE2 are not turn
+    constrained; use the Dubins space for that). Thread-safe: no mutable state.
+    """
+
+    def __init__(self, si: ob.SpaceInformation, physics: Physics, turn_rule: TurnRule | None,
+                 dubins: bool = False) -> None:
+        super().__init__(si)
+        self.si_ = si
+        self.physics = physics
+        self.turn_rule = turn_rule
+        self.dubins = dubins
+
+    def _turn_ok(self, s1, s2) -> bool:
+        if self.turn_rule is None or self.dubins:
+            return True
+        dx, dy = s2.getX() - s1.getX(), s2.getY() - s1.getY()
+        step = self.physics.field.cell_size
+        d = math.hypot(dx, dy)
+        if not (abs(d - step) < 1e-6 * step or abs(d - step * math.sqrt(2.0)) < 1e-6 * step):
+            return True
+        a = heading_index(s1.getYaw())
+        b = heading_index(math.atan2(dy, dx))
+        if a is None or b is None:
+            return True
+        return self.turn_rule.lattice_ok(a, b)
+
+    def valid_points(self, s1, s2):
+        xs, ys, yaws = motion_points(self.si_, s1, s2, self.physics, self.dubins)
+        ok = self.physics.pieces(xs, ys).valid
+        return xs, ys, yaws, ok
+
+    def checkMotion(self, s1, s2, *last_valid) -> bool:
+        if not self._turn_ok(s1, s2):
+            return False
+        xs, ys, yaws, ok = self.valid_points(s1, s2)
+        # the vehicle faces its driving direction along the motion: each vertex after the
+        # first must be a valid stance in that direction (on the lattice: the arrival state)
+        good = bool(ok.all()) and all(
+            self.physics.state_ok(x, y, w) for x, y, w in zip(xs[1:], ys[1:], yaws[1:]))
+        if not good and last_valid:
+            lv = last_valid[0]
+            bad = np.flatnonzero(~ok)
+            i = int(bad[0]) if len(bad) else len(xs) - 2
+            try:
+                lv.second = i / max(1, len(xs) - 1)
+                if lv.first is not None:
+                    self.si_.getStateSpace().interpolate(s1, s2, lv.second, lv.first)
+            except Exception:  # binding without writable pair members: the flag alone is fine
+                pass
+        return good
