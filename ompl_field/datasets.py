@@ -18,11 +18,29 @@ import numpy as np
 from .friction import PAPER_FRICTION
 from .terrain import FieldModel
 
-__all__ = ["demo_field", "synthetic_field", "landcover_from_terrain", "DEMO_POINTS"]
+__all__ = ["demo_field", "demo_points", "synthetic_field", "landcover_from_terrain", "DEMO_POINTS"]
 
-#: Named demo points (UTM 16N metres) used by ``ompl-field demo`` and the examples;
-#: chosen on passable cells spread over the area (A->B, D->F, F->H as in Table 5).
-DEMO_POINTS: dict = {}
+#: Named demo points as fractions (x, y) of the demo extent, A..I as in the paper's
+#: Fig. 12; :func:`demo_points` moves each to the nearest passable cell centre.
+DEMO_POINTS: dict = {
+    "A": (0.12, 0.15), "B": (0.85, 0.80), "C": (0.10, 0.55), "D": (0.30, 0.88), "E": (0.90, 0.20),
+    "F": (0.55, 0.50), "G": (0.35, 0.30), "H": (0.70, 0.62), "I": (0.60, 0.12),
+}
+
+
+def demo_points(field: FieldModel) -> dict:
+    """The named demo points A..I in map coordinates, on passable cell centres of ``field``."""
+    from scipy.ndimage import distance_transform_edt
+
+    left, bottom, right, top = field.bounds
+    _, idx = distance_transform_edt(~field.passable, return_indices=True)
+    out = {}
+    for name, (fx, fy) in DEMO_POINTS.items():
+        r, c = field.world_to_cell(left + fx * (right - left), bottom + fy * (top - bottom), name)
+        r, c = int(idx[0][r, c]), int(idx[1][r, c])
+        x, y = field.cell_to_world(r, c)
+        out[name] = (float(x), float(y))
+    return out
 
 
 def _slope_deg(z: np.ndarray, s: float) -> np.ndarray:

@@ -168,7 +168,7 @@ def _build_presets() -> dict[str, Vehicle]:
 
 
 #: Every preset by name: the two classes first, then the six vehicles of Table 3.
-VEHICLES: dict[str, Vehicle] = dict(sorted(_build_presets().items(), key=lambda kv: (not kv[1].members, kv[0])))
+VEHICLES: dict[str, Vehicle] = {n: _build_presets()[n] for n in ("medium", "large", *_TABLE3)}
 
 
 def vehicle(name: Union[str, Vehicle], mass_kg: Optional[float] = None) -> Vehicle:

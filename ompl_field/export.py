@@ -1,0 +1,130 @@
+"""Route outputs: RFC 7946 GeoJSON (lon/lat, elevation as Z), CSV of states, PNG map.
+
+Every file is written to a temporary file beside its destination and renamed into
+place, so an interrupted run never leaves a half-written output.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ._rasterio_io import atomic_path
+from .errors import FieldError
+from .route import Route
+from .terrain import FieldModel
+
+__all__ = ["to_lonlat", "write_geojson", "write_csv", "write_png", "write_json"]
+
+
+def _replace(tmp: Path, dest: Path) -> None:
+    try:
+        os.replace(tmp, dest)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def to_lonlat(field: FieldModel, xs, ys):
+    if field.crs is None:
+        raise FieldError(f"{field.name}: cannot write lon/lat GeoJSON for a field without a CRS")
+    from rasterio.warp import transform
+
+    lon, lat = transform(field.crs, "EPSG:4326", list(map(float, xs)), list(map(float, ys)))
+    return np.asarray(lon), np.asarray(lat)
+
+
+def _jsonable(v):
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, (np.floating, float)):
+        return float(v) if np.isfinite(v) else None
+    if isinstance(v, np.integer):
+        return int(v)
+    return v
+
+
+def write_json(obj, dest: Path) -> None:
+    dest = Path(dest)
+    tmp = atomic_path(dest)
+    tmp.write_text(json.dumps(_jsonable(obj), indent=2) + "\n")
+    _replace(tmp, dest)
+
+
+def write_geojson(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path) -> None:
+    """One LineString feature per (name, route), properties = the route's figures."""
+    feats = []
+    for name, r in routes:
+        lon, lat = to_lonlat(field, r.xs, r.ys)
+        coords = [[round(float(a), 8), round(float(b), 8), round(float(z), 2)] for a, b, z in zip(lon, lat, r.zs)]
+        feats.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": coords},
+                      "properties": {"name": name, **_jsonable(r.stats())}})
+    write_json({"type": "FeatureCollection", "features": feats}, dest)
+
+
+def write_csv(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path) -> None:
+    """Rows: route name, vertex index, x, y, lon, lat, z, landcover class."""
+    dest = Path(dest)
+    tmp = atomic_path(dest)
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["route", "i", "x", "y", "lon", "lat", "z", "landcover"])
+        for name, r in routes:
+            lon, lat = to_lonlat(field, r.xs, r.ys) if field.crs is not None else (r.xs * np.nan, r.ys * np.nan)
+            rows, cols, _ = field.cells_of(r.xs, r.ys)
+            for i, (x, y, a, b, z, rr, cc) in enumerate(zip(r.xs, r.ys, lon, lat, r.zs, rows, cols)):
+                w.writerow([name, i, f"{x:.3f}", f"{y:.3f}", f"{a:.8f}", f"{b:.8f}", f"{z:.2f}",
+                            field.class_name_at(rr, cc)])
+    _replace(tmp, dest)
+
+
+_CLASS_COLOURS = {"road": "#7f7f7f", "soil": "#c8a26b", "grass": "#8fd16a", "stone": "#b0b0c8",
+                  "bush": "#2f7d32", "water": "#3b7dd8"}
+
+
+def write_png(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path, title: str = "") -> None:
+    """Hillshade with translucent landcover and the routes on top."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LightSource, ListedColormap
+
+    dest = Path(dest)
+    left, bottom, right, top = field.bounds
+    fig, ax = plt.subplots(figsize=(8, 8 * field.shape[0] / max(field.shape[1], 1) + 0.6), dpi=110)
+    ls = LightSource(azdeg=315, altdeg=45)
+    hs = ls.hillshade(field.z_filled, dx=field.cell_size, dy=field.cell_size)
+    ax.imshow(hs, cmap="gray", extent=(left, right, bottom, top), origin="upper")
+    codes = sorted(field.friction_table)
+    cols = [_CLASS_COLOURS.get(field.class_names.get(c, ""), "#ff00ff") for c in codes]
+    idx = np.full(field.shape, np.nan)
+    for i, c in enumerate(codes):
+        idx[field.landcover == c] = i
+    ax.imshow(idx, cmap=ListedColormap(cols), vmin=-0.5, vmax=len(codes) - 0.5, alpha=0.45,
+              extent=(left, right, bottom, top), origin="upper", interpolation="nearest")
+    palette = ["#d62728", "#ff7f0e", "#1f1fff", "#000000", "#e377c2", "#17becf"]
+    for i, (name, r) in enumerate(routes):
+        ax.plot(r.xs, r.ys, color=palette[i % len(palette)], lw=2.0, label=f"{name}: {r.energy_j / 1e6:.1f} MJ")
+        ax.plot(r.xs[:1], r.ys[:1], "o", color="white", mec="black")
+        ax.plot(r.xs[-1:], r.ys[-1:], "s", color="white", mec="black")
+    from matplotlib.patches import Patch
+
+    handles, _ = ax.get_legend_handles_labels()
+    handles += [Patch(color=c, alpha=0.6, label=field.class_names.get(code, str(code))) for code, c in zip(codes, cols)]
+    ax.legend(handles=handles, loc="best", fontsize=7, framealpha=0.85)
+    ax.set_title(title or field.name, fontsize=10)
+    ax.set_xlabel("easting (m)")
+    ax.set_ylabel("northing (m)")
+    fig.tight_layout()
+    tmp = atomic_path(dest)
+    fig.savefig(tmp, format="png")
+    plt.close(fig)
+    _replace(tmp, dest)

@@ -1,0 +1,178 @@
+"""OMPL integration: SimpleSetup from GeoTIFF paths, OMPL planners, validators, and the
+ompl 2.0.1 wheel quirks the code relies on (DESIGN section 5)."""
+
+import math
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import ompl.base as ob
+import ompl.geometric as og
+import ompl.util as ou
+import pytest
+
+import ompl_field as of
+from ompl_field.validators.motion import motion_points
+
+
+@pytest.fixture(scope="module")
+def gentle_pair(tmp_path_factory):
+    d = tmp_path_factory.mktemp("gentle")
+    f = of.datasets.synthetic_field(24, 24, cell_size=30.0, seed=7, relief_m=60.0)
+    f.to_geotiffs(d / "dem.tif", d / "lc.tif")
+    return d / "dem.tif", d / "lc.tif"
+
+
+def _endpoints(field):
+    left, bottom, right, top = field.bounds
+    pts = of.datasets.demo_points(field)
+    return pts["A"], pts["B"]
+
+
+def _check_solution(ss):
+    """Every state and motion of the solution passes the setup's validators."""
+    si = ss.getSpaceInformation()
+    path = ss.getSolutionPath()
+    states = path.getStates()
+    assert len(states) >= 2
+    for s in states:
+        assert si.isValid(s)
+    mv = si.getMotionValidator()
+    for a, b in zip(states[:-1], states[1:]):
+        assert mv.checkMotion(a, b)
+
+
+@pytest.mark.parametrize("space,planner", [("lattice", og.RRTstar), ("dubins", og.RRTstar),
+                                           ("lattice", og.BITstar)])
+def test_sampling_planners_from_geotiffs(gentle_pair, space, planner):
+    ou.RNG.setSeed(5)
+    field = of.FieldModel.from_files(*gentle_pair)
+    a, b = _endpoints(field)
+    ss = of.make_setup(field, "medium", a, b, space=space)
+    ss.setPlanner(planner(ss.getSpaceInformation()))
+    ss.solve(2.0)
+    assert ss.haveExactSolutionPath()
+    _check_solution(ss)
+    r = of.Route.from_setup(ss)
+    assert r.slope_violations == 0 and r.energy_j > 0
+
+
+def test_energy_astar_solution_passes_validators(gentle_pair):
+    field = of.FieldModel.from_files(*gentle_pair)
+    a, b = _endpoints(field)
+    ss = of.make_setup(field, "large", a, b)
+    ss.setPlanner(of.EnergyAStar(ss.getSpaceInformation()))
+    assert ss.solve(10.0).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+    _check_solution(ss)
+    r = of.Route.from_setup(ss)
+    assert r.passable
+
+
+def test_bad_start_goal_and_options():
+    field = of.datasets.synthetic_field(12, 12, seed=1)
+    left, bottom, right, top = field.bounds
+    good = field.cell_to_world(*np.argwhere(field.passable)[0])
+    with pytest.raises(of.OutOfBoundsError, match=r"^goal \(1e\+09, 0\) is outside the raster bounds"):
+        of.make_setup(field, "medium", good, (1e9, 0))
+    lc = field.landcover.copy()
+    lc[5, 5] = 6
+    wet = of.FieldModel.from_arrays(field.elevation, lc, field.cell_size)
+    x, y = wet.cell_to_world(5, 5)
+    with pytest.raises(of.ImpassablePointError, match=r"start \(.*\) lies on a water cell \(class 6\), impassable"):
+        of.make_setup(wet, "medium", (x, y), good)
+    with pytest.raises(of.FieldError, match="objective must be one of energy"):
+        of.make_setup(field, "medium", good, good, objective="speed")
+
+
+def test_dubins_motion_follows_curve():
+    field = of.datasets.synthetic_field(20, 20, seed=2, relief_m=20)
+    a, b = field.cell_to_world(10, 3), field.cell_to_world(10, 15)
+    ss = of.make_setup(field, "medium", a, b, space="dubins")
+    si = ss.getSpaceInformation()
+    s1, s2 = si.allocState(), si.allocState()
+    s1.setX(float(a[0])); s1.setY(float(a[1])); s1.setYaw(math.pi / 2)
+    s2.setX(float(b[0])); s2.setY(float(b[1])); s2.setYaw(math.pi / 2)
+    xs, ys, _ = motion_points(si, s1, s2, ss.field_problem.physics, True)
+    chord = math.hypot(b[0] - a[0], b[1] - a[1])
+    assert np.hypot(np.diff(xs), np.diff(ys)).sum() > chord  # a curve, not the straight line
+
+
+# ---------------------------------------------------------------- ompl 2.0.1 quirks
+def _run(code: str, timeout: float = 60.0):
+    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_quirk_state_has_no_constructor_use_allocState():
+    space = ob.SE2StateSpace()
+    with pytest.raises(TypeError):
+        ob.State(space)
+    s = space.allocState()
+    s.setX(1.0)
+    assert s.getX() == 1.0
+
+
+def test_quirk_allocState_wrapper_owns_state_so_no_freeState():
+    # make_setup/EnergyAStar never call freeState on allocState() results: the wrapper
+    # frees the state itself, so an explicit freeState is a double free (a crash).
+    r = _run("""
+        import ompl.base as ob
+        sp = ob.SE2StateSpace(); s = sp.allocState(); sp.freeState(s); del s
+        import gc; gc.collect(); print("survived")
+    """)
+    assert r.returncode != 0 or "survived" not in r.stdout
+
+
+def test_quirk_setCostToGoHeuristic_rejects_python_callable():
+    si = ob.SpaceInformation(ob.SE2StateSpace())
+    obj = ob.PathLengthOptimizationObjective(si)
+    with pytest.raises(TypeError):
+        obj.setCostToGoHeuristic(lambda s, g: ob.Cost(0.0))
+
+
+def test_quirk_goal_states_getState_is_safe_and_python_subclasses_survive():
+    field = of.datasets.synthetic_field(12, 12, seed=1, relief_m=10)
+    a, b = field.cell_to_world(2, 2), field.cell_to_world(9, 9)
+    ss = of.make_setup(field, "medium", a, b)
+    import gc
+
+    for _ in range(3):
+        g = ss.getProblemDefinition().getGoal()
+        assert g.getState(0).getX() == pytest.approx(b[0])
+        del g
+        gc.collect()
+    # Python subclasses stay the same objects while the setup holds them
+    assert ss.getSpaceInformation().field_problem is ss.field_problem
+
+
+def test_quirk_planner_input_states_read_starts_repeatedly():
+    field = of.datasets.synthetic_field(12, 12, seed=1, relief_m=10)
+    ss = of.make_setup(field, "medium", field.cell_to_world(2, 2), field.cell_to_world(9, 9))
+    p = of.EnergyAStar(ss.getSpaceInformation())
+    ss.setPlanner(p)
+    for _ in range(5):
+        ss.clear()
+        assert ss.solve(5.0).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+
+
+def test_quirk_prmstar_deadlocks_with_python_objective():
+    # PRM's solution-checking thread calls the (Python) objective while solve() holds the
+    # GIL: the wheel deadlocks. ompl_field.benchmark therefore excludes the PRM family;
+    # when this test fails (no hang) the quirk is gone and PRM* can be re-enabled.
+    code = """
+        import math, ompl.base as ob, ompl.geometric as og, ompl.util as ou
+        ou.setLogLevel(ou.LogLevel.LOG_NONE)
+        sp = ob.SE2StateSpace(); b = ob.RealVectorBounds(2); b.setLow(0); b.setHigh(100); sp.setBounds(b)
+        ss = og.SimpleSetup(sp); si = ss.getSpaceInformation()
+        class O(ob.OptimizationObjective):
+            def __init__(self, si): super().__init__(si)
+            def stateCost(self, s): return ob.Cost(0.0)
+            def motionCost(self, a, c): return ob.Cost(math.hypot(a.getX()-c.getX(), a.getY()-c.getY()))
+        ss.setStateValidityChecker(lambda s: True)
+        o = O(si); ss.setOptimizationObjective(o)
+        s = sp.allocState(); s.setX(5); s.setY(5); g = sp.allocState(); g.setX(95); g.setY(95)
+        ss.setStartAndGoalStates(s, g, 1.0); ss.setPlanner(og.PRMstar(si)); ss.solve(0.5); print("returned")
+    """
+    with pytest.raises(subprocess.TimeoutExpired):
+        _run(code, timeout=15.0)

@@ -1,0 +1,118 @@
+"""One physics: hand-computed segment energies agree across physics, lattice and objective."""
+
+import math
+
+import numpy as np
+import pytest
+
+import ompl_field as of
+from ompl_field.physics import DC, DR, Physics, v_theta
+
+S = 10.0
+M = 1000.0
+G = 9.80665
+
+
+def plane_field(gx=0.0, gy=0.0, lc=2, rows=5, cols=5, edit=None):
+    """z = 100 + gx * x + gy * y on a 5x5 grid of 10 m cells (x east, y north)."""
+    r, c = np.mgrid[0:rows, 0:cols]
+    x = (c + 0.5) * S
+    y = (rows - r - 0.5) * S
+    z = 100.0 + gx * x + gy * y
+    land = np.full((rows, cols), lc)
+    if edit:
+        edit(z, land)
+    return of.FieldModel.from_arrays(z, land, S)
+
+
+def veh(cross=30.0):
+    return of.Vehicle("test", 45.0, 50.0, cross, 0.0, 0.0, 1.0, M)
+
+
+def three_ways(field, vehicle, r, c, k):
+    """Energy of the lattice move (r, c) -> k from physics, lattice arrays and motionCost."""
+    ph = Physics(field, vehicle)
+    x0, y0 = field.cell_to_world(r, c)
+    x1, y1 = field.cell_to_world(r + DR[k], c + DC[k])
+    e_phys = ph.cost([x0, x1], [y0, y1], "energy")
+    e_lat = ph.lattice("energy").cost[k, r, c]
+    ss = of.make_setup(field, vehicle, (float(x0), float(y0)), (float(x1), float(y1)))
+    obj = ss.getOptimizationObjective()
+    si = ss.getSpaceInformation()
+    a, b = si.allocState(), si.allocState()
+    a.setX(float(x0)); a.setY(float(y0)); a.setYaw(0.0)
+    b.setX(float(x1)); b.setY(float(y1)); b.setYaw(0.0)
+    e_obj = obj.motionCost(a, b).value()
+    return e_phys, e_lat, e_obj, ss
+
+
+# (gx, gy, heading, hand-computed energy / (m g), vehicle cross limit), one row per case
+CASES = [
+    (0.1, 0.0, 0, 0.4 * 10 + 1.0, 30),  # climb east 1 m over 10 m on soil, no cross slope: V = 1
+    (0.1, 0.0, 4, 0.4 * 10 - 1.0, 30),  # descend west: 4 - 1 = 3
+    (0.5, 0.0, 4, 0.0, 30),  # steep descent: 0.4*10 - 5 < 0 is clamped to 0
+    (0.0, math.tan(math.radians(10)), 0, 1 * 4.0, 30),  # cross slope 10 deg: V = 1
+    (0.0, math.tan(math.radians(20)), 0, 2 * 4.0, 30),  # cross slope 20 deg: V = 2
+    (0.0, math.tan(math.radians(35)), 0, 3 * 4.0, 45),  # cross slope 35 deg: V = 3 (vehicle allows 45)
+    (0.1, 0.0, 1, 0.4 * 10 * math.sqrt(2) + 1.0, 30),  # diagonal NE on the east slope, cross 4.04 deg
+]
+
+
+@pytest.mark.parametrize("gx,gy,k,expected,cross", CASES)
+def test_segment_energy_hand_computed_and_identical(gx, gy, k, expected, cross):
+    f = plane_field(gx, gy)
+    e_phys, e_lat, e_obj, _ = three_ways(f, veh(cross), 2, 2, k)
+    assert e_phys == pytest.approx(expected * M * G, rel=1e-9, abs=1e-9)
+    assert e_lat == pytest.approx(e_phys, rel=1e-9, abs=1e-9)
+    assert e_obj == pytest.approx(e_phys, rel=1e-9, abs=1e-9)
+
+
+def test_cross_slope_at_30_is_impassable_for_paper_vehicles():
+    f = plane_field(0.0, math.tan(math.radians(31)))
+    ph = Physics(f, of.vehicle("medium"))
+    assert np.isinf(ph.lattice("energy").cost[0, 2, 2])
+    assert not ph.segment_valid(*[np.array(v) for v in zip(f.cell_to_world(2, 2), f.cell_to_world(2, 3))])
+
+
+def test_v_theta_bands():
+    assert list(v_theta([0, 14.99, 15, 29.99, 30, 45])) == [1, 1, 2, 2, 3, 3]
+
+
+def test_water_and_nodata_cells_block():
+    def edit(z, land):
+        land[2, 3] = 6  # water east of the centre
+        z[1, 2] = np.nan  # nodata north of the centre
+
+    f = plane_field(0.01, 0.0, edit=edit)
+    ph = Physics(f, of.vehicle("medium"))
+    lat = ph.lattice("energy").cost
+    assert np.isinf(lat[0, 2, 2]) and np.isinf(lat[2, 2, 2])  # into water, into nodata
+    assert np.isfinite(lat[6, 2, 2])  # south is fine
+    assert not f.passable[2, 3] and not f.passable[1, 2]
+    x0, y0 = f.cell_to_world(2, 2)
+    x1, y1 = f.cell_to_world(2, 3)
+    assert not ph.segment_valid([x0, x1], [y0, y1])
+
+
+def test_ascent_limit_of_large_vehicle():
+    f = plane_field(math.tan(math.radians(27)), 0.0)  # 27 deg climb east: medium yes, large no
+    assert np.isfinite(Physics(f, of.vehicle("medium")).lattice("energy").cost[0, 2, 2])
+    assert np.isinf(Physics(f, of.vehicle("large")).lattice("energy").cost[0, 2, 2])
+    assert np.isfinite(Physics(f, of.vehicle("large")).lattice("energy").cost[4, 2, 2])  # 27 deg descent < 30
+
+
+def test_long_segment_is_sum_of_lattice_moves():
+    f = plane_field(0.03, 0.01, rows=7, cols=7)
+    ph = Physics(f, of.vehicle("medium"))
+    x0, y0 = f.cell_to_world(3, 0)
+    x1, y1 = f.cell_to_world(3, 6)
+    lat = ph.lattice("energy").cost
+    assert ph.cost([x0, x1], [y0, y1]) == pytest.approx(sum(lat[0, 3, c] for c in range(6)), rel=1e-9)
+
+
+def test_mass_scales_energy_not_route():
+    f = plane_field(0.05, 0.02)
+    a = Physics(f, veh()).lattice("energy").cost
+    b = Physics(f, veh().with_mass(2 * M)).lattice("energy").cost
+    fin = np.isfinite(a)
+    assert np.allclose(b[fin], 2 * a[fin])
