@@ -1,0 +1,187 @@
+"""EnergyAStar: optimality against independent oracles, statuses, the paper baselines."""
+
+import math
+
+import networkx as nx
+import numpy as np
+import ompl.base as ob
+import pytest
+
+import ompl_field as of
+from ompl_field.physics import DC, DR, UX, UY, Physics
+from ompl_field.search import lattice_search
+
+
+def random_field(seed, n=7):
+    """Small seeded terrain with water obstacles and steep bits."""
+    rng = np.random.default_rng(seed)
+    z = np.cumsum(rng.normal(0, 1.5, (n, n)), axis=0) + np.cumsum(rng.normal(0, 1.5, (n, n)), axis=1)
+    lc = rng.choice([1, 2, 3, 4, 5], size=(n, n))
+    lc[rng.random((n, n)) < 0.15] = 6
+    return of.FieldModel.from_arrays(z, lc, 10.0)
+
+
+def networkx_heading_cost(phys, table, start, goal):
+    """Dijkstra by networkx on the explicitly built (cell, heading) graph."""
+    f = phys.field
+    rows, cols = f.shape
+    lat = phys.lattice("energy").cost
+    G = nx.DiGraph()
+    r0, c0 = start
+    ok0 = phys._state_ok_cells(np.full(8, r0), np.full(8, c0), UX, UY)
+    for k in range(8):
+        if ok0[k] and np.isfinite(lat[k, r0, c0]):
+            G.add_edge("S", (r0 + DR[k], c0 + DC[k], k), weight=lat[k, r0, c0])
+    for r in range(rows):
+        for c in range(cols):
+            for h in range(8):
+                for k in range(8):
+                    if table[h, k] and np.isfinite(lat[k, r, c]):
+                        G.add_edge((r, c, h), (r + DR[k], c + DC[k], k), weight=lat[k, r, c])
+    for h in range(8):
+        G.add_edge((goal[0], goal[1], h), "T", weight=0.0)
+    try:
+        return nx.dijkstra_path_length(G, "S", "T")
+    except (nx.NetworkXNoPath, nx.NodeNotFound):
+        return math.inf
+
+
+@pytest.mark.parametrize("block", range(4))
+def test_optimal_vs_networkx_on_200_random_terrains(block):
+    # 4 blocks x 50 seeded terrains = 200; slope limits and the turning rule are on
+    veh = of.vehicle("large")
+    reachable = 0
+    for seed in range(block * 50, block * 50 + 50):
+        f = random_field(seed)
+        phys = Physics(f, veh)
+        table = veh.allowed_turns(f.cell_size, 6.0)
+        cells = np.argwhere(f.passable)
+        rng = np.random.default_rng(seed)
+        s, g = cells[rng.choice(len(cells), 2, replace=False)]
+        lat = phys.lattice("energy")
+        ok0 = phys._state_ok_cells(np.full(8, s[0]), np.full(8, s[1]), UX, UY)
+        res = lattice_search(lat.cost, tuple(s), [tuple(g)], cell_size=f.cell_size, z=f.z_filled, allowed=table,
+                             h_a=lat.h_a, h_b=lat.h_b, start_allowed=ok0)
+        want = networkx_heading_cost(phys, table, tuple(s), tuple(g))
+        got = res.costs[0]
+        if math.isinf(want):
+            assert math.isinf(got), seed
+        else:
+            reachable += 1
+            assert got == pytest.approx(want, rel=1e-9), seed
+    assert reachable >= 35  # the oracle must compare real routes, not only "no route"
+
+
+def test_isotropic_no_heading_equals_skimage_mcp():
+    from skimage.graph import MCP_Geometric
+
+    for seed in range(10):
+        rng = np.random.default_rng(seed)
+        w = rng.uniform(1.0, 10.0, (40, 50))
+        w[rng.random(w.shape) < 0.1] = np.inf
+        cost = np.full((8,) + w.shape, np.inf)
+        for k in range(8):
+            dr, dc = int(DR[k]), int(DC[k])
+            L = math.sqrt(2) if k % 2 else 1.0
+            for r in range(max(0, -dr), w.shape[0] - max(0, dr)):
+                for c in range(max(0, -dc), w.shape[1] - max(0, dc)):
+                    cost[k, r, c] = 0.5 * (w[r, c] + w[r + dr, c + dc]) * L
+        free = np.argwhere(np.isfinite(w))
+        s, g = free[0], free[-1]
+        mcp = MCP_Geometric(w, fully_connected=True)
+        cum, _ = mcp.find_costs([tuple(s)], [tuple(g)])
+        res = lattice_search(cost, tuple(s), [tuple(g)], cell_size=1.0, heuristic="admissible",
+                             h_a=float(w[np.isfinite(w)].min()), h_b=0.0)
+        assert res.costs[0] == pytest.approx(cum[tuple(g)], rel=1e-9)
+
+
+@pytest.fixture(scope="module")
+def demo300():
+    return of.datasets.demo_field(300.0)
+
+
+def _solve(field, veh, a, b, **kw):
+    ss = of.make_setup(field, veh, a, b, objective=kw.get("objective", "energy"))
+    p = of.EnergyAStar(ss.getSpaceInformation(), **kw)
+    ss.setPlanner(p)
+    status = ss.solve(30.0)
+    return ss, p, status
+
+
+def test_reported_cost_equals_objective_cost(demo300):
+    pts = of.datasets.demo_points(demo300)
+    ss, p, st = _solve(demo300, "medium", pts["A"], pts["B"])
+    assert st.getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+    path_cost = ss.getSolutionPath().cost(ss.getOptimizationObjective()).value()
+    assert p.last_cost == pytest.approx(path_cost, rel=1e-9)
+    assert of.Route.from_setup(ss).energy_j == pytest.approx(path_cost, rel=1e-9)
+
+
+def test_paper_heuristic_never_cheaper_and_sometimes_dearer(demo300):
+    pts = of.datasets.demo_points(demo300)
+    dearer = 0
+    pairs = [("A", "B"), ("D", "F"), ("F", "H"), ("C", "E"), ("G", "I")]
+    for s, g in pairs:
+        _, pa, _ = _solve(demo300, "medium", pts[s], pts[g], heuristic="admissible")
+        _, pp, _ = _solve(demo300, "medium", pts[s], pts[g], heuristic="paper")
+        assert pp.last_cost >= pa.last_cost * (1 - 1e-12)
+        dearer += pp.last_cost > pa.last_cost * (1 + 1e-6)
+    assert dearer >= 1  # e.g. A -> B on the demo terrain
+
+
+def test_no_route_status_and_message():
+    z = np.zeros((6, 6))
+    lc = np.full((6, 6), 2)
+    lc[:, 3] = 6  # a river across the whole field
+    f = of.FieldModel.from_arrays(z, lc, 10.0)
+    ss, p, st = _solve(f, "medium", f.cell_to_world(2, 0), f.cell_to_world(2, 5))
+    assert st.getStatus() == ob.PlannerStatus.INFEASIBLE
+    assert "no route for vehicle medium from start (5, 35) to goal (55, 35)" == p.last_message
+
+
+def test_invalid_start_goal_and_timeout_statuses():
+    f = of.datasets.synthetic_field(30, 30, seed=3, relief_m=30)
+    cells = np.argwhere(f.passable)
+    a, b = f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1])
+    ss = of.make_setup(f, "medium", a, b)
+    si = ss.getSpaceInformation()
+    p = of.EnergyAStar(si, chunk=1)
+    pdef = ob.ProblemDefinition(si)
+    s = si.allocState(); s.setX(float(a[0])); s.setY(float(a[1])); s.setYaw(0.0)
+    g = si.allocState(); g.setX(float(b[0])); g.setY(float(b[1])); g.setYaw(0.0)
+    pdef.setStartAndGoalStates(s, g, 1.0)
+    p.setProblemDefinition(pdef)
+    ptc = ob.timedPlannerTerminationCondition(0.0)
+    assert p.solve(ptc).getStatus() == ob.PlannerStatus.TIMEOUT
+    out = si.allocState(); out.setX(-1e9); out.setY(0.0); out.setYaw(0.0)
+    pdef2 = ob.ProblemDefinition(si)
+    pdef2.setStartAndGoalStates(s, out, 1.0)
+    p2 = of.EnergyAStar(si)
+    p2.setProblemDefinition(pdef2)
+    assert p2.solve(ob.timedPlannerTerminationCondition(5.0)).getStatus() == ob.PlannerStatus.INVALID_GOAL
+
+
+def test_thousand_consecutive_solves_do_not_crash():
+    f = of.datasets.synthetic_field(10, 10, seed=5, relief_m=20)
+    ss = of.make_setup(f, "medium", f.cell_to_world(1, 1), f.cell_to_world(8, 8))
+    p = of.EnergyAStar(ss.getSpaceInformation())
+    ss.setPlanner(p)
+    costs = set()
+    for _ in range(1000):
+        ss.clear()
+        ss.solve(1.0)
+        costs.add(round(p.last_cost, 6))
+    assert len(costs) == 1
+
+
+def test_baselines_ordering_on_demo(demo300):
+    pts = of.datasets.demo_points(demo300)
+    energies = {}
+    for name, cfg in of.PAPER_BASELINES.items():
+        ss = of.make_setup(demo300, "medium", pts["A"], pts["B"], objective=cfg["objective"])
+        ss.setPlanner(of.EnergyAStar.baseline(ss.getSpaceInformation(), name))
+        ss.solve(30.0)
+        energies[name] = of.Route.from_setup(ss).energy_j
+    assert energies["energy-astar"] == min(energies.values())
+    with pytest.raises(of.FieldError, match="unknown baseline 'x'; choose one of traditional-astar"):
+        of.EnergyAStar.baseline(ss.getSpaceInformation(), "x")

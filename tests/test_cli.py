@@ -1,0 +1,94 @@
+"""Command line: outputs, exit codes, one-line errors without tracebacks."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import ompl_field as of
+
+
+def run(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "ompl_field.cli", *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cli")
+    f = of.datasets.synthetic_field(30, 30, cell_size=30.0, seed=11, relief_m=80.0)
+    f.to_geotiffs(d / "dem.tif", d / "lc.tif")
+    cells = np.argwhere(f.passable)
+    a = f.cell_to_world(*cells[0])
+    b = f.cell_to_world(*cells[-1])
+    return d, f"{a[0]:.3f},{a[1]:.3f}", f"{b[0]:.3f},{b[1]:.3f}"
+
+
+def test_plan_writes_geojson_csv_png_and_json(pair):
+    d, a, b = pair
+    out = d / "route.geojson"
+    r = run("plan", "--dem", str(d / "dem.tif"), "--landcover", str(d / "lc.tif"), "--start", a, "--goal", b,
+            "--out", str(out), "--json")
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    assert summary["energy_j"] > 0 and summary["passable"]
+    gj = json.loads(out.read_text())
+    coords = gj["features"][0]["geometry"]["coordinates"]
+    lon, lat, z = coords[0]
+    from pyproj import Transformer
+
+    x0, y0 = (float(v) for v in a.split(","))
+    elon, elat = Transformer.from_crs(32616, 4326, always_xy=True).transform(x0, y0)
+    assert (lon, lat) == (pytest.approx(elon, abs=1e-7), pytest.approx(elat, abs=1e-7))  # RFC 7946 lon/lat
+    assert z > 0  # elevation as Z
+    assert gj["features"][0]["properties"]["energy_j"] == pytest.approx(summary["energy_j"])
+    assert (d / "route.csv").read_text().startswith("route,i,x,y,lon,lat,z,landcover")
+    assert (d / "route.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_bad_input_exits_2_with_one_line(pair, tmp_path):
+    d, a, b = pair
+    cases = [
+        ("plan", "--dem", str(tmp_path / "missing.tif"), "--landcover", str(d / "lc.tif"), "--start", a, "--goal", b),
+        ("plan", "--dem", str(d / "dem.tif"), "--landcover", str(d / "lc.tif"), "--start", "abc", "--goal", b),
+        ("plan", "--dem", str(d / "dem.tif"), "--landcover", str(d / "lc.tif"), "--start", "0,0", "--goal", b),
+        ("plan", "--dem", str(d / "dem.tif"), "--landcover", str(d / "lc.tif"), "--start", a, "--goal", b,
+         "--vehicle", "tank"),
+    ]
+    for args in cases:
+        r = run(*args)
+        assert r.returncode == 2, (args, r.stderr)
+        lines = [ln for ln in r.stderr.splitlines() if ln.startswith("ompl-field")]
+        assert len(lines) == 1 and "Traceback" not in r.stderr
+
+
+def test_no_route_exits_3(tmp_path):
+    z = np.zeros((8, 8))
+    lc = np.full((8, 8), 2)
+    lc[:, 4] = 6
+    f = of.FieldModel.from_arrays(z, lc, 30.0, crs="EPSG:32616")
+    f.to_geotiffs(tmp_path / "d.tif", tmp_path / "l.tif")
+    a = f.cell_to_world(3, 1)
+    b = f.cell_to_world(3, 6)
+    r = run("plan", "--dem", str(tmp_path / "d.tif"), "--landcover", str(tmp_path / "l.tif"),
+            "--start", f"{a[0]},{a[1]}", "--goal", f"{b[0]},{b[1]}")
+    assert r.returncode == 3
+    assert "no route for vehicle medium" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_vehicles_lists_presets():
+    r = run("vehicles", "--json")
+    assert r.returncode == 0
+    data = json.loads(r.stdout)
+    assert data["foam-fire-truck"]["inner_ring_m"] == 3.415 and "medium" in data
+
+
+def test_demo_runs_and_energy_astar_is_cheapest(tmp_path):
+    r = run("demo", "--out", str(tmp_path / "demo"), "--cell-size", "300", "--json", "--no-tour")
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout)
+    e = {n: v["energy_j"] for n, v in res["routes"].items()}
+    assert e["energy-astar"] == min(e.values())
+    assert (tmp_path / "demo" / "route_A_B.png").exists() and (tmp_path / "demo" / "summary.json").exists()
