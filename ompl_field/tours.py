@@ -1,0 +1,294 @@
+"""Multi-target tours (the paper's section 2.4): leg matrix, visiting order, tour result.
+
+Leg energies come from one multi-goal lattice search per source (Dijkstra over
+(cell, heading) with the vehicle's constraints, stopped when every target is settled),
+run serially or through any executor with ``submit`` (``concurrent.futures`` pools, a
+Dask ``distributed.Client``).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import math
+from dataclasses import dataclass, field as dc_field
+from pathlib import Path
+from typing import Any, Optional, Union
+
+import numpy as np
+
+from .errors import FieldError, NoRouteError, TourError
+from .physics import UX, UY, Physics
+from .problem import check_point
+from .route import Route
+from .search import lattice_search
+from .terrain import FieldModel
+from .tsp import held_karp, order_cost, polish, pso
+from .vehicles import Vehicle, vehicle as get_vehicle
+
+__all__ = ["LegMatrix", "Tour", "leg_matrix", "plan_tour", "read_targets", "SOLVERS", "EXACT_MAX"]
+
+log = logging.getLogger("ompl_field")
+SOLVERS = ("auto", "exact", "pso")
+#: Largest target count that ``solver="auto"`` solves exactly (Held-Karp).
+EXACT_MAX = 12
+
+
+def _legs_from(field: FieldModel, veh: Vehicle, cells: list, src: int, objective: str, path_width: float):
+    """Costs and cell paths from target ``src`` to every other target (one search)."""
+    phys = Physics(field, veh)
+    lat = phys.lattice(objective)
+    table = veh.allowed_turns(field.cell_size, path_width)
+    r, c = cells[src]
+    ok0 = phys._state_ok_cells(np.full(8, r), np.full(8, c), UX, UY)
+    goals = [cells[j] for j in range(len(cells)) if j != src]
+    res = lattice_search(lat.cost, cells[src], goals, cell_size=field.cell_size, z=field.z_filled,
+                         allowed=table, heuristic="none", start_allowed=ok0)
+    return src, res.costs, res.paths
+
+
+@dataclass
+class LegMatrix:
+    names: list
+    points: dict
+    costs: np.ndarray           # [from, to], J; inf = unreachable
+    paths: dict                 # (i, j) -> (rows, cols, headings)
+
+    def unreachable(self) -> list:
+        return [(self.names[i], self.names[j]) for i in range(len(self.names)) for j in range(len(self.names))
+                if i != j and not np.isfinite(self.costs[i, j])]
+
+
+def leg_matrix(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, executor: Any = None,
+               objective: str = "energy", path_width: float = 6.0, progress: bool = False) -> LegMatrix:
+    """Pairwise leg costs (asymmetric) by one multi-goal search per source target."""
+    veh = get_vehicle(vehicle)
+    names = list(targets)
+    cells = [check_point(field, targets[n], f"target {n}") for n in names]
+    k = len(names)
+    C = np.full((k, k), np.inf)
+    np.fill_diagonal(C, 0.0)
+    paths: dict = {}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=k, desc="legs", unit="source", leave=False)
+
+    def take(result):
+        src, costs, ps = result
+        others = [j for j in range(k) if j != src]
+        for j, cst, p in zip(others, costs, ps):
+            C[src, j] = cst
+            if p is not None:
+                paths[(src, j)] = p
+        if bar is not None:
+            bar.update(1)
+
+    if executor is None:
+        for i in range(k):
+            take(_legs_from(field, veh, cells, i, objective, path_width))
+    else:
+        futs = [executor.submit(_legs_from, field, veh, cells, i, objective, path_width) for i in range(k)]
+        for f in futs:
+            take(f.result())
+    if bar is not None:
+        bar.close()
+    return LegMatrix(names, dict(targets), C, paths)
+
+
+@dataclass
+class Tour:
+    order: list
+    energy_j: float
+    legs: list                  # [{"from", "to", "energy_j", "route": Route}]
+    solver: str
+    optimum_j: Optional[float]
+    matrix: LegMatrix
+    vehicle: str
+    field: Any = dc_field(repr=False, default=None)
+
+    @property
+    def gap(self) -> Optional[float]:
+        """Relative gap to the optimum (0 = optimal), None when the optimum is unknown."""
+        if self.optimum_j is None:
+            return None
+        return (self.energy_j - self.optimum_j) / self.optimum_j if self.optimum_j > 0 else 0.0
+
+    @property
+    def gap_text(self) -> str:
+        return "unknown" if self.gap is None else f"{100 * self.gap:.2f}%"
+
+    def summary(self) -> dict:
+        return {"vehicle": self.vehicle, "order": self.order, "energy_j": self.energy_j, "solver": self.solver,
+                "optimum_j": self.optimum_j, "gap": self.gap,
+                "legs": [{k: v for k, v in leg.items() if k != "route"} | {
+                    "length_m": leg["route"].length_m, "slope_violations": leg["route"].slope_violations}
+                         for leg in self.legs]}
+
+    def write(self, geojson: Union[str, Path]) -> list:
+        """GeoJSON (one feature per leg), CSV and PNG beside it; returns the paths."""
+        from .export import write_csv, write_geojson, write_png
+
+        geojson = Path(geojson)
+        named = [(f"{leg['from']}->{leg['to']}", leg["route"]) for leg in self.legs]
+        write_geojson(self.field, named, geojson)
+        write_csv(self.field, named, geojson.with_suffix(".csv"))
+        write_png(self.field, named, geojson.with_suffix(".png"),
+                  title=f"tour {' -> '.join(self.order)} ({self.vehicle})")
+        return [str(geojson), str(geojson.with_suffix(".csv")), str(geojson.with_suffix(".png"))]
+
+
+def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, start: Optional[str] = None,
+              end: Optional[str] = None, closed: bool = False, solver: str = "auto", seed: int = 0,
+              executor: Any = None, progress: bool = False) -> Tour:
+    """Least-energy visiting order of ``targets`` (name -> (x, y)) and its legs.
+
+    ``start``/``end`` fix the first/last target of an open path (the paper: C and E);
+    ``closed=True`` returns to the start. ``solver``: ``exact`` (Held-Karp), ``pso``
+    (the paper's swarm plus polish) or ``auto`` (exact up to :data:`EXACT_MAX` targets).
+    """
+    veh = get_vehicle(vehicle)
+    if not isinstance(targets, dict):
+        raise TourError("targets must be a mapping of name to (x, y)")
+    if len(targets) < 2:
+        raise TourError(f"a tour needs at least two targets, got {len(targets)}")
+    names = list(targets)
+    for role, n in (("start", start), ("end", end)):
+        if n is not None and n not in targets:
+            raise TourError(f"{role} {n!r} is not a target (targets: {', '.join(names)})")
+    if closed and end is not None:
+        raise TourError("a closed tour returns to its start: give no end")
+    if start is not None and start == end:
+        raise TourError(f"start and end are both {start!r}: use closed=True for a round trip")
+    if solver not in SOLVERS:
+        raise TourError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    M = leg_matrix(field, veh, targets, executor=executor, progress=progress)
+    for i, n in enumerate(names):
+        if not np.isfinite(np.delete(M.costs[:, i], i)).any():
+            raise NoRouteError(f"target {n} cannot be reached from any other target by vehicle {veh.name}")
+        if not np.isfinite(np.delete(M.costs[i], i)).any():
+            raise NoRouteError(f"target {n} cannot be left towards any other target by vehicle {veh.name}")
+    s = names.index(start) if start is not None else (0 if closed else None)
+    e = names.index(end) if end is not None else None
+    k = len(names)
+    optimum = None
+    if solver == "exact" or (solver == "auto" and k <= EXACT_MAX):
+        order, cost = held_karp(M.costs, s, e, closed)
+        optimum = cost
+        used = "exact"
+    else:
+        if s is None:
+            # free start: try the swarm from every start and keep the best
+            best = (None, math.inf)
+            for s0 in range(k):
+                if s0 == e:
+                    continue
+                cand = pso(M.costs, s0, e, closed, seed=seed)
+                if cand[1] < best[1]:
+                    best = cand
+            order, cost = best
+        else:
+            order, cost = pso(M.costs, s, e, closed, seed=seed)
+        used = "pso"
+        if k <= EXACT_MAX:
+            optimum = held_karp(M.costs, s, e, closed)[1]
+    if order is None or not np.isfinite(cost):
+        bad = ", ".join(f"{a}->{b}" for a, b in M.unreachable())
+        raise NoRouteError(f"no tour for vehicle {veh.name}: unreachable legs {bad}")
+    seq = order + ([order[0]] if closed else [])
+    phys = Physics(field, veh)
+    legs = []
+    for a, b in zip(seq[:-1], seq[1:]):
+        rows, cols, _ = M.paths[(a, b)]
+        xs, ys = field.cell_to_world(rows, cols)
+        r = Route.from_points(phys, xs, ys, planner="EnergyAStar-multigoal", objective="energy")
+        legs.append({"from": names[a], "to": names[b], "energy_j": float(M.costs[a, b]), "route": r})
+    return Tour([names[i] for i in order], float(order_cost(M.costs, order, closed)), legs, used, optimum, M,
+                veh.name, field)
+
+
+def read_targets(path: Union[str, Path]) -> dict:
+    """Targets from a CSV (``name,x,y`` with a header) or a GeoJSON file of Point features
+    (name in ``properties.name``; coordinates in the field's CRS)."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise TourError(f"{p}: cannot read targets ({exc.strerror})") from None
+    out: dict = {}
+
+    def add(name, x, y, where):
+        name = str(name).strip()
+        if not name:
+            raise TourError(f"{p}: {where}: empty target name")
+        if name in out:
+            raise TourError(f"{p}: duplicate target name {name!r}")
+        try:
+            out[name] = (float(x), float(y))
+        except (TypeError, ValueError):
+            raise TourError(f"{p}: {where}: coordinates of {name!r} are not numbers") from None
+
+    if p.suffix.lower() in (".geojson", ".json"):
+        try:
+            data = json.loads(text)
+            feats = data["features"]
+        except (ValueError, KeyError, TypeError):
+            raise TourError(f"{p}: not a GeoJSON FeatureCollection") from None
+        for i, f in enumerate(feats):
+            geom = f.get("geometry") or {}
+            if geom.get("type") != "Point":
+                raise TourError(f"{p}: feature {i} is not a Point")
+            add((f.get("properties") or {}).get("name", f"T{i}"), *geom["coordinates"][:2], f"feature {i}")
+    else:
+        rows = list(csv.reader(text.splitlines()))
+        if not rows or [c.strip().lower() for c in rows[0][:3]] != ["name", "x", "y"]:
+            raise TourError(f"{p}: expected a CSV header 'name,x,y'")
+        for ln, row in enumerate(rows[1:], start=2):
+            if not row or not "".join(row).strip():
+                continue
+            if len(row) < 3:
+                raise TourError(f"{p}: line {ln}: expected name,x,y")
+            add(row[0], row[1], row[2], f"line {ln}")
+    return out
+
+
+def add_tour_parser(sub, add_field_args) -> None:
+    p = sub.add_parser("tour", help="visit several targets with the least energy")
+    add_field_args(p)
+    p.add_argument("--targets", required=True, type=Path, help="CSV name,x,y or GeoJSON points")
+    p.add_argument("--start", default=None)
+    p.add_argument("--end", default=None)
+    p.add_argument("--closed", action="store_true", help="return to the start")
+    p.add_argument("--solver", default="auto", choices=SOLVERS)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, default=None, help="tour.geojson (CSV and PNG beside it)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_tour)
+
+
+def cmd_tour(args) -> int:
+    import sys
+
+    from .cli import _load_field, _quiet_ompl
+    from .export import _jsonable
+
+    _quiet_ompl()
+    field = _load_field(args)
+    targets = read_targets(args.targets)
+    t = plan_tour(field, args.vehicle, targets, start=args.start, end=args.end, closed=args.closed,
+                  solver=args.solver, seed=args.seed, progress=sys.stderr.isatty())
+    out = t.summary()
+    if args.out:
+        out["files"] = t.write(args.out)
+    if args.json:
+        print(json.dumps(_jsonable(out)))
+    else:
+        print(f"order  : {' -> '.join(t.order)}")
+        print(f"energy : {t.energy_j:.6g} J ({t.solver}; gap to optimum {t.gap_text})")
+        for leg in t.legs:
+            print(f"  {leg['from']} -> {leg['to']}: {leg['energy_j']:.6g} J, {leg['route'].length_m:.0f} m")
+        for f in out.get("files", []):
+            print(f"wrote {f}")
+    return 0

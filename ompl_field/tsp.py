@@ -1,0 +1,195 @@
+"""Visiting orders on an asymmetric cost matrix: Held-Karp (exact), the paper's PSO, and a
+local-search polish. Orders are lists of node indices; open paths may fix the start
+and/or the end; closed tours return to the start.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import Optional
+
+import numpy as np
+
+__all__ = ["order_cost", "held_karp", "pso", "polish"]
+
+
+def order_cost(C: np.ndarray, order, closed: bool = False) -> float:
+    c = float(sum(C[a, b] for a, b in zip(order[:-1], order[1:])))
+    return c + float(C[order[-1], order[0]]) if closed else c
+
+
+def _check(C, start, end, closed):
+    C = np.asarray(C, dtype=float)
+    n = C.shape[0]
+    if C.ndim != 2 or C.shape != (n, n) or n < 2:
+        raise ValueError(f"cost matrix must be square with at least 2 nodes, got shape {C.shape}")
+    if closed and end is not None:
+        raise ValueError("a closed tour has no separate end")
+    if start is not None and end is not None and start == end and n > 1:
+        raise ValueError("start and end must differ for an open path")
+    return C, n
+
+
+def held_karp(C, start: Optional[int] = 0, end: Optional[int] = None, closed: bool = False):
+    """Exact least-cost order by dynamic programming over subsets, O(2^n n^2).
+
+    Returns ``(order, cost)``; ``start=None`` lets the path start anywhere (open only).
+    """
+    C, n = _check(C, start, end, closed)
+    if closed and start is None:
+        start = 0
+    starts = [start] if start is not None else list(range(n))
+    best = (math.inf, None)
+    for s in starts:
+        others = [i for i in range(n) if i != s]
+        m = len(others)
+        full = (1 << m) - 1
+        dp = np.full((1 << m, m), np.inf)
+        parent = np.full((1 << m, m), -1, dtype=np.int64)
+        for j, v in enumerate(others):
+            dp[1 << j, j] = C[s, v]
+        for mask in range(1, 1 << m):
+            row = dp[mask]
+            for j in range(m):
+                if not (mask >> j) & 1 or not np.isfinite(row[j]):
+                    continue
+                base = row[j]
+                vj = others[j]
+                for k in range(m):
+                    if (mask >> k) & 1:
+                        continue
+                    nm = mask | (1 << k)
+                    val = base + C[vj, others[k]]
+                    if val < dp[nm, k]:
+                        dp[nm, k] = val
+                        parent[nm, k] = j
+        if m == 0:
+            cand = [(0.0, [])]
+        else:
+            ends = range(m) if end is None else [others.index(end)] if end != s else []
+            cand = []
+            for j in ends:
+                tot = dp[full, j] + (C[others[j], s] if closed else 0.0)
+                cand.append((tot, j))
+        for tot, j in cand:
+            if tot < best[0]:
+                order = []
+                mask, jj = full, j
+                while jj != -1 and mask:
+                    order.append(others[jj])
+                    pj = parent[mask, jj]
+                    mask &= ~(1 << jj)
+                    jj = pj
+                best = (tot, [s] + order[::-1])
+    if best[1] is None:
+        return None, math.inf
+    return best[1], float(best[0])
+
+
+def _decode(keys, free, start, end):
+    mid = [free[i] for i in np.argsort(keys, kind="stable")]
+    return ([start] if start is not None else []) + mid + ([end] if end is not None else [])
+
+
+def pso(C, start: Optional[int] = 0, end: Optional[int] = None, closed: bool = False, seed: int = 0,
+        particles: int = 20, iterations: int = 100, c1: float = 2.0, c2: float = 2.0,
+        w_initial: float = 0.9, w_final: float = 0.4, polish_result: bool = True):
+    """The paper's particle swarm (section 2.4) with random-key encoding.
+
+    Each particle holds one key per free node; the order is the argsort of the keys.
+    Velocities follow eq. 14, positions eq. 15, inertia eq. 16
+    ``w = w_i - (w_i - w_m) (k / k_max)^2``. Initial keys are U(0, 1), velocities
+    U(-0.5, 0.5) (the paper leaves both open). With ``polish_result`` (default) the
+    particles' best orders are finished by :func:`polish` and the cheapest is kept;
+    ``False`` gives the bare swarm.
+    Returns ``(order, cost)``.
+    """
+    C, n = _check(C, start, end, closed)
+    if closed and start is None:
+        start = 0
+    rng = np.random.default_rng(seed)
+    free = [i for i in range(n) if i != start and i != end]
+    d = len(free)
+    if d == 0:
+        order = _decode(np.zeros(0), free, start, end)
+        return order, order_cost(C, order, closed)
+    X = rng.random((particles, d))
+    V = rng.uniform(-0.5, 0.5, (particles, d))
+
+    def fit(x):
+        return order_cost(C, _decode(x, free, start, end), closed)
+
+    F = np.array([fit(x) for x in X])
+    P, PF = X.copy(), F.copy()
+    g = int(np.argmin(PF))
+    G, GF = P[g].copy(), PF[g]
+    for k in range(iterations):
+        w = w_initial - (w_initial - w_final) * (k / iterations) ** 2  # eq. 16
+        r1 = rng.random((particles, d))
+        r2 = rng.random((particles, d))
+        V = w * V + c1 * r1 * (P - X) + c2 * r2 * (G - X)  # eq. 14
+        X = X + V  # eq. 15
+        F = np.array([fit(x) for x in X])
+        better = F < PF
+        P[better], PF[better] = X[better], F[better]
+        g = int(np.argmin(PF))
+        if PF[g] < GF:
+            G, GF = P[g].copy(), PF[g]
+    order = _decode(G, free, start, end)
+    if polish_result:
+        # finish every particle's personal best, keep the cheapest (ties: the swarm's best)
+        seen, out = set(), (order, float(GF))
+        for i in np.argsort(PF, kind="stable"):
+            o = _decode(P[i], free, start, end)
+            if tuple(o) in seen:
+                continue
+            seen.add(tuple(o))
+            cand = polish(C, o, fixed_start=start is not None, fixed_end=end is not None, closed=closed)
+            if cand[1] < out[1] - 1e-9 or (i == np.argmin(PF) and cand[1] <= out[1]):
+                out = cand
+        return out
+    return order, float(GF)
+
+
+def polish(C, order, fixed_start: bool = True, fixed_end: bool = False, closed: bool = False):
+    """Local search for asymmetric costs: or-opt moves (relocate a run of 1-3 nodes), pair
+    swaps and run reversals (2-opt, costed in full since reversing changes asymmetric
+    legs), first improvement, until no move helps. Returns ``(order, cost)``."""
+    C = np.asarray(C, dtype=float)
+    order = list(order)
+    best = order_cost(C, order, closed)
+    lo = 1 if (fixed_start or closed) else 0
+    hi = len(order) - (1 if fixed_end else 0)
+    improved = True
+    while improved:
+        improved = False
+        for seg in (1, 2, 3):
+            for i in range(lo, hi - seg + 1):
+                run, rest = order[i:i + seg], order[:i] + order[i + seg:]
+                for j in range(lo, hi - seg + 1):
+                    if j == i:
+                        continue
+                    cand = rest[:j] + run + rest[j:]
+                    c = order_cost(C, cand, closed)
+                    if c < best - 1e-9:
+                        order, best, improved = cand, c, True
+                        break
+                if improved:
+                    break
+            if improved:
+                break
+        if improved:
+            continue
+        for i, j in itertools.combinations(range(lo, hi), 2):
+            swap = order.copy()
+            swap[i], swap[j] = swap[j], swap[i]
+            rev = order[:i] + order[i:j + 1][::-1] + order[j + 1:]  # 2-opt: reverse a run
+            for cand in (swap, rev):
+                c = order_cost(C, cand, closed)
+                if c < best - 1e-9:
+                    order, best, improved = cand, c, True
+                    break
+            if improved:
+                break
+    return order, float(best)
