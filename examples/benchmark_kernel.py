@@ -1,0 +1,104 @@
+"""Kernel benchmark: JSON lines comparing the lattice kernel with pyastar2d and
+scikit-image MCP_Geometric on the same seeded isotropic random grids, and the heading
+lattice (turning rule) against no heading on the demo terrain at 30 m.
+
+    python examples/benchmark_kernel.py [--sizes 512 1024 2048]
+
+Cost model for the isotropic grids: moving between 8-neighbours p, q costs
+``(w_p + w_q) / 2 * length`` (MCP_Geometric's); pyastar2d uses its own model (cost of
+the entered cell), so only its time is comparable. Times are wall-clock seconds, warm
+(numba compiled beforehand); ratios are what to read on a noisy machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+import numpy as np
+
+from ompl_field.physics import DC, DR
+from ompl_field.search import lattice_search
+
+
+def iso_costs(w):
+    rows, cols = w.shape
+    cost = np.full((8, rows, cols), np.inf)
+    for k in range(8):
+        dr, dc = int(DR[k]), int(DC[k])
+        L = math.sqrt(2.0) if k % 2 else 1.0
+        r0, r1 = max(0, -dr), rows - max(0, dr)
+        c0, c1 = max(0, -dc), cols - max(0, dc)
+        cost[k, r0:r1, c0:c1] = 0.5 * (w[r0:r1, c0:c1] + w[r0 + dr:r1 + dr, c0 + dc:c1 + dc]) * L
+    return cost
+
+
+def best_of(fn, repeat=3):
+    out, best = None, math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return out, best
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sizes", type=int, nargs="+", default=[512, 1024, 2048])
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    small = np.ones((8, 8))
+    lattice_search(iso_costs(small), (0, 0), [(7, 7)], cell_size=1.0, h_a=1.0)  # compile
+    for n in args.sizes:
+        rng = np.random.default_rng(args.seed)
+        w = rng.uniform(1.0, 10.0, (n, n))
+        cost = iso_costs(w)
+        s, g = (0, 0), (n - 1, n - 1)
+        res, t_ours = best_of(lambda: lattice_search(cost, s, [g], cell_size=1.0, h_a=1.0, h_b=0.0))
+        rec = {"bench": "isotropic", "n": n, "ours_s": t_ours, "ours_cost": float(res.costs[0]),
+               "ours_expansions": res.expansions}
+        try:
+            import pyastar2d
+
+            w32 = w.astype(np.float32)
+            _, t_py = best_of(lambda: pyastar2d.astar_path(w32, s, g, allow_diagonal=True))
+            rec.update(pyastar2d_s=t_py, ratio_vs_pyastar2d=t_ours / t_py)
+        except ImportError:
+            rec["pyastar2d"] = "not installed"
+        try:
+            from skimage.graph import MCP_Geometric
+
+            def mcp():
+                m = MCP_Geometric(w, fully_connected=True)
+                cum, _ = m.find_costs([s], [g])
+                return cum[g]
+
+            mc, t_mcp = best_of(mcp, repeat=1)
+            rec.update(mcp_s=t_mcp, mcp_cost=float(mc), speedup_vs_mcp=t_mcp / t_ours,
+                       same_cost_as_mcp=bool(abs(mc - res.costs[0]) <= 1e-9 * mc))
+        except ImportError:
+            rec["mcp"] = "not installed"
+        print(json.dumps(rec), flush=True)
+
+    import ompl_field as of
+    from ompl_field.physics import Physics
+
+    f = of.datasets.demo_field(30.0)
+    pts = of.datasets.demo_points(f)
+    veh = of.vehicle("medium")
+    ph = Physics(f, veh)
+    lat = ph.lattice("energy")
+    sc, gc = f.world_to_cell(*pts["A"]), f.world_to_cell(*pts["B"])
+    kw = dict(cell_size=f.cell_size, z=f.z_filled, h_a=lat.h_a, h_b=lat.h_b)
+    r_head, t_head = best_of(lambda: lattice_search(lat.cost, sc, [gc], allowed=veh.allowed_turns(f.cell_size), **kw))
+    r_flat, t_flat = best_of(lambda: lattice_search(lat.cost, sc, [gc], allowed=None, **kw))
+    print(json.dumps({"bench": "demo-30m", "cells": int(f.shape[0] * f.shape[1]), "heading_s": t_head,
+                      "no_heading_s": t_flat, "ratio_heading_vs_none": t_head / t_flat,
+                      "heading_cost_j": float(r_head.costs[0]), "no_heading_cost_j": float(r_flat.costs[0])}),
+          flush=True)
+
+
+if __name__ == "__main__":
+    main()
