@@ -161,35 +161,27 @@ def polish(C, order, fixed_start: bool = True, fixed_end: bool = False, closed: 
     best = order_cost(C, order, closed)
     lo = 1 if (fixed_start or closed) else 0
     hi = len(order) - (1 if fixed_end else 0)
-    improved = True
-    while improved:
-        improved = False
-        for seg in (1, 2, 3):
-            for i in range(lo, hi - seg + 1):
-                run, rest = order[i:i + seg], order[:i] + order[i + seg:]
-                for j in range(lo, hi - seg + 1):
-                    if j == i:
-                        continue
-                    cand = rest[:j] + run + rest[j:]
-                    c = order_cost(C, cand, closed)
-                    if c < best - 1e-9:
-                        order, best, improved = cand, c, True
-                        break
-                if improved:
-                    break
-            if improved:
+    while True:
+        for cand in _neighbours(order, lo, hi):
+            c = order_cost(C, cand, closed)
+            if c < best - 1e-9:
+                order, best = cand, c
                 break
-        if improved:
-            continue
-        for i, j in itertools.combinations(range(lo, hi), 2):
-            swap = order.copy()
-            swap[i], swap[j] = swap[j], swap[i]
-            rev = order[:i] + order[i:j + 1][::-1] + order[j + 1:]  # 2-opt: reverse a run
-            for cand in (swap, rev):
-                c = order_cost(C, cand, closed)
-                if c < best - 1e-9:
-                    order, best, improved = cand, c, True
-                    break
-            if improved:
-                break
-    return order, float(best)
+        else:
+            return order, float(best)
+
+
+def _neighbours(order, lo, hi):
+    """Candidate orders for :func:`polish`, in first-improvement order: or-opt moves of
+    runs of 1-3 nodes, then for each pair a swap and a run reversal (2-opt)."""
+    for seg in (1, 2, 3):
+        for i in range(lo, hi - seg + 1):
+            run, rest = order[i:i + seg], order[:i] + order[i + seg:]
+            for j in range(lo, hi - seg + 1):
+                if j != i:
+                    yield rest[:j] + run + rest[j:]
+    for i, j in itertools.combinations(range(lo, hi), 2):
+        swap = order.copy()
+        swap[i], swap[j] = swap[j], swap[i]
+        yield swap
+        yield order[:i] + order[i:j + 1][::-1] + order[j + 1:]
