@@ -11,6 +11,7 @@ from .planner import EnergyAStar, PAPER_BASELINES
 from .problem import FieldProblem, make_setup, problem_of
 from .route import Route
 from .terrain import FieldModel
+from .tours import LegMatrix, Tour, leg_matrix, plan_tour
 from .vehicles import VEHICLES, Vehicle, vehicle
 
 _logging.getLogger("ompl_field").addHandler(_logging.NullHandler())
@@ -21,5 +22,5 @@ __all__ = [
     "FieldModel", "Vehicle", "vehicle", "VEHICLES", "Physics", "OBJECTIVES", "make_setup", "FieldProblem",
     "problem_of", "EnergyAStar", "PAPER_BASELINES", "Route", "datasets",
     "FieldError", "RasterError", "FrictionError", "OutOfBoundsError", "ImpassablePointError", "VehicleError",
-    "NoRouteError", "TourError",
+    "NoRouteError", "TourError", "plan_tour", "Tour", "leg_matrix", "LegMatrix",
 ]

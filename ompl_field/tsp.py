@@ -5,11 +5,11 @@ and/or the end; closed tours return to the start.
 
 from __future__ import annotations
 
-import itertools
 import math
 from typing import Optional
 
 import numpy as np
+from numba import njit
 
 __all__ = ["order_cost", "held_karp", "pso", "polish"]
 
@@ -92,17 +92,31 @@ def _decode(keys, free, start, end):
     return ([start] if start is not None else []) + mid + ([end] if end is not None else [])
 
 
+def _encode(keys, order, slot):
+    """Keys whose argsort gives ``order``'s free nodes: the same key values, re-ranked
+    (``slot[node]`` is the node's key index). Used to write a polished order back into a
+    particle (Lamarckian learning)."""
+    out = np.empty_like(keys)
+    out[[slot[v] for v in order if v in slot]] = np.sort(keys)
+    return out
+
+
 def pso(C, start: Optional[int] = 0, end: Optional[int] = None, closed: bool = False, seed: int = 0,
         particles: int = 20, iterations: int = 100, c1: float = 2.0, c2: float = 2.0,
-        w_initial: float = 0.9, w_final: float = 0.4, polish_result: bool = True):
+        w_initial: float = 0.9, w_final: float = 0.4, polish_result: bool = True,
+        memetic: bool = True):
     """The paper's particle swarm (section 2.4) with random-key encoding.
 
     Each particle holds one key per free node; the order is the argsort of the keys.
     Velocities follow eq. 14, positions eq. 15, inertia eq. 16
     ``w = w_i - (w_i - w_m) (k / k_max)^2``. Initial keys are U(0, 1), velocities
-    U(-0.5, 0.5) (the paper leaves both open). With ``polish_result`` (default) the
-    particles' best orders are finished by :func:`polish` and the cheapest is kept;
-    ``False`` gives the bare swarm.
+    U(-0.5, 0.5) (the paper leaves both open).
+
+    ``memetic`` (default): each particle's initial order, and every new global best, is
+    finished by :func:`polish` and written back into the particle's keys (Lamarckian
+    learning), so the swarm searches between local optima instead of inside one basin.
+    ``polish_result`` (default): the particles' best orders are polished at the end and
+    the cheapest is kept. ``memetic=False, polish_result=False`` is the paper's bare swarm.
     Returns ``(order, cost)``.
     """
     C, n = _check(C, start, end, closed)
@@ -110,16 +124,25 @@ def pso(C, start: Optional[int] = 0, end: Optional[int] = None, closed: bool = F
         start = 0
     rng = np.random.default_rng(seed)
     free = [i for i in range(n) if i != start and i != end]
+    slot = {v: i for i, v in enumerate(free)}
     d = len(free)
     if d == 0:
         order = _decode(np.zeros(0), free, start, end)
         return order, order_cost(C, order, closed)
     X = rng.random((particles, d))
     V = rng.uniform(-0.5, 0.5, (particles, d))
+    fs, fe = start is not None, end is not None
 
     def fit(x):
         return order_cost(C, _decode(x, free, start, end), closed)
 
+    def learn(x):
+        o, c = polish(C, _decode(x, free, start, end), fs, fe, closed)
+        return _encode(x, o, slot), c
+
+    if memetic:
+        for i in range(particles):
+            X[i], _ = learn(X[i])
     F = np.array([fit(x) for x in X])
     P, PF = X.copy(), F.copy()
     g = int(np.argmin(PF))
@@ -136,52 +159,99 @@ def pso(C, start: Optional[int] = 0, end: Optional[int] = None, closed: bool = F
         g = int(np.argmin(PF))
         if PF[g] < GF:
             G, GF = P[g].copy(), PF[g]
+            if memetic:
+                G, GF = learn(G)
+                P[g], PF[g] = G, GF
     order = _decode(G, free, start, end)
+    out = (order, float(order_cost(C, order, closed)))
     if polish_result:
         # finish every particle's personal best, keep the cheapest (ties: the swarm's best)
-        seen, out = set(), (order, float(GF))
+        seen = {tuple(order)}
+        out = polish(C, order, fs, fe, closed)
         for i in np.argsort(PF, kind="stable"):
             o = _decode(P[i], free, start, end)
             if tuple(o) in seen:
                 continue
             seen.add(tuple(o))
-            cand = polish(C, o, fixed_start=start is not None, fixed_end=end is not None, closed=closed)
-            if cand[1] < out[1] - 1e-9 or (i == np.argmin(PF) and cand[1] <= out[1]):
+            cand = polish(C, o, fs, fe, closed)
+            if cand[1] < out[1] - 1e-9:
                 out = cand
-        return out
-    return order, float(GF)
+    return out
 
 
 def polish(C, order, fixed_start: bool = True, fixed_end: bool = False, closed: bool = False):
-    """Local search for asymmetric costs: or-opt moves (relocate a run of 1-3 nodes), pair
-    swaps and run reversals (2-opt, costed in full since reversing changes asymmetric
-    legs), first improvement, until no move helps. Returns ``(order, cost)``."""
-    C = np.asarray(C, dtype=float)
-    order = list(order)
-    best = order_cost(C, order, closed)
+    """Local search for asymmetric costs: or-opt moves (relocate a run of 1-3 nodes), then
+    for each pair a swap and a run reversal (2-opt, costed in full since reversing changes
+    asymmetric legs); first improvement, until no move helps. Compiled (numba).
+    Returns ``(order, cost)``."""
+    C = np.ascontiguousarray(C, dtype=np.float64)
+    o = np.asarray(order, dtype=np.int64).copy()
     lo = 1 if (fixed_start or closed) else 0
-    hi = len(order) - (1 if fixed_end else 0)
-    while True:
-        for cand in _neighbours(order, lo, hi):
-            c = order_cost(C, cand, closed)
-            if c < best - 1e-9:
-                order, best = cand, c
-                break
-        else:
-            return order, float(best)
+    hi = len(o) - (1 if fixed_end else 0)
+    cost = _polish_kernel(C, o, lo, hi, closed)
+    return [int(v) for v in o], float(cost)
 
 
-def _neighbours(order, lo, hi):
-    """Candidate orders for :func:`polish`, in first-improvement order: or-opt moves of
-    runs of 1-3 nodes, then for each pair a swap and a run reversal (2-opt)."""
-    for seg in (1, 2, 3):
+@njit(cache=True)
+def _path_cost(C, o, closed):
+    c = 0.0
+    for i in range(len(o) - 1):
+        c += C[o[i], o[i + 1]]
+    if closed:
+        c += C[o[len(o) - 1], o[0]]
+    return c
+
+
+@njit(cache=True)
+def _first_improvement(C, o, lo, hi, closed, best, cand):
+    """Scan the neighbourhood of ``o`` in a fixed order; on the first candidate cheaper
+    than ``best`` copy it into ``o`` and return its cost, else return ``best``."""
+    n = len(o)
+    for seg in range(1, 4):  # or-opt: move o[i:i+seg] to slot j of the rest
         for i in range(lo, hi - seg + 1):
-            run, rest = order[i:i + seg], order[:i] + order[i + seg:]
             for j in range(lo, hi - seg + 1):
-                if j != i:
-                    yield rest[:j] + run + rest[j:]
-    for i, j in itertools.combinations(range(lo, hi), 2):
-        swap = order.copy()
-        swap[i], swap[j] = swap[j], swap[i]
-        yield swap
-        yield order[:i] + order[i:j + 1][::-1] + order[j + 1:]
+                if j == i:
+                    continue
+                k = 0
+                for p in range(n - seg):
+                    if p == j:
+                        for q in range(seg):
+                            cand[k] = o[i + q]
+                            k += 1
+                    cand[k] = o[p] if p < i else o[p + seg]
+                    k += 1
+                if j == n - seg:
+                    for q in range(seg):
+                        cand[k] = o[i + q]
+                        k += 1
+                c = _path_cost(C, cand, closed)
+                if c < best - 1e-9:
+                    o[:] = cand
+                    return c
+    for i in range(lo, hi):
+        for j in range(i + 1, hi):
+            cand[:] = o  # swap
+            cand[i], cand[j] = o[j], o[i]
+            c = _path_cost(C, cand, closed)
+            if c < best - 1e-9:
+                o[:] = cand
+                return c
+            cand[:] = o  # reverse o[i..j]
+            for q in range(j - i + 1):
+                cand[i + q] = o[j - q]
+            c = _path_cost(C, cand, closed)
+            if c < best - 1e-9:
+                o[:] = cand
+                return c
+    return best
+
+
+@njit(cache=True)
+def _polish_kernel(C, o, lo, hi, closed):
+    best = _path_cost(C, o, closed)
+    cand = np.empty_like(o)
+    while True:
+        c = _first_improvement(C, o, lo, hi, closed, best, cand)
+        if c == best:
+            return best
+        best = c

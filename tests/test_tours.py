@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 import ompl_field as of
-from ompl_field.tours import leg_matrix, plan_tour, read_targets
-from ompl_field.tsp import held_karp, order_cost, pso
+from ompl_field.tours import leg_matrix, read_targets
+
+plan_tour = of.plan_tour  # the public name (DESIGN §9)
+from ompl_field.tsp import held_karp, order_cost, polish, pso
 
 DATA = Path(__file__).parent / "data"
 
@@ -21,8 +23,6 @@ def brute(C, start, end, closed):
     nodes = [i for i in range(n) if i != start and i != end]
     for perm in itertools.permutations(nodes):
         order = ([start] if start is not None else []) + list(perm) + ([end] if end is not None else [])
-        if start is None:
-            pass
         best = min(best, order_cost(C, order, closed))
     return best
 
@@ -46,14 +46,67 @@ def test_held_karp_equals_brute_force(k, mode):
         assert sorted(order) == list(range(k))
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: on the stored demo matrix the paper's PSO plus polish "
-                   "finds the optimum in 55 of 100 seeds (bare swarm: 37); solver='auto' uses Held-Karp "
-                   "up to 12 targets so tours stay optimal")
 def test_pso_finds_optimum_in_95_of_100_seeds():
     C = np.array(json.loads((DATA / "tour9.json").read_text())["matrix"])
     _, opt = held_karp(C, 0, 8)
     hits = sum(pso(C, 0, 8, seed=s)[1] <= opt * (1 + 1e-12) for s in range(100))
     assert hits >= 95
+
+
+def test_bare_paper_swarm_is_weaker_than_memetic_on_the_stored_matrix():
+    # the paper's swarm alone stalls in one of this matrix's two polish basins; pins that
+    # the memetic steps, not luck, make the difference (measured: 37 bare, 100 memetic)
+    C = np.array(json.loads((DATA / "tour9.json").read_text())["matrix"])
+    _, opt = held_karp(C, 0, 8)
+    bare = sum(pso(C, 0, 8, seed=s, memetic=False, polish_result=False)[1] <= opt * (1 + 1e-12)
+               for s in range(100))
+    assert bare < 95
+
+
+def reference_polish(C, order, lo, hi, closed):
+    """The polish neighbourhood written plainly: same moves, same order, full costing."""
+    def neighbours(o):
+        for seg in (1, 2, 3):
+            for i in range(lo, hi - seg + 1):
+                run, rest = o[i:i + seg], o[:i] + o[i + seg:]
+                for j in range(lo, hi - seg + 1):
+                    if j != i:
+                        yield rest[:j] + run + rest[j:]
+        for i, j in itertools.combinations(range(lo, hi), 2):
+            sw = o.copy()
+            sw[i], sw[j] = sw[j], sw[i]
+            yield sw
+            yield o[:i] + o[i:j + 1][::-1] + o[j + 1:]
+
+    order, best = list(order), order_cost(C, order, closed)
+    while True:
+        for cand in neighbours(order):
+            c = order_cost(C, cand, closed)
+            if c < best - 1e-9:
+                order, best = cand, c
+                break
+        else:
+            return order, best
+
+
+@pytest.mark.parametrize("fixed_start,fixed_end,closed",
+                         [(True, False, False), (True, True, False), (False, False, False),
+                          (False, True, False), (True, False, True)])
+def test_compiled_polish_equals_plain_reference(fixed_start, fixed_end, closed):
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        n = int(rng.integers(3, 11))
+        C = rng.uniform(1, 100, (n, n))
+        start = [int(v) for v in rng.permutation(n)]
+        got = polish(C, start, fixed_start, fixed_end, closed)
+        lo = 1 if (fixed_start or closed) else 0
+        want = reference_polish(C, start, lo, n - (1 if fixed_end else 0), closed)
+        assert got[0] == want[0] and got[1] == pytest.approx(want[1], rel=1e-12)
+        assert got[1] <= order_cost(C, start, closed) + 1e-9
+        if fixed_start or closed:
+            assert got[0][0] == start[0]
+        if fixed_end:
+            assert got[0][-1] == start[-1]
 
 
 @pytest.fixture(scope="module")
