@@ -4,7 +4,7 @@ Installed as ``ompl_field.objectives``.
 """
 
 from .distance import PlanarDistanceObjective, SurfaceDistanceObjective
-from .energy import EnergyNoLandcoverObjective, EnergyObjective
+from .energy import EnergyNoLandcoverObjective, EnergyNoTerrainObjective, EnergyObjective
 
-__all__ = ["EnergyObjective", "EnergyNoLandcoverObjective", "PlanarDistanceObjective",
+__all__ = ["EnergyObjective", "EnergyNoLandcoverObjective", "EnergyNoTerrainObjective", "PlanarDistanceObjective",
            "SurfaceDistanceObjective"]

@@ -1,10 +1,11 @@
-"""Energy objectives (joules): the full model and the paper's "excluding landcover"."""
+"""Energy objectives (joules): the full model and the paper's "excluding landcover" and
+"excluding terrain" variants."""
 
 from __future__ import annotations
 
 from .base import FieldObjective
 
-__all__ = ["EnergyObjective", "EnergyNoLandcoverObjective"]
+__all__ = ["EnergyObjective", "EnergyNoLandcoverObjective", "EnergyNoTerrainObjective"]
 
 
 class EnergyObjective(FieldObjective):
@@ -18,3 +19,10 @@ class EnergyNoLandcoverObjective(FieldObjective):
     (``Physics.uniform_mu``; Table 4 experiment b)."""
 
     kind = "energy-no-landcover"
+
+
+class EnergyNoTerrainObjective(FieldObjective):
+    """Friction work on the plane in joules, ``m g mu d`` per piece: landcover without the
+    terrain factor (no climbing term, no cross-slope factor; Fig. 9b)."""
+
+    kind = "energy-no-terrain"

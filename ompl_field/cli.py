@@ -60,34 +60,12 @@ def _quiet_ompl() -> None:
 
 
 def _plan_routes(field, vehicle, start, goal, configs, time_limit: float):
-    """Solve one query with several EnergyAStar configurations; returns [(name, Route, seconds)]."""
-    from .errors import NoRouteError
-    from .planner import EnergyAStar
-    from .problem import make_setup
-    from .route import Route
+    from .planner import plan_configs
 
-    out = []
-    for name in configs:
-        from .planner import PAPER_BASELINES
-
-        obj = PAPER_BASELINES[name]["objective"]
-        ss = make_setup(field, vehicle, start, goal, objective=obj)
-        planner = EnergyAStar.baseline(ss.getSpaceInformation(), name)
-        ss.setPlanner(planner)
-        t0 = time.perf_counter()
-        status = ss.solve(time_limit)
-        dt = time.perf_counter() - t0
-        if not ss.haveExactSolutionPath():
-            msg = planner.last_message or f"{name}: {status}"
-            if "TIMEOUT" in str(status).upper() or "timeout" in str(status).lower():
-                raise RuntimeError(f"{name}: no route within the time limit of {time_limit:g} s")
-            raise NoRouteError(msg)
-        r = Route.from_setup(ss)
-        r.planner = name
-        r.extra["seconds"] = dt
-        r.extra["expansions"] = planner.last_result.expansions
-        out.append((name, r, dt))
-    return out
+    try:
+        return plan_configs(field, vehicle, start, goal, configs, time_limit)
+    except TimeoutError as exc:
+        raise RuntimeError(str(exc)) from None
 
 
 def _write_outputs(field, routes, geojson: Path, title: str) -> list[str]:
@@ -148,9 +126,9 @@ def cmd_plan(args) -> int:
 
         if args.objective not in OBJECTIVES:
             raise InputError(f"--objective must be one of {', '.join(OBJECTIVES)}, got {args.objective!r}")
-        PAPER_BASELINES[f"{name}[{args.objective}]"] = {**cfg, "objective": args.objective}
+        cfg["objective"] = args.objective
         name = f"{name}[{args.objective}]"
-    routes = _plan_routes(field, veh, start, goal, [name], args.time)
+    routes = _plan_routes(field, veh, start, goal, [(name, cfg)], args.time)
     out = {"field": field.name, "vehicle": veh.name, "start": start, "goal": goal, **routes[0][1].stats(),
            "seconds": routes[0][2]}
     if args.out:
@@ -182,19 +160,14 @@ def cmd_demo(args) -> int:
     result = {"field": field.name, "vehicle": veh.name, "A": pts["A"], "B": pts["B"],
               "routes": {n: r.stats() for n, r, _ in routes}}
     tour_text = None
-    try:
+    if not args.no_tour:
         from .tours import plan_tour
-    except ImportError:  # multi-target tours are not built yet (issue 4)
-        plan_tour = None
-    if not args.no_tour and plan_tour is not None:
 
         tours = {}
         for vname in ("medium", "large"):
             t = plan_tour(field, vname, targets=pts, start="C", end="E", solver="auto", seed=args.seed)
             tours[vname] = t
         result["tours"] = {v: t.summary() for v, t in tours.items()}
-        from .export import write_json
-
         for v, t in tours.items():
             files += t.write(outdir / f"tour_{v}.geojson")
         tour_text = "\n".join(f"tour {v:<7}: {' -> '.join(t.order)}  energy {t.energy_j:.4g} J  gap {t.gap_text}"
@@ -236,9 +209,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_field_args(p)
     p.add_argument("--start", required=True, help="X,Y in map units")
     p.add_argument("--goal", required=True, help="X,Y in map units")
-    p.add_argument("--objective", default=None, help="energy | energy-no-landcover | planar | surface")
+    p.add_argument("--objective", default=None, help="energy | energy-no-landcover | energy-no-terrain | planar | surface")
     p.add_argument("--planner", default="energy-astar",
-                   help="energy-astar | paper-astar | paper-astar-no-landcover | traditional-astar")
+                   help="energy-astar | paper-astar | paper-astar-no-landcover | paper-astar-no-terrain | traditional-astar")
     p.add_argument("--time", type=float, default=60.0, help="time limit, s")
     p.add_argument("--out", type=Path, default=None, help="route.geojson (CSV and PNG are written beside it)")
     p.add_argument("--json", action="store_true")
@@ -248,18 +221,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_vehicles)
 
-    try:
-        from .tours import add_tour_parser
+    from .benchmark import add_bench_parser
+    from .tours import add_tour_parser
 
-        add_tour_parser(sub, _add_field_args)
-    except ImportError:  # pragma: no cover
-        pass
-    try:
-        from .benchmark import add_bench_parser
-
-        add_bench_parser(sub, _add_field_args)
-    except ImportError:  # pragma: no cover
-        pass
+    add_tour_parser(sub, _add_field_args)
+    add_bench_parser(sub, _add_field_args)
     return ap
 
 

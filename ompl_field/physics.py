@@ -32,7 +32,7 @@ import numpy as np
 from .terrain import FieldModel
 from .vehicles import Vehicle
 
-__all__ = ["DR", "DC", "UX", "UY", "STEP", "OBJECTIVES", "v_theta", "Physics", "Pieces", "LatticeArrays"]
+__all__ = ["DR", "DC", "UX", "UY", "STEP", "OBJECTIVES", "ENERGY_KINDS", "v_theta", "Physics", "Pieces", "LatticeArrays"]
 
 DR = np.array([0, -1, -1, -1, 0, 1, 1, 1], dtype=np.int64)
 DC = np.array([1, 1, 0, -1, -1, -1, 0, 1], dtype=np.int64)
@@ -42,8 +42,12 @@ UY = np.round(np.sin(_ANG), 15)
 #: Length of a move in heading k, in cells.
 STEP = np.where(np.arange(8) % 2 == 1, math.sqrt(2.0), 1.0)
 
-#: Objectives the paper compares (Table 4); units: J, J, m, m.
-OBJECTIVES = ("energy", "energy-no-landcover", "planar", "surface")
+#: Objectives the paper compares (Fig. 9, Table 4); units: J, J, J, m, m.
+#: ``energy-no-landcover``: one friction coefficient for every class (Fig. 10b);
+#: ``energy-no-terrain``: friction work on the plane, ``m g mu d``, with no climbing term
+#: and no cross-slope factor (Fig. 9b).
+OBJECTIVES = ("energy", "energy-no-landcover", "energy-no-terrain", "planar", "surface")
+ENERGY_KINDS = ("energy", "energy-no-landcover", "energy-no-terrain")
 
 
 def v_theta(theta_deg):
@@ -111,11 +115,14 @@ class Physics:
                 mu_used = np.full_like(mu, self.uniform_mu)
             else:
                 mu_used = mu
-            energy = v_theta(theta) * self.weight * np.maximum(0.0, mu_used * d + dz)
+            if kind == "energy-no-terrain":
+                energy = self.weight * mu_used * np.asarray(d, dtype=np.float64)
+            else:
+                energy = v_theta(theta) * self.weight * np.maximum(0.0, mu_used * d + dz)
         passable = pass_p & pass_q
         # compare tangents rather than degrees so the lattice and segments agree bit for bit
         slope_ok = (dz <= self.tan_asc * d) & (-dz <= self.tan_desc * d) & (theta < self.max_cross)
-        if kind in ("energy", "energy-no-landcover"):
+        if kind in ENERGY_KINDS:
             cost = energy
         elif kind == "planar":
             cost = np.asarray(d, dtype=np.float64) * np.ones_like(energy)
@@ -174,7 +181,7 @@ class Physics:
         if subdivide:
             xs, ys = self.subdivide(xs, ys)
         p = self.pieces(xs, ys, kind)
-        if kind in ("energy", "energy-no-landcover"):
+        if kind in ENERGY_KINDS:
             return float(p.energy.sum())
         if kind == "planar":
             return float(p.d.sum())
@@ -209,6 +216,8 @@ class Physics:
             return self.weight * self.field.mu_min, self.weight
         if kind == "energy-no-landcover":
             return self.weight * self.uniform_mu, self.weight
+        if kind == "energy-no-terrain":
+            return self.weight * self.field.mu_min, 0.0
         if kind in ("planar", "surface"):
             return 1.0, 0.0
         raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {kind!r}")

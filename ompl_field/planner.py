@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 from typing import Optional
 
 import numpy as np
@@ -24,14 +25,15 @@ from .physics import OBJECTIVES, UX, UY
 from .problem import lattice_yaw, problem_of
 from .search import HEURISTICS, lattice_search
 
-__all__ = ["EnergyAStar", "PAPER_BASELINES"]
+__all__ = ["EnergyAStar", "PAPER_BASELINES", "plan_configs"]
 
 log = logging.getLogger("ompl_field")
 
-#: The paper's experiments as named configurations of EnergyAStar (Table 4 a, b, c),
-#: and ours. ``constraints=False`` avoids only impassable cells (no slope limits).
+#: The paper's experiments as named configurations of EnergyAStar (Fig. 9 a-c, Table 4
+#: a-c), and ours. ``constraints=False`` avoids only impassable cells (no slope limits).
 PAPER_BASELINES = {
     "traditional-astar": dict(objective="planar", heuristic="admissible", turning=False, constraints=False),
+    "paper-astar-no-terrain": dict(objective="energy-no-terrain", heuristic="paper", turning=True),
     "paper-astar-no-landcover": dict(objective="energy-no-landcover", heuristic="paper", turning=True),
     "paper-astar": dict(objective="energy", heuristic="paper", turning=True),
     "energy-astar": dict(objective="energy", heuristic="admissible", turning=True),
@@ -148,3 +150,39 @@ class EnergyAStar(ob.Planner):
         pdef.addSolutionPath(path, False, 0.0, self.getName())
         self.last_cost = float(res.costs[0])
         return self._status(ob.PlannerStatus.EXACT_SOLUTION)
+
+
+def plan_configs(field, vehicle, start, goal, configs, time_limit: float = 60.0) -> list:
+    """Solve one query with several EnergyAStar configurations, each on its own setup with
+    the configuration's objective. ``configs``: names of :data:`PAPER_BASELINES` or
+    ``(name, dict)`` pairs of EnergyAStar arguments. Returns ``[(name, Route, seconds)]``;
+    raises NoRouteError when a configuration finds no route, TimeoutError when it runs
+    out of time."""
+    from .errors import NoRouteError
+    from .problem import make_setup
+    from .route import Route
+
+    out = []
+    for item in configs:
+        if isinstance(item, str):
+            if item not in PAPER_BASELINES:
+                raise FieldError(f"unknown configuration {item!r}; choose one of {', '.join(PAPER_BASELINES)}")
+            name, cfg = item, PAPER_BASELINES[item]
+        else:
+            name, cfg = item
+        ss = make_setup(field, vehicle, start, goal, objective=cfg["objective"])
+        planner = EnergyAStar(ss.getSpaceInformation(), name=name, **cfg)
+        ss.setPlanner(planner)
+        t0 = time.perf_counter()
+        status = ss.solve(time_limit)
+        dt = time.perf_counter() - t0
+        if not ss.haveExactSolutionPath():
+            if planner.last_result is not None and planner.last_result.status == "timeout":
+                raise TimeoutError(f"{name}: no route within the time limit of {time_limit:g} s")
+            raise NoRouteError(planner.last_message or f"{name}: {status}")
+        r = Route.from_setup(ss)
+        r.planner = name
+        r.extra["seconds"] = dt
+        r.extra["expansions"] = planner.last_result.expansions
+        out.append((name, r, dt))
+    return out

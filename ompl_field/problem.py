@@ -19,8 +19,8 @@ import ompl.base as ob
 import ompl.geometric as og
 
 from .errors import FieldError, ImpassablePointError
-from .objectives import (EnergyNoLandcoverObjective, EnergyObjective, PlanarDistanceObjective,
-                         SurfaceDistanceObjective)
+from .objectives import (EnergyNoLandcoverObjective, EnergyNoTerrainObjective, EnergyObjective,
+                         PlanarDistanceObjective, SurfaceDistanceObjective)
 from .physics import OBJECTIVES, UX, UY, Physics
 from .terrain import FieldModel
 from .validators import FieldMotionValidator, FieldStateValidityChecker, TurnRule
@@ -32,6 +32,7 @@ SPACES = ("lattice", "dubins")
 OBJECTIVE_CLASSES = {
     "energy": EnergyObjective,
     "energy-no-landcover": EnergyNoLandcoverObjective,
+    "energy-no-terrain": EnergyNoTerrainObjective,
     "planar": PlanarDistanceObjective,
     "surface": SurfaceDistanceObjective,
 }
@@ -101,7 +102,8 @@ def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[
 
     Parameters
     ----------
-    objective : ``energy`` (J), ``energy-no-landcover`` (J), ``planar`` or ``surface`` (m).
+    objective : ``energy``, ``energy-no-landcover``, ``energy-no-terrain`` (J), ``planar`` or
+        ``surface`` (m); see :data:`ompl_field.physics.OBJECTIVES`.
     space : ``lattice`` (SE2, straight motions) or ``dubins`` (forward-only car).
     path_width : width of the path for the turning rule, metres (the paper: 6).
     goal_threshold : OMPL goal tolerance; default a quarter of a cell.
