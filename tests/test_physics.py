@@ -116,3 +116,27 @@ def test_mass_scales_energy_not_route():
     b = Physics(f, veh().with_mass(2 * M)).lattice("energy").cost
     fin = np.isfinite(a)
     assert np.allclose(b[fin], 2 * a[fin])
+
+
+@pytest.mark.parametrize("gx,gy,k", [(0.1, 0.0, 0), (0.5, 0.0, 4), (0.0, math.tan(math.radians(20)), 0),
+                                     (0.1, 0.0, 1)])
+def test_energy_no_terrain_is_planar_friction_work(gx, gy, k):
+    # Fig. 9b: landcover without the terrain factor is mu m g d whatever the slope: no
+    # climbing term, no clamp, no cross-slope factor (soil, mu = 0.4)
+    f = plane_field(gx, gy)
+    v = veh(45)
+    ph = Physics(f, v)
+    x0, y0 = f.cell_to_world(2, 2)
+    x1, y1 = f.cell_to_world(2 + DR[k], 2 + DC[k])
+    d = S * (math.sqrt(2) if k % 2 else 1.0)
+    want = 0.4 * d * M * G
+    assert ph.cost([x0, x1], [y0, y1], "energy-no-terrain") == pytest.approx(want, rel=1e-12)
+    assert ph.lattice("energy-no-terrain").cost[k, 2, 2] == pytest.approx(want, rel=1e-12)
+    ss = of.make_setup(f, v, (float(x0), float(y0)), (float(x1), float(y1)), objective="energy-no-terrain")
+    si = ss.getSpaceInformation()
+    a, b = si.allocState(), si.allocState()
+    a.setX(float(x0)); a.setY(float(y0)); a.setYaw(0.0)
+    b.setX(float(x1)); b.setY(float(y1)); b.setYaw(0.0)
+    obj = ss.getOptimizationObjective()
+    assert obj.motionCost(a, b).value() == pytest.approx(want, rel=1e-12)
+    assert obj.motionCostHeuristic(a, b).value() <= want * (1 + 1e-12)  # admissible

@@ -1,0 +1,166 @@
+"""Planner comparison studies: OMPL log -> SQLite through the wheel's own statistics script,
+solutions checked by the same validators, seeded repeats, planner registry, CLI."""
+
+import json
+import math
+import sqlite3
+import subprocess
+import sys
+
+import numpy as np
+import ompl.base as ob
+import ompl.geometric as og
+import pytest
+
+import ompl_field as of
+from ompl_field.benchmark import (DEFAULT_PLANNERS, OMPL_PLANNERS, PROXY_PLANNERS, check_planners,
+                                  run_benchmark)
+from ompl_field.errors import FieldError
+
+
+@pytest.fixture(scope="module")
+def small():
+    f = of.datasets.synthetic_field(24, 24, cell_size=30.0, seed=5, relief_m=60.0)
+    cells = np.argwhere(f.passable)
+    return f, tuple(map(float, f.cell_to_world(*cells[0]))), tuple(map(float, f.cell_to_world(*cells[-1])))
+
+
+def planner_runs(db):
+    con = sqlite3.connect(db)
+    try:
+        return con.execute(
+            "SELECT plannerConfigs.name, COUNT(*), SUM(runs.solved), MIN(runs.field_energy) FROM runs "
+            "JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id GROUP BY plannerConfigs.name").fetchall()
+    finally:
+        con.close()
+
+
+def test_registry_is_every_geometric_planner_the_wheel_binds():
+    bound = {n for n in dir(og) if isinstance(getattr(og, n), type) and issubclass(getattr(og, n), ob.Planner)}
+    assert set(OMPL_PLANNERS) == bound
+    assert {"RRTstar", "InformedRRTstar", "BITstar", "FMT", "PRMstar"} <= bound
+    assert set(PROXY_PLANNERS) == {"PRM", "PRMstar"}
+
+
+def test_unknown_planner_is_an_error_listing_the_valid_ones():
+    with pytest.raises(FieldError, match=r"unknown planner 'RRTstr'.*valid: .*EnergyAStar.*RRTstar"):
+        check_planners("EnergyAStar,RRTstr")
+    assert check_planners("EnergyAStar, RRTstar,EnergyAStar") == ["EnergyAStar", "RRTstar"]
+
+
+def test_log_of_every_planner_loads_into_sqlite_with_all_runs(small, tmp_path):
+    f, a, b = small
+    ss = of.make_setup(f, "medium", a, b)
+    names = ["EnergyAStar", "paper-astar"] + list(OMPL_PLANNERS)
+    res = run_benchmark(ss, names, time_limit=0.3, runs=2, seed=1, log=tmp_path / "b.log", db=tmp_path / "b.db")
+    assert [p.split("/")[-1] for p in res.logs] == ["b.log", "b.proxy.log"]
+    rows = planner_runs(res.db)
+    assert len(rows) == len(names)  # every planner is in the database ...
+    assert all(n == 2 for _, n, _, _ in rows)  # ... with both of its runs
+    con = sqlite3.connect(res.db)
+    assert con.execute("SELECT COUNT(*) FROM experiments").fetchone()[0] == 2  # main + PRM proxy
+    con.close()
+    # EnergyAStar's logged energy is the optimum a plain solve finds
+    ss2 = of.make_setup(f, "medium", a, b)
+    ss2.setPlanner(of.EnergyAStar(ss2.getSpaceInformation()))
+    ss2.solve(10.0)
+    best = dict((n, e) for n, _, _, e in rows)["geometric_EnergyAStar"]
+    assert best == pytest.approx(of.Route.from_setup(ss2).energy_j, rel=1e-9)
+    summary = {r["planner"]: r for r in res.summary()}
+    assert summary["EnergyAStar"]["solved_pct"] == 100.0
+    assert all(r["runs"] == 2 for r in summary.values())
+    assert summary["PRMstar"]["objective"] == "path-length (proxy)"
+    assert "PRMstar" in res.table() and "EnergyAStar" in res.table()
+    files = res.plot(tmp_path / "b")
+    assert all((tmp_path / n).stat().st_size > 1000 for n in ("b-energy.png", "b-progress.png")), files
+
+
+def test_the_wheels_statistics_script_reads_our_log(small, tmp_path):
+    # the console script the wheel installs, run by hand on our log, as a user would
+    f, a, b = small
+    ss = of.make_setup(f, "medium", a, b)
+    res = run_benchmark(ss, ["EnergyAStar", "RRTstar", "BITstar", "InformedRRTstar", "FMT"], time_limit=0.2,
+                        runs=1, log=tmp_path / "x.log")
+    proc = subprocess.run([sys.executable, "-m", "ompl.ompl_benchmark_statistics", "-d", str(tmp_path / "x.db"),
+                           res.logs[0]], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    con = sqlite3.connect(tmp_path / "x.db")
+    n = con.execute("SELECT COUNT(DISTINCT plannerid), COUNT(*) FROM runs").fetchone()
+    con.close()
+    assert n == (5, 5)
+
+
+def test_violations_of_a_baseline_are_counted_not_hidden(tmp_path):
+    # a ridge too steep for the large vehicle between start and goal, a gentle pass at the
+    # south end: traditional A* (no slope limits) goes over the ridge, EnergyAStar round it
+    rows, cols = 21, 21
+    r, c = np.mgrid[0:rows, 0:cols]
+    z = 100.0 + np.where(np.abs(c - 10) <= 1, 40.0, 0.0) * (r < 18)
+    f = of.FieldModel.from_arrays(z.astype(float), np.full((rows, cols), 2), 10.0)
+    a, b = f.cell_to_world(4, 2), f.cell_to_world(4, 18)
+    ss = of.make_setup(f, "large", tuple(map(float, a)), tuple(map(float, b)))
+    res = run_benchmark(ss, ["EnergyAStar", "traditional-astar"], time_limit=2.0, runs=1, log=tmp_path / "v.log",
+                        db=tmp_path / "v.db")
+    s = {r["planner"]: r for r in res.summary()}
+    assert s["EnergyAStar"]["slope_violations"] == 0 and s["EnergyAStar"]["valid_solutions"] == 1
+    trad = s["traditional-astar"]
+    assert trad["solved_pct"] == 100.0 and trad["slope_violations"] > 0 and trad["invalid_motions"] > 0
+    assert trad["valid_solutions"] == 0 and math.isnan(trad["best_valid_energy_j"])
+    # the same validators: each counted motion is one the setup's MotionValidator rejects
+    run = next(r for r in res.runs if r["planner"] == "traditional-astar")
+    con = sqlite3.connect(res.db)
+    got = con.execute("SELECT runs.slope_violations, runs.invalid_motions FROM runs JOIN plannerConfigs ON "
+                      "runs.plannerid = plannerConfigs.id WHERE plannerConfigs.name = ?",
+                      ("geometric_traditional-astar",)).fetchone()
+    con.close()
+    assert got == (run["slope_violations"], run["invalid_motions"])
+
+
+def test_seeded_runs_repeat_energy_astar_exactly(small, tmp_path):
+    f, a, b = small
+    out = []
+    for i in range(2):
+        ss = of.make_setup(f, "medium", a, b)
+        res = run_benchmark(ss, ["EnergyAStar", "RRTstar"], time_limit=0.2, runs=2, seed=7,
+                            log=tmp_path / f"s{i}.log")
+        out.append([(r["energy_j"], r["length_m"], r["vertices"]) for r in res.runs if r["planner"] == "EnergyAStar"])
+    assert out[0] == out[1] and len(out[0]) == 2 and out[0][0] == out[0][1]
+
+
+def test_bad_arguments_are_one_clear_error(small, tmp_path):
+    f, a, b = small
+    ss = of.make_setup(f, "medium", a, b)
+    with pytest.raises(FieldError, match="time limit"):
+        run_benchmark(ss, ["EnergyAStar"], time_limit=0, log=tmp_path / "a.log")
+    with pytest.raises(FieldError, match="runs"):
+        run_benchmark(ss, ["EnergyAStar"], runs=0, log=tmp_path / "a.log")
+    with pytest.raises(FieldError, match=r"\.log"):
+        run_benchmark(ss, ["EnergyAStar"], log=tmp_path / "a.txt")
+    with pytest.raises(FieldError, match="make_setup"):
+        run_benchmark(og.SimpleSetup(ob.SE2StateSpace()), ["EnergyAStar"], log=tmp_path / "a.log")
+    assert not list(tmp_path.iterdir())
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "ompl_field.cli", *args], capture_output=True, text=True,
+                          timeout=300)
+
+
+def test_bench_cli_json_and_errors(small, tmp_path):
+    f, a, b = small
+    f.to_geotiffs(tmp_path / "dem.tif", tmp_path / "lc.tif")
+    common = ["bench", "--dem", str(tmp_path / "dem.tif"), "--landcover", str(tmp_path / "lc.tif"),
+              "--start", f"{a[0]},{a[1]}", "--goal", f"{b[0]},{b[1]}"]
+    p = cli(*common, "--planners", "EnergyAStar,RRTstar,PRMstar", "--time", "0.2", "--runs", "1",
+            "--log", str(tmp_path / "c.log"), "--db", str(tmp_path / "c.db"), "--plots", str(tmp_path / "c"),
+            "--json")
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    assert [r["planner"] for r in out["summary"]] == ["EnergyAStar", "RRTstar", "PRMstar"]
+    assert len(planner_runs(tmp_path / "c.db")) == 3 and (tmp_path / "c-energy.png").exists()
+    p = cli(*common, "--planners", "EnergyAStar,Nope", "--log", str(tmp_path / "d.log"))
+    assert p.returncode == 2 and "unknown planner 'Nope'" in p.stderr and "Traceback" not in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and not (tmp_path / "d.log").exists()
+    p = cli("bench", "--demo", "--start", "1,2", "--goal", "3,4", "--planners", "list")
+    assert p.returncode == 0 and all(n in p.stdout for n in ("EnergyAStar", "PRMstar", "BITstar"))
+    assert set(DEFAULT_PLANNERS) <= set(p.stdout.split())
