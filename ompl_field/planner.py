@@ -29,10 +29,15 @@ __all__ = ["EnergyAStar", "PAPER_BASELINES", "plan_configs"]
 
 log = logging.getLogger("ompl_field")
 
-#: The paper's experiments as named configurations of EnergyAStar (Fig. 9 a-c, Table 4
-#: a-c), and ours. ``constraints=False`` avoids only impassable cells (no slope limits).
+#: The paper's experiments as named configurations of EnergyAStar, and ours: traditional
+#: A* in the plane (Fig. 9a) and in the 3-D model (Fig. 10a, Table 4a), the improved A*
+#: without terrain (Fig. 9b), without landcover (Fig. 10b, Table 4b) and complete
+#: (Fig. 9c, 10c, Table 4c), all with the paper's eq. 5 heuristic; ``energy-astar`` is
+#: ours (admissible heuristic, optimal). ``constraints=False`` avoids only impassable
+#: cells (no slope limits).
 PAPER_BASELINES = {
     "traditional-astar": dict(objective="planar", heuristic="admissible", turning=False, constraints=False),
+    "traditional-astar-3d": dict(objective="surface", heuristic="admissible", turning=False, constraints=False),
     "paper-astar-no-terrain": dict(objective="energy-no-terrain", heuristic="paper", turning=True),
     "paper-astar-no-landcover": dict(objective="energy-no-landcover", heuristic="paper", turning=True),
     "paper-astar": dict(objective="energy", heuristic="paper", turning=True),

@@ -1,0 +1,50 @@
+"""The paper-reproduction scripts run end to end (coarse demo grid) and their printed
+savings are computed from their own runs."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EX = Path(__file__).resolve().parents[1] / "examples"
+
+
+def run(script, tmp_path, *extra):
+    p = subprocess.run([sys.executable, str(EX / script), "--out", str(tmp_path), "--cell-size", "300", *extra],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    return json.loads([ln for ln in p.stdout.splitlines() if ln.startswith("{")][-1]), p.stdout
+
+
+def test_fig9_terrain(tmp_path):
+    out, text = run("paper_fig9_terrain.py", tmp_path)
+    a = out["(a) traditional-astar"]
+    ours = out["energy-astar (ours)"]
+    assert ours["energy_j"] <= out["(c) paper-astar"]["energy_j"] * (1 + 1e-12)
+    for k in ("(b) paper-astar-no-terrain", "(c) paper-astar", "energy-astar (ours)"):
+        assert out[k]["saved_vs_a_pct"] == pytest.approx(100 * (a["energy_j"] - out[k]["energy_j"]) / a["energy_j"])
+    assert all(Path(f).stat().st_size > 0 for f in out["files"]) and "Fig. 9" in text
+
+
+def test_table4_5_landcover(tmp_path):
+    out, text = run("paper_table4_5_landcover.py", tmp_path)
+    rows = out["table5"]
+    assert {r["path"] for r in rows} == {"A->B", "D->F", "F->H"}
+    for pair in ("A->B", "D->F", "F->H"):
+        ref = next(r for r in rows if r["path"] == pair and r["method"] == "traditional-astar-3d")["energy_j"]
+        for r in rows:
+            if r["path"] == pair and r["saved_pct"] is not None:
+                assert r["saved_pct"] == pytest.approx(100 * (ref - r["energy_j"]) / ref)
+    mean = sum(r["saved_pct"] for r in rows if r["method"] == "energy-astar") / 3
+    assert out["average_saving_pct"]["energy-astar"] == pytest.approx(mean)
+    assert "Table 4" in text and "Table 5" in text
+
+
+def test_fig12_14_tours(tmp_path):
+    out, text = run("paper_fig12_14_tours.py", tmp_path)
+    for v in ("medium", "large"):
+        assert out[v]["order"][0] == "C" and out[v]["order"][-1] == "E" and sorted(out[v]["order"]) == list("ABCDEFGHI")
+        assert out[v]["pso_gap"] >= -1e-12
+    assert (tmp_path / "fig13_14_slopes_turns.png").stat().st_size > 0 and "Fig. 14" in text
