@@ -204,6 +204,14 @@ class Physics:
             return False
         return bool(self._state_ok_cells(row, col, math.cos(yaw), math.sin(yaw))[0])
 
+    def states_ok(self, xs, ys, yaws) -> np.ndarray:
+        """Vectorised :meth:`state_ok` over arrays of points and yaws."""
+        f = self.field
+        yaws = np.asarray(yaws, dtype=np.float64)
+        row, col, inside = f.cells_of(xs, ys)
+        ok = inside & f.passable[row, col]
+        return ok & self._state_ok_cells(row, col, np.cos(yaws), np.sin(yaws))
+
     def _state_ok_cells(self, row, col, ux, uy):
         gx, gy = self.field.gradient
         along = gx[row, col] * ux + gy[row, col] * uy

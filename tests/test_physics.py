@@ -140,3 +140,16 @@ def test_energy_no_terrain_is_planar_friction_work(gx, gy, k):
     obj = ss.getOptimizationObjective()
     assert obj.motionCost(a, b).value() == pytest.approx(want, rel=1e-12)
     assert obj.motionCostHeuristic(a, b).value() <= want * (1 + 1e-12)  # admissible
+
+
+def test_vectorised_states_ok_equals_state_ok():
+    f = of.datasets.synthetic_field(30, 30, cell_size=30.0, seed=4, relief_m=150.0)
+    ph = Physics(f, of.vehicle("large"))
+    rng = np.random.default_rng(0)
+    left, bottom, right, top = f.bounds
+    xs = rng.uniform(left - 50, right + 50, 3000)
+    ys = rng.uniform(bottom - 50, top + 50, 3000)
+    yaws = rng.uniform(-math.pi, math.pi, 3000)
+    want = np.array([ph.state_ok(x, y, w) for x, y, w in zip(xs, ys, yaws)])
+    assert 0.2 < want.mean() < 0.95  # both outcomes are well represented
+    assert np.array_equal(ph.states_ok(xs, ys, yaws), want)

@@ -79,8 +79,7 @@ class FieldMotionValidator(ob.MotionValidator):
         xs, ys, yaws, ok = self.valid_points(s1, s2)
         # the vehicle faces its driving direction along the motion: each vertex after the
         # first must be a valid stance in that direction (on the lattice: the arrival state)
-        good = bool(ok.all()) and all(
-            self.physics.state_ok(x, y, w) for x, y, w in zip(xs[1:], ys[1:], yaws[1:]))
+        good = bool(ok.all()) and bool(self.physics.states_ok(xs[1:], ys[1:], yaws[1:]).all())
         if not good and last_valid:
             lv = last_valid[0]
             bad = np.flatnonzero(~ok)
