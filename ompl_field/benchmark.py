@@ -38,6 +38,7 @@ import ompl.util as ou
 
 from ._rasterio_io import atomic_path
 from .errors import FieldError
+from .physics import ENERGY_KINDS
 from .planner import PAPER_BASELINES, EnergyAStar
 from .problem import lattice_yaw
 from .route import Route
@@ -170,6 +171,8 @@ class BenchResult:
         out.append(_save(fig, prefix.with_name(prefix.name + "-energy.png")))
         plt.close(fig)
 
+        energy = self.config.get("objective") in ENERGY_KINDS
+        scale, unit = (1e6, "MJ") if energy else (1.0, "m")
         fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
         for name, traces in self.progress.items():
             if not traces:
@@ -177,21 +180,25 @@ class BenchResult:
             grid = np.linspace(0, self.config["time_limit_s"], 200)
             vals = []
             for tr in traces:
+                if not tr:
+                    vals.append(np.full(grid.shape, np.inf))
+                    continue
                 t = np.array([p[0] for p in tr])
                 c = np.array([p[1] for p in tr])
                 idx = np.searchsorted(t, grid, side="right") - 1
                 vals.append(np.where(idx >= 0, c[np.clip(idx, 0, None)], np.inf))
             med = np.median(np.array(vals), axis=0)
-            ax.step(grid, np.where(np.isfinite(med), med / 1e6, np.nan), where="post", label=f"{name} (median)")
-        for name in self.planners:
+            ax.step(grid, np.where(np.isfinite(med), med / scale, np.nan), where="post", label=f"{name} (median)")
+        for name in self.planners if energy else []:  # field figures are energies
             if name in FIELD_PLANNERS:
                 rs = [r for r in self.runs if r["planner"] == name and r["exact"]]
                 if rs:
                     ax.plot([r["time_s"] for r in rs], [r["energy_j"] / 1e6 for r in rs], "D", label=name)
         ax.set_xlabel("time (s)")
-        ax.set_ylabel("best energy found (MJ)")
-        ax.set_title("energy over time", fontsize=9)
-        ax.legend(fontsize=7)
+        ax.set_ylabel(f"best {'energy' if energy else 'cost'} found ({unit})")
+        ax.set_title("energy over time" if energy else f"{self.config.get('objective')} cost over time", fontsize=9)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
         fig.tight_layout()
         out.append(_save(fig, prefix.with_name(prefix.name + "-progress.png")))
         plt.close(fig)
@@ -230,7 +237,8 @@ def _score(ss, name: str, objective: str) -> dict:
         xs = np.array([s.getX() for s in states])
         ys = np.array([s.getY() for s in states])
         route = Route.from_points(prob.physics, xs, ys, prob.turn_rule, planner=name, objective=objective)
-        rec["invalid_motions"] = int(route.slope_violations > 0)
+        rec["invalid_motions"] = int(sum(not prob.physics.segment_valid(xs[i:i + 2], ys[i:i + 2])
+                                         for i in range(len(xs) - 1)))
     else:
         route = Route.from_setup(ss, path)
         rec["invalid_motions"] = int(sum(not si.checkMotion(a, b) for a, b in zip(states[:-1], states[1:])))

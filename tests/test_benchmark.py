@@ -164,3 +164,13 @@ def test_bench_cli_json_and_errors(small, tmp_path):
     p = cli("bench", "--demo", "--start", "1,2", "--goal", "3,4", "--planners", "list")
     assert p.returncode == 0 and all(n in p.stdout for n in ("EnergyAStar", "PRMstar", "BITstar"))
     assert set(DEFAULT_PLANNERS) <= set(p.stdout.split())
+
+
+def test_dubins_benchmark_and_plots_without_energy_objective(small, tmp_path):
+    f, a, b = small
+    ss = of.make_setup(f, "medium", a, b, objective="planar", space="dubins")
+    res = run_benchmark(ss, ["EnergyAStar", "RRTConnect"], time_limit=0.3, runs=1, log=tmp_path / "d.log")
+    s = {r["planner"]: r for r in res.summary()}
+    assert s["EnergyAStar"]["solved_pct"] == 100.0 and s["EnergyAStar"]["invalid_motions"] == 0
+    assert all(np.isfinite(r["energy_j"]) for r in res.runs if r["exact"])
+    assert len(res.plot(tmp_path / "d")) == 2
