@@ -25,7 +25,7 @@ from ompl_field.search import lattice_search
 
 def iso_costs(w):
     rows, cols = w.shape
-    cost = np.full((8, rows, cols), np.inf)
+    cost = np.full((rows, cols, 8), np.inf).transpose(2, 0, 1)  # cell-major, as Physics.lattice
     for k in range(8):
         dr, dc = int(DR[k]), int(DC[k])
         L = math.sqrt(2.0) if k % 2 else 1.0

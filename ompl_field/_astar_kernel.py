@@ -1,6 +1,6 @@
 """Compiled A* / Dijkstra kernel on plain arrays (private; see ompl_field.search).
 
-Grid rules: ``cost[k, r, c]`` is the cost of the move from cell (r, c) in heading k
+Grid rules: ``cost[r, c, k]`` (cell-major) is the cost of the move from cell (r, c) in heading k
 (``inf`` = not allowed); headings 0..7 = E, NE, N, NW, W, SW, S, SE with row offsets
 ``DR`` and column offsets ``DC`` (row 0 is north). A state is a cell (``heading=False``)
 or ``cell * 8 + arrival heading`` (``heading=True``); in heading mode the start is the
@@ -93,8 +93,8 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
     goals, expansions so far]. Returns
     ``(status, hf, hs)`` (the heap arrays may have grown).
     """
-    rows = cost.shape[1]
-    cols = cost.shape[2]
+    rows = cost.shape[0]
+    cols = cost.shape[1]
     n_cells = rows * cols
     start_state = n_cells * 8
     n = counters[0]
@@ -141,7 +141,7 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
                 continue
             if at_start and not start_allowed[k]:
                 continue
-            ce = cost[k, r, c]
+            ce = cost[r, c, k]
             if not (ce < np.inf):
                 continue
             rq = r + DR[k]

@@ -241,7 +241,9 @@ class Physics:
         s = f.cell_size
         mu = np.where(f.passable, f.friction, self.uniform_mu)
         z = f.z_filled
-        cost = np.full((8, rows, cols), np.inf)
+        # stored cell-major, (rows, cols, 8): a cell's eight moves share one cache line in the
+        # kernel; ``cost`` is the (8, rows, cols) view of it
+        cost = np.full((rows, cols, 8), np.inf).transpose(2, 0, 1)
         for k in range(8):
             dr, dc = int(DR[k]), int(DC[k])
             r0, r1 = max(0, -dr), rows - max(0, dr)

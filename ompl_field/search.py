@@ -52,10 +52,13 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
     should_stop : called between chunks; True stops the search with status ``"timeout"``.
     """
     t0 = time.perf_counter()
-    cost = np.ascontiguousarray(cost, dtype=np.float64)
+    cost = np.asarray(cost)
     if cost.ndim != 3 or cost.shape[0] != 8:
         raise ValueError(f"cost must have shape (8, rows, cols), got {cost.shape}")
     _, rows, cols = cost.shape
+    # the kernel reads cell-major (rows, cols, 8); free when cost is a view of such an
+    # array (as Physics.lattice builds it), one copy otherwise
+    cost = np.ascontiguousarray(cost.transpose(1, 2, 0), dtype=np.float64)
     n_cells = rows * cols
     if heuristic not in HEURISTICS:
         raise ValueError(f"heuristic must be one of {', '.join(HEURISTICS)}, got {heuristic!r}")
