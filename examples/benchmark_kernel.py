@@ -1,6 +1,7 @@
 """Kernel benchmark: JSON lines comparing the lattice kernel with pyastar2d and
 scikit-image MCP_Geometric on the same seeded isotropic random grids, and the heading
-lattice (turning rule) against no heading on the demo terrain at 30 m.
+lattice (turning rule) against no heading on the demo terrain at 30 m, with and without
+the relaxation step, and with a turn table that binds (the relaxation's worst case).
 
     python examples/benchmark_kernel.py [--sizes 512 1024 2048]
 
@@ -94,9 +95,24 @@ def main():
     kw = dict(cell_size=f.cell_size, z=f.z_filled, h_a=lat.h_a, h_b=lat.h_b)
     r_head, t_head = best_of(lambda: lattice_search(lat.cost, sc, [gc], allowed=veh.allowed_turns(f.cell_size), **kw))
     r_flat, t_flat = best_of(lambda: lattice_search(lat.cost, sc, [gc], allowed=None, **kw))
+    r_full, t_full = best_of(lambda: lattice_search(lat.cost, sc, [gc], allowed=veh.allowed_turns(f.cell_size),
+                                                    relax=False, **kw))
     print(json.dumps({"bench": "demo-30m", "cells": int(f.shape[0] * f.shape[1]), "heading_s": t_head,
                       "no_heading_s": t_flat, "ratio_heading_vs_none": t_head / t_flat,
-                      "heading_cost_j": float(r_head.costs[0]), "no_heading_cost_j": float(r_flat.costs[0])}),
+                      "relaxed_route_obeys_turns": r_head.extra.get("heading_goals") == 0,
+                      "heading_without_relaxation_s": t_full, "ratio_full_heading_vs_none": t_full / t_flat,
+                      "heading_cost_j": float(r_head.costs[0]), "no_heading_cost_j": float(r_flat.costs[0]),
+                      "full_heading_cost_j": float(r_full.costs[0])}), flush=True)
+    # a turn table that binds (0 and 45 degree turns only): the relaxation is checked,
+    # fails, and the heading search runs after it: the worst case of the relaxation step
+    h = np.arange(8)
+    tight = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
+    r_t, t_t = best_of(lambda: lattice_search(lat.cost, sc, [gc], allowed=tight, **kw))
+    r_tf, t_tf = best_of(lambda: lattice_search(lat.cost, sc, [gc], allowed=tight, relax=False, **kw))
+    print(json.dumps({"bench": "demo-30m-binding-turns", "heading_s": t_t, "heading_without_relaxation_s": t_tf,
+                      "no_heading_s": t_flat, "ratio_heading_vs_none": t_t / t_flat,
+                      "heading_goals_after_relaxation": r_t.extra.get("heading_goals"),
+                      "cost_j": float(r_t.costs[0]), "cost_without_relaxation_j": float(r_tf.costs[0])}),
           flush=True)
 
 

@@ -3,8 +3,9 @@
 Grid rules: ``cost[r, c, k]`` (cell-major) is the cost of the move from cell (r, c) in heading k
 (``inf`` = not allowed); headings 0..7 = E, NE, N, NW, W, SW, S, SE with row offsets
 ``DR`` and column offsets ``DC`` (row 0 is north). A state is a cell (``heading=False``)
-or ``cell * 8 + arrival heading`` (``heading=True``); in heading mode the start is the
-extra state ``n_cells * 8``, which has no arrival heading, so every first move is allowed.
+or ``cell * 8 + arrival heading`` (``heading=True``). The start is an extra state
+(``n_cells * 8``, resp. ``n_cells``) with no arrival heading: only its moves are limited
+by ``start_allowed``; the start cell reached again later is an ordinary state.
 
 The kernel runs at most ``max_expansions`` expansions per call and keeps all of its
 state in the arrays it is handed, so the caller can check a termination condition
@@ -23,21 +24,22 @@ DC = np.array([1, 1, 0, -1, -1, -1, 0, 1], dtype=np.int64)
 STEP = np.array([1.0, math.sqrt(2.0), 1.0, math.sqrt(2.0), 1.0, math.sqrt(2.0), 1.0, math.sqrt(2.0)])
 
 RUNNING, DONE, EXHAUSTED = 0, 1, 2
-H_NONE, H_LINEAR, H_PAPER = 0, 1, 2
+H_NONE, H_LINEAR, H_PAPER, H_TABLE = 0, 1, 2, 3
 
 
+# A 4-ary min-heap on (hf, hs) with lazy deletion; sifts move a hole instead of swapping.
 @njit(cache=True, nogil=True)
 def _heap_push(hf, hs, n, f, s):
     i = n
+    while i > 0:
+        p = (i - 1) >> 2
+        if hf[p] <= f:
+            break
+        hf[i] = hf[p]
+        hs[i] = hs[p]
+        i = p
     hf[i] = f
     hs[i] = s
-    while i > 0:
-        p = (i - 1) >> 1
-        if hf[p] <= hf[i]:
-            break
-        hf[p], hf[i] = hf[i], hf[p]
-        hs[p], hs[i] = hs[i], hs[p]
-        i = p
     return n + 1
 
 
@@ -46,27 +48,34 @@ def _heap_pop(hf, hs, n):
     s = hs[0]
     n -= 1
     if n > 0:
-        hf[0] = hf[n]
-        hs[0] = hs[n]
+        f = hf[n]
+        x = hs[n]
         i = 0
         while True:
-            left = 2 * i + 1
-            if left >= n:
+            c = 4 * i + 1
+            if c >= n:
                 break
-            m = left
-            right = left + 1
-            if right < n and hf[right] < hf[left]:
-                m = right
-            if hf[i] <= hf[m]:
+            m = c
+            mf = hf[c]
+            e = c + 4 if c + 4 < n else n
+            for j in range(c + 1, e):
+                if hf[j] < mf:
+                    m = j
+                    mf = hf[j]
+            if f <= mf:
                 break
-            hf[m], hf[i] = hf[i], hf[m]
-            hs[m], hs[i] = hs[i], hs[m]
+            hf[i] = mf
+            hs[i] = hs[m]
             i = m
+        hf[i] = f
+        hs[i] = x
     return s, n
 
 
 @njit(cache=True, nogil=True)
-def _h(hmode, h_a, h_b, zc, zg, r, c, gr, gc, cell_size, edge_cost, k):
+def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, k, ht):
+    if hmode == H_TABLE:
+        return ht[r, c]
     if hmode == H_LINEAR:
         dr = abs(r - gr)
         dc = abs(c - gc)
@@ -74,7 +83,7 @@ def _h(hmode, h_a, h_b, zc, zg, r, c, gr, gc, cell_size, edge_cost, k):
             oct_ = dr + (math.sqrt(2.0) - 1.0) * dc
         else:
             oct_ = dc + (math.sqrt(2.0) - 1.0) * dr
-        v = h_a * oct_ * cell_size + h_b * (zg - zc)
+        v = h_a * oct_ * cell_size + h_b * (zg - z[r, c])
         return v if v > 0.0 else 0.0
     if hmode == H_PAPER:
         dist = math.hypot(r - gr, c - gc) * cell_size
@@ -85,18 +94,19 @@ def _h(hmode, h_a, h_b, zc, zg, r, c, gr, gc, cell_size, edge_cost, k):
 @njit(cache=True, nogil=True)
 def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, goal_r, goal_c,
                  cell_size, g, parent, closed, hf, hs, counters, settled, max_expansions,
-                 start_cell, start_allowed):
+                 start_cell, start_allowed, ht):
     """Advance the search by at most ``max_expansions`` expansions.
 
     ``start_allowed[k]`` says whether the first move may go in heading k (the vehicle
-    must be able to stand at the start facing it). ``counters`` = [heap size, settled
-    goals, expansions so far]. Returns
+    must be able to stand at the start facing it). ``ht`` is the per-cell heuristic of
+    ``H_TABLE`` (``inf``: the goal cannot be reached from there, the state is pruned).
+    ``counters`` = [heap size, settled goals, expansions so far]. Returns
     ``(status, hf, hs)`` (the heap arrays may have grown).
     """
     rows = cost.shape[0]
     cols = cost.shape[1]
     n_cells = rows * cols
-    start_state = n_cells * 8
+    start_state = n_cells * 8 if heading else n_cells
     n = counters[0]
     zg = z[goal_r, goal_c]
     done = 0
@@ -110,20 +120,17 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
             continue
         closed[s] = 1
         done += 1
-        if heading:
-            if s == start_state:
-                cell = -1
-                hk = -1
-            else:
-                cell = s >> 3
-                hk = s & 7
+        at_start = s == start_state
+        if at_start:
+            cell = -parent[s] - 2  # the start slot stores its cell in parent as -(cell + 2)
+            hk = -1
+        elif heading:
+            cell = s >> 3
+            hk = s & 7
         else:
             cell = s
             hk = -1
-        if cell == -1:
-            cell = parent[s]  # the start slot stores its cell in parent as -(cell + 2)
-            cell = -cell - 2
-        else:
+        if not at_start:
             gid = goal_id[cell]
             if gid >= 0 and settled[gid] < 0:
                 settled[gid] = s
@@ -135,7 +142,6 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
         r = cell // cols
         c = cell - r * cols
         gs = g[s]
-        at_start = (s == start_state) if heading else (s == start_cell)
         for k in range(8):
             if hk >= 0 and heading and not allowed[hk, k]:
                 continue
@@ -152,6 +158,9 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
                 continue
             ng = gs + ce
             if ng < g[ns]:
+                hv = _h(hmode, h_a, h_b, z, zg, rq, cq, goal_r, goal_c, cell_size, ce, k, ht)
+                if not (hv < np.inf):
+                    continue
                 g[ns] = ng
                 parent[ns] = s
                 if n >= hf.shape[0]:
@@ -161,8 +170,7 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
                     hs2[:n] = hs[:n]
                     hf = hf2
                     hs = hs2
-                f = ng + _h(hmode, h_a, h_b, z[rq, cq], zg, rq, cq, goal_r, goal_c, cell_size, ce, k)
-                n = _heap_push(hf, hs, n, f, ns)
+                n = _heap_push(hf, hs, n, ng + hv, ns)
     counters[0] = n
     counters[2] += done
     return RUNNING, hf, hs
@@ -174,7 +182,7 @@ def trace(parent, state, heading, n_cells):
     out = np.empty(64, dtype=np.int64)
     m = 0
     s = state
-    start_state = n_cells * 8
+    start_state = n_cells * 8 if heading else n_cells
     while True:
         if m >= out.shape[0]:
             o2 = np.empty(out.shape[0] * 2, dtype=np.int64)
@@ -182,7 +190,7 @@ def trace(parent, state, heading, n_cells):
             out = o2
         out[m] = s
         m += 1
-        if heading and s == start_state:
+        if s == start_state:
             break
         p = parent[s]
         if p < 0:

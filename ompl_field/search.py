@@ -36,12 +36,14 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
                    cell_size: float, z: Optional[np.ndarray] = None, allowed: Optional[np.ndarray] = None,
                    heuristic: str = "admissible", h_a: float = 0.0, h_b: float = 0.0,
                    start_allowed: Optional[np.ndarray] = None,
-                   should_stop: Optional[Callable[[], bool]] = None, chunk: int = 200_000) -> SearchResult:
+                   should_stop: Optional[Callable[[], bool]] = None, chunk: int = 200_000,
+                   relax: bool = True) -> SearchResult:
     """Least-cost lattice paths from ``start`` to every cell of ``goals``.
 
     Parameters
     ----------
-    cost : (8, rows, cols) float64 array of move costs, ``inf`` = not allowed.
+    cost : (8, rows, cols) float64 array of move costs, ``inf`` = not allowed (cheapest
+        when it is a view of a cell-major (rows, cols, 8) array, as Physics.lattice builds).
     start, goals : (row, col) cells.
     allowed : (8, 8) bool turn table ``[arrival, next]``; None searches cells without
         headings (no turning rule).
@@ -50,6 +52,12 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
         distance; not admissible) or ``"none"`` (Dijkstra). Several goals force ``"none"``.
     start_allowed : (8,) bool, headings the first move may take (default all).
     should_stop : called between chunks; True stops the search with status ``"timeout"``.
+    relax : with a turn table and an optimal heuristic (``admissible`` or ``none``), first
+        solve the relaxation without headings (same moves and costs, no turning rule). Its
+        cost is a lower bound of the heading lattice's, so a goal it cannot reach is
+        unreachable, and a goal whose relaxed path obeys the turn table is solved
+        optimally; only the other goals are searched over (cell, heading). The costs are
+        those of the full search; among equal-cost routes another may be returned.
     """
     t0 = time.perf_counter()
     cost = np.asarray(cost)
@@ -59,7 +67,6 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
     # the kernel reads cell-major (rows, cols, 8); free when cost is a view of such an
     # array (as Physics.lattice builds it), one copy otherwise
     cost = np.ascontiguousarray(cost.transpose(1, 2, 0), dtype=np.float64)
-    n_cells = rows * cols
     if heuristic not in HEURISTICS:
         raise ValueError(f"heuristic must be one of {', '.join(HEURISTICS)}, got {heuristic!r}")
     goals = [tuple(map(int, g)) for g in goals]
@@ -73,8 +80,6 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
         allowed = np.ascontiguousarray(allowed, dtype=np.bool_)
         if allowed.shape != (8, 8):
             raise ValueError(f"allowed must be an 8x8 table, got {allowed.shape}")
-    else:
-        allowed = np.ones((8, 8), dtype=np.bool_)
     if z is None:
         z = np.zeros((rows, cols))
     z = np.ascontiguousarray(z, dtype=np.float64)
@@ -83,8 +88,93 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
     hmode = {"admissible": K.H_LINEAR, "paper": K.H_PAPER, "none": K.H_NONE}[heuristic]
     if len(set(goals)) > 1:
         hmode = K.H_NONE
+    args = (cost, tuple(map(int, start)), z, hmode, float(h_a), float(h_b), float(cell_size), start_allowed,
+            should_stop, int(chunk))
+    extra: dict = {}
+    if not (heading and relax and hmode != K.H_PAPER):
+        status, costs, paths, expansions = _search(*args, allowed, goals)
+        return SearchResult(status, costs, paths, expansions, time.perf_counter() - t0, extra)
+    # relaxation first: no headings, same moves and costs
+    status, costs, paths, expansions = _search(*args, None, goals)
+    extra["relaxed_expansions"] = expansions
+    if status == "timeout":
+        return SearchResult(status, np.full(len(goals), np.inf), [None] * len(goals), expansions,
+                            time.perf_counter() - t0, extra)
+    todo = []
+    for j, p in enumerate(paths):
+        if p is not None and len(p[2]) > 2 and not allowed[p[2][1:-1], p[2][2:]].all():
+            todo.append(j)
+    extra["heading_goals"] = len(todo)
+    if todo:
+        # the relaxation's exact cost-to-go (one backward search over cells) is a
+        # consistent heuristic for the heading lattice: its edges are a subset
+        sub = [goals[j] for j in todo]
+        ht, eb = _relaxed_cost_to_go(cost, sub, should_stop, int(chunk))
+        expansions += eb
+        if ht is None:
+            return SearchResult("timeout", np.full(len(goals), np.inf), [None] * len(goals), expansions,
+                                time.perf_counter() - t0, extra)
+        status, c2, p2, e2 = _search(*args, allowed, sub, ht)
+        expansions += e2
+        for j, cj, pj in zip(todo, c2, p2):
+            costs[j], paths[j] = cj, pj
+    else:
+        status = "done" if np.all(np.isfinite(costs)) else "exhausted"
+    return SearchResult(status, costs, paths, expansions, time.perf_counter() - t0, extra)
 
-    sr, sc = map(int, start)
+
+def _reverse(cost: np.ndarray) -> np.ndarray:
+    """Cell-major costs of the reversed lattice: ``rev[v, (k + 4) % 8]`` is the cost of the
+    move into v in heading k."""
+    rows, cols, _ = cost.shape
+    rev = np.full(cost.shape, np.inf)
+    for k in range(8):
+        dr, dc = int(K.DR[k]), int(K.DC[k])
+        r0, r1 = max(0, dr), rows + min(0, dr)
+        c0, c1 = max(0, dc), cols + min(0, dc)
+        rev[r0:r1, c0:c1, (k + 4) % 8] = cost[r0 - dr:r1 - dr, c0 - dc:c1 - dc, k]
+    return rev
+
+
+def _relaxed_cost_to_go(cost, goals, should_stop, chunk):
+    """Least cost from every cell to the nearest of ``goals`` on the lattice without
+    headings (a backward Dijkstra); ``(None, expansions)`` when stopped."""
+    rev = _reverse(cost)
+    rows, cols, _ = cost.shape
+    n_cells = rows * cols
+    g = np.full(n_cells + 1, np.inf)
+    parent = np.full(n_cells + 1, -1, dtype=np.int32 if n_cells < 2**31 - 2 else np.int64)
+    closed = np.zeros(n_cells + 1, dtype=np.uint8)
+    cells = sorted({r * cols + c for r, c in goals})
+    hf = np.empty(max(1 << 14, 2 * len(cells)), dtype=np.float64)
+    hs = np.empty(hf.shape[0], dtype=np.int64)
+    for i, cell in enumerate(cells):
+        g[cell] = 0.0
+        hf[i], hs[i] = 0.0, cell  # all keys 0: a valid heap
+    counters = np.array([len(cells), 0, 0], dtype=np.int64)
+    none_goal = np.full(n_cells, -1, dtype=np.int32)
+    dummy_allowed = np.ones((8, 8), dtype=np.bool_)
+    z0 = np.zeros((1, 1))
+    while True:
+        code, hf, hs = K.search_chunk(rev, dummy_allowed, False, none_goal, 1, K.H_NONE, 0.0, 0.0, z0, 0, 0, 1.0,
+                                      g, parent, closed, hf, hs, counters, np.full(1, -1, dtype=np.int64), chunk,
+                                      -1, np.ones(8, dtype=np.bool_), z0)
+        if code == K.EXHAUSTED:
+            return g[:n_cells].reshape(rows, cols), int(counters[2])
+        if should_stop is not None and should_stop():
+            return None, int(counters[2])
+
+
+def _search(cost, start, z, hmode, h_a, h_b, cell_size, start_allowed, should_stop, chunk, allowed, goals,
+            htab=None):
+    """One kernel search over cells (``allowed`` None) or (cell, heading) states;
+    ``htab`` (rows, cols): a per-cell heuristic (replaces ``hmode``)."""
+    rows, cols, _ = cost.shape
+    n_cells = rows * cols
+    heading = allowed is not None
+    if not heading:
+        allowed = np.ones((8, 8), dtype=np.bool_)
+    sr, sc = start
     start_cell = sr * cols + sc
     goal_id = np.full(n_cells, -1, dtype=np.int32)
     uniq: dict = {}
@@ -101,7 +191,11 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
     n_goals = len(uniq) - len(trivial)
     settled = np.full(len(uniq), -1, dtype=np.int64)
 
-    n_states = n_cells * 8 + 1 if heading else n_cells
+    n_states = n_cells * 8 + 1 if heading else n_cells + 1
+    if htab is not None:
+        hmode, ht = K.H_TABLE, np.ascontiguousarray(htab, dtype=np.float64)
+    else:
+        ht = np.zeros((1, 1))
     status = "done"
     expansions = 0
     if n_goals > 0:
@@ -110,18 +204,17 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
         closed = np.zeros(n_states, dtype=np.uint8)
         hf = np.empty(1 << 14, dtype=np.float64)
         hs = np.empty(1 << 14, dtype=np.int64)
-        start_state = n_cells * 8 if heading else start_cell
+        start_state = n_cells * 8 if heading else n_cells
         g[start_state] = 0.0
-        if heading:
-            parent[start_state] = -(start_cell + 2)
+        parent[start_state] = -(start_cell + 2)
         hf[0] = 0.0
         hs[0] = start_state
         counters = np.array([1, 0, 0], dtype=np.int64)
         gr, gc = goals[0]
         while True:
-            code, hf, hs = K.search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, float(h_a), float(h_b),
-                                          z, gr, gc, float(cell_size), g, parent, closed, hf, hs, counters,
-                                          settled, int(chunk), start_cell, start_allowed)
+            code, hf, hs = K.search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b,
+                                          z, gr, gc, cell_size, g, parent, closed, hf, hs, counters,
+                                          settled, chunk, start_cell, start_allowed, ht)
             if code == K.DONE:
                 break
             if code == K.EXHAUSTED:
@@ -135,15 +228,13 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
             st = settled[i]
             if st < 0:
                 continue
-            states = K.trace(parent, st, heading, n_cells)
+            states = K.trace(parent, st, heading, n_cells)[1:]  # drop the start slot
             if heading:
-                states = states[1:]  # drop the start slot
-                cells = states >> 3
+                cells = np.concatenate([[start_cell], states >> 3])
                 heads = (states & 7).astype(np.int64)
-                cells = np.concatenate([[start_cell], cells])
                 heads = np.concatenate([[heads[0] if len(heads) else 0], heads])
             else:
-                cells = states
+                cells = np.concatenate([[start_cell], states])
                 heads = _headings_of(cells, cols)
             for j, gj in enumerate(goals):
                 if gj == gg:
@@ -156,7 +247,7 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
                 paths[j] = (np.array([sr]), np.array([sc]), np.array([0]))
     if status == "exhausted" and np.all(np.isfinite(costs)):
         status = "done"
-    return SearchResult(status, costs, paths, expansions, time.perf_counter() - t0)
+    return status, costs, paths, expansions
 
 
 def _headings_of(cells: np.ndarray, cols: int) -> np.ndarray:

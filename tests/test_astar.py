@@ -46,30 +46,81 @@ def networkx_heading_cost(phys, table, start, goal):
         return math.inf
 
 
-@pytest.mark.parametrize("block", range(4))
-def test_optimal_vs_networkx_on_200_random_terrains(block):
-    # 4 blocks x 50 seeded terrains = 200; slope limits and the turning rule are on
+def check_block_vs_networkx(block, table=None):
+    """50 seeded terrains, slope limits and the turning rule on; returns how many searches
+    needed the heading search after the relaxation."""
     veh = of.vehicle("large")
-    reachable = 0
+    reachable = fallback = 0
     for seed in range(block * 50, block * 50 + 50):
         f = random_field(seed)
         phys = Physics(f, veh)
-        table = veh.allowed_turns(f.cell_size, 6.0)
+        if table is None:
+            table = veh.allowed_turns(f.cell_size, 6.0)
         cells = np.argwhere(f.passable)
         rng = np.random.default_rng(seed)
         s, g = cells[rng.choice(len(cells), 2, replace=False)]
         lat = phys.lattice("energy")
         ok0 = phys._state_ok_cells(np.full(8, s[0]), np.full(8, s[1]), UX, UY)
-        res = lattice_search(lat.cost, tuple(s), [tuple(g)], cell_size=f.cell_size, z=f.z_filled, allowed=table,
-                             h_a=lat.h_a, h_b=lat.h_b, start_allowed=ok0)
+        kw = dict(cell_size=f.cell_size, z=f.z_filled, allowed=table, h_a=lat.h_a, h_b=lat.h_b, start_allowed=ok0)
+        res = lattice_search(lat.cost, tuple(s), [tuple(g)], **kw)
+        full = lattice_search(lat.cost, tuple(s), [tuple(g)], relax=False, **kw)
+        fallback += res.extra.get("heading_goals", 0)
         want = networkx_heading_cost(phys, table, tuple(s), tuple(g))
-        got = res.costs[0]
-        if math.isinf(want):
-            assert math.isinf(got), seed
-        else:
+        for got in (res.costs[0], full.costs[0]):
+            if math.isinf(want):
+                assert math.isinf(got), seed
+            else:
+                assert got == pytest.approx(want, rel=1e-9), seed
+        if not math.isinf(want):
             reachable += 1
-            assert got == pytest.approx(want, rel=1e-9), seed
+            rows, cols, heads = res.paths[0]
+            assert table[heads[1:-1], heads[2:]].all()  # the returned route obeys the turn table
+            moves = [lat.cost[heads[i + 1], rows[i], cols[i]] for i in range(len(rows) - 1)]
+            assert sum(moves) == pytest.approx(want, rel=1e-9)
     assert reachable >= 35  # the oracle must compare real routes, not only "no route"
+    return fallback
+
+
+@pytest.mark.parametrize("block", range(4))
+def test_optimal_vs_networkx_on_200_random_terrains(block):
+    # 4 blocks x 50 = 200 terrains with the large vehicle's own turn table
+    check_block_vs_networkx(block)
+
+
+def test_relaxation_fallback_vs_networkx_with_a_binding_turn_table():
+    # only 0 and 45 degree turns: relaxed routes often break this, so the heading search runs
+    h = np.arange(8)
+    tight = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
+    assert check_block_vs_networkx(4, tight) >= 10
+
+
+def test_no_heading_start_restriction_vs_networkx():
+    # the first move obeys start_allowed; the start cell reached again later is free
+    veh = of.vehicle("medium")
+    for seed in range(40):
+        f = random_field(seed)
+        phys = Physics(f, veh)
+        lat = phys.lattice("energy").cost
+        rows, cols = f.shape
+        cells = np.argwhere(f.passable)
+        rng = np.random.default_rng(seed)
+        s, g = (tuple(map(int, v)) for v in cells[rng.choice(len(cells), 2, replace=False)])
+        ok0 = rng.random(8) < 0.4
+        G = nx.DiGraph()
+        for k in range(8):
+            if ok0[k] and np.isfinite(lat[k, s[0], s[1]]):
+                G.add_edge("S", (s[0] + DR[k], s[1] + DC[k]), weight=lat[k, s[0], s[1]])
+        for r in range(rows):
+            for c in range(cols):
+                for k in range(8):
+                    if np.isfinite(lat[k, r, c]):
+                        G.add_edge((r, c), (r + DR[k], c + DC[k]), weight=lat[k, r, c])
+        try:
+            want = nx.dijkstra_path_length(G, "S", g)
+        except (nx.NetworkXNoPath, nx.NodeNotFound):
+            want = math.inf
+        got = lattice_search(lat, s, [g], cell_size=f.cell_size, start_allowed=ok0, heuristic="none").costs[0]
+        assert got == pytest.approx(want, rel=1e-9) if np.isfinite(want) else math.isinf(got), seed
 
 
 def test_isotropic_no_heading_equals_skimage_mcp():
@@ -185,3 +236,26 @@ def test_baselines_ordering_on_demo(demo300):
     assert energies["energy-astar"] == min(energies.values())
     with pytest.raises(of.FieldError, match="unknown baseline 'x'; choose one of traditional-astar"):
         of.EnergyAStar.baseline(ss.getSpaceInformation(), "x")
+
+
+def test_relaxed_cost_to_go_equals_networkx_multi_source():
+    from ompl_field.search import _relaxed_cost_to_go
+
+    veh = of.vehicle("large")
+    for seed in range(10):
+        f = random_field(seed, n=9)
+        lat = Physics(f, veh).lattice("energy").cost
+        rows, cols = f.shape
+        G = nx.DiGraph()
+        for r in range(rows):
+            for c in range(cols):
+                for k in range(8):
+                    if np.isfinite(lat[k, r, c]):
+                        G.add_edge((r, c), (r + DR[k], c + DC[k]), weight=lat[k, r, c])
+        goals = [(0, 0), (rows - 1, cols // 2)]
+        dist = nx.multi_source_dijkstra_path_length(G.reverse(), [g for g in goals if g in G])
+        ht, _ = _relaxed_cost_to_go(np.ascontiguousarray(lat.transpose(1, 2, 0)), goals, None, 1000)
+        for r in range(rows):
+            for c in range(cols):
+                want = 0.0 if (r, c) in goals else dist.get((r, c), math.inf)
+                assert ht[r, c] == pytest.approx(want, rel=1e-9) if np.isfinite(want) else math.isinf(ht[r, c])
