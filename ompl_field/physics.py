@@ -244,22 +244,25 @@ class Physics:
         # stored cell-major, (rows, cols, 8): a cell's eight moves share one cache line in the
         # kernel; ``cost`` is the (8, rows, cols) view of it
         cost = np.full((rows, cols, 8), np.inf).transpose(2, 0, 1)
+        # blocks of rows keep the temporaries small (an SRTM tile has 13 M cells)
+        block = max(1, (1 << 16) // max(cols, 1))
         for k in range(8):
             dr, dc = int(DR[k]), int(DC[k])
             r0, r1 = max(0, -dr), rows - max(0, dr)
             c0, c1 = max(0, -dc), cols - max(0, dc)
-            P = (slice(r0, r1), slice(c0, c1))
-            Q = (slice(r0 + dr, r1 + dr), slice(c0 + dc, c1 + dc))
-            rp, cp = np.mgrid[r0:r1, c0:c1]
-            rq, cq = rp + dr, cp + dc
-            d = np.full(rp.shape, s * STEP[k])
-            c, _, _, _, ok, _, _, _ = self._core(
-                d, z[Q] - z[P], mu[P], mu[Q], self._cross_tan(rp, cp, UX[k], UY[k]),
-                self._cross_tan(rq, cq, UX[k], UY[k]), f.passable[P], f.passable[Q], kind=kind,
-                constraints=constraints)
-            if constraints:
-                ok = ok & self._state_ok_cells(rq, cq, UX[k], UY[k])
-            cost[k][P] = np.where(ok, c, np.inf)
+            for b0 in range(r0, r1, block):
+                b1 = min(r1, b0 + block)
+                # slices, not index arrays: the same functions, without gathers
+                P = (slice(b0, b1), slice(c0, c1))
+                Q = (slice(b0 + dr, b1 + dr), slice(c0 + dc, c1 + dc))
+                d = np.full((b1 - b0, c1 - c0), s * STEP[k])
+                c, _, _, _, ok, _, _, _ = self._core(
+                    d, z[Q] - z[P], mu[P], mu[Q], self._cross_tan(*P, UX[k], UY[k]),
+                    self._cross_tan(*Q, UX[k], UY[k]), f.passable[P], f.passable[Q], kind=kind,
+                    constraints=constraints)
+                if constraints:
+                    ok = ok & self._state_ok_cells(*Q, UX[k], UY[k])
+                cost[k][P] = np.where(ok, c, np.inf)
         h_a, h_b = self.heuristic_params(kind)
         out = LatticeArrays(cost, h_a, h_b, kind, constraints)
         self._lattice[key] = out
