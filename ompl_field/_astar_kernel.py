@@ -94,12 +94,14 @@ def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, k, ht):
 @njit(cache=True, nogil=True)
 def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, goal_r, goal_c,
                  cell_size, g, parent, closed, hf, hs, counters, settled, max_expansions,
-                 start_cell, start_allowed, ht):
+                 start_cell, start_allowed, ht, single_goal):
     """Advance the search by at most ``max_expansions`` expansions.
 
     ``start_allowed[k]`` says whether the first move may go in heading k (the vehicle
     must be able to stand at the start facing it). ``ht`` is the per-cell heuristic of
     ``H_TABLE`` (``inf``: the goal cannot be reached from there, the state is pruned).
+    ``single_goal`` >= 0: the only goal's cell (saves a lookup per expansion; its goal
+    index is 0), else -1 and ``goal_id`` is used.
     ``counters`` = [heap size, settled goals, expansions so far]. Returns
     ``(status, hf, hs)`` (the heap arrays may have grown).
     """
@@ -131,7 +133,10 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
             cell = s
             hk = -1
         if not at_start:
-            gid = goal_id[cell]
+            if single_goal >= 0:
+                gid = 0 if cell == single_goal else -1
+            else:
+                gid = goal_id[cell]
             if gid >= 0 and settled[gid] < 0:
                 settled[gid] = s
                 counters[1] += 1

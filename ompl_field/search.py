@@ -158,7 +158,7 @@ def _relaxed_cost_to_go(cost, goals, should_stop, chunk):
     while True:
         code, hf, hs = K.search_chunk(rev, dummy_allowed, False, none_goal, 1, K.H_NONE, 0.0, 0.0, z0, 0, 0, 1.0,
                                       g, parent, closed, hf, hs, counters, np.full(1, -1, dtype=np.int64), chunk,
-                                      -1, np.ones(8, dtype=np.bool_), z0)
+                                      -1, np.ones(8, dtype=np.bool_), z0, -1)
         if code == K.EXHAUSTED:
             return g[:n_cells].reshape(rows, cols), int(counters[2])
         if should_stop is not None and should_stop():
@@ -211,10 +211,15 @@ def _search(cost, start, z, hmode, h_a, h_b, cell_size, start_allowed, should_st
         hs[0] = start_state
         counters = np.array([1, 0, 0], dtype=np.int64)
         gr, gc = goals[0]
+        single = -1
+        if n_goals == 1:
+            (cell,) = np.flatnonzero(goal_id >= 0)
+            if goal_id[cell] == 0:
+                single = int(cell)
         while True:
             code, hf, hs = K.search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b,
                                           z, gr, gc, cell_size, g, parent, closed, hf, hs, counters,
-                                          settled, chunk, start_cell, start_allowed, ht)
+                                          settled, chunk, start_cell, start_allowed, ht, single)
             if code == K.DONE:
                 break
             if code == K.EXHAUSTED:
