@@ -159,10 +159,10 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
             cq = c + DC[k]
             q = rq * cols + cq
             ns = q * 8 + k if heading else q
-            if closed[ns]:
-                continue
             ng = gs + ce
-            if ng < g[ns]:
+            if ng < g[ns]:  # (a closed state seldom passes this test: read closed after it)
+                if closed[ns]:
+                    continue
                 hv = _h(hmode, h_a, h_b, z, zg, rq, cq, goal_r, goal_c, cell_size, ce, k, ht)
                 if not (hv < np.inf):
                     continue
