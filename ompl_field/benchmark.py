@@ -453,8 +453,8 @@ def _add_field_columns(db: Path, records: list) -> None:
 def add_bench_parser(sub, add_field_args) -> None:
     p = sub.add_parser("bench", help="compare EnergyAStar with OMPL's planners (OMPL log + SQLite)")
     add_field_args(p)
-    p.add_argument("--start", required=True, help="X,Y in map units")
-    p.add_argument("--goal", required=True, help="X,Y in map units")
+    p.add_argument("--start", required=True, help="X,Y in map units (with --demo also A..I)")
+    p.add_argument("--goal", required=True, help="X,Y in map units (with --demo also A..I)")
     p.add_argument("--planners", default=",".join(DEFAULT_PLANNERS),
                    help=f"comma-separated (default {','.join(DEFAULT_PLANNERS)}); 'list' shows all")
     p.add_argument("--space", default="lattice", choices=("lattice", "dubins"))
@@ -468,6 +468,23 @@ def add_bench_parser(sub, add_field_args) -> None:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench)
 
+    p = sub.add_parser("planners", help="list the planners 'bench' can run")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_planners)
+
+
+def cmd_planners(args) -> int:
+    rows = [{"name": n, "source": "ompl-field" if n in FIELD_PLANNERS else "ompl",
+             "note": PROXY_PLANNERS.get(n, "")} for n in planner_names()]
+    if getattr(args, "json", False):
+        import json
+
+        print(json.dumps({"planners": rows, "default": list(DEFAULT_PLANNERS)}))
+    else:
+        for r in rows:
+            print(f"{r['name']:<26} {r['source']:<11} {r['note']}")
+    return 0
+
 
 def cmd_bench(args) -> int:
     import json
@@ -477,10 +494,7 @@ def cmd_bench(args) -> int:
     from .problem import make_setup
 
     if args.planners.strip() == "list":
-        for n in planner_names():
-            note = "ompl-field" if n in FIELD_PLANNERS else PROXY_PLANNERS.get(n, "ompl")
-            print(f"{n:<26} {note}")
-        return 0
+        return cmd_planners(args)
     names = check_planners(args.planners)
     if args.time <= 0 or not math.isfinite(args.time):
         raise InputError(f"--time must be a positive number of seconds, got {args.time}")
@@ -488,7 +502,7 @@ def cmd_bench(args) -> int:
         raise InputError(f"--runs must be at least 1, got {args.runs}")
     _quiet_ompl()
     field = _load_field(args)
-    ss = make_setup(field, args.vehicle, _xy(args.start, "--start"), _xy(args.goal, "--goal"),
+    ss = make_setup(field, args.vehicle, _xy(args.start, "--start", field), _xy(args.goal, "--goal", field),
                     objective=args.objective, space=args.space)
     t0 = time.perf_counter()
     res = run_benchmark(ss, names, time_limit=args.time, runs=args.runs, seed=args.seed, log=args.log,

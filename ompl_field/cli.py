@@ -1,4 +1,4 @@
-"""Command line: ``ompl-field demo | plan | tour | bench | vehicles``.
+"""Command line: ``ompl-field demo | plan | tour | bench | planners | vehicles``.
 
 Exit codes: 0 success, 2 bad input (one line on stderr), 3 no route for this vehicle,
 1 anything else. ``--json`` prints one JSON object on stdout.
@@ -23,11 +23,18 @@ class InputError(Exception):
     """Bad command-line input (exit 2)."""
 
 
-def _xy(text: str, flag: str) -> tuple[float, float]:
+def _xy(text: str, flag: str, field=None) -> tuple[float, float]:
+    """X,Y in map units; with the demo field also a demo point name (A..I)."""
+    if field is not None and getattr(field, "name", "").startswith("jacksboro-demo"):
+        from . import datasets
+
+        if text.strip().upper() in datasets.DEMO_POINTS:
+            return datasets.demo_points(field)[text.strip().upper()]
     try:
         x, y = (float(v) for v in text.split(","))
     except ValueError:
-        raise InputError(f"{flag} must be X,Y in map units, got {text!r}") from None
+        names = " or a demo point A..I" if field is not None and field.name.startswith("jacksboro-demo") else ""
+        raise InputError(f"{flag} must be X,Y in map units{names}, got {text!r}") from None
     return x, y
 
 
@@ -116,7 +123,7 @@ def cmd_plan(args) -> int:
     _quiet_ompl()
     field = _load_field(args)
     veh = vehicle(args.vehicle)
-    start, goal = _xy(args.start, "--start"), _xy(args.goal, "--goal")
+    start, goal = _xy(args.start, "--start", field), _xy(args.goal, "--goal", field)
     name = args.planner
     if name not in PAPER_BASELINES:
         raise InputError(f"--planner must be one of {', '.join(PAPER_BASELINES)}, got {name!r}")
@@ -207,8 +214,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="one route from --start to --goal")
     _add_field_args(p)
-    p.add_argument("--start", required=True, help="X,Y in map units")
-    p.add_argument("--goal", required=True, help="X,Y in map units")
+    p.add_argument("--start", required=True, help="X,Y in map units (with --demo also A..I)")
+    p.add_argument("--goal", required=True, help="X,Y in map units (with --demo also A..I)")
     p.add_argument("--objective", default=None, help="energy | energy-no-landcover | energy-no-terrain | planar | surface")
     p.add_argument("--planner", default="energy-astar",
                    help="energy-astar | paper-astar | paper-astar-no-landcover | paper-astar-no-terrain | traditional-astar")

@@ -161,9 +161,11 @@ def test_bench_cli_json_and_errors(small, tmp_path):
     p = cli(*common, "--planners", "EnergyAStar,Nope", "--log", str(tmp_path / "d.log"))
     assert p.returncode == 2 and "unknown planner 'Nope'" in p.stderr and "Traceback" not in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and not (tmp_path / "d.log").exists()
-    p = cli("bench", "--demo", "--start", "1,2", "--goal", "3,4", "--planners", "list")
-    assert p.returncode == 0 and all(n in p.stdout for n in ("EnergyAStar", "PRMstar", "BITstar"))
-    assert set(DEFAULT_PLANNERS) <= set(p.stdout.split())
+    p = cli("planners", "--json")
+    assert p.returncode == 0
+    listed = json.loads(p.stdout)
+    assert {r["name"] for r in listed["planners"]} == set(check_planners(",".join(r["name"] for r in listed["planners"])))
+    assert set(DEFAULT_PLANNERS) <= {r["name"] for r in listed["planners"]} and "PRMstar" in p.stdout
 
 
 def test_dubins_benchmark_and_plots_without_energy_objective(small, tmp_path):

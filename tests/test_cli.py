@@ -92,3 +92,16 @@ def test_demo_runs_and_energy_astar_is_cheapest(tmp_path):
     e = {n: v["energy_j"] for n, v in res["routes"].items()}
     assert e["energy-astar"] == min(e.values())
     assert (tmp_path / "demo" / "route_A_B.png").exists() and (tmp_path / "demo" / "summary.json").exists()
+
+
+def test_demo_point_names_work_with_demo_only(tmp_path):
+    p = run("plan", "--demo", "--start", "F", "--goal", "h", "--json")
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    pts = of.datasets.demo_points(of.datasets.demo_field())
+    assert out["start"] == list(pts["F"]) and out["goal"] == list(pts["H"])
+    d = tmp_path
+    f = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=1)
+    f.to_geotiffs(d / "dem.tif", d / "lc.tif")
+    p = run("plan", "--dem", str(d / "dem.tif"), "--landcover", str(d / "lc.tif"), "--start", "A", "--goal", "B")
+    assert p.returncode == 2 and "--start must be X,Y" in p.stderr and "Traceback" not in p.stderr
