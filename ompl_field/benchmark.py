@@ -333,6 +333,7 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
     req.maxMem = float(max_mem_mb)
     req.runCount = int(runs)
     req.displayProgress = False
+    req.saveConsoleOutput = False  # else OMPL writes ompl_<host>_<date>.console files into the cwd
     req.simplify = bool(simplify)
     main = [n for n in names if n not in PROXY_PLANNERS]
     proxy = [n for n in names if n in PROXY_PLANNERS]

@@ -176,3 +176,11 @@ def test_dubins_benchmark_and_plots_without_energy_objective(small, tmp_path):
     assert s["EnergyAStar"]["solved_pct"] == 100.0 and s["EnergyAStar"]["invalid_motions"] == 0
     assert all(np.isfinite(r["energy_j"]) for r in res.runs if r["exact"])
     assert len(res.plot(tmp_path / "d")) == 2
+
+
+def test_benchmark_leaves_no_console_files_in_the_working_directory(small, tmp_path, monkeypatch):
+    f, a, b = small
+    monkeypatch.chdir(tmp_path)
+    ss = of.make_setup(f, "medium", a, b)
+    run_benchmark(ss, ["EnergyAStar"], time_limit=0.2, runs=1, log="only.log")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["only.log"]
