@@ -49,7 +49,7 @@ __all__ = ["OMPL_PLANNERS", "FIELD_PLANNERS", "PROXY_PLANNERS", "DEFAULT_PLANNER
 #: Every geometric planner the ompl wheel binds, by class name.
 OMPL_PLANNERS = {n: getattr(og, n) for n in sorted(dir(og))
                  if isinstance(getattr(og, n), type) and issubclass(getattr(og, n), ob.Planner)}
-#: ompl-field's planners: EnergyAStar and the paper's baselines (Table 4 a-c).
+#: ompl-field's planners: EnergyAStar and the paper's configurations (PAPER_BASELINES, Fig. 9, Table 4).
 FIELD_PLANNERS = ("EnergyAStar",) + tuple(n for n in PAPER_BASELINES if n != "energy-astar")
 #: Planners that run in the proxy experiment (see the module docstring), with the reason.
 PROXY_PLANNERS = {n: "PRM's solution thread deadlocks with Python objectives on the ompl 2.0.1 wheel; "
@@ -459,7 +459,9 @@ def add_bench_parser(sub, add_field_args) -> None:
     p.add_argument("--planners", default=",".join(DEFAULT_PLANNERS),
                    help=f"comma-separated (default {','.join(DEFAULT_PLANNERS)}); 'list' shows all")
     p.add_argument("--space", default="lattice", choices=("lattice", "dubins"))
-    p.add_argument("--objective", default="energy", help="energy | energy-no-landcover | energy-no-terrain | planar | surface")
+    from .physics import OBJECTIVES
+
+    p.add_argument("--objective", default="energy", help=" | ".join(OBJECTIVES) + " (default energy)")
     p.add_argument("--time", type=float, default=5.0, help="time limit per run, s (default 5)")
     p.add_argument("--runs", type=int, default=3, help="runs per planner (default 3)")
     p.add_argument("--seed", type=int, default=0)

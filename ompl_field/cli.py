@@ -69,10 +69,7 @@ def _quiet_ompl() -> None:
 def _plan_routes(field, vehicle, start, goal, configs, time_limit: float):
     from .planner import plan_configs
 
-    try:
-        return plan_configs(field, vehicle, start, goal, configs, time_limit)
-    except TimeoutError as exc:
-        raise RuntimeError(str(exc)) from None
+    return plan_configs(field, vehicle, start, goal, configs, time_limit)
 
 
 def _write_outputs(field, routes, geojson: Path, title: str) -> list[str]:
@@ -216,9 +213,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_field_args(p)
     p.add_argument("--start", required=True, help="X,Y in map units (with --demo also A..I)")
     p.add_argument("--goal", required=True, help="X,Y in map units (with --demo also A..I)")
-    p.add_argument("--objective", default=None, help="energy | energy-no-landcover | energy-no-terrain | planar | surface")
-    p.add_argument("--planner", default="energy-astar",
-                   help="energy-astar | paper-astar | paper-astar-no-landcover | paper-astar-no-terrain | traditional-astar")
+    from .physics import OBJECTIVES
+    from .planner import PAPER_BASELINES
+
+    p.add_argument("--objective", default=None, help=" | ".join(OBJECTIVES) + " (default: the planner's)")
+    p.add_argument("--planner", default="energy-astar", help=" | ".join(PAPER_BASELINES) + " (default energy-astar)")
     p.add_argument("--time", type=float, default=60.0, help="time limit, s")
     p.add_argument("--out", type=Path, default=None, help="route.geojson (CSV and PNG are written beside it)")
     p.add_argument("--json", action="store_true")
@@ -251,6 +250,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except (FieldError, InputError) as exc:
         print(f"ompl-field: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
+    except TimeoutError as exc:
+        print(f"ompl-field: out of time: {exc}", file=sys.stderr)
+        return EXIT_ERROR
     except KeyboardInterrupt:
         print("ompl-field: interrupted", file=sys.stderr)
         return EXIT_ERROR

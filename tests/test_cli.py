@@ -105,3 +105,10 @@ def test_demo_point_names_work_with_demo_only(tmp_path):
     f.to_geotiffs(d / "dem.tif", d / "lc.tif")
     p = run("plan", "--dem", str(d / "dem.tif"), "--landcover", str(d / "lc.tif"), "--start", "A", "--goal", "B")
     assert p.returncode == 2 and "--start must be X,Y" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_out_of_time_is_exit_1_with_one_line():
+    p = run("plan", "--demo", "--cell-size", "30", "--start", "A", "--goal", "B", "--time", "0.001")
+    assert p.returncode == 1, p.stderr
+    err = [ln for ln in p.stderr.splitlines() if ln.startswith("ompl-field:")]
+    assert err and "out of time" in err[-1] and "Traceback" not in p.stderr
