@@ -8,7 +8,11 @@ and solve one corner-to-corner query with EnergyAStar (turning rule on). Peak me
 the measuring process's maximum resident set size. The peer, in the same run: scikit-image
 MCP_Geometric on the tile's friction grid (isotropic costs, so only its time compares).
 
-    python examples/benchmark_srtm.py [--size 3601] [--keep DIR]
+    python examples/benchmark_srtm.py [--size 3601] [--keep DIR] [--binding-turns]
+
+``--binding-turns`` replaces the vehicle's turn table by one that allows only 0 and 45
+degree turns; ``--no-relax`` skips the relaxation, so the full (cell, heading) search runs:
+the worst case for time and memory.
 
 Prints JSON lines.
 """
@@ -47,7 +51,7 @@ def make(size: int, out: Path) -> None:
     f.to_geotiffs(out / "dem.tif", out / "lc.tif")
 
 
-def measure(out: Path) -> None:
+def measure(out: Path, binding: bool = False, relax: bool = True) -> None:
     import numpy as np
 
     import ompl_field as of
@@ -66,10 +70,15 @@ def measure(out: Path) -> None:
     veh = of.vehicle("medium")
     ss = of.make_setup(field, veh, a, b)
     prob = ss.field_problem
+    if binding:
+        h = np.arange(8)
+        prob.turn_rule.table = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
+        rec["turn_table"] = "binding (0 and 45 degree turns only)"
     t = time.perf_counter()
     prob.physics.lattice("energy")
     rec.update(lattice_s=time.perf_counter() - t, peak_mb_after_lattice=peak_mb())
-    planner = of.EnergyAStar(ss.getSpaceInformation())
+    planner = of.EnergyAStar(ss.getSpaceInformation(), relax=relax)
+    rec["relax"] = relax
     ss.setPlanner(planner)
     t = time.perf_counter()
     ss.solve(600.0)
@@ -101,23 +110,28 @@ def measure(out: Path) -> None:
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=int, default=3601)
-    ap.add_argument("--keep", type=Path, default=None, help="keep the GeoTIFFs in this folder")
+    ap.add_argument("--keep", type=Path, default=None,
+                    help="keep the GeoTIFFs in this folder (reused when already there)")
+    ap.add_argument("--binding-turns", action="store_true", help="a turn table of 0 and 45 degree turns only")
+    ap.add_argument("--no-relax", action="store_true", help="full (cell, heading) search (worst case)")
     ap.add_argument("--phase", choices=("make", "measure"), default=None, help=argparse.SUPPRESS)
     ap.add_argument("--dir", type=Path, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.phase == "make":
         return make(args.size, args.dir)
     if args.phase == "measure":
-        return measure(args.dir)
+        return measure(args.dir, args.binding_turns, not args.no_relax)
     with tempfile.TemporaryDirectory() as tmp:
         d = args.keep or Path(tmp)
         d.mkdir(parents=True, exist_ok=True)
         me = [sys.executable, __file__, "--size", str(args.size), "--dir", str(d)]
-        t = time.perf_counter()
-        subprocess.run(me + ["--phase", "make"], check=True)
-        print(json.dumps({"bench": "srtm-tile-make", "size": args.size, "seconds": time.perf_counter() - t}),
-              flush=True)
-        subprocess.run(me + ["--phase", "measure"], check=True)
+        if not (args.keep and (d / "dem.tif").exists() and (d / "lc.tif").exists()):
+            t = time.perf_counter()
+            subprocess.run(me + ["--phase", "make"], check=True)
+            print(json.dumps({"bench": "srtm-tile-make", "size": args.size, "seconds": time.perf_counter() - t}),
+                  flush=True)
+        flags = (["--binding-turns"] if args.binding_turns else []) + (["--no-relax"] if args.no_relax else [])
+        subprocess.run(me + ["--phase", "measure"] + flags, check=True)
 
 
 if __name__ == "__main__":

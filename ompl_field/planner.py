@@ -58,11 +58,13 @@ class EnergyAStar(ob.Planner):
         cells only.
     constraints : apply slope limits (False: only impassable cells are avoided).
     chunk : expansions per kernel call between termination-condition checks.
+    relax : solve the relaxation without headings first (see
+        :func:`ompl_field.search.lattice_search`); same costs, usually much faster.
     """
 
     def __init__(self, si: ob.SpaceInformation, objective: Optional[str] = None,
                  heuristic: str = "admissible", turning: bool = True, constraints: bool = True,
-                 chunk: int = 100_000, name: Optional[str] = None) -> None:
+                 chunk: int = 100_000, name: Optional[str] = None, relax: bool = True) -> None:
         if heuristic not in ("admissible", "paper"):
             raise FieldError(f"heuristic must be 'admissible' or 'paper', got {heuristic!r}")
         if objective is not None and objective not in OBJECTIVES:
@@ -78,6 +80,7 @@ class EnergyAStar(ob.Planner):
         self.turning = bool(turning)
         self.constraints = bool(constraints)
         self.chunk = chunk
+        self.relax = bool(relax)
         self.last_result = None
         self.last_message = ""
 
@@ -132,7 +135,8 @@ class EnergyAStar(ob.Planner):
         res = lattice_search(lat.cost, start_cell, [goal_cell], cell_size=field.cell_size, z=field.z_filled,
                              allowed=prob.turn_rule.table if self.turning else None,
                              heuristic=self.heuristic, h_a=lat.h_a, h_b=lat.h_b,
-                             start_allowed=start_allowed, should_stop=lambda: bool(ptc()), chunk=self.chunk)
+                             start_allowed=start_allowed, should_stop=lambda: bool(ptc()), chunk=self.chunk,
+                             relax=self.relax)
         self.last_result = res
         if res.status == "timeout":
             return self._status(ob.PlannerStatus.TIMEOUT)
