@@ -259,3 +259,28 @@ def test_relaxed_cost_to_go_equals_networkx_multi_source():
             for c in range(cols):
                 want = 0.0 if (r, c) in goals else dist.get((r, c), math.inf)
                 assert ht[r, c] == pytest.approx(want, rel=1e-9) if np.isfinite(want) else math.isinf(ht[r, c])
+
+
+def test_multi_goal_search_with_fallback_equals_single_full_searches():
+    # several goals, a turn table that binds: relaxation, backward cost-to-go over all the
+    # remaining goals, one heading search for them, against one full search per goal
+    h = np.arange(8)
+    tight = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
+    veh = of.vehicle("large")
+    fallbacks = 0
+    for seed in range(12):
+        f = random_field(seed, n=12)
+        phys = Physics(f, veh)
+        lat = phys.lattice("energy")
+        cells = [tuple(map(int, c)) for c in np.argwhere(f.passable)]
+        rng = np.random.default_rng(seed)
+        pick = [cells[i] for i in rng.choice(len(cells), 6, replace=False)]
+        s, goals = pick[0], pick[1:]
+        kw = dict(cell_size=f.cell_size, z=f.z_filled, allowed=tight, h_a=lat.h_a, h_b=lat.h_b,
+                  heuristic="none")
+        multi = lattice_search(lat.cost, s, goals, **kw)
+        fallbacks += multi.extra.get("heading_goals", 0)
+        for j, g in enumerate(goals):
+            one = lattice_search(lat.cost, s, [g], relax=False, **kw).costs[0]
+            assert multi.costs[j] == pytest.approx(one, rel=1e-9) if np.isfinite(one) else math.isinf(multi.costs[j])
+    assert fallbacks >= 5
