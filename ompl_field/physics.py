@@ -23,7 +23,10 @@ Headings 0..7 = E, NE, N, NW, W, SW, S, SE; a move in heading ``k`` changes
 
 from __future__ import annotations
 
+import hashlib
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Optional
 
@@ -32,7 +35,7 @@ import numpy as np
 from .terrain import FieldModel
 from .vehicles import Vehicle
 
-__all__ = ["DR", "DC", "UX", "UY", "STEP", "OBJECTIVES", "ENERGY_KINDS", "v_theta", "Physics", "Pieces", "LatticeArrays"]
+__all__ = ["DR", "DC", "UX", "UY", "STEP", "OBJECTIVES", "ENERGY_KINDS", "LATTICE_CACHE_BYTES", "clear_lattice_cache", "v_theta", "Physics", "Pieces", "LatticeArrays"]
 
 DR = np.array([0, -1, -1, -1, 0, 1, 1, 1], dtype=np.int64)
 DC = np.array([1, 1, 0, -1, -1, -1, 0, 1], dtype=np.int64)
@@ -48,6 +51,35 @@ STEP = np.where(np.arange(8) % 2 == 1, math.sqrt(2.0), 1.0)
 #: and no cross-slope factor (Fig. 9b).
 OBJECTIVES = ("energy", "energy-no-landcover", "energy-no-terrain", "planar", "surface")
 ENERGY_KINDS = ("energy", "energy-no-landcover", "energy-no-terrain")
+
+
+#: Lattices are shared between Physics objects of the same field content and vehicle
+#: (setups, tour legs, worker processes), least recently used first out, up to this many
+#: bytes of move costs in all.
+LATTICE_CACHE_BYTES = 1 << 30
+_LATTICE_CACHE: "OrderedDict[tuple, LatticeArrays]" = OrderedDict()
+_CACHE_LOCK = threading.Lock()
+
+
+def clear_lattice_cache() -> None:
+    """Forget the shared lattices (Physics objects keep the ones they hold)."""
+    with _CACHE_LOCK:
+        _LATTICE_CACHE.clear()
+
+
+def field_fingerprint(field: FieldModel) -> str:
+    """A digest of everything a lattice depends on in ``field`` (computed once per object;
+    fields are read-only after construction)."""
+    fp = getattr(field, "_fingerprint", None)
+    if fp is None:
+        h = hashlib.blake2b(digest_size=16)
+        for a in (field.elevation, field.landcover, field.friction):
+            h.update(np.ascontiguousarray(a).tobytes())
+        h.update(repr((field.shape, field.cell_size, sorted(field.friction_table.items(), key=lambda kv: kv[0])))
+                 .encode())
+        fp = h.hexdigest()
+        field._fingerprint = fp
+    return fp
 
 
 def v_theta(theta_deg):
@@ -236,6 +268,14 @@ class Physics:
         key = (kind, constraints)
         if key in self._lattice:
             return self._lattice[key]
+        shared = (field_fingerprint(self.field), self.vehicle, self.uniform_mu, kind, constraints)
+        with _CACHE_LOCK:
+            hit = _LATTICE_CACHE.get(shared)
+            if hit is not None:
+                _LATTICE_CACHE.move_to_end(shared)
+        if hit is not None:
+            self._lattice[key] = hit
+            return hit
         f = self.field
         rows, cols = f.shape
         s = f.cell_size
@@ -264,6 +304,13 @@ class Physics:
                     ok = ok & self._state_ok_cells(*Q, UX[k], UY[k])
                 cost[k][P] = np.where(ok, c, np.inf)
         h_a, h_b = self.heuristic_params(kind)
+        cost.flags.writeable = False  # shared: nobody may edit it
         out = LatticeArrays(cost, h_a, h_b, kind, constraints)
         self._lattice[key] = out
+        with _CACHE_LOCK:
+            _LATTICE_CACHE[shared] = out
+            total = sum(v.cost.nbytes for v in _LATTICE_CACHE.values())
+            while len(_LATTICE_CACHE) > 1 and total > LATTICE_CACHE_BYTES:
+                _, old = _LATTICE_CACHE.popitem(last=False)
+                total -= old.cost.nbytes
         return out

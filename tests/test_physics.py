@@ -153,3 +153,25 @@ def test_vectorised_states_ok_equals_state_ok():
     want = np.array([ph.state_ok(x, y, w) for x, y, w in zip(xs, ys, yaws)])
     assert 0.2 < want.mean() < 0.95  # both outcomes are well represented
     assert np.array_equal(ph.states_ok(xs, ys, yaws), want)
+
+
+def test_lattice_is_shared_by_content_and_bounded(monkeypatch):
+    import pickle
+
+    import ompl_field.physics as P
+
+    f = of.datasets.synthetic_field(20, 20, cell_size=30.0, seed=8)
+    twin = pickle.loads(pickle.dumps(f))  # what a worker process receives
+    v = of.vehicle("medium")
+    a = Physics(f, v).lattice("energy")
+    assert Physics(twin, v).lattice("energy") is a
+    heavier = of.vehicle("medium", mass_kg=3000.0)
+    b = Physics(f, heavier).lattice("energy")
+    assert b is not a and np.allclose(b.cost[np.isfinite(b.cost)], a.cost[np.isfinite(a.cost)] * 3000 / 2200)
+    other = of.datasets.synthetic_field(20, 20, cell_size=30.0, seed=9)
+    assert Physics(other, v).lattice("energy") is not a
+    with pytest.raises(ValueError):
+        a.cost[0, 0, 0] = 1.0  # shared arrays are read-only
+    monkeypatch.setattr(P, "LATTICE_CACHE_BYTES", a.cost.nbytes)  # room for one
+    Physics(f, v).lattice("planar")
+    assert len(P._LATTICE_CACHE) == 1
