@@ -91,7 +91,7 @@ def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, k, ht):
     return 0.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, goal_r, goal_c,
                  cell_size, g, parent, closed, hf, hs, counters, settled, max_expansions,
                  start_cell, start_allowed, ht, single_goal):
