@@ -158,8 +158,9 @@ def test_quirk_planner_input_states_read_starts_repeatedly():
 
 def test_quirk_prmstar_deadlocks_with_python_objective():
     # PRM's solution-checking thread calls the (Python) objective while solve() holds the
-    # GIL: the wheel deadlocks. ompl_field.benchmark therefore excludes the PRM family;
-    # when this test fails (no hang) the quirk is gone and PRM* can be re-enabled.
+    # GIL: the wheel deadlocks. ompl_field.benchmark therefore runs the PRM family in a
+    # proxy experiment (C++ objective, one goal state); when this test fails (no hang) the
+    # quirk is gone and PRM* can plan with the energy objective.
     code = """
         import math, ompl.base as ob, ompl.geometric as og, ompl.util as ou
         ou.setLogLevel(ou.LogLevel.LOG_NONE)
@@ -176,3 +177,66 @@ def test_quirk_prmstar_deadlocks_with_python_objective():
     """
     with pytest.raises(subprocess.TimeoutExpired):
         _run(code, timeout=15.0)
+
+
+_FIELD_PRM = """
+    import numpy as np, ompl.base as ob, ompl.geometric as og, ompl.util as ou
+    import ompl_field as of
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    f = of.datasets.synthetic_field(24, 24, cell_size=30.0, seed=5, relief_m=60.0)
+    cells = np.argwhere(f.passable)
+    ss = of.make_setup(f, "medium", f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1]))
+    si = ss.getSpaceInformation()
+    keep = ob.PathLengthOptimizationObjective(si)
+    ss.setOptimizationObjective(keep)     # a C++ objective
+    {goal}
+    ss.setPlanner(og.PRMstar(si)); ss.solve(0.5); print("returned", ss.haveExactSolutionPath())
+"""
+
+
+def test_quirk_prmstar_deadlocks_with_several_goal_states_even_with_a_cpp_objective():
+    # PRM's solution thread adds further goal states with the (Python) motion validator
+    # while holding its roadmap mutex; the main thread holds the GIL and waits for that
+    # mutex. make_setup's goal has 8 states (one per heading): PRM* hangs
+    with pytest.raises(subprocess.TimeoutExpired):
+        _run(_FIELD_PRM.format(goal="pass"), timeout=20.0)
+
+
+def test_quirk_prmstar_runs_with_one_goal_state_and_a_cpp_objective():
+    # what ompl_field.benchmark relies on for its PRM proxy experiment
+    code = _FIELD_PRM.format(goal="g = ob.GoalState(si); st = si.allocState(); x, y = ss.field_problem.goal_xy; "
+                                   "st.setX(x); st.setY(y); st.setYaw(0.0); g.setState(st); g.setThreshold(7.5); "
+                                   "ss.setGoal(g)")
+    out = _run(code, timeout=60.0)
+    assert "returned True" in out.stdout, out.stderr[-1000:]
+
+
+def test_quirk_benchmark_post_run_properties_are_a_copy_and_bitstar_renames(tmp_path):
+    # writes into the post-run event's RunProperties never reach the log (ompl_field
+    # adds its figures to the SQLite runs table instead), and BIT* logs as kBITstar
+    # (ompl_field matches runs by position, not name)
+    import numpy as np
+    import ompl.tools as ot
+
+    import ompl_field as of
+
+    f = of.datasets.synthetic_field(16, 16, cell_size=30.0, seed=2)
+    cells = np.argwhere(f.passable)
+    ss = of.make_setup(f, "medium", f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1]))
+    si = ss.getSpaceInformation()
+    bm = ot.Benchmark(ss, "quirk")
+    p = og.BITstar(si)
+    bm.addPlanner(p)
+
+    def post(planner, run):
+        run["field_mark INTEGER"] = "7"
+
+    bm.setPostRunEvent(post)
+    req = ot.Request()
+    req.maxTime, req.runCount, req.displayProgress, req.saveConsoleOutput = 0.2, 1, False, False
+    bm.benchmark(req)
+    log = tmp_path / "q.log"
+    bm.saveResultsToFile(str(log))
+    text = log.read_text()
+    assert "field_mark" not in text
+    assert "geometric_kBITstar" in text
