@@ -14,6 +14,7 @@ import numpy as np
 
 from _common import demo, emit, parser, save_json
 import ompl_field as of
+from ompl_field.export import save_figure
 from ompl_field.planner import plan_configs
 from ompl_field.route import SLOPE_BINS
 
@@ -54,9 +55,7 @@ def figures(res, path):
     for ax in axes:
         ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return str(path)
+    return save_figure(fig, path)
 
 
 def main():

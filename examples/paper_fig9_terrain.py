@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from _common import demo, emit, parser, route_table, save_json
-from ompl_field.export import write_png
+from ompl_field.export import save_figure, write_png
 from ompl_field.planner import plan_configs
 
 CONFIGS = [("(a) traditional-astar", "traditional-astar"), ("(b) paper-astar-no-terrain", "paper-astar-no-terrain"),
@@ -35,9 +35,7 @@ def profile_png(routes, path):
     ax.set_ylabel("elevation (m)")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return str(path)
+    return save_figure(fig, path)
 
 
 def main():

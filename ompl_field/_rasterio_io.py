@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
+import contextlib
 import os
 import tempfile
 from pathlib import Path
@@ -146,6 +147,19 @@ def atomic_path(dest: Path):
     return Path(tmp)
 
 
+@contextlib.contextmanager
+def atomic_write(dest: Path):
+    """``with atomic_write(dest) as tmp:`` write ``tmp``; on success it replaces ``dest``,
+    on any error it is removed and ``dest`` is left as it was."""
+    tmp = atomic_path(dest)
+    try:
+        yield tmp
+        os.replace(tmp, dest)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
 def write_field(field, dem_path: Path, lc_path: Path) -> None:
     import rasterio
 
@@ -157,13 +171,7 @@ def write_field(field, dem_path: Path, lc_path: Path) -> None:
     if crs is None:
         raise RasterError(f"{field.name}: cannot write GeoTIFFs of a field without a CRS")
     for path, arr, dtype, nodata in ((dem_path, z, "float32", -9999.0), (lc_path, lc.astype(np.int16), "int16", -1)):
-        tmp = atomic_path(path)
-        try:
-            with rasterio.open(tmp, "w", driver="GTiff", width=arr.shape[1], height=arr.shape[0], count=1,
-                               dtype=dtype, crs=crs, transform=field.transform, nodata=nodata,
-                               compress="deflate") as dst:
-                dst.write(arr, 1)
-            os.replace(tmp, path)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
+        with atomic_write(path) as tmp, rasterio.open(
+                tmp, "w", driver="GTiff", width=arr.shape[1], height=arr.shape[0], count=1, dtype=dtype,
+                crs=crs, transform=field.transform, nodata=nodata, compress="deflate") as dst:
+            dst.write(arr, 1)

@@ -21,7 +21,6 @@ energy like every other. The summary marks them ``objective = path-length (proxy
 from __future__ import annotations
 
 import math
-import os
 import sqlite3
 import subprocess
 import sys
@@ -36,8 +35,9 @@ import ompl.geometric as og
 import ompl.tools as ot
 import ompl.util as ou
 
-from ._rasterio_io import atomic_path
+from ._rasterio_io import atomic_write
 from .errors import FieldError
+from .export import save_figure
 from .physics import ENERGY_KINDS
 from .planner import PAPER_BASELINES, EnergyAStar
 from .problem import lattice_yaw
@@ -168,8 +168,7 @@ class BenchResult:
                      f"{self.config.get('runs')} runs; * planned with a path-length proxy)", fontsize=9)
         ax.legend(fontsize=8)
         fig.tight_layout()
-        out.append(_save(fig, prefix.with_name(prefix.name + "-energy.png")))
-        plt.close(fig)
+        out.append(save_figure(fig, prefix.with_name(prefix.name + "-energy.png")))
 
         energy = self.config.get("objective") in ENERGY_KINDS
         scale, unit = (1e6, "MJ") if energy else (1.0, "m")
@@ -200,20 +199,8 @@ class BenchResult:
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
         fig.tight_layout()
-        out.append(_save(fig, prefix.with_name(prefix.name + "-progress.png")))
-        plt.close(fig)
+        out.append(save_figure(fig, prefix.with_name(prefix.name + "-progress.png")))
         return out
-
-
-def _save(fig, dest: Path) -> str:
-    tmp = atomic_path(dest)
-    try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, dest)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return str(dest)
 
 
 def _score(ss, name: str, objective: str) -> dict:
@@ -387,14 +374,9 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
 
 
 def _save_log(bm, dest: Path) -> str:
-    tmp = atomic_path(dest)
-    try:
+    with atomic_write(dest) as tmp:
         if not bm.saveResultsToFile(str(tmp)):
             raise FieldError(f"OMPL could not write the benchmark log {dest}")
-        os.replace(tmp, dest)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return str(dest)
 
 
@@ -410,9 +392,8 @@ def to_sqlite(logs: Sequence[Union[str, Path]], db: Union[str, Path], records: O
     database, written atomically); with ``records`` (from :func:`run_benchmark`) add
     ompl-field's per-run figures as columns of ``runs``."""
     db = Path(db)
-    tmp = atomic_path(db)
-    tmp.unlink()  # the statistics script creates the file
-    try:
+    with atomic_write(db) as tmp:
+        tmp.unlink()  # the statistics script creates the file
         proc = subprocess.run([sys.executable, "-m", "ompl.ompl_benchmark_statistics", "-d", str(tmp),
                                *map(str, logs)], capture_output=True, text=True)
         if proc.returncode != 0 or not tmp.exists():
@@ -420,10 +401,6 @@ def to_sqlite(logs: Sequence[Union[str, Path]], db: Union[str, Path], records: O
             raise FieldError(f"ompl_benchmark_statistics could not convert {', '.join(map(str, logs))}: {last}")
         if records:
             _add_field_columns(tmp, records)
-        os.replace(tmp, db)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return str(db)
 
 

@@ -8,26 +8,17 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from ._rasterio_io import atomic_path
+from ._rasterio_io import atomic_write
 from .errors import FieldError
 from .route import Route
 from .terrain import FieldModel
 
-__all__ = ["to_lonlat", "write_geojson", "write_csv", "write_png", "write_json"]
-
-
-def _replace(tmp: Path, dest: Path) -> None:
-    try:
-        os.replace(tmp, dest)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+__all__ = ["to_lonlat", "write_geojson", "write_csv", "write_png", "write_json", "save_figure"]
 
 
 def to_lonlat(field: FieldModel, xs, ys):
@@ -52,10 +43,8 @@ def _jsonable(v):
 
 
 def write_json(obj, dest: Path) -> None:
-    dest = Path(dest)
-    tmp = atomic_path(dest)
-    tmp.write_text(json.dumps(_jsonable(obj), indent=2) + "\n")
-    _replace(tmp, dest)
+    with atomic_write(dest) as tmp:
+        tmp.write_text(json.dumps(_jsonable(obj), indent=2) + "\n")
 
 
 def write_geojson(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path) -> None:
@@ -71,9 +60,7 @@ def write_geojson(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: 
 
 def write_csv(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path) -> None:
     """Rows: route name, vertex index, x, y, lon, lat, z, landcover class."""
-    dest = Path(dest)
-    tmp = atomic_path(dest)
-    with open(tmp, "w", newline="") as fh:
+    with atomic_write(dest) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["route", "i", "x", "y", "lon", "lat", "z", "landcover"])
         for name, r in routes:
@@ -82,7 +69,6 @@ def write_csv(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path
             for i, (x, y, a, b, z, rr, cc) in enumerate(zip(r.xs, r.ys, lon, lat, r.zs, rows, cols)):
                 w.writerow([name, i, f"{x:.3f}", f"{y:.3f}", f"{a:.8f}", f"{b:.8f}", f"{z:.2f}",
                             field.class_name_at(rr, cc)])
-    _replace(tmp, dest)
 
 
 _CLASS_COLOURS = {"road": "#7f7f7f", "soil": "#c8a26b", "grass": "#8fd16a", "stone": "#b0b0c8",
@@ -124,7 +110,16 @@ def write_png(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path
     ax.set_xlabel("easting (m)")
     ax.set_ylabel("northing (m)")
     fig.tight_layout()
-    tmp = atomic_path(dest)
-    fig.savefig(tmp, format="png")
-    plt.close(fig)
-    _replace(tmp, dest)
+    save_figure(fig, dest)
+
+
+def save_figure(fig, dest) -> str:
+    """Save a matplotlib figure as PNG, atomically, and close it; returns the path."""
+    import matplotlib.pyplot as plt
+
+    try:
+        with atomic_write(dest) as tmp:
+            fig.savefig(tmp, format="png")
+    finally:
+        plt.close(fig)
+    return str(dest)

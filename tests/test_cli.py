@@ -112,3 +112,18 @@ def test_out_of_time_is_exit_1_with_one_line():
     assert p.returncode == 1, p.stderr
     err = [ln for ln in p.stderr.splitlines() if ln.startswith("ompl-field:")]
     assert err and "out of time" in err[-1] and "Traceback" not in p.stderr
+
+
+def test_atomic_write_keeps_the_old_file_on_error(tmp_path):
+    from ompl_field._rasterio_io import atomic_write
+
+    dest = tmp_path / "out.json"
+    dest.write_text("old")
+    with pytest.raises(RuntimeError):
+        with atomic_write(dest) as tmp:
+            tmp.write_text("half")
+            raise RuntimeError("boom")
+    assert dest.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["out.json"]
+    with atomic_write(dest) as tmp:
+        tmp.write_text("new")
+    assert dest.read_text() == "new" and sorted(p.name for p in tmp_path.iterdir()) == ["out.json"]
