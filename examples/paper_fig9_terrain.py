@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from _common import demo, emit, parser, route_table, save_json
+from _common import demo, emit, parser, save_json
 from ompl_field.export import save_figure, write_png
 from ompl_field.planner import plan_configs
+from ompl_field.route import route_table
 
 CONFIGS = [("(a) traditional-astar", "traditional-astar"), ("(b) paper-astar-no-terrain", "paper-astar-no-terrain"),
            ("(c) paper-astar", "paper-astar"), ("energy-astar (ours)", "energy-astar")]
@@ -58,7 +59,7 @@ def main():
     files.append(profile_png(routes, args.out / "fig9_profiles.png"))
     print(f"Fig. 9 - A -> B on {field.name} ({field.cell_size:g} m), vehicle {args.vehicle}; "
           f"saved against (a)")
-    print(route_table(routes, "(a) traditional-astar"))
+    print(route_table(routes, "(a) traditional-astar", by_class=True))
     ref = routes[0][1]
     result = {"experiment": "paper 3.1, Fig. 9", "field": field.name, "vehicle": args.vehicle,
               "routes": {n: {**r.stats(), "saved_vs_a_pct": r.saving_vs(ref)} for n, r, _ in routes}}

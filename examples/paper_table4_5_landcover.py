@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from _common import demo, emit, parser, route_table, save_json
+from _common import demo, emit, parser, save_json
 from ompl_field.export import write_png
 from ompl_field.planner import PAPER_BASELINES, plan_configs
+from ompl_field.route import route_table
 
 TABLE4 = [("(a) traditional-astar-3d", "traditional-astar-3d"), ("(b) paper-astar-no-landcover", "paper-astar-no-landcover"),
           ("(c) paper-astar", "paper-astar"), ("energy-astar (ours)", "energy-astar")]
@@ -30,7 +31,7 @@ def main():
     files = []
     t4 = plan_configs(field, args.vehicle, pts["A"], pts["B"], [(n, PAPER_BASELINES[c]) for n, c in TABLE4])
     print(f"Table 4 - A -> B on {field.name}, vehicle {args.vehicle}; saved against (a)")
-    print(route_table(t4, "(a) traditional-astar-3d"))
+    print(route_table(t4, "(a) traditional-astar-3d", by_class=True))
     png = args.out / "fig10_routes_A_B.png"
     write_png(field, [(n, r) for n, r, _ in t4], png, title=f"Fig. 10 - landcover effect, A -> B, {args.vehicle}")
     files.append(str(png))

@@ -89,14 +89,9 @@ def _write_outputs(field, routes, geojson: Path, title: str) -> list[str]:
 
 
 def _table(routes, reference: Optional[str] = "traditional-astar") -> str:
-    ref = next((r for n, r, *_ in routes if n == reference), None)
-    hdr = f"{'method':<26}{'length m':>10}{'ascent m':>10}{'descent m':>10}{'flat m':>10}{'energy J':>12}{'saved':>8}{'viol':>6}{'time s':>8}"
-    lines = [hdr, "-" * len(hdr)]
-    for n, r, dt in routes:
-        saved = f"{r.saving_vs(ref):.1f}%" if ref is not None and n != reference else "/"
-        lines.append(f"{n:<26}{r.length_m:>10.1f}{r.ascent_m:>10.1f}{r.descent_m:>10.1f}{r.flat_m:>10.1f}"
-                     f"{r.energy_j:>12.4g}{saved:>8}{r.slope_violations + r.turn_violations:>6}{dt:>8.3f}")
-    return "\n".join(lines)
+    from .route import route_table
+
+    return route_table(routes, reference)
 
 
 # ---------------------------------------------------------------------- commands

@@ -16,7 +16,7 @@ from .physics import Physics
 from .validators.motion import motion_points
 from .validators.turning import TurnRule
 
-__all__ = ["Route", "FLAT_DEG", "SLOPE_BINS"]
+__all__ = ["Route", "FLAT_DEG", "SLOPE_BINS", "route_table"]
 
 #: Pieces with |driving slope| below this count as flat ground (degrees).
 FLAT_DEG = 2.0
@@ -128,3 +128,21 @@ class Route:
             "slope_histogram_m": self.slope_histogram, "turn_counts": self.turn_counts,
             "n_vertices": int(len(self.xs)), **self.extra,
         }
+
+
+def route_table(routes, reference: Optional[str] = None, by_class: bool = False) -> str:
+    """Table-4 rows of ``[(name, Route, seconds)]``: length (per landcover class with
+    ``by_class``), ascent, descent, flat, energy, the energy saved against the route named
+    ``reference``, violations and time."""
+    ref = next((r for n, r, *_ in routes if n == reference), None)
+    classes = sorted({c for _, r, *_ in routes for c in r.length_by_class_m}) if by_class else []
+    w = max([26] + [len(n) + 2 for n, *_ in routes])
+    hdr = (f"{'method':<{w}}{'length m':>10}" + "".join(f"{c + ' m':>10}" for c in classes)
+           + f"{'ascent m':>10}{'descent m':>10}{'flat m':>10}{'energy J':>12}{'saved':>8}{'viol':>6}{'time s':>8}")
+    lines = [hdr, "-" * len(hdr)]
+    for n, r, dt in routes:
+        saved = f"{r.saving_vs(ref):.1f}%" if ref is not None and n != reference else "/"
+        lines.append(f"{n:<{w}}{r.length_m:>10.1f}" + "".join(f"{r.length_by_class_m.get(c, 0.0):>10.1f}" for c in classes)
+                     + f"{r.ascent_m:>10.1f}{r.descent_m:>10.1f}{r.flat_m:>10.1f}{r.energy_j:>12.4g}{saved:>8}"
+                     f"{r.slope_violations + r.turn_violations:>6}{dt:>8.3f}")
+    return "\n".join(lines)
