@@ -306,14 +306,8 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
     if getattr(setup, "field_problem", None) is None:
         raise FieldError("run_benchmark needs a setup built by ompl_field.make_setup")
     names = check_planners(planners)
-    if not (isinstance(time_limit, (int, float)) and math.isfinite(time_limit) and time_limit > 0):
-        raise FieldError(f"time limit must be a positive number of seconds, got {time_limit!r}")
-    if not (isinstance(runs, int) and runs >= 1):
-        raise FieldError(f"runs must be a positive integer, got {runs!r}")
+    log = _check_run(time_limit, runs, log)
     prob = setup.field_problem
-    log = Path(log)
-    if log.suffix != ".log":
-        raise FieldError(f"log file {log} must end in .log (the OMPL benchmark log format)")
     ou.RNG.setSeed(int(seed))
     req = ot.Request()
     req.maxTime = float(time_limit)
@@ -371,6 +365,18 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
     if db is not None:
         res.db = to_sqlite(logs, db, records)
     return res
+
+
+def _check_run(time_limit, runs, log) -> Path:
+    """The run arguments, checked (one FieldError each); returns the log path."""
+    if not (isinstance(time_limit, (int, float)) and math.isfinite(time_limit) and time_limit > 0):
+        raise FieldError(f"time limit must be a positive number of seconds, got {time_limit!r}")
+    if not (isinstance(runs, int) and runs >= 1):
+        raise FieldError(f"runs must be a positive integer, got {runs!r}")
+    log = Path(log)
+    if log.suffix != ".log":
+        raise FieldError(f"log file {log} must end in .log (the OMPL benchmark log format)")
+    return log
 
 
 def _save_log(bm, dest: Path) -> str:
@@ -469,17 +475,14 @@ def cmd_planners(args) -> int:
 def cmd_bench(args) -> int:
     import json
 
-    from .cli import InputError, _load_field, _quiet_ompl, _xy
+    from .cli import _load_field, _quiet_ompl, _xy
     from .export import _jsonable
     from .problem import make_setup
 
     if args.planners.strip() == "list":
         return cmd_planners(args)
     names = check_planners(args.planners)
-    if args.time <= 0 or not math.isfinite(args.time):
-        raise InputError(f"--time must be a positive number of seconds, got {args.time}")
-    if args.runs < 1:
-        raise InputError(f"--runs must be at least 1, got {args.runs}")
+    _check_run(args.time, args.runs, args.log)  # before the field is loaded
     _quiet_ompl()
     field = _load_field(args)
     ss = make_setup(field, args.vehicle, _xy(args.start, "--start", field), _xy(args.goal, "--goal", field),

@@ -184,3 +184,11 @@ def test_benchmark_leaves_no_console_files_in_the_working_directory(small, tmp_p
     ss = of.make_setup(f, "medium", a, b)
     run_benchmark(ss, ["EnergyAStar"], time_limit=0.2, runs=1, log="only.log")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["only.log"]
+
+
+def test_bench_cli_rejects_bad_run_arguments_before_loading(tmp_path):
+    for flags, msg in ((["--time", "0"], "time limit"), (["--runs", "0"], "runs"),
+                       (["--log", str(tmp_path / "x.txt")], ".log")):
+        p = cli("bench", "--dem", str(tmp_path / "missing.tif"), "--landcover", str(tmp_path / "missing.tif"),
+                "--start", "1,2", "--goal", "3,4", *flags)
+        assert p.returncode == 2 and msg in p.stderr and "missing.tif" not in p.stderr, p.stderr
