@@ -136,33 +136,51 @@ def _reverse(cost: np.ndarray) -> np.ndarray:
     return rev
 
 
+def _state_arrays(n_states: int, seeds: Sequence[int]):
+    """Fresh search state: g (seeds at 0), parent, closed, a heap holding the seeds (all
+    keys 0, so already a heap) and the counters the kernel keeps."""
+    g = np.full(n_states, np.inf)
+    parent = np.full(n_states, -1, dtype=np.int64 if n_states >= 2**31 - 1 else np.int32)
+    closed = np.zeros(n_states, dtype=np.uint8)
+    hf = np.zeros(max(1 << 14, 2 * len(seeds)), dtype=np.float64)
+    hs = np.empty(hf.shape[0], dtype=np.int64)
+    hs[:len(seeds)] = seeds
+    g[list(seeds)] = 0.0
+    return g, parent, closed, [hf, hs], np.array([len(seeds), 0, 0], dtype=np.int64)
+
+
+def _drive(step, should_stop) -> Optional[int]:
+    """Run kernel chunks (``step()`` returns the kernel's code) until the search is DONE
+    or EXHAUSTED, or ``should_stop()`` says stop between chunks (then None)."""
+    while True:
+        code = step()
+        if code != K.RUNNING:
+            return code
+        if should_stop is not None and should_stop():
+            return None
+
+
 def _relaxed_cost_to_go(cost, goals, should_stop, chunk):
     """Least cost from every cell to the nearest of ``goals`` on the lattice without
     headings (a backward Dijkstra); ``(None, expansions)`` when stopped."""
     rev = _reverse(cost)
     rows, cols, _ = cost.shape
     n_cells = rows * cols
-    g = np.full(n_cells + 1, np.inf)
-    parent = np.full(n_cells + 1, -1, dtype=np.int32 if n_cells < 2**31 - 2 else np.int64)
-    closed = np.zeros(n_cells + 1, dtype=np.uint8)
-    cells = sorted({r * cols + c for r, c in goals})
-    hf = np.empty(max(1 << 14, 2 * len(cells)), dtype=np.float64)
-    hs = np.empty(hf.shape[0], dtype=np.int64)
-    for i, cell in enumerate(cells):
-        g[cell] = 0.0
-        hf[i], hs[i] = 0.0, cell  # all keys 0: a valid heap
-    counters = np.array([len(cells), 0, 0], dtype=np.int64)
+    g, parent, closed, heap, counters = _state_arrays(n_cells + 1, sorted({r * cols + c for r, c in goals}))
     none_goal = np.full(n_cells, -1, dtype=np.int32)
-    dummy_allowed = np.ones((8, 8), dtype=np.bool_)
+    all_moves = np.ones((8, 8), dtype=np.bool_)
     z0 = np.zeros((1, 1))
-    while True:
-        code, hf, hs = K.search_chunk(rev, dummy_allowed, False, none_goal, 1, K.H_NONE, 0.0, 0.0, z0, 0, 0, 1.0,
-                                      g, parent, closed, hf, hs, counters, np.full(1, -1, dtype=np.int64), chunk,
-                                      -1, np.ones(8, dtype=np.bool_), z0, -1)
-        if code == K.EXHAUSTED:
-            return g[:n_cells].reshape(rows, cols), int(counters[2])
-        if should_stop is not None and should_stop():
-            return None, int(counters[2])
+    no_settled = np.full(1, -1, dtype=np.int64)
+
+    def step():  # no goal to settle: runs until every reachable cell is closed
+        code, heap[0], heap[1] = K.search_chunk(
+            rev, all_moves, False, none_goal, 1, K.H_NONE, 0.0, 0.0, z0, 0, 0, 1.0, g, parent, closed,
+            heap[0], heap[1], counters, no_settled, chunk, -1, all_moves[0], z0, -1)
+        return code
+
+    if _drive(step, should_stop) is None:
+        return None, int(counters[2])
+    return g[:n_cells].reshape(rows, cols), int(counters[2])
 
 
 def _search(cost, start, z, hmode, h_a, h_b, cell_size, start_allowed, should_stop, chunk, allowed, goals,
@@ -199,35 +217,21 @@ def _search(cost, start, z, hmode, h_a, h_b, cell_size, start_allowed, should_st
     status = "done"
     expansions = 0
     if n_goals > 0:
-        g = np.full(n_states, np.inf)
-        parent = np.full(n_states, -1, dtype=np.int64 if n_states >= 2**31 - 1 else np.int32)
-        closed = np.zeros(n_states, dtype=np.uint8)
-        hf = np.empty(1 << 14, dtype=np.float64)
-        hs = np.empty(1 << 14, dtype=np.int64)
         start_state = n_cells * 8 if heading else n_cells
-        g[start_state] = 0.0
+        g, parent, closed, heap, counters = _state_arrays(n_states, [start_state])
         parent[start_state] = -(start_cell + 2)
-        hf[0] = 0.0
-        hs[0] = start_state
-        counters = np.array([1, 0, 0], dtype=np.int64)
         gr, gc = goals[0]
-        single = -1
-        if n_goals == 1:
-            (cell,) = np.flatnonzero(goal_id >= 0)
-            if goal_id[cell] == 0:
-                single = int(cell)
-        while True:
-            code, hf, hs = K.search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b,
-                                          z, gr, gc, cell_size, g, parent, closed, hf, hs, counters,
-                                          settled, chunk, start_cell, start_allowed, ht, single)
-            if code == K.DONE:
-                break
-            if code == K.EXHAUSTED:
-                status = "exhausted"
-                break
-            if should_stop is not None and should_stop():
-                status = "timeout"
-                break
+        # one goal with index 0: the kernel compares cells instead of looking up goal_id
+        single = goals[0][0] * cols + goals[0][1] if n_goals == 1 and not trivial else -1
+
+        def step():
+            code, heap[0], heap[1] = K.search_chunk(
+                cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, gr, gc, cell_size, g, parent,
+                closed, heap[0], heap[1], counters, settled, chunk, start_cell, start_allowed, ht, single)
+            return code
+
+        code = _drive(step, should_stop)
+        status = "done" if code == K.DONE else "exhausted" if code == K.EXHAUSTED else "timeout"
         expansions = int(counters[2])
         for gg, i in uniq.items():
             st = settled[i]
