@@ -230,14 +230,11 @@ class Physics:
     def state_ok(self, x: float, y: float, yaw: float) -> bool:
         """A vehicle may stand at (x, y) facing ``yaw``: passable cell, slope along yaw and
         cross slope (from the cell's gradient) within the vehicle's limits."""
-        f = self.field
-        row, col, inside = f.cells_of(np.array([x]), np.array([y]))
-        if not inside[0] or not f.passable[row[0], col[0]]:
-            return False
-        return bool(self._state_ok_cells(row, col, math.cos(yaw), math.sin(yaw))[0])
+        return bool(self.states_ok(np.array([x]), np.array([y]), np.array([yaw]))[0])
 
     def states_ok(self, xs, ys, yaws) -> np.ndarray:
-        """Vectorised :meth:`state_ok` over arrays of points and yaws."""
+        """Vectorised :meth:`state_ok` over arrays of points and yaws (the one definition:
+        state validity and the motion validator's stances both use it)."""
         f = self.field
         yaws = np.asarray(yaws, dtype=np.float64)
         row, col, inside = f.cells_of(xs, ys)

@@ -153,6 +153,18 @@ def test_vectorised_states_ok_equals_state_ok():
     want = np.array([ph.state_ok(x, y, w) for x, y, w in zip(xs, ys, yaws)])
     assert 0.2 < want.mean() < 0.95  # both outcomes are well represented
     assert np.array_equal(ph.states_ok(xs, ys, yaws), want)
+    # and both follow the rule as stated: inside, passable, slope along the yaw and
+    # across it within the large vehicle's limits (25 / 30 / < 30 degrees)
+    gx, gy = f.gradient
+    col = np.floor((xs - left) / f.cell_size).astype(int)
+    row = np.floor((top - ys) / f.cell_size).astype(int)
+    inside = (col >= 0) & (col < f.shape[1]) & (row >= 0) & (row < f.shape[0])
+    r, c = np.clip(row, 0, f.shape[0] - 1), np.clip(col, 0, f.shape[1] - 1)
+    along = gx[r, c] * np.cos(yaws) + gy[r, c] * np.sin(yaws)
+    cross = np.degrees(np.arctan(np.abs(gy[r, c] * np.cos(yaws) - gx[r, c] * np.sin(yaws))))
+    rule = (inside & f.passable[r, c] & (along <= math.tan(math.radians(25.0)) + 1e-12)
+            & (-along <= math.tan(math.radians(30.0)) + 1e-12) & (cross < 30.0))
+    assert np.mean(rule == want) > 0.999
 
 
 def test_lattice_is_shared_by_content_and_bounded(monkeypatch):
