@@ -66,12 +66,6 @@ def _quiet_ompl() -> None:
     ou.setLogLevel(ou.LogLevel.LOG_ERROR)
 
 
-def _plan_routes(field, vehicle, start, goal, configs, time_limit: float):
-    from .planner import plan_configs
-
-    return plan_configs(field, vehicle, start, goal, configs, time_limit)
-
-
 def _write_outputs(field, routes, geojson: Path, title: str) -> list[str]:
     from .export import write_csv, write_geojson, write_png
 
@@ -86,12 +80,6 @@ def _write_outputs(field, routes, geojson: Path, title: str) -> list[str]:
     write_png(field, [(n, r) for n, r, *_ in routes], png, title=title)
     written.append(str(png))
     return written
-
-
-def _table(routes, reference: Optional[str] = "traditional-astar") -> str:
-    from .route import route_table
-
-    return route_table(routes, reference)
 
 
 # ---------------------------------------------------------------------- commands
@@ -109,7 +97,8 @@ def cmd_vehicles(args) -> int:
 
 
 def cmd_plan(args) -> int:
-    from .planner import PAPER_BASELINES
+    from .planner import PAPER_BASELINES, plan_configs
+    from .route import route_table
     from .vehicles import vehicle
 
     _quiet_ompl()
@@ -127,7 +116,7 @@ def cmd_plan(args) -> int:
             raise InputError(f"--objective must be one of {', '.join(OBJECTIVES)}, got {args.objective!r}")
         cfg["objective"] = args.objective
         name = f"{name}[{args.objective}]"
-    routes = _plan_routes(field, veh, start, goal, [(name, cfg)], args.time)
+    routes = plan_configs(field, veh, start, goal, [(name, cfg)], args.time)
     out = {"field": field.name, "vehicle": veh.name, "start": start, "goal": goal, **routes[0][1].stats(),
            "seconds": routes[0][2]}
     if args.out:
@@ -137,7 +126,7 @@ def cmd_plan(args) -> int:
 
         print(json.dumps(_jsonable(out)))
     else:
-        print(_table(routes, reference=None))
+        print(route_table(routes))
         for f in out.get("files", []):
             print(f"wrote {f}")
     return EXIT_OK
@@ -145,6 +134,8 @@ def cmd_plan(args) -> int:
 
 def cmd_demo(args) -> int:
     from . import datasets
+    from .planner import plan_configs
+    from .route import route_table
     from .vehicles import vehicle
 
     _quiet_ompl()
@@ -153,7 +144,7 @@ def cmd_demo(args) -> int:
     veh = vehicle(args.vehicle)
     configs = ["traditional-astar", "paper-astar-no-landcover", "paper-astar", "energy-astar"]
     print(f"ompl-field demo: {field!r}; landcover is synthetic (derived from the terrain)", file=sys.stderr)
-    routes = _plan_routes(field, veh, pts["A"], pts["B"], configs, args.time)
+    routes = plan_configs(field, veh, pts["A"], pts["B"], configs, args.time)
     outdir = Path(args.out)
     files = _write_outputs(field, routes, outdir / "route_A_B.geojson", f"Jacksboro demo A->B, {veh.name}")
     result = {"field": field.name, "vehicle": veh.name, "A": pts["A"], "B": pts["B"],
@@ -181,7 +172,7 @@ def cmd_demo(args) -> int:
         print(json.dumps(_jsonable({**result, "files": files})))
     else:
         print(f"A -> B on the Jacksboro demo terrain ({field.cell_size:g} m cells), vehicle {veh.name}")
-        print(_table(routes))
+        print(route_table(routes, "traditional-astar"))
         if tour_text:
             print(tour_text)
         for f in files:
