@@ -44,7 +44,7 @@ from .problem import lattice_yaw
 from .route import Route
 
 __all__ = ["OMPL_PLANNERS", "FIELD_PLANNERS", "PROXY_PLANNERS", "DEFAULT_PLANNERS", "planner_names",
-           "check_planners", "run_benchmark", "BenchResult"]
+           "check_planners", "check_run", "run_benchmark", "BenchResult"]
 
 #: Every geometric planner the ompl wheel binds, by class name.
 OMPL_PLANNERS = {n: getattr(og, n) for n in sorted(dir(og))
@@ -306,7 +306,7 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
     if getattr(setup, "field_problem", None) is None:
         raise FieldError("run_benchmark needs a setup built by ompl_field.make_setup")
     names = check_planners(planners)
-    log = _check_run(time_limit, runs, log)
+    log = check_run(time_limit, runs, log)
     prob = setup.field_problem
     ou.RNG.setSeed(int(seed))
     req = ot.Request()
@@ -367,7 +367,7 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
     return res
 
 
-def _check_run(time_limit, runs, log) -> Path:
+def check_run(time_limit, runs, log) -> Path:
     """The run arguments, checked (one FieldError each); returns the log path."""
     if not (isinstance(time_limit, (int, float)) and math.isfinite(time_limit) and time_limit > 0):
         raise FieldError(f"time limit must be a positive number of seconds, got {time_limit!r}")
@@ -430,77 +430,3 @@ def _add_field_columns(db: Path, records: list) -> None:
         con.commit()
     finally:
         con.close()
-
-
-# ---------------------------------------------------------------- command line
-
-def add_bench_parser(sub, add_field_args) -> None:
-    p = sub.add_parser("bench", help="compare EnergyAStar with OMPL's planners (OMPL log + SQLite)")
-    add_field_args(p)
-    p.add_argument("--start", required=True, help="X,Y in map units (with --demo also A..I)")
-    p.add_argument("--goal", required=True, help="X,Y in map units (with --demo also A..I)")
-    p.add_argument("--planners", default=",".join(DEFAULT_PLANNERS),
-                   help=f"comma-separated (default {','.join(DEFAULT_PLANNERS)}); 'list' shows all")
-    p.add_argument("--space", default="lattice", choices=("lattice", "dubins"))
-    from .physics import OBJECTIVES
-
-    p.add_argument("--objective", default="energy", help=" | ".join(OBJECTIVES) + " (default energy)")
-    p.add_argument("--time", type=float, default=5.0, help="time limit per run, s (default 5)")
-    p.add_argument("--runs", type=int, default=3, help="runs per planner (default 3)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--log", type=Path, default=Path("bench.log"), help="OMPL benchmark log (default bench.log)")
-    p.add_argument("--db", type=Path, default=None, help="SQLite database (Planner Arena format)")
-    p.add_argument("--plots", type=Path, default=None, help="prefix for PNG plots (PREFIX-energy.png, ...)")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_bench)
-
-    p = sub.add_parser("planners", help="list the planners 'bench' can run")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_planners)
-
-
-def cmd_planners(args) -> int:
-    rows = [{"name": n, "source": "ompl-field" if n in FIELD_PLANNERS else "ompl",
-             "note": PROXY_PLANNERS.get(n, "")} for n in planner_names()]
-    if getattr(args, "json", False):
-        import json
-
-        print(json.dumps({"planners": rows, "default": list(DEFAULT_PLANNERS)}))
-    else:
-        for r in rows:
-            print(f"{r['name']:<26} {r['source']:<11} {r['note']}")
-    return 0
-
-
-def cmd_bench(args) -> int:
-    import json
-
-    from .cli import _load_field, _quiet_ompl, _xy
-    from .export import _jsonable
-    from .problem import make_setup
-
-    if args.planners.strip() == "list":
-        return cmd_planners(args)
-    names = check_planners(args.planners)
-    _check_run(args.time, args.runs, args.log)  # before the field is loaded
-    _quiet_ompl()
-    field = _load_field(args)
-    ss = make_setup(field, args.vehicle, _xy(args.start, "--start", field), _xy(args.goal, "--goal", field),
-                    objective=args.objective, space=args.space)
-    t0 = time.perf_counter()
-    res = run_benchmark(ss, names, time_limit=args.time, runs=args.runs, seed=args.seed, log=args.log,
-                        db=args.db, progress=sys.stderr.isatty())
-    files = list(res.logs) + ([res.db] if res.db else [])
-    if args.plots:
-        files += res.plot(args.plots)
-    out = {"config": res.config, "summary": res.summary(), "files": files,
-           "wall_s": time.perf_counter() - t0}
-    if args.json:
-        print(json.dumps(_jsonable(out)))
-    else:
-        print(res.table())
-        if res.config.get("proxy_reason"):
-            print(f"PRM/PRM*: {res.config['proxy_reason']}")
-        for f in files:
-            print(f"wrote {f}")
-    return 0

@@ -18,13 +18,13 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
-from .errors import FieldError, NoRouteError, TourError
+from .errors import NoRouteError, TourError
 from .physics import UX, UY, Physics
 from .problem import check_point
 from .route import Route
 from .search import lattice_search
 from .terrain import FieldModel
-from .tsp import held_karp, order_cost, polish, pso
+from .tsp import held_karp, order_cost, pso
 from .vehicles import Vehicle, vehicle as get_vehicle
 
 __all__ = ["LegMatrix", "Tour", "leg_matrix", "plan_tour", "read_targets", "SOLVERS", "EXACT_MAX"]
@@ -252,43 +252,3 @@ def read_targets(path: Union[str, Path]) -> dict:
                 raise TourError(f"{p}: line {ln}: expected name,x,y")
             add(row[0], row[1], row[2], f"line {ln}")
     return out
-
-
-def add_tour_parser(sub, add_field_args) -> None:
-    p = sub.add_parser("tour", help="visit several targets with the least energy")
-    add_field_args(p)
-    p.add_argument("--targets", required=True, type=Path, help="CSV name,x,y or GeoJSON points")
-    p.add_argument("--start", default=None)
-    p.add_argument("--end", default=None)
-    p.add_argument("--closed", action="store_true", help="return to the start")
-    p.add_argument("--solver", default="auto", choices=SOLVERS)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", type=Path, default=None, help="tour.geojson (CSV and PNG beside it)")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_tour)
-
-
-def cmd_tour(args) -> int:
-    import sys
-
-    from .cli import _load_field, _quiet_ompl
-    from .export import _jsonable
-
-    _quiet_ompl()
-    field = _load_field(args)
-    targets = read_targets(args.targets)
-    t = plan_tour(field, args.vehicle, targets, start=args.start, end=args.end, closed=args.closed,
-                  solver=args.solver, seed=args.seed, progress=sys.stderr.isatty())
-    out = t.summary()
-    if args.out:
-        out["files"] = t.write(args.out)
-    if args.json:
-        print(json.dumps(_jsonable(out)))
-    else:
-        print(f"order  : {' -> '.join(t.order)}")
-        print(f"energy : {t.energy_j:.6g} J ({t.solver}; gap to optimum {t.gap_text})")
-        for leg in t.legs:
-            print(f"  {leg['from']} -> {leg['to']}: {leg['energy_j']:.6g} J, {leg['route'].length_m:.0f} m")
-        for f in out.get("files", []):
-            print(f"wrote {f}")
-    return 0

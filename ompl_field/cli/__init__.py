@@ -1,0 +1,57 @@
+"""Command line: ompl-field demo | plan | tour | bench | planners | vehicles.
+
+One module per command (``add_parser(sub)`` and ``run(args)``); the library modules know
+nothing of argparse. Exit codes: 0 success, 2 bad input (one line on stderr), 3 no route
+for this vehicle, 130 interrupted, 1 anything else. ``--json`` prints one JSON object on
+stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from typing import Optional, Sequence
+
+from . import bench, demo, plan, tour, vehicles
+from ._common import EXIT_ERROR, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_NOROUTE, EXIT_OK, InputError
+
+__all__ = ["main", "build_parser", "InputError", "EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE",
+           "EXIT_INTERRUPTED"]
+
+COMMANDS = (demo, plan, tour, bench, vehicles)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="ompl-field", description=(__doc__ or "").splitlines()[0])
+    ap.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
+    sub = ap.add_subparsers(dest="command", required=True)
+    for mod in COMMANDS:
+        mod.add_parser(sub)
+    return ap
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="ompl-field: %(message)s", stream=sys.stderr)
+    from ..errors import FieldError, NoRouteError
+
+    try:
+        return int(args.func(args) or 0)
+    except NoRouteError as exc:
+        print(f"ompl-field: no route: {exc}", file=sys.stderr)
+        return EXIT_NOROUTE
+    except (FieldError, InputError) as exc:
+        print(f"ompl-field: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except TimeoutError as exc:
+        print(f"ompl-field: out of time: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        print("ompl-field: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # anything else: one line, exit 1
+        print(f"ompl-field: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_ERROR

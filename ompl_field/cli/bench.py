@@ -1,0 +1,80 @@
+"""``ompl-field bench`` and ``ompl-field planners``: planner comparison studies."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from ._common import EXIT_OK, add_field_args, load_field, parse_xy, print_json, quiet_ompl
+
+
+def add_parser(sub) -> None:
+    from ..benchmark import DEFAULT_PLANNERS
+    from ..physics import OBJECTIVES
+
+    p = sub.add_parser("bench", help="compare EnergyAStar with OMPL's planners (OMPL log + SQLite)")
+    add_field_args(p)
+    p.add_argument("--start", required=True, help="X,Y in map units (with --demo also A..I)")
+    p.add_argument("--goal", required=True, help="X,Y in map units (with --demo also A..I)")
+    p.add_argument("--planners", default=",".join(DEFAULT_PLANNERS),
+                   help=f"comma-separated (default {','.join(DEFAULT_PLANNERS)}); 'list' shows all")
+    p.add_argument("--space", default="lattice", choices=("lattice", "dubins"), help="state space (default lattice)")
+    p.add_argument("--objective", default="energy", help=" | ".join(OBJECTIVES) + " (default energy)")
+    p.add_argument("--time", type=float, default=5.0, help="time limit per run, s (default 5)")
+    p.add_argument("--runs", type=int, default=3, help="runs per planner (default 3)")
+    p.add_argument("--seed", type=int, default=0, help="seed of OMPL's random generator (default 0)")
+    p.add_argument("--log", type=Path, default=Path("bench.log"), help="OMPL benchmark log (default bench.log)")
+    p.add_argument("--db", type=Path, default=None, help="SQLite database (Planner Arena format)")
+    p.add_argument("--plots", type=Path, default=None, help="prefix for PNG plots (PREFIX-energy.png, ...)")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(func=run)
+
+    p = sub.add_parser("planners", help="list the planners 'bench' can run")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(func=run_planners)
+
+
+def run_planners(args: argparse.Namespace) -> int:
+    from ..benchmark import DEFAULT_PLANNERS, FIELD_PLANNERS, PROXY_PLANNERS, planner_names
+
+    rows = [{"name": n, "source": "ompl-field" if n in FIELD_PLANNERS else "ompl",
+             "note": PROXY_PLANNERS.get(n, "")} for n in planner_names()]
+    if getattr(args, "json", False):
+        print_json({"planners": rows, "default": list(DEFAULT_PLANNERS)})
+    else:
+        for r in rows:
+            print(f"{r['name']:<26} {r['source']:<11} {r['note']}")
+    return EXIT_OK
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..benchmark import check_planners, check_run, run_benchmark
+    from ..problem import make_setup
+
+    if args.planners.strip() == "list":
+        return run_planners(args)
+    names = check_planners(args.planners)
+    check_run(args.time, args.runs, args.log)  # before the field is loaded
+    quiet_ompl()
+    field = load_field(args)
+    ss = make_setup(field, args.vehicle, parse_xy(args.start, "--start", field), parse_xy(args.goal, "--goal", field),
+                    objective=args.objective, space=args.space)
+    t0 = time.perf_counter()
+    res = run_benchmark(ss, names, time_limit=args.time, runs=args.runs, seed=args.seed, log=args.log,
+                        db=args.db, progress=sys.stderr.isatty())
+    files = list(res.logs) + ([res.db] if res.db else [])
+    if args.plots:
+        files += res.plot(args.plots)
+    out = {"config": res.config, "summary": res.summary(), "files": files,
+           "wall_s": time.perf_counter() - t0}
+    if args.json:
+        print_json(out)
+    else:
+        print(res.table())
+        if res.config.get("proxy_reason"):
+            print(f"PRM/PRM*: {res.config['proxy_reason']}")
+        for f in files:
+            print(f"wrote {f}")
+    return EXIT_OK
