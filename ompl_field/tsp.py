@@ -6,7 +6,7 @@ and/or the end; closed tours return to the start.
 from __future__ import annotations
 
 import math
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 from numba import njit
@@ -14,7 +14,8 @@ from numba import njit
 __all__ = ["order_cost", "held_karp", "pso", "polish"]
 
 
-def order_cost(C: np.ndarray, order, closed: bool = False) -> float:
+def order_cost(C: np.ndarray, order: Sequence[int], closed: bool = False) -> float:
+    """Cost of visiting ``order`` on ``C`` (closed: back to the first node)."""
     c = float(sum(C[a, b] for a, b in zip(order[:-1], order[1:])))
     return c + float(C[order[-1], order[0]]) if closed else c
 
@@ -31,7 +32,8 @@ def _check(C, start, end, closed):
     return C, n
 
 
-def held_karp(C, start: Optional[int] = 0, end: Optional[int] = None, closed: bool = False):
+def held_karp(C: np.ndarray, start: Optional[int] = 0, end: Optional[int] = None,
+              closed: bool = False) -> tuple[Optional[list[int]], float]:
     """Exact least-cost order by dynamic programming over subsets, O(2^n n^2).
 
     Returns ``(order, cost)``; ``start=None`` lets the path start anywhere (open only).
@@ -40,7 +42,7 @@ def held_karp(C, start: Optional[int] = 0, end: Optional[int] = None, closed: bo
     if closed and start is None:
         start = 0
     starts = [start] if start is not None else list(range(n))
-    best = (math.inf, None)
+    best: tuple[float, Optional[list[int]]] = (math.inf, None)
     for s in starts:
         others = [i for i in range(n) if i != s]
         m = len(others)
@@ -64,8 +66,9 @@ def held_karp(C, start: Optional[int] = 0, end: Optional[int] = None, closed: bo
                     if val < dp[nm, k]:
                         dp[nm, k] = val
                         parent[nm, k] = j
+        cand: list[tuple[float, int]]
         if m == 0:
-            cand = [(0.0, [])]
+            cand = [(0.0, -1)]  # the start alone: no last node to trace back from
         else:
             ends = range(m) if end is None else [others.index(end)] if end != s else []
             cand = []
@@ -74,7 +77,7 @@ def held_karp(C, start: Optional[int] = 0, end: Optional[int] = None, closed: bo
                 cand.append((tot, j))
         for tot, j in cand:
             if tot < best[0]:
-                order = []
+                order: list[int] = []
                 mask, jj = full, j
                 while jj != -1 and mask:
                     order.append(others[jj])
@@ -101,10 +104,10 @@ def _encode(keys, order, slot):
     return out
 
 
-def pso(C, start: Optional[int] = 0, end: Optional[int] = None, closed: bool = False, seed: int = 0,
-        particles: int = 20, iterations: int = 100, c1: float = 2.0, c2: float = 2.0,
+def pso(C: np.ndarray, start: Optional[int] = 0, end: Optional[int] = None, closed: bool = False,
+        seed: int = 0, particles: int = 20, iterations: int = 100, c1: float = 2.0, c2: float = 2.0,
         w_initial: float = 0.9, w_final: float = 0.4, polish_result: bool = True,
-        memetic: bool = True):
+        memetic: bool = True) -> tuple[list[int], float]:
     """The paper's particle swarm (section 2.4) with random-key encoding.
 
     Each particle holds one key per free node; the order is the argsort of the keys.
@@ -179,7 +182,8 @@ def pso(C, start: Optional[int] = 0, end: Optional[int] = None, closed: bool = F
     return out
 
 
-def polish(C, order, fixed_start: bool = True, fixed_end: bool = False, closed: bool = False):
+def polish(C: np.ndarray, order: Sequence[int], fixed_start: bool = True, fixed_end: bool = False,
+           closed: bool = False) -> tuple[list[int], float]:
     """Local search for asymmetric costs: or-opt moves (relocate a run of 1-3 nodes), then
     for each pair a swap and a run reversal (2-opt, costed in full since reversing changes
     asymmetric legs); first improvement, until no move helps. Compiled (numba).
