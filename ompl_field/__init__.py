@@ -2,6 +2,7 @@
 as an OMPL plugin (validators, objectives, an optimal lattice A* planner, tours)."""
 
 import logging as _logging
+from importlib import metadata as _metadata
 
 from . import datasets
 from .errors import (FieldError, FrictionError, ImpassablePointError, NoRouteError, OutOfBoundsError,
@@ -16,7 +17,10 @@ from .vehicles import VEHICLES, Vehicle, vehicle
 
 _logging.getLogger("ompl_field").addHandler(_logging.NullHandler())
 
-__version__ = "0.1.0"
+try:
+    __version__ = _metadata.version("ompl-field")
+except _metadata.PackageNotFoundError:  # pragma: no cover - running from a source tree without installing
+    __version__ = "0+unknown"
 
 __all__ = [
     "FieldModel", "Vehicle", "vehicle", "VEHICLES", "Physics", "OBJECTIVES", "make_setup", "FieldProblem",

@@ -127,3 +127,11 @@ def test_atomic_write_keeps_the_old_file_on_error(tmp_path):
     with atomic_write(dest) as tmp:
         tmp.write_text("new")
     assert dest.read_text() == "new" and sorted(p.name for p in tmp_path.iterdir()) == ["out.json"]
+
+
+def test_version_comes_from_the_package_metadata():
+    from importlib.metadata import version
+
+    p = run("--version")
+    assert p.returncode == 0 and p.stdout.strip() == f"ompl-field {version('ompl-field')}"
+    assert of.__version__ == version("ompl-field")

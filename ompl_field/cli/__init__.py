@@ -25,6 +25,9 @@ COMMANDS = (demo, plan, tour, bench, vehicles)
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ompl-field", description=(__doc__ or "").splitlines()[0])
     ap.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
+    from .. import __version__
+
+    ap.add_argument("--version", action="version", version=f"ompl-field {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     for mod in COMMANDS:
         mod.add_parser(sub)
