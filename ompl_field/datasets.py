@@ -9,6 +9,7 @@ paper's Table 1 occur. No download happens at run time.
 
 from __future__ import annotations
 
+import copy
 import math
 from functools import lru_cache
 from typing import Optional
@@ -98,15 +99,25 @@ def _demo_cached(cell_size: float) -> FieldModel:
               resampling=Resampling.bilinear, src_nodata=np.nan, dst_nodata=np.nan)
     lc = landcover_from_terrain(dst, cell_size)
     lc = np.where(np.isfinite(dst), lc, -1)
-    return FieldModel(dst, lc, PAPER_FRICTION, float(cell_size), Affine(cell_size, 0, tf.c, 0, -cell_size, tf.f),
-                      dst_crs, name=f"jacksboro-demo@{cell_size:g}m", landcover_nodata=-1)
+    f = FieldModel(dst, lc, PAPER_FRICTION, float(cell_size), Affine(cell_size, 0, tf.c, 0, -cell_size, tf.f),
+                   dst_crs, name=f"jacksboro-demo@{cell_size:g}m", landcover_nodata=-1)
+    # computed once here, shared (read-only) by every copy demo_field hands out
+    f.gradient
+    f.fingerprint
+    return f
 
 
 def demo_field(cell_size: float = 90.0) -> FieldModel:
-    """The embedded Jacksboro fault terrain in UTM 16N at ``cell_size`` metres (synthetic landcover)."""
+    """The embedded Jacksboro fault terrain in UTM 16N at ``cell_size`` metres (synthetic landcover).
+
+    Each call returns its own FieldModel; they share the (read-only) arrays of one cached
+    field, so nothing done to one result reaches another."""
     if not (isinstance(cell_size, (int, float)) and math.isfinite(cell_size) and cell_size > 0):
         raise ValueError(f"cell_size must be a positive number of metres, got {cell_size}")
-    return _demo_cached(float(cell_size))
+    f = copy.copy(_demo_cached(float(cell_size)))
+    f.friction_table = dict(f.friction_table)
+    f.class_names = dict(f.class_names)
+    return f
 
 
 def synthetic_field(rows: int = 64, cols: int = 64, cell_size: float = 30.0, seed: int = 0,

@@ -23,7 +23,6 @@ Headings 0..7 = E, NE, N, NW, W, SW, S, SE; a move in heading ``k`` changes
 
 from __future__ import annotations
 
-import hashlib
 import math
 import threading
 from collections import OrderedDict
@@ -68,18 +67,8 @@ def clear_lattice_cache() -> None:
 
 
 def field_fingerprint(field: FieldModel) -> str:
-    """A digest of everything a lattice depends on in ``field`` (computed once per object;
-    fields are read-only after construction)."""
-    fp = getattr(field, "_fingerprint", None)
-    if fp is None:
-        h = hashlib.blake2b(digest_size=16)
-        for a in (field.elevation, field.landcover, field.friction):
-            h.update(np.ascontiguousarray(a).tobytes())
-        h.update(repr((field.shape, field.cell_size, sorted(field.friction_table.items(), key=lambda kv: kv[0])))
-                 .encode())
-        fp = h.hexdigest()
-        field._fingerprint = fp
-    return fp
+    """The content digest a lattice depends on: :attr:`FieldModel.fingerprint`."""
+    return field.fingerprint
 
 
 def v_theta(theta_deg):

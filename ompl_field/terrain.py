@@ -13,6 +13,7 @@ Raster rules, written down where they are used:
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import math
 from collections.abc import Mapping
@@ -29,6 +30,12 @@ __all__ = ["FieldModel"]
 log = logging.getLogger("ompl_field")
 
 
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """``a`` marked read-only (``a`` is an array the field owns: nobody else holds it writeable)."""
+    a.flags.writeable = False
+    return a
+
+
 def _affine(cell_size: float, rows: int, left: float = 0.0, bottom: float = 0.0):
     from affine import Affine
 
@@ -39,13 +46,19 @@ class FieldModel:
     """Elevation, landcover and friction on one north-up grid of square metric cells.
 
     Use :meth:`from_arrays` or :meth:`from_files` rather than the constructor.
+
+    A field is read-only after construction: every array it exposes (``elevation``,
+    ``landcover``, ``friction``, ``passable``, ``z_filled``, ``gradient``) is its own copy
+    with ``flags.writeable = False``, so an assignment into one raises ValueError, and
+    the arrays cannot be rebound. Make a new field for new content; :attr:`fingerprint`
+    identifies the content (lattices are shared by it).
     """
 
     def __init__(self, elevation: np.ndarray, landcover: np.ndarray, friction: FrictionTable,
                  cell_size: float, transform: Any = None, crs: Any = None,
                  class_names: Optional[Mapping[int, str]] = None, name: str = "field",
                  landcover_nodata: Optional[int] = None) -> None:
-        z = np.asarray(elevation, dtype=np.float64)
+        z = np.array(elevation, dtype=np.float64)  # a copy: the caller keeps theirs
         lc = np.asarray(landcover)
         if z.ndim != 2 or z.shape[0] < 2 or z.shape[1] < 2:
             raise RasterError(f"{name}: elevation must be a 2-D array of at least 2x2 cells, got shape {z.shape}")
@@ -57,10 +70,10 @@ class FieldModel:
             if not np.all(np.isfinite(lc) & (lc == np.round(lc))):
                 raise RasterError(f"{name}: landcover classes must be integer codes")
             lc = lc.astype(np.int64)
-        lc = lc.astype(np.int64)
+        lc = lc.astype(np.int64)  # a copy
         self.name = name
-        self.elevation = z
-        self.landcover = lc
+        self._elevation = _frozen(z)
+        self._landcover = _frozen(lc)
         self.cell_size = float(cell_size)
         self.transform = transform if transform is not None else _affine(self.cell_size, z.shape[0])
         self.crs = crs
@@ -76,9 +89,9 @@ class FieldModel:
         for code, val in self.friction_table.items():
             if val is not None:
                 mu[(lc == code) & valid_lc] = val
-        self.friction = mu
-        self.passable = np.isfinite(z) & np.isfinite(mu)
-        if not self.passable.any():
+        self._friction = _frozen(mu)
+        self._passable = _frozen(np.isfinite(z) & np.isfinite(mu))
+        if not self._passable.any():
             raise RasterError(f"{name}: no passable cell (all nodata or impassable landcover)")
         if class_names is None:
             codes = set(self.friction_table)
@@ -88,16 +101,62 @@ class FieldModel:
         self.landcover_nodata = landcover_nodata
         self._z_filled: Optional[np.ndarray] = None
         self._grad: Optional[tuple[np.ndarray, np.ndarray]] = None
+        self._fingerprint: Optional[str] = None
+
+    def __setstate__(self, state: dict) -> None:
+        # unpickled arrays (process pools, Dask workers) come back writeable
+        self.__dict__.update(state)
+        for v in state.values():
+            for a in (v if isinstance(v, tuple) else (v,)):
+                if isinstance(a, np.ndarray):
+                    a.flags.writeable = False
+
+    # ------------------------------------------------------------------ content (read-only)
+    @property
+    def elevation(self) -> np.ndarray:
+        """Elevation, metres, NaN where the DEM has nodata (read-only)."""
+        return self._elevation
+
+    @property
+    def landcover(self) -> np.ndarray:
+        """Landcover class codes, int64 (read-only)."""
+        return self._landcover
+
+    @property
+    def friction(self) -> np.ndarray:
+        """Friction coefficient per cell, NaN where impassable (read-only)."""
+        return self._friction
+
+    @property
+    def passable(self) -> np.ndarray:
+        """True where a vehicle may stand: DEM data and a passable landcover class (read-only)."""
+        return self._passable
+
+    @property
+    def fingerprint(self) -> str:
+        """A digest of everything a lattice depends on: elevation, landcover, friction, the
+        grid shape, the cell size and the friction table. Fields of the same content share
+        it (and so their lattices); computed once, as the content cannot change."""
+        if self._fingerprint is None:
+            h = hashlib.blake2b(digest_size=16)
+            for a in (self.elevation, self.landcover, self.friction):
+                h.update(np.ascontiguousarray(a).tobytes())
+            h.update(repr((self.shape, self.cell_size, sorted(self.friction_table.items(), key=lambda kv: kv[0])))
+                     .encode())
+            self._fingerprint = h.hexdigest()
+        return self._fingerprint
 
     # ------------------------------------------------------------------ constructors
     @classmethod
     def from_arrays(cls, elevation: np.ndarray, landcover: np.ndarray, cell_size: float,
                     friction: Union[str, Path, Mapping, None] = "paper", transform: Any = None,
                     crs: Any = None, name: str = "arrays", nodata: Optional[float] = None) -> "FieldModel":
-        """A field from NumPy arrays; ``nodata`` elevation values (and NaN) are impassable."""
-        z = np.array(elevation, dtype=np.float64)
+        """A field from NumPy arrays; ``nodata`` elevation values (and NaN) are impassable.
+
+        The field keeps copies: later changes to the caller's arrays do not reach it."""
+        z = np.asarray(elevation, dtype=np.float64)
         if nodata is not None:
-            z[z == nodata] = np.nan
+            z = np.where(z == nodata, np.nan, z)  # a new array: the caller's stays as it was
         if crs is not None:
             from rasterio.crs import CRS
 
@@ -173,7 +232,7 @@ class FieldModel:
 
                 idx = distance_transform_edt(bad, return_distances=False, return_indices=True)
                 z = z[tuple(idx)]
-            self._z_filled = np.ascontiguousarray(z)
+            self._z_filled = _frozen(np.ascontiguousarray(z))
         return self._z_filled
 
     def elevation_at(self, x, y) -> np.ndarray:
@@ -208,7 +267,7 @@ class FieldModel:
             g, h, i = z[2:, :-2], z[2:, 1:-1], z[2:, 2:]
             gx = ((c + 2 * f + i) - (a + 2 * d + g)) / (8 * s)
             gy = ((a + 2 * b + c) - (g + 2 * h + i)) / (8 * s)  # row 0 is north
-            self._grad = (np.ascontiguousarray(gx), np.ascontiguousarray(gy))
+            self._grad = (_frozen(np.ascontiguousarray(gx)), _frozen(np.ascontiguousarray(gy)))
         return self._grad
 
     @property

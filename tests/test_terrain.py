@@ -121,3 +121,130 @@ def test_synthetic_field_is_seeded():
     b = of.datasets.synthetic_field(16, 16, seed=3)
     c = of.datasets.synthetic_field(16, 16, seed=4)
     assert np.array_equal(a.elevation, b.elevation) and not np.array_equal(a.elevation, c.elevation)
+
+
+# ---------------------------------------------------------------- read-only fields, fingerprint
+ARRAYS = ("elevation", "landcover", "friction", "passable", "z_filled", "gradient[0]", "gradient[1]")
+
+
+def _array(field, name):
+    return field.gradient[int(name[-2])] if name.startswith("gradient") else getattr(field, name)
+
+
+def _fields(tif_pair):
+    z = np.linspace(100.0, 140.0, 36).reshape(6, 6)
+    z[0, 0] = np.nan  # nodata: z_filled is a computed array, not the elevation itself
+    lc = np.full((6, 6), 2)
+    lc[3, 3] = 6
+    arrays = of.FieldModel.from_arrays(z, lc, 10.0)
+    return {"from_arrays": arrays, "from_files": of.FieldModel.from_files(*tif_pair),
+            "resampled": arrays.resampled(5.0), "demo": of.datasets.demo_field(300.0),
+            "synthetic": of.datasets.synthetic_field(8, 8, seed=1)}
+
+
+@pytest.mark.parametrize("name", ARRAYS)
+def test_every_field_array_is_read_only(tif_pair, name):
+    for how, f in _fields(tif_pair).items():
+        a = _array(f, name)
+        assert not a.flags.writeable, (how, name)
+        before = a.copy()
+        with pytest.raises(ValueError, match="read-only"):
+            a[...] = 0
+        with pytest.raises(ValueError, match="read-only"):
+            a[0, 0] = 1
+        with pytest.raises(ValueError):
+            np.copyto(a, np.zeros_like(a))
+        with pytest.raises(ValueError):  # a view of it is no way in either
+            a.reshape(-1)[:] = 0
+        assert np.array_equal(_array(f, name), before, equal_nan=True), (how, name)
+        with pytest.raises(AttributeError):  # nor can the arrays be swapped for writeable ones
+            setattr(f, name.split("[")[0], np.zeros(f.shape))
+
+
+def test_fields_keep_their_own_copies_of_the_callers_arrays():
+    z = np.full((5, 5), 100.0)
+    lc = np.full((5, 5), 2, dtype=np.int64)  # already the dtypes the field stores
+    for f in (of.FieldModel.from_arrays(z, lc, 10.0),
+              of.FieldModel(z, lc, of.friction.load_friction("paper"), 10.0)):
+        fp = f.fingerprint
+        z[2, 2], lc[2, 2] = 500.0, 6  # the caller edits their arrays afterwards
+        assert f.elevation[2, 2] == 100.0 and f.landcover[2, 2] == 2 and f.passable[2, 2]
+        assert f.friction[2, 2] == 0.4 and f.fingerprint == fp
+        assert not np.shares_memory(f.elevation, z) and not np.shares_memory(f.landcover, lc)
+        z[2, 2], lc[2, 2] = 100.0, 2
+    w = np.full((4, 4), -9999.0)
+    w[0, 0] = 1.0
+    of.FieldModel.from_arrays(w, np.full((4, 4), 2), 10.0, nodata=-9999.0)
+    assert (w == -9999.0).sum() == 15  # ``nodata`` is replaced in the field's copy, not in w
+
+
+def test_demo_field_is_unchanged_by_what_a_caller_does_to_a_result():
+    first = of.datasets.demo_field(300.0)
+    want = {n: _array(first, n).copy() for n in ARRAYS}
+    want_fp, want_table = first.fingerprint, dict(first.friction_table)
+    with pytest.raises(ValueError):
+        first.friction[:] = 0.9
+    with pytest.raises(ValueError):
+        first.elevation[first.passable] += 10.0
+    first.friction_table[2] = 0.0  # plain attributes are the caller's own object's
+    first.name, first.cell_size = "mine", 1.0
+    again = of.datasets.demo_field(300.0)
+    assert again is not first and again.name == "jacksboro-demo@300m" and again.cell_size == 300.0
+    assert again.friction_table == want_table and again.fingerprint == want_fp
+    for n in ARRAYS:
+        assert np.array_equal(_array(again, n), want[n], equal_nan=True), n
+
+
+def _variants():
+    """Fields of equal and of differing content, each with the content that defines it."""
+    rng = np.random.default_rng(0)
+    z = rng.uniform(100.0, 130.0, (7, 9))
+    lc = rng.choice([1, 2, 3, 5], size=(7, 9))
+    z2 = z.copy()
+    z2[3, 4] += 1e-9
+    lc2 = lc.copy()
+    lc2[1, 1] = 6 if lc[1, 1] != 6 else 2
+    out = []
+    for tag, (zz, ll, s, table) in {
+            "base": (z, lc, 10.0, "paper"), "base-again": (z.copy(), lc.copy(), 10.0, "paper"),
+            "elevation": (z2, lc, 10.0, "paper"), "landcover": (z, lc2, 10.0, "paper"),
+            "cell-size": (z, lc, 12.0, "paper"),
+            "friction": (z, lc, 10.0, {1: 0.1, 2: 0.45, 3: 0.5, 4: 0.8, 5: 0.9, 6: None})}.items():
+        f = of.FieldModel.from_arrays(zz, ll, s, table)
+        out.append((tag, f, (zz.tobytes(), ll.tobytes(), s, sorted(f.friction_table.items()))))
+    return out
+
+
+def test_fingerprint_is_equal_exactly_for_equal_content():
+    from ompl_field.physics import field_fingerprint
+
+    fields = _variants()
+    for ta, fa, ca in fields:
+        assert field_fingerprint(fa) == fa.fingerprint  # the old name is the same digest
+        for tb, fb, cb in fields:
+            assert (fa.fingerprint == fb.fingerprint) == (ca == cb), (ta, tb)
+    base = fields[0][1]
+    import pickle
+
+    back = pickle.loads(pickle.dumps(base))  # what a process pool or a Dask worker receives
+    assert back.fingerprint == base.fingerprint and not back.elevation.flags.writeable
+    assert not back.gradient[0].flags.writeable and not back.friction.flags.writeable
+
+
+def test_lattices_follow_the_content_not_a_stale_cache():
+    # today's failure: friction[:] = 0.9 on a field whose lattice is cached went unnoticed
+    from ompl_field.physics import Physics
+
+    veh = of.vehicle("medium")
+    z = np.tile(np.linspace(100.0, 110.0, 8), (8, 1))
+    f = of.FieldModel.from_arrays(z, np.full((8, 8), 2), 10.0)
+    lat = Physics(f, veh).lattice("energy").cost.copy()
+    with pytest.raises(ValueError):
+        f.friction[:] = 0.9
+    bush = of.FieldModel.from_arrays(z, np.full((8, 8), 5), 10.0)  # friction 0.9 everywhere
+    same = of.FieldModel.from_arrays(z.copy(), np.full((8, 8), 2), 10.0)
+    assert np.array_equal(Physics(same, veh).lattice("energy").cost, lat)
+    moved = Physics(bush, veh).lattice("energy").cost
+    finite = np.isfinite(lat) & np.isfinite(moved)
+    assert finite.any() and np.all(moved[finite] > lat[finite])  # higher friction, dearer moves
+    assert np.array_equal(Physics(f, veh).lattice("energy").cost, lat)
