@@ -11,6 +11,12 @@ import ompl.util as ou
 
 ou.setLogLevel(ou.LogLevel.LOG_ERROR)
 
+#: The time limit of a solve or a benchmark run whose solution a test requires: only a
+#: broken planner reaches it. Such runs must end on a solution (EnergyAStar, RRTConnect,
+#: or an objective whose cost threshold any solution meets), never on the clock, so that
+#: no outcome depends on the machine's speed or load.
+PATIENCE_S = 120.0
+
 
 def write_tif(path, arr, crs="EPSG:32616", transform=None, nodata=None, dtype=None):
     """Write a single-band GeoTIFF (crs=None writes one without a CRS)."""

@@ -8,6 +8,7 @@ import ompl.base as ob
 import pytest
 
 import ompl_field as of
+from conftest import PATIENCE_S
 from ompl_field.physics import DC, DR, UX, UY, Physics
 from ompl_field.search import lattice_search
 
@@ -155,7 +156,7 @@ def _solve(field, veh, a, b, **kw):
     ss = of.make_setup(field, veh, a, b, objective=kw.get("objective", "energy"))
     p = of.EnergyAStar(ss.getSpaceInformation(), **kw)
     ss.setPlanner(p)
-    status = ss.solve(30.0)
+    status = ss.solve(PATIENCE_S)
     return ss, p, status
 
 
@@ -209,7 +210,7 @@ def test_invalid_start_goal_and_timeout_statuses():
     pdef2.setStartAndGoalStates(s, out, 1.0)
     p2 = of.EnergyAStar(si)
     p2.setProblemDefinition(pdef2)
-    assert p2.solve(ob.timedPlannerTerminationCondition(5.0)).getStatus() == ob.PlannerStatus.INVALID_GOAL
+    assert p2.solve(ob.timedPlannerTerminationCondition(PATIENCE_S)).getStatus() == ob.PlannerStatus.INVALID_GOAL
 
 
 def test_thousand_consecutive_solves_do_not_crash():
@@ -220,7 +221,7 @@ def test_thousand_consecutive_solves_do_not_crash():
     costs = set()
     for _ in range(1000):
         ss.clear()
-        ss.solve(1.0)
+        ss.solve(PATIENCE_S)
         costs.add(round(p.last_cost, 6))
     assert len(costs) == 1
 
@@ -231,7 +232,7 @@ def test_baselines_ordering_on_demo(demo300):
     for name, cfg in of.PAPER_BASELINES.items():
         ss = of.make_setup(demo300, "medium", pts["A"], pts["B"], objective=cfg["objective"])
         ss.setPlanner(of.EnergyAStar.baseline(ss.getSpaceInformation(), name))
-        ss.solve(30.0)
+        ss.solve(PATIENCE_S)
         energies[name] = of.Route.from_setup(ss).energy_j
     assert energies["energy-astar"] == min(energies.values())
     with pytest.raises(of.FieldError, match="unknown baseline 'x'; choose one of traditional-astar"):

@@ -13,6 +13,7 @@ import ompl.geometric as og
 import pytest
 
 import ompl_field as of
+from conftest import PATIENCE_S
 from ompl_field.benchmark import (DEFAULT_PLANNERS, OMPL_PLANNERS, PROXY_PLANNERS, check_planners,
                                   run_benchmark)
 from ompl_field.errors import FieldError
@@ -52,6 +53,7 @@ def test_log_of_every_planner_loads_into_sqlite_with_all_runs(small, tmp_path):
     f, a, b = small
     ss = of.make_setup(f, "medium", a, b)
     names = ["EnergyAStar", "paper-astar"] + list(OMPL_PLANNERS)
+    # what is asserted of this short study holds whatever each planner achieved in 0.3 s
     res = run_benchmark(ss, names, time_limit=0.3, runs=2, seed=1, log=tmp_path / "b.log", db=tmp_path / "b.db")
     assert [p.split("/")[-1] for p in res.logs] == ["b.log", "b.proxy.log"]
     rows = planner_runs(res.db)
@@ -60,19 +62,26 @@ def test_log_of_every_planner_loads_into_sqlite_with_all_runs(small, tmp_path):
     con = sqlite3.connect(res.db)
     assert con.execute("SELECT COUNT(*) FROM experiments").fetchone()[0] == 2  # main + PRM proxy
     con.close()
-    # EnergyAStar's logged energy is the optimum a plain solve finds
-    ss2 = of.make_setup(f, "medium", a, b)
-    ss2.setPlanner(of.EnergyAStar(ss2.getSpaceInformation()))
-    ss2.solve(10.0)
-    best = dict((n, e) for n, _, _, e in rows)["geometric_EnergyAStar"]
-    assert best == pytest.approx(of.Route.from_setup(ss2).energy_j, rel=1e-9)
     summary = {r["planner"]: r for r in res.summary()}
-    assert summary["EnergyAStar"]["solved_pct"] == 100.0
     assert all(r["runs"] == 2 for r in summary.values())
     assert summary["PRMstar"]["objective"] == "path-length (proxy)"
     assert "PRMstar" in res.table() and "EnergyAStar" in res.table()
     files = res.plot(tmp_path / "b")
     assert all((tmp_path / n).stat().st_size > 1000 for n in ("b-energy.png", "b-progress.png")), files
+
+
+def test_energy_astar_logs_the_optimum_a_plain_solve_finds(small, tmp_path):
+    # EnergyAStar ends when it has the route, so its runs get all the time they need
+    f, a, b = small
+    res = run_benchmark(of.make_setup(f, "medium", a, b), ["EnergyAStar"], time_limit=PATIENCE_S, runs=2,
+                        log=tmp_path / "e.log", db=tmp_path / "e.db")
+    ss2 = of.make_setup(f, "medium", a, b)
+    ss2.setPlanner(of.EnergyAStar(ss2.getSpaceInformation()))
+    ss2.solve(PATIENCE_S)
+    [(name, n, solved, best)] = planner_runs(res.db)
+    assert (name, n, solved) == ("geometric_EnergyAStar", 2, 2)
+    assert best == pytest.approx(of.Route.from_setup(ss2).energy_j, rel=1e-9)
+    assert res.summary()[0]["solved_pct"] == 100.0
 
 
 def test_the_wheels_statistics_script_reads_our_log(small, tmp_path):
@@ -99,8 +108,8 @@ def test_violations_of_a_baseline_are_counted_not_hidden(tmp_path):
     f = of.FieldModel.from_arrays(z.astype(float), np.full((rows, cols), 2), 10.0)
     a, b = f.cell_to_world(4, 2), f.cell_to_world(4, 18)
     ss = of.make_setup(f, "large", tuple(map(float, a)), tuple(map(float, b)))
-    res = run_benchmark(ss, ["EnergyAStar", "traditional-astar"], time_limit=2.0, runs=1, log=tmp_path / "v.log",
-                        db=tmp_path / "v.db")
+    res = run_benchmark(ss, ["EnergyAStar", "traditional-astar"], time_limit=PATIENCE_S, runs=1,
+                        log=tmp_path / "v.log", db=tmp_path / "v.db")
     s = {r["planner"]: r for r in res.summary()}
     assert s["EnergyAStar"]["slope_violations"] == 0 and s["EnergyAStar"]["valid_solutions"] == 1
     trad = s["traditional-astar"]
@@ -121,7 +130,7 @@ def test_seeded_runs_repeat_energy_astar_exactly(small, tmp_path):
     out = []
     for i in range(2):
         ss = of.make_setup(f, "medium", a, b)
-        res = run_benchmark(ss, ["EnergyAStar", "RRTstar"], time_limit=0.2, runs=2, seed=7,
+        res = run_benchmark(ss, ["EnergyAStar"], time_limit=PATIENCE_S, runs=2, seed=7,
                             log=tmp_path / f"s{i}.log")
         out.append([(r["energy_j"], r["length_m"], r["vertices"]) for r in res.runs if r["planner"] == "EnergyAStar"])
     assert out[0] == out[1] and len(out[0]) == 2 and out[0][0] == out[0][1]
@@ -171,7 +180,8 @@ def test_bench_cli_json_and_errors(small, tmp_path):
 def test_dubins_benchmark_and_plots_without_energy_objective(small, tmp_path):
     f, a, b = small
     ss = of.make_setup(f, "medium", a, b, objective="planar", space="dubins")
-    res = run_benchmark(ss, ["EnergyAStar", "RRTConnect"], time_limit=0.3, runs=1, log=tmp_path / "d.log")
+    # both planners end on their first solution: the time limit only stops a broken one
+    res = run_benchmark(ss, ["EnergyAStar", "RRTConnect"], time_limit=PATIENCE_S, runs=1, log=tmp_path / "d.log")
     s = {r["planner"]: r for r in res.summary()}
     assert s["EnergyAStar"]["solved_pct"] == 100.0 and s["EnergyAStar"]["invalid_motions"] == 0
     assert all(np.isfinite(r["energy_j"]) for r in res.runs if r["exact"])

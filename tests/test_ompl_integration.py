@@ -2,6 +2,7 @@
 ompl 2.0.1 wheel quirks the code relies on (DESIGN section 5)."""
 
 import math
+import os
 import subprocess
 import sys
 import textwrap
@@ -13,6 +14,7 @@ import ompl.util as ou
 import pytest
 
 import ompl_field as of
+from conftest import PATIENCE_S
 from ompl_field.validators.motion import motion_points
 
 
@@ -50,8 +52,11 @@ def test_sampling_planners_from_geotiffs(gentle_pair, space, planner):
     field = of.FieldModel.from_files(*gentle_pair)
     a, b = _endpoints(field)
     ss = of.make_setup(field, "medium", a, b, space=space)
+    # any exact solution satisfies the objective: the planner stops at its first one
+    # (whenever that is) instead of optimising until a clock runs out
+    ss.getOptimizationObjective().setCostThreshold(ob.Cost(math.inf))
     ss.setPlanner(planner(ss.getSpaceInformation()))
-    ss.solve(2.0)
+    ss.solve(PATIENCE_S)
     assert ss.haveExactSolutionPath()
     _check_solution(ss)
     r = of.Route.from_setup(ss)
@@ -63,7 +68,7 @@ def test_energy_astar_solution_passes_validators(gentle_pair):
     a, b = _endpoints(field)
     ss = of.make_setup(field, "large", a, b)
     ss.setPlanner(of.EnergyAStar(ss.getSpaceInformation()))
-    assert ss.solve(10.0).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+    assert ss.solve(PATIENCE_S).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
     _check_solution(ss)
     r = of.Route.from_setup(ss)
     assert r.passable
@@ -153,9 +158,31 @@ def test_quirk_planner_input_states_read_starts_repeatedly():
     ss.setPlanner(p)
     for _ in range(5):
         ss.clear()
-        assert ss.solve(5.0).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+        assert ss.solve(PATIENCE_S).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
 
 
+# The two PRM* deadlocks below are races (whether one shows within a run depends on
+# thread timing, so on load): the reproducers are evidence kept for an ompl upgrade, run
+# with OMPL_FIELD_QUIRK_RACES=1 (each tries a few times, ~20 s per hang). What the suite
+# pins by default is deterministic: ompl_field never hands PRM/PRM* a Python objective or
+# several goal states (test_prm_family_gets_a_cpp_objective_and_one_goal_state_only), and
+# PRM* runs in that configuration (test_quirk_prmstar_runs_with_one_goal_state_...).
+races = pytest.mark.skipif(os.environ.get("OMPL_FIELD_QUIRK_RACES") != "1",
+                           reason="PRM* deadlock reproducers are races that need load-dependent timeouts; "
+                                  "set OMPL_FIELD_QUIRK_RACES=1 to run them")
+
+
+def _hangs(code: str, attempts: int = 5, timeout: float = 20.0) -> bool:
+    """Whether one of up to ``attempts`` runs of ``code`` (each solving 0.5 s) hangs."""
+    for _ in range(attempts):
+        try:
+            _run(code, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return True
+    return False
+
+
+@races
 def test_quirk_prmstar_deadlocks_with_python_objective():
     # PRM's solution-checking thread calls the (Python) objective while solve() holds the
     # GIL: the wheel deadlocks. ompl_field.benchmark therefore runs the PRM family in a
@@ -175,12 +202,11 @@ def test_quirk_prmstar_deadlocks_with_python_objective():
         s = sp.allocState(); s.setX(5); s.setY(5); g = sp.allocState(); g.setX(95); g.setY(95)
         ss.setStartAndGoalStates(s, g, 1.0); ss.setPlanner(og.PRMstar(si)); ss.solve(0.5); print("returned")
     """
-    with pytest.raises(subprocess.TimeoutExpired):
-        _run(code, timeout=15.0)
+    assert _hangs(code), "PRM* with a Python objective returned every time: the quirk may be gone"
 
 
 _FIELD_PRM = """
-    import numpy as np, ompl.base as ob, ompl.geometric as og, ompl.util as ou
+    import math, numpy as np, ompl.base as ob, ompl.geometric as og, ompl.util as ou
     import ompl_field as of
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
     f = of.datasets.synthetic_field(24, 24, cell_size=30.0, seed=5, relief_m=60.0)
@@ -190,25 +216,71 @@ _FIELD_PRM = """
     keep = ob.PathLengthOptimizationObjective(si)
     ss.setOptimizationObjective(keep)     # a C++ objective
     {goal}
-    ss.setPlanner(og.PRMstar(si)); ss.solve(0.5); print("returned", ss.haveExactSolutionPath())
+    ss.setPlanner(og.PRMstar(si)); ss.solve({limit}); print("returned", ss.haveExactSolutionPath())
 """
 
 
+@races
 def test_quirk_prmstar_deadlocks_with_several_goal_states_even_with_a_cpp_objective():
     # PRM's solution thread adds further goal states with the (Python) motion validator
     # while holding its roadmap mutex; the main thread holds the GIL and waits for that
-    # mutex. make_setup's goal has 8 states (one per heading): PRM* hangs
-    with pytest.raises(subprocess.TimeoutExpired):
-        _run(_FIELD_PRM.format(goal="pass"), timeout=20.0)
+    # mutex. make_setup's goal has 8 states (one per heading): PRM* hangs (a race: it
+    # did not show within 20 s with both cores busy, hence the attempts)
+    assert _hangs(_FIELD_PRM.format(goal="pass", limit=0.5)), \
+        "PRM* with several goal states returned every time: the quirk may be gone"
 
 
 def test_quirk_prmstar_runs_with_one_goal_state_and_a_cpp_objective():
-    # what ompl_field.benchmark relies on for its PRM proxy experiment
-    code = _FIELD_PRM.format(goal="g = ob.GoalState(si); st = si.allocState(); x, y = ss.field_problem.goal_xy; "
+    # what ompl_field.benchmark relies on for its PRM proxy experiment. Any solution
+    # satisfies the objective, so PRM* returns at its first one, whatever the speed; the
+    # subprocess keeps a hang (the quirk spreading to this case) from stopping the suite.
+    code = _FIELD_PRM.format(goal="keep.setCostThreshold(ob.Cost(math.inf)); "
+                                   "g = ob.GoalState(si); st = si.allocState(); x, y = ss.field_problem.goal_xy; "
                                    "st.setX(x); st.setY(y); st.setYaw(0.0); g.setState(st); g.setThreshold(7.5); "
-                                   "ss.setGoal(g)")
-    out = _run(code, timeout=60.0)
+                                   "ss.setGoal(g)", limit=PATIENCE_S)
+    out = _run(code, timeout=2 * PATIENCE_S)
     assert "returned True" in out.stdout, out.stderr[-1000:]
+
+
+def test_prm_family_gets_a_cpp_objective_and_one_goal_state_only(tmp_path, monkeypatch):
+    # the deterministic side of the deadlock quirks: record, at the start of every run
+    # (Benchmark's pre-run event), what each planner's problem definition holds
+    import ompl.tools as ot
+
+    from ompl_field.benchmark import run_benchmark
+
+    seen = []
+
+    class Recording(ot.Benchmark):
+        def setPreRunEvent(self, event):
+            def pre(planner):
+                pdef = planner.getProblemDefinition()
+                goal = pdef.getGoal()
+                state = goal.getState(0) if isinstance(goal, ob.GoalStates) else goal.getState()
+                seen.append((planner.getName(), type(pdef.getOptimizationObjective()), type(goal),
+                             goal.getStateCount() if isinstance(goal, ob.GoalStates) else 1,
+                             (state.getX(), state.getY())))
+                event(planner)
+
+            super().setPreRunEvent(pre)
+
+    monkeypatch.setattr(ot, "Benchmark", Recording)
+    f = of.datasets.synthetic_field(24, 24, cell_size=30.0, seed=5, relief_m=60.0)
+    cells = np.argwhere(f.passable)
+    ss = of.make_setup(f, "medium", f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1]))
+    energy, goals = type(ss.getOptimizationObjective()), type(ss.getGoal())
+    run_benchmark(ss, ["RRTstar", "PRM", "PRMstar"], time_limit=0.05, runs=2, log=tmp_path / "p.log")
+    assert [s[0] for s in seen] == ["RRTstar"] * 2 + ["PRM"] * 2 + ["PRMstar"] * 2
+    gx, gy = ss.field_problem.goal_xy
+    for name, objective, goal, n, xy in seen:
+        if name == "RRTstar":  # the recorder sees the setup's own Python objective and goals
+            assert issubclass(objective, ob.OptimizationObjective) and objective is energy
+            assert objective.__module__.startswith("ompl_field") and goal is goals and n == 8
+        else:
+            assert objective is ob.PathLengthOptimizationObjective and goal is ob.GoalState and n == 1
+            assert xy == (gx, gy)
+    # and the setup gets its own objective and goal back
+    assert type(ss.getOptimizationObjective()) is energy and type(ss.getGoal()) is goals
 
 
 def test_quirk_benchmark_post_run_properties_are_a_copy_and_bitstar_renames(tmp_path):

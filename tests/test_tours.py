@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import ompl_field as of
+from conftest import PATIENCE_S
 from ompl_field.tours import leg_matrix, read_targets
 
 plan_tour = of.plan_tour  # the public name (DESIGN §9)
@@ -139,7 +140,7 @@ def test_leg_matrix_equals_pairwise_energy_astar(small):
             ss = of.make_setup(f, "medium", targets[a], targets[b])
             p = of.EnergyAStar(ss.getSpaceInformation())
             ss.setPlanner(p)
-            ss.solve(10.0)
+            ss.solve(PATIENCE_S)
             want = p.last_cost if ss.haveExactSolutionPath() else math.inf
             assert M.costs[i, j] == pytest.approx(want, rel=1e-9)
 
