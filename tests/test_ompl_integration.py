@@ -224,8 +224,8 @@ _FIELD_PRM = """
 def test_quirk_prmstar_deadlocks_with_several_goal_states_even_with_a_cpp_objective():
     # PRM's solution thread adds further goal states with the (Python) motion validator
     # while holding its roadmap mutex; the main thread holds the GIL and waits for that
-    # mutex. make_setup's goal has 8 states (one per heading): PRM* hangs (a race: it
-    # did not show within 20 s with both cores busy, hence the attempts)
+    # mutex. make_setup's goal has 8 states (one per heading): PRM* hangs (a race: with
+    # both cores busy a run has been seen to return, hence the attempts)
     assert _hangs(_FIELD_PRM.format(goal="pass", limit=0.5)), \
         "PRM* with several goal states returned every time: the quirk may be gone"
 
