@@ -36,17 +36,44 @@ def _open(path: Path, what: str):
         raise RasterError(f"{path}: cannot read {what} raster ({str(exc).splitlines()[0]})") from None
 
 
+def check_cell_size(cell_size, name: str = "cell_size") -> float:
+    """A cell size in metres: a finite positive number (RasterError otherwise)."""
+    try:
+        s = float(cell_size)
+    except (TypeError, ValueError):
+        raise RasterError(f"{name} must be a positive number of metres, got {cell_size!r}") from None
+    if isinstance(cell_size, bool) or not (math.isfinite(s) and s > 0):
+        raise RasterError(f"{name} must be a positive finite number of metres, got {cell_size!r}")
+    return s
+
+
+def too_few_cells(s: float, rows: int, cols: int, width_m: float, height_m: float) -> str:
+    half = min(width_m, height_m) / 2
+    e = 10 ** (math.floor(math.log10(half)) - 1) if half > 0 else 1.0
+    return (f"a cell size of {s:g} m leaves {rows}x{cols} cells of the {width_m:.6g} x {height_m:.6g} m "
+            f"extent; at least 2x2 are needed (a cell size of at most {math.floor(half / e) * e:g} m)")
+
+
+def check_grid(name: str, rows: int, cols: int, s: float, width_m: float, height_m: float,
+               source_cells: int = 0) -> None:
+    """Refuse a grid of fewer than 2x2 cells, or one whose query would not fit in memory
+    (GridTooLargeError), before anything of its size is allocated."""
+    from .memory import check_grid_memory
+
+    if rows < 2 or cols < 2:
+        raise RasterError(f"{name}: {too_few_cells(s, rows, cols, width_m, height_m)}")
+    check_grid_memory(rows, cols, s, name, source_cells=source_cells)
+
+
 def read_field(cls, dem: Path, landcover: Path, friction, cell_size: Optional[float]):
     from rasterio.enums import Resampling
     from rasterio.warp import calculate_default_transform, reproject, transform_bounds
 
+    if cell_size is not None:
+        cell_size = check_cell_size(cell_size)
     with _open(dem, "DEM") as src:
         if src.crs is None:
             raise RasterError(f"{dem}: DEM has no CRS (georeference it, e.g. gdal_edit.py -a_srs)")
-        try:
-            z = src.read(1, masked=True).astype(np.float64).filled(np.nan)
-        except Exception as exc:  # rasterio raises several types for corrupt blocks
-            raise RasterError(f"{dem}: cannot read DEM band 1 ({exc})") from None
         src_crs, src_tf = src.crs, src.transform
         src_h, src_w = src.height, src.width
         if src_h < 2 or src_w < 2:
@@ -71,15 +98,26 @@ def read_field(cls, dem: Path, landcover: Path, friction, cell_size: Optional[fl
         if abs(unit_factor - 1.0) > 1e-9:
             raise RasterError(f"{dem}: DEM CRS units are not metres ({src_crs.linear_units})")
     square = abs(abs(src_tf.a) - abs(src_tf.e)) <= 1e-6 * abs(src_tf.a) and src_tf.e < 0
-    if dst_crs == src_crs and square and cell_size is None:
-        tf, dst = src_tf, z
+    resample = not (dst_crs == src_crs and square and cell_size is None)
+    if not resample:
         s = abs(src_tf.a)
+        check_grid(str(dem), src_h, src_w, s, src_w * s, src_h * s)
     else:
+        t0, w0, h0 = calculate_default_transform(src_crs, dst_crs, src_w, src_h, *src_bounds)
         if cell_size is None:
-            t0, _, _ = calculate_default_transform(src_crs, dst_crs, src_w, src_h, *src_bounds)
             cell_size = float(min(abs(t0.a), abs(t0.e)))
         s = float(cell_size)
         tf, w, h = calculate_default_transform(src_crs, dst_crs, src_w, src_h, *src_bounds, resolution=s)
+        # before reading anything: the extent in the working CRS is that of the default grid
+        check_grid(str(dem), h, w, s, w0 * abs(t0.a), h0 * abs(t0.e), source_cells=src_h * src_w)
+    with _open(dem, "DEM") as src:
+        try:
+            z = src.read(1, masked=True).astype(np.float64).filled(np.nan)
+        except Exception as exc:  # rasterio raises several types for corrupt blocks
+            raise RasterError(f"{dem}: cannot read DEM band 1 ({exc})") from None
+    if not resample:
+        tf, dst = src_tf, z
+    else:
         dst = np.full((h, w), np.nan)
         reproject(z, dst, src_transform=src_tf, src_crs=src_crs, dst_transform=tf, dst_crs=dst_crs,
                   resampling=Resampling.bilinear, src_nodata=np.nan, dst_nodata=np.nan)
@@ -108,7 +146,8 @@ def read_field(cls, dem: Path, landcover: Path, friction, cell_size: Optional[fl
     from affine import Affine
 
     tf = Affine(s, 0.0, tf.c, 0.0, -s, tf.f)
-    return cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=fill)
+    return cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=fill,
+               landcover_name=str(landcover))
 
 
 def resample_field(field, cell_size: float):
@@ -116,11 +155,11 @@ def resample_field(field, cell_size: float):
     from rasterio.enums import Resampling
     from rasterio.warp import reproject
 
-    if not (math.isfinite(cell_size) and cell_size > 0):
-        raise RasterError(f"cell_size must be positive, got {cell_size}")
+    cell_size = check_cell_size(cell_size)
     left, bottom, right, top = field.bounds
     cols = max(2, int(round((right - left) / cell_size)))
     rows = max(2, int(round((top - bottom) / cell_size)))
+    check_grid(field.name, rows, cols, cell_size, right - left, top - bottom)
     tf = Affine(cell_size, 0.0, left, 0.0, -cell_size, top)
     crs = field.crs if field.crs is not None else "EPSG:3857"  # any metric CRS works for a pure resample
     z = np.full((rows, cols), np.nan)

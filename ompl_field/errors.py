@@ -10,6 +10,7 @@ from __future__ import annotations
 __all__ = [
     "FieldError",
     "RasterError",
+    "GridTooLargeError",
     "FrictionError",
     "OutOfBoundsError",
     "ImpassablePointError",
@@ -25,6 +26,19 @@ class FieldError(ValueError):
 
 class RasterError(FieldError):
     """A raster file is missing, unreadable, has no CRS, or does not overlap."""
+
+
+class GridTooLargeError(RasterError):
+    """A query on this grid (raster extent at this cell size) would not fit in memory.
+
+    ``name`` (the raster), ``rows``, ``cols``, ``cell_size``, ``needed`` and ``available``
+    (bytes) and ``fitting_cell_size`` (m; inf when no cell size helps) say by how much."""
+
+    def __init__(self, message: str, *, name: str = "", rows: int = 0, cols: int = 0, cell_size: float = 0.0,
+                 needed: int = 0, available: int = 0, fitting_cell_size: float = 0.0) -> None:
+        super().__init__(message)
+        self.name, self.rows, self.cols, self.cell_size = name, rows, cols, cell_size
+        self.needed, self.available, self.fitting_cell_size = needed, available, fitting_cell_size
 
 
 class FrictionError(FieldError):

@@ -39,12 +39,13 @@ class FieldModel:
     """Elevation, landcover and friction on one north-up grid of square metric cells.
 
     Use :meth:`from_arrays` or :meth:`from_files` rather than the constructor.
+    ``landcover_name`` (default ``name``) names the landcover's source in errors.
     """
 
     def __init__(self, elevation: np.ndarray, landcover: np.ndarray, friction: FrictionTable,
                  cell_size: float, transform: Any = None, crs: Any = None,
                  class_names: Optional[Mapping[int, str]] = None, name: str = "field",
-                 landcover_nodata: Optional[int] = None) -> None:
+                 landcover_nodata: Optional[int] = None, landcover_name: Optional[str] = None) -> None:
         z = np.asarray(elevation, dtype=np.float64)
         lc = np.asarray(landcover)
         if z.ndim != 2 or z.shape[0] < 2 or z.shape[1] < 2:
@@ -70,7 +71,8 @@ class FieldModel:
         missing = [int(c) for c in present if int(c) not in self.friction_table]
         if missing:
             raise FrictionError(
-                f"{name}: landcover class code(s) {', '.join(map(str, missing))} missing from the friction table "
+                f"{landcover_name or name}: landcover class code(s) {', '.join(map(str, missing))} "
+                f"missing from the friction table "
                 f"(it has {', '.join(map(str, sorted(self.friction_table)))})")
         mu = np.full(z.shape, np.nan)
         for code, val in self.friction_table.items():

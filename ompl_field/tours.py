@@ -209,42 +209,94 @@ def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, st
                 veh.name, field)
 
 
+def _decode_targets(p: Path, raw: bytes) -> str:
+    """Text of a targets file: UTF-8 (with or without the BOM a spreadsheet writes),
+    UTF-16 with a BOM, else Windows-1252 / Latin-1 (what spreadsheets save as "CSV" on
+    Windows); a binary file (a workbook, an image) is refused."""
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        try:
+            return raw.decode("utf-16")
+        except UnicodeDecodeError:
+            raise TourError(f"{p}: not valid UTF-16 text despite its byte-order mark") from None
+    if b"\x00" in raw or raw.startswith(b"PK\x03\x04"):
+        raise TourError(f"{p}: not a text file (a spreadsheet workbook? save it as CSV or GeoJSON)")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        pass
+    for enc in ("cp1252", "latin-1"):
+        try:
+            text = raw.decode(enc)
+        except UnicodeDecodeError:
+            continue
+        log.info("%s: not UTF-8; read as %s", p, enc)
+        return text
+    raise TourError(f"{p}: not UTF-8 text")  # pragma: no cover - latin-1 decodes every byte
+
+
 def read_targets(path: Union[str, Path]) -> dict:
     """Targets from a CSV (``name,x,y`` with a header) or a GeoJSON file of Point features
-    (name in ``properties.name``; coordinates in the field's CRS)."""
+    (name in ``properties.name``; coordinates in the field's CRS).
+
+    A CSV may be UTF-8 (with a BOM or not), UTF-16 with a BOM or Windows-1252/Latin-1, and
+    separated by commas, semicolons or tabs (with semicolons or tabs a decimal comma is
+    read too, as spreadsheets in many locales write it)."""
     p = Path(path)
     try:
-        text = p.read_text()
+        raw = p.read_bytes()
     except OSError as exc:
         raise TourError(f"{p}: cannot read targets ({exc.strerror})") from None
+    text = _decode_targets(p, raw)
     out: dict = {}
+    decimal_comma = False
+
+    def number(v):
+        if isinstance(v, str) and decimal_comma and "," in v and "." not in v:
+            v = v.replace(",", ".")
+        if isinstance(v, bool):
+            raise TypeError
+        return float(v)
 
     def add(name, x, y, where):
         name = str(name).strip()
         if not name:
             raise TourError(f"{p}: {where}: empty target name")
         if name in out:
-            raise TourError(f"{p}: duplicate target name {name!r}")
+            raise TourError(f"{p}: {where}: duplicate target name {name!r}")
         try:
-            out[name] = (float(x), float(y))
+            xy = (number(x), number(y))
         except (TypeError, ValueError):
-            raise TourError(f"{p}: {where}: coordinates of {name!r} are not numbers") from None
+            raise TourError(f"{p}: {where}: coordinates of {name!r} are not numbers, got {x!r}, {y!r}") from None
+        if not all(math.isfinite(v) for v in xy):
+            raise TourError(f"{p}: {where}: coordinates of {name!r} must be finite, got {x!r}, {y!r}")
+        out[name] = xy
 
     if p.suffix.lower() in (".geojson", ".json"):
         try:
             data = json.loads(text)
-            feats = data["features"]
-        except (ValueError, KeyError, TypeError):
-            raise TourError(f"{p}: not a GeoJSON FeatureCollection") from None
+        except ValueError as exc:
+            raise TourError(f"{p}: not valid JSON ({exc})") from None
+        feats = data.get("features") if isinstance(data, dict) else None
+        if not isinstance(feats, list):
+            raise TourError(f"{p}: not a GeoJSON FeatureCollection (no list of features)")
         for i, f in enumerate(feats):
-            geom = f.get("geometry") or {}
-            if geom.get("type") != "Point":
+            geom = (f.get("geometry") if isinstance(f, dict) else None) or {}
+            if not isinstance(geom, dict) or geom.get("type") != "Point":
                 raise TourError(f"{p}: feature {i} is not a Point")
-            add((f.get("properties") or {}).get("name", f"T{i}"), *geom["coordinates"][:2], f"feature {i}")
+            xy = geom.get("coordinates")
+            if not isinstance(xy, list) or len(xy) < 2:
+                raise TourError(f"{p}: feature {i}: a Point needs coordinates [x, y], got {xy!r}")
+            props = f.get("properties") if isinstance(f.get("properties"), dict) else {}
+            name = props.get("name")
+            add(f"T{i}" if name is None else name, xy[0], xy[1], f"feature {i}")
     else:
-        rows = list(csv.reader(text.splitlines()))
+        lines = text.splitlines()
+        head = lines[0] if lines else ""
+        delim = "," if "," in head else ";" if ";" in head else "\t" if "\t" in head else ","
+        decimal_comma = delim != ","
+        rows = list(csv.reader(lines, delimiter=delim))
         if not rows or [c.strip().lower() for c in rows[0][:3]] != ["name", "x", "y"]:
-            raise TourError(f"{p}: expected a CSV header 'name,x,y'")
+            raise TourError(f"{p}: expected a CSV header 'name,x,y', got {head[:60]!r}")
         for ln, row in enumerate(rows[1:], start=2):
             if not row or not "".join(row).strip():
                 continue

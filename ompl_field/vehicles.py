@@ -180,7 +180,8 @@ def vehicle(name: Union[str, Vehicle], mass_kg: Optional[float] = None) -> Vehic
     elif str(name).lower().endswith((".json", ".toml")):
         v = load_vehicle(name)
     else:
-        raise VehicleError(f"unknown vehicle {name!r}; choose one of {', '.join(VEHICLES)} or a .json/.toml file")
+        what = "empty vehicle name" if not str(name).strip() else f"unknown vehicle {name!r}"
+        raise VehicleError(f"{what}; choose one of {', '.join(VEHICLES)} or a .json/.toml file")
     return v.with_mass(mass_kg) if mass_kg is not None else v
 
 

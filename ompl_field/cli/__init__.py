@@ -15,6 +15,7 @@ from typing import Optional, Sequence
 
 from . import bench, demo, plan, tour, vehicles
 from ._common import EXIT_ERROR, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_NOROUTE, EXIT_OK, InputError
+from ._common import ArgumentParser, normalise_argv
 
 __all__ = ["main", "build_parser", "InputError", "EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE",
            "EXIT_INTERRUPTED"]
@@ -23,7 +24,7 @@ COMMANDS = (demo, plan, tour, bench, vehicles)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="ompl-field", description=(__doc__ or "").splitlines()[0])
+    ap = ArgumentParser(prog="ompl-field", description=(__doc__ or "").splitlines()[0])
     ap.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
     sub = ap.add_subparsers(dest="command", required=True)
     for mod in COMMANDS:
@@ -33,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     ap = build_parser()
-    args = ap.parse_args(argv)
+    args = ap.parse_args(normalise_argv(argv))
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="ompl-field: %(message)s", stream=sys.stderr)
     from ..errors import FieldError, NoRouteError

@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import logging
+import math
+import re
+import sys
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, NoReturn, Optional, Sequence
 
 __all__ = ["EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE", "EXIT_INTERRUPTED", "InputError",
+           "ArgumentParser", "normalise_argv", "check_positive", "check_point", "mute_planner_status",
            "parse_xy", "add_field_args", "load_field", "quiet_ompl", "write_route_outputs", "print_json"]
 
 EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_NOROUTE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
@@ -14,6 +19,71 @@ EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_NOROUTE, EXIT_INTERRUPTED = 0, 1, 2, 3, 13
 
 class InputError(Exception):
     """Bad command-line input (exit 2)."""
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with a one-line error (exit 2): the usage is one ``-h`` away."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} -h)\n")
+
+
+#: Flags whose value is a point ``X,Y`` that may start with a minus sign.
+POINT_FLAGS = ("--start", "--goal")
+_NEGATIVE = re.compile(r"^-\s*(\d|\.\d)")
+
+
+def normalise_argv(argv: Optional[Sequence[str]] = None) -> list:
+    """``--start -1,-2`` as ``--start=-1,-2`` (argparse takes a value that starts with a
+    minus sign and is not a plain number for a flag); everything else unchanged."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    out: list = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a == "--":
+            out += argv[i:]
+            break
+        if a in POINT_FLAGS and i + 1 < len(argv) and _NEGATIVE.match(argv[i + 1]):
+            out.append(f"{a}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
+
+
+def check_positive(value: Optional[float], flag: str, unit: str, inf: bool = False) -> Optional[float]:
+    """A flag's value that must be a positive number, finite unless ``inf`` (None passes)."""
+    if value is not None and not (value > 0 and (math.isfinite(value) or (inf and value == math.inf))):
+        raise InputError(f"{flag} must be a positive{'' if inf else ' finite'} number of {unit}, got {value:g}")
+    return value
+
+
+def check_point(field: Any, xy: tuple, flag: str) -> tuple:
+    """``xy`` inside the raster and on a passable cell; the error names ``flag``."""
+    from ..problem import check_point as _check
+
+    _check(field, xy, flag)
+    return xy
+
+
+class _PlannerStatusFilter(logging.Filter):
+    """Drops the planner's own status warning (``EnergyAStar._status``): the command
+    reports the same outcome in its last line, so it would be printed twice."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not (record.module == "planner" and record.funcName == "_status")
+
+
+_STATUS_FILTER = _PlannerStatusFilter()
+
+
+def mute_planner_status() -> None:
+    """For commands that turn a planner failure into their last line (plan, demo)."""
+    lg = logging.getLogger("ompl_field")
+    if _STATUS_FILTER not in lg.filters:
+        lg.addFilter(_STATUS_FILTER)
 
 
 def _is_demo(field: Any) -> bool:
@@ -32,6 +102,8 @@ def parse_xy(text: str, flag: str, field: Any = None) -> tuple[float, float]:
     except ValueError:
         names = " or a demo point A..I" if _is_demo(field) else ""
         raise InputError(f"{flag} must be X,Y in map units{names}, got {text!r}") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise InputError(f"{flag} must be finite X,Y in map units, got {text!r}")
     return x, y
 
 
@@ -40,21 +112,63 @@ def add_field_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--demo", action="store_true", help="use the embedded Jacksboro demo terrain")
     g.add_argument("--dem", type=Path, help="DEM GeoTIFF")
     p.add_argument("--landcover", type=Path, help="landcover GeoTIFF (with --dem)")
-    p.add_argument("--friction", default="paper", help="paper | worldcover | a .json/.toml table (default paper)")
+    p.add_argument("--friction", default=None, help="paper | worldcover | a .json/.toml table (default paper)")
     p.add_argument("--cell-size", type=float, default=None,
                    help="resample to this cell size in metres (demo default 90)")
     p.add_argument("--vehicle", default="medium", help="vehicle preset or profile file (default medium)")
 
 
-def load_field(args: argparse.Namespace):
+def demo_field(cell_size: Optional[float]):
+    """The demo field at ``--cell-size`` (default 90 m), refused before it is built when
+    the value is not a positive number or the grid would not fit in memory."""
     from .. import datasets
+    from ..errors import GridTooLargeError
+    from ..memory import check_grid_memory
+
+    cs = 90.0 if cell_size is None else check_positive(cell_size, "--cell-size", "metres")
+    if cs != 90.0:
+        left, bottom, right, top = datasets.demo_field(90.0).bounds  # cached; the extent at any cell size
+        rows, cols = math.ceil((top - bottom) / cs), math.ceil((right - left) / cs)
+        if rows < 2 or cols < 2:
+            from .._rasterio_io import too_few_cells
+
+            raise InputError(f"--cell-size {cs:g}: demo terrain: "
+                             f"{too_few_cells(cs, rows, cols, right - left, top - bottom)}")
+        try:
+            check_grid_memory(rows, cols, cs, "demo terrain")
+        except GridTooLargeError as exc:
+            raise InputError(_too_large(exc, True)) from None
+    return datasets.demo_field(cs)
+
+
+def _too_large(exc, given: bool) -> str:
+    """The memory refusal in the flags' terms."""
+    from ..memory import format_bytes
+
+    fit = (f"--cell-size {exc.fitting_cell_size:g} or more would fit" if math.isfinite(exc.fitting_cell_size)
+           else "the source raster alone does not fit (crop it)")
+    return (f"{f'--cell-size {exc.cell_size:g}: ' if given else ''}{exc.name}: a {exc.rows}x{exc.cols} grid of "
+            f"{exc.cell_size:g} m cells needs about {format_bytes(exc.needed)} of memory to plan on, but only "
+            f"{format_bytes(exc.available)} is available; {fit}")
+
+
+def load_field(args: argparse.Namespace):
+    from ..errors import GridTooLargeError
     from ..terrain import FieldModel
 
+    check_positive(args.cell_size, "--cell-size", "metres")
     if args.demo:
-        return datasets.demo_field(args.cell_size or 90.0)
+        for flag, val in (("--landcover", args.landcover), ("--friction", args.friction)):
+            if val is not None:
+                raise InputError(f"{flag} applies to --dem; the demo terrain has its own landcover and friction")
+        return demo_field(args.cell_size)
     if args.landcover is None:
         raise InputError("--landcover is required with --dem")
-    return FieldModel.from_files(args.dem, args.landcover, friction=args.friction, cell_size=args.cell_size)
+    try:
+        return FieldModel.from_files(args.dem, args.landcover, friction="paper" if args.friction is None else args.friction,
+                                     cell_size=args.cell_size)
+    except GridTooLargeError as exc:
+        raise InputError(_too_large(exc, args.cell_size is not None)) from None
 
 
 def quiet_ompl() -> None:

@@ -7,7 +7,8 @@ import sys
 import time
 from pathlib import Path
 
-from ._common import EXIT_OK, add_field_args, load_field, parse_xy, print_json, quiet_ompl
+from ._common import (EXIT_OK, InputError, add_field_args, check_point, check_positive, load_field, parse_xy,
+                      print_json, quiet_ompl)
 
 
 def add_parser(sub) -> None:
@@ -51,16 +52,25 @@ def run_planners(args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from ..benchmark import check_planners, check_run, run_benchmark
+    from ..physics import OBJECTIVES
     from ..problem import make_setup
+    from ..vehicles import vehicle
 
     if args.planners.strip() == "list":
         return run_planners(args)
     names = check_planners(args.planners)
+    check_positive(args.time, "--time", "seconds")
+    if args.runs < 1:
+        raise InputError(f"--runs must be a positive integer, got {args.runs}")
     check_run(args.time, args.runs, args.log)  # before the field is loaded
+    if args.objective not in OBJECTIVES:
+        raise InputError(f"--objective must be one of {', '.join(OBJECTIVES)}, got {args.objective!r}")
+    vehicle(args.vehicle)
     quiet_ompl()
     field = load_field(args)
-    ss = make_setup(field, args.vehicle, parse_xy(args.start, "--start", field), parse_xy(args.goal, "--goal", field),
-                    objective=args.objective, space=args.space)
+    start = check_point(field, parse_xy(args.start, "--start", field), "--start")
+    goal = check_point(field, parse_xy(args.goal, "--goal", field), "--goal")
+    ss = make_setup(field, args.vehicle, start, goal, objective=args.objective, space=args.space)
     t0 = time.perf_counter()
     res = run_benchmark(ss, names, time_limit=args.time, runs=args.runs, seed=args.seed, log=args.log,
                         db=args.db, progress=sys.stderr.isatty())

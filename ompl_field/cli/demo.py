@@ -6,7 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ._common import EXIT_OK, print_json, quiet_ompl, write_route_outputs
+from ._common import (EXIT_OK, check_positive, demo_field, mute_planner_status, print_json, quiet_ompl,
+                      write_route_outputs)
 
 
 def add_parser(sub) -> None:
@@ -29,9 +30,11 @@ def run(args: argparse.Namespace) -> int:
     from ..vehicles import vehicle
 
     quiet_ompl()
-    field = datasets.demo_field(args.cell_size or 90.0)
-    pts = datasets.demo_points(field)
+    mute_planner_status()
+    check_positive(args.time, "--time", "seconds", inf=True)  # inf: no limit
     veh = vehicle(args.vehicle)
+    field = demo_field(args.cell_size)
+    pts = datasets.demo_points(field)
     configs = ["traditional-astar", "paper-astar-no-landcover", "paper-astar", "energy-astar"]
     print(f"ompl-field demo: {field!r}; landcover is synthetic (derived from the terrain)", file=sys.stderr)
     routes = plan_configs(field, veh, pts["A"], pts["B"], configs, args.time)

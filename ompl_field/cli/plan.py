@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import (EXIT_OK, InputError, add_field_args, load_field, parse_xy, print_json, quiet_ompl,
-                      write_route_outputs)
+from ._common import (EXIT_OK, InputError, add_field_args, check_point, check_positive, load_field,
+                      mute_planner_status, parse_xy, print_json, quiet_ompl, write_route_outputs)
 
 
 def add_parser(sub) -> None:
@@ -31,9 +31,9 @@ def run(args: argparse.Namespace) -> int:
     from ..vehicles import vehicle
 
     quiet_ompl()
-    field = load_field(args)
-    veh = vehicle(args.vehicle)
-    start, goal = parse_xy(args.start, "--start", field), parse_xy(args.goal, "--goal", field)
+    mute_planner_status()
+    check_positive(args.time, "--time", "seconds", inf=True)  # inf: no limit
+    # every flag that needs no raster is checked before the rasters are read
     name = args.planner
     if name not in PAPER_BASELINES:
         raise InputError(f"--planner must be one of {', '.join(PAPER_BASELINES)}, got {name!r}")
@@ -45,6 +45,10 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"--objective must be one of {', '.join(OBJECTIVES)}, got {args.objective!r}")
         cfg["objective"] = args.objective
         name = f"{name}[{args.objective}]"
+    veh = vehicle(args.vehicle)
+    field = load_field(args)
+    start = check_point(field, parse_xy(args.start, "--start", field), "--start")
+    goal = check_point(field, parse_xy(args.goal, "--goal", field), "--goal")
     routes = plan_configs(field, veh, start, goal, [(name, cfg)], args.time)
     out = {"field": field.name, "vehicle": veh.name, "start": start, "goal": goal, **routes[0][1].stats(),
            "seconds": routes[0][2]}

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ._common import EXIT_OK, add_field_args, load_field, print_json, quiet_ompl
+from ._common import EXIT_OK, InputError, add_field_args, check_point, load_field, print_json, quiet_ompl
 
 
 def add_parser(sub) -> None:
@@ -27,10 +27,20 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..tours import plan_tour, read_targets
+    from ..vehicles import vehicle
 
     quiet_ompl()
-    field = load_field(args)
+    # the targets file and the names that refer to it are checked before the rasters are read
     targets = read_targets(args.targets)
+    if len(targets) < 2:
+        raise InputError(f"{args.targets}: a tour needs at least two targets, got {len(targets)}")
+    for flag, n in (("--start", args.start), ("--end", args.end)):
+        if n is not None and n not in targets:
+            raise InputError(f"{flag} {n!r} is not a target in {args.targets} (targets: {', '.join(targets)})")
+    vehicle(args.vehicle)
+    field = load_field(args)
+    for n, xy in targets.items():
+        check_point(field, xy, f"{args.targets}: target {n}")
     t = plan_tour(field, args.vehicle, targets, start=args.start, end=args.end, closed=args.closed,
                   solver=args.solver, seed=args.seed, progress=sys.stderr.isatty())
     out = t.summary()

@@ -1,0 +1,157 @@
+"""How much memory a query on a grid needs, checked before anything big is allocated.
+
+A query (one route, one tour leg source, one EnergyAStar run) keeps, per cell of the
+grid (measured with tracemalloc on a 1000x1000 field: 249 bytes per cell for the full
+heading search, 158 when the relaxation alone solves it):
+
+- the field: elevation, landcover, friction, passable, z_filled, Horn gradient: 49 B;
+- the lattice (``Physics.lattice``): 8 float64 move costs, 64 B, plus an 8 B friction
+  temporary while it is built;
+- the search over (cell, heading) states (``search._state_arrays``): 8 states per cell,
+  each a float64 g, an int32 parent (int64 from 2**31 states) and a uint8 closed flag,
+  104 B (136 B with int64 parents); the goal ids (4 B), the relaxation's cost-to-go
+  table (8 B) and the heap (about 32 B per cell at its largest).
+
+Reading rasters adds the source arrays while they are reprojected (about 40 B per
+source cell: the band in its own type, its mask, two float64 copies, the landcover in
+int64). The estimate is the larger of the reading and the planning stage.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Optional
+
+from .errors import GridTooLargeError
+
+__all__ = ["FIELD_BYTES_PER_CELL", "query_memory_bytes", "available_memory_bytes", "fitting_cell_size",
+           "check_grid_memory", "format_bytes"]
+
+#: Bytes per cell of a FieldModel (elevation, landcover, friction, passable, z_filled, gradient).
+FIELD_BYTES_PER_CELL = 8 + 8 + 8 + 1 + 8 + 16
+#: Bytes per cell of the lattice of move costs (and the friction temporary of its build).
+LATTICE_BYTES_PER_CELL = 8 * 8 + 8
+#: Bytes per cell of a heading search besides the per-state arrays: goal ids, cost-to-go table, heap.
+SEARCH_EXTRA_BYTES_PER_CELL = 4 + 8 + 32
+#: Bytes per source cell while a raster is read and reprojected.
+READ_BYTES_PER_SOURCE_CELL = 40
+
+
+def query_memory_bytes(rows: int, cols: int, source_cells: int = 0) -> int:
+    """Estimated peak bytes of one query on a ``rows`` x ``cols`` grid; ``source_cells``:
+    cells of the source rasters read and reprojected onto it (0 when already in memory)."""
+    cells = int(rows) * int(cols)
+    n_states = 8 * cells + 1
+    per_state = 8 + (8 if n_states >= 2**31 - 1 else 4) + 1
+    plan = cells * (FIELD_BYTES_PER_CELL + LATTICE_BYTES_PER_CELL + SEARCH_EXTRA_BYTES_PER_CELL) + n_states * per_state
+    read = int(source_cells) * READ_BYTES_PER_SOURCE_CELL + cells * FIELD_BYTES_PER_CELL
+    return int(max(plan, read))
+
+
+def _read_int(path: Path) -> Optional[int]:
+    try:
+        text = path.read_text().strip()
+    except OSError:
+        return None
+    return int(text) if text.isdigit() else None
+
+
+def _cgroup_headroom() -> Optional[int]:
+    """Bytes left under this process's cgroup memory limit (v2 or v1), None without one."""
+    try:
+        lines = Path("/proc/self/cgroup").read_text().splitlines()
+    except OSError:
+        return None
+    best = None
+    for line in lines:
+        parts = line.split(":", 2)
+        if len(parts) != 3:
+            continue
+        _, ctrl, rel = parts
+        rel = rel.lstrip("/")
+        if ctrl == "":  # v2
+            dirs = [Path("/sys/fs/cgroup") / rel, Path("/sys/fs/cgroup")]
+            files = ("memory.max", "memory.current")
+        elif "memory" in ctrl.split(","):  # v1
+            dirs = [Path("/sys/fs/cgroup/memory") / rel, Path("/sys/fs/cgroup/memory")]
+            files = ("memory.limit_in_bytes", "memory.usage_in_bytes")
+        else:
+            continue
+        for d in dirs:
+            limit, used = _read_int(d / files[0]), _read_int(d / files[1])
+            if limit is not None and limit < 2**60:
+                room = max(0, limit - (used or 0))
+                best = room if best is None else min(best, room)
+                break
+    return best
+
+
+def available_memory_bytes() -> int:
+    """Memory this process can still use: MemAvailable (Linux), else the free physical
+    pages, else all physical memory; capped by a cgroup (container) limit."""
+    avail = None
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                avail = int(line.split()[1]) * 1024
+                break
+    except (OSError, ValueError, IndexError):
+        pass
+    if avail is None:
+        for name in ("SC_AVPHYS_PAGES", "SC_PHYS_PAGES"):
+            try:
+                avail = os.sysconf(name) * os.sysconf("SC_PAGE_SIZE")
+                break
+            except (ValueError, OSError, AttributeError):
+                continue
+    if avail is None:  # no way to tell (not Linux nor POSIX): do not refuse anything
+        avail = 2**62
+    room = _cgroup_headroom()
+    return int(min(avail, room) if room is not None else avail)
+
+
+def format_bytes(n: float) -> str:
+    """``1536`` -> ``'1.5 KiB'``."""
+    n = float(n)
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n < 1024 or unit == "PiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.3g} {unit}"
+        n /= 1024
+    return f"{n:.3g} EiB"  # pragma: no cover
+
+
+def fitting_cell_size(rows: int, cols: int, cell_size: float, available: int, source_cells: int = 0) -> float:
+    """The smallest round cell size (2 significant digits) whose grid, over the same
+    extent, fits in ``available`` bytes."""
+    if source_cells * READ_BYTES_PER_SOURCE_CELL >= available:
+        return math.inf  # the source alone does not fit, whatever the cell size
+    need = query_memory_bytes(rows, cols, source_cells)
+    s = cell_size * math.sqrt(need / max(available, 1))
+    for _ in range(60):
+        e = 10 ** math.floor(math.log10(s))
+        s = math.ceil(s / e * 10) / 10 * e  # round up to 2 significant digits
+        r = max(2, math.ceil(rows * cell_size / s))
+        c = max(2, math.ceil(cols * cell_size / s))
+        if query_memory_bytes(r, c, source_cells) <= available:
+            return float(f"{s:.2g}")
+        s *= 1.05
+    return float(f"{s:.2g}")
+
+
+def check_grid_memory(rows: int, cols: int, cell_size: float, name: str, source_cells: int = 0,
+                      available: Optional[int] = None) -> int:
+    """Raise GridTooLargeError when a query on the grid would not fit in memory; return the
+    estimated bytes otherwise. Call it before allocating the grid."""
+    need = query_memory_bytes(rows, cols, source_cells)
+    avail = available_memory_bytes() if available is None else int(available)
+    if need <= avail:
+        return need
+    fit = fitting_cell_size(rows, cols, cell_size, avail, source_cells)
+    hint = (f"a cell size of {fit:g} m or more would fit" if math.isfinite(fit) else
+            f"the {source_cells} source cells alone do not fit (crop the raster)")
+    raise GridTooLargeError(
+        f"{name}: a {rows}x{cols} grid of {cell_size:g} m cells needs about {format_bytes(need)} of memory to "
+        f"plan on, but only {format_bytes(avail)} is available; {hint}",
+        name=name, rows=rows, cols=cols, cell_size=cell_size, needed=need, available=avail, fitting_cell_size=fit)
