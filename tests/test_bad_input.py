@@ -149,7 +149,7 @@ CASES = {
     "bench runs 0": (["bench", *F, *AB, "--runs", "0", "--log", "{d}/b.log"], 2,
                      "--runs must be a positive integer, got 0"),
     "bench time nan": (["bench", *F, *AB, "--time", "nan", "--log", "{d}/b.log"], 2,
-                       "--time must be a positive finite number of seconds, got nan"),
+                       "--time (the time limit per run) must be a positive finite number of seconds, got nan"),
 }
 
 

@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     if args.planners.strip() == "list":
         return run_planners(args)
     names = check_planners(args.planners)
-    check_positive(args.time, "--time", "seconds")
+    check_positive(args.time, "--time (the time limit per run)", "seconds")
     if args.runs < 1:
         raise InputError(f"--runs must be a positive integer, got {args.runs}")
     check_run(args.time, args.runs, args.log)  # before the field is loaded
