@@ -138,9 +138,15 @@ def read_field(cls, dem: Path, landcover: Path, friction, cell_size: Optional[fl
         lnodata = lsrc.nodata
         fill = -32768
         lc = np.full((rows, cols), fill, dtype=np.int64)
-        src_arr = lc_src.astype(np.int64)
-        if lnodata is not None:
-            src_arr[lc_src == lnodata] = fill
+        no = lc_src == lnodata if lnodata is not None else np.zeros(lc_src.shape, dtype=bool)
+        if np.issubdtype(lc_src.dtype, np.floating):
+            no |= ~np.isfinite(lc_src)
+            frac = ~no & (lc_src != np.round(lc_src))
+            if frac.any():
+                raise RasterError(f"{landcover}: landcover values must be integer class codes, found "
+                                  f"{float(lc_src[frac][0]):g} (is this an elevation raster?)")
+        src_arr = np.where(no, 0, lc_src).astype(np.int64)
+        src_arr[no] = fill
         reproject(src_arr, lc, src_transform=lsrc.transform, src_crs=lsrc.crs, dst_transform=tf,
                   dst_crs=dst_crs, resampling=Resampling.nearest, src_nodata=fill, dst_nodata=fill)
     from affine import Affine

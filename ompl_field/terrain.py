@@ -71,7 +71,8 @@ class FieldModel:
         missing = [int(c) for c in present if int(c) not in self.friction_table]
         if missing:
             raise FrictionError(
-                f"{landcover_name or name}: landcover class code(s) {', '.join(map(str, missing))} "
+                f"{landcover_name or name}: landcover class code(s) {', '.join(map(str, missing[:12]))}"
+                f"{f' and {len(missing) - 12} more' if len(missing) > 12 else ''} "
                 f"missing from the friction table "
                 f"(it has {', '.join(map(str, sorted(self.friction_table)))})")
         mu = np.full(z.shape, np.nan)

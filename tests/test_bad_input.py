@@ -18,6 +18,7 @@ from affine import Affine
 
 import ompl_field as of
 from ompl_field.errors import GridTooLargeError
+from ompl_field.friction import PAPER_FRICTION
 from ompl_field.tours import read_targets
 
 from conftest import write_tif
@@ -46,7 +47,7 @@ def one_line(r, code=2):
 
 A, B = "-95,95", "95,-95"  # NW and SE corner cells of the field below
 F = ["--dem", "{d}/dem.tif", "--landcover", "{d}/lc.tif"]
-AB = ["--start", A, "--goal", B]
+AB = [f"--start={A}", f"--goal={B}"]  # "=": the old parser took "-95,95" for a flag
 NOFILES = ["--dem", "{d}/missing-dem.tif", "--landcover", "{d}/missing-lc.tif"]
 
 #: case -> (arguments, exit code, text the one stderr line contains); ``{d}`` is the folder
@@ -89,17 +90,22 @@ CASES = {
     "minus signs": (["plan", *F, "--start", "-95,-95", "--goal", "95,95", "--json", "--time", "inf"], 0, None),
     # before: the same exit 2, the line said "start (...)" / "goal (...)", not the flag; nan,1 was
     # "start (nan, 1) is outside the raster bounds"
-    "start outside": (["plan", *F, "--start", "1e6,1e6", "--goal", B], 2,
+    "start outside": (["plan", *F, "--start", "1e6,1e6", f"--goal={B}"], 2,
                       "--start (1e+06, 1e+06) is outside the raster bounds x [-100, 100], y [-100, 100]"),
-    "goal outside": (["plan", *F, "--start", A, "--goal", "-1000,-2"], 2,
+    "goal outside": (["plan", *F, f"--start={A}", "--goal=-1000,-2"], 2,
                      "--goal (-1000, -2) is outside the raster bounds"),
-    "goal on water": (["plan", *F, "--start", A, "--goal", "5,5"], 2,
+    "goal on water": (["plan", *F, f"--start={A}", "--goal", "5,5"], 2,
                       "--goal (5, 5) lies on a water cell (class 6), impassable"),
-    "start nan": (["plan", *F, "--start", "nan,1", "--goal", B], 2,
+    "start nan": (["plan", *F, "--start", "nan,1", f"--goal={B}"], 2,
                   "--start must be finite X,Y in map units, got 'nan,1'"),
     # before: "<dem.tif>: landcover class code(s) 9 missing from the friction table (it has 1, 2, 3, 4, 5, 6)"
     "landcover code 9": (["plan", "--dem", "{d}/dem.tif", "--landcover", "{d}/lc9.tif", *AB], 2,
                          "{d}/lc9.tif: landcover class code(s) 9 missing from the friction table"),
+    # before: "dem.tif: landcover class code(s) 100, 101, 102, 103, 104 missing from the friction table"
+    # (values truncated to codes; a real DEM listed hundreds of codes on one line)
+    "landcover is a DEM": (["plan", "--dem", "{d}/dem.tif", "--landcover", "{d}/dem.tif", *AB], 2,
+                           "{d}/dem.tif: landcover values must be integer class codes, found 103.62 "
+                           "(is this an elevation raster?)"),
     # before: the planner's warning "ompl-field: energy-astar: no route ..." and then the command's line
     "no route": (["plan", "--dem", "{d}/dem.tif", "--landcover", "{d}/wall.tif", *AB], 3, None),
     "no route -v": (["-v", "plan", "--dem", "{d}/dem.tif", "--landcover", "{d}/wall.tif", *AB], 3, None),
@@ -333,3 +339,11 @@ def test_read_targets_encodings_and_separators(tmp_path):
         {"type": "Feature", "geometry": {"type": "Point", "coordinates": [3, "x"]}}]}))
     with pytest.raises(of.TourError, match=r"feature 1: coordinates of 'T1' are not numbers"):
         read_targets(g)
+
+
+def test_missing_codes_are_listed_up_to_twelve():
+    lc = np.arange(100, 131).reshape(1, -1).repeat(2, axis=0)
+    with pytest.raises(of.FrictionError, match=r"^codes.tif: landcover class code\(s\) 100, 101, .*, 111 and 19 more "
+                                               r"missing from the friction table \(it has 1, 2, 3, 4, 5, 6\)$"):
+        of.FieldModel(np.zeros(lc.shape), lc, PAPER_FRICTION, 10.0, name="dem.tif",
+                      landcover_name="codes.tif")

@@ -80,10 +80,11 @@ _STATUS_FILTER = _PlannerStatusFilter()
 
 
 def mute_planner_status() -> None:
-    """For commands that turn a planner failure into their last line (plan, demo)."""
-    lg = logging.getLogger("ompl_field")
-    if _STATUS_FILTER not in lg.filters:
-        lg.addFilter(_STATUS_FILTER)
+    """For commands that turn a planner failure into their last line (plan, demo): on
+    the package's logger and on the handlers (records of a child logger reach those)."""
+    for f in [logging.getLogger("ompl_field"), *logging.getLogger().handlers]:
+        if _STATUS_FILTER not in f.filters:
+            f.addFilter(_STATUS_FILTER)
 
 
 def _is_demo(field: Any) -> bool:
