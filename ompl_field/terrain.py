@@ -52,12 +52,14 @@ class FieldModel:
     with ``flags.writeable = False``, so an assignment into one raises ValueError, and
     the arrays cannot be rebound. Make a new field for new content; :attr:`fingerprint`
     identifies the content (lattices are shared by it).
+
+    ``landcover_name`` (default ``name``) names the landcover's source in errors.
     """
 
     def __init__(self, elevation: np.ndarray, landcover: np.ndarray, friction: FrictionTable,
                  cell_size: float, transform: Any = None, crs: Any = None,
                  class_names: Optional[Mapping[int, str]] = None, name: str = "field",
-                 landcover_nodata: Optional[int] = None) -> None:
+                 landcover_nodata: Optional[int] = None, landcover_name: Optional[str] = None) -> None:
         z = np.array(elevation, dtype=np.float64)  # a copy: the caller keeps theirs
         lc = np.asarray(landcover)
         if z.ndim != 2 or z.shape[0] < 2 or z.shape[1] < 2:
@@ -83,7 +85,9 @@ class FieldModel:
         missing = [int(c) for c in present if int(c) not in self.friction_table]
         if missing:
             raise FrictionError(
-                f"{name}: landcover class code(s) {', '.join(map(str, missing))} missing from the friction table "
+                f"{landcover_name or name}: landcover class code(s) {', '.join(map(str, missing[:12]))}"
+                f"{f' and {len(missing) - 12} more' if len(missing) > 12 else ''} "
+                f"missing from the friction table "
                 f"(it has {', '.join(map(str, sorted(self.friction_table)))})")
         mu = np.full(z.shape, np.nan)
         for code, val in self.friction_table.items():
