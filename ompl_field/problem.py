@@ -26,7 +26,7 @@ from .terrain import FieldModel
 from .validators import FieldMotionValidator, FieldStateValidityChecker, TurnRule
 from .vehicles import Vehicle, vehicle as get_vehicle
 
-__all__ = ["make_setup", "FieldProblem", "problem_of", "SPACES", "OBJECTIVE_CLASSES", "lattice_yaw"]
+__all__ = ["make_setup", "FieldProblem", "problem_of", "SPACES", "OBJECTIVE_CLASSES", "lattice_yaw", "wrap_yaw"]
 
 SPACES = ("lattice", "dubins")
 OBJECTIVE_CLASSES = {
@@ -38,10 +38,16 @@ OBJECTIVE_CLASSES = {
 }
 
 
+def wrap_yaw(a: float) -> float:
+    """``a`` (radians) as the same direction in SO2's range [-pi, pi) (pi itself, due
+    west, is -pi: OMPL rejects states outside the range as "invalid bounds")."""
+    a = math.remainder(float(a), 2.0 * math.pi)  # in [-pi, pi]
+    return -math.pi if a >= math.pi else a
+
+
 def lattice_yaw(k: int) -> float:
     """Yaw in [-pi, pi) of lattice heading k (0 = east, counter-clockwise)."""
-    a = k * math.pi / 4.0
-    return a - 2.0 * math.pi if a >= math.pi else a
+    return wrap_yaw(k * math.pi / 4.0)
 
 
 @dataclass
@@ -102,6 +108,9 @@ def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[
 
     Parameters
     ----------
+    start : ``(x, y)`` or ``(x, y, yaw)``: the start state's yaw (radians, driving
+        direction, brought into SO2's range [-pi, pi)); default: facing the goal, or the
+        first lattice heading the vehicle may stand in.
     objective : ``energy``, ``energy-no-landcover``, ``energy-no-terrain`` (J), ``planar`` or
         ``surface`` (m); see :data:`ompl_field.physics.OBJECTIVES`.
     space : ``lattice`` (SE2, straight motions) or ``dubins`` (forward-only car).
@@ -124,10 +133,11 @@ def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[
     sx, sy = (float(v) for v in field.cell_to_world(sr, sc))
     gx, gy = (float(v) for v in field.cell_to_world(gr, gc))
     if len(start) >= 3:
-        syaw = float(start[2])
+        syaw = wrap_yaw(float(start[2]))
     else:
         # face the goal if the vehicle may stand so, else the first lattice heading it may
-        toward = math.atan2(gy - sy, gx - sx)
+        # (atan2 gives pi, outside SO2's range, for a goal due west)
+        toward = wrap_yaw(math.atan2(gy - sy, gx - sx))
         cands = [toward] + [lattice_yaw(k) for k in range(8)]
         ok = [a for a in cands if physics.state_ok(sx, sy, a)]
         if not ok:
