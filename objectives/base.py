@@ -6,7 +6,7 @@ import math
 
 import ompl.base as ob
 
-from ompl_field.physics import Physics
+from ompl_field.physics import ENERGY_KINDS, Physics
 from ompl_field.validators.motion import motion_points
 
 __all__ = ["FieldObjective"]
@@ -27,6 +27,16 @@ class FieldObjective(ob.OptimizationObjective):
         self.dubins = dubins
         self.goal_xy = goal_xy
         self.h_a, self.h_b = physics.heuristic_params(self.kind)
+
+    def isSymmetric(self) -> bool:
+        """Whether a motion costs the same both ways (OMPL's RRT* family then reuses one
+        direction's cost for the other). False for the energy kinds (climbing costs, going
+        down recovers nothing; ``energy-no-terrain`` too: a piece vertex on a cell boundary
+        may fall in different cells each way) and for every objective on the Dubins space
+        (the curve from s2 to s1 is not the curve from s1 to s2); True for planar and
+        surface distance along straight SE2 motions. (The ompl 2.0.1 binding dispatches
+        this override to C++.)"""
+        return not self.dubins and self.kind not in ENERGY_KINDS
 
     def stateCost(self, state) -> ob.Cost:
         return ob.Cost(0.0)

@@ -120,3 +120,36 @@ def test_a_given_start_yaw_is_brought_into_so2_range():
         assert solve(ss)[1] == ob.PlannerStatus.EXACT_SOLUTION
 
 
+# ------------------------------------------------------------------ 2. symmetry
+
+@pytest.mark.parametrize("space", ["lattice", "dubins"])
+def test_only_straight_distance_objectives_call_themselves_symmetric(space):
+    f = of.datasets.synthetic_field(8, 8, cell_size=30.0, seed=1, relief_m=10.0)
+    a, b = f.cell_to_world(1, 1), f.cell_to_world(6, 6)
+    for name in of.OBJECTIVES:
+        obj = of.make_setup(f, "medium", a, b, objective=name, space=space).getOptimizationObjective()
+        assert obj.isSymmetric() == (space == "lattice" and name in ("planar", "surface")), name
+
+
+def test_rrtstar_best_cost_is_the_cost_of_its_path_under_the_energy_objective():
+    # RRT* reuses one direction's motion cost for the other when the objective says it is
+    # symmetric; the binding must dispatch the Python isSymmetric override for this to hold
+    f = of.datasets.synthetic_field(16, 16, cell_size=30.0, seed=7, relief_m=60.0)
+    pts = of.datasets.demo_points(f)
+    ss = of.make_setup(f, "medium", pts["A"], pts["B"])
+    rrt = og.RRTstar(ss.getSpaceInformation())
+    seen = {"first": None, "calls": 0}
+
+    def stop():  # 100 iterations after the first solution (rewiring happens), at most 3000
+        seen["calls"] += 1
+        if seen["first"] is None and math.isfinite(rrt.bestCost().value()):
+            seen["first"] = seen["calls"]
+        return seen["calls"] >= 3000 or (seen["first"] is not None and seen["calls"] >= seen["first"] + 100)
+
+    ss.setPlanner(rrt)
+    ss.solve(ob.PlannerTerminationCondition(stop))
+    assert ss.haveExactSolutionPath()
+    obj = ss.getOptimizationObjective()
+    assert rrt.bestCost().value() == pytest.approx(ss.getSolutionPath().cost(obj).value(), rel=1e-6)
+
+
