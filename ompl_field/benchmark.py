@@ -78,10 +78,12 @@ def check_planners(names: Union[str, Sequence[str]]) -> list:
 
 
 def _make_planner(name: str, si):
+    # ompl-field's planners build their lattice inside every timed run (no caches), as
+    # OMPL's planners build their roadmaps and trees
     if name == "EnergyAStar":
-        return EnergyAStar(si)
+        return EnergyAStar(si, reuse_lattice=False)
     if name in PAPER_BASELINES:
-        return EnergyAStar.baseline(si, name)
+        return EnergyAStar.baseline(si, name, reuse_lattice=False)
     return OMPL_PLANNERS[name](si)
 
 
@@ -301,7 +303,9 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
     the wheel's ``ompl_benchmark_statistics`` from those logs, plus ompl-field's per-run
     figures as extra ``runs`` columns. ``seed`` seeds OMPL's RNG (fully effective in a
     fresh process; EnergyAStar is deterministic anyway). ``simplify=False`` keeps each
-    planner's raw solution, which is what gets scored.
+    planner's raw solution, which is what gets scored. EnergyAStar and the paper
+    configurations build their lattice inside every timed run (``reuse_lattice=False``),
+    as OMPL's planners build theirs.
     """
     if getattr(setup, "field_problem", None) is None:
         raise FieldError("run_benchmark needs a setup built by ompl_field.make_setup")

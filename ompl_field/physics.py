@@ -28,7 +28,7 @@ import math
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -59,6 +59,9 @@ ENERGY_KINDS = ("energy", "energy-no-landcover", "energy-no-terrain")
 LATTICE_CACHE_BYTES = 1 << 30
 _LATTICE_CACHE: "OrderedDict[tuple, LatticeArrays]" = OrderedDict()
 _CACHE_LOCK = threading.Lock()
+#: Cells per block of a lattice build (one heading, whole rows): bounds the temporaries
+#: and the time between two termination checks.
+_BLOCK_CELLS = 1 << 16
 
 
 def clear_lattice_cache() -> None:
@@ -259,50 +262,33 @@ class Physics:
             return 1.0, 0.0
         raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {kind!r}")
 
-    def lattice(self, kind: str = "energy", constraints: bool = True) -> LatticeArrays:
+    def lattice(self, kind: str = "energy", constraints: bool = True,
+                should_stop: Optional[Callable[[], bool]] = None, cache: bool = True) -> Optional[LatticeArrays]:
         """Per-(heading, cell) move costs; cached. With ``constraints`` off only impassable
-        cells are avoided (the paper's traditional A*)."""
+        cells are avoided (the paper's traditional A*).
+
+        ``should_stop`` is called before each block of rows (at most ``_BLOCK_CELLS``
+        cells of one heading) of a build; when it returns True the build stops and None
+        is returned, with nothing cached or kept. A lattice already held (by this object
+        or the shared cache) is returned without calling it. ``cache=False`` neither
+        reads nor fills the caches: a fresh build, as a timed benchmark run needs.
+        """
         key = (kind, constraints)
-        if key in self._lattice:
-            return self._lattice[key]
-        shared = (field_fingerprint(self.field), self.vehicle, self.uniform_mu, kind, constraints)
-        with _CACHE_LOCK:
-            hit = _LATTICE_CACHE.get(shared)
+        shared = None
+        if cache:
+            if key in self._lattice:
+                return self._lattice[key]
+            shared = (field_fingerprint(self.field), self.vehicle, self.uniform_mu, kind, constraints)
+            with _CACHE_LOCK:
+                hit = _LATTICE_CACHE.get(shared)
+                if hit is not None:
+                    _LATTICE_CACHE.move_to_end(shared)
             if hit is not None:
-                _LATTICE_CACHE.move_to_end(shared)
-        if hit is not None:
-            self._lattice[key] = hit
-            return hit
-        f = self.field
-        rows, cols = f.shape
-        s = f.cell_size
-        mu = np.where(f.passable, f.friction, self.uniform_mu)
-        z = f.z_filled
-        # stored cell-major, (rows, cols, 8): a cell's eight moves share one cache line in the
-        # kernel; ``cost`` is the (8, rows, cols) view of it
-        cost = np.full((rows, cols, 8), np.inf).transpose(2, 0, 1)
-        # blocks of rows keep the temporaries small (an SRTM tile has 13 M cells)
-        block = max(1, (1 << 16) // max(cols, 1))
-        for k in range(8):
-            dr, dc = int(DR[k]), int(DC[k])
-            r0, r1 = max(0, -dr), rows - max(0, dr)
-            c0, c1 = max(0, -dc), cols - max(0, dc)
-            for b0 in range(r0, r1, block):
-                b1 = min(r1, b0 + block)
-                # slices, not index arrays: the same functions, without gathers
-                P = (slice(b0, b1), slice(c0, c1))
-                Q = (slice(b0 + dr, b1 + dr), slice(c0 + dc, c1 + dc))
-                d = np.full((b1 - b0, c1 - c0), s * STEP[k])
-                c, _, _, _, ok, _, _, _ = self._core(
-                    d, z[Q] - z[P], mu[P], mu[Q], self._cross_tan(*P, UX[k], UY[k]),
-                    self._cross_tan(*Q, UX[k], UY[k]), f.passable[P], f.passable[Q], kind=kind,
-                    constraints=constraints)
-                if constraints:
-                    ok = ok & self._state_ok_cells(*Q, UX[k], UY[k])
-                cost[k][P] = np.where(ok, c, np.inf)
-        h_a, h_b = self.heuristic_params(kind)
-        cost.flags.writeable = False  # shared: nobody may edit it
-        out = LatticeArrays(cost, h_a, h_b, kind, constraints)
+                self._lattice[key] = hit
+                return hit
+        out = self._build_lattice(kind, constraints, should_stop)
+        if out is None or not cache:
+            return out
         self._lattice[key] = out
         with _CACHE_LOCK:
             _LATTICE_CACHE[shared] = out
@@ -311,3 +297,50 @@ class Physics:
                 _, old = _LATTICE_CACHE.popitem(last=False)
                 total -= old.cost.nbytes
         return out
+
+    def _build_lattice(self, kind: str, constraints: bool,
+                       should_stop: Optional[Callable[[], bool]] = None) -> Optional[LatticeArrays]:
+        """A new lattice (no caches), or None when ``should_stop()`` said stop before a block."""
+        f = self.field
+        rows, cols = f.shape
+        s = f.cell_size
+        mu = np.where(f.passable, f.friction, self.uniform_mu)
+        z = f.z_filled
+        # stored cell-major, (rows, cols, 8): a cell's eight moves share one cache line in the
+        # kernel; ``cost`` is the (8, rows, cols) view of it. Every element is written once,
+        # block by block (np.empty: the memory is first touched there, not all at once)
+        cost = np.empty((rows, cols, 8)).transpose(2, 0, 1)
+        # blocks of rows keep the temporaries small (an SRTM tile has 13 M cells) and bound
+        # the time between two termination checks
+        block = max(1, _BLOCK_CELLS // max(cols, 1))
+        for k in range(8):
+            dr, dc = int(DR[k]), int(DC[k])
+            r0, r1 = max(0, -dr), rows - max(0, dr)
+            c0, c1 = max(0, -dc), cols - max(0, dc)
+            ck = cost[k]
+            for b0 in range(0, rows, block):
+                if should_stop is not None and should_stop():
+                    return None
+                b1 = min(rows, b0 + block)
+                lo, hi = max(b0, r0), min(b1, r1)  # rows of the block with a neighbour in heading k
+                if lo >= hi:
+                    ck[b0:b1] = np.inf
+                    continue
+                ck[b0:lo] = np.inf  # moves off the raster
+                ck[hi:b1] = np.inf
+                ck[lo:hi, :c0] = np.inf
+                ck[lo:hi, c1:] = np.inf
+                # slices, not index arrays: the same functions, without gathers
+                P = (slice(lo, hi), slice(c0, c1))
+                Q = (slice(lo + dr, hi + dr), slice(c0 + dc, c1 + dc))
+                d = np.full((hi - lo, c1 - c0), s * STEP[k])
+                c, _, _, _, ok, _, _, _ = self._core(
+                    d, z[Q] - z[P], mu[P], mu[Q], self._cross_tan(*P, UX[k], UY[k]),
+                    self._cross_tan(*Q, UX[k], UY[k]), f.passable[P], f.passable[Q], kind=kind,
+                    constraints=constraints)
+                if constraints:
+                    ok = ok & self._state_ok_cells(*Q, UX[k], UY[k])
+                ck[P] = np.where(ok, c, np.inf)
+        h_a, h_b = self.heuristic_params(kind)
+        cost.flags.writeable = False  # shared: nobody may edit it
+        return LatticeArrays(cost, h_a, h_b, kind, constraints)

@@ -7,6 +7,10 @@ vehicle's allowed-turn table and per-direction move costs precomputed by
 distance; ``D`` alone for the distance objectives) is admissible and consistent, so the
 route is optimal on the lattice. ``heuristic="paper"`` is eq. 5 (the arrival move's
 cost per metre times the straight distance), which is not admissible.
+
+``solve(ptc)`` checks the termination condition at every stage: between the blocks of
+the lattice build, between the kernel's chunks and in the relaxed cost-to-go stage; it
+returns TIMEOUT when told to stop (a stopped build leaves nothing cached).
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ import ompl.geometric as og
 from .errors import FieldError
 from .physics import OBJECTIVES, UX, UY
 from .problem import lattice_yaw, problem_of
-from .search import HEURISTICS, lattice_search
+from .search import HEURISTICS, SearchResult, lattice_search
 
 __all__ = ["EnergyAStar", "PAPER_BASELINES", "plan_configs"]
 
@@ -60,11 +64,27 @@ class EnergyAStar(ob.Planner):
     chunk : expansions per kernel call between termination-condition checks.
     relax : solve the relaxation without headings first (see
         :func:`ompl_field.search.lattice_search`); same costs, usually much faster.
+    reuse_lattice : take the move costs from the caches of
+        :meth:`ompl_field.physics.Physics.lattice` (shared by setups, tour legs and runs);
+        False builds them inside every ``solve`` and keeps nothing, so a timed run (as in
+        :func:`ompl_field.benchmark.run_benchmark`) includes the build, as it does for
+        OMPL's planners.
+
+    After a solve (``clear()`` resets them; a fresh planner has them as None / ""):
+
+    - ``last_cost``: the optimum the search found on the lattice; None without a solution.
+    - ``last_result``: the :class:`ompl_field.search.SearchResult` (``status``,
+      ``expansions``; ``extra["lattice_built"]``, ``extra["lattice_s"]``: whether this
+      solve built the lattice and the seconds it spent getting it;
+      ``extra["stopped_in"] == "lattice"`` when the termination condition stopped the
+      build).
+    - ``last_message``: why the last solve failed ("" on success).
     """
 
     def __init__(self, si: ob.SpaceInformation, objective: Optional[str] = None,
                  heuristic: str = "admissible", turning: bool = True, constraints: bool = True,
-                 chunk: int = 100_000, name: Optional[str] = None, relax: bool = True) -> None:
+                 chunk: int = 100_000, name: Optional[str] = None, relax: bool = True,
+                 reuse_lattice: bool = True) -> None:
         if heuristic not in ("admissible", "paper"):
             raise FieldError(f"heuristic must be 'admissible' or 'paper', got {heuristic!r}")
         if objective is not None and objective not in OBJECTIVES:
@@ -81,20 +101,26 @@ class EnergyAStar(ob.Planner):
         self.constraints = bool(constraints)
         self.chunk = chunk
         self.relax = bool(relax)
-        self.last_result = None
-        self.last_message = ""
+        self.reuse_lattice = bool(reuse_lattice)
+        self._reset()
 
     @classmethod
-    def baseline(cls, si: ob.SpaceInformation, name: str) -> "EnergyAStar":
-        """One of :data:`PAPER_BASELINES` by name."""
+    def baseline(cls, si: ob.SpaceInformation, name: str, **options) -> "EnergyAStar":
+        """One of :data:`PAPER_BASELINES` by name; ``options``: further EnergyAStar
+        arguments (e.g. ``reuse_lattice``)."""
         if name not in PAPER_BASELINES:
             raise FieldError(f"unknown baseline {name!r}; choose one of {', '.join(PAPER_BASELINES)}")
-        return cls(si, name=name, **PAPER_BASELINES[name])
+        return cls(si, name=name, **PAPER_BASELINES[name], **options)
+
+    def _reset(self) -> None:
+        """Forget everything about the last problem solved (not the options)."""
+        self.last_result = None
+        self.last_message = ""
+        self.last_cost = None
 
     def clear(self) -> None:
         super().clear()
-        self.last_result = None
-        self.last_message = ""
+        self._reset()
 
     def _status(self, code, message: str = "") -> ob.PlannerStatus:
         self.last_message = message
@@ -103,6 +129,7 @@ class EnergyAStar(ob.Planner):
         return ob.PlannerStatus(code)
 
     def solve(self, ptc) -> ob.PlannerStatus:
+        self._reset()
         prob = self.problem
         field = prob.field
         pdef = self.getProblemDefinition()
@@ -127,7 +154,20 @@ class EnergyAStar(ob.Planner):
             return self._status(ob.PlannerStatus.INVALID_GOAL, f"goal ({gx:.6g}, {gy:.6g}) is not passable")
         goal_cell = (int(row[0]), int(col[0]))
         phys = prob.physics
-        lat = phys.lattice(self.objective, self.constraints)
+        stop = lambda: bool(ptc())  # noqa: E731
+        built = []
+        t0 = time.perf_counter()
+
+        def build_stop():  # called only while a lattice is being built
+            built.append(True)
+            return stop()
+
+        lat = phys.lattice(self.objective, self.constraints, should_stop=build_stop, cache=self.reuse_lattice)
+        info = dict(lattice_built=bool(built), lattice_s=time.perf_counter() - t0)
+        if lat is None:
+            self.last_result = SearchResult("timeout", np.full(1, np.inf), [None], 0, info["lattice_s"],
+                                            dict(info, stopped_in="lattice"))
+            return self._status(ob.PlannerStatus.TIMEOUT)
         start_allowed = None
         if self.constraints:
             r, c = start_cell
@@ -135,8 +175,9 @@ class EnergyAStar(ob.Planner):
         res = lattice_search(lat.cost, start_cell, [goal_cell], cell_size=field.cell_size, z=field.z_filled,
                              allowed=prob.turn_rule.table if self.turning else None,
                              heuristic=self.heuristic, h_a=lat.h_a, h_b=lat.h_b,
-                             start_allowed=start_allowed, should_stop=lambda: bool(ptc()), chunk=self.chunk,
+                             start_allowed=start_allowed, should_stop=stop, chunk=self.chunk,
                              relax=self.relax)
+        res.extra.update(info)
         self.last_result = res
         if res.status == "timeout":
             return self._status(ob.PlannerStatus.TIMEOUT)

@@ -1,7 +1,8 @@
 """Lattice search over (cell, arrival heading): the public wrapper of the compiled kernel.
 
 Checks inputs, builds the kernel's arrays, runs it in bounded chunks (so a termination
-condition is honoured between chunks) and turns parent links back into cell paths.
+condition is honoured before each search and between chunks, and between the headings of
+the reversed lattice) and turns parent links back into cell paths.
 """
 
 from __future__ import annotations
@@ -51,7 +52,9 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
         only), ``"paper"`` (eq. 5: the arrival move's cost per metre times the straight
         distance; not admissible) or ``"none"`` (Dijkstra). Several goals force ``"none"``.
     start_allowed : (8,) bool, headings the first move may take (default all).
-    should_stop : called between chunks; True stops the search with status ``"timeout"``.
+    should_stop : called before each search's arrays are set up, between kernel chunks and
+        between the eight headings of the reversed lattice (cost-to-go stage); True stops
+        the search with status ``"timeout"`` (no cost, no path).
     relax : with a turn table and an optimal heuristic (``admissible`` or ``none``), first
         solve the relaxation without headings (same moves and costs, no turning rule). Its
         cost is a lower bound of the heading lattice's, so a goal it cannot reach is
@@ -123,12 +126,18 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
     return SearchResult(status, costs, paths, expansions, time.perf_counter() - t0, extra)
 
 
-def _reverse(cost: np.ndarray) -> np.ndarray:
+def _stopped(should_stop) -> bool:
+    return should_stop is not None and bool(should_stop())
+
+
+def _reverse(cost: np.ndarray, should_stop=None) -> Optional[np.ndarray]:
     """Cell-major costs of the reversed lattice: ``rev[v, (k + 4) % 8]`` is the cost of the
-    move into v in heading k."""
+    move into v in heading k; None when ``should_stop()`` says stop before a heading."""
     rows, cols, _ = cost.shape
     rev = np.full(cost.shape, np.inf)
     for k in range(8):
+        if _stopped(should_stop):
+            return None
         dr, dc = int(K.DR[k]), int(K.DC[k])
         r0, r1 = max(0, dr), rows + min(0, dr)
         c0, c1 = max(0, dc), cols + min(0, dc)
@@ -156,14 +165,16 @@ def _drive(step, should_stop) -> Optional[int]:
         code = step()
         if code != K.RUNNING:
             return code
-        if should_stop is not None and should_stop():
+        if _stopped(should_stop):
             return None
 
 
 def _relaxed_cost_to_go(cost, goals, should_stop, chunk):
     """Least cost from every cell to the nearest of ``goals`` on the lattice without
     headings (a backward Dijkstra); ``(None, expansions)`` when stopped."""
-    rev = _reverse(cost)
+    rev = _reverse(cost, should_stop)
+    if rev is None or _stopped(should_stop):
+        return None, 0
     rows, cols, _ = cost.shape
     n_cells = rows * cols
     g, parent, closed, heap, counters = _state_arrays(n_cells + 1, sorted({r * cols + c for r, c in goals}))
@@ -216,7 +227,9 @@ def _search(cost, start, z, hmode, h_a, h_b, cell_size, start_allowed, should_st
         ht = np.zeros((1, 1))
     status = "done"
     expansions = 0
-    if n_goals > 0:
+    if n_goals > 0 and _stopped(should_stop):
+        status = "timeout"  # before the arrays are set up
+    elif n_goals > 0:
         start_state = n_cells * 8 if heading else n_cells
         g, parent, closed, heap, counters = _state_arrays(n_states, [start_state])
         parent[start_state] = -(start_cell + 2)

@@ -153,3 +153,134 @@ def test_rrtstar_best_cost_is_the_cost_of_its_path_under_the_energy_objective():
     assert rrt.bestCost().value() == pytest.approx(ss.getSolutionPath().cost(obj).value(), rel=1e-6)
 
 
+# ------------------------------------------------------------------ 3. termination condition
+
+def test_lattice_build_stops_when_told_and_keeps_nothing(monkeypatch):
+    monkeypatch.setattr(physics_mod, "_BLOCK_CELLS", 40)  # two rows of 20 per block: 80 blocks
+    physics_mod.clear_lattice_cache()
+    z, lc = rough_field(4, n=20)
+    f = of.FieldModel.from_arrays(z, lc, 10.0)
+    phys = Physics(f, of.vehicle("medium"))
+    for stop_at in (1, 5, 80):
+        fn, calls = counter(stop_at)
+        assert phys.lattice("energy", should_stop=fn) is None
+        assert calls[0] == stop_at  # it stopped at once, before the next block
+        assert phys._lattice == {} and not physics_mod._LATTICE_CACHE
+    fn, calls = counter()
+    lat = phys.lattice("energy", should_stop=fn)
+    assert calls[0] == 80
+    assert np.array_equal(lat.cost, Physics(f, of.vehicle("medium"))._build_lattice("energy", True).cost)
+    assert phys.lattice("energy", should_stop=lambda: True) is lat  # held: nothing to build, nothing to stop
+    fresh = phys.lattice("energy", cache=False)
+    assert fresh is not lat and np.array_equal(fresh.cost, lat.cost)
+
+
+def test_solve_stopped_while_building_returns_timeout_and_a_later_solve_is_right(monkeypatch):
+    monkeypatch.setattr(physics_mod, "_BLOCK_CELLS", 15)  # one row per block: 120 blocks
+    physics_mod.clear_lattice_cache()
+    z, lc = rough_field(5)
+    lc[2, 2] = lc[12, 11] = 2
+    f = of.FieldModel.from_arrays(z, lc, 10.0)
+    ss = of.make_setup(f, "medium", f.cell_to_world(2, 2), f.cell_to_world(12, 11))
+    fn, calls = counter(3)
+    p, st = solve(ss, ptc=ob.PlannerTerminationCondition(fn))
+    assert st == ob.PlannerStatus.TIMEOUT
+    assert calls[0] == 3 and p.last_result.status == "timeout" and p.last_result.extra["stopped_in"] == "lattice"
+    assert p.last_cost is None and not ss.haveSolutionPath()
+    assert ss.field_problem.physics._lattice == {} and not physics_mod._LATTICE_CACHE  # nothing poisoned
+    ss.clear()
+    fn, calls = counter()
+    p, st = solve(ss, p, ob.PlannerTerminationCondition(fn))
+    assert st == ob.PlannerStatus.EXACT_SOLUTION and calls[0] >= 120
+    veh = of.vehicle("medium")
+    want = heading_distances(Physics(f, veh), veh.allowed_turns(10.0, 6.0), (2, 2))[(12, 11)]
+    assert p.last_cost == pytest.approx(want, rel=1e-9)
+
+
+def test_every_stage_of_the_search_stops_when_told():
+    # a turn table that binds sends the search through every stage: relaxation, reversed
+    # lattice and backward cost-to-go, heading search
+    h = np.arange(8)
+    tight = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
+    veh = of.vehicle("large")
+    for seed in range(200):
+        z, lc = rough_field(seed, n=9)
+        f = of.FieldModel.from_arrays(z, lc, 10.0)
+        lat = Physics(f, veh).lattice("energy")
+        cells = np.argwhere(f.passable)
+        s, g = (tuple(map(int, c)) for c in cells[np.random.default_rng(seed).choice(len(cells), 2, replace=False)])
+        kw = dict(cell_size=10.0, z=f.z_filled, allowed=tight, h_a=lat.h_a, h_b=lat.h_b)
+        full = lattice_search(lat.cost, s, [g], **kw)
+        if full.extra.get("heading_goals") and np.isfinite(full.costs[0]):
+            break
+    else:
+        pytest.fail("no terrain needed the heading search")
+    for chunk in (10 ** 9, 7):
+        fn, calls = counter()
+        done = lattice_search(lat.cost, s, [g], should_stop=fn, chunk=chunk, **kw)
+        assert done.status == "done" and done.costs[0] == full.costs[0]
+        total = calls[0]
+        # one chunk per search: before the relaxation, the 8 headings of the reversed
+        # lattice, before the backward search, before the heading search
+        assert total >= 11
+        for stop_at in range(1, total + 1):
+            fn, calls = counter(stop_at)
+            res = lattice_search(lat.cost, s, [g], should_stop=fn, chunk=chunk, **kw)
+            assert res.status == "timeout" and calls[0] == stop_at, (chunk, stop_at)
+
+
+def test_fresh_and_cleared_planners_have_every_attribute():
+    f = of.FieldModel.from_arrays(np.zeros((6, 6)), np.full((6, 6), 2), 10.0)
+    ss = of.make_setup(f, "medium", f.cell_to_world(1, 1), f.cell_to_world(4, 4))
+    p = of.EnergyAStar(ss.getSpaceInformation())
+    fresh = (p.last_cost, p.last_result, p.last_message)
+    assert fresh == (None, None, "")
+    p, st = solve(ss, p)
+    assert st == ob.PlannerStatus.EXACT_SOLUTION and p.last_cost > 0
+    ss.clear()  # SimpleSetup::clear -> Planner::clear, dispatched to Python
+    assert (p.last_cost, p.last_result, p.last_message) == fresh
+    p, st = solve(ss, p)
+    p.clear()
+    assert (p.last_cost, p.last_result, p.last_message) == fresh
+    # a failed solve after a good one keeps nothing of the good one
+    lc = np.full((6, 6), 2)
+    lc[:, 3] = 6  # a river
+    wet = of.FieldModel.from_arrays(np.zeros((6, 6)), lc, 10.0)
+    ss = of.make_setup(wet, "medium", wet.cell_to_world(1, 1), wet.cell_to_world(4, 1))
+    p, st = solve(ss)
+    assert st == ob.PlannerStatus.EXACT_SOLUTION and p.last_cost > 0
+    si = ss.getSpaceInformation()
+    pdef = ob.ProblemDefinition(si)
+    s, g = si.allocState(), si.allocState()
+    for st_, (x, y) in ((s, wet.cell_to_world(1, 1)), (g, wet.cell_to_world(4, 4))):  # across the river
+        st_.setX(float(x))
+        st_.setY(float(y))
+        st_.setYaw(0.0)
+    pdef.setStartAndGoalStates(s, g, 1.0)
+    p.setProblemDefinition(pdef)
+    assert p.solve(ob.PlannerTerminationCondition(counter()[0])).getStatus() == ob.PlannerStatus.INFEASIBLE
+    assert p.last_cost is None and p.last_result.status == "exhausted"
+    assert "no route" in p.last_message
+
+
+def test_benchmark_builds_the_lattice_inside_every_run(monkeypatch, tmp_path):
+    builds = []
+    real = Physics._build_lattice
+
+    def counting(self, *a, **kw):
+        builds.append(a[0] if a else kw.get("kind"))
+        return real(self, *a, **kw)
+
+    monkeypatch.setattr(Physics, "_build_lattice", counting)
+    physics_mod.clear_lattice_cache()
+    f = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=5, relief_m=40.0)
+    cells = np.argwhere(f.passable)
+    ss = of.make_setup(f, "medium", f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1]))
+    solve(ss)
+    solve(ss)  # outside benchmarks the lattice is reused
+    assert len(builds) == 1
+    res = run_benchmark(ss, ["EnergyAStar", "paper-astar"], time_limit=60.0, runs=2, log=tmp_path / "b.log")
+    assert len(builds) == 1 + 4  # each timed run built its own, cache or not
+    assert all(r["exact"] for r in res.runs) and len(res.runs) == 4
+
+
