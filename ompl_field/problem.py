@@ -110,7 +110,9 @@ def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[
     ----------
     start : ``(x, y)`` or ``(x, y, yaw)``: the start state's yaw (radians, driving
         direction, brought into SO2's range [-pi, pi)); default: facing the goal, or the
-        first lattice heading the vehicle may stand in.
+        first lattice heading the vehicle may stand in. The start has no arrival heading:
+        no planner's first move is turn-checked (DESIGN section 4); the yaw only decides
+        whether the start state itself is valid (the stance's slopes).
     objective : ``energy``, ``energy-no-landcover``, ``energy-no-terrain`` (J), ``planar`` or
         ``surface`` (m); see :data:`ompl_field.physics.OBJECTIVES`.
     space : ``lattice`` (SE2, straight motions) or ``dubins`` (forward-only car).
@@ -155,7 +157,7 @@ def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[
     prob = FieldProblem(field, veh, physics, turn_rule, objective, space, (sx, sy), (gx, gy),
                         (sr, sc), (gr, gc), syaw)
     svc = FieldStateValidityChecker(si, physics)
-    mv = FieldMotionValidator(si, physics, turn_rule, dubins=(space == "dubins"))
+    mv = FieldMotionValidator(si, physics, turn_rule, dubins=(space == "dubins"), start_xy=(sx, sy))
     ss.setStateValidityChecker(svc)
     si.setMotionValidator(mv)
     obj = OBJECTIVE_CLASSES[objective](si, physics, dubins=(space == "dubins"), goal_xy=(gx, gy))

@@ -284,3 +284,30 @@ def test_benchmark_builds_the_lattice_inside_every_run(monkeypatch, tmp_path):
     assert all(r["exact"] for r in res.runs) and len(res.runs) == 4
 
 
+# ------------------------------------------------------------------ 4. start has no heading
+
+def test_a_motion_leaving_the_start_is_not_turn_checked():
+    lc = np.full((9, 9), 2)
+    lc[3, 4] = 6  # water north of the start
+    f = of.FieldModel.from_arrays(np.zeros((9, 9)), lc, 10.0)
+    ss = of.make_setup(f, "medium", f.cell_to_world(4, 4), f.cell_to_world(4, 8))  # goal east
+    si = ss.getSpaceInformation()
+    sx, sy = ss.field_problem.start_xy
+    assert ss.field_problem.start_yaw == 0.0  # facing the goal, east
+
+    def state(x, y, yaw):
+        s = si.allocState()
+        s.setX(float(x))
+        s.setY(float(y))
+        s.setYaw(float(yaw))
+        return s
+
+    mv = si.getMotionValidator()
+    start = state(sx, sy, 0.0)
+    assert mv.checkMotion(start, state(sx - 10.0, sy, -math.pi))  # one cell west: a U-turn from the yaw
+    assert mv.checkMotion(start, state(sx - 20.0, sy, -math.pi))  # two cells (never turn-checked)
+    assert not mv.checkMotion(start, state(sx, sy + 10.0, math.pi / 2))  # the stances still count
+    east = state(sx + 10.0, sy, 0.0)  # elsewhere the arrival heading holds: no U-turn
+    assert not mv.checkMotion(east, state(sx, sy, -math.pi))
+
+

@@ -43,22 +43,30 @@ class FieldMotionValidator(ob.MotionValidator):
     For the SE2 space a motion is a straight drive whose heading is its direction; the
     turn rule applies when both the first state's yaw and the motion are lattice
     headings and the motion is one lattice step (sampling planners on SE2 are not turn
-    constrained; use the Dubins space for that). Thread-safe: no mutable state.
+    constrained; use the Dubins space for that). A motion leaving ``start_xy`` (the
+    setup's start position) is not turn-checked: the start has no arrival heading, the
+    vehicle may orient itself where it stands (DESIGN section 4), whatever yaw the start
+    state carries; its stances are checked as for every motion. (A path that comes back
+    to the start position leaves it unchecked again.) Thread-safe: no mutable state.
     """
 
     def __init__(self, si: ob.SpaceInformation, physics: Physics, turn_rule: TurnRule | None,
-                 dubins: bool = False) -> None:
+                 dubins: bool = False, start_xy: tuple[float, float] | None = None) -> None:
         super().__init__(si)
         self.si_ = si
         self.physics = physics
         self.turn_rule = turn_rule
         self.dubins = dubins
+        self.start_xy = None if start_xy is None else (float(start_xy[0]), float(start_xy[1]))
 
     def _turn_ok(self, s1, s2) -> bool:
         if self.turn_rule is None or self.dubins:
             return True
-        dx, dy = s2.getX() - s1.getX(), s2.getY() - s1.getY()
         step = self.physics.field.cell_size
+        if self.start_xy is not None and abs(s1.getX() - self.start_xy[0]) <= 1e-9 * step \
+                and abs(s1.getY() - self.start_xy[1]) <= 1e-9 * step:
+            return True  # the start has no arrival heading
+        dx, dy = s2.getX() - s1.getX(), s2.getY() - s1.getY()
         d = math.hypot(dx, dy)
         if not (abs(d - step) < 1e-6 * step or abs(d - step * math.sqrt(2.0)) < 1e-6 * step):
             return True
