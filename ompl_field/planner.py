@@ -72,7 +72,15 @@ class EnergyAStar(ob.Planner):
 
     After a solve (``clear()`` resets them; a fresh planner has them as None / ""):
 
-    - ``last_cost``: the optimum the search found on the lattice; None without a solution.
+    - ``last_cost``: the cost of the solution path added to the problem definition, under
+      the problem definition's optimization objective: ``path.cost(objective)``, the number
+      OMPL computes for this path (evaluated on first access). On the Dubins space the
+      path's states are joined by Dubins curves, so it differs from ``lattice_cost``.
+      None without a solution; ``lattice_cost`` when the problem definition has no
+      objective.
+    - ``lattice_cost``: the optimum the search found on the lattice under the planner's
+      ``objective``, straight cell-to-cell moves (equal to ``last_cost`` on the lattice
+      space when the objectives agree); None without a solution.
     - ``last_result``: the :class:`ompl_field.search.SearchResult` (``status``,
       ``expansions``; ``extra["lattice_built"]``, ``extra["lattice_s"]``: whether this
       solve built the lattice and the seconds it spent getting it;
@@ -116,11 +124,23 @@ class EnergyAStar(ob.Planner):
         """Forget everything about the last problem solved (not the options)."""
         self.last_result = None
         self.last_message = ""
-        self.last_cost = None
+        self.lattice_cost = None
+        self._last_cost = None
+        self._solution = None  # (path, objective) until last_cost is evaluated
 
     def clear(self) -> None:
         super().clear()
         self._reset()
+
+    @property
+    def last_cost(self) -> Optional[float]:
+        """Cost of the last solution path under the problem definition's objective (see the
+        class docstring); None when the last solve found none."""
+        if self._last_cost is None and self._solution is not None:
+            path, obj = self._solution
+            self._last_cost = float(path.cost(obj).value()) if obj is not None else self.lattice_cost
+            self._solution = None
+        return self._last_cost
 
     def _status(self, code, message: str = "") -> ob.PlannerStatus:
         self.last_message = message
@@ -198,7 +218,8 @@ class EnergyAStar(ob.Planner):
         if len(xs) == 1:
             path.append(gst)
         pdef.addSolutionPath(path, False, 0.0, self.getName())
-        self.last_cost = float(res.costs[0])
+        self.lattice_cost = float(res.costs[0])
+        self._solution = (path, pdef.getOptimizationObjective())
         return self._status(ob.PlannerStatus.EXACT_SOLUTION)
 
 

@@ -186,7 +186,7 @@ def test_solve_stopped_while_building_returns_timeout_and_a_later_solve_is_right
     p, st = solve(ss, ptc=ob.PlannerTerminationCondition(fn))
     assert st == ob.PlannerStatus.TIMEOUT
     assert calls[0] == 3 and p.last_result.status == "timeout" and p.last_result.extra["stopped_in"] == "lattice"
-    assert p.last_cost is None and not ss.haveSolutionPath()
+    assert p.last_cost is None and p.lattice_cost is None and not ss.haveSolutionPath()
     assert ss.field_problem.physics._lattice == {} and not physics_mod._LATTICE_CACHE  # nothing poisoned
     ss.clear()
     fn, calls = counter()
@@ -233,15 +233,15 @@ def test_fresh_and_cleared_planners_have_every_attribute():
     f = of.FieldModel.from_arrays(np.zeros((6, 6)), np.full((6, 6), 2), 10.0)
     ss = of.make_setup(f, "medium", f.cell_to_world(1, 1), f.cell_to_world(4, 4))
     p = of.EnergyAStar(ss.getSpaceInformation())
-    fresh = (p.last_cost, p.last_result, p.last_message)
-    assert fresh == (None, None, "")
+    fresh = (p.last_cost, p.lattice_cost, p.last_result, p.last_message)
+    assert fresh == (None, None, None, "")
     p, st = solve(ss, p)
-    assert st == ob.PlannerStatus.EXACT_SOLUTION and p.last_cost > 0
+    assert st == ob.PlannerStatus.EXACT_SOLUTION and p.last_cost > 0 and p.lattice_cost > 0
     ss.clear()  # SimpleSetup::clear -> Planner::clear, dispatched to Python
-    assert (p.last_cost, p.last_result, p.last_message) == fresh
+    assert (p.last_cost, p.lattice_cost, p.last_result, p.last_message) == fresh
     p, st = solve(ss, p)
     p.clear()
-    assert (p.last_cost, p.last_result, p.last_message) == fresh
+    assert (p.last_cost, p.lattice_cost, p.last_result, p.last_message) == fresh
     # a failed solve after a good one keeps nothing of the good one
     lc = np.full((6, 6), 2)
     lc[:, 3] = 6  # a river
@@ -259,7 +259,7 @@ def test_fresh_and_cleared_planners_have_every_attribute():
     pdef.setStartAndGoalStates(s, g, 1.0)
     p.setProblemDefinition(pdef)
     assert p.solve(ob.PlannerTerminationCondition(counter()[0])).getStatus() == ob.PlannerStatus.INFEASIBLE
-    assert p.last_cost is None and p.last_result.status == "exhausted"
+    assert p.last_cost is None and p.lattice_cost is None and p.last_result.status == "exhausted"
     assert "no route" in p.last_message
 
 
@@ -309,5 +309,29 @@ def test_a_motion_leaving_the_start_is_not_turn_checked():
     assert not mv.checkMotion(start, state(sx, sy + 10.0, math.pi / 2))  # the stances still count
     east = state(sx + 10.0, sy, 0.0)  # elsewhere the arrival heading holds: no U-turn
     assert not mv.checkMotion(east, state(sx, sy, -math.pi))
+
+
+# ------------------------------------------------------------------ 5. one number for one path
+
+@pytest.fixture(scope="module")
+def demo300():
+    return of.datasets.demo_field(300.0)
+
+
+def test_last_cost_is_the_cost_of_the_solution_path_on_both_spaces(demo300):
+    pts = of.datasets.demo_points(demo300)
+    lattice_costs = {}
+    for space in ("lattice", "dubins"):
+        ss = of.make_setup(demo300, "medium", pts["A"], pts["B"], space=space)
+        p, st = solve(ss)
+        assert st == ob.PlannerStatus.EXACT_SOLUTION
+        path_cost = ss.getSolutionPath().cost(ss.getOptimizationObjective()).value()
+        assert p.last_cost == path_cost
+        lattice_costs[space] = p.lattice_cost
+        if space == "lattice":
+            assert p.lattice_cost == pytest.approx(path_cost, rel=1e-9)
+        else:  # Dubins curves between the lattice vertices are longer than the cell steps
+            assert p.last_cost > p.lattice_cost * (1 + 1e-6)
+    assert lattice_costs["dubins"] == lattice_costs["lattice"]
 
 
