@@ -20,6 +20,7 @@ energy like every other. The summary marks them ``objective = path-length (proxy
 
 from __future__ import annotations
 
+import logging
 import math
 import sqlite3
 import subprocess
@@ -44,7 +45,9 @@ from .problem import lattice_yaw
 from .route import Route
 
 __all__ = ["OMPL_PLANNERS", "FIELD_PLANNERS", "PROXY_PLANNERS", "DEFAULT_PLANNERS", "planner_names",
-           "check_planners", "run_benchmark", "BenchResult"]
+           "check_planners", "run_benchmark", "BenchResult", "seed_ompl"]
+
+_logger = logging.getLogger("ompl_field")
 
 #: Every geometric planner the ompl wheel binds, by class name.
 OMPL_PLANNERS = {n: getattr(og, n) for n in sorted(dir(og))
@@ -75,6 +78,41 @@ def check_planners(names: Union[str, Sequence[str]]) -> list:
         raise FieldError(f"unknown planner{'s' if len(bad) > 1 else ''} {', '.join(map(repr, bad))}; "
                          f"valid: {', '.join(planner_names())}")
     return names
+
+
+def seed_ompl(seed: int) -> bool:
+    """Seed OMPL's random number generator; call it first, before anything makes an OMPL
+    random generator (planners, samplers, path simplifiers: ``make_setup`` already makes
+    one, setting the goal creates the setup's path simplifier).
+
+    ``seed``: an integer 0 .. 2**32 - 1 (OMPL takes 0 as 1). Seeded in time, every later
+    run in the process draws the same samples in a fresh process running the same code,
+    so RRT*'s path after a given number of iterations repeats (a time-limited run still
+    stops wherever the clock stops it). Returns True when ``seed`` is OMPL's seed; seeding
+    again with the seed the process already has changes nothing. When OMPL's generator has
+    already started with another seed, OMPL only reseeds the generator of seeds (generators
+    that exist keep their state and ``ompl.util.RNG.getSeed()`` keeps the first seed):
+    this is logged as a warning on the ``ompl_field`` logger (OMPL's own "already
+    started" error is not printed) and False is returned.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2 ** 32:
+        raise FieldError(f"seed must be an integer from 0 to {2 ** 32 - 1}, got {seed!r}")
+    s = int(seed) or 1
+    first = ou.RNG.getSeed()
+    if first == s:
+        return True
+    level = ou.getLogLevel()
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)  # OMPL's "already started" error: reported below instead
+    try:
+        ou.RNG.setSeed(s)
+    finally:
+        ou.setLogLevel(level)
+    if ou.RNG.getSeed() == s:
+        return True
+    _logger.warning("seed %d set too late: OMPL's random number generator had already started with seed %d, whose "
+                "generators keep their state, so runs may not repeat; seed first, e.g. "
+                "ompl_field.benchmark.seed_ompl(%d) before make_setup", int(seed), first, int(seed))
+    return False
 
 
 def _make_planner(name: str, si):
@@ -293,7 +331,7 @@ def _experiment(ss, exp_name, names, req, objective, records, progress, bar):
 
 
 def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS, time_limit: float = 5.0,
-                  runs: int = 3, seed: int = 0, log: Union[str, Path] = "bench.log",
+                  runs: int = 3, seed: Optional[int] = None, log: Union[str, Path] = "bench.log",
                   db: Union[str, Path, None] = None, simplify: bool = False, max_mem_mb: float = 4096.0,
                   progress: bool = False, name: Optional[str] = None) -> BenchResult:
     """Benchmark ``planners`` on ``setup`` (from :func:`ompl_field.make_setup`).
@@ -301,18 +339,21 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
     Writes the OMPL log to ``log`` (and, when PRM/PRM* are chosen, their proxy
     experiment to ``<log stem>.proxy.log``), and with ``db`` the SQLite database made by
     the wheel's ``ompl_benchmark_statistics`` from those logs, plus ompl-field's per-run
-    figures as extra ``runs`` columns. ``seed`` seeds OMPL's RNG (fully effective in a
-    fresh process; EnergyAStar is deterministic anyway). ``simplify=False`` keeps each
-    planner's raw solution, which is what gets scored. EnergyAStar and the paper
-    configurations build their lattice inside every timed run (``reuse_lattice=False``),
-    as OMPL's planners build theirs.
+    figures as extra ``runs`` columns. ``seed`` seeds OMPL's RNG with :func:`seed_ompl`
+    (None: left as it is); that works only before anything made an OMPL random generator,
+    and ``make_setup`` makes one, so for reproducible runs call ``seed_ompl(seed)`` first,
+    before building the setup: ``run_benchmark`` then finds the seed in place. A seed set
+    too late is logged as a warning and ``config["seed_applied"]`` is False. EnergyAStar
+    is deterministic anyway. ``simplify=False`` keeps each planner's raw solution, which
+    is what gets scored. EnergyAStar and the paper configurations build their lattice
+    inside every timed run (``reuse_lattice=False``), as OMPL's planners build theirs.
     """
     if getattr(setup, "field_problem", None) is None:
         raise FieldError("run_benchmark needs a setup built by ompl_field.make_setup")
     names = check_planners(planners)
     log = _check_run(time_limit, runs, log)
     prob = setup.field_problem
-    ou.RNG.setSeed(int(seed))
+    seed_applied = None if seed is None else seed_ompl(seed)
     req = ot.Request()
     req.maxTime = float(time_limit)
     req.maxMem = float(max_mem_mb)
@@ -363,7 +404,8 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
         r["time_s"] = ts[i] if i < len(ts) else math.nan
     config = dict(field=prob.field.name, vehicle=prob.vehicle.name, space=prob.space, objective=prob.objective,
                   start=list(prob.start_xy), goal=list(prob.goal_xy), time_limit_s=float(time_limit),
-                  runs=int(runs), seed=int(seed), simplify=bool(simplify), planners=names,
+                  runs=int(runs), seed=None if seed is None else int(seed), seed_applied=seed_applied,
+                  simplify=bool(simplify), planners=names,
                   proxy_reason=next(iter(PROXY_PLANNERS.values())) if proxy else None)
     res = BenchResult(records, prog, logs, None, config, planners=names)
     if db is not None:

@@ -335,3 +335,54 @@ def test_last_cost_is_the_cost_of_the_solution_path_on_both_spaces(demo300):
     assert lattice_costs["dubins"] == lattice_costs["lattice"]
 
 
+# ------------------------------------------------------------------ 6. seeds
+
+SEEDED_SCRIPT = textwrap.dedent("""
+    import json, sys
+    from ompl_field.benchmark import seed_ompl
+    applied_first = seed_ompl(int(sys.argv[1]))  # first: before anything makes an OMPL generator
+    import ompl.base as ob, ompl.util as ou
+    import ompl_field as of
+    from ompl_field.benchmark import run_benchmark
+    ou.setLogLevel(ou.LogLevel.LOG_ERROR)
+    f = of.datasets.synthetic_field(16, 16, cell_size=30.0, seed=7, relief_m=60.0)
+    pts = of.datasets.demo_points(f)
+    ss = of.make_setup(f, "medium", pts["A"], pts["B"])
+    # RRT* stops at its first solution: where it stops depends on the samples, not the clock
+    ss.getOptimizationObjective().setCostThreshold(ob.Cost(1e300))
+    res = run_benchmark(ss, ["RRTstar"], time_limit=300.0, runs=3, seed=int(sys.argv[1]), log=sys.argv[2])
+    print(json.dumps({"first": applied_first, "applied": res.config["seed_applied"],
+                      "costs": [r["energy_j"] for r in res.runs], "exact": [r["exact"] for r in res.runs]}))
+""")
+
+
+def test_seeded_rrtstar_benchmark_repeats_in_fresh_processes(tmp_path):
+    out = []
+    for i in range(2):
+        p = subprocess.run([sys.executable, "-c", SEEDED_SCRIPT, "11", str(tmp_path / f"s{i}.log")],
+                           capture_output=True, text=True, timeout=600)
+        assert p.returncode == 0, p.stderr[-2000:]
+        assert "already started" not in p.stderr and "too late" not in p.stderr
+        out.append(json.loads(p.stdout.strip().splitlines()[-1]))
+    assert out[0]["first"] is True and out[0]["applied"] is True and all(out[0]["exact"])
+    assert out[0]["costs"] == out[1]["costs"]
+    assert len(set(out[0]["costs"])) > 1  # the runs do sample: they are not all the same path
+
+
+def test_a_seed_set_too_late_is_reported(caplog, tmp_path):
+    ou.RNG()  # OMPL's generator has started (as make_setup starts it)
+    late = 12345 if ou.RNG.getSeed() != 12345 else 54321
+    f = of.FieldModel.from_arrays(np.zeros((6, 6)), np.full((6, 6), 2), 10.0)
+    ss = of.make_setup(f, "medium", f.cell_to_world(1, 1), f.cell_to_world(4, 4))
+    with caplog.at_level("WARNING", logger="ompl_field"):
+        res = run_benchmark(ss, ["EnergyAStar"], time_limit=60.0, runs=1, seed=late, log=tmp_path / "l.log")
+    assert res.config["seed_applied"] is False and res.config["seed"] == late
+    assert any(f"seed {late} set too late" in r.getMessage() and "seed_ompl" in r.getMessage()
+               for r in caplog.records)
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="ompl_field"):
+        assert bench.seed_ompl(late) is False  # still too late, still said
+    assert len(caplog.records) == 1
+    for bad in (-1, 2 ** 32, 1.5, "3", True):
+        with pytest.raises(of.FieldError, match="seed must be an integer"):
+            bench.seed_ompl(bad)
