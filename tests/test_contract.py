@@ -338,8 +338,9 @@ def test_last_cost_is_the_cost_of_the_solution_path_on_both_spaces(demo300):
 # ------------------------------------------------------------------ 6. seeds
 
 SEEDED_SCRIPT = textwrap.dedent("""
-    import json, sys
+    import json, logging, sys
     from ompl_field.benchmark import seed_ompl
+    logging.basicConfig()
     applied_first = seed_ompl(int(sys.argv[1]))  # first: before anything makes an OMPL generator
     import ompl.base as ob, ompl.util as ou
     import ompl_field as of
@@ -362,7 +363,7 @@ def test_seeded_rrtstar_benchmark_repeats_in_fresh_processes(tmp_path):
         p = subprocess.run([sys.executable, "-c", SEEDED_SCRIPT, "11", str(tmp_path / f"s{i}.log")],
                            capture_output=True, text=True, timeout=600)
         assert p.returncode == 0, p.stderr[-2000:]
-        assert "already started" not in p.stderr and "too late" not in p.stderr
+        assert "Random number generation already started" not in p.stderr and "too late" not in p.stderr
         out.append(json.loads(p.stdout.strip().splitlines()[-1]))
     assert out[0]["first"] is True and out[0]["applied"] is True and all(out[0]["exact"])
     assert out[0]["costs"] == out[1]["costs"]
@@ -386,3 +387,22 @@ def test_a_seed_set_too_late_is_reported(caplog, tmp_path):
     for bad in (-1, 2 ** 32, 1.5, "3", True):
         with pytest.raises(of.FieldError, match="seed must be an integer"):
             bench.seed_ompl(bad)
+
+
+def test_quirk_make_setup_starts_ompls_generator_so_seed_first():
+    # SimpleSetup.setGoal makes the setup's path simplifier, whose generator draws a seed:
+    # a seed set after make_setup is too late, which is why the CLI seeds before it
+    script = textwrap.dedent("""
+        import logging
+        import ompl_field as of
+        from ompl_field.benchmark import seed_ompl
+        logging.basicConfig()
+        f = of.FieldModel.from_arrays([[0.0] * 4] * 4, [[2] * 4] * 4, 10.0)
+        before = seed_ompl(7)
+        of.make_setup(f, "medium", f.cell_to_world(0, 0), f.cell_to_world(3, 3))
+        print(before, seed_ompl(7), seed_ompl(8))
+    """)
+    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert p.stdout.split() == ["True", "True", "False"]
+    assert "seed 8 set too late" in p.stderr and "Random number generation already started" not in p.stderr
