@@ -267,8 +267,8 @@ class Physics:
         """Per-(heading, cell) move costs; cached. With ``constraints`` off only impassable
         cells are avoided (the paper's traditional A*).
 
-        ``should_stop`` is called before each block of rows (at most ``_BLOCK_CELLS``
-        cells of one heading) of a build; when it returns True the build stops and None
+        ``should_stop`` is called before each block of a build (whole rows of one heading,
+        ``_BLOCK_CELLS`` cells or one row); when it returns True the build stops and None
         is returned, with nothing cached or kept. A lattice already held (by this object
         or the shared cache) is returned without calling it. ``cache=False`` neither
         reads nor fills the caches: a fresh build, as a timed benchmark run needs.
