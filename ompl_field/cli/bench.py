@@ -51,7 +51,7 @@ def run_planners(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..benchmark import check_planners, check_run, run_benchmark
+    from ..benchmark import check_planners, check_run, run_benchmark, seed_ompl
     from ..physics import OBJECTIVES
     from ..problem import make_setup
     from ..vehicles import vehicle
@@ -67,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--objective must be one of {', '.join(OBJECTIVES)}, got {args.objective!r}")
     vehicle(args.vehicle)
     quiet_ompl()
+    seed_ompl(args.seed)  # before anything starts OMPL's generator (make_setup does)
     field = load_field(args)
     start = check_point(field, parse_xy(args.start, "--start", field), "--start")
     goal = check_point(field, parse_xy(args.goal, "--goal", field), "--goal")
