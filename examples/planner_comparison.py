@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from _common import demo, emit, parser
 import ompl_field as of
-from ompl_field.benchmark import run_benchmark
+from ompl_field.benchmark import run_benchmark, seed_ompl
 
 PLANNERS = ["EnergyAStar", "RRTstar", "InformedRRTstar", "BITstar", "PRMstar", "FMT"]
 
@@ -28,6 +28,7 @@ def main():
     ap.add_argument("--space", default="lattice", choices=("lattice", "dubins"))
     ap.add_argument("--planners", default=",".join(PLANNERS))
     args = ap.parse_args()
+    seed_ompl(args.seed)  # before make_setup starts OMPL's generator: the runs repeat
     field, pts = demo(args.cell_size)
     args.out.mkdir(parents=True, exist_ok=True)
     a, b = args.pair

@@ -16,6 +16,7 @@ from typing import Optional
 
 import numpy as np
 
+from .errors import RasterError
 from .friction import PAPER_FRICTION
 from .terrain import FieldModel
 
@@ -94,6 +95,9 @@ def _demo_cached(cell_size: float) -> FieldModel:
     dst_crs = CRS.from_epsg(32616)
     bounds = (west, north - rows * dy, west + cols * dx, north)
     tf, w, h = calculate_default_transform(src_crs, dst_crs, cols, rows, *bounds, resolution=cell_size)
+    from ._rasterio_io import check_grid
+
+    check_grid("demo terrain", h, w, cell_size, w * cell_size, h * cell_size, source_cells=rows * cols)
     dst = np.full((h, w), np.nan)
     reproject(z, dst, src_transform=src_tf, src_crs=src_crs, dst_transform=tf, dst_crs=dst_crs,
               resampling=Resampling.bilinear, src_nodata=np.nan, dst_nodata=np.nan)
@@ -113,7 +117,7 @@ def demo_field(cell_size: float = 90.0) -> FieldModel:
     Each call returns its own FieldModel; they share the (read-only) arrays of one cached
     field, so nothing done to one result reaches another."""
     if not (isinstance(cell_size, (int, float)) and math.isfinite(cell_size) and cell_size > 0):
-        raise ValueError(f"cell_size must be a positive number of metres, got {cell_size}")
+        raise RasterError(f"cell_size must be a positive number of metres, got {cell_size}")
     f = copy.copy(_demo_cached(float(cell_size)))
     f.friction_table = dict(f.friction_table)
     f.class_names = dict(f.class_names)

@@ -248,3 +248,12 @@ def test_lattices_follow_the_content_not_a_stale_cache():
     finite = np.isfinite(lat) & np.isfinite(moved)
     assert finite.any() and np.all(moved[finite] > lat[finite])  # higher friction, dearer moves
     assert np.array_equal(Physics(f, veh).lattice("energy").cost, lat)
+
+
+def test_demo_field_refuses_a_grid_that_cannot_fit_before_allocating_it():
+    from ompl_field.errors import GridTooLargeError, RasterError
+
+    with pytest.raises(GridTooLargeError, match=r"demo terrain: .* would fit"):
+        of.datasets.demo_field(0.001)  # 7 PiB of cells: refused by the estimate, not by a MemoryError
+    with pytest.raises(RasterError, match="cell_size must be a positive"):
+        of.datasets.demo_field(-5.0)
