@@ -1,9 +1,10 @@
 """Compiled A* / Dijkstra kernel on plain arrays (private; see ompl_field.search).
 
-Grid rules: ``cost[r, c, k]`` (cell-major) is the cost of the move from cell (r, c) in heading k
-(``inf`` = not allowed); headings 0..7 = E, NE, N, NW, W, SW, S, SE with row offsets
-``DR`` and column offsets ``DC`` (row 0 is north). A state is a cell (``heading=False``)
-or ``cell * 8 + arrival heading`` (``heading=True``). The start is an extra state
+Grid rules: ``cost[r, c, k]`` (cell-major) is the cost of the move from cell (r, c) in
+heading k (``inf`` = not allowed); headings and the move offsets ``DR``, ``DC`` and lengths
+``STEP`` are those of :mod:`ompl_field.lattice` (0..7 = E, NE, N, NW, W, SW, S, SE; row 0
+is north). A state is a cell (``heading=False``) or ``cell * 8 + arrival heading``
+(``heading=True``). The start is an extra state
 (``n_cells * 8``, resp. ``n_cells``) with no arrival heading: only its moves are limited
 by ``start_allowed``; the start cell reached again later is an ordinary state.
 
@@ -19,9 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
-DR = np.array([0, -1, -1, -1, 0, 1, 1, 1], dtype=np.int64)
-DC = np.array([1, 1, 0, -1, -1, -1, 0, 1], dtype=np.int64)
-STEP = np.array([1.0, math.sqrt(2.0), 1.0, math.sqrt(2.0), 1.0, math.sqrt(2.0), 1.0, math.sqrt(2.0)])
+from .lattice import DC, DR, STEP  # numpy arrays, compiled in as constants
 
 RUNNING, DONE, EXHAUSTED = 0, 1, 2
 H_NONE, H_LINEAR, H_PAPER, H_TABLE = 0, 1, 2, 3

@@ -1,12 +1,9 @@
 """Vehicle profiles: slope limits (Table 2), turning rings (Table 3, eq. 10-13), mass.
 
-Headings on the lattice are numbered 0..7 = E, NE, N, NW, W, SW, S, SE (counter-
-clockwise, 45 degrees apart). The turning rule (DESIGN section 4): a turn by ``phi``
-between two consecutive moves follows a circle tangent to both with radius
-``r = t * cot(phi / 2)``; ``t`` is the diagonal move's length ``s * sqrt(2)`` when either
-move is diagonal, else the cell size ``s``. The path's rings are ``r - w/2`` and
-``r + w/2`` (135 degree turns: ``r - w/4`` and ``r + 3w/4``) for a path of width ``w``.
-A turn is allowed iff both path rings are at least the vehicle's rings.
+A vehicle's rings decide which lattice turns it may make: the turning rule (DESIGN
+section 4) and the headings 0..7 = E, NE, N, NW, W, SW, S, SE are defined in
+:mod:`ompl_field.lattice` (``path_rings`` and ``turn_allowed`` are importable from here
+too).
 
 Masses are not in the paper: each medium vehicle defaults to 2,200 kg and each large
 vehicle to 15,000 kg (a documented assumption; override with ``mass_kg``). Mass and g
@@ -25,6 +22,7 @@ from typing import Optional, Union
 import numpy as np
 
 from .errors import VehicleError
+from .lattice import allowed_turn_table, path_rings, turn_allowed
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -35,26 +33,6 @@ __all__ = ["Vehicle", "vehicle", "VEHICLES", "turn_allowed", "path_rings", "ring
            "load_vehicle"]
 
 G = 9.80665
-
-
-def path_rings(phi_deg: float, tangent: float, path_width: float) -> tuple[float, float]:
-    """Inner and outer ring radii (m) of a path turning by ``phi_deg`` (0 < phi < 180)."""
-    phi = math.radians(phi_deg)
-    r = tangent / math.tan(phi / 2.0)
-    if phi_deg > 90.0 + 1e-9:
-        return r - path_width / 4.0, r + 3.0 * path_width / 4.0
-    return r - path_width / 2.0, r + path_width / 2.0
-
-
-def turn_allowed(phi_deg: float, tangent: float, path_width: float, inner: float, outer: float) -> bool:
-    """Whether a turn by ``phi_deg`` with tangent length ``tangent`` is allowed (DESIGN section 4)."""
-    phi_deg = abs(phi_deg)
-    if phi_deg < 1e-6:
-        return True
-    if phi_deg >= 180.0 - 1e-6:
-        return False
-    rin, rout = path_rings(phi_deg, tangent, path_width)
-    return rin >= inner - 1e-12 and rout >= outer - 1e-12
 
 
 def rings_from_production(r1: float, L: float, b: float, n: float, d: float,
@@ -113,19 +91,19 @@ class Vehicle:
         return replace(self, mass_kg=mass_kg)
 
     def allowed_turns(self, cell_size: float, path_width: float = 6.0) -> np.ndarray:
-        """8x8 boolean table ``[arrival heading, next heading]`` of allowed lattice turns."""
+        """8x8 boolean table ``[arrival heading, next heading]`` of allowed lattice turns
+        (:func:`ompl_field.lattice.allowed_turn_table` for this vehicle's rings); headings
+        0..7 = E, NE, N, NW, W, SW, S, SE.
+
+        >>> table = vehicle("large").allowed_turns(cell_size=6.0, path_width=6.0)
+        >>> bool(table[0, 2]), bool(table[0, 1])  # E then N (90 deg, short radius); E then NE
+        (False, True)
+        """
         if not (math.isfinite(cell_size) and cell_size > 0):
             raise VehicleError(f"cell_size must be positive, got {cell_size}")
         if not (math.isfinite(path_width) and path_width > 0):
             raise VehicleError(f"path_width must be positive, got {path_width}")
-        table = np.zeros((8, 8), dtype=bool)
-        for a in range(8):
-            for b in range(8):
-                k = (b - a) % 8
-                phi = 45.0 * min(k, 8 - k)
-                t = cell_size * math.sqrt(2.0) if (a % 2 or b % 2) else cell_size
-                table[a, b] = turn_allowed(phi, t, path_width, self.inner_ring_m, self.outer_ring_m)
-        return table
+        return allowed_turn_table(self.inner_ring_m, self.outer_ring_m, cell_size, path_width)
 
     def as_dict(self) -> dict:
         return {

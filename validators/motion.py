@@ -3,36 +3,40 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import ompl.base as ob
 
+from ompl_field.lattice import DUBINS_SAMPLE_CELLS, TurnRule, heading_index, is_lattice_step
 from ompl_field.physics import Physics
-
-from .turning import TurnRule, heading_index
 
 __all__ = ["FieldMotionValidator", "motion_points"]
 
 
-def motion_points(si, s1, s2, physics: Physics, dubins: bool):
+def motion_points(si: ob.SpaceInformation, s1: ob.State, s2: ob.State, physics: Physics,
+                  dubins: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices (xs, ys, yaws) of the motion s1 -> s2, sampled at most one diagonal lattice
-    step apart: straight for SE2, along the Dubins curve for Dubins spaces."""
+    step apart: straight for SE2 (:meth:`Physics.subdivide`), along the Dubins curve for
+    Dubins spaces (every :data:`ompl_field.lattice.DUBINS_SAMPLE_CELLS` of a cell)."""
     if not dubins:
-        xs, ys = physics.subdivide([s1.getX(), s2.getX()], [s1.getY(), s2.getY()])
+        xs, ys = physics.subdivide(np.array([s1.getX(), s2.getX()]), np.array([s1.getY(), s2.getY()]))
         yaw = math.atan2(s2.getY() - s1.getY(), s2.getX() - s1.getX())
         return xs, ys, np.full(len(xs), yaw)
     space = si.getStateSpace()
     length = space.distance(s1, s2)
-    step = physics.field.cell_size * 0.5
+    step = physics.field.cell_size * DUBINS_SAMPLE_CELLS
     n = max(1, math.ceil(length / step))
     tmp = si.allocState()
-    xs, ys, yaws = [], [], []
+    px: list[float] = []
+    py: list[float] = []
+    pyaw: list[float] = []
     for i in range(n + 1):
         space.interpolate(s1, s2, i / n, tmp)
-        xs.append(tmp.getX())
-        ys.append(tmp.getY())
-        yaws.append(tmp.getYaw())
-    return np.array(xs), np.array(ys), np.array(yaws)
+        px.append(tmp.getX())
+        py.append(tmp.getY())
+        pyaw.append(tmp.getYaw())
+    return np.array(px), np.array(py), np.array(pyaw)
 
 
 class FieldMotionValidator(ob.MotionValidator):
@@ -59,7 +63,7 @@ class FieldMotionValidator(ob.MotionValidator):
         self.dubins = dubins
         self.start_xy = None if start_xy is None else (float(start_xy[0]), float(start_xy[1]))
 
-    def _turn_ok(self, s1, s2) -> bool:
+    def _turn_ok(self, s1: ob.State, s2: ob.State) -> bool:
         if self.turn_rule is None or self.dubins:
             return True
         step = self.physics.field.cell_size
@@ -67,8 +71,7 @@ class FieldMotionValidator(ob.MotionValidator):
                 and abs(s1.getY() - self.start_xy[1]) <= 1e-9 * step:
             return True  # the start has no arrival heading
         dx, dy = s2.getX() - s1.getX(), s2.getY() - s1.getY()
-        d = math.hypot(dx, dy)
-        if not (abs(d - step) < 1e-6 * step or abs(d - step * math.sqrt(2.0)) < 1e-6 * step):
+        if not is_lattice_step(math.hypot(dx, dy), step):
             return True
         a = heading_index(s1.getYaw())
         b = heading_index(math.atan2(dy, dx))
@@ -76,12 +79,13 @@ class FieldMotionValidator(ob.MotionValidator):
             return True
         return self.turn_rule.lattice_ok(a, b)
 
-    def valid_points(self, s1, s2):
+    def valid_points(self, s1: ob.State, s2: ob.State) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The motion's vertices (xs, ys, yaws) and whether each piece between them is valid."""
         xs, ys, yaws = motion_points(self.si_, s1, s2, self.physics, self.dubins)
         ok = self.physics.pieces(xs, ys).valid
         return xs, ys, yaws, ok
 
-    def checkMotion(self, s1, s2, *last_valid) -> bool:
+    def checkMotion(self, s1: ob.State, s2: ob.State, *last_valid: Any) -> bool:
         if not self._turn_ok(s1, s2):
             return False
         xs, ys, yaws, ok = self.valid_points(s1, s2)

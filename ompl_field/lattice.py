@@ -1,0 +1,225 @@
+"""Lattice conventions, defined once: headings, moves, yaw, motion sampling, turning rule.
+
+Every other module takes these from here (the compiled kernel imports the arrays as
+globals), so this module imports numpy and nothing else of the package.
+
+- Headings ``k = 0..7`` are E, NE, N, NW, W, SW, S, SE: counter-clockwise, 45 degrees
+  apart, heading ``k`` is the yaw ``k * pi / 4`` (0 = east, the driving direction).
+- A move in heading ``k`` changes ``(row, col)`` by ``(DR[k], DC[k])`` (row 0 is north,
+  so north is ``-1`` rows) and ``(x, y)`` by ``STEP[k] * cell_size * (UX[k], UY[k])``
+  (x east, y north). ``STEP[k]`` is the move's length in cells: 1, or sqrt(2) diagonally.
+- Yaws are radians in SO2's range ``[-pi, pi)`` (:func:`wrap_yaw`).
+- Motions are sampled for the physics in pieces no longer than one diagonal lattice step
+  (:data:`PIECE_CELLS` cells; a lattice move is exactly one piece), and Dubins curves at
+  :data:`DUBINS_SAMPLE_CELLS` of a cell.
+- The turning rule (DESIGN section 4): a turn by ``phi`` between two consecutive moves
+  follows a circle tangent to both, of radius ``r = t * cot(phi / 2)``, ``t`` the diagonal
+  move's length ``s * sqrt(2)`` when either move is diagonal, else the cell size ``s``. The
+  path's rings are ``r - w/2`` and ``r + w/2`` (135 degree turns: ``r - w/4`` and
+  ``r + 3w/4``) for a path of width ``w``; a turn is allowed iff both path rings are at
+  least the vehicle's. On the lattice the rule is an 8x8 table ``[arrival, next]``.
+
+Examples
+--------
+>>> int(DR[2]), int(DC[2])        # north: one row up
+(-1, 0)
+>>> heading_index(lattice_yaw(4))  # west is yaw -pi in SO2's range
+4
+>>> allowed_turn_table(2.793, 4.881, cell_size=6.0, path_width=6.0)[0].tolist()
+[True, True, True, False, False, False, True, True]
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional, Protocol
+
+import numpy as np
+
+__all__ = ["N_HEADINGS", "HEADING_NAMES", "DR", "DC", "UX", "UY", "STEP", "PIECE_CELLS",
+           "DUBINS_SAMPLE_CELLS", "wrap_yaw", "lattice_yaw", "heading_index", "heading_of_offset",
+           "is_lattice_step", "subdivide", "turn_angle_deg", "turn_tangent", "path_rings",
+           "turn_allowed", "allowed_turn_table", "RingVehicle", "TurnRule"]
+
+N_HEADINGS = 8
+HEADING_NAMES = ("E", "NE", "N", "NW", "W", "SW", "S", "SE")
+#: Row and column offsets of a move in heading k (row 0 is north).
+DR = np.array([0, -1, -1, -1, 0, 1, 1, 1], dtype=np.int64)
+DC = np.array([1, 1, 0, -1, -1, -1, 0, 1], dtype=np.int64)
+_ANG = np.arange(N_HEADINGS) * (math.pi / 4.0)
+#: Unit vector (x east, y north) of heading k.
+UX = np.round(np.cos(_ANG), 15)
+UY = np.round(np.sin(_ANG), 15)
+#: Length of a move in heading k, in cells.
+STEP = np.where(np.arange(N_HEADINGS) % 2 == 1, math.sqrt(2.0), 1.0)
+for _a in (DR, DC, UX, UY, STEP):
+    _a.flags.writeable = False  # conventions: nobody may edit them
+del _a
+
+#: Longest piece a motion is cut into for the physics, in cells: one diagonal step.
+PIECE_CELLS = math.sqrt(2.0)
+#: Spacing of the points sampled along a Dubins curve, in cells.
+DUBINS_SAMPLE_CELLS = 0.5
+
+
+def wrap_yaw(a: float) -> float:
+    """``a`` (radians) as the same direction in SO2's range [-pi, pi) (pi itself, due
+    west, is -pi: OMPL rejects states outside the range as "invalid bounds")."""
+    a = math.remainder(float(a), 2.0 * math.pi)  # in [-pi, pi]
+    return -math.pi if a >= math.pi else a
+
+
+def lattice_yaw(k: int) -> float:
+    """Yaw in [-pi, pi) of lattice heading k (0 = east, counter-clockwise)."""
+    return wrap_yaw(k * math.pi / 4.0)
+
+
+def heading_index(yaw: float, tol: float = 1e-6) -> Optional[int]:
+    """The lattice heading 0..7 of ``yaw`` (radians), or None when it is not a multiple of 45 deg."""
+    q = yaw / (math.pi / 4.0)
+    k = round(q)
+    if abs(q - k) > tol:
+        return None
+    return int(k) % N_HEADINGS
+
+
+_OFFSET_HEADING = {(int(DR[k]), int(DC[k])): k for k in range(N_HEADINGS)}
+
+
+def heading_of_offset(dr: int, dc: int) -> int:
+    """The heading of a move by ``(dr, dc)`` rows and columns (one of the eight neighbours)."""
+    try:
+        return _OFFSET_HEADING[(int(dr), int(dc))]
+    except KeyError:
+        raise ValueError(f"({dr}, {dc}) is not a move to one of the eight neighbours") from None
+
+
+def is_lattice_step(d: float, cell_size: float) -> bool:
+    """Whether a horizontal length ``d`` (m) is one lattice move: one cell or one diagonal."""
+    return abs(d - cell_size) < 1e-6 * cell_size or abs(d - cell_size * math.sqrt(2.0)) < 1e-6 * cell_size
+
+
+def subdivide(xs: np.ndarray, ys: np.ndarray, cell_size: float) -> tuple[np.ndarray, np.ndarray]:
+    """A polyline's vertices with points added so that no piece is longer than
+    :data:`PIECE_CELLS` cells (each segment cut into equal pieces; a lattice move stays
+    one piece)."""
+    xs = np.asarray(xs, dtype=np.float64)
+    ys = np.asarray(ys, dtype=np.float64)
+    step = cell_size * PIECE_CELLS
+    out_x, out_y = [xs[:1]], [ys[:1]]
+    for i in range(len(xs) - 1):
+        d = math.hypot(xs[i + 1] - xs[i], ys[i + 1] - ys[i])
+        n = max(1, math.ceil(d / step - 1e-9))
+        t = np.arange(1, n + 1) / n
+        out_x.append(xs[i] + (xs[i + 1] - xs[i]) * t)
+        out_y.append(ys[i] + (ys[i + 1] - ys[i]) * t)
+    return np.concatenate(out_x), np.concatenate(out_y)
+
+
+# ------------------------------------------------------------------ turning rule
+
+def turn_angle_deg(arrival: int, nxt: int) -> float:
+    """The turn (degrees, 0..180) from a move in heading ``arrival`` to one in ``nxt``."""
+    k = (nxt - arrival) % N_HEADINGS
+    return 45.0 * min(k, N_HEADINGS - k)
+
+
+def turn_tangent(arrival: int, nxt: int, cell_size: float) -> float:
+    """Tangent length of the lattice turn ``arrival -> nxt``: the diagonal's length when
+    either move is diagonal, else the cell size (metres)."""
+    return cell_size * math.sqrt(2.0) if (arrival % 2 or nxt % 2) else cell_size
+
+
+def path_rings(phi_deg: float, tangent: float, path_width: float) -> tuple[float, float]:
+    """Inner and outer ring radii (m) of a path turning by ``phi_deg`` (0 < phi < 180)."""
+    phi = math.radians(phi_deg)
+    r = tangent / math.tan(phi / 2.0)
+    if phi_deg > 90.0 + 1e-9:
+        return r - path_width / 4.0, r + 3.0 * path_width / 4.0
+    return r - path_width / 2.0, r + path_width / 2.0
+
+
+def turn_allowed(phi_deg: float, tangent: float, path_width: float, inner: float, outer: float) -> bool:
+    """Whether a turn by ``phi_deg`` with tangent length ``tangent`` is allowed for a
+    vehicle with ring radii ``inner`` and ``outer`` (metres; DESIGN section 4)."""
+    phi_deg = abs(phi_deg)
+    if phi_deg < 1e-6:
+        return True
+    if phi_deg >= 180.0 - 1e-6:
+        return False
+    rin, rout = path_rings(phi_deg, tangent, path_width)
+    return rin >= inner - 1e-12 and rout >= outer - 1e-12
+
+
+def allowed_turn_table(inner: float, outer: float, cell_size: float, path_width: float = 6.0) -> np.ndarray:
+    """8x8 boolean table ``[arrival heading, next heading]`` of the lattice turns a vehicle
+    with ring radii ``inner`` and ``outer`` (m) may make, for a cell size and path width (m).
+
+    Raises ValueError for a cell size or path width that is not a positive number."""
+    if not (math.isfinite(cell_size) and cell_size > 0):
+        raise ValueError(f"cell_size must be positive, got {cell_size}")
+    if not (math.isfinite(path_width) and path_width > 0):
+        raise ValueError(f"path_width must be positive, got {path_width}")
+    table = np.zeros((N_HEADINGS, N_HEADINGS), dtype=bool)
+    for a in range(N_HEADINGS):
+        for b in range(N_HEADINGS):
+            table[a, b] = turn_allowed(turn_angle_deg(a, b), turn_tangent(a, b, cell_size), path_width,
+                                       inner, outer)
+    return table
+
+
+class RingVehicle(Protocol):
+    """What the turning rule needs of a vehicle (:class:`ompl_field.Vehicle` has it)."""
+
+    @property
+    def inner_ring_m(self) -> float: ...
+
+    @property
+    def outer_ring_m(self) -> float: ...
+
+
+class TurnRule:
+    """Allowed turns of a vehicle for a cell size and path width.
+
+    ``table[a, b]`` says whether a move in heading ``b`` may follow one in heading ``a``.
+    For general polylines the same ring rule applies with the tangent length ``t`` = the
+    longer of the two adjacent segments (on the lattice this is the DESIGN rule: the
+    diagonal's length when either move is diagonal).
+    """
+
+    def __init__(self, vehicle: RingVehicle, cell_size: float, path_width: float = 6.0) -> None:
+        self.vehicle = vehicle
+        self.cell_size = float(cell_size)
+        self.path_width = float(path_width)
+        self.table = allowed_turn_table(vehicle.inner_ring_m, vehicle.outer_ring_m, cell_size, path_width)
+
+    def lattice_ok(self, arrival: int, nxt: int) -> bool:
+        return bool(self.table[arrival, nxt])
+
+    def turn_angles(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """Turn angle (degrees, 0..180) at each interior vertex of a polyline; zero-length
+        segments are skipped."""
+        xs, ys = np.asarray(xs, float), np.asarray(ys, float)
+        dx, dy = np.diff(xs), np.diff(ys)
+        keep = np.hypot(dx, dy) > 1e-9
+        ang = np.arctan2(dy[keep], dx[keep])
+        if len(ang) < 2:
+            return np.zeros(0)
+        d = np.abs(np.degrees(np.angle(np.exp(1j * np.diff(ang)))))
+        return d
+
+    def violations(self, xs: np.ndarray, ys: np.ndarray) -> int:
+        """Number of vertices of a polyline whose turn the vehicle cannot make."""
+        xs, ys = np.asarray(xs, float), np.asarray(ys, float)
+        dx, dy = np.diff(xs), np.diff(ys)
+        lens = np.hypot(dx, dy)
+        keep = lens > 1e-9
+        lens = lens[keep]
+        phis = self.turn_angles(xs, ys)
+        v = self.vehicle
+        bad = 0
+        for i, phi in enumerate(phis):
+            t = max(lens[i], lens[i + 1])
+            if not turn_allowed(round(phi, 6), t, self.path_width, v.inner_ring_m, v.outer_ring_m):
+                bad += 1
+        return bad
