@@ -6,7 +6,8 @@ import math
 
 import ompl.base as ob
 
-from ompl_field.physics import ENERGY_KINDS, Physics
+from ompl_field.objective_kinds import ObjectiveKind, objective_kind
+from ompl_field.physics import Physics
 from ompl_field.validators.motion import motion_points
 
 __all__ = ["FieldObjective"]
@@ -14,10 +15,18 @@ __all__ = ["FieldObjective"]
 
 class FieldObjective(ob.OptimizationObjective):
     """Base of the field objectives: ``stateCost`` is zero, ``motionCost`` is the cost of
-    the motion's pieces (straight for SE2, along the curve for Dubins) under ``kind``."""
+    the motion's pieces (straight for SE2, along the curve for Dubins) under ``kind``, the
+    name of a record of :data:`ompl_field.objective_kinds.OBJECTIVE_KINDS` (``spec``)."""
 
-    kind = "energy"
-    unit = "J"
+    kind: str = "energy"
+    #: The record of ``kind`` and its unit, ``"J"`` or ``"m"`` (set for every subclass).
+    spec: ObjectiveKind = objective_kind("energy")
+    unit: str = spec.unit
+
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        super().__init_subclass__(**kwargs)
+        cls.spec = objective_kind(cls.kind)
+        cls.unit = cls.spec.unit
 
     def __init__(self, si: ob.SpaceInformation, physics: Physics, dubins: bool = False,
                  goal_xy: tuple[float, float] | None = None) -> None:
@@ -30,13 +39,13 @@ class FieldObjective(ob.OptimizationObjective):
 
     def isSymmetric(self) -> bool:
         """Whether a motion costs the same both ways (OMPL's RRT* family then reuses one
-        direction's cost for the other). False for the energy kinds (climbing costs, going
-        down recovers nothing; ``energy-no-terrain`` too: a piece vertex on a cell boundary
-        may fall in different cells each way) and for every objective on the Dubins space
-        (the curve from s2 to s1 is not the curve from s1 to s2); True for planar and
-        surface distance along straight SE2 motions. (The ompl 2.0.1 binding dispatches
-        this override to C++.)"""
-        return not self.dubins and self.kind not in ENERGY_KINDS
+        direction's cost for the other): the record's ``symmetric`` on the SE2 space,
+        False on the Dubins space (the curve from s2 to s1 is not the curve from s1 to s2).
+        False for the energy kinds (climbing costs, going down recovers nothing;
+        ``energy-no-terrain`` too: a piece vertex on a cell boundary may fall in different
+        cells each way); True for planar and surface distance. (The ompl 2.0.1 binding
+        dispatches this override to C++.)"""
+        return not self.dubins and self.spec.symmetric
 
     def stateCost(self, state) -> ob.Cost:
         return ob.Cost(0.0)

@@ -11,11 +11,9 @@ class PlanarDistanceObjective(FieldObjective):
     """Planar length in metres (the paper's traditional A*, eq. 1-3)."""
 
     kind = "planar"
-    unit = "m"
 
 
 class SurfaceDistanceObjective(FieldObjective):
     """3-D length over the DEM surface in metres."""
 
     kind = "surface"
-    unit = "m"

@@ -378,7 +378,7 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
             timed.update(t)
             logs.append(_save_log(bm, log))
         if proxy:
-            obj, goal = setup._of_refs[3], setup._of_refs[4]
+            obj, goal = prob.optimization_objective, prob.goal
             plen = ob.PathLengthOptimizationObjective(setup.getSpaceInformation())
             setup.setOptimizationObjective(plen)
             setup.setGoal(_proxy_goal(setup))

@@ -12,13 +12,15 @@ For a segment of horizontal length ``d`` (m) and elevation change ``dz = z(q) - 
 - passable iff both end cells are passable, ``alpha <= max_ascent`` when climbing,
   ``-alpha <= max_descent`` when descending and ``theta < max_cross_slope``.
 
-Longer segments (sampling planners) are cut into pieces no longer than one diagonal
-lattice step ``s * sqrt(2)``; a lattice move is exactly one piece, so its energy is the
-same number whichever component asks. Points between cell centres take bilinear
-elevation (exact at centres) and the friction, gradient and passability of their cell.
+The objectives (what a piece costs, its heuristic) are the records of
+:mod:`ompl_field.objective_kinds`. Longer segments (sampling planners) are cut into pieces
+no longer than one diagonal lattice step ``s * sqrt(2)``; a lattice move is exactly one
+piece, so its energy is the same number whichever component asks. Points between cell
+centres take bilinear elevation (exact at centres) and the friction, gradient and
+passability of their cell.
 
-Headings 0..7 = E, NE, N, NW, W, SW, S, SE; a move in heading ``k`` changes
-``(row, col)`` by ``(DR[k], DC[k])`` (row 0 is north).
+Headings, move offsets ``DR``, ``DC``, unit vectors ``UX``, ``UY`` and move lengths
+``STEP`` are those of :mod:`ompl_field.lattice` (importable from here too).
 """
 
 from __future__ import annotations
@@ -27,29 +29,19 @@ import math
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Any, Callable, NamedTuple, Optional, Union
 
 import numpy as np
 
+from .lattice import DC, DR, STEP, UX, UY, subdivide
+from .objective_kinds import ENERGY_KINDS, OBJECTIVES, objective_kind
 from .terrain import FieldModel
 from .vehicles import Vehicle
 
-__all__ = ["DR", "DC", "UX", "UY", "STEP", "OBJECTIVES", "ENERGY_KINDS", "LATTICE_CACHE_BYTES", "clear_lattice_cache", "v_theta", "Physics", "Pieces", "LatticeArrays"]
+__all__ = ["DR", "DC", "UX", "UY", "STEP", "OBJECTIVES", "ENERGY_KINDS", "LATTICE_CACHE_BYTES",
+           "clear_lattice_cache", "v_theta", "Physics", "Pieces", "PieceFigures", "LatticeArrays"]
 
-DR = np.array([0, -1, -1, -1, 0, 1, 1, 1], dtype=np.int64)
-DC = np.array([1, 1, 0, -1, -1, -1, 0, 1], dtype=np.int64)
-_ANG = np.arange(8) * (math.pi / 4.0)
-UX = np.round(np.cos(_ANG), 15)
-UY = np.round(np.sin(_ANG), 15)
-#: Length of a move in heading k, in cells.
-STEP = np.where(np.arange(8) % 2 == 1, math.sqrt(2.0), 1.0)
-
-#: Objectives the paper compares (Fig. 9, Table 4); units: J, J, J, m, m.
-#: ``energy-no-landcover``: one friction coefficient for every class (Fig. 10b);
-#: ``energy-no-terrain``: friction work on the plane, ``m g mu d``, with no climbing term
-#: and no cross-slope factor (Fig. 9b).
-OBJECTIVES = ("energy", "energy-no-landcover", "energy-no-terrain", "planar", "surface")
-ENERGY_KINDS = ("energy", "energy-no-landcover", "energy-no-terrain")
+ArrayLike = Union[np.ndarray, float]
 
 
 #: Lattices are shared between Physics objects of the same field content and vehicle
@@ -74,7 +66,7 @@ def field_fingerprint(field: FieldModel) -> str:
     return field.fingerprint
 
 
-def v_theta(theta_deg):
+def v_theta(theta_deg: ArrayLike) -> np.ndarray:
     """Cross-slope factor of eq. 9: 1 below 15 deg, 2 below 30 deg, 3 from 30 deg on."""
     t = np.asarray(theta_deg)
     return np.where(t < 15.0, 1.0, np.where(t < 30.0, 2.0, 3.0))
@@ -97,6 +89,19 @@ class Pieces:
     @property
     def valid(self) -> np.ndarray:
         return self.passable & self.slope_ok
+
+
+class PieceFigures(NamedTuple):
+    """What the core formula gives for pieces (arrays of equal shape)."""
+
+    cost: np.ndarray       # under the objective: J or m
+    energy: np.ndarray     # J, the objective's energy model (the full one for distances)
+    passable: np.ndarray   # bool: both end cells passable
+    slope_ok: np.ndarray   # bool: ascent, descent and cross slope within limits
+    ok: np.ndarray         # passable and (with constraints) slope_ok
+    alpha_deg: np.ndarray  # driving-direction slope
+    theta_deg: np.ndarray  # cross slope
+    mu: np.ndarray         # mean friction of the end cells
 
 
 @dataclass
@@ -129,55 +134,55 @@ class Physics:
         self._lattice: dict = {}
 
     # -------------------------------------------------------------- core formula
-    def _core(self, d, dz, mu_p, mu_q, tcross_p, tcross_q, pass_p, pass_q, kind="energy", constraints=True):
-        """Energy/cost and validity of pieces from end-cell values (vectorised)."""
+    def _core(self, d: np.ndarray, dz: np.ndarray, mu_p: np.ndarray, mu_q: np.ndarray, tcross_p: np.ndarray,
+              tcross_q: np.ndarray, pass_p: np.ndarray, pass_q: np.ndarray, kind: str = "energy",
+              constraints: bool = True) -> PieceFigures:
+        """Cost, energy and validity of pieces from end-cell values (vectorised)."""
+        spec = objective_kind(kind)
         with np.errstate(invalid="ignore", divide="ignore"):
             alpha = np.degrees(np.arctan2(dz, d))
             theta = np.degrees(np.arctan(np.maximum(tcross_p, tcross_q)))
             mu = 0.5 * (mu_p + mu_q)
-            if kind == "energy-no-landcover":
-                mu_used = np.full_like(mu, self.uniform_mu)
-            else:
-                mu_used = mu
-            if kind == "energy-no-terrain":
-                energy = self.weight * mu_used * np.asarray(d, dtype=np.float64)
-            else:
+            mu_used = np.full_like(mu, self.uniform_mu) if spec.friction == "uniform" else mu
+            if spec.terrain:
                 energy = v_theta(theta) * self.weight * np.maximum(0.0, mu_used * d + dz)
+            else:
+                energy = self.weight * mu_used * np.asarray(d, dtype=np.float64)
         passable = pass_p & pass_q
         # compare tangents rather than degrees so the lattice and segments agree bit for bit
         slope_ok = (dz <= self.tan_asc * d) & (-dz <= self.tan_desc * d) & (theta < self.max_cross)
-        if kind in ENERGY_KINDS:
+        if spec.move_cost == "energy":
             cost = energy
-        elif kind == "planar":
+        elif spec.move_cost == "planar":
             cost = np.asarray(d, dtype=np.float64) * np.ones_like(energy)
-        elif kind == "surface":
+        else:  # "surface"
             cost = np.hypot(d, dz)
-        else:
-            raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {kind!r}")
         ok = passable & slope_ok if constraints else passable
-        return cost, energy, passable, slope_ok, ok, alpha, theta, mu
+        return PieceFigures(cost, energy, passable, slope_ok, ok, alpha, theta, mu)
 
     def _cross_tan(self, row, col, ux, uy):
         gx, gy = self.field.gradient
         return np.abs(-gx[row, col] * uy + gy[row, col] * ux)
 
     # -------------------------------------------------------------- polylines
-    def subdivide(self, xs, ys) -> tuple[np.ndarray, np.ndarray]:
-        """Cut a polyline into pieces no longer than one diagonal lattice step."""
+    def subdivide(self, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Cut a polyline into pieces no longer than one diagonal lattice step
+        (:func:`ompl_field.lattice.subdivide` at this field's cell size)."""
+        return subdivide(xs, ys, self.field.cell_size)
+
+    def pieces(self, xs: np.ndarray, ys: np.ndarray, kind: str = "energy") -> Pieces:
+        """Figures of the consecutive pieces of a polyline given by its vertices (no subdivision)."""
+        fig, d, dz = self._polyline(xs, ys, kind)
+        f = self.field
         xs = np.asarray(xs, dtype=np.float64)
         ys = np.asarray(ys, dtype=np.float64)
-        step = self.field.cell_size * math.sqrt(2.0)
-        out_x, out_y = [xs[:1]], [ys[:1]]
-        for i in range(len(xs) - 1):
-            d = math.hypot(xs[i + 1] - xs[i], ys[i + 1] - ys[i])
-            n = max(1, math.ceil(d / step - 1e-9))
-            t = np.arange(1, n + 1) / n
-            out_x.append(xs[i] + (xs[i + 1] - xs[i]) * t)
-            out_y.append(ys[i] + (ys[i + 1] - ys[i]) * t)
-        return np.concatenate(out_x), np.concatenate(out_y)
+        mr, mc, _ = f.cells_of(0.5 * (xs[:-1] + xs[1:]), 0.5 * (ys[:-1] + ys[1:]))
+        mu_mean = np.where(fig.passable, fig.mu, np.nan)
+        return Pieces(d, dz, fig.alpha_deg, fig.theta_deg, mu_mean, fig.energy, fig.passable, fig.slope_ok,
+                      f.landcover[mr, mc])
 
-    def pieces(self, xs, ys, kind: str = "energy") -> Pieces:
-        """Figures of the consecutive pieces of a polyline given by its vertices (no subdivision)."""
+    def _polyline(self, xs: np.ndarray, ys: np.ndarray, kind: str) -> tuple[PieceFigures, np.ndarray, np.ndarray]:
+        """The core figures of a polyline's consecutive pieces, their lengths ``d`` and rises ``dz``."""
         f = self.field
         xs = np.asarray(xs, dtype=np.float64)
         ys = np.asarray(ys, dtype=np.float64)
@@ -194,26 +199,16 @@ class Physics:
         rp, cp, rq, cq = row[:-1], col[:-1], row[1:], col[1:]
         tp = self._cross_tan(rp, cp, ux, uy)
         tq = self._cross_tan(rq, cq, ux, uy)
-        _, energy, passable, slope_ok, _, alpha, theta, mu_mean = self._core(
-            d, np.diff(z), mu_filled[:-1], mu_filled[1:], tp, tq, p_ok[:-1], p_ok[1:], kind=kind)
-        mr, mc, _ = f.cells_of(0.5 * (xs[:-1] + xs[1:]), 0.5 * (ys[:-1] + ys[1:]))
-        mu_mean = np.where(passable, mu_mean, np.nan)
-        return Pieces(d, np.diff(z), alpha, theta, mu_mean, energy, passable, slope_ok, f.landcover[mr, mc])
+        dz = np.diff(z)
+        return self._core(d, dz, mu_filled[:-1], mu_filled[1:], tp, tq, p_ok[:-1], p_ok[1:], kind=kind), d, dz
 
-    def cost(self, xs, ys, kind: str = "energy", subdivide: bool = True) -> float:
+    def cost(self, xs: np.ndarray, ys: np.ndarray, kind: str = "energy", subdivide: bool = True) -> float:
         """Total cost of a polyline under an objective (J for energy, m for distances)."""
         if subdivide:
             xs, ys = self.subdivide(xs, ys)
-        p = self.pieces(xs, ys, kind)
-        if kind in ENERGY_KINDS:
-            return float(p.energy.sum())
-        if kind == "planar":
-            return float(p.d.sum())
-        if kind == "surface":
-            return float(np.hypot(p.d, p.dz).sum())
-        raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {kind!r}")
+        return float(self._polyline(xs, ys, kind)[0].cost.sum())
 
-    def segment_valid(self, xs, ys, subdivide: bool = True) -> bool:
+    def segment_valid(self, xs: np.ndarray, ys: np.ndarray, subdivide: bool = True) -> bool:
         if subdivide:
             xs, ys = self.subdivide(xs, ys)
         return bool(self.pieces(xs, ys).valid.all())
@@ -233,7 +228,17 @@ class Physics:
         ok = inside & f.passable[row, col]
         return ok & self._state_ok_cells(row, col, np.cos(yaws), np.sin(yaws))
 
-    def _state_ok_cells(self, row, col, ux, uy):
+    def start_headings(self, cell: tuple[int, int]) -> np.ndarray:
+        """(8,) bool: the lattice headings the vehicle may stand in on ``cell`` (row, col),
+        that is the first moves it may take from there (the start has no arrival heading,
+        DESIGN section 4): the cell is passable and the slope along heading k and across it
+        are within the vehicle's limits. Headings as in :mod:`ompl_field.lattice`."""
+        r, c = int(cell[0]), int(cell[1])
+        rows, cols = np.full(8, r), np.full(8, c)
+        return self.field.passable[rows, cols] & self._state_ok_cells(rows, cols, UX, UY)
+
+    def _state_ok_cells(self, row: Any, col: Any, ux: ArrayLike, uy: ArrayLike) -> np.ndarray:
+        """Slopes along (ux, uy) and across within limits at cells (row, col) (no passability)."""
         gx, gy = self.field.gradient
         along = gx[row, col] * ux + gy[row, col] * uy
         cross = np.degrees(np.arctan(np.abs(-gx[row, col] * uy + gy[row, col] * ux)))
@@ -241,15 +246,14 @@ class Physics:
 
     # -------------------------------------------------------------- lattice
     def heuristic_params(self, kind: str) -> tuple[float, float]:
-        if kind == "energy":
-            return self.weight * self.field.mu_min, self.weight
-        if kind == "energy-no-landcover":
-            return self.weight * self.uniform_mu, self.weight
-        if kind == "energy-no-terrain":
-            return self.weight * self.field.mu_min, 0.0
-        if kind in ("planar", "surface"):
-            return 1.0, 0.0
-        raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {kind!r}")
+        """``(h_a, h_b)`` of the admissible heuristic ``max(0, h_a * D + h_b * (z_goal - z))``
+        under objective ``kind`` (:class:`ompl_field.objective_kinds.ObjectiveKind`)."""
+        spec = objective_kind(kind)
+        if spec.heuristic_mu is None:
+            h_a = 1.0
+        else:
+            h_a = self.weight * (self.field.mu_min if spec.heuristic_mu == "min" else self.uniform_mu)
+        return h_a, (self.weight if spec.heuristic_climb else 0.0)
 
     def lattice(self, kind: str = "energy", constraints: bool = True,
                 should_stop: Optional[Callable[[], bool]] = None, cache: bool = True) -> Optional[LatticeArrays]:
@@ -263,7 +267,7 @@ class Physics:
         reads nor fills the caches: a fresh build, as a timed benchmark run needs.
         """
         key = (kind, constraints)
-        shared = None
+        shared: tuple = ()
         if cache:
             if key in self._lattice:
                 return self._lattice[key]
@@ -323,13 +327,14 @@ class Physics:
                 P = (slice(lo, hi), slice(c0, c1))
                 Q = (slice(lo + dr, hi + dr), slice(c0 + dc, c1 + dc))
                 d = np.full((hi - lo, c1 - c0), s * STEP[k])
-                c, _, _, _, ok, _, _, _ = self._core(
+                fig = self._core(
                     d, z[Q] - z[P], mu[P], mu[Q], self._cross_tan(*P, UX[k], UY[k]),
                     self._cross_tan(*Q, UX[k], UY[k]), f.passable[P], f.passable[Q], kind=kind,
                     constraints=constraints)
+                ok = fig.ok
                 if constraints:
                     ok = ok & self._state_ok_cells(*Q, UX[k], UY[k])
-                ck[P] = np.where(ok, c, np.inf)
+                ck[P] = np.where(ok, fig.cost, np.inf)
         h_a, h_b = self.heuristic_params(kind)
         cost.flags.writeable = False  # shared: nobody may edit it
         return LatticeArrays(cost, h_a, h_b, kind, constraints)

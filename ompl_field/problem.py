@@ -19,52 +19,43 @@ import ompl.base as ob
 import ompl.geometric as og
 
 from .errors import FieldError, ImpassablePointError
-from .objectives import (EnergyNoLandcoverObjective, EnergyNoTerrainObjective, EnergyObjective,
-                         PlanarDistanceObjective, SurfaceDistanceObjective)
-from .physics import OBJECTIVES, UX, UY, Physics
+from .lattice import TurnRule, lattice_yaw, wrap_yaw
+from .objective_kinds import OBJECTIVES
+from .objectives import OBJECTIVE_CLASSES, FieldObjective
+from .physics import Physics
 from .terrain import FieldModel
-from .validators import FieldMotionValidator, FieldStateValidityChecker, TurnRule
+from .validators import FieldMotionValidator, FieldStateValidityChecker
 from .vehicles import Vehicle, vehicle as get_vehicle
 
 __all__ = ["make_setup", "FieldProblem", "problem_of", "SPACES", "OBJECTIVE_CLASSES", "lattice_yaw", "wrap_yaw"]
 
 SPACES = ("lattice", "dubins")
-OBJECTIVE_CLASSES = {
-    "energy": EnergyObjective,
-    "energy-no-landcover": EnergyNoLandcoverObjective,
-    "energy-no-terrain": EnergyNoTerrainObjective,
-    "planar": PlanarDistanceObjective,
-    "surface": SurfaceDistanceObjective,
-}
-
-
-def wrap_yaw(a: float) -> float:
-    """``a`` (radians) as the same direction in SO2's range [-pi, pi) (pi itself, due
-    west, is -pi: OMPL rejects states outside the range as "invalid bounds")."""
-    a = math.remainder(float(a), 2.0 * math.pi)  # in [-pi, pi]
-    return -math.pi if a >= math.pi else a
-
-
-def lattice_yaw(k: int) -> float:
-    """Yaw in [-pi, pi) of lattice heading k (0 = east, counter-clockwise)."""
-    return wrap_yaw(k * math.pi / 4.0)
+# OBJECTIVE_CLASSES (from ompl_field.objectives): the OMPL objective class of each objective
 
 
 @dataclass
 class FieldProblem:
-    """Everything the field components share for one planning problem."""
+    """Everything the field components share for one planning problem, and the setup's
+    Python-side OMPL objects by name (nanobind keeps no reference to them: this record,
+    held by the setup and its SpaceInformation, keeps them alive)."""
 
     field: FieldModel
     vehicle: Vehicle
     physics: Physics
     turn_rule: TurnRule
-    objective: str
-    space: str
-    start_xy: tuple[float, float]
+    objective: str                 # the objective's name (OBJECTIVES)
+    space: str                     # "lattice" or "dubins"
+    start_xy: tuple[float, float]  # cell centres, map units of the field's CRS
     goal_xy: tuple[float, float]
-    start_cell: tuple[int, int]
+    start_cell: tuple[int, int]    # (row, col)
     goal_cell: tuple[int, int]
-    start_yaw: float
+    start_yaw: float               # radians in [-pi, pi)
+    space_information: ob.SpaceInformation
+    state_space: ob.StateSpace
+    validity_checker: FieldStateValidityChecker
+    motion_validator: FieldMotionValidator
+    optimization_objective: FieldObjective
+    goal: ob.GoalStates            # the goal position in the eight lattice headings
 
     @property
     def path_width(self) -> float:
@@ -154,8 +145,6 @@ def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[
     ss = og.SimpleSetup(sp)
     si = ss.getSpaceInformation()
     turn_rule = TurnRule(veh, field.cell_size, path_width)
-    prob = FieldProblem(field, veh, physics, turn_rule, objective, space, (sx, sy), (gx, gy),
-                        (sr, sc), (gr, gc), syaw)
     svc = FieldStateValidityChecker(si, physics)
     mv = FieldMotionValidator(si, physics, turn_rule, dubins=(space == "dubins"), start_xy=(sx, sy))
     ss.setStateValidityChecker(svc)
@@ -176,8 +165,11 @@ def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[
         goals.addState(g)
     goals.setThreshold(goal_threshold if goal_threshold is not None else 0.25 * field.cell_size)
     ss.setGoal(goals)
-    # keep the Python-side objects alive as long as the setup (nanobind holds no reference)
+    # the record keeps the Python-side objects alive as long as the setup (nanobind holds no
+    # reference to them) and the SpaceInformation's wrapper, which carries it too
+    prob = FieldProblem(field, veh, physics, turn_rule, objective, space, (sx, sy), (gx, gy),
+                        (sr, sc), (gr, gc), syaw, space_information=si, state_space=sp, validity_checker=svc,
+                        motion_validator=mv, optimization_objective=obj, goal=goals)
     ss.field_problem = prob
-    ss._of_refs = (si, svc, mv, obj, goals, sp)
     si.field_problem = prob
     return ss
