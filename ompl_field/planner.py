@@ -1,8 +1,8 @@
 """EnergyAStar: an OMPL planner running the optimal lattice A* of ompl_field.search.
 
-A* over (cell, arrival heading) on the 8-connected lattice of the field, with the
-vehicle's allowed-turn table and per-direction move costs precomputed by
-:class:`ompl_field.physics.Physics`. With ``heuristic="admissible"`` the heuristic
+A* over (cell, arrival heading) on the 8-connected lattice of the field
+(:func:`ompl_field.search.field_search`), with the vehicle's allowed-turn table and
+per-direction move costs precomputed by :class:`ompl_field.physics.Physics`. With ``heuristic="admissible"`` the heuristic
 ``h(n) = m g max(0, mu_min * D(n, goal) + z_goal - z_n)`` (D the octile lattice
 distance; ``D`` alone for the distance objectives) is admissible and consistent, so the
 route is optimal on the lattice. ``heuristic="paper"`` is eq. 5 (the arrival move's
@@ -18,16 +18,22 @@ from __future__ import annotations
 import logging
 import math
 import time
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Optional, Sequence, Union
 
 import numpy as np
 import ompl.base as ob
 import ompl.geometric as og
 
 from .errors import FieldError
-from .physics import OBJECTIVES, UX, UY
-from .problem import lattice_yaw, problem_of
-from .search import HEURISTICS, SearchResult, lattice_search
+from .lattice import lattice_yaw
+from .objective_kinds import OBJECTIVES
+from .problem import problem_of
+from .search import SearchResult, field_search
+
+if TYPE_CHECKING:
+    from .route import Route
+    from .terrain import FieldModel
+    from .vehicles import Vehicle
 
 __all__ = ["EnergyAStar", "PAPER_BASELINES", "plan_configs"]
 
@@ -39,7 +45,7 @@ log = logging.getLogger("ompl_field")
 #: (Fig. 9c, 10c, Table 4c), all with the paper's eq. 5 heuristic; ``energy-astar`` is
 #: ours (admissible heuristic, optimal). ``constraints=False`` avoids only impassable
 #: cells (no slope limits).
-PAPER_BASELINES = {
+PAPER_BASELINES: dict[str, dict[str, Any]] = {
     "traditional-astar": dict(objective="planar", heuristic="admissible", turning=False, constraints=False),
     "traditional-astar-3d": dict(objective="surface", heuristic="admissible", turning=False, constraints=False),
     "paper-astar-no-terrain": dict(objective="energy-no-terrain", heuristic="paper", turning=True),
@@ -122,11 +128,11 @@ class EnergyAStar(ob.Planner):
 
     def _reset(self) -> None:
         """Forget everything about the last problem solved (not the options)."""
-        self.last_result = None
+        self.last_result: Optional[SearchResult] = None
         self.last_message = ""
-        self.lattice_cost = None
-        self._last_cost = None
-        self._solution = None  # (path, objective) until last_cost is evaluated
+        self.lattice_cost: Optional[float] = None
+        self._last_cost: Optional[float] = None
+        self._solution: Optional[tuple[og.PathGeometric, Any]] = None  # (path, objective) until last_cost is evaluated
 
     def clear(self) -> None:
         super().clear()
@@ -142,13 +148,13 @@ class EnergyAStar(ob.Planner):
             self._solution = None
         return self._last_cost
 
-    def _status(self, code, message: str = "") -> ob.PlannerStatus:
+    def _status(self, code: Any, message: str = "") -> ob.PlannerStatus:
         self.last_message = message
         if message:
             log.warning("%s: %s", self.getName(), message)
         return ob.PlannerStatus(code)
 
-    def solve(self, ptc) -> ob.PlannerStatus:
+    def solve(self, ptc: ob.PlannerTerminationCondition) -> ob.PlannerStatus:
         self._reset()
         prob = self.problem
         field = prob.field
@@ -173,31 +179,10 @@ class EnergyAStar(ob.Planner):
         if not inside[0] or not field.passable[row[0], col[0]]:
             return self._status(ob.PlannerStatus.INVALID_GOAL, f"goal ({gx:.6g}, {gy:.6g}) is not passable")
         goal_cell = (int(row[0]), int(col[0]))
-        phys = prob.physics
-        stop = lambda: bool(ptc())  # noqa: E731
-        built = []
-        t0 = time.perf_counter()
-
-        def build_stop():  # called only while a lattice is being built
-            built.append(True)
-            return stop()
-
-        lat = phys.lattice(self.objective, self.constraints, should_stop=build_stop, cache=self.reuse_lattice)
-        info = dict(lattice_built=bool(built), lattice_s=time.perf_counter() - t0)
-        if lat is None:
-            self.last_result = SearchResult("timeout", np.full(1, np.inf), [None], 0, info["lattice_s"],
-                                            dict(info, stopped_in="lattice"))
-            return self._status(ob.PlannerStatus.TIMEOUT)
-        start_allowed = None
-        if self.constraints:
-            r, c = start_cell
-            start_allowed = phys._state_ok_cells(np.full(8, r), np.full(8, c), UX, UY)
-        res = lattice_search(lat.cost, start_cell, [goal_cell], cell_size=field.cell_size, z=field.z_filled,
-                             allowed=prob.turn_rule.table if self.turning else None,
-                             heuristic=self.heuristic, h_a=lat.h_a, h_b=lat.h_b,
-                             start_allowed=start_allowed, should_stop=stop, chunk=self.chunk,
-                             relax=self.relax)
-        res.extra.update(info)
+        res = field_search(prob.physics, start_cell, [goal_cell], objective=self.objective,
+                           constraints=self.constraints, turning=self.turning, table=prob.turn_rule.table,
+                           heuristic=self.heuristic, should_stop=lambda: bool(ptc()), chunk=self.chunk,
+                           relax=self.relax, reuse_lattice=self.reuse_lattice)
         self.last_result = res
         if res.status == "timeout":
             return self._status(ob.PlannerStatus.TIMEOUT)
@@ -223,7 +208,9 @@ class EnergyAStar(ob.Planner):
         return self._status(ob.PlannerStatus.EXACT_SOLUTION)
 
 
-def plan_configs(field, vehicle, start, goal, configs, time_limit: float = 60.0) -> list:
+def plan_configs(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[float], goal: Sequence[float],
+                 configs: Sequence[Union[str, tuple[str, dict[str, Any]]]],
+                 time_limit: float = 60.0) -> list[tuple[str, Route, float]]:
     """Solve one query with several EnergyAStar configurations, each on its own setup with
     the configuration's objective. ``configs``: names of :data:`PAPER_BASELINES` or
     ``(name, dict)`` pairs of EnergyAStar arguments. Returns ``[(name, Route, seconds)]``;
@@ -254,6 +241,6 @@ def plan_configs(field, vehicle, start, goal, configs, time_limit: float = 60.0)
         r = Route.from_setup(ss)
         r.planner = name
         r.extra["seconds"] = dt
-        r.extra["expansions"] = planner.last_result.expansions
+        r.extra["expansions"] = planner.last_result.expansions if planner.last_result is not None else 0
         out.append((name, r, dt))
     return out

@@ -1,22 +1,33 @@
 """Lattice search over (cell, arrival heading): the public wrapper of the compiled kernel.
 
-Checks inputs, builds the kernel's arrays, runs it in bounded chunks (so a termination
-condition is honoured before each search and between chunks, and between the headings of
-the reversed lattice) and turns parent links back into cell paths.
+:func:`lattice_search` works on arrays: it checks inputs, builds the kernel's arrays, runs
+it in bounded chunks (so a termination condition is honoured before each search and
+between chunks, and between the headings of the reversed lattice) and turns parent links
+back into cell paths. :func:`field_search` is the entry for one vehicle on one field (the
+planner and the tours use it): it assembles the lattice, the turn table and the start
+headings from a :class:`ompl_field.Physics` and runs :func:`lattice_search`.
+
+Headings and move offsets are those of :mod:`ompl_field.lattice`.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Optional, Sequence
 
 import numpy as np
 
 from . import _astar_kernel as K
+from .lattice import DC, DR, heading_of_offset
 
-__all__ = ["SearchResult", "lattice_search", "HEURISTICS"]
+if TYPE_CHECKING:
+    from .physics import Physics
+
+__all__ = ["SearchResult", "lattice_search", "field_search", "relaxed_cost_to_go", "HEURISTICS"]
+
+Cell = tuple[int, int]
+StopFn = Optional[Callable[[], bool]]
 
 HEURISTICS = ("admissible", "paper", "none")
 
@@ -30,14 +41,63 @@ class SearchResult:
     paths: list                       # per goal: (rows, cols, headings) arrays or None
     expansions: int
     seconds: float
-    extra: dict = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
 
 
-def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tuple[int, int]], *,
+def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, objective: str = "energy",
+                 constraints: bool = True, turning: bool = True, table: Optional[np.ndarray] = None,
+                 path_width: float = 6.0, heuristic: str = "admissible", should_stop: StopFn = None,
+                 chunk: int = 200_000, relax: bool = True, reuse_lattice: bool = True) -> SearchResult:
+    """Least-cost lattice routes of ``physics.vehicle`` on ``physics.field`` from the cell
+    ``start`` to every cell of ``goals`` (``(row, col)`` each).
+
+    Parameters
+    ----------
+    objective : the move costs, :meth:`Physics.lattice` under this objective.
+    constraints : apply the slope limits (to the moves and to the first move's stance at
+        the start, :meth:`Physics.start_headings`); False avoids only impassable cells.
+    turning : search over (cell, arrival heading) with the turn ``table`` (default: the
+        vehicle's, :meth:`Vehicle.allowed_turns` at the field's cell size and
+        ``path_width``); False searches cells only.
+    reuse_lattice : take the lattice from the caches of :meth:`Physics.lattice` (False:
+        build it afresh and keep nothing).
+    heuristic, should_stop, chunk, relax : as for :func:`lattice_search`; ``should_stop``
+        is also called between the blocks of a lattice build.
+
+    Returns the :class:`SearchResult` of :func:`lattice_search`, with
+    ``extra["lattice_built"]`` and ``extra["lattice_s"]`` (whether this call built the
+    lattice, and the seconds it took to get it); when ``should_stop`` stopped the build,
+    status ``"timeout"`` and ``extra["stopped_in"] == "lattice"``.
+    """
+    f = physics.field
+    built: list[bool] = []
+    t0 = time.perf_counter()
+
+    def build_stop() -> bool:  # called only while a lattice is being built
+        built.append(True)
+        return _stopped(should_stop)
+
+    lat = physics.lattice(objective, constraints, should_stop=build_stop, cache=reuse_lattice)
+    info: dict[str, Any] = dict(lattice_built=bool(built), lattice_s=time.perf_counter() - t0)
+    if lat is None:
+        return SearchResult("timeout", np.full(len(goals), np.inf), [None] * len(goals), 0, info["lattice_s"],
+                            dict(info, stopped_in="lattice"))
+    allowed = None
+    if turning:
+        allowed = table if table is not None else physics.vehicle.allowed_turns(f.cell_size, path_width)
+    res = lattice_search(lat.cost, start, goals, cell_size=f.cell_size, z=f.z_filled, allowed=allowed,
+                         heuristic=heuristic, h_a=lat.h_a, h_b=lat.h_b,
+                         start_allowed=physics.start_headings(start) if constraints else None,
+                         should_stop=should_stop, chunk=chunk, relax=relax)
+    res.extra.update(info)
+    return res
+
+
+def lattice_search(cost: np.ndarray, start: Cell, goals: Sequence[Cell], *,
                    cell_size: float, z: Optional[np.ndarray] = None, allowed: Optional[np.ndarray] = None,
                    heuristic: str = "admissible", h_a: float = 0.0, h_b: float = 0.0,
                    start_allowed: Optional[np.ndarray] = None,
-                   should_stop: Optional[Callable[[], bool]] = None, chunk: int = 200_000,
+                   should_stop: StopFn = None, chunk: int = 200_000,
                    relax: bool = True) -> SearchResult:
     """Least-cost lattice paths from ``start`` to every cell of ``goals``.
 
@@ -72,7 +132,7 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
     cost = np.ascontiguousarray(cost.transpose(1, 2, 0), dtype=np.float64)
     if heuristic not in HEURISTICS:
         raise ValueError(f"heuristic must be one of {', '.join(HEURISTICS)}, got {heuristic!r}")
-    goals = [tuple(map(int, g)) for g in goals]
+    goals = [_cell(g) for g in goals]
     for what, (r, c) in [("start", start)] + [("goal", g) for g in goals]:
         if not (0 <= r < rows and 0 <= c < cols):
             raise ValueError(f"{what} cell ({r}, {c}) is outside the {rows}x{cols} grid")
@@ -104,6 +164,7 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
         return SearchResult(status, np.full(len(goals), np.inf), [None] * len(goals), expansions,
                             time.perf_counter() - t0, extra)
     todo = []
+    assert allowed is not None
     for j, p in enumerate(paths):
         if p is not None and len(p[2]) > 2 and not allowed[p[2][1:-1], p[2][2:]].all():
             todo.append(j)
@@ -112,7 +173,7 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
         # the relaxation's exact cost-to-go (one backward search over cells) is a
         # consistent heuristic for the heading lattice: its edges are a subset
         sub = [goals[j] for j in todo]
-        ht, eb = _relaxed_cost_to_go(cost, sub, should_stop, int(chunk))
+        ht, eb = _cost_to_go(cost, sub, should_stop, int(chunk))
         expansions += eb
         if ht is None:
             return SearchResult("timeout", np.full(len(goals), np.inf), [None] * len(goals), expansions,
@@ -126,11 +187,33 @@ def lattice_search(cost: np.ndarray, start: tuple[int, int], goals: Sequence[tup
     return SearchResult(status, costs, paths, expansions, time.perf_counter() - t0, extra)
 
 
-def _stopped(should_stop) -> bool:
+def relaxed_cost_to_go(cost: np.ndarray, goals: Sequence[Cell], *, should_stop: StopFn = None,
+                       chunk: int = 200_000) -> tuple[Optional[np.ndarray], int]:
+    """Least cost from every cell to the nearest of ``goals`` on the lattice without
+    headings (one backward Dijkstra): the consistent heuristic :func:`lattice_search` gives
+    the heading search when the relaxation's route breaks the turn table.
+
+    ``cost`` as for :func:`lattice_search`, ``(8, rows, cols)``. Returns ``(table,
+    expansions)``, ``table`` a (rows, cols) array (``inf``: no goal reachable), or
+    ``(None, expansions)`` when ``should_stop()`` said stop.
+    """
+    cost = np.asarray(cost)
+    if cost.ndim != 3 or cost.shape[0] != 8:
+        raise ValueError(f"cost must have shape (8, rows, cols), got {cost.shape}")
+    cm = np.ascontiguousarray(cost.transpose(1, 2, 0), dtype=np.float64)
+    return _cost_to_go(cm, [_cell(g) for g in goals], should_stop, int(chunk))
+
+
+def _cell(g: Sequence[int]) -> Cell:
+    r, c = (int(v) for v in g)  # ValueError unless a pair
+    return r, c
+
+
+def _stopped(should_stop: StopFn) -> bool:
     return should_stop is not None and bool(should_stop())
 
 
-def _reverse(cost: np.ndarray, should_stop=None) -> Optional[np.ndarray]:
+def _reverse(cost: np.ndarray, should_stop: StopFn = None) -> Optional[np.ndarray]:
     """Cell-major costs of the reversed lattice: ``rev[v, (k + 4) % 8]`` is the cost of the
     move into v in heading k; None when ``should_stop()`` says stop before a heading."""
     rows, cols, _ = cost.shape
@@ -138,7 +221,7 @@ def _reverse(cost: np.ndarray, should_stop=None) -> Optional[np.ndarray]:
     for k in range(8):
         if _stopped(should_stop):
             return None
-        dr, dc = int(K.DR[k]), int(K.DC[k])
+        dr, dc = int(DR[k]), int(DC[k])
         r0, r1 = max(0, dr), rows + min(0, dr)
         c0, c1 = max(0, dc), cols + min(0, dc)
         rev[r0:r1, c0:c1, (k + 4) % 8] = cost[r0 - dr:r1 - dr, c0 - dc:c1 - dc, k]
@@ -169,9 +252,9 @@ def _drive(step, should_stop) -> Optional[int]:
             return None
 
 
-def _relaxed_cost_to_go(cost, goals, should_stop, chunk):
-    """Least cost from every cell to the nearest of ``goals`` on the lattice without
-    headings (a backward Dijkstra); ``(None, expansions)`` when stopped."""
+def _cost_to_go(cost: np.ndarray, goals: Sequence[Cell], should_stop: StopFn,
+                chunk: int) -> tuple[Optional[np.ndarray], int]:
+    """:func:`relaxed_cost_to_go` on cell-major ``(rows, cols, 8)`` costs."""
     rev = _reverse(cost, should_stop)
     if rev is None or _stopped(should_stop):
         return None, 0
@@ -278,6 +361,5 @@ def _headings_of(cells: np.ndarray, cols: int) -> np.ndarray:
         return np.zeros(len(cells), dtype=np.int64)
     r, c = cells // cols, cells % cols
     dr, dc = np.diff(r), np.diff(c)
-    lut = {(int(K.DR[k]), int(K.DC[k])): k for k in range(8)}
-    h = np.array([lut[(int(a), int(b))] for a, b in zip(dr, dc)], dtype=np.int64)
+    h = np.array([heading_of_offset(a, b) for a, b in zip(dr, dc)], dtype=np.int64)
     return np.concatenate([[h[0]], h])

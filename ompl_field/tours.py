@@ -1,7 +1,8 @@
 """Multi-target tours (the paper's section 2.4): leg matrix, visiting order, tour result.
 
-Leg energies come from one multi-goal lattice search per source (Dijkstra over
-(cell, heading) with the vehicle's constraints, stopped when every target is settled),
+Leg energies come from one multi-goal lattice search per source
+(:func:`ompl_field.search.field_search`: Dijkstra over (cell, heading) with the
+vehicle's constraints, stopped when every target is settled),
 run serially or through any executor with ``submit`` (``concurrent.futures`` pools, a
 Dask ``distributed.Client``).
 """
@@ -19,10 +20,10 @@ from typing import Any, Optional, Union
 import numpy as np
 
 from .errors import NoRouteError, TourError
-from .physics import UX, UY, Physics
+from .physics import Physics
 from .problem import check_point
 from .route import Route
-from .search import lattice_search
+from .search import field_search
 from .terrain import FieldModel
 from .tsp import held_karp, order_cost, pso
 from .vehicles import Vehicle, vehicle as get_vehicle
@@ -35,16 +36,12 @@ SOLVERS = ("auto", "exact", "pso")
 EXACT_MAX = 12
 
 
-def _legs_from(field: FieldModel, veh: Vehicle, cells: list, src: int, objective: str, path_width: float):
+def _legs_from(field: FieldModel, veh: Vehicle, cells: list[tuple[int, int]], src: int, objective: str,
+               path_width: float) -> tuple[int, np.ndarray, list]:
     """Costs and cell paths from target ``src`` to every other target (one search)."""
-    phys = Physics(field, veh)
-    lat = phys.lattice(objective)
-    table = veh.allowed_turns(field.cell_size, path_width)
-    r, c = cells[src]
-    ok0 = phys._state_ok_cells(np.full(8, r), np.full(8, c), UX, UY)
     goals = [cells[j] for j in range(len(cells)) if j != src]
-    res = lattice_search(lat.cost, cells[src], goals, cell_size=field.cell_size, z=field.z_filled,
-                         allowed=table, heuristic="none", start_allowed=ok0)
+    res = field_search(Physics(field, veh), cells[src], goals, objective=objective, path_width=path_width,
+                       heuristic="none")
     return src, res.costs, res.paths
 
 
@@ -181,7 +178,7 @@ def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, st
     else:
         if s is None:
             # free start: try the swarm from every start and keep the best
-            best = (None, math.inf)
+            best: tuple[Optional[list[int]], float] = (None, math.inf)
             for s0 in range(k):
                 if s0 == e:
                     continue

@@ -29,7 +29,7 @@ def networkx_heading_cost(phys, table, start, goal):
     lat = phys.lattice("energy").cost
     G = nx.DiGraph()
     r0, c0 = start
-    ok0 = phys._state_ok_cells(np.full(8, r0), np.full(8, c0), UX, UY)
+    ok0 = phys.start_headings((r0, c0))
     for k in range(8):
         if ok0[k] and np.isfinite(lat[k, r0, c0]):
             G.add_edge("S", (r0 + DR[k], c0 + DC[k], k), weight=lat[k, r0, c0])
@@ -61,7 +61,7 @@ def check_block_vs_networkx(block, table=None):
         rng = np.random.default_rng(seed)
         s, g = cells[rng.choice(len(cells), 2, replace=False)]
         lat = phys.lattice("energy")
-        ok0 = phys._state_ok_cells(np.full(8, s[0]), np.full(8, s[1]), UX, UY)
+        ok0 = phys.start_headings(s)
         kw = dict(cell_size=f.cell_size, z=f.z_filled, allowed=table, h_a=lat.h_a, h_b=lat.h_b, start_allowed=ok0)
         res = lattice_search(lat.cost, tuple(s), [tuple(g)], **kw)
         full = lattice_search(lat.cost, tuple(s), [tuple(g)], relax=False, **kw)
@@ -240,7 +240,7 @@ def test_baselines_ordering_on_demo(demo300):
 
 
 def test_relaxed_cost_to_go_equals_networkx_multi_source():
-    from ompl_field.search import _relaxed_cost_to_go
+    from ompl_field.search import relaxed_cost_to_go
 
     veh = of.vehicle("large")
     for seed in range(10):
@@ -255,7 +255,7 @@ def test_relaxed_cost_to_go_equals_networkx_multi_source():
                         G.add_edge((r, c), (r + DR[k], c + DC[k]), weight=lat[k, r, c])
         goals = [(0, 0), (rows - 1, cols // 2)]
         dist = nx.multi_source_dijkstra_path_length(G.reverse(), [g for g in goals if g in G])
-        ht, _ = _relaxed_cost_to_go(np.ascontiguousarray(lat.transpose(1, 2, 0)), goals, None, 1000)
+        ht, _ = relaxed_cost_to_go(lat, goals, chunk=1000)
         for r in range(rows):
             for c in range(cols):
                 want = 0.0 if (r, c) in goals else dist.get((r, c), math.inf)

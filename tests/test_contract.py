@@ -42,7 +42,7 @@ def heading_distances(phys, table, start):
     lat = phys.lattice("energy").cost
     G = nx.DiGraph()
     r0, c0 = start
-    ok0 = phys._state_ok_cells(np.full(8, r0), np.full(8, c0), UX, UY)
+    ok0 = phys.start_headings((r0, c0))
     for k in range(8):
         if ok0[k] and np.isfinite(lat[k, r0, c0]):
             G.add_edge("S", (r0 + DR[k], c0 + DC[k], k), weight=lat[k, r0, c0])
