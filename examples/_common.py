@@ -10,7 +10,7 @@ from pathlib import Path
 import ompl.util as ou
 
 import ompl_field as of
-from ompl_field.export import _jsonable, write_json
+from ompl_field.export import to_jsonable, write_json
 
 ou.setLogLevel(ou.LogLevel.LOG_ERROR)
 
@@ -36,4 +36,4 @@ def save_json(obj, path: Path) -> str:
 
 
 def emit(obj) -> None:
-    print(json.dumps(_jsonable(obj)), flush=True)
+    print(json.dumps(to_jsonable(obj)), flush=True)

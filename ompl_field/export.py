@@ -9,7 +9,7 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -18,7 +18,7 @@ from .errors import FieldError
 from .route import Route
 from .terrain import FieldModel
 
-__all__ = ["to_lonlat", "write_geojson", "write_csv", "write_png", "write_json", "save_figure"]
+__all__ = ["to_lonlat", "to_jsonable", "write_geojson", "write_csv", "write_png", "write_json", "save_figure"]
 
 
 def to_lonlat(field: FieldModel, xs, ys):
@@ -30,11 +30,13 @@ def to_lonlat(field: FieldModel, xs, ys):
     return np.asarray(lon), np.asarray(lat)
 
 
-def _jsonable(v):
+def to_jsonable(v: Any) -> Any:
+    """``v`` with numpy scalars as Python numbers, tuples as lists, keys as strings and
+    non-finite floats as None (JSON has no inf or NaN)."""
     if isinstance(v, dict):
-        return {str(k): _jsonable(x) for k, x in v.items()}
+        return {str(k): to_jsonable(x) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
+        return [to_jsonable(x) for x in v]
     if isinstance(v, (np.floating, float)):
         return float(v) if np.isfinite(v) else None
     if isinstance(v, np.integer):
@@ -44,7 +46,7 @@ def _jsonable(v):
 
 def write_json(obj, dest: Path) -> None:
     with atomic_write(dest) as tmp:
-        tmp.write_text(json.dumps(_jsonable(obj), indent=2) + "\n")
+        tmp.write_text(json.dumps(to_jsonable(obj), indent=2) + "\n")
 
 
 def write_geojson(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path) -> None:
@@ -54,7 +56,7 @@ def write_geojson(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: 
         lon, lat = to_lonlat(field, r.xs, r.ys)
         coords = [[round(float(a), 8), round(float(b), 8), round(float(z), 2)] for a, b, z in zip(lon, lat, r.zs)]
         feats.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": coords},
-                      "properties": {"name": name, **_jsonable(r.stats())}})
+                      "properties": {"name": name, **to_jsonable(r.stats())}})
     write_json({"type": "FeatureCollection", "features": feats}, dest)
 
 

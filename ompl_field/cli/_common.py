@@ -194,6 +194,6 @@ def print_json(obj: Any, out: Optional[Any] = None) -> None:
     import json
     import sys
 
-    from ..export import _jsonable
+    from ..export import to_jsonable
 
-    print(json.dumps(_jsonable(obj)), file=out or sys.stdout)
+    print(json.dumps(to_jsonable(obj)), file=out or sys.stdout)
