@@ -39,7 +39,8 @@ from .terrain import FieldModel
 from .vehicles import Vehicle
 
 __all__ = ["DR", "DC", "UX", "UY", "STEP", "OBJECTIVES", "ENERGY_KINDS", "LATTICE_CACHE_BYTES",
-           "clear_lattice_cache", "v_theta", "Physics", "Pieces", "PieceFigures", "LatticeArrays"]
+           "LATTICE_BLOCK_CELLS", "clear_lattice_cache", "lattice_cache_info", "LatticeCacheInfo", "v_theta",
+           "Physics", "Pieces", "PieceFigures", "LatticeArrays"]
 
 ArrayLike = Union[np.ndarray, float]
 
@@ -52,13 +53,26 @@ _LATTICE_CACHE: "OrderedDict[tuple, LatticeArrays]" = OrderedDict()
 _CACHE_LOCK = threading.Lock()
 #: Cells per block of a lattice build (one heading, whole rows): bounds the temporaries
 #: and the time between two termination checks.
-_BLOCK_CELLS = 1 << 16
+LATTICE_BLOCK_CELLS = 1 << 16
+
+
+class LatticeCacheInfo(NamedTuple):
+    """What the shared lattice cache holds: how many lattices, how many bytes of move costs."""
+
+    lattices: int
+    nbytes: int
 
 
 def clear_lattice_cache() -> None:
     """Forget the shared lattices (Physics objects keep the ones they hold)."""
     with _CACHE_LOCK:
         _LATTICE_CACHE.clear()
+
+
+def lattice_cache_info() -> LatticeCacheInfo:
+    """The shared lattice cache's size (see :data:`LATTICE_CACHE_BYTES`)."""
+    with _CACHE_LOCK:
+        return LatticeCacheInfo(len(_LATTICE_CACHE), sum(v.cost.nbytes for v in _LATTICE_CACHE.values()))
 
 
 def field_fingerprint(field: FieldModel) -> str:
@@ -255,16 +269,23 @@ class Physics:
             h_a = self.weight * (self.field.mu_min if spec.heuristic_mu == "min" else self.uniform_mu)
         return h_a, (self.weight if spec.heuristic_climb else 0.0)
 
+    @property
+    def held_lattices(self) -> tuple[tuple[str, bool], ...]:
+        """``(kind, constraints)`` of the lattices this object holds (built or taken from
+        the shared cache by :meth:`lattice`)."""
+        return tuple(self._lattice)
+
     def lattice(self, kind: str = "energy", constraints: bool = True,
                 should_stop: Optional[Callable[[], bool]] = None, cache: bool = True) -> Optional[LatticeArrays]:
         """Per-(heading, cell) move costs; cached. With ``constraints`` off only impassable
         cells are avoided (the paper's traditional A*).
 
         ``should_stop`` is called before each block of a build (whole rows of one heading,
-        ``_BLOCK_CELLS`` cells or one row); when it returns True the build stops and None
-        is returned, with nothing cached or kept. A lattice already held (by this object
-        or the shared cache) is returned without calling it. ``cache=False`` neither
-        reads nor fills the caches: a fresh build, as a timed benchmark run needs.
+        :data:`LATTICE_BLOCK_CELLS` cells or one row); when it returns True the build stops
+        and None is returned, with nothing cached or kept. A lattice already held (by this
+        object, :attr:`held_lattices`, or the shared cache) is returned without calling it.
+        ``cache=False`` neither reads nor fills the caches: a fresh build, as a timed
+        benchmark run needs.
         """
         key = (kind, constraints)
         shared: tuple = ()
@@ -305,7 +326,7 @@ class Physics:
         cost = np.empty((rows, cols, 8)).transpose(2, 0, 1)
         # blocks of rows keep the temporaries small (an SRTM tile has 13 M cells) and bound
         # the time between two termination checks
-        block = max(1, _BLOCK_CELLS // max(cols, 1))
+        block = max(1, LATTICE_BLOCK_CELLS // max(cols, 1))
         for k in range(8):
             dr, dc = int(DR[k]), int(DC[k])
             r0, r1 = max(0, -dr), rows - max(0, dr)

@@ -156,7 +156,7 @@ def test_rrtstar_best_cost_is_the_cost_of_its_path_under_the_energy_objective():
 # ------------------------------------------------------------------ 3. termination condition
 
 def test_lattice_build_stops_when_told_and_keeps_nothing(monkeypatch):
-    monkeypatch.setattr(physics_mod, "_BLOCK_CELLS", 40)  # two rows of 20 per block: 80 blocks
+    monkeypatch.setattr(physics_mod, "LATTICE_BLOCK_CELLS", 40)  # two rows of 20 per block: 80 blocks
     physics_mod.clear_lattice_cache()
     z, lc = rough_field(4, n=20)
     f = of.FieldModel.from_arrays(z, lc, 10.0)
@@ -165,18 +165,18 @@ def test_lattice_build_stops_when_told_and_keeps_nothing(monkeypatch):
         fn, calls = counter(stop_at)
         assert phys.lattice("energy", should_stop=fn) is None
         assert calls[0] == stop_at  # it stopped at once, before the next block
-        assert phys._lattice == {} and not physics_mod._LATTICE_CACHE
+        assert phys.held_lattices == () and physics_mod.lattice_cache_info().lattices == 0
     fn, calls = counter()
     lat = phys.lattice("energy", should_stop=fn)
     assert calls[0] == 80
-    assert np.array_equal(lat.cost, Physics(f, of.vehicle("medium"))._build_lattice("energy", True).cost)
+    assert np.array_equal(lat.cost, Physics(f, of.vehicle("medium")).lattice("energy", cache=False).cost)
     assert phys.lattice("energy", should_stop=lambda: True) is lat  # held: nothing to build, nothing to stop
     fresh = phys.lattice("energy", cache=False)
     assert fresh is not lat and np.array_equal(fresh.cost, lat.cost)
 
 
 def test_solve_stopped_while_building_returns_timeout_and_a_later_solve_is_right(monkeypatch):
-    monkeypatch.setattr(physics_mod, "_BLOCK_CELLS", 15)  # one row per block: 120 blocks
+    monkeypatch.setattr(physics_mod, "LATTICE_BLOCK_CELLS", 15)  # one row per block: 120 blocks
     physics_mod.clear_lattice_cache()
     z, lc = rough_field(5)
     lc[2, 2] = lc[12, 11] = 2
@@ -187,7 +187,8 @@ def test_solve_stopped_while_building_returns_timeout_and_a_later_solve_is_right
     assert st == ob.PlannerStatus.TIMEOUT
     assert calls[0] == 3 and p.last_result.status == "timeout" and p.last_result.extra["stopped_in"] == "lattice"
     assert p.last_cost is None and p.lattice_cost is None and not ss.haveSolutionPath()
-    assert ss.field_problem.physics._lattice == {} and not physics_mod._LATTICE_CACHE  # nothing poisoned
+    # nothing poisoned
+    assert ss.field_problem.physics.held_lattices == () and physics_mod.lattice_cache_info().lattices == 0
     ss.clear()
     fn, calls = counter()
     p, st = solve(ss, p, ob.PlannerTerminationCondition(fn))

@@ -186,4 +186,4 @@ def test_lattice_is_shared_by_content_and_bounded(monkeypatch):
         a.cost[0, 0, 0] = 1.0  # shared arrays are read-only
     monkeypatch.setattr(P, "LATTICE_CACHE_BYTES", a.cost.nbytes)  # room for one
     Physics(f, v).lattice("planar")
-    assert len(P._LATTICE_CACHE) == 1
+    assert P.lattice_cache_info().lattices == 1
