@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from ompl_field.physics import DC, DR
+from ompl_field.lattice import DC, DR
 from ompl_field.search import lattice_search
 
 

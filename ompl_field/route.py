@@ -12,9 +12,9 @@ from typing import Optional
 
 import numpy as np
 
+from .lattice import TurnRule
 from .physics import Physics
 from .validators.motion import motion_points
-from .validators.turning import TurnRule
 
 __all__ = ["Route", "FLAT_DEG", "SLOPE_BINS", "route_table"]
 
@@ -93,13 +93,13 @@ class Route:
         vx = np.array([s.getX() for s in states])
         vy = np.array([s.getY() for s in states])
         if prob.space == "dubins" and len(states) > 1:
-            xs, ys = [vx[:1]], [vy[:1]]
+            parts_x, parts_y = [vx[:1]], [vy[:1]]
             for a, b in zip(states[:-1], states[1:]):
                 px, py, _ = motion_points(si, a, b, prob.physics, True)
-                xs.append(px[1:])
-                ys.append(py[1:])
-            xs, ys = np.concatenate(xs), np.concatenate(ys)
-            verts = (xs, ys)
+                parts_x.append(px[1:])
+                parts_y.append(py[1:])
+            xs, ys = np.concatenate(parts_x), np.concatenate(parts_y)
+            verts: Optional[tuple[np.ndarray, np.ndarray]] = (xs, ys)
         else:
             xs, ys, verts = vx, vy, None
         try:
