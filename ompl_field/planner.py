@@ -232,7 +232,9 @@ def plan_configs(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequenc
         planner = EnergyAStar(ss.getSpaceInformation(), name=name, **cfg)
         ss.setPlanner(planner)
         t0 = time.perf_counter()
-        status = ss.solve(time_limit)
+        # an infinite limit never stops: OMPL's timed condition overflows on inf and says
+        # stop at its first check
+        status = ss.solve(time_limit if math.isfinite(time_limit) else ob.plannerNonTerminatingCondition())
         dt = time.perf_counter() - t0
         if not ss.haveExactSolutionPath():
             if planner.last_result is not None and planner.last_result.status == "timeout":

@@ -198,6 +198,20 @@ def test_solve_stopped_while_building_returns_timeout_and_a_later_solve_is_right
     assert p.last_cost == pytest.approx(want, rel=1e-9)
 
 
+def test_an_infinite_time_limit_never_stops():
+    # regression: plan_configs(..., time_limit=inf) (the CLI's --time inf) handed inf to
+    # SimpleSetup.solve; OMPL's timed condition overflows and says stop at its first check,
+    # so a search longer than a few milliseconds came back "no route within inf s"
+    from ompl_field.planner import plan_configs
+
+    f = of.datasets.synthetic_field(200, 200, cell_size=30.0, seed=1)
+    cells = np.argwhere(f.passable)
+    physics_mod.clear_lattice_cache()  # the lattice build is the first stage that checks
+    (name, route, _), = plan_configs(f, "medium", f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1]),
+                                     ["energy-astar"], math.inf)
+    assert name == "energy-astar" and route.energy_j > 0
+
+
 def test_every_stage_of_the_search_stops_when_told():
     # a turn table that binds sends the search through every stage: relaxation, reversed
     # lattice and backward cost-to-go, heading search
