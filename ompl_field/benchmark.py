@@ -35,7 +35,7 @@ import ompl.geometric as og
 import ompl.tools as ot
 import ompl.util as ou
 
-from ._rasterio_io import atomic_write
+from ._rasterio_io import atomic_write, output_set, registered_child, staged_path
 from .errors import FieldError
 from .export import save_figure
 from .physics import ENERGY_KINDS
@@ -142,13 +142,17 @@ class BenchResult:
 
     def plot(self, prefix: Union[str, Path]) -> list:
         """``<prefix>-energy.png`` (energy per planner) and ``<prefix>-progress.png``
-        (best energy over time for the planners that report it, EnergyAStar as points)."""
+        (best energy over time for the planners that report it, EnergyAStar as points);
+        both files are replaced or neither."""
+        with output_set():
+            return self._plot(*plot_paths(prefix))
+
+    def _plot(self, energy_png: Path, progress_png: Path) -> list:
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        prefix = Path(prefix)
         out = []
         fig, ax = plt.subplots(figsize=(max(6, 1.1 * len(self.planners)), 4.5), dpi=110)
         for i, name in enumerate(self.planners):
@@ -168,7 +172,7 @@ class BenchResult:
                      f"{self.config.get('runs')} runs; * planned with a path-length proxy)", fontsize=9)
         ax.legend(fontsize=8)
         fig.tight_layout()
-        out.append(save_figure(fig, prefix.with_name(prefix.name + "-energy.png")))
+        out.append(save_figure(fig, energy_png))
 
         energy = self.config.get("objective") in ENERGY_KINDS
         scale, unit = (1e6, "MJ") if energy else (1.0, "m")
@@ -199,8 +203,14 @@ class BenchResult:
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
         fig.tight_layout()
-        out.append(save_figure(fig, prefix.with_name(prefix.name + "-progress.png")))
+        out.append(save_figure(fig, progress_png))
         return out
+
+
+def plot_paths(prefix: Union[str, Path]) -> list:
+    """The files :meth:`BenchResult.plot` writes for ``prefix``."""
+    prefix = Path(prefix)
+    return [prefix.with_name(prefix.name + "-energy.png"), prefix.with_name(prefix.name + "-progress.png")]
 
 
 def _score(ss, name: str, objective: str) -> dict:
@@ -400,10 +410,19 @@ def to_sqlite(logs: Sequence[Union[str, Path]], db: Union[str, Path], records: O
     db = Path(db)
     with atomic_write(db) as tmp:
         tmp.unlink()  # the statistics script creates the file
-        proc = subprocess.run([sys.executable, "-m", "ompl.ompl_benchmark_statistics", "-d", str(tmp),
-                               *map(str, logs)], capture_output=True, text=True)
+        # inside an output set the logs may still be temporaries (staged_path)
+        proc = subprocess.Popen([sys.executable, "-m", "ompl.ompl_benchmark_statistics", "-d", str(tmp),
+                                 *(str(staged_path(p)) for p in logs)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        with registered_child(proc):  # an interrupted CLI kills it before removing tmp
+            try:
+                _, err = proc.communicate()
+            except BaseException:
+                proc.kill()
+                proc.wait()
+                raise
         if proc.returncode != 0 or not tmp.exists():
-            last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
+            last = (err.strip().splitlines() or ["no output"])[-1]
             raise FieldError(f"ompl_benchmark_statistics could not convert {', '.join(map(str, logs))}: {last}")
         if records:
             _add_field_columns(tmp, records)

@@ -1,7 +1,8 @@
 """Route outputs: RFC 7946 GeoJSON (lon/lat, elevation as Z), CSV of states, PNG map.
 
 Every file is written to a temporary file beside its destination and renamed into
-place, so an interrupted run never leaves a half-written output.
+place, so an interrupted run never leaves a half-written output; the files of one route
+set (GeoJSON, CSV, PNG) are replaced together or not at all (``output_set``).
 """
 
 from __future__ import annotations
@@ -13,12 +14,13 @@ from typing import Sequence
 
 import numpy as np
 
-from ._rasterio_io import atomic_write
+from ._rasterio_io import atomic_write, output_set
 from .errors import FieldError
 from .route import Route
 from .terrain import FieldModel
 
-__all__ = ["to_lonlat", "write_geojson", "write_csv", "write_png", "write_json", "save_figure"]
+__all__ = ["to_lonlat", "write_geojson", "write_csv", "write_png", "write_json", "save_figure",
+           "route_set_paths", "write_route_set"]
 
 
 def to_lonlat(field: FieldModel, xs, ys):
@@ -123,3 +125,20 @@ def save_figure(fig, dest) -> str:
     finally:
         plt.close(fig)
     return str(dest)
+
+
+def route_set_paths(geojson) -> list:
+    """The files :func:`write_route_set` writes: ``geojson`` and the CSV and PNG beside it."""
+    geojson = Path(geojson)
+    return [geojson, geojson.with_suffix(".csv"), geojson.with_suffix(".png")]
+
+
+def write_route_set(field: FieldModel, routes: Sequence[tuple[str, Route]], geojson, title: str = "") -> list:
+    """GeoJSON, CSV and PNG of ``routes`` (``[(name, Route)]``), all replaced or none
+    (inside an enclosing ``output_set``: with the rest of that set); returns the paths."""
+    gj, csv_path, png = route_set_paths(geojson)
+    with output_set():
+        write_geojson(field, routes, gj)
+        write_csv(field, routes, csv_path)
+        write_png(field, routes, png, title=title)
+    return [str(gj), str(csv_path), str(png)]

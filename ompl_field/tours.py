@@ -128,16 +128,12 @@ class Tour:
                          for leg in self.legs]}
 
     def write(self, geojson: Union[str, Path]) -> list:
-        """GeoJSON (one feature per leg), CSV and PNG beside it; returns the paths."""
-        from .export import write_csv, write_geojson, write_png
+        """GeoJSON (one feature per leg), CSV and PNG beside it, all replaced or none;
+        returns the paths."""
+        from .export import write_route_set
 
-        geojson = Path(geojson)
         named = [(f"{leg['from']}->{leg['to']}", leg["route"]) for leg in self.legs]
-        write_geojson(self.field, named, geojson)
-        write_csv(self.field, named, geojson.with_suffix(".csv"))
-        write_png(self.field, named, geojson.with_suffix(".png"),
-                  title=f"tour {' -> '.join(self.order)} ({self.vehicle})")
-        return [str(geojson), str(geojson.with_suffix(".csv")), str(geojson.with_suffix(".png"))]
+        return write_route_set(self.field, named, geojson, title=f"tour {' -> '.join(self.order)} ({self.vehicle})")
 
 
 def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, start: Optional[str] = None,

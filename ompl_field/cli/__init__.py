@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
+import traceback
 from typing import Optional, Sequence
 
 from . import bench, demo, plan, tour, vehicles
 from ._common import EXIT_ERROR, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_NOROUTE, EXIT_OK, InputError
 
-__all__ = ["main", "build_parser", "InputError", "EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE",
+__all__ = ["main", "entry", "build_parser", "InputError", "EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE",
            "EXIT_INTERRUPTED"]
 
 COMMANDS = (demo, plan, tour, bench, vehicles)
@@ -32,14 +34,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run one command; returns its exit code (for in-process callers; the console script
+    is :func:`entry`). Ctrl-C while the command runs ends the process: see ``_interrupt``."""
     ap = build_parser()
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="ompl-field: %(message)s", stream=sys.stderr)
     from ..errors import FieldError, NoRouteError
+    from ._interrupt import run_interruptibly
 
     try:
-        return int(args.func(args) or 0)
+        return int(run_interruptibly(args.func, args) or 0)
     except NoRouteError as exc:
         print(f"ompl-field: no route: {exc}", file=sys.stderr)
         return EXIT_NOROUTE
@@ -52,6 +57,24 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except KeyboardInterrupt:
         print("ompl-field: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except Exception as exc:  # anything else: one line, exit 1
+    except Exception as exc:  # anything else: one line, exit 1 (with -v after its traceback)
+        if args.verbose:
+            traceback.print_exc(file=sys.stderr)
         print(f"ompl-field: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_ERROR
+
+
+def entry(argv: Optional[Sequence[str]] = None) -> None:
+    """The ``ompl-field`` console script and ``python -m ompl_field.cli``: :func:`main`,
+    then leave at once, so that nothing (nanobind's "leaked instances" report at
+    interpreter exit) is printed after the command's last line."""
+    from ._interrupt import flush_std_streams
+
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse: --help, usage errors
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_INPUT)
+        if not isinstance(exc.code, (int, type(None))):
+            print(exc.code, file=sys.stderr)
+    flush_std_streams()
+    os._exit(code)

@@ -64,15 +64,10 @@ def quiet_ompl() -> None:
 
 
 def write_route_outputs(field, routes, geojson: Path, title: str) -> list[str]:
-    """``geojson`` and the CSV and PNG beside it, for ``[(name, Route, ...)]``."""
-    from ..export import write_csv, write_geojson, write_png
+    """``geojson`` and the CSV and PNG beside it, for ``[(name, Route, ...)]``; all or none."""
+    from ..export import write_route_set
 
-    geojson = Path(geojson)
-    named = [(n, r) for n, r, *_ in routes]
-    write_geojson(field, named, geojson)
-    write_csv(field, named, geojson.with_suffix(".csv"))
-    write_png(field, named, geojson.with_suffix(".png"), title=title)
-    return [str(geojson), str(geojson.with_suffix(".csv")), str(geojson.with_suffix(".png"))]
+    return write_route_set(field, [(n, r) for n, r, *_ in routes], geojson, title=title)
 
 
 def print_json(obj: Any, out: Optional[Any] = None) -> None:

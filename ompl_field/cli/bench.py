@@ -50,23 +50,31 @@ def run_planners(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..benchmark import check_planners, check_run, run_benchmark
+    from .._rasterio_io import check_writable, output_set
+    from ..benchmark import PROXY_PLANNERS, check_planners, check_run, plot_paths, run_benchmark
     from ..problem import make_setup
 
     if args.planners.strip() == "list":
         return run_planners(args)
     names = check_planners(args.planners)
-    check_run(args.time, args.runs, args.log)  # before the field is loaded
+    log = check_run(args.time, args.runs, args.log)  # before the field is loaded
+    proxy = [n for n in names if n in PROXY_PLANNERS]
+    check_writable([log] + ([log.with_name(log.stem + ".proxy.log")] if proxy and len(proxy) < len(names) else []),
+                   "--log")  # run_benchmark's second log, when both experiments run
+    check_writable([args.db], "--db")
+    if args.plots:
+        check_writable(plot_paths(args.plots), "--plots")
     quiet_ompl()
     field = load_field(args)
     ss = make_setup(field, args.vehicle, parse_xy(args.start, "--start", field), parse_xy(args.goal, "--goal", field),
                     objective=args.objective, space=args.space)
     t0 = time.perf_counter()
-    res = run_benchmark(ss, names, time_limit=args.time, runs=args.runs, seed=args.seed, log=args.log,
-                        db=args.db, progress=sys.stderr.isatty())
-    files = list(res.logs) + ([res.db] if res.db else [])
-    if args.plots:
-        files += res.plot(args.plots)
+    with output_set():  # the logs, the database and the plots: all replaced or none
+        res = run_benchmark(ss, names, time_limit=args.time, runs=args.runs, seed=args.seed, log=args.log,
+                            db=args.db, progress=sys.stderr.isatty())
+        files = list(res.logs) + ([res.db] if res.db else [])
+        if args.plots:
+            files += res.plot(args.plots)
     out = {"config": res.config, "summary": res.summary(), "files": files,
            "wall_s": time.perf_counter() - t0}
     if args.json:

@@ -23,11 +23,16 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from .. import datasets
-    from ..export import write_json
+    from .._rasterio_io import check_writable, output_set
+    from ..export import route_set_paths, write_json
     from ..planner import plan_configs
     from ..route import route_table
     from ..vehicles import vehicle
 
+    outdir = Path(args.out)
+    sets = ["route_A_B"] + ([] if args.no_tour else ["tour_medium", "tour_large"])
+    check_writable([*(p for n in sets for p in route_set_paths(outdir / f"{n}.geojson")), outdir / "summary.json"],
+                   "--out")
     quiet_ompl()
     field = datasets.demo_field(args.cell_size or 90.0)
     pts = datasets.demo_points(field)
@@ -35,23 +40,23 @@ def run(args: argparse.Namespace) -> int:
     configs = ["traditional-astar", "paper-astar-no-landcover", "paper-astar", "energy-astar"]
     print(f"ompl-field demo: {field!r}; landcover is synthetic (derived from the terrain)", file=sys.stderr)
     routes = plan_configs(field, veh, pts["A"], pts["B"], configs, args.time)
-    outdir = Path(args.out)
-    files = write_route_outputs(field, routes, outdir / "route_A_B.geojson", f"Jacksboro demo A->B, {veh.name}")
     result = {"field": field.name, "vehicle": veh.name, "A": pts["A"], "B": pts["B"],
               "routes": {n: r.stats() for n, r, _ in routes}}
     tour_text = None
+    tours = {}
     if not args.no_tour:
         from ..tours import plan_tour
 
-        tours = {}
         for vname in ("medium", "large"):
             tours[vname] = plan_tour(field, vname, targets=pts, start="C", end="E", solver="auto", seed=args.seed)
         result["tours"] = {v: t.summary() for v, t in tours.items()}
-        for v, t in tours.items():
-            files += t.write(outdir / f"tour_{v}.geojson")
         tour_text = "\n".join(f"tour {v:<7}: {' -> '.join(t.order)}  energy {t.energy_j:.4g} J  gap {t.gap_text}"
                               for v, t in tours.items())
-    write_json(result, outdir / "summary.json")
+    with output_set():  # the folder's files are replaced together or not at all
+        files = write_route_outputs(field, routes, outdir / "route_A_B.geojson", f"Jacksboro demo A->B, {veh.name}")
+        for v, t in tours.items():
+            files += t.write(outdir / f"tour_{v}.geojson")
+        write_json(result, outdir / "summary.json")
     files.append(str(outdir / "summary.json"))
     if args.json:
         print_json({**result, "files": files})

@@ -26,10 +26,14 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from .._rasterio_io import check_writable
+    from ..export import route_set_paths
     from ..planner import PAPER_BASELINES, plan_configs
     from ..route import route_table
     from ..vehicles import vehicle
 
+    if args.out:
+        check_writable(route_set_paths(args.out), "--out")  # before anything is loaded or planned
     quiet_ompl()
     field = load_field(args)
     veh = vehicle(args.vehicle)

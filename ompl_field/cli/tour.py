@@ -26,8 +26,12 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from .._rasterio_io import check_writable
+    from ..export import route_set_paths
     from ..tours import plan_tour, read_targets
 
+    if args.out:
+        check_writable(route_set_paths(args.out), "--out")  # before anything is loaded or planned
     quiet_ompl()
     field = load_field(args)
     targets = read_targets(args.targets)

@@ -1,0 +1,86 @@
+"""Ctrl-C on the command line: one line ``ompl-field: interrupted``, exit 130, no temporary
+file left, no output set half replaced.
+
+A KeyboardInterrupt raised inside a Python callback that C++ (an OMPL planner) or numba
+called aborts the process or turns into a SystemError, so the command line's SIGINT
+handler never raises. The command runs in a worker thread while the main thread only
+waits (Python runs signal handlers on the main thread, between bytecodes: a C++ call that
+blocked the main thread would delay them). On SIGINT the handler kills the registered
+child processes, removes every registered temporary output, writes the line and leaves
+with ``os._exit(130)`` at once: wherever the work is (reading rasters, building the
+lattice, the kernel, an OMPL planner inside ``ompl.tools.Benchmark``) nothing of it needs
+to run again. Only while an output set is being renamed into place is the exit deferred,
+until the last file is in place (see ``ompl_field._rasterio_io.when_settled``).
+
+Library code keeps Python's KeyboardInterrupt: only :func:`run_interruptibly` installs
+the handler, for the duration of one command.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+from typing import Any, Callable
+
+__all__ = ["run_interruptibly", "interrupted_exit", "LINE"]
+
+LINE = "ompl-field: interrupted"
+EXIT_INTERRUPTED = 130
+
+
+def interrupted_exit() -> None:
+    """Clean up what is in flight, write the line and end the process (exit 130)."""
+    from .._rasterio_io import discard_inflight
+
+    try:
+        discard_inflight()
+    finally:
+        # os.write, not print: sys.stderr's lock may be held by the worker thread
+        prefix = "\r\x1b[K" if os.isatty(2) else ""  # over a progress bar or the echoed ^C
+        try:
+            os.write(2, (prefix + LINE + "\n").encode())
+        finally:
+            os._exit(EXIT_INTERRUPTED)
+
+
+def _on_sigint(signum, frame) -> None:
+    from .._rasterio_io import when_settled
+
+    when_settled(interrupted_exit)  # never raises into C++ or numba
+
+
+def run_interruptibly(fn: Callable[..., Any], *args: Any) -> Any:
+    """``fn(*args)`` with the command line's SIGINT handling; returns its result or raises
+    its exception (with its traceback). Off the main thread (no signal handler can be
+    installed there) it simply calls ``fn``."""
+    if threading.current_thread() is not threading.main_thread():
+        return fn(*args)
+    box: dict = {}
+
+    def work() -> None:
+        try:
+            box["result"] = fn(*args)
+        except BaseException as exc:  # handed to the main thread
+            box["error"] = exc
+
+    previous = signal.signal(signal.SIGINT, _on_sigint)
+    try:
+        worker = threading.Thread(target=work, name="ompl-field-command", daemon=True)
+        worker.start()
+        while worker.is_alive():
+            worker.join(0.5)  # interruptible: the handler runs here
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if "error" in box:
+        raise box.pop("error")
+    return box.get("result")
+
+
+def flush_std_streams() -> None:
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # a closed pipe (| head): nothing more to say
+            pass
