@@ -68,7 +68,7 @@ def entry(argv: Optional[Sequence[str]] = None) -> None:
     """The ``ompl-field`` console script and ``python -m ompl_field.cli``: :func:`main`,
     then leave at once, so that nothing (nanobind's "leaked instances" report at
     interpreter exit) is printed after the command's last line."""
-    from ._interrupt import flush_std_streams
+    from ._interrupt import flush_std_streams, interrupted_exit
 
     try:
         code = main(argv)
@@ -76,5 +76,7 @@ def entry(argv: Optional[Sequence[str]] = None) -> None:
         code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_INPUT)
         if not isinstance(exc.code, (int, type(None))):
             print(exc.code, file=sys.stderr)
+    except KeyboardInterrupt:  # while parsing, before the command's handler is installed
+        interrupted_exit()
     flush_std_streams()
     os._exit(code)
