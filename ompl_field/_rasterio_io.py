@@ -156,7 +156,7 @@ class _Inflight:
     pending: Optional[Callable[[], None]] = None   # run as soon as hold drops to 0
 
 
-_sets = threading.local()        # the innermost active OutputSet of this thread
+_sets = threading.local()        # .current: the active OutputSet of this thread
 
 
 @contextlib.contextmanager
@@ -321,8 +321,7 @@ class OutputSet:
 
 
 def current_output_set() -> Optional[OutputSet]:
-    stack = getattr(_sets, "stack", None)
-    return stack[-1] if stack else None
+    return getattr(_sets, "current", None)
 
 
 @contextlib.contextmanager
@@ -335,8 +334,7 @@ def output_set():
     if outer is not None:
         yield outer
         return
-    s = OutputSet()
-    _sets.stack = [s]
+    _sets.current = s = OutputSet()
     try:
         try:
             yield s
@@ -348,7 +346,7 @@ def output_set():
         finally:
             s.discard()  # whatever a failed commit left
     finally:
-        _sets.stack = []
+        _sets.current = None
 
 
 @contextlib.contextmanager

@@ -115,7 +115,11 @@ CHILD = textwrap.dedent(r'''
     else:
         raise SystemExit(f"unknown stage {stage}")
 
-    from ompl_field.cli import entry
+    try:
+        from ompl_field.cli import entry
+    except ImportError:  # before the console entry existed
+        from ompl_field.cli import main
+        entry = lambda argv: sys.exit(main(argv))
     entry(sys.argv[1:])
 ''')
 

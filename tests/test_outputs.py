@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 import ompl_field as of
-from ompl_field._rasterio_io import atomic_write, output_set
 
 
 def cli(*args, umask=None, timeout=300, script=False, **kw):
@@ -47,7 +46,11 @@ NO_LOAD = textwrap.dedent('''
         raise AssertionError("rasters loaded before the outputs were checked")
 
     of.FieldModel.from_files = of.datasets.demo_field = loaded
-    from ompl_field.cli import entry
+    try:
+        from ompl_field.cli import entry
+    except ImportError:  # before the console entry existed
+        from ompl_field.cli import main
+        entry = lambda argv: sys.exit(main(argv))
     entry(sys.argv[1:])
 ''')
 
@@ -97,6 +100,8 @@ def test_an_output_that_is_a_directory_is_refused_before_planning(pair, tmp_path
 # -- a set of outputs is all or nothing ------------------------------------------------
 
 def test_output_set_replaces_every_file_or_none(tmp_path):
+    from ompl_field._rasterio_io import atomic_write, output_set
+
     a, b = tmp_path / "a.txt", tmp_path / "b.txt"
     a.write_text("old a")
     b.write_text("old b")
@@ -156,6 +161,7 @@ def test_bench_files_are_one_set(tmp_path, monkeypatch):
     import sqlite3
 
     from ompl_field import benchmark
+    from ompl_field._rasterio_io import output_set
 
     f = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=5, relief_m=30.0)
     cells = np.argwhere(f.passable)
@@ -220,7 +226,11 @@ BROKEN = textwrap.dedent('''
         raise RuntimeError("boom")
 
     v.run = run  # what add_parser registers
-    from ompl_field.cli import entry
+    try:
+        from ompl_field.cli import entry
+    except ImportError:  # before the console entry existed
+        from ompl_field.cli import main
+        entry = lambda argv: sys.exit(main(argv))
     entry(sys.argv[1:])
 ''')
 
