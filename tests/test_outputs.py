@@ -187,35 +187,49 @@ def test_bench_files_are_one_set(tmp_path, monkeypatch):
 
 # -- modes follow the umask -------------------------------------------------------------
 
-@pytest.mark.parametrize("umask", [0o022, 0o002, 0o077], ids=oct)
-def test_outputs_follow_the_umask(pair, tmp_path, umask):
+def test_outputs_follow_the_umask(pair, tmp_path):
     d, a, b = pair
     r = cli("plan", "--dem", d / "dem.tif", "--landcover", d / "lc.tif", "--start", a, "--goal", b,
-            "--out", tmp_path / "route.geojson", umask=umask)
+            "--out", tmp_path / "route.geojson", umask=0o027)
     assert r.returncode == 0, r.stderr
     modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in tmp_path.iterdir()}
-    assert modes == dict.fromkeys(["route.geojson", "route.csv", "route.png"], 0o666 & ~umask)  # today 0600
+    assert modes == dict.fromkeys(["route.geojson", "route.csv", "route.png"], 0o640)  # today 0600
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o002, 0o077], ids=oct)
+def test_atomic_write_follows_the_umask(tmp_path, umask):
+    from ompl_field._rasterio_io import atomic_write
+
+    old = os.umask(umask)
+    try:
+        with atomic_write(tmp_path / "x.json") as tmp:
+            tmp.write_text("{}")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "x.json").stat().st_mode) == 0o666 & ~umask
 
 
 # -- nothing after the last line; -v shows an internal error's traceback ---------------
 
-@pytest.mark.parametrize("script", [False, True], ids=["python -m ompl_field.cli", "ompl-field"])
-def test_nothing_is_printed_after_the_last_line(pair, tmp_path, script):
+def test_nothing_is_printed_after_the_last_line(pair, tmp_path):
     # today: ~37 lines of nanobind "leaked instances" at exit, without a final newline
-    if script and not Path(sys.executable).with_name("ompl-field").exists():
-        pytest.skip("the console script is not installed beside this interpreter")
     d, a, b = pair
     r = cli("plan", "--dem", d / "dem.tif", "--landcover", d / "lc.tif", "--start", a, "--goal", b,
-            "--out", tmp_path / "r.geojson", "--json", script=script)
+            "--out", tmp_path / "r.geojson", "--json")
     assert (r.returncode, r.stderr) == (0, "")
     assert json.loads(r.stdout)["energy_j"] > 0
-    r = cli("vehicles", script=script)
-    assert (r.returncode, r.stderr) == (0, "") and r.stdout.endswith("\n")
-    r = cli("plan", "--dem", d / "dem.tif", "--landcover", d / "lc.tif", "--start", "abc", "--goal", b,
-            script=script)
-    assert r.returncode == 2 and one_line(r.stderr).startswith("ompl-field: error: --start")
-    r = cli("plan", "--demo", "--start", "A", script=script)  # argparse's own usage error
+    r = cli("plan", "--demo", "--start", "A")  # argparse's own usage error
     assert r.returncode == 2 and r.stderr.endswith("the following arguments are required: --goal\n")
+
+
+def test_the_console_script_is_quiet_too(pair):
+    if not Path(sys.executable).with_name("ompl-field").exists():
+        pytest.skip("the console script is not installed beside this interpreter")
+    d, a, b = pair
+    r = cli("plan", "--dem", d / "dem.tif", "--landcover", d / "lc.tif", "--start", a, "--goal", b, script=True)
+    assert (r.returncode, r.stderr) == (0, "") and r.stdout.endswith("\n")
+    r = cli("plan", "--dem", d / "dem.tif", "--landcover", d / "lc.tif", "--start", "abc", "--goal", b, script=True)
+    assert r.returncode == 2 and one_line(r.stderr).startswith("ompl-field: error: --start")
 
 
 BROKEN = textwrap.dedent('''

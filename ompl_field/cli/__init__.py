@@ -11,7 +11,9 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
 import sys
+import threading
 import traceback
 from typing import Optional, Sequence
 
@@ -78,5 +80,7 @@ def entry(argv: Optional[Sequence[str]] = None) -> None:
             print(exc.code, file=sys.stderr)
     except KeyboardInterrupt:  # while parsing, before the command's handler is installed
         interrupted_exit()
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the command is over: only leaving remains
     flush_std_streams()
     os._exit(code)

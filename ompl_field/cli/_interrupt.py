@@ -24,7 +24,7 @@ import sys
 import threading
 from typing import Any, Callable
 
-__all__ = ["run_interruptibly", "interrupted_exit", "LINE"]
+__all__ = ["run_interruptibly", "interrupted_exit", "flush_std_streams", "LINE"]
 
 LINE = "ompl-field: interrupted"
 EXIT_INTERRUPTED = 130
