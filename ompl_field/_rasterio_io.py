@@ -184,17 +184,28 @@ def when_settled(fn: Callable[[], None]) -> bool:
     return True
 
 
-def discard_inflight() -> None:
-    """Kill the registered child processes and remove every registered temporary."""
+def kill_children() -> None:
+    """Kill (and reap) the registered child processes that write temporaries."""
     with _Inflight.lock:
         for proc in list(_Inflight.children):
             with contextlib.suppress(Exception):
                 proc.kill()
                 proc.wait(5)
-        for tmp in list(_Inflight.temps):
-            for p in (tmp, f"{tmp}-journal"):  # sqlite's rollback journal beside a database
-                with contextlib.suppress(OSError):
-                    os.unlink(p)
+
+
+def inflight_paths() -> list:
+    """Every registered temporary, and the sqlite rollback journal that may sit beside it."""
+    with _Inflight.lock:
+        return [q for t in sorted(_Inflight.temps) for q in (t, f"{t}-journal")]
+
+
+def discard_inflight() -> None:
+    """Kill the registered child processes and remove every registered temporary."""
+    with _Inflight.lock:
+        kill_children()
+        for p in inflight_paths():
+            with contextlib.suppress(OSError):
+                os.unlink(p)
         _Inflight.temps.clear()
 
 

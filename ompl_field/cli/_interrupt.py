@@ -30,19 +30,51 @@ LINE = "ompl-field: interrupted"
 EXIT_INTERRUPTED = 130
 
 
-def interrupted_exit() -> None:
-    """Clean up what is in flight, write the line and end the process (exit 130)."""
-    from .._rasterio_io import discard_inflight
-
+def _quiet_unlink(path: bytes) -> None:
     try:
-        discard_inflight()
-    finally:
-        # os.write, not print: sys.stderr's lock may be held by the worker thread
-        prefix = "\r\x1b[K" if os.isatty(2) else ""  # over a progress bar or the echoed ^C
+        os.unlink(path)
+    except OSError:
+        pass
+
+
+def _gil_holding_calls():
+    """libc's unlink, usleep, write and _exit called with the GIL held (ctypes.PyDLL), so
+    that no other thread runs Python between them; the os module's calls without ctypes."""
+    try:
+        import ctypes
+
+        libc = ctypes.PyDLL(None)
+        write = libc.write
+        return libc.unlink, libc.usleep, (lambda fd, data: write(fd, data, len(data))), libc._exit
+    except (ImportError, OSError, AttributeError):
+        return _quiet_unlink, (lambda us: None), os.write, os._exit
+
+
+def interrupted_exit() -> None:
+    """Kill the registered children, remove every registered temporary, write the line and
+    end the process (exit 130).
+
+    The command's worker thread may still be running. Temporaries cannot be registered
+    meanwhile (the registry's lock is held), and the removal, the line and the exit are
+    libc calls that keep the GIL, so the worker cannot open a temporary's path again
+    (which would create it anew) in between; an open() it had already begun is finished
+    by the second pass, 2 ms later (shorter than the interpreter's 5 ms switch interval)."""
+    from .._rasterio_io import _Inflight, inflight_paths, kill_children
+
+    line = (("\r\x1b[K" if os.isatty(2) else "") + LINE + "\n").encode()  # over a progress bar or ^C
+    unlink, pause, write, leave = _gil_holding_calls()
+    with _Inflight.lock:
         try:
-            os.write(2, (prefix + LINE + "\n").encode())
+            kill_children()
+            paths = [os.fsencode(p) for p in inflight_paths()]
+            for p in paths:
+                unlink(p)
+            pause(2000)
+            for p in paths:
+                unlink(p)
+            write(2, line)
         finally:
-            os._exit(EXIT_INTERRUPTED)
+            leave(EXIT_INTERRUPTED)
 
 
 def _on_sigint(signum, frame) -> None:
