@@ -21,7 +21,7 @@ import pytest
 import ompl_field as of
 
 CHILD = textwrap.dedent(r'''
-    import os, sys, threading, time
+    import os, sys, time
     import numpy as np
 
     stage, mark_fd = os.environ["OF_TEST_STAGE"], int(os.environ["OF_TEST_MARK_FD"])
@@ -38,13 +38,6 @@ CHILD = textwrap.dedent(r'''
             mark()
             while True:
                 fn(*[x.copy() if copy and isinstance(x, np.ndarray) else x for x in a], **k)
-        return wrapper
-
-    def wait_in(fn):
-        def wrapper(*a, **k):
-            mark()
-            threading.Event().wait(120)
-            return fn(*a, **k)
         return wrapper
 
     if stage == "raster-read":          # GDAL warping the DEM/landcover onto the grid
@@ -75,9 +68,9 @@ CHILD = textwrap.dedent(r'''
                 return getattr(self._bm, name)
 
         ot.Benchmark = Benchmark
-    elif stage == "write":              # rendering the PNG: GeoJSON and CSV already staged
+    elif stage == "write":              # saving the PNG again and again (GeoJSON, CSV staged)
         import matplotlib.figure
-        matplotlib.figure.Figure.savefig = wait_in(matplotlib.figure.Figure.savefig)
+        matplotlib.figure.Figure.savefig = repeat(matplotlib.figure.Figure.savefig)
     elif stage == "rename":             # renaming the output set into place
         import ompl_field._rasterio_io as io
         real_replace, outdir = os.replace, os.environ["OF_TEST_OUTDIR"]
