@@ -286,7 +286,7 @@ def check_writable(paths, what: str = "output") -> None:
             continue
         reason = _unwritable(Path(p))
         if reason:
-            raise FieldError(f"cannot write {what} {p}: {reason}")
+            raise FieldError(f"cannot write {p} ({what}): {reason}")
 
 
 class OutputSet:

@@ -92,7 +92,7 @@ def test_an_output_that_is_a_directory_is_refused_before_planning(pair, tmp_path
     (tmp_path / "route.geojson").write_text("old")
     r = cli("plan", "--dem", d / "dem.tif", "--landcover", d / "lc.tif", "--start", a, "--goal", b,
             "--out", tmp_path / "route.geojson")
-    assert r.returncode == 2 and f"{tmp_path / 'route.png'}: it is a directory" in one_line(r.stderr)
+    assert r.returncode == 2 and f"{tmp_path / 'route.png'} (--out): it is a directory" in one_line(r.stderr)
     assert (tmp_path / "route.geojson").read_text() == "old"  # today: replaced, and a new route.csv
     assert sorted(p.name for p in tmp_path.iterdir()) == ["route.geojson", "route.png"]
 
@@ -266,4 +266,4 @@ def test_main_returns_the_exit_code_in_process(capsys):
     assert main(["vehicles", "--json"]) == 0
     assert "medium" in json.loads(capsys.readouterr().out)
     assert main(["plan", "--demo", "--start", "A", "--goal", "B", "--out", "/proc/version/route.geojson"]) == 2
-    assert "cannot write --out /proc/version/route.geojson" in capsys.readouterr().err
+    assert "cannot write /proc/version/route.geojson (--out)" in capsys.readouterr().err
