@@ -51,7 +51,8 @@ def run_planners(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..benchmark import check_planners, check_run, run_benchmark, seed_ompl
+    from .._rasterio_io import check_writable, output_set
+    from ..benchmark import PROXY_PLANNERS, check_planners, check_run, plot_paths, run_benchmark, seed_ompl
     from ..physics import OBJECTIVES
     from ..problem import make_setup
     from ..vehicles import vehicle
@@ -62,10 +63,16 @@ def run(args: argparse.Namespace) -> int:
     check_positive(args.time, "--time (the time limit per run)", "seconds")
     if args.runs < 1:
         raise InputError(f"--runs must be a positive integer, got {args.runs}")
-    check_run(args.time, args.runs, args.log)  # before the field is loaded
+    log = check_run(args.time, args.runs, args.log)  # before the field is loaded
     if args.objective not in OBJECTIVES:
         raise InputError(f"--objective must be one of {', '.join(OBJECTIVES)}, got {args.objective!r}")
     vehicle(args.vehicle)
+    proxy = [n for n in names if n in PROXY_PLANNERS]
+    check_writable([log] + ([log.with_name(log.stem + ".proxy.log")] if proxy and len(proxy) < len(names) else []),
+                   "--log")  # run_benchmark's second log, when both experiments run
+    check_writable([args.db], "--db")
+    if args.plots:
+        check_writable(plot_paths(args.plots), "--plots")
     quiet_ompl()
     seed_ompl(args.seed)  # before anything starts OMPL's generator (make_setup does)
     field = load_field(args)
@@ -73,11 +80,12 @@ def run(args: argparse.Namespace) -> int:
     goal = check_point(field, parse_xy(args.goal, "--goal", field), "--goal")
     ss = make_setup(field, args.vehicle, start, goal, objective=args.objective, space=args.space)
     t0 = time.perf_counter()
-    res = run_benchmark(ss, names, time_limit=args.time, runs=args.runs, seed=args.seed, log=args.log,
-                        db=args.db, progress=sys.stderr.isatty())
-    files = list(res.logs) + ([res.db] if res.db else [])
-    if args.plots:
-        files += res.plot(args.plots)
+    with output_set():  # the logs, the database and the plots: all replaced or none
+        res = run_benchmark(ss, names, time_limit=args.time, runs=args.runs, seed=args.seed, log=args.log,
+                            db=args.db, progress=sys.stderr.isatty())
+        files = list(res.logs) + ([res.db] if res.db else [])
+        if args.plots:
+            files += res.plot(args.plots)
     out = {"config": res.config, "summary": res.summary(), "files": files,
            "wall_s": time.perf_counter() - t0}
     if args.json:

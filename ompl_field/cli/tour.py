@@ -26,9 +26,13 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from .._rasterio_io import check_writable
+    from ..export import route_set_paths
     from ..tours import plan_tour, read_targets
     from ..vehicles import vehicle
 
+    if args.out:
+        check_writable(route_set_paths(args.out), "--out")  # before anything is loaded or planned
     quiet_ompl()
     # the targets file and the names that refer to it are checked before the rasters are read
     targets = read_targets(args.targets)
