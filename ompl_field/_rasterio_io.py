@@ -255,10 +255,16 @@ def discard_inflight() -> None:
 
 
 @contextlib.contextmanager
-def registered_child(proc):
-    """Register a ``subprocess.Popen`` that writes a temporary output while it runs."""
-    with _Inflight.lock:
-        _Inflight.children.add(proc)
+def registered_child(*popen_args, **popen_kw):
+    """Start a ``subprocess.Popen(*popen_args, **popen_kw)`` that writes a temporary output
+    and register it while it runs. An interrupt that arrives while the child is being
+    started waits until it is registered, so it is always killed, never left running."""
+    import subprocess
+
+    with _settling():
+        proc = subprocess.Popen(*popen_args, **popen_kw)
+        with _Inflight.lock:
+            _Inflight.children.add(proc)
     try:
         yield proc
     finally:

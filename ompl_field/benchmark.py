@@ -457,10 +457,10 @@ def to_sqlite(logs: Sequence[Union[str, Path]], db: Union[str, Path], records: O
     with atomic_write(db) as tmp:
         tmp.unlink()  # the statistics script creates the file
         # inside an output set the logs may still be temporaries (staged_path)
-        proc = subprocess.Popen([sys.executable, "-m", "ompl.ompl_benchmark_statistics", "-d", str(tmp),
-                                 *(str(staged_path(p)) for p in logs)],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        with registered_child(proc):  # an interrupted CLI kills it before removing tmp
+        # an interrupted CLI kills it before removing tmp
+        with registered_child([sys.executable, "-m", "ompl.ompl_benchmark_statistics", "-d", str(tmp),
+                               *(str(staged_path(p)) for p in logs)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
             try:
                 _, err = proc.communicate()
             except BaseException:
