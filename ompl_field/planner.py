@@ -245,7 +245,8 @@ def plan_configs(field, vehicle, start, goal, configs, time_limit: float = 60.0)
         planner = EnergyAStar(ss.getSpaceInformation(), name=name, **cfg)
         ss.setPlanner(planner)
         t0 = time.perf_counter()
-        status = ss.solve(time_limit)
+        # OMPL's timed condition overflows on inf (it stops at once): no limit is no condition
+        status = ss.solve(time_limit if math.isfinite(time_limit) else ob.plannerNonTerminatingCondition())
         dt = time.perf_counter() - t0
         if not ss.haveExactSolutionPath():
             if planner.last_result is not None and planner.last_result.status == "timeout":

@@ -406,3 +406,17 @@ def test_quirk_make_setup_starts_ompls_generator_so_seed_first():
     assert p.returncode == 0, p.stderr[-2000:]
     assert p.stdout.split() == ["True", "True", "False"]
     assert "seed 8 set too late" in p.stderr and "Random number generation already started" not in p.stderr
+
+
+def test_an_infinite_time_limit_means_no_limit():
+    """OMPL's timed condition overflows on inf and stops at once; plan_configs must not."""
+    import math
+
+    from ompl_field.planner import plan_configs
+
+    f = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=3, relief_m=20.0)
+    cells = np.argwhere(f.passable)
+    a, b = f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1])
+    (name, route, _), = plan_configs(f, "medium", a, b, ["energy-astar"], time_limit=math.inf)
+    (_, ref, _), = plan_configs(f, "medium", a, b, ["energy-astar"], time_limit=600.0)
+    assert route.energy_j == ref.energy_j > 0

@@ -219,7 +219,7 @@ def test_nothing_is_printed_after_the_last_line(pair, tmp_path):
     assert (r.returncode, r.stderr) == (0, "")
     assert json.loads(r.stdout)["energy_j"] > 0
     r = cli("plan", "--demo", "--start", "A")  # argparse's own usage error
-    assert r.returncode == 2 and r.stderr.endswith("the following arguments are required: --goal\n")
+    assert r.returncode == 2 and r.stderr.endswith("the following arguments are required: --goal (see ompl-field plan -h)\n")
 
 
 def test_the_console_script_is_quiet_too(pair):
