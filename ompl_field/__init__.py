@@ -1,19 +1,20 @@
 """ompl-field: energy-efficient routes for ground vehicles on DEM + landcover rasters,
-as an OMPL plugin (validators, objectives, an optimal lattice A* planner, tours)."""
+as an OMPL plugin (validators, objectives, an optimal lattice A* planner, tours).
 
+The public names below are imported on first use (PEP 562), so ``import ompl_field``
+and the command line start without loading OMPL, numba and rasterio until a command
+needs them.
+"""
+
+from __future__ import annotations
+
+import importlib as _importlib
 import logging as _logging
 from importlib import metadata as _metadata
+from typing import TYPE_CHECKING, Any
 
-from . import datasets
 from .errors import (FieldError, FrictionError, ImpassablePointError, NoRouteError, OutOfBoundsError,
                      RasterError, TourError, VehicleError)
-from .physics import OBJECTIVES, Physics
-from .planner import EnergyAStar, PAPER_BASELINES
-from .problem import FieldProblem, make_setup, problem_of
-from .route import Route
-from .terrain import FieldModel
-from .tours import LegMatrix, Tour, leg_matrix, plan_tour
-from .vehicles import VEHICLES, Vehicle, vehicle
 
 _logging.getLogger("ompl_field").addHandler(_logging.NullHandler())
 
@@ -22,9 +23,46 @@ try:
 except _metadata.PackageNotFoundError:  # pragma: no cover - running from a source tree without installing
     __version__ = "0+unknown"
 
+#: public name -> the module that defines it ("" : the name is a submodule)
+_LAZY = {
+    "datasets": "",
+    "OBJECTIVES": ".physics", "Physics": ".physics",
+    "EnergyAStar": ".planner", "PAPER_BASELINES": ".planner",
+    "FieldProblem": ".problem", "make_setup": ".problem", "problem_of": ".problem",
+    "Route": ".route",
+    "FieldModel": ".terrain",
+    "LegMatrix": ".tours", "Tour": ".tours", "leg_matrix": ".tours", "plan_tour": ".tours",
+    "VEHICLES": ".vehicles", "Vehicle": ".vehicles", "vehicle": ".vehicles",
+}
+
 __all__ = [
     "FieldModel", "Vehicle", "vehicle", "VEHICLES", "Physics", "OBJECTIVES", "make_setup", "FieldProblem",
     "problem_of", "EnergyAStar", "PAPER_BASELINES", "Route", "datasets",
     "FieldError", "RasterError", "FrictionError", "OutOfBoundsError", "ImpassablePointError", "VehicleError",
-    "NoRouteError", "TourError", "plan_tour", "Tour", "leg_matrix", "LegMatrix",
+    "NoRouteError", "TourError", "plan_tour", "Tour", "leg_matrix", "LegMatrix", "__version__",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    where = _LAZY.get(name)
+    if where is None:
+        raise AttributeError(f"module 'ompl_field' has no attribute {name!r}")
+    value = (_importlib.import_module(f".{name}", __name__) if where == ""
+             else getattr(_importlib.import_module(where, __name__), name))
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+if TYPE_CHECKING:  # what the lazy names are, for type checkers and IDEs
+    from . import datasets
+    from .physics import OBJECTIVES, Physics
+    from .planner import PAPER_BASELINES, EnergyAStar
+    from .problem import FieldProblem, make_setup, problem_of
+    from .route import Route
+    from .terrain import FieldModel
+    from .tours import LegMatrix, Tour, leg_matrix, plan_tour
+    from .vehicles import VEHICLES, Vehicle, vehicle

@@ -265,3 +265,23 @@ def test_only_the_cli_installs_a_sigint_handler():
 
     assert main(["vehicles", "--json"]) == 0
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_interrupt_while_the_heavy_modules_are_imported():
+    """Ctrl-C in the first half second (OMPL and numba being imported) was Python's
+    KeyboardInterrupt traceback; the package now imports them lazily, after entry() has
+    installed its handler."""
+    child = textwrap.dedent('''
+        import builtins, os, signal, sys
+        import ompl_field.cli
+        assert "numba" not in sys.modules and "ompl" not in sys.modules  # import ompl_field is light
+        real = builtins.__import__
+        def imp(name, *a, **k):
+            if name == "numba":  # the first import of numba, inside the command's setup
+                os.kill(os.getpid(), signal.SIGINT)
+            return real(name, *a, **k)
+        builtins.__import__ = imp
+        ompl_field.cli.entry(["plan", "--demo", "--start", "A", "--goal", "B"])
+    ''')
+    p = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, timeout=300)
+    assert (p.returncode, p.stderr) == (130, "ompl-field: interrupted\n"), p.stderr[-2000:]

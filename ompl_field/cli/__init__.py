@@ -76,6 +76,10 @@ def entry(argv: Optional[Sequence[str]] = None) -> None:
     interpreter exit) is printed after the command's last line."""
     from ._interrupt import flush_std_streams, interrupted_exit
 
+    if threading.current_thread() is threading.main_thread():
+        # from the start: Ctrl-C while the package's heavy modules (OMPL, numba) are
+        # imported and the arguments parsed is one line and exit 130 too
+        signal.signal(signal.SIGINT, lambda *_: interrupted_exit())
     try:
         code = main(argv)
     except SystemExit as exc:  # argparse: --help, usage errors
