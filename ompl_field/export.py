@@ -8,6 +8,7 @@ set (GeoJSON, CSV, PNG) are replaced together or not at all (``output_set``).
 from __future__ import annotations
 
 import csv
+import math
 import json
 from pathlib import Path
 from typing import Sequence
@@ -77,27 +78,54 @@ _CLASS_COLOURS = {"road": "#7f7f7f", "soil": "#c8a26b", "grass": "#8fd16a", "sto
                   "bush": "#2f7d32", "water": "#3b7dd8"}
 
 
+#: Longest side, in raster samples, of the grid a map is drawn from (the figure is about
+#: 900 pixels wide: finer samples would only be averaged away by the renderer).
+MAP_SAMPLES = 1000
+
+
+def display_grid(field: FieldModel, max_samples: int = MAP_SAMPLES):
+    """The field's elevation and landcover sampled every ``k``-th cell (views, no copies of
+    the full grid), ``k`` the smallest stride that keeps both sides within ``max_samples``,
+    and the extent ``(left, right, bottom, top)`` the samples cover. Memory and time of a
+    map are bounded whatever the raster's size."""
+    rows, cols = field.shape
+    k = max(1, math.ceil(max(rows, cols) / max_samples))
+    o = k // 2  # the sample at the centre of each k x k block
+    z = field.elevation[o::k, o::k]
+    lc = field.landcover[o::k, o::k]
+    left, _, _, top = field.bounds
+    s = field.cell_size
+    extent = (left, left + z.shape[1] * k * s, top - z.shape[0] * k * s, top)
+    return z, lc, k, extent
+
+
 def write_png(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path, title: str = "") -> None:
-    """Hillshade with translucent landcover and the routes on top."""
+    """Hillshade with translucent landcover and the routes on top, drawn from the raster
+    sampled down to the figure's pixels (:func:`display_grid`); nodata cells are left blank.
+    Axes in km of the field's CRS."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.colors import LightSource, ListedColormap
+    from matplotlib.ticker import FuncFormatter
 
     dest = Path(dest)
-    left, bottom, right, top = field.bounds
-    fig, ax = plt.subplots(figsize=(8, 8 * field.shape[0] / max(field.shape[1], 1) + 0.6), dpi=110)
+    z, lc, k, extent = display_grid(field)
+    fig, ax = plt.subplots(figsize=(8, 8 * z.shape[0] / max(z.shape[1], 1) + 0.6), dpi=110)
+    nodata = ~np.isfinite(z)
+    zf = np.where(nodata, np.nanmean(z) if not nodata.all() else 0.0, z)
     ls = LightSource(azdeg=315, altdeg=45)
-    hs = ls.hillshade(field.z_filled, dx=field.cell_size, dy=field.cell_size)
-    ax.imshow(hs, cmap="gray", extent=(left, right, bottom, top), origin="upper")
+    hs = ls.hillshade(zf, dx=field.cell_size * k, dy=field.cell_size * k)
+    ax.imshow(np.ma.masked_array(hs, nodata), cmap="gray", extent=extent, origin="upper", interpolation="nearest")
     codes = sorted(field.friction_table)
     cols = [_CLASS_COLOURS.get(field.class_names.get(c, ""), "#ff00ff") for c in codes]
-    idx = np.full(field.shape, np.nan)
+    idx = np.full(z.shape, np.nan)
     for i, c in enumerate(codes):
-        idx[field.landcover == c] = i
+        idx[lc == c] = i
+    idx[nodata] = np.nan
     ax.imshow(idx, cmap=ListedColormap(cols), vmin=-0.5, vmax=len(codes) - 0.5, alpha=0.45,
-              extent=(left, right, bottom, top), origin="upper", interpolation="nearest")
+              extent=extent, origin="upper", interpolation="nearest")
     palette = ["#d62728", "#ff7f0e", "#1f1fff", "#000000", "#e377c2", "#17becf"]
     for i, (name, r) in enumerate(routes):
         ax.plot(r.xs, r.ys, color=palette[i % len(palette)], lw=2.0, label=f"{name}: {r.energy_j / 1e6:.1f} MJ")
@@ -109,8 +137,13 @@ def write_png(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path
     handles += [Patch(color=c, alpha=0.6, label=field.class_names.get(code, str(code))) for code, c in zip(codes, cols)]
     ax.legend(handles=handles, loc="best", fontsize=7, framealpha=0.85)
     ax.set_title(title or field.name, fontsize=10)
-    ax.set_xlabel("easting (m)")
-    ax.set_ylabel("northing (m)")
+    km = FuncFormatter(lambda v, _pos: f"{v / 1000:.0f}" if abs(v) >= 10000 else f"{v / 1000:g}")
+    ax.xaxis.set_major_formatter(km)
+    ax.yaxis.set_major_formatter(km)
+    ax.set_xlabel("easting (km)")
+    ax.set_ylabel("northing (km)")
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
     fig.tight_layout()
     save_figure(fig, dest)
 
