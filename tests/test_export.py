@@ -1,0 +1,27 @@
+"""Maps: drawn from the raster sampled down to the figure's pixels (bounded memory)."""
+
+import numpy as np
+
+import ompl_field as of
+from ompl_field.export import MAP_SAMPLES, display_grid, write_png
+
+
+def test_display_grid_samples_a_large_raster_down_without_copying_it():
+    z = np.zeros((3001, 2500))
+    z[:10] = np.nan  # a nodata strip
+    f = of.FieldModel.from_arrays(z, np.full(z.shape, 2), cell_size=1.0)
+    zs, lc, k, (left, right, bottom, top) = display_grid(f)
+    assert k == 4 and max(zs.shape) <= MAP_SAMPLES  # ceil(3001 / 1000) = 4: block centres 2, 6, ... 2998
+    assert zs.shape == (750, 625) and lc.shape == zs.shape
+    assert np.shares_memory(zs, f.elevation) and np.shares_memory(lc, f.landcover)  # views, no copy
+    assert np.isnan(zs[:2]).all() and np.isfinite(zs[3:]).all()
+    fl, fb, fr, ft = f.bounds
+    assert (left, top) == (fl, ft) and right == fl + 625 * 4 and bottom == ft - 750 * 4  # the last, partial block is not drawn
+
+
+def test_a_small_raster_is_drawn_cell_for_cell(tmp_path):
+    f = of.datasets.synthetic_field(20, 30, cell_size=30.0, seed=2)
+    zs, lc, k, extent = display_grid(f)
+    assert k == 1 and zs.shape == (20, 30) and extent == (f.bounds[0], f.bounds[2], f.bounds[1], f.bounds[3])
+    write_png(f, [], tmp_path / "m.png", title="t")
+    assert (tmp_path / "m.png").read_bytes()[:4] == b"\x89PNG"
