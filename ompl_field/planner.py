@@ -232,8 +232,7 @@ def plan_configs(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequenc
         planner = EnergyAStar(ss.getSpaceInformation(), name=name, **cfg)
         ss.setPlanner(planner)
         t0 = time.perf_counter()
-        # an infinite limit never stops: OMPL's timed condition overflows on inf and says
-        # stop at its first check
+        # OMPL's timed condition overflows on inf (it stops at once): no limit is no condition
         status = ss.solve(time_limit if math.isfinite(time_limit) else ob.plannerNonTerminatingCondition())
         dt = time.perf_counter() - t0
         if not ss.haveExactSolutionPath():

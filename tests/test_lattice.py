@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import ompl_field as of
-from ompl_field import _astar_kernel, lattice, objective_kinds, physics, problem, search, vehicles
+from ompl_field import (_astar_kernel, lattice, objective_kinds, objectives, physics, problem, search, validators,
+                        vehicles)
 from ompl_field.lattice import DC, DR, STEP, UX, UY
 from ompl_field.objective_kinds import OBJECTIVE_KINDS, objective_kind
 
@@ -23,8 +24,8 @@ def test_one_definition_everywhere():
     # the kernel compiles the lattice's arrays in; the old import paths are re-exports, not copies
     assert _astar_kernel.DR is DR and _astar_kernel.DC is DC and _astar_kernel.STEP is STEP
     assert physics.DR is DR and physics.DC is DC and physics.UX is UX and physics.UY is UY and physics.STEP is STEP
-    assert of.validators.TurnRule is lattice.TurnRule
-    assert of.validators.turning.heading_index is lattice.heading_index
+    assert validators.TurnRule is lattice.TurnRule
+    assert validators.turning.heading_index is lattice.heading_index
     assert problem.lattice_yaw is lattice.lattice_yaw and problem.wrap_yaw is lattice.wrap_yaw
     assert vehicles.path_rings is lattice.path_rings and vehicles.turn_allowed is lattice.turn_allowed
     assert physics.OBJECTIVES is objective_kinds.OBJECTIVES and of.OBJECTIVES == tuple(OBJECTIVE_KINDS)
@@ -95,9 +96,9 @@ def test_field_problem_names_the_setups_objects():
     cells = np.argwhere(f.passable)
     ss = of.make_setup(f, "medium", f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1]), objective="planar")
     prob = ss.field_problem
-    assert isinstance(prob.validity_checker, of.validators.FieldStateValidityChecker)
-    assert isinstance(prob.motion_validator, of.validators.FieldMotionValidator)
-    assert isinstance(prob.optimization_objective, of.objectives.PlanarDistanceObjective)
+    assert isinstance(prob.validity_checker, validators.FieldStateValidityChecker)
+    assert isinstance(prob.motion_validator, validators.FieldMotionValidator)
+    assert isinstance(prob.optimization_objective, objectives.PlanarDistanceObjective)
     assert prob.goal.getStateCount() == 8 and of.problem_of(prob.space_information) is prob
     assert not hasattr(ss, "_of_refs")
 
