@@ -162,6 +162,7 @@ def test_bench_files_are_one_set(tmp_path, monkeypatch):
 
     from ompl_field import benchmark
     from ompl_field._rasterio_io import output_set
+    from ompl_field.benchmark import sqlite as bench_sqlite
 
     f = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=5, relief_m=30.0)
     cells = np.argwhere(f.passable)
@@ -172,7 +173,7 @@ def test_bench_files_are_one_set(tmp_path, monkeypatch):
         raise sqlite3.OperationalError("database is locked")
 
     with monkeypatch.context() as m:
-        m.setattr(benchmark, "_add_field_columns", locked)
+        m.setattr(bench_sqlite, "add_field_columns", locked)  # where to_sqlite looks it up
         with pytest.raises(sqlite3.OperationalError):
             with output_set():
                 benchmark.run_benchmark(ss, ["EnergyAStar"], time_limit=1.0, runs=1, log=tmp_path / "b.log",

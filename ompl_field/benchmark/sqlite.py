@@ -1,0 +1,79 @@
+"""The files of a study: the OMPL benchmark log, and its SQLite database (the Planner Arena
+format, made by the wheel's ``ompl_benchmark_statistics``) with ompl-field's per-run
+figures added to its ``runs`` table."""
+
+from __future__ import annotations
+
+import math
+import sqlite3
+import subprocess
+import sys
+from pathlib import Path
+from typing import Optional, Sequence, Union
+
+from .._rasterio_io import atomic_write, registered_child, staged_path
+from ..errors import FieldError
+
+__all__ = ["DB_COLUMNS", "save_log", "to_sqlite", "add_field_columns"]
+
+
+def save_log(bm, dest: Path) -> str:
+    with atomic_write(dest) as tmp:
+        if not bm.saveResultsToFile(str(tmp)):
+            raise FieldError(f"OMPL could not write the benchmark log {dest}")
+    return str(dest)
+
+
+#: ompl-field's per-run columns added to the database's ``runs`` table.
+DB_COLUMNS = {"field_energy": ("energy_j", "REAL"), "field_length": ("length_m", "REAL"),
+              "slope_violations": ("slope_violations", "INTEGER"), "turn_violations": ("turn_violations", "INTEGER"),
+              "invalid_states": ("invalid_states", "INTEGER"), "invalid_motions": ("invalid_motions", "INTEGER"),
+              "field_objective": ("objective", "TEXT")}
+
+
+def to_sqlite(logs: Sequence[Union[str, Path]], db: Union[str, Path], records: Optional[list] = None) -> str:
+    """Convert OMPL logs to SQLite with the wheel's ``ompl_benchmark_statistics`` (a new
+    database, written atomically); with ``records`` (from :func:`run_benchmark`) add
+    ompl-field's per-run figures as columns of ``runs``."""
+    db = Path(db)
+    with atomic_write(db) as tmp:
+        tmp.unlink()  # the statistics script creates the file
+        # inside an output set the logs may still be temporaries (staged_path)
+        # an interrupted CLI kills it before removing tmp
+        with registered_child([sys.executable, "-m", "ompl.ompl_benchmark_statistics", "-d", str(tmp),
+                               *(str(staged_path(p)) for p in logs)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
+            try:
+                _, err = proc.communicate()
+            except BaseException:
+                proc.kill()
+                proc.wait()
+                raise
+        if proc.returncode != 0 or not tmp.exists():
+            last = (err.strip().splitlines() or ["no output"])[-1]
+            raise FieldError(f"ompl_benchmark_statistics could not convert {', '.join(map(str, logs))}: {last}")
+        if records:
+            add_field_columns(tmp, records)
+    return str(db)
+
+
+def add_field_columns(db: Path, records: list) -> None:
+    con = sqlite3.connect(db)
+    try:
+        cur = con.cursor()
+        for col, (_, typ) in DB_COLUMNS.items():
+            cur.execute(f'ALTER TABLE runs ADD COLUMN "{col}" {typ}')
+        rows = cur.execute("SELECT runs.id, plannerConfigs.name FROM runs JOIN plannerConfigs "
+                           "ON runs.plannerid = plannerConfigs.id ORDER BY runs.id").fetchall()
+        # the logs hold the runs planner by planner in the order they ran, as the records
+        # do; OMPL may rename a planner after setup (BIT* logs as kBITstar), so match by position
+        if len(rows) != len(records):
+            raise FieldError(f"{db}: {len(rows)} runs in the database but {len(records)} scored runs")
+        for (run_id, _), r in zip(rows, records):
+            vals = [None if isinstance(r[k], float) and not math.isfinite(r[k]) else r[k]
+                    for k, _ in DB_COLUMNS.values()]
+            cur.execute("UPDATE runs SET " + ", ".join(f'"{c}" = ?' for c in DB_COLUMNS) + " WHERE id = ?",
+                        (*vals, run_id))
+        con.commit()
+    finally:
+        con.close()
