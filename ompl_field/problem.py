@@ -14,7 +14,6 @@ import math
 from dataclasses import dataclass
 from typing import Optional, Sequence, Union
 
-import numpy as np
 import ompl.base as ob
 import ompl.geometric as og
 

@@ -6,7 +6,6 @@ whatever objective the route was planned with, so routes can be compared.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field as dc_field
 from typing import Optional
 
