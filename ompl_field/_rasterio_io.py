@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import logging
 import math
-import contextlib
-import os
-import tempfile
-import threading
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Optional
 
 import numpy as np
 
-from .errors import FieldError, RasterError
+from .errors import RasterError
+from .outputs import atomic_write, output_set
 
 log = logging.getLogger("ompl_field")
 
@@ -184,254 +181,6 @@ def resample_field(field, cell_size: float):
     return out
 
 
-# -- outputs: temporaries, output sets, what an interrupt must clean up -----------------
-#
-# Every output is written to a temporary file beside its destination and renamed into
-# place. The temporaries (and child processes writing them) are registered here, so that
-# an interrupted command line (ompl_field.cli) can remove them before it leaves; while a
-# temporary is being created or an output set is being renamed into place, an interrupt
-# waits (see when_settled) so it never leaves an unregistered temporary or half a set.
-
-
-class _Inflight:
-    lock = threading.RLock()
-    temps: set = set()           # temporary paths not yet renamed or removed
-    children: set = set()        # subprocess.Popen objects writing temporaries
-    hold = 0                     # > 0: creating a temporary or renaming a set into place
-    pending: Optional[Callable[[], None]] = None   # run as soon as hold drops to 0
-
-
-_sets = threading.local()        # .current: the active OutputSet of this thread
-
-
-@contextlib.contextmanager
-def _settling():
-    """A section an interrupt must not cut (see :func:`when_settled`)."""
-    with _Inflight.lock:
-        _Inflight.hold += 1
-    try:
-        yield
-    finally:
-        with _Inflight.lock:
-            _Inflight.hold -= 1
-            if _Inflight.hold == 0 and _Inflight.pending is not None:
-                _Inflight.pending()
-
-
-def when_settled(fn: Callable[[], None]) -> bool:
-    """Run ``fn`` now (True), or, while a temporary is being created or an output set is
-    being renamed into place, as soon as that is done (False). For the CLI's interrupt."""
-    with _Inflight.lock:
-        if _Inflight.hold:
-            _Inflight.pending = _Inflight.pending or fn
-            return False
-        fn()  # under the lock: no other thread starts renaming a set meanwhile
-    return True
-
-
-def kill_children() -> None:
-    """Kill (and reap) the registered child processes that write temporaries."""
-    with _Inflight.lock:
-        for proc in list(_Inflight.children):
-            with contextlib.suppress(Exception):
-                proc.kill()
-                proc.wait(5)
-
-
-def inflight_paths() -> list:
-    """Every registered temporary, and the sqlite rollback journal that may sit beside it."""
-    with _Inflight.lock:
-        return [q for t in sorted(_Inflight.temps) for q in (t, f"{t}-journal")]
-
-
-def discard_inflight() -> None:
-    """Kill the registered child processes and remove every registered temporary."""
-    with _Inflight.lock:
-        kill_children()
-        for p in inflight_paths():
-            with contextlib.suppress(OSError):
-                os.unlink(p)
-        _Inflight.temps.clear()
-
-
-@contextlib.contextmanager
-def registered_child(*popen_args, **popen_kw):
-    """Start a ``subprocess.Popen(*popen_args, **popen_kw)`` that writes a temporary output
-    and register it while it runs. An interrupt that arrives while the child is being
-    started waits until it is registered, so it is always killed, never left running."""
-    import subprocess
-
-    with _settling():
-        proc = subprocess.Popen(*popen_args, **popen_kw)
-        with _Inflight.lock:
-            _Inflight.children.add(proc)
-    try:
-        yield proc
-    finally:
-        with _Inflight.lock:
-            _Inflight.children.discard(proc)
-
-
-def _forget(tmp: Path) -> None:
-    with _Inflight.lock:
-        _Inflight.temps.discard(str(tmp))
-
-
-def _remove(tmp: Path) -> None:
-    for p in (Path(tmp), Path(f"{tmp}-journal")):
-        with contextlib.suppress(FileNotFoundError):
-            p.unlink()
-    _forget(tmp)
-
-
-def _umask() -> int:
-    try:  # Linux: read it without changing it (os.umask would, for every thread)
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError, IndexError):
-        pass
-    with _Inflight.lock:
-        mask = os.umask(0o022)
-        os.umask(mask)
-    return mask
-
-
-def atomic_path(dest: Path) -> Path:
-    """A new, registered temporary path beside ``dest`` (its folders are created); the
-    caller writes it and renames it into place (prefer :func:`atomic_write`)."""
-    dest = Path(dest)
-    with _settling():
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=dest.suffix, dir=dest.parent)
-        with _Inflight.lock:
-            _Inflight.temps.add(tmp)
-        os.close(fd)
-    return Path(tmp)
-
-
-def _unwritable(dest: Path) -> Optional[str]:
-    """Why ``dest`` cannot be written (None when it can): it is a folder, or the nearest
-    existing folder above it is not a folder or refuses a new file."""
-    if dest.is_dir():
-        return "it is a directory"
-    up = dest.parent
-    while not up.exists() and up != up.parent:
-        up = up.parent
-    if not up.is_dir():
-        return f"{up} is not a directory"
-    try:  # a real probe: permissions, ACLs, read-only file systems, root
-        tmp = atomic_path(up / f"{dest.name}.probe")
-    except OSError as exc:
-        return f"cannot create a file in {up} ({exc.strerror or exc})"
-    _remove(tmp)
-    return None
-
-
-def check_writable(paths, what: str = "output") -> None:
-    """Raise FieldError naming the first of ``paths`` that cannot be written; writes nothing
-    but a probe file (removed at once), so it can run before any planning."""
-    for p in paths:
-        if p is None:
-            continue
-        reason = _unwritable(Path(p))
-        if reason:
-            raise FieldError(f"cannot write {p} ({what}): {reason}")
-
-
-class OutputSet:
-    """Outputs that are replaced together or not at all (see :func:`output_set`)."""
-
-    def __init__(self) -> None:
-        self.staged: dict = {}   # destination -> temporary, in the order staged
-
-    def stage(self, dest) -> Path:
-        """A temporary for ``dest``, renamed into place when the set is committed."""
-        dest = Path(dest)
-        old = self.staged.pop(dest, None)
-        if old is not None:
-            _remove(old)
-        self.staged[dest] = tmp = atomic_path(dest)
-        return tmp
-
-    def unstage(self, dest) -> None:
-        tmp = self.staged.pop(Path(dest), None)
-        if tmp is not None:
-            _remove(tmp)
-
-    def path_of(self, dest) -> Path:
-        """Where ``dest``'s new content is now: its temporary if staged, else ``dest``."""
-        return self.staged.get(Path(dest), Path(dest))
-
-    def discard(self) -> None:
-        for tmp in self.staged.values():
-            _remove(tmp)
-        self.staged.clear()
-
-    def commit(self) -> None:
-        for dest in self.staged:
-            if dest.is_dir():
-                raise FieldError(f"cannot write {dest}: it is a directory")
-        mode = 0o666 & ~_umask()  # mkstemp makes 0600; outputs follow the umask
-        with _settling():  # an interrupt waits until every file is in place
-            for dest, tmp in list(self.staged.items()):
-                os.chmod(tmp, mode)
-                os.replace(tmp, dest)
-                _forget(tmp)
-                del self.staged[dest]
-
-
-def current_output_set() -> Optional[OutputSet]:
-    return getattr(_sets, "current", None)
-
-
-@contextlib.contextmanager
-def output_set():
-    """``with output_set():`` every :func:`atomic_write` inside (in this thread) is staged
-    and renamed into place only when the block ends without an error; on any error (or
-    interrupt) every staged temporary is removed and no destination is replaced. Nested
-    blocks join the outermost set."""
-    outer = current_output_set()
-    if outer is not None:
-        yield outer
-        return
-    _sets.current = s = OutputSet()
-    try:
-        try:
-            yield s
-        except BaseException:
-            s.discard()
-            raise
-        try:
-            s.commit()
-        finally:
-            s.discard()  # whatever a failed commit left
-    finally:
-        _sets.current = None
-
-
-@contextlib.contextmanager
-def atomic_write(dest: Path):
-    """``with atomic_write(dest) as tmp:`` write ``tmp``; on success it replaces ``dest``
-    (inside an :func:`output_set`: when the set ends), on any error it is removed and
-    ``dest`` is left as it was. The file follows the umask."""
-    with output_set() as s:
-        tmp = s.stage(dest)
-        try:
-            yield tmp
-        except BaseException:
-            s.unstage(dest)
-            raise
-
-
-def staged_path(dest) -> Path:
-    """The file holding ``dest``'s new content in the current output set (its
-    temporary until the set is committed), else ``dest``."""
-    s = current_output_set()
-    return s.path_of(dest) if s is not None else Path(dest)
-
-
 def write_field(field, dem_path: Path, lc_path: Path) -> None:
     import rasterio
 
@@ -442,8 +191,10 @@ def write_field(field, dem_path: Path, lc_path: Path) -> None:
     crs = field.crs
     if crs is None:
         raise RasterError(f"{field.name}: cannot write GeoTIFFs of a field without a CRS")
-    for path, arr, dtype, nodata in ((dem_path, z, "float32", -9999.0), (lc_path, lc.astype(np.int16), "int16", -1)):
-        with atomic_write(path) as tmp, rasterio.open(
-                tmp, "w", driver="GTiff", width=arr.shape[1], height=arr.shape[0], count=1, dtype=dtype,
-                crs=crs, transform=field.transform, nodata=nodata, compress="deflate") as dst:
-            dst.write(arr, 1)
+    with output_set():  # the DEM and the landcover: both replaced or neither
+        for path, arr, dtype, nodata in ((dem_path, z, "float32", -9999.0),
+                                         (lc_path, lc.astype(np.int16), "int16", -1)):
+            with atomic_write(path) as tmp, rasterio.open(
+                    tmp, "w", driver="GTiff", width=arr.shape[1], height=arr.shape[0], count=1, dtype=dtype,
+                    crs=crs, transform=field.transform, nodata=nodata, compress="deflate") as dst:
+                dst.write(arr, 1)

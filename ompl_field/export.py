@@ -15,7 +15,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ._rasterio_io import atomic_write, output_set
+from .outputs import atomic_write, output_set
 from .errors import FieldError
 from .route import Route
 from .terrain import FieldModel

@@ -9,7 +9,7 @@ import pytest
 
 import ompl_field as of
 from conftest import PATIENCE_S
-from ompl_field.physics import DC, DR, UX, UY, Physics
+from ompl_field.physics import DC, DR, Physics
 from ompl_field.search import lattice_search
 
 

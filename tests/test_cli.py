@@ -115,7 +115,7 @@ def test_out_of_time_is_exit_1_with_one_line():
 
 
 def test_atomic_write_keeps_the_old_file_on_error(tmp_path):
-    from ompl_field._rasterio_io import atomic_write
+    from ompl_field.outputs import atomic_write
 
     dest = tmp_path / "out.json"
     dest.write_text("old")

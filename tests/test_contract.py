@@ -21,7 +21,7 @@ import ompl_field as of
 from ompl_field import physics as physics_mod
 from ompl_field import benchmark as bench
 from ompl_field.benchmark import run_benchmark
-from ompl_field.physics import DC, DR, UX, UY, Physics
+from ompl_field.physics import DC, DR, Physics
 from ompl_field.search import lattice_search
 
 

@@ -72,14 +72,14 @@ CHILD = textwrap.dedent(r'''
         import matplotlib.figure
         matplotlib.figure.Figure.savefig = repeat(matplotlib.figure.Figure.savefig)
     elif stage == "rename":             # renaming the output set into place
-        import ompl_field._rasterio_io as io
+        import ompl_field.outputs as io
         real_replace, outdir = os.replace, os.environ["OF_TEST_OUTDIR"]
 
         def replace(src, dst, **k):
             if str(dst).startswith(outdir) and not marked:
                 mark()
                 t0 = time.monotonic()
-                while io._Inflight.pending is None and time.monotonic() - t0 < 120:
+                while not io.exit_pending() and time.monotonic() - t0 < 120:
                     time.sleep(0.005)  # until the signal handler has run (and deferred the exit)
             return real_replace(src, dst, **k)
         os.replace = replace

@@ -100,7 +100,7 @@ def test_an_output_that_is_a_directory_is_refused_before_planning(pair, tmp_path
 # -- a set of outputs is all or nothing ------------------------------------------------
 
 def test_output_set_replaces_every_file_or_none(tmp_path):
-    from ompl_field._rasterio_io import atomic_write, output_set
+    from ompl_field.outputs import atomic_write, output_set
 
     a, b = tmp_path / "a.txt", tmp_path / "b.txt"
     a.write_text("old a")
@@ -161,7 +161,7 @@ def test_bench_files_are_one_set(tmp_path, monkeypatch):
     import sqlite3
 
     from ompl_field import benchmark
-    from ompl_field._rasterio_io import output_set
+    from ompl_field.outputs import output_set
     from ompl_field.benchmark import sqlite as bench_sqlite
 
     f = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=5, relief_m=30.0)
@@ -199,7 +199,7 @@ def test_outputs_follow_the_umask(pair, tmp_path):
 
 @pytest.mark.parametrize("umask", [0o022, 0o002, 0o077], ids=oct)
 def test_atomic_write_follows_the_umask(tmp_path, umask):
-    from ompl_field._rasterio_io import atomic_write
+    from ompl_field.outputs import atomic_write
 
     old = os.umask(umask)
     try:

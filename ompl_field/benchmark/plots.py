@@ -7,7 +7,7 @@ from typing import Union
 
 import numpy as np
 
-from .._rasterio_io import output_set
+from ..outputs import output_set
 from ..export import save_figure
 from ..objective_kinds import ENERGY_KINDS
 from .registry import FIELD_PLANNERS, PROXY_PLANNERS

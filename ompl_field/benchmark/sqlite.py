@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 from typing import Optional, Sequence, Union
 
-from .._rasterio_io import atomic_write, registered_child, staged_path
+from ..outputs import atomic_write, registered_child, staged_path
 from ..errors import FieldError
 
 __all__ = ["DB_COLUMNS", "save_log", "to_sqlite", "add_field_columns"]

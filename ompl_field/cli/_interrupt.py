@@ -10,7 +10,7 @@ child processes, removes every registered temporary output, writes the line and 
 with ``os._exit(130)`` at once: wherever the work is (reading rasters, building the
 lattice, the kernel, an OMPL planner inside ``ompl.tools.Benchmark``) nothing of it needs
 to run again. Only while an output set is being renamed into place is the exit deferred,
-until the last file is in place (see ``ompl_field._rasterio_io.when_settled``).
+until the last file is in place (see ``ompl_field.outputs.when_settled``).
 
 Library code keeps Python's KeyboardInterrupt: only :func:`run_interruptibly` installs
 the handler, for the duration of one command.
@@ -59,11 +59,11 @@ def interrupted_exit() -> None:
     libc calls that keep the GIL, so the worker cannot open a temporary's path again
     (which would create it anew) in between; an open() it had already begun is finished
     by the second pass, 2 ms later (shorter than the interpreter's 5 ms switch interval)."""
-    from .._rasterio_io import _Inflight, inflight_paths, kill_children
+    from ..outputs import inflight_paths, kill_children, registry_lock
 
     line = (("\r\x1b[K" if os.isatty(2) else "") + LINE + "\n").encode()  # over a progress bar or ^C
     unlink, pause, write, leave = _gil_holding_calls()
-    with _Inflight.lock:
+    with registry_lock():
         try:
             kill_children()
             paths = [os.fsencode(p) for p in inflight_paths()]
@@ -78,7 +78,7 @@ def interrupted_exit() -> None:
 
 
 def _on_sigint(signum, frame) -> None:
-    from .._rasterio_io import when_settled
+    from ..outputs import when_settled
 
     when_settled(interrupted_exit)  # never raises into C++ or numba
 

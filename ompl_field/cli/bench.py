@@ -51,7 +51,7 @@ def run_planners(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .._rasterio_io import check_writable, output_set
+    from ..outputs import check_writable, output_set
     from ..benchmark import PROXY_PLANNERS, check_planners, check_run, plot_paths, run_benchmark, seed_ompl
     from ..physics import OBJECTIVES
     from ..problem import make_setup

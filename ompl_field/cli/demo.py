@@ -24,7 +24,7 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from .. import datasets
-    from .._rasterio_io import check_writable, output_set
+    from ..outputs import check_writable, output_set
     from ..export import route_set_paths, write_json
     from ..planner import plan_configs
     from ..route import route_table

@@ -26,7 +26,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .._rasterio_io import check_writable
+    from ..outputs import check_writable
     from ..export import route_set_paths
     from ..planner import PAPER_BASELINES, plan_configs
     from ..route import route_table

@@ -26,7 +26,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .._rasterio_io import check_writable
+    from ..outputs import check_writable
     from ..export import route_set_paths
     from ..tours import plan_tour, read_targets
     from ..vehicles import vehicle
