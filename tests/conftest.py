@@ -18,6 +18,31 @@ ou.setLogLevel(ou.LogLevel.LOG_ERROR)
 PATIENCE_S = 120.0
 
 
+def heading_graph(phys, table, start):
+    """The (cell, heading) lattice as an explicit networkx graph, the oracle of the search
+    tests: node ``"S"`` is the start (no arrival heading; its first moves are those the
+    vehicle may stand in there), ``(r, c, h)`` the cell reached in heading h."""
+    import networkx as nx
+
+    from ompl_field.lattice import DC, DR
+
+    rows, cols = phys.field.shape
+    lat = phys.lattice("energy").cost
+    G = nx.DiGraph()
+    r0, c0 = start
+    ok0 = phys.start_headings((r0, c0))
+    for k in range(8):
+        if ok0[k] and np.isfinite(lat[k, r0, c0]):
+            G.add_edge("S", (r0 + DR[k], c0 + DC[k], k), weight=lat[k, r0, c0])
+    for r in range(rows):
+        for c in range(cols):
+            for h in range(8):
+                for k in range(8):
+                    if table[h, k] and np.isfinite(lat[k, r, c]):
+                        G.add_edge((r, c, h), (r + DR[k], c + DC[k], k), weight=lat[k, r, c])
+    return G
+
+
 def write_tif(path, arr, crs="EPSG:32616", transform=None, nodata=None, dtype=None):
     """Write a single-band GeoTIFF (crs=None writes one without a CRS)."""
     arr = np.asarray(arr)

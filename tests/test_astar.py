@@ -8,7 +8,7 @@ import ompl.base as ob
 import pytest
 
 import ompl_field as of
-from conftest import PATIENCE_S
+from conftest import PATIENCE_S, heading_graph
 from ompl_field.physics import DC, DR, Physics
 from ompl_field.search import lattice_search
 
@@ -24,21 +24,7 @@ def random_field(seed, n=7):
 
 def networkx_heading_cost(phys, table, start, goal):
     """Dijkstra by networkx on the explicitly built (cell, heading) graph."""
-    f = phys.field
-    rows, cols = f.shape
-    lat = phys.lattice("energy").cost
-    G = nx.DiGraph()
-    r0, c0 = start
-    ok0 = phys.start_headings((r0, c0))
-    for k in range(8):
-        if ok0[k] and np.isfinite(lat[k, r0, c0]):
-            G.add_edge("S", (r0 + DR[k], c0 + DC[k], k), weight=lat[k, r0, c0])
-    for r in range(rows):
-        for c in range(cols):
-            for h in range(8):
-                for k in range(8):
-                    if table[h, k] and np.isfinite(lat[k, r, c]):
-                        G.add_edge((r, c, h), (r + DR[k], c + DC[k], k), weight=lat[k, r, c])
+    G = heading_graph(phys, table, start)
     for h in range(8):
         G.add_edge((goal[0], goal[1], h), "T", weight=0.0)
     try:

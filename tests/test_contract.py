@@ -18,6 +18,7 @@ import ompl.util as ou
 import pytest
 
 import ompl_field as of
+from conftest import heading_graph
 from ompl_field import physics as physics_mod
 from ompl_field import benchmark as bench
 from ompl_field.benchmark import run_benchmark
@@ -38,20 +39,7 @@ def heading_distances(phys, table, start):
     """networkx Dijkstra on the explicit (cell, heading) graph (as in tests/test_astar.py):
     least energy from ``start`` (no arrival heading; its first move obeys the vehicle's
     stance there) to every cell, over its arrival headings."""
-    rows, cols = phys.field.shape
-    lat = phys.lattice("energy").cost
-    G = nx.DiGraph()
-    r0, c0 = start
-    ok0 = phys.start_headings((r0, c0))
-    for k in range(8):
-        if ok0[k] and np.isfinite(lat[k, r0, c0]):
-            G.add_edge("S", (r0 + DR[k], c0 + DC[k], k), weight=lat[k, r0, c0])
-    for r in range(rows):
-        for c in range(cols):
-            for h in range(8):
-                for k in range(8):
-                    if table[h, k] and np.isfinite(lat[k, r, c]):
-                        G.add_edge((r, c, h), (r + DR[k], c + DC[k], k), weight=lat[k, r, c])
+    G = heading_graph(phys, table, start)
     dist = nx.single_source_dijkstra_path_length(G, "S")
     out = {}
     for node, d in dist.items():
@@ -82,7 +70,7 @@ def solve(ss, planner=None, ptc=None):
 
 def test_every_direction_plans_with_the_optimal_energy():
     z, lc = rough_field(3)
-    n, c = 15, 7
+    c = 7  # the centre of the 15 x 15 field
     goals = [(c + 6 * int(DR[k]), c + 6 * int(DC[k])) for k in range(8)]  # E, NE, N, NW, W, SW, S, SE
     rng = np.random.default_rng(9)
     for _ in range(12):
