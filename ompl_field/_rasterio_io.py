@@ -9,17 +9,13 @@ from typing import Optional
 
 import numpy as np
 
+from .crs import utm_crs_for  # the working CRS of a geographic DEM
 from .errors import RasterError
 from .outputs import atomic_write, output_set
 
 log = logging.getLogger("ompl_field")
 
 
-def utm_crs_for(lon: float, lat: float):
-    from rasterio.crs import CRS
-
-    zone = int(math.floor((lon + 180.0) / 6.0)) % 60 + 1
-    return CRS.from_epsg((32600 if lat >= 0 else 32700) + zone)
 
 
 def _open(path: Path, what: str):
@@ -90,7 +86,7 @@ def read_field(cls, dem: Path, landcover: Path, friction, cell_size: Optional[fl
             xs, ys = wtransform(src_crs, "EPSG:4326", [cx], [cy])
             lon, lat = xs[0], ys[0]
         dst_crs = utm_crs_for(lon, lat)
-        log.info("%s: geographic CRS, reprojecting to %s", dem, dst_crs)
+        log.info("%s: geographic CRS %s, reprojecting to %s", dem, src_crs, dst_crs)
     else:
         unit_factor = src_crs.linear_units_factor[1] if src_crs.linear_units_factor else 1.0
         if abs(unit_factor - 1.0) > 1e-9:
@@ -151,7 +147,7 @@ def read_field(cls, dem: Path, landcover: Path, friction, cell_size: Optional[fl
 
     tf = Affine(s, 0.0, tf.c, 0.0, -s, tf.f)
     return cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=fill,
-               landcover_name=str(landcover))
+               landcover_name=str(landcover), source_crs=src_crs)
 
 
 def resample_field(field, cell_size: float):
@@ -177,7 +173,8 @@ def resample_field(field, cell_size: float):
     reproject(src_lc, lc, src_transform=field.transform, src_crs=crs, dst_transform=tf, dst_crs=crs,
               resampling=Resampling.nearest, src_nodata=fill, dst_nodata=fill)
     out = type(field)(z, lc, field.friction_table, float(cell_size), tf, field.crs,
-                      class_names=field.class_names, name=f"{field.name}@{cell_size:g}m", landcover_nodata=fill)
+                      class_names=field.class_names, name=f"{field.name}@{cell_size:g}m", landcover_nodata=fill,
+                      source_crs=field.source_crs)
     return out
 
 

@@ -26,7 +26,7 @@ from .terrain import FieldModel
 from .validators import FieldMotionValidator, FieldStateValidityChecker
 from .vehicles import Vehicle, vehicle as get_vehicle
 
-__all__ = ["make_setup", "FieldProblem", "problem_of", "SPACES", "OBJECTIVE_CLASSES", "lattice_yaw", "wrap_yaw"]
+__all__ = ["make_setup", "check_point", "place_point", "FieldProblem", "problem_of", "SPACES", "OBJECTIVE_CLASSES", "lattice_yaw", "wrap_yaw"]
 
 SPACES = ("lattice", "dubins")
 # OBJECTIVE_CLASSES (from ompl_field.objectives): the OMPL objective class of each objective
@@ -69,16 +69,39 @@ def problem_of(si) -> FieldProblem:
     return prob
 
 
-def check_point(field: FieldModel, xy: Sequence[float], what: str) -> tuple[int, int]:
-    """Cell of a start/goal/target; raises OutOfBoundsError or ImpassablePointError."""
+def check_point(field: FieldModel, xy: Sequence[float], what: str, crs=None) -> tuple[int, int]:
+    """Cell of a start/goal/target given in ``crs`` (default the field's working CRS);
+    raises OutOfBoundsError (with the bounds in ``crs``) or ImpassablePointError."""
+    return field.world_to_cell(*place_point(field, xy, what, crs)[:2])
+
+
+def place_point(field: FieldModel, xy: Sequence[float], what: str, crs=None) -> tuple:
+    """``xy`` (x, y[, yaw]) given in ``crs`` as working-CRS coordinates of ``field``, on a
+    passable cell; errors name ``what`` and show the point and the bounds in ``crs``."""
+    from .crs import as_crs, bounds_in, crs_label, to_working
+    from .errors import OutOfBoundsError
+
     try:
         x, y = float(xy[0]), float(xy[1])
     except (TypeError, ValueError, IndexError):
         raise FieldError(f"{what} must be a pair of map coordinates (x, y), got {xy!r}") from None
-    r, c = field.world_to_cell(x, y, what)
+    crs = as_crs(crs, "crs")
+    if crs is not None and crs == field.crs:
+        crs = None
+    wx, wy, *rest = to_working(field, (x, y, *tuple(xy)[2:]), crs)
+    try:
+        r, c = field.world_to_cell(wx, wy, what)
+    except OutOfBoundsError:
+        if crs is None:
+            raise
+        left, bottom, right, top = bounds_in(field, crs)
+        raise OutOfBoundsError(
+            f"{what} ({x:.6g}, {y:.6g}) in {crs_label(crs)} is outside the raster bounds "
+            f"x [{left:.6g}, {right:.6g}], y [{bottom:.6g}, {top:.6g}] (in {crs_label(crs)})") from None
     if not field.passable[r, c]:
-        raise ImpassablePointError(f"{what} ({x:.6g}, {y:.6g}) lies on {field.describe_cell(r, c)}, impassable")
-    return r, c
+        where = f" in {crs_label(crs)}" if crs is not None else ""
+        raise ImpassablePointError(f"{what} ({x:.6g}, {y:.6g}){where} lies on {field.describe_cell(r, c)}, impassable")
+    return (wx, wy, *rest)
 
 
 def _bounds(field: FieldModel) -> ob.RealVectorBounds:
@@ -93,7 +116,8 @@ def _bounds(field: FieldModel) -> ob.RealVectorBounds:
 
 def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[float], goal: Sequence[float],
                objective: str = "energy", space: str = "lattice", path_width: float = 6.0,
-               goal_threshold: Optional[float] = None, uniform_mu: Optional[float] = None) -> og.SimpleSetup:
+               goal_threshold: Optional[float] = None, uniform_mu: Optional[float] = None,
+               crs=None) -> og.SimpleSetup:
     """An ``og.SimpleSetup`` for driving ``vehicle`` across ``field`` from start to goal.
 
     Parameters
@@ -108,6 +132,8 @@ def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[
     space : ``lattice`` (SE2, straight motions) or ``dubins`` (forward-only car).
     path_width : width of the path for the turning rule, metres (the paper: 6).
     goal_threshold : OMPL goal tolerance; default a quarter of a cell.
+    crs : the CRS of ``start`` and ``goal`` (e.g. ``"EPSG:4326"`` for lon/lat, or
+        ``field.source_crs``); default the field's working CRS ``field.crs``.
 
     The returned setup carries ``setup.field_problem`` (a :class:`FieldProblem`); keep
     the setup alive while planning: it owns the Python validators and objective.
@@ -119,6 +145,8 @@ def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[
         raise FieldError(f"space must be one of {', '.join(SPACES)}, got {space!r}")
     if not (isinstance(path_width, (int, float)) and math.isfinite(path_width) and path_width > 0):
         raise FieldError(f"path_width must be a positive number of metres, got {path_width}")
+    if crs is not None:
+        start, goal = place_point(field, start, "start", crs), place_point(field, goal, "goal", crs)
     sr, sc = check_point(field, start, "start")
     gr, gc = check_point(field, goal, "goal")
     physics = Physics(field, veh, uniform_mu=uniform_mu)

@@ -33,9 +33,11 @@ class Route:
     length_m: float
     surface_length_m: float
     length_by_class_m: dict
-    ascent_m: float
-    descent_m: float
-    flat_m: float
+    uphill_distance_m: float    # horizontal distance driven up slopes of FLAT_DEG or more
+    downhill_distance_m: float  # ... down slopes of FLAT_DEG or more
+    flat_distance_m: float      # ... on slopes under FLAT_DEG
+    elevation_gain_m: float     # total elevation climbed (sum of the rises)
+    elevation_loss_m: float     # total elevation descended (sum of the drops, positive)
     slope_violations: int
     turn_violations: int
     slope_histogram: dict
@@ -70,8 +72,11 @@ class Route:
             xs=xs, ys=ys, zs=physics.field.elevation_at(xs, ys),
             energy_j=float(p.energy.sum()), length_m=float(p.d.sum()),
             surface_length_m=float(np.hypot(p.d, p.dz).sum()), length_by_class_m=by_class,
-            ascent_m=float(p.d[(~flat) & (p.alpha_deg > 0)].sum()),
-            descent_m=float(p.d[(~flat) & (p.alpha_deg < 0)].sum()), flat_m=float(p.d[flat].sum()),
+            uphill_distance_m=float(p.d[(~flat) & (p.alpha_deg > 0)].sum()),
+            downhill_distance_m=float(p.d[(~flat) & (p.alpha_deg < 0)].sum()),
+            flat_distance_m=float(p.d[flat].sum()),
+            elevation_gain_m=float(np.clip(p.dz, 0.0, None).sum()),
+            elevation_loss_m=float(-np.clip(p.dz, None, 0.0).sum()),
             slope_violations=int((~p.valid).sum()), turn_violations=int(tr.violations(vx, vy)),
             slope_histogram={f"{lo:g}..{lo + 5:g}": float(w) for lo, w in zip(SLOPE_BINS[:-1], hist)},
             turn_counts=counts, planner=planner, objective=objective, vehicle=physics.vehicle.name)
@@ -112,6 +117,29 @@ class Route:
         """Energy saved against ``other`` in percent (positive: this route is cheaper)."""
         return 100.0 * (other.energy_j - self.energy_j) / other.energy_j if other.energy_j > 0 else 0.0
 
+    def _deprecated(self, old: str, new: str) -> float:
+        import warnings
+
+        warnings.warn(f"Route.{old} is deprecated: it is the horizontal distance driven on slopes, now "
+                      f"Route.{new} (elevation climbed/descended: elevation_gain_m/elevation_loss_m)",
+                      DeprecationWarning, stacklevel=3)
+        return getattr(self, new)
+
+    @property
+    def ascent_m(self) -> float:
+        """Deprecated name of :attr:`uphill_distance_m` (a distance, not elevation gain)."""
+        return self._deprecated("ascent_m", "uphill_distance_m")
+
+    @property
+    def descent_m(self) -> float:
+        """Deprecated name of :attr:`downhill_distance_m` (a distance, not elevation loss)."""
+        return self._deprecated("descent_m", "downhill_distance_m")
+
+    @property
+    def flat_m(self) -> float:
+        """Deprecated name of :attr:`flat_distance_m`."""
+        return self._deprecated("flat_m", "flat_distance_m")
+
     @property
     def passable(self) -> bool:
         return self.slope_violations == 0 and self.turn_violations == 0
@@ -121,8 +149,10 @@ class Route:
         return {
             "planner": self.planner, "objective": self.objective, "vehicle": self.vehicle,
             "energy_j": self.energy_j, "length_m": self.length_m, "surface_length_m": self.surface_length_m,
-            "length_by_class_m": self.length_by_class_m, "ascent_m": self.ascent_m,
-            "descent_m": self.descent_m, "flat_m": self.flat_m, "slope_violations": self.slope_violations,
+            "length_by_class_m": self.length_by_class_m, "uphill_distance_m": self.uphill_distance_m,
+            "downhill_distance_m": self.downhill_distance_m, "flat_distance_m": self.flat_distance_m,
+            "elevation_gain_m": self.elevation_gain_m, "elevation_loss_m": self.elevation_loss_m,
+            "slope_violations": self.slope_violations,
             "turn_violations": self.turn_violations, "passable": self.passable,
             "slope_histogram_m": self.slope_histogram, "turn_counts": self.turn_counts,
             "n_vertices": int(len(self.xs)), **self.extra,
@@ -131,17 +161,22 @@ class Route:
 
 def route_table(routes, reference: Optional[str] = None, by_class: bool = False) -> str:
     """Table-4 rows of ``[(name, Route, seconds)]``: length (per landcover class with
-    ``by_class``), ascent, descent, flat, energy, the energy saved against the route named
-    ``reference``, violations and time."""
+    ``by_class``), the distances driven uphill, downhill and on the flat, the elevation
+    gained and lost, energy, the energy saved against the route named ``reference``,
+    violations and time; a last line says which column is which."""
     ref = next((r for n, r, *_ in routes if n == reference), None)
     classes = sorted({c for _, r, *_ in routes for c in r.length_by_class_m}) if by_class else []
     w = max([26] + [len(n) + 2 for n, *_ in routes])
     hdr = (f"{'method':<{w}}{'length m':>10}" + "".join(f"{c + ' m':>10}" for c in classes)
-           + f"{'ascent m':>10}{'descent m':>10}{'flat m':>10}{'energy J':>12}{'saved':>8}{'viol':>6}{'time s':>8}")
+           + f"{'uphill m':>10}{'downhill m':>11}{'flat m':>10}{'gain m':>9}{'loss m':>9}"
+           + f"{'energy J':>12}{'saved':>8}{'viol':>6}{'time s':>8}")
     lines = [hdr, "-" * len(hdr)]
     for n, r, dt in routes:
         saved = f"{r.saving_vs(ref):.1f}%" if ref is not None and n != reference else "/"
         lines.append(f"{n:<{w}}{r.length_m:>10.1f}" + "".join(f"{r.length_by_class_m.get(c, 0.0):>10.1f}" for c in classes)
-                     + f"{r.ascent_m:>10.1f}{r.descent_m:>10.1f}{r.flat_m:>10.1f}{r.energy_j:>12.4g}{saved:>8}"
+                     + f"{r.uphill_distance_m:>10.1f}{r.downhill_distance_m:>11.1f}{r.flat_distance_m:>10.1f}"
+                     f"{r.elevation_gain_m:>9.1f}{r.elevation_loss_m:>9.1f}{r.energy_j:>12.4g}{saved:>8}"
                      f"{r.slope_violations + r.turn_violations:>6}{dt:>8.3f}")
+    lines.append(f"uphill/downhill/flat: horizontal distance driven on slopes of {FLAT_DEG:g} deg or more up, "
+                 f"down, and under {FLAT_DEG:g} deg; gain/loss: elevation climbed and descended")
     return "\n".join(lines)

@@ -54,12 +54,15 @@ class FieldModel:
     identifies the content (lattices are shared by it).
 
     ``landcover_name`` (default ``name``) names the landcover's source in errors.
+    ``crs`` is the metric working CRS the grid is in; ``source_crs`` (default ``crs``) the
+    CRS of the DEM file it was read from (e.g. EPSG:4326 for a lon/lat DEM).
     """
 
     def __init__(self, elevation: np.ndarray, landcover: np.ndarray, friction: FrictionTable,
                  cell_size: float, transform: Any = None, crs: Any = None,
                  class_names: Optional[Mapping[int, str]] = None, name: str = "field",
-                 landcover_nodata: Optional[int] = None, landcover_name: Optional[str] = None) -> None:
+                 landcover_nodata: Optional[int] = None, landcover_name: Optional[str] = None,
+                 source_crs: Any = None) -> None:
         z = np.array(elevation, dtype=np.float64)  # a copy: the caller keeps theirs
         lc = np.asarray(landcover)
         if z.ndim != 2 or z.shape[0] < 2 or z.shape[1] < 2:
@@ -79,6 +82,9 @@ class FieldModel:
         self.cell_size = float(cell_size)
         self.transform = transform if transform is not None else _affine(self.cell_size, z.shape[0])
         self.crs = crs
+        #: The CRS of the DEM file the field was read from (a geographic DEM is planned on in
+        #: its UTM zone, ``crs``); points on the command line are in this CRS by default.
+        self.source_crs = source_crs if source_crs is not None else crs
         self.friction_table: FrictionTable = dict(friction)
         valid_lc = np.ones(lc.shape, dtype=bool) if landcover_nodata is None else lc != landcover_nodata
         present = np.unique(lc[valid_lc])
@@ -174,7 +180,8 @@ class FieldModel:
         """Read a DEM and a landcover GeoTIFF (any GDAL raster) through rasterio.
 
         The DEM defines the grid; a geographic DEM is reprojected to its local UTM zone
-        (bilinear), non-square cells are resampled to square ones, and the landcover is
+        (bilinear; :func:`ompl_field.crs.utm_crs_for`, the DEM's own CRS is kept as
+        ``source_crs``), non-square cells are resampled to square ones, and the landcover is
         aligned to the DEM grid with nearest-neighbour resampling.
         """
         from ._rasterio_io import read_field
@@ -306,4 +313,5 @@ class FieldModel:
     def __repr__(self) -> str:
         rows, cols = self.shape
         return (f"FieldModel({self.name!r}, {rows}x{cols} cells of {self.cell_size:g} m, "
-                f"crs={self.crs.to_string() if self.crs is not None else None})")
+                f"crs={self.crs.to_string() if self.crs is not None else None}"
+                + (f", source_crs={self.source_crs.to_string()}" if self.source_crs != self.crs else "") + ")")

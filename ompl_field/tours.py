@@ -28,7 +28,7 @@ from .terrain import FieldModel
 from .tsp import held_karp, order_cost, pso
 from .vehicles import Vehicle, vehicle as get_vehicle
 
-__all__ = ["LegMatrix", "Tour", "leg_matrix", "plan_tour", "read_targets", "SOLVERS", "EXACT_MAX"]
+__all__ = ["LegMatrix", "Tour", "leg_matrix", "plan_tour", "read_targets", "read_targets_crs", "GEOJSON_CRS", "SOLVERS", "EXACT_MAX"]
 
 log = logging.getLogger("ompl_field")
 SOLVERS = ("auto", "exact", "pso")
@@ -121,7 +121,9 @@ class Tour:
         return {"vehicle": self.vehicle, "order": self.order, "energy_j": self.energy_j, "solver": self.solver,
                 "optimum_j": self.optimum_j, "gap": self.gap,
                 "legs": [{k: v for k, v in leg.items() if k != "route"} | {
-                    "length_m": leg["route"].length_m, "slope_violations": leg["route"].slope_violations}
+                    "length_m": leg["route"].length_m, "elevation_gain_m": leg["route"].elevation_gain_m,
+                    "elevation_loss_m": leg["route"].elevation_loss_m,
+                    "slope_violations": leg["route"].slope_violations}
                          for leg in self.legs]}
 
     def write(self, geojson: Union[str, Path]) -> list:
@@ -130,17 +132,25 @@ class Tour:
         from .export import write_route_set
 
         named = [(f"{leg['from']}->{leg['to']}", leg["route"]) for leg in self.legs]
-        return write_route_set(self.field, named, geojson, title=f"tour {' -> '.join(self.order)} ({self.vehicle})")
+        points = {}  # the targets where the legs start and end (cell centres)
+        for leg in self.legs:
+            r = leg["route"]
+            points.setdefault(leg["from"], (float(r.xs[0]), float(r.ys[0])))
+            points.setdefault(leg["to"], (float(r.xs[-1]), float(r.ys[-1])))
+        return write_route_set(self.field, named, geojson, title=f"tour {' -> '.join(self.order)}", points=points,
+                               total_energy=True)
 
 
 def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, start: Optional[str] = None,
               end: Optional[str] = None, closed: bool = False, solver: str = "auto", seed: int = 0,
-              executor: Any = None, progress: bool = False) -> Tour:
+              executor: Any = None, progress: bool = False, crs: Any = None) -> Tour:
     """Least-energy visiting order of ``targets`` (name -> (x, y)) and its legs.
 
     ``start``/``end`` fix the first/last target of an open path (the paper: C and E);
     ``closed=True`` returns to the start. ``solver``: ``exact`` (Held-Karp), ``pso``
     (the paper's swarm plus polish) or ``auto`` (exact up to :data:`EXACT_MAX` targets).
+    ``crs``: the CRS of the targets' coordinates (e.g. ``"EPSG:4326"``, or the second value
+    :func:`read_targets_crs` returns); default the field's working CRS ``field.crs``.
     """
     veh = get_vehicle(vehicle)
     if not isinstance(targets, dict):
@@ -157,6 +167,10 @@ def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, st
         raise TourError(f"start and end are both {start!r}: use closed=True for a round trip")
     if solver not in SOLVERS:
         raise TourError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    if crs is not None:
+        from .problem import place_point
+
+        targets = {n: place_point(field, xy, f"target {n}", crs) for n, xy in targets.items()}
     M = leg_matrix(field, veh, targets, executor=executor, progress=progress)
     for i, n in enumerate(names):
         if not np.isfinite(np.delete(M.costs[:, i], i)).any():
@@ -227,9 +241,40 @@ def _decode_targets(p: Path, raw: bytes) -> str:
     raise TourError(f"{p}: not UTF-8 text")  # pragma: no cover - latin-1 decodes every byte
 
 
+#: The CRS of a GeoJSON file without a (legacy, 2008-spec) ``crs`` member: RFC 7946 lon/lat.
+GEOJSON_CRS = "EPSG:4326"
+
+
 def read_targets(path: Union[str, Path]) -> dict:
+    """The targets of :func:`read_targets_crs`, without their CRS."""
+    return read_targets_crs(path)[0]
+
+
+def _geojson_crs(p: Path, data: dict) -> str:
+    """RFC 7946 lon/lat, or the CRS a legacy ``"crs": {"type": "name", "properties": {"name":
+    "urn:ogc:def:crs:EPSG::32616"}}`` member names."""
+    from .crs import as_crs, crs_label
+
+    member = data.get("crs")
+    if member is None:
+        return GEOJSON_CRS
+    props = member.get("properties") if isinstance(member, dict) else None
+    name = props.get("name") if isinstance(props, dict) else None
+    if not isinstance(name, str):
+        raise TourError(f"{p}: the 'crs' member must be {{\"type\": \"name\", \"properties\": {{\"name\": ...}}}}, "
+                        f"got {json.dumps(member)[:80]}")
+    try:
+        label = crs_label(as_crs(name))
+    except Exception:
+        raise TourError(f"{p}: unknown CRS {name!r} in the 'crs' member") from None
+    return GEOJSON_CRS if label in ("OGC:CRS84", GEOJSON_CRS) else label  # type: ignore[return-value]
+
+
+def read_targets_crs(path: Union[str, Path]) -> tuple[dict, Optional[str]]:
     """Targets from a CSV (``name,x,y`` with a header) or a GeoJSON file of Point features
-    (name in ``properties.name``; coordinates in the field's CRS).
+    (name in ``properties.name``), and the CRS of their coordinates: RFC 7946 lon/lat
+    (``"EPSG:4326"``) for GeoJSON unless the file has a legacy ``crs`` member naming
+    another; None for a CSV (the caller's CRS: on the command line ``--crs`` or the DEM's).
 
     A CSV may be UTF-8 (with a BOM or not), UTF-16 with a BOM or Windows-1252/Latin-1, and
     separated by commas, semicolons or tabs (with semicolons or tabs a decimal comma is
@@ -241,6 +286,7 @@ def read_targets(path: Union[str, Path]) -> dict:
         raise TourError(f"{p}: cannot read targets ({exc.strerror})") from None
     text = _decode_targets(p, raw)
     out: dict = {}
+    crs: Optional[str] = None
     decimal_comma = False
 
     def number(v):
@@ -272,6 +318,7 @@ def read_targets(path: Union[str, Path]) -> dict:
         feats = data.get("features") if isinstance(data, dict) else None
         if not isinstance(feats, list):
             raise TourError(f"{p}: not a GeoJSON FeatureCollection (no list of features)")
+        crs = _geojson_crs(p, data)
         for i, f in enumerate(feats):
             geom = (f.get("geometry") if isinstance(f, dict) else None) or {}
             if not isinstance(geom, dict) or geom.get("type") != "Point":
@@ -296,4 +343,4 @@ def read_targets(path: Union[str, Path]) -> dict:
             if len(row) < 3:
                 raise TourError(f"{p}: line {ln}: expected name,x,y")
             add(row[0], row[1], row[2], f"line {ln}")
-    return out
+    return out, crs

@@ -97,7 +97,7 @@ CASES = {
     "goal on water": (["plan", *F, f"--start={A}", "--goal", "5,5"], 2,
                       "--goal (5, 5) lies on a water cell (class 6), impassable"),
     "start nan": (["plan", *F, "--start", "nan,1", f"--goal={B}"], 2,
-                  "--start must be finite X,Y in map units, got 'nan,1'"),
+                  "--start must be finite X,Y, got 'nan,1'"),
     # before: "<dem.tif>: landcover class code(s) 9 missing from the friction table (it has 1, 2, 3, 4, 5, 6)"
     "landcover code 9": (["plan", "--dem", "{d}/dem.tif", "--landcover", "{d}/lc9.tif", *AB], 2,
                          "{d}/lc9.tif: landcover class code(s) 9 missing from the friction table"),

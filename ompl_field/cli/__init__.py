@@ -19,7 +19,7 @@ from typing import Optional, Sequence
 
 from . import bench, demo, plan, tour, vehicles
 from ._common import EXIT_ERROR, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_NOROUTE, EXIT_OK, InputError
-from ._common import ArgumentParser, normalise_argv
+from ._common import ArgumentParser, add_verbose, normalise_argv
 
 __all__ = ["main", "entry", "build_parser", "InputError", "EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE",
            "EXIT_INTERRUPTED"]
@@ -29,13 +29,15 @@ COMMANDS = (demo, plan, tour, bench, vehicles)
 
 def build_parser() -> argparse.ArgumentParser:
     ap = ArgumentParser(prog="ompl-field", description=(__doc__ or "").splitlines()[0])
-    ap.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
+    add_verbose(ap, top=True)
     from .. import __version__
 
     ap.add_argument("--version", action="version", version=f"ompl-field {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     for mod in COMMANDS:
         mod.add_parser(sub)
+    for p in sub.choices.values():  # -v after the subcommand too
+        add_verbose(p)
     return ap
 
 

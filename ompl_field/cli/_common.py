@@ -12,7 +12,7 @@ from typing import Any, NoReturn, Optional, Sequence
 
 __all__ = ["EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE", "EXIT_INTERRUPTED", "InputError",
            "ArgumentParser", "normalise_argv", "check_positive", "check_point", "mute_planner_status",
-           "parse_xy", "add_field_args", "load_field", "quiet_ompl", "write_route_outputs", "print_json"]
+           "parse_xy", "points_crs", "read_point", "field_info", "field_line", "add_verbose", "add_field_args", "load_field", "quiet_ompl", "write_route_outputs", "print_json"]
 
 EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_NOROUTE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -91,8 +91,54 @@ def _is_demo(field: Any) -> bool:
     return field is not None and getattr(field, "name", "").startswith("jacksboro-demo")
 
 
+def points_crs(args: argparse.Namespace, field: Any):
+    """The CRS of the points on the command line and in CSV targets: ``--crs``, else the
+    DEM file's own CRS (lon/lat for a geographic DEM; the demo: its working CRS)."""
+    from ..crs import as_crs
+
+    if getattr(args, "crs", None):
+        return as_crs(args.crs, "--crs")
+    return field.source_crs if field.source_crs is not None else field.crs
+
+
+def read_point(args: argparse.Namespace, field: Any, text: str, flag: str) -> tuple[float, float]:
+    """``--start``/``--goal`` as working-CRS coordinates on a passable cell: a demo point
+    name, or X,Y in :func:`points_crs` (errors show the point and bounds in that CRS)."""
+    from ..problem import place_point
+
+    if _is_demo(field) and text.strip().upper() in _demo_names():
+        return check_point(field, parse_xy(text, flag, field), flag)
+    xy = parse_xy(text, flag, field)
+    return tuple(place_point(field, xy, flag, points_crs(args, field))[:2])  # type: ignore[return-value]
+
+
+def _demo_names():
+    from .. import datasets
+
+    return datasets.DEMO_POINTS
+
+
+def field_info(field: Any, pcrs: Any = None) -> dict:
+    """The ``field`` member of every command's JSON: name, working CRS (the one the
+    outputs' x, y are in), the DEM's own CRS, the CRS points were read in, cell size,
+    shape and bounds (working CRS)."""
+    from ..crs import crs_label
+
+    return {"name": field.name, "crs": crs_label(field.crs), "source_crs": crs_label(field.source_crs),
+            "points_crs": crs_label(pcrs if pcrs is not None else field.source_crs),
+            "cell_size": field.cell_size, "shape": list(field.shape), "bounds": list(field.bounds)}
+
+
+def field_line(field: Any, pcrs: Any = None) -> str:
+    """The summary's first line: the field, its working CRS and the CRS of the points."""
+    i = field_info(field, pcrs)
+    src = f", read from {i['source_crs']}" if i["source_crs"] != i["crs"] else ""
+    return (f"field {i['name']}: {i['shape'][0]}x{i['shape'][1]} cells of {i['cell_size']:g} m, "
+            f"working CRS {i['crs']}{src}; points in {i['points_crs']}")
+
+
 def parse_xy(text: str, flag: str, field: Any = None) -> tuple[float, float]:
-    """X,Y in map units; with the demo field also a demo point name (A..I)."""
+    """X,Y (in the points' CRS); with the demo field also a demo point name (A..I)."""
     if _is_demo(field):
         from .. import datasets
 
@@ -102,9 +148,10 @@ def parse_xy(text: str, flag: str, field: Any = None) -> tuple[float, float]:
         x, y = (float(v) for v in text.split(","))
     except ValueError:
         names = " or a demo point A..I" if _is_demo(field) else ""
-        raise InputError(f"{flag} must be X,Y in map units{names}, got {text!r}") from None
+        raise InputError(f"{flag} must be X,Y (lon,lat for a geographic DEM, or in --crs){names}, "
+                         f"got {text!r}") from None
     if not (math.isfinite(x) and math.isfinite(y)):
-        raise InputError(f"{flag} must be finite X,Y in map units, got {text!r}")
+        raise InputError(f"{flag} must be finite X,Y, got {text!r}")
     return x, y
 
 
@@ -117,6 +164,16 @@ def add_field_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cell-size", type=float, default=None,
                    help="resample to this cell size in metres (demo default 90)")
     p.add_argument("--vehicle", default="medium", help="vehicle preset or profile file (default medium)")
+    p.add_argument("--crs", default=None, metavar="CRS",
+                   help="CRS of the points given on the command line and in CSV targets, e.g. EPSG:4326 "
+                        "(default: the DEM file's own CRS, lon/lat for a geographic DEM; GeoJSON targets "
+                        "are RFC 7946 lon/lat unless the file names a crs)")
+
+
+def add_verbose(p: argparse.ArgumentParser, top: bool = False) -> None:
+    """``-v`` on the top-level parser and on every subcommand (``ompl-field plan -v``)."""
+    p.add_argument("-v", "--verbose", action="store_true", default=False if top else argparse.SUPPRESS,
+                   help="log progress to stderr (OMPL's log too)")
 
 
 def demo_field(cell_size: Optional[float]):
@@ -172,10 +229,20 @@ def load_field(args: argparse.Namespace):
         raise InputError(_too_large(exc, args.cell_size is not None)) from None
 
 
+#: the OMPL output handler of ``-v``, kept alive here (OMPL holds only a raw pointer)
+_OMPL_STDERR: list = []
+
+
 def quiet_ompl() -> None:
+    """OMPL's log: errors only, or with ``-v`` (the package's logger at INFO) its info too."""
     import ompl.util as ou
 
-    ou.setLogLevel(ou.LogLevel.LOG_ERROR)
+    verbose = logging.getLogger("ompl_field").isEnabledFor(logging.INFO)
+    if verbose and not _OMPL_STDERR and Path("/dev/stderr").exists():
+        # OMPL's own handler prints its information on stdout, where --json's object goes
+        _OMPL_STDERR.append(ou.OutputHandlerFile("/dev/stderr"))
+        ou.useOutputHandler(_OMPL_STDERR[0])
+    ou.setLogLevel(ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_ERROR)
 
 
 def write_route_outputs(field, routes, geojson: Path, title: str) -> list[str]:

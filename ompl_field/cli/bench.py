@@ -7,8 +7,8 @@ import sys
 import time
 from pathlib import Path
 
-from ._common import (EXIT_OK, InputError, add_field_args, check_point, check_positive, load_field, parse_xy,
-                      print_json, quiet_ompl)
+from ._common import (EXIT_OK, InputError, add_field_args, check_positive, field_info, field_line, load_field,
+                      points_crs, print_json, quiet_ompl, read_point)
 
 
 def add_parser(sub) -> None:
@@ -17,8 +17,8 @@ def add_parser(sub) -> None:
 
     p = sub.add_parser("bench", help="compare EnergyAStar with OMPL's planners (OMPL log + SQLite)")
     add_field_args(p)
-    p.add_argument("--start", required=True, help="X,Y in map units (with --demo also A..I)")
-    p.add_argument("--goal", required=True, help="X,Y in map units (with --demo also A..I)")
+    p.add_argument("--start", required=True, help="X,Y in the DEM's CRS or --crs (with --demo also A..I)")
+    p.add_argument("--goal", required=True, help="X,Y in the DEM's CRS or --crs (with --demo also A..I)")
     p.add_argument("--planners", default=",".join(DEFAULT_PLANNERS),
                    help=f"comma-separated (default {','.join(DEFAULT_PLANNERS)}); 'list' shows all")
     p.add_argument("--space", default="lattice", choices=("lattice", "dubins"), help="state space (default lattice)")
@@ -76,8 +76,9 @@ def run(args: argparse.Namespace) -> int:
     quiet_ompl()
     seed_ompl(args.seed)  # before anything starts OMPL's generator (make_setup does)
     field = load_field(args)
-    start = check_point(field, parse_xy(args.start, "--start", field), "--start")
-    goal = check_point(field, parse_xy(args.goal, "--goal", field), "--goal")
+    pcrs = points_crs(args, field)
+    start = read_point(args, field, args.start, "--start")
+    goal = read_point(args, field, args.goal, "--goal")
     ss = make_setup(field, args.vehicle, start, goal, objective=args.objective, space=args.space)
     t0 = time.perf_counter()
     with output_set():  # the logs, the database and the plots: all replaced or none
@@ -86,11 +87,13 @@ def run(args: argparse.Namespace) -> int:
         files = list(res.logs) + ([res.db] if res.db else [])
         if args.plots:
             files += res.plot(args.plots)
-    out = {"config": res.config, "summary": res.summary(), "files": files,
+    out = {"command": "bench", "field": field_info(field, pcrs), "vehicle": ss.field_problem.vehicle.name,
+           "start": start, "goal": goal, "config": res.config, "summary": res.summary(), "files": files,
            "wall_s": time.perf_counter() - t0}
     if args.json:
         print_json(out)
     else:
+        print(field_line(field, pcrs))
         print(res.table())
         if res.config.get("proxy_reason"):
             print(f"PRM/PRM*: {res.config['proxy_reason']}")

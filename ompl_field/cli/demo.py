@@ -6,8 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ._common import (EXIT_OK, check_positive, demo_field, mute_planner_status, print_json, quiet_ompl,
-                      write_route_outputs)
+from ._common import (EXIT_OK, check_positive, demo_field, field_info, field_line, mute_planner_status, print_json,
+                      quiet_ompl, write_route_outputs)
 
 
 def add_parser(sub) -> None:
@@ -43,8 +43,8 @@ def run(args: argparse.Namespace) -> int:
     configs = ["traditional-astar", "paper-astar-no-landcover", "paper-astar", "energy-astar"]
     print(f"ompl-field demo: {field!r}; landcover is synthetic (derived from the terrain)", file=sys.stderr)
     routes = plan_configs(field, veh, pts["A"], pts["B"], configs, args.time)
-    result = {"field": field.name, "vehicle": veh.name, "A": pts["A"], "B": pts["B"],
-              "routes": {n: r.stats() for n, r, _ in routes}}
+    result = {"command": "demo", "field": field_info(field), "vehicle": veh.name, "A": pts["A"], "B": pts["B"],
+              "points": demo_point_table(field, pts), "routes": {n: r.stats() for n, r, _ in routes}}
     tour_text = None
     tours = {}
     if not args.no_tour:
@@ -64,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json({**result, "files": files})
     else:
+        print(field_line(field))
+        print(points_text(result["points"], field))
         print(f"A -> B on the Jacksboro demo terrain ({field.cell_size:g} m cells), vehicle {veh.name}")
         print(route_table(routes, "traditional-astar"))
         if tour_text:
@@ -71,3 +73,22 @@ def run(args: argparse.Namespace) -> int:
         for f in files:
             print(f"wrote {f}")
     return EXIT_OK
+
+
+def demo_point_table(field, pts: dict) -> dict:
+    """``{name: {"x", "y", "lon", "lat"}}`` of the demo points (x, y in the working CRS)."""
+    from ..export import to_lonlat
+
+    lon, lat = to_lonlat(field, [p[0] for p in pts.values()], [p[1] for p in pts.values()])
+    return {n: {"x": xy[0], "y": xy[1], "lon": float(a), "lat": float(b)}
+            for (n, xy), a, b in zip(pts.items(), lon, lat)}
+
+
+def points_text(points: dict, field) -> str:
+    """The demo points as a table (what ``--start``/``--goal``/``--targets`` A..I mean)."""
+    from ..crs import crs_label
+
+    lines = [f"demo points (use the names with --demo; x, y in {crs_label(field.crs)}):",
+             f"  {'name':<5}{'x':>12}{'y':>13}{'lon':>12}{'lat':>11}"]
+    lines += [f"  {n:<5}{p['x']:>12.1f}{p['y']:>13.1f}{p['lon']:>12.5f}{p['lat']:>11.5f}" for n, p in points.items()]
+    return "\n".join(lines)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import (EXIT_OK, InputError, add_field_args, check_point, check_positive, load_field,
-                      mute_planner_status, parse_xy, print_json, quiet_ompl, write_route_outputs)
+from ._common import (EXIT_OK, InputError, add_field_args, check_positive, field_info, field_line, load_field,
+                      mute_planner_status, points_crs, print_json, quiet_ompl, read_point, write_route_outputs)
 
 
 def add_parser(sub) -> None:
@@ -15,8 +15,8 @@ def add_parser(sub) -> None:
 
     p = sub.add_parser("plan", help="one route from --start to --goal")
     add_field_args(p)
-    p.add_argument("--start", required=True, help="X,Y in map units (with --demo also A..I)")
-    p.add_argument("--goal", required=True, help="X,Y in map units (with --demo also A..I)")
+    p.add_argument("--start", required=True, help="X,Y in the DEM's CRS or --crs (with --demo also A..I)")
+    p.add_argument("--goal", required=True, help="X,Y in the DEM's CRS or --crs (with --demo also A..I)")
     p.add_argument("--objective", default=None, help=" | ".join(OBJECTIVES) + " (default: the planner's)")
     p.add_argument("--planner", default="energy-astar", help=" | ".join(PAPER_BASELINES) + " (default energy-astar)")
     p.add_argument("--time", type=float, default=60.0, help="time limit, s")
@@ -51,16 +51,18 @@ def run(args: argparse.Namespace) -> int:
         name = f"{name}[{args.objective}]"
     veh = vehicle(args.vehicle)
     field = load_field(args)
-    start = check_point(field, parse_xy(args.start, "--start", field), "--start")
-    goal = check_point(field, parse_xy(args.goal, "--goal", field), "--goal")
+    pcrs = points_crs(args, field)
+    start = read_point(args, field, args.start, "--start")
+    goal = read_point(args, field, args.goal, "--goal")
     routes = plan_configs(field, veh, start, goal, [(name, cfg)], args.time)
-    out = {"field": field.name, "vehicle": veh.name, "start": start, "goal": goal, **routes[0][1].stats(),
-           "seconds": routes[0][2]}
+    out = {"command": "plan", "field": field_info(field, pcrs), "vehicle": veh.name, "start": start, "goal": goal,
+           **routes[0][1].stats(), "seconds": routes[0][2]}
     if args.out:
         out["files"] = write_route_outputs(field, routes, args.out, f"{field.name} - {veh.name}")
     if args.json:
         print_json(out)
     else:
+        print(field_line(field, pcrs))
         print(route_table(routes))
         for f in out.get("files", []):
             print(f"wrote {f}")

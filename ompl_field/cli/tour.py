@@ -6,7 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ._common import EXIT_OK, InputError, add_field_args, check_point, load_field, print_json, quiet_ompl
+from ._common import (EXIT_OK, InputError, add_field_args, field_info, field_line, load_field, points_crs, print_json,
+                      quiet_ompl)
 
 
 def add_parser(sub) -> None:
@@ -14,7 +15,9 @@ def add_parser(sub) -> None:
 
     p = sub.add_parser("tour", help="visit several targets with the least energy")
     add_field_args(p)
-    p.add_argument("--targets", required=True, type=Path, help="CSV name,x,y or GeoJSON points")
+    p.add_argument("--targets", default=None,
+                   help="CSV name,x,y (in the DEM's CRS or --crs) or GeoJSON points (RFC 7946 lon/lat unless the "
+                        "file names a crs); with --demo: demo point names, e.g. A,C,E (default all nine, A..I)")
     p.add_argument("--start", default=None, help="name of the first target (default: free)")
     p.add_argument("--end", default=None, help="name of the last target (default: free)")
     p.add_argument("--closed", action="store_true", help="return to the start")
@@ -28,14 +31,14 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..outputs import check_writable
     from ..export import route_set_paths
-    from ..tours import plan_tour, read_targets
+    from ..tours import plan_tour
     from ..vehicles import vehicle
 
     if args.out:
         check_writable(route_set_paths(args.out), "--out")  # before anything is loaded or planned
     quiet_ompl()
     # the targets file and the names that refer to it are checked before the rasters are read
-    targets = read_targets(args.targets)
+    targets, tcrs = _targets(args)
     if len(targets) < 2:
         raise InputError(f"{args.targets}: a tour needs at least two targets, got {len(targets)}")
     for flag, n in (("--start", args.start), ("--end", args.end)):
@@ -43,20 +46,56 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"{flag} {n!r} is not a target in {args.targets} (targets: {', '.join(targets)})")
     vehicle(args.vehicle)
     field = load_field(args)
-    for n, xy in targets.items():
-        check_point(field, xy, f"{args.targets}: target {n}")
+    from ..problem import place_point
+
+    if args.demo and tcrs == "demo":  # demo point names
+        from .. import datasets
+
+        pts = datasets.demo_points(field)
+        targets, tcrs = {n: pts[n] for n in targets}, field.crs
+    pcrs = tcrs if tcrs is not None else points_crs(args, field)
+    targets = {n: tuple(place_point(field, xy, f"{args.targets}: target {n}", pcrs)[:2]) for n, xy in targets.items()}
     t = plan_tour(field, args.vehicle, targets, start=args.start, end=args.end, closed=args.closed,
                   solver=args.solver, seed=args.seed, progress=sys.stderr.isatty())
-    out = t.summary()
+    out = {"command": "tour", "field": field_info(field, pcrs), **t.summary()}
     if args.out:
         out["files"] = t.write(args.out)
     if args.json:
         print_json(out)
     else:
+        print(field_line(field, pcrs))
         print(f"order  : {' -> '.join(t.order)}")
         print(f"energy : {t.energy_j:.6g} J ({t.solver}; gap to optimum {t.gap_text})")
         for leg in t.legs:
-            print(f"  {leg['from']} -> {leg['to']}: {leg['energy_j']:.6g} J, {leg['route'].length_m:.0f} m")
+            r = leg["route"]
+            print(f"  {leg['from']} -> {leg['to']}: {leg['energy_j']:.6g} J, {r.length_m:.0f} m, "
+                  f"elevation +{r.elevation_gain_m:.0f} m / -{r.elevation_loss_m:.0f} m")
         for f in out.get("files", []):
             print(f"wrote {f}")
     return EXIT_OK
+
+
+def _targets(args: argparse.Namespace) -> tuple[dict, object]:
+    """``{name: (x, y)}`` and their CRS (None: the command's, see ``points_crs``); with
+    ``--demo`` and no file, demo point names (CRS ``"demo"``: placed once the field exists)."""
+    from .. import datasets
+    from ..tours import read_targets_crs
+
+    if args.demo and (args.targets is None or not Path(args.targets).exists()):
+        names = list(datasets.DEMO_POINTS) if args.targets is None else [
+            n.strip().upper() for n in args.targets.split(",") if n.strip()]
+        bad = [n for n in names if n not in datasets.DEMO_POINTS]
+        if bad:
+            raise InputError(f"--targets: {', '.join(bad)} not a demo point (demo points: "
+                             f"{', '.join(datasets.DEMO_POINTS)}; or give a CSV/GeoJSON file)")
+        if len(set(names)) != len(names):
+            raise InputError(f"--targets: a demo point is named twice in {args.targets!r}")
+        for flag in ("start", "end"):
+            v = getattr(args, flag)
+            if v is not None:
+                setattr(args, flag, v.strip().upper())
+        args.targets = ",".join(names)
+        return {n: None for n in names}, "demo"
+    if args.targets is None:
+        raise InputError("--targets FILE is required with --dem (CSV name,x,y or GeoJSON points)")
+    return read_targets_crs(Path(args.targets))

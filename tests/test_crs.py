@@ -1,0 +1,175 @@
+"""Points in the user's CRS (issue 14): a lon/lat DEM is planned on in its UTM zone, points
+are read in the DEM's own CRS or ``--crs``, GeoJSON targets are RFC 7946 lon/lat; pyproj
+is the oracle for every coordinate."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from affine import Affine
+from pyproj import Transformer
+
+import ompl_field as of
+from ompl_field.crs import utm_crs_for
+
+from conftest import write_tif
+
+#: 40x40 cells of 0.0005 degrees (about 45 x 55 m) near Jacksboro, Tennessee (UTM 16N)
+LON0, LAT0, STEP, N = -84.30, 36.52, 0.0005, 40
+
+
+def run(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "ompl_field.cli", *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def lonlat(tmp_path_factory):
+    """A lon/lat DEM (a gentle ramp) and all-soil landcover, and two points in lon/lat."""
+    d = tmp_path_factory.mktemp("lonlat")
+    r, c = np.mgrid[0:N, 0:N]
+    z = (300.0 + 2.0 * c + 0.5 * r).astype("float32")
+    tf = Affine(STEP, 0, LON0, 0, -STEP, LAT0)
+    write_tif(d / "dem.tif", z, crs="EPSG:4326", transform=tf)
+    write_tif(d / "lc.tif", np.full((N, N), 2, dtype="int16"), crs="EPSG:4326", transform=tf)
+    a = (LON0 + 5.5 * STEP, LAT0 - 5.5 * STEP)
+    b = (LON0 + 33.5 * STEP, LAT0 - 30.5 * STEP)
+    return d, a, b
+
+
+def to_utm(lon, lat):
+    return Transformer.from_crs(4326, 32616, always_xy=True).transform(lon, lat)
+
+
+@pytest.mark.parametrize("lon, lat, epsg", [
+    (-84.2, 36.3, 32616),   # Tennessee
+    (-84.2, -36.3, 32716),  # southern hemisphere
+    (5.5, 60.5, 32632),     # south-west Norway: zone 32V, not 31
+    (15.0, 78.0, 32633),    # Svalbard: zone 33X
+    (7.0, 78.0, 32631),     # Svalbard: zone 31X spans 0..9 E
+])
+def test_utm_zone(lon, lat, epsg):
+    assert utm_crs_for(lon, lat).to_epsg() == epsg
+
+
+def test_field_remembers_the_source_crs(lonlat):
+    d, a, _ = lonlat
+    f = of.FieldModel.from_files(d / "dem.tif", d / "lc.tif")
+    assert f.crs.to_epsg() == 32616 and f.source_crs.to_epsg() == 4326
+    assert f.resampled(100.0).source_crs.to_epsg() == 4326
+
+
+def test_make_setup_and_plan_tour_take_points_in_another_crs(lonlat):
+    d, a, b = lonlat
+    f = of.FieldModel.from_files(d / "dem.tif", d / "lc.tif")
+    ss = of.make_setup(f, "medium", a, b, crs="EPSG:4326")
+    ref = of.make_setup(f, "medium", to_utm(*a), to_utm(*b))
+    assert ss.field_problem.start_cell == ref.field_problem.start_cell == f.world_to_cell(*to_utm(*a))
+    assert ss.field_problem.goal_cell == ref.field_problem.goal_cell
+    t = of.plan_tour(f, "medium", {"a": a, "b": b, "m": ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)}, start="a",
+                     crs=f.source_crs)
+    t_ref = of.plan_tour(f, "medium", {"a": to_utm(*a), "b": to_utm(*b),
+                                       "m": to_utm((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)}, start="a")
+    assert t.order == t_ref.order and t.energy_j == pytest.approx(t_ref.energy_j)
+    with pytest.raises(of.OutOfBoundsError, match=r"in EPSG:4326 is outside the raster bounds x \[-84\.3"):
+        of.make_setup(f, "medium", (-80.0, 36.5), b, crs="EPSG:4326")
+
+
+def test_plan_reads_lonlat_points_of_a_lonlat_dem(lonlat):
+    d, a, b = lonlat
+    F = ["--dem", str(d / "dem.tif"), "--landcover", str(d / "lc.tif")]
+    r = run("plan", *F, "--start", f"{a[0]},{a[1]}", "--goal", f"{b[0]},{b[1]}", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["command"] == "plan"
+    assert out["field"]["crs"] == "EPSG:32616" and out["field"]["source_crs"] == "EPSG:4326"
+    assert out["field"]["points_crs"] == "EPSG:4326"
+    assert out["start"] == pytest.approx(list(to_utm(*a)), abs=1e-6)
+    # the same points in the working CRS with --crs: the same route
+    ua, ub = to_utm(*a), to_utm(*b)
+    r2 = run("plan", *F, "--crs", "EPSG:32616", "--start", f"{ua[0]},{ua[1]}", "--goal", f"{ub[0]},{ub[1]}",
+             "-v", "--json")
+    assert r2.returncode == 0, r2.stderr
+    assert json.loads(r2.stdout)["energy_j"] == pytest.approx(out["energy_j"])
+    # the summary names the working CRS
+    r3 = run("plan", *F, "--start", f"{a[0]},{a[1]}", "--goal", f"{b[0]},{b[1]}")
+    assert "working CRS EPSG:32616" in r3.stdout and "points in EPSG:4326" in r3.stdout
+
+
+def test_out_of_bounds_shows_the_bounds_in_the_users_crs(lonlat):
+    d, a, b = lonlat
+    F = ["--dem", str(d / "dem.tif"), "--landcover", str(d / "lc.tif")]
+    r = run("plan", *F, "--start", "-80,36.5", "--goal", f"{b[0]},{b[1]}")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "--start (-80, 36.5) in EPSG:4326 is outside the raster bounds x [-84.3" in r.stderr
+    r = run("plan", *F, "--crs", "EPSG:nope", "--start", "1,1", "--goal", "2,2")
+    assert r.returncode == 2 and "--crs must name a coordinate reference system" in r.stderr
+
+
+def test_geojson_targets_are_lonlat_unless_the_file_names_a_crs(lonlat, tmp_path):
+    d, a, b = lonlat
+    F = ["--dem", str(d / "dem.tif"), "--landcover", str(d / "lc.tif")]
+    m = ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
+    pts = {"a": a, "m": m, "b": b}
+
+    def fc(coords, crs=None):
+        feats = [{"type": "Feature", "properties": {"name": n}, "geometry": {"type": "Point", "coordinates": list(xy)}}
+                 for n, xy in coords.items()]
+        return json.dumps({"type": "FeatureCollection", **({"crs": crs} if crs else {}), "features": feats})
+
+    (tmp_path / "ll.geojson").write_text(fc(pts))
+    (tmp_path / "utm.geojson").write_text(fc({n: to_utm(*xy) for n, xy in pts.items()},
+                                             {"type": "name", "properties": {"name": "urn:ogc:def:crs:EPSG::32616"}}))
+    (tmp_path / "t.csv").write_text("name,x,y\n" + "".join(f"{n},{x},{y}\n" for n, (x, y) in pts.items()))
+    outs = []
+    for f in ("ll.geojson", "utm.geojson", "t.csv"):
+        r = run("tour", *F, "--targets", str(tmp_path / f), "--start", "a", "--json")
+        assert r.returncode == 0, (f, r.stderr)
+        outs.append(json.loads(r.stdout))
+    assert outs[0]["field"]["points_crs"] == "EPSG:4326" and outs[1]["field"]["points_crs"] == "EPSG:32616"
+    assert outs[2]["field"]["points_crs"] == "EPSG:4326"  # a CSV: the DEM's own CRS
+    assert outs[0]["order"] == outs[1]["order"] == outs[2]["order"]
+    assert outs[0]["energy_j"] == pytest.approx(outs[1]["energy_j"]) == pytest.approx(outs[2]["energy_j"])
+
+
+def test_tour_demo_takes_point_names():
+    r = run("tour", "--demo", "--cell-size", "300", "--targets", "a,C,E", "--start", "c", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["command"] == "tour" and sorted(out["order"]) == ["A", "C", "E"] and out["order"][0] == "C"
+    r = run("tour", "--demo", "--targets", "A,Z")
+    assert r.returncode == 2 and "Z not a demo point" in r.stderr
+
+
+def test_verbose_anywhere():
+    for args in (("-v", "vehicles"), ("vehicles", "-v"), ("vehicles", "--verbose", "--json")):
+        r = run(*args)
+        assert r.returncode == 0, (args, r.stderr)
+
+
+def test_route_figures_say_distance_or_elevation(tmp_path):
+    """A 30 m grid rising 10 m per column (18.4 deg): east over 5 cells and back."""
+    from ompl_field.physics import Physics
+    from ompl_field.route import Route, route_table
+
+    z = np.tile(10.0 * np.arange(8), (8, 1))
+    f = of.FieldModel.from_arrays(z, np.full((8, 8), 2), 30.0, crs="EPSG:32616")
+    x0, y = f.cell_to_world(4, 1)
+    xs = x0 + 30.0 * np.array([0, 1, 2, 3, 4, 5, 4, 3, 2, 1, 0])
+    r = Route.from_points(Physics(f, of.vehicle("medium")), xs, np.full(xs.shape, y))
+    assert r.elevation_gain_m == pytest.approx(50.0) and r.elevation_loss_m == pytest.approx(50.0)
+    assert r.uphill_distance_m == pytest.approx(150.0) and r.downhill_distance_m == pytest.approx(150.0)
+    assert r.flat_distance_m == pytest.approx(0.0)
+    s = r.stats()
+    assert "ascent_m" not in s and s["elevation_gain_m"] == pytest.approx(50.0)
+    with pytest.deprecated_call():
+        assert r.ascent_m == r.uphill_distance_m
+    table = route_table([("out-and-back", r, 0.0)])
+    assert "gain m" in table and "uphill m" in table and "elevation climbed" in table
+    from ompl_field.export import write_csv
+
+    write_csv(f, [("r", r)], tmp_path / "r.csv")
+    last = (tmp_path / "r.csv").read_text().splitlines()[-1].split(",")
+    assert last[-3:] == ["300.0", "50.0", "50.0"]
