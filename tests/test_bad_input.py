@@ -147,7 +147,7 @@ CASES = {
                       "ompl-field plan: error: argument --cell-size: invalid float value: 'abc' "
                       "(see ompl-field plan -h)"),
     # before: read the DEM first, then "--planner must be one of ..."
-    "planner unknown": (["plan", *NOFILES, *AB, "--planner", "dijkstra"], 2, "--planner must be one of"),
+    "planner unknown": (["plan", *NOFILES, *AB, "--planner", "dijkstra"], 2, "--planner must be one of EnergyAStar,"),
     # before: --landcover silently ignored
     "demo with landcover": (["plan", "--demo", "--landcover", "{d}/lc.tif", "--start", "A", "--goal", "B"], 2,
                             "--landcover applies to --dem; the demo terrain has its own landcover and friction"),

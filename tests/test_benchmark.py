@@ -160,12 +160,14 @@ def test_bench_cli_json_and_errors(small, tmp_path):
     f.to_geotiffs(tmp_path / "dem.tif", tmp_path / "lc.tif")
     common = ["bench", "--dem", str(tmp_path / "dem.tif"), "--landcover", str(tmp_path / "lc.tif"),
               "--start", f"{a[0]},{a[1]}", "--goal", f"{b[0]},{b[1]}"]
-    p = cli(*common, "--planners", "EnergyAStar,RRTstar,PRMstar", "--time", "0.2", "--runs", "1",
+    p = cli(*common, "--planners", "energy-astar,rrtstar,PRMstar", "--time", "0.2", "--runs", "1",
             "--log", str(tmp_path / "c.log"), "--db", str(tmp_path / "c.db"), "--plots", str(tmp_path / "c"),
             "--json")
     assert p.returncode == 0, p.stderr
     out = json.loads(p.stdout)
-    assert [r["planner"] for r in out["summary"]] == ["EnergyAStar", "RRTstar", "PRMstar"]
+    assert [r["planner"] for r in out["summary"]] == ["EnergyAStar", "RRTstar", "PRMstar"]  # aliases, any case
+    assert out["command"] == "bench" and out["vehicle"] == "medium"  # the shared JSON schema
+    assert {"name", "crs", "source_crs", "points_crs", "cell_size"} <= set(out["field"])
     assert len(planner_runs(tmp_path / "c.db")) == 3 and (tmp_path / "c-energy.png").exists()
     p = cli(*common, "--planners", "EnergyAStar,Nope", "--log", str(tmp_path / "d.log"))
     assert p.returncode == 2 and "unknown planner 'Nope'" in p.stderr and "Traceback" not in p.stderr

@@ -94,6 +94,7 @@ def test_demo_runs_and_energy_astar_is_cheapest(tmp_path):
     assert (tmp_path / "demo" / "route_A_B.png").exists() and (tmp_path / "demo" / "summary.json").exists()
     pts = of.datasets.demo_points(of.datasets.demo_field(300.0))
     assert res["points"]["A"]["x"] == pts["A"][0] and -85 < res["points"]["A"]["lon"] < -84  # the demo lists its points
+    assert res["command"] == "demo" and res["field"]["crs"] == "EPSG:32616" and res["vehicle"] == "medium"
 
 
 def test_demo_point_names_work_with_demo_only(tmp_path):

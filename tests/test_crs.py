@@ -173,3 +173,59 @@ def test_route_figures_say_distance_or_elevation(tmp_path):
     write_csv(f, [("r", r)], tmp_path / "r.csv")
     last = (tmp_path / "r.csv").read_text().splitlines()[-1].split(",")
     assert last[-3:] == ["300.0", "50.0", "50.0"]
+
+
+def test_one_planner_registry_and_help_for_every_flag():
+    """plan and bench take the same names (issue 14: plan --planner energy-astar vs bench
+    --planners EnergyAStar); every flag of every command has a help text."""
+    import argparse
+
+    from ompl_field.benchmark import PLAN_PLANNERS, canonical_planner, check_planners, planner_rows
+    from ompl_field.cli import build_parser
+
+    assert canonical_planner("energy-astar") == canonical_planner("energyastar") == "EnergyAStar"
+    assert check_planners("energy-astar,rrtstar,EnergyAStar") == ["EnergyAStar", "RRTstar"]
+    ap = build_parser()
+    for alias in ("energy-astar", "EnergyAStar", "PAPER-astar"):
+        args = ap.parse_args(["plan", "--demo", "--start", "A", "--goal", "B", "--planner", alias])
+        assert args.planner in PLAN_PLANNERS
+    rows = {r["name"]: r for r in planner_rows()}
+    assert rows["EnergyAStar"]["aliases"] == ["energy-astar"] and rows["RRTstar"]["commands"] == ["bench"]
+    sub = next(a for a in ap._actions if isinstance(a, argparse._SubParsersAction))
+    for name, p in sub.choices.items():
+        for act in p._actions:
+            assert act.help, (name, act.option_strings)
+    r = run("plan", "--demo", "--start", "A", "--goal", "B", "--objective", "fastest")
+    assert r.returncode == 2 and "invalid choice: 'fastest'" in r.stderr
+
+
+def test_readme_worked_example_runs_as_written(tmp_path):
+    """The README's commands for a lon/lat GeoTIFF and a GeoJSON point file (issue 14:
+    "the README commands run on a fresh clone"), run as they are written, in a fresh folder."""
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "README.md").read_text()
+    section = text[text.index("## Your own data"):]
+    block = section[section.index("```bash") + 7:]
+    block = block[:block.index("```")].replace("\\\n", " ")
+    cmds = [ln.split() for ln in block.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    assert [c[0] for c in cmds] == ["python", "ompl-field", "ompl-field"]
+    for c in cmds:
+        argv = ([sys.executable, str(root / c[1]), *c[2:]] if c[0] == "python"
+                else [sys.executable, "-m", "ompl_field.cli", *c[1:]])
+        r = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, (c, r.stderr)
+    out = tmp_path / "lonlat-example"
+    assert "working CRS EPSG:32613" in r.stdout and "order  : A -> C -> B" in r.stdout
+    for f in ("route.geojson", "route.csv", "route.png", "tour.geojson", "tour.png"):
+        assert (out / f).exists(), f
+    # the route starts where the GeoJSON's point A is (pyproj oracle, within one cell)
+    pts = {f["properties"]["name"]: f["geometry"]["coordinates"]
+           for f in json.loads((out / "points.geojson").read_text())["features"]}
+    start = json.loads((out / "route.geojson").read_text())["features"][0]["geometry"]["coordinates"][0]
+    tr = Transformer.from_crs(4326, 32613, always_xy=True)
+    (x0, y0), (x1, y1) = tr.transform(*pts["A"]), tr.transform(*start[:2])
+    assert np.hypot(x1 - x0, y1 - y0) < 50.0
+    assert re.search(r"--start ([-\d.]+),([-\d.]+)", block).groups() == tuple(map(str, pts["A"]))

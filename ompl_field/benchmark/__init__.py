@@ -30,11 +30,13 @@ from __future__ import annotations
 
 from .plots import plot_paths
 from .proxy import PROXY_OBJECTIVE
-from .registry import DEFAULT_PLANNERS, FIELD_PLANNERS, OMPL_PLANNERS, PROXY_PLANNERS, check_planners, planner_names
+from .registry import (ALIASES, DEFAULT_PLANNERS, FIELD_PLANNERS, OMPL_PLANNERS, PLAN_PLANNERS, PROXY_PLANNERS,
+                       canonical_planner, check_planners, planner_names, planner_rows)
 from .results import BenchResult
 from .runner import check_run, run_benchmark, seed_ompl
 from .sqlite import DB_COLUMNS, to_sqlite
 
-__all__ = ["OMPL_PLANNERS", "FIELD_PLANNERS", "PROXY_PLANNERS", "DEFAULT_PLANNERS", "planner_names",
+__all__ = ["OMPL_PLANNERS", "FIELD_PLANNERS", "PROXY_PLANNERS", "DEFAULT_PLANNERS", "PLAN_PLANNERS", "ALIASES",
+           "canonical_planner", "planner_rows", "planner_names",
            "check_planners", "check_run", "run_benchmark", "BenchResult", "seed_ompl",
            "plot_paths", "to_sqlite", "DB_COLUMNS", "PROXY_OBJECTIVE"]

@@ -12,7 +12,7 @@ from typing import Any, NoReturn, Optional, Sequence
 
 __all__ = ["EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE", "EXIT_INTERRUPTED", "InputError",
            "ArgumentParser", "normalise_argv", "check_positive", "check_point", "mute_planner_status",
-           "parse_xy", "points_crs", "read_point", "field_info", "field_line", "add_verbose", "add_field_args", "load_field", "quiet_ompl", "write_route_outputs", "print_json"]
+           "parse_xy", "points_crs", "read_point", "field_info", "field_line", "add_verbose", "planner_arg", "add_field_args", "load_field", "quiet_ompl", "write_route_outputs", "print_json"]
 
 EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_NOROUTE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -158,16 +158,36 @@ def parse_xy(text: str, flag: str, field: Any = None) -> tuple[float, float]:
 def add_field_args(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--demo", action="store_true", help="use the embedded Jacksboro demo terrain")
-    g.add_argument("--dem", type=Path, help="DEM GeoTIFF")
-    p.add_argument("--landcover", type=Path, help="landcover GeoTIFF (with --dem)")
-    p.add_argument("--friction", default=None, help="paper | worldcover | a .json/.toml table (default paper)")
+    g.add_argument("--dem", type=Path, help="DEM GeoTIFF (any CRS; a geographic one is planned on in its UTM zone)")
+    p.add_argument("--landcover", type=Path, help="landcover GeoTIFF of class codes (with --dem; aligned to the DEM)")
+    p.add_argument("--friction", default=None, metavar="TABLE",
+                   help="landcover code -> friction: paper | worldcover | a .json/.toml table (default paper; "
+                        "see the README's class tables)")
     p.add_argument("--cell-size", type=float, default=None,
                    help="resample to this cell size in metres (demo default 90)")
-    p.add_argument("--vehicle", default="medium", help="vehicle preset or profile file (default medium)")
+    p.add_argument("--vehicle", default="medium",
+                   help="vehicle preset ('ompl-field vehicles' lists them) or profile file (default medium)")
     p.add_argument("--crs", default=None, metavar="CRS",
                    help="CRS of the points given on the command line and in CSV targets, e.g. EPSG:4326 "
                         "(default: the DEM file's own CRS, lon/lat for a geographic DEM; GeoJSON targets "
                         "are RFC 7946 lon/lat unless the file names a crs)")
+
+
+def planner_arg(valid: Sequence[str], flag: str):
+    """An argparse ``type`` giving the canonical name of a planner (any letter case, or an
+    alias, see ``ompl-field planners``), so that ``choices=valid`` then holds."""
+
+    def convert(text: str) -> str:
+        from ..benchmark.registry import canonical_planner
+        from ..errors import FieldError
+
+        try:
+            return canonical_planner(text, valid, flag)
+        except FieldError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    convert.__name__ = "planner"
+    return convert
 
 
 def add_verbose(p: argparse.ArgumentParser, top: bool = False) -> None:

@@ -20,9 +20,11 @@ def add_parser(sub) -> None:
     p.add_argument("--start", required=True, help="X,Y in the DEM's CRS or --crs (with --demo also A..I)")
     p.add_argument("--goal", required=True, help="X,Y in the DEM's CRS or --crs (with --demo also A..I)")
     p.add_argument("--planners", default=",".join(DEFAULT_PLANNERS),
-                   help=f"comma-separated (default {','.join(DEFAULT_PLANNERS)}); 'list' shows all")
+                   help=f"comma-separated names or aliases, any letter case (default {','.join(DEFAULT_PLANNERS)}); "
+                        "'list' shows all, as 'ompl-field planners' does")
     p.add_argument("--space", default="lattice", choices=("lattice", "dubins"), help="state space (default lattice)")
-    p.add_argument("--objective", default="energy", help=" | ".join(OBJECTIVES) + " (default energy)")
+    p.add_argument("--objective", default="energy", choices=OBJECTIVES,
+                   help="the objective every planner minimises (default energy)")
     p.add_argument("--time", type=float, default=5.0, help="time limit per run, s (default 5)")
     p.add_argument("--runs", type=int, default=3, help="runs per planner (default 3)")
     p.add_argument("--seed", type=int, default=0, help="seed of OMPL's random generator (default 0)")
@@ -32,28 +34,29 @@ def add_parser(sub) -> None:
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
 
-    p = sub.add_parser("planners", help="list the planners 'bench' can run")
+    p = sub.add_parser("planners", help="list every planner: name, aliases, the commands that run it")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run_planners)
 
 
 def run_planners(args: argparse.Namespace) -> int:
-    from ..benchmark import DEFAULT_PLANNERS, FIELD_PLANNERS, PROXY_PLANNERS, planner_names
+    from ..benchmark import DEFAULT_PLANNERS, planner_rows
 
-    rows = [{"name": n, "source": "ompl-field" if n in FIELD_PLANNERS else "ompl",
-             "note": PROXY_PLANNERS.get(n, "")} for n in planner_names()]
+    rows = planner_rows()
     if getattr(args, "json", False):
-        print_json({"planners": rows, "default": list(DEFAULT_PLANNERS)})
+        print_json({"command": "planners", "planners": rows, "default": list(DEFAULT_PLANNERS)})
     else:
+        print(f"{'name':<26} {'aliases':<14} {'source':<11} {'commands':<12} note")
         for r in rows:
-            print(f"{r['name']:<26} {r['source']:<11} {r['note']}")
+            print(f"{r['name']:<26} {','.join(r['aliases']) or '-':<14} {r['source']:<11} {','.join(r['commands']):<12} "
+                  f"{r['note']}")
+        print("names are accepted in any letter case; bench's default: " + ",".join(DEFAULT_PLANNERS))
     return EXIT_OK
 
 
 def run(args: argparse.Namespace) -> int:
     from ..outputs import check_writable, output_set
     from ..benchmark import PROXY_PLANNERS, check_planners, check_run, plot_paths, run_benchmark, seed_ompl
-    from ..physics import OBJECTIVES
     from ..problem import make_setup
     from ..vehicles import vehicle
 
@@ -64,8 +67,6 @@ def run(args: argparse.Namespace) -> int:
     if args.runs < 1:
         raise InputError(f"--runs must be a positive integer, got {args.runs}")
     log = check_run(args.time, args.runs, args.log)  # before the field is loaded
-    if args.objective not in OBJECTIVES:
-        raise InputError(f"--objective must be one of {', '.join(OBJECTIVES)}, got {args.objective!r}")
     vehicle(args.vehicle)
     proxy = [n for n in names if n in PROXY_PLANNERS]
     check_writable([log] + ([log.with_name(log.stem + ".proxy.log")] if proxy and len(proxy) < len(names) else []),

@@ -5,21 +5,26 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import (EXIT_OK, InputError, add_field_args, check_positive, field_info, field_line, load_field,
-                      mute_planner_status, points_crs, print_json, quiet_ompl, read_point, write_route_outputs)
+from ._common import (EXIT_OK, add_field_args, check_positive, field_info, field_line, load_field,
+                      mute_planner_status, planner_arg, points_crs, print_json, quiet_ompl, read_point,
+                      write_route_outputs)
 
 
 def add_parser(sub) -> None:
-    from ..physics import OBJECTIVES
-    from ..planner import PAPER_BASELINES
+    from ..benchmark.registry import PLAN_PLANNERS
+    from ..objective_kinds import OBJECTIVES
 
     p = sub.add_parser("plan", help="one route from --start to --goal")
     add_field_args(p)
     p.add_argument("--start", required=True, help="X,Y in the DEM's CRS or --crs (with --demo also A..I)")
     p.add_argument("--goal", required=True, help="X,Y in the DEM's CRS or --crs (with --demo also A..I)")
-    p.add_argument("--objective", default=None, help=" | ".join(OBJECTIVES) + " (default: the planner's)")
-    p.add_argument("--planner", default="energy-astar", help=" | ".join(PAPER_BASELINES) + " (default energy-astar)")
-    p.add_argument("--time", type=float, default=60.0, help="time limit, s")
+    p.add_argument("--objective", default=None, choices=OBJECTIVES,
+                   help="what the route minimises (default: the planner's; EnergyAStar: energy)")
+    p.add_argument("--planner", default="EnergyAStar", type=planner_arg(PLAN_PLANNERS, "--planner"),
+                   choices=PLAN_PLANNERS, metavar="NAME",
+                   help=f"{' | '.join(PLAN_PLANNERS)} (default EnergyAStar, alias energy-astar; "
+                        "'ompl-field planners' lists them)")
+    p.add_argument("--time", type=float, default=60.0, help="time limit, s (default 60; inf: none)")
     p.add_argument("--out", type=Path, default=None, help="route.geojson (CSV and PNG are written beside it)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
@@ -38,15 +43,9 @@ def run(args: argparse.Namespace) -> int:
     mute_planner_status()
     check_positive(args.time, "--time", "seconds", inf=True)  # inf: no limit
     # every flag that needs no raster is checked before the rasters are read
-    name = args.planner
-    if name not in PAPER_BASELINES:
-        raise InputError(f"--planner must be one of {', '.join(PAPER_BASELINES)}, got {name!r}")
+    name = "energy-astar" if args.planner == "EnergyAStar" else args.planner  # its PAPER_BASELINES entry
     cfg = dict(PAPER_BASELINES[name])
     if args.objective and args.objective != cfg["objective"]:
-        from ..physics import OBJECTIVES
-
-        if args.objective not in OBJECTIVES:
-            raise InputError(f"--objective must be one of {', '.join(OBJECTIVES)}, got {args.objective!r}")
         cfg["objective"] = args.objective
         name = f"{name}[{args.objective}]"
     veh = vehicle(args.vehicle)
