@@ -83,7 +83,12 @@ def write_csv(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path
 
 
 _CLASS_COLOURS = {"road": "#3a3a3a", "soil": "#c8a26b", "grass": "#8fd16a", "stone": "#b0b0c8",
-                  "bush": "#2f7d32", "water": "#3b7dd8"}
+                  "bush": "#2f7d32", "water": "#3b7dd8",
+                  # ESA WorldCover's own legend colours
+                  "tree": "#006400", "shrub": "#ffbb22", "crop": "#f096ff", "built": "#fa0000",
+                  "bare": "#b4b4b4", "snow": "#f0f0f0", "wetland": "#0096a0", "mangrove": "#00cf75",
+                  "moss": "#fae6a0"}
+_OTHER_COLOURS = ["#8c564b", "#e377c2", "#bcbd22", "#17becf", "#9467bd", "#ff9896", "#c49c94", "#dbdb8d"]
 
 
 #: Longest side, in raster samples, of the grid a map is drawn from (the figure is about
@@ -177,16 +182,20 @@ def write_png(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path
     hs = ls.hillshade(zf, dx=field.cell_size * k, dy=field.cell_size * k)
     ax.imshow(np.ma.masked_array(hs, nodata), cmap="gray", extent=extent, origin="upper", interpolation="nearest")
     codes = sorted(field.friction_table)
-    cols = [_CLASS_COLOURS.get(field.class_names.get(c, ""), "#ff00ff") for c in codes]
+    cols = [_CLASS_COLOURS.get(field.class_names.get(c, ""), _OTHER_COLOURS[i % len(_OTHER_COLOURS)])
+            for i, c in enumerate(codes)]
     idx = np.full(z.shape, np.nan)
     for i, c in enumerate(codes):
         idx[lc == c] = i
     idx[nodata] = np.nan
     ax.imshow(idx, cmap=ListedColormap(cols), vmin=-0.5, vmax=len(codes) - 0.5, alpha=0.45,
               extent=extent, origin="upper", interpolation="nearest")
+    import matplotlib.patheffects as pe
+
     palette = _route_colours(len(routes))
+    halo = [pe.Stroke(linewidth=4.0, foreground="white", alpha=0.8), pe.Normal()]  # readable over any class
     for i, (name, r) in enumerate(routes):
-        ax.plot(r.xs, r.ys, color=palette[i], lw=2.2, label=f"{name}: {r.energy_j / 1e6:.4g} MJ, "
+        ax.plot(r.xs, r.ys, color=palette[i], lw=2.2, path_effects=halo, label=f"{name}: {r.energy_j / 1e6:.4g} MJ, "
                 f"{r.length_m / 1000:.3g} km, +{r.elevation_gain_m:.0f}/-{r.elevation_loss_m:.0f} m")
     if points:
         for n, (x, y) in points.items():

@@ -229,3 +229,33 @@ def test_readme_worked_example_runs_as_written(tmp_path):
     (x0, y0), (x1, y1) = tr.transform(*pts["A"]), tr.transform(*start[:2])
     assert np.hypot(x1 - x0, y1 - y0) < 50.0
     assert re.search(r"--start ([-\d.]+),([-\d.]+)", block).groups() == tuple(map(str, pts["A"]))
+
+
+def test_maps_have_a_scale_bar_north_arrow_and_one_colour_per_leg(tmp_path, monkeypatch):
+    """What the route and tour maps show (issue 14, point 5), read off the figure itself."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.offsetbox import AnchoredOffsetbox
+
+    from ompl_field import export
+    from ompl_field.export import _nice_length, _route_colours
+
+    assert [_nice_length(v) for v in (3400.0, 29000.0, 260.0)] == [500.0, 5000.0, 50.0]
+    assert len(set(_route_colours(12))) == 12 and len(set(_route_colours(30))) == 30
+    seen = {}
+    monkeypatch.setattr(export, "save_figure", lambda fig, dest, **kw: seen.setdefault("fig", fig) and str(dest))
+    f = of.datasets.demo_field(300.0)
+    pts = of.datasets.demo_points(f)
+    t = of.plan_tour(f, "medium", {k: pts[k] for k in "ACE"}, start="C")
+    export.write_png(f, [(f"{l['from']}->{l['to']}", l["route"]) for l in t.legs], tmp_path / "t.png",
+                     title="tour", points={k: pts[k] for k in "ACE"}, total_energy=True)
+    ax = seen["fig"].axes[0]
+    labels = [h.get_label() for h in ax.get_legend().legend_handles]
+    assert labels[0].startswith("C->") and "target (name)" in labels and "road (1)" in labels
+    assert len({tuple(ln.get_color()) for ln in ax.get_lines()[:2]}) == 2  # one colour per leg
+    assert any(isinstance(a, AnchoredOffsetbox) for a in ax.artists)  # the scale bar
+    assert "N" in [t.get_text() for t in ax.texts] and {"A", "C", "E"} <= {t.get_text() for t in ax.texts}
+    assert "vehicle medium, energy" in ax.get_title() and "e6" not in ax.yaxis.get_offset_text().get_text()
+    ticks = [t.get_text() for t in ax.get_yticklabels()]
+    assert len(set(ticks)) == len(ticks)  # no repeated km labels

@@ -37,52 +37,70 @@ class BenchPlots:
         import matplotlib.pyplot as plt
 
         out = []
-        fig, ax = plt.subplots(figsize=(max(6, 1.1 * len(self.planners)), 4.5), dpi=110)
+        c = self.config
+        runs = c.get("runs")
+        about = (f"{c.get('field', '')}, vehicle {c.get('vehicle', '?')}, {c.get('objective', '?')} objective, "
+                 f"{c.get('space', '?')} space; {c.get('time_limit_s')} s x {runs} run{'s' if runs != 1 else ''}")
+        fig, ax = plt.subplots(figsize=(max(6.5, 1.1 * len(self.planners)), 4.8), dpi=110)
+        labels = []
         for i, name in enumerate(self.planners):
-            rs = [r for r in self.runs if r["planner"] == name and r["exact"]]
+            mine = [r for r in self.runs if r["planner"] == name]
+            rs = [r for r in mine if r["exact"]]
             good = [r["energy_j"] / 1e6 for r in rs if r["violations"] == 0]
             bad = [r["energy_j"] / 1e6 for r in rs if r["violations"] > 0]
-            jit = np.linspace(-0.15, 0.15, max(len(rs), 1))
+            jit = np.linspace(-0.15, 0.15, len(rs)) if len(rs) > 1 else np.zeros(1)
             ax.plot(i + jit[:len(good)], good, "o", color="#1f77b4", ms=5)
             ax.plot(i + jit[len(good):len(good) + len(bad)], bad, "x", color="#d62728", ms=6)
+            # a planner without a solution would otherwise be an empty column
+            labels.append(f"{name}{'*' if name in PROXY_PLANNERS else ''}\nsolved {len(rs)}/{len(mine)}")
         ax.plot([], [], "o", color="#1f77b4", label="valid solution")
         ax.plot([], [], "x", color="#d62728", label="solution with violations")
         ax.set_xticks(range(len(self.planners)))
-        ax.set_xticklabels([n + ("*" if n in PROXY_PLANNERS else "") for n in self.planners],
-                           rotation=30, ha="right")
-        ax.set_ylabel("energy (MJ)")
-        ax.set_title(f"energy per planner ({self.config.get('time_limit_s')} s, "
-                     f"{self.config.get('runs')} runs; * planned with a path-length proxy)", fontsize=9)
+        ax.set_xticklabels(labels, rotation=30, ha="right", fontsize=8)
+        ax.set_xlim(-0.6, len(self.planners) - 0.4)
+        ax.set_ylabel("energy (MJ), re-scored with the full energy model")
+        ax.set_title(f"energy per planner\n{about}"
+                     + ("\n* planned with a path-length proxy" if set(self.planners) & set(PROXY_PLANNERS) else ""),
+                     fontsize=9)
         ax.legend(fontsize=8)
         fig.tight_layout()
         out.append(save_figure(fig, energy_png))
 
         energy = self.config.get("objective") in ENERGY_KINDS
         scale, unit = (1e6, "MJ") if energy else (1.0, "m")
-        fig, ax = plt.subplots(figsize=(7, 4.5), dpi=110)
+        fig, ax = plt.subplots(figsize=(7, 4.8), dpi=110)
         for name, traces in self.progress.items():
             if not traces:
                 continue
-            grid = np.linspace(0, self.config["time_limit_s"], 200)
+            if not any(traces):  # no solution in any run: say so rather than draw nothing
+                ax.plot([], [], ls="", label=f"{name}: no solution")
+                continue
+            solved = [tr for tr in traces if tr]
+            t_end = max([self.config["time_limit_s"]] + [p[0] for tr in solved for p in tr])
+            grid = np.linspace(0, t_end, 400)
             vals = []
-            for tr in traces:
-                if not tr:
-                    vals.append(np.full(grid.shape, np.inf))
-                    continue
+            for tr in solved:  # the median of the runs that found a solution (the others have none to show)
                 t = np.array([p[0] for p in tr])
                 c = np.array([p[1] for p in tr])
                 idx = np.searchsorted(t, grid, side="right") - 1
                 vals.append(np.where(idx >= 0, c[np.clip(idx, 0, None)], np.inf))
             med = np.median(np.array(vals), axis=0)
-            ax.step(grid, np.where(np.isfinite(med), med / scale, np.nan), where="post", label=f"{name} (median)")
+            shown = np.where(np.isfinite(med), med / scale, np.nan)
+            label = f"{name} (median of {len(solved)}/{len(traces)} runs with a solution)"
+            line, = ax.step(grid, shown, where="post", label=label)
+            first = np.flatnonzero(np.isfinite(shown))
+            if len(first):  # where the median first has a solution: visible even when it is one point
+                ax.plot(grid[first[0]], shown[first[0]], "o", color=line.get_color(), ms=4)
         for name in self.planners if energy else []:  # field figures are energies
             if name in FIELD_PLANNERS:
                 rs = [r for r in self.runs if r["planner"] == name and r["exact"]]
                 if rs:
                     ax.plot([r["time_s"] for r in rs], [r["energy_j"] / 1e6 for r in rs], "D", label=name)
-        ax.set_xlabel("time (s)")
+        ax.set_xlabel("time since the run started (s)")
+        ax.set_xlim(left=0)
         ax.set_ylabel(f"best {'energy' if energy else 'cost'} found ({unit})")
-        ax.set_title("energy over time" if energy else f"{self.config.get('objective')} cost over time", fontsize=9)
+        ax.set_title(("energy over time" if energy else f"{self.config.get('objective')} cost over time")
+                     + f"\n{about}", fontsize=9)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
         fig.tight_layout()

@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         tour_text = "\n".join(f"tour {v:<7}: {' -> '.join(t.order)}  energy {t.energy_j:.4g} J  gap {t.gap_text}"
                               for v, t in tours.items())
     with output_set():  # the folder's files are replaced together or not at all
-        files = write_route_outputs(field, routes, outdir / "route_A_B.geojson", f"Jacksboro demo A->B, {veh.name}")
+        files = write_route_outputs(field, routes, outdir / "route_A_B.geojson", "Jacksboro demo A->B (synthetic landcover)")
         for v, t in tours.items():
             files += t.write(outdir / f"tour_{v}.geojson")
         write_json(result, outdir / "summary.json")

@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     out = {"command": "plan", "field": field_info(field, pcrs), "vehicle": veh.name, "start": start, "goal": goal,
            **routes[0][1].stats(), "seconds": routes[0][2]}
     if args.out:
-        out["files"] = write_route_outputs(field, routes, args.out, f"{field.name} - {veh.name}")
+        out["files"] = write_route_outputs(field, routes, args.out, field.name)  # the map adds the vehicle and energy
     if args.json:
         print_json(out)
     else:
