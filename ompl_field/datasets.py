@@ -85,7 +85,9 @@ def _demo_cached(cell_size: float) -> FieldModel:
     from rasterio.enums import Resampling
     from rasterio.warp import calculate_default_transform, reproject
 
-    with cbook.get_sample_data("jacksboro_fault_dem.npz") as d:
+    # the file's path, loaded here: matplotlib's stub types get_sample_data's loaded result
+    # as ndarray | IO, but for .npz it is an NpzFile
+    with np.load(cbook.get_sample_data("jacksboro_fault_dem.npz", asfileobj=False)) as d:
         z = d["elevation"].astype(np.float64)
         dx, dy = float(d["dx"]), float(d["dy"])
         west, north = float(d["xmin"]), float(d["ymin"])  # the file labels the top edge 'ymin'

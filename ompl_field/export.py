@@ -47,6 +47,12 @@ def to_jsonable(v: Any) -> Any:
     return v
 
 
+def _route_zs(field: FieldModel, r: Route) -> np.ndarray:
+    """The route's vertex elevations: its own, or looked up on ``field`` for a Route made
+    without them (``zs`` is optional in the constructor)."""
+    return r.zs if r.zs is not None else field.elevation_at(r.xs, r.ys)
+
+
 def write_json(obj, dest: Path) -> None:
     with atomic_write(dest) as tmp:
         tmp.write_text(json.dumps(to_jsonable(obj), indent=2) + "\n")
@@ -57,7 +63,8 @@ def write_geojson(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: 
     feats = []
     for name, r in routes:
         lon, lat = to_lonlat(field, r.xs, r.ys)
-        coords = [[round(float(a), 8), round(float(b), 8), round(float(z), 2)] for a, b, z in zip(lon, lat, r.zs)]
+        coords = [[round(float(a), 8), round(float(b), 8), round(float(z), 2)]
+                  for a, b, z in zip(lon, lat, _route_zs(field, r))]
         feats.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": coords},
                       "properties": {"name": name, **to_jsonable(r.stats())}})
     write_json({"type": "FeatureCollection", "features": feats}, dest)
@@ -71,7 +78,7 @@ def write_csv(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path
         for name, r in routes:
             lon, lat = to_lonlat(field, r.xs, r.ys) if field.crs is not None else (r.xs * np.nan, r.ys * np.nan)
             rows, cols, _ = field.cells_of(r.xs, r.ys)
-            for i, (x, y, a, b, z, rr, cc) in enumerate(zip(r.xs, r.ys, lon, lat, r.zs, rows, cols)):
+            for i, (x, y, a, b, z, rr, cc) in enumerate(zip(r.xs, r.ys, lon, lat, _route_zs(field, r), rows, cols)):
                 w.writerow([name, i, f"{x:.3f}", f"{y:.3f}", f"{a:.8f}", f"{b:.8f}", f"{z:.2f}",
                             field.class_name_at(rr, cc)])
 

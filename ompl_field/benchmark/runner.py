@@ -7,7 +7,7 @@ from __future__ import annotations
 import logging
 import math
 from pathlib import Path
-from typing import Optional, Sequence, Union
+from typing import Any, Optional, Sequence, Union
 
 import numpy as np
 import ompl.tools as ot
@@ -134,7 +134,11 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
         from tqdm import tqdm
 
         bar = tqdm(total=len(names) * runs, desc="bench", unit="run", leave=False)
-    records, prog, logs, keep, timed = [], {}, [], [], {}
+    records: list[dict[str, Any]] = []                         # score_solution's, in run order
+    prog: dict[str, list[list[tuple[float, float]]]] = {}       # planner -> [[(t, best cost)] per run]
+    logs: list[str] = []
+    keep: list[tuple[Any, ...]] = []  # (Benchmark, planners[, proxy objective]): held while OMPL may use them
+    timed: dict[str, list[float]] = {}
     try:
         if main:
             bm, ps, t = _experiment(setup, exp, main, req, prob.objective, records, prog, bar)

@@ -4,6 +4,7 @@ scored by the same energy model (:class:`ompl_field.Route`), so the figures comp
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -17,7 +18,7 @@ def score_solution(ss, name: str, objective: str) -> dict:
     """Figures of the setup's current solution, checked with the setup's own validators."""
     prob = ss.field_problem
     si = ss.getSpaceInformation()
-    rec = dict(planner=name, objective=objective, exact=False, approximate=False, energy_j=math.nan,
+    rec: dict[str, Any] = dict(planner=name, objective=objective, exact=False, approximate=False, energy_j=math.nan,
                length_m=math.nan, slope_violations=0, turn_violations=0, invalid_states=0,
                invalid_motions=0, violations=0, vertices=0)
     if not ss.haveSolutionPath():

@@ -8,7 +8,7 @@ import math
 import re
 import sys
 from pathlib import Path
-from typing import Any, NoReturn, Optional, Sequence
+from typing import Any, NoReturn, Optional, Sequence, overload
 
 __all__ = ["EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE", "EXIT_INTERRUPTED", "InputError",
            "ArgumentParser", "normalise_argv", "check_positive", "check_point", "mute_planner_status",
@@ -51,6 +51,14 @@ def normalise_argv(argv: Optional[Sequence[str]] = None) -> list:
         out.append(a)
         i += 1
     return out
+
+
+@overload
+def check_positive(value: float, flag: str, unit: str, inf: bool = False) -> float: ...
+
+
+@overload
+def check_positive(value: None, flag: str, unit: str, inf: bool = False) -> None: ...
 
 
 def check_positive(value: Optional[float], flag: str, unit: str, inf: bool = False) -> Optional[float]:
