@@ -47,25 +47,25 @@ class FieldObjective(ob.OptimizationObjective):
         dispatches this override to C++.)"""
         return not self.dubins and self.spec.symmetric
 
-    def stateCost(self, state) -> ob.Cost:
+    def stateCost(self, state: ob.State) -> ob.Cost:
         return ob.Cost(0.0)
 
-    def motionCost(self, s1, s2) -> ob.Cost:
+    def motionCost(self, s1: ob.State, s2: ob.State) -> ob.Cost:
         xs, ys, _ = motion_points(self.si_, s1, s2, self.physics, self.dubins)
         return ob.Cost(self.physics.cost(xs, ys, self.kind, subdivide=False))
 
-    def _lower_bound(self, x1, y1, x2, y2) -> float:
+    def _lower_bound(self, x1: float, y1: float, x2: float, y2: float) -> float:
         d = math.hypot(x2 - x1, y2 - y1)
         if self.h_b == 0.0:
             return self.h_a * d
         dz = float(self.physics.field.elevation_at(x2, y2) - self.physics.field.elevation_at(x1, y1))
         return max(0.0, self.h_a * d + self.h_b * dz)
 
-    def motionCostHeuristic(self, s1, s2) -> ob.Cost:
+    def motionCostHeuristic(self, s1: ob.State, s2: ob.State) -> ob.Cost:
         """Admissible lower bound ``m g max(0, mu_min d + dz)`` (distance objectives: ``d``)."""
         return ob.Cost(self._lower_bound(s1.getX(), s1.getY(), s2.getX(), s2.getY()))
 
-    def costToGo(self, state, goal) -> ob.Cost:
+    def costToGo(self, state: ob.State, goal: ob.Goal) -> ob.Cost:
         """Admissible cost-to-go to the goal position (any heading)."""
         if self.goal_xy is None:
             return ob.Cost(0.0)

@@ -9,23 +9,35 @@ import os
 import tempfile
 import threading
 from pathlib import Path
-from typing import Callable, Optional
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, Optional, Union
 
 import numpy as np
 
 from .errors import FieldError, RasterError
 
+if TYPE_CHECKING:
+    import subprocess
+
+    from rasterio.crs import CRS
+    from rasterio.io import DatasetReader
+
+    from .friction import FrictionTable
+    from .terrain import FieldModel
+
+#: A destination file: a path or its string.
+Dest = Union[str, "os.PathLike[str]"]
+
 log = logging.getLogger("ompl_field")
 
 
-def utm_crs_for(lon: float, lat: float):
+def utm_crs_for(lon: float, lat: float) -> CRS:
     from rasterio.crs import CRS
 
     zone = int(math.floor((lon + 180.0) / 6.0)) % 60 + 1
     return CRS.from_epsg((32600 if lat >= 0 else 32700) + zone)
 
 
-def _open(path: Path, what: str):
+def _open(path: Path, what: str) -> DatasetReader:
     import rasterio
     from rasterio.errors import RasterioIOError
 
@@ -37,7 +49,7 @@ def _open(path: Path, what: str):
         raise RasterError(f"{path}: cannot read {what} raster ({str(exc).splitlines()[0]})") from None
 
 
-def check_cell_size(cell_size, name: str = "cell_size") -> float:
+def check_cell_size(cell_size: Any, name: str = "cell_size") -> float:
     """A cell size in metres: a finite positive number (RasterError otherwise)."""
     try:
         s = float(cell_size)
@@ -66,7 +78,8 @@ def check_grid(name: str, rows: int, cols: int, s: float, width_m: float, height
     check_grid_memory(rows, cols, s, name, source_cells=source_cells)
 
 
-def read_field(cls, dem: Path, landcover: Path, friction, cell_size: Optional[float]):
+def read_field(cls: type[FieldModel], dem: Path, landcover: Path, friction: FrictionTable,
+               cell_size: Optional[float]) -> FieldModel:
     from rasterio.enums import Resampling
     from rasterio.warp import calculate_default_transform, reproject, transform_bounds
 
@@ -157,7 +170,7 @@ def read_field(cls, dem: Path, landcover: Path, friction, cell_size: Optional[fl
                landcover_name=str(landcover))
 
 
-def resample_field(field, cell_size: float):
+def resample_field(field: FieldModel, cell_size: float) -> FieldModel:
     from affine import Affine
     from rasterio.enums import Resampling
     from rasterio.warp import reproject
@@ -205,7 +218,7 @@ _sets = threading.local()        # .current: the active OutputSet of this thread
 
 
 @contextlib.contextmanager
-def _settling():
+def _settling() -> Iterator[None]:
     """A section an interrupt must not cut (see :func:`when_settled`)."""
     with _Inflight.lock:
         _Inflight.hold += 1
@@ -255,7 +268,7 @@ def discard_inflight() -> None:
 
 
 @contextlib.contextmanager
-def registered_child(*popen_args, **popen_kw):
+def registered_child(*popen_args: Any, **popen_kw: Any) -> Iterator[subprocess.Popen[Any]]:
     """Start a ``subprocess.Popen(*popen_args, **popen_kw)`` that writes a temporary output
     and register it while it runs. An interrupt that arrives while the child is being
     started waits until it is registered, so it is always killed, never left running."""
@@ -329,7 +342,7 @@ def _unwritable(dest: Path) -> Optional[str]:
     return None
 
 
-def check_writable(paths, what: str = "output") -> None:
+def check_writable(paths: Iterable[Optional[Dest]], what: str = "output") -> None:
     """Raise FieldError naming the first of ``paths`` that cannot be written; writes nothing
     but a probe file (removed at once), so it can run before any planning."""
     for p in paths:
@@ -344,9 +357,9 @@ class OutputSet:
     """Outputs that are replaced together or not at all (see :func:`output_set`)."""
 
     def __init__(self) -> None:
-        self.staged: dict = {}   # destination -> temporary, in the order staged
+        self.staged: dict[Path, Path] = {}   # destination -> temporary, in the order staged
 
-    def stage(self, dest) -> Path:
+    def stage(self, dest: Dest) -> Path:
         """A temporary for ``dest``, renamed into place when the set is committed."""
         dest = Path(dest)
         old = self.staged.pop(dest, None)
@@ -355,12 +368,12 @@ class OutputSet:
         self.staged[dest] = tmp = atomic_path(dest)
         return tmp
 
-    def unstage(self, dest) -> None:
+    def unstage(self, dest: Dest) -> None:
         tmp = self.staged.pop(Path(dest), None)
         if tmp is not None:
             _remove(tmp)
 
-    def path_of(self, dest) -> Path:
+    def path_of(self, dest: Dest) -> Path:
         """Where ``dest``'s new content is now: its temporary if staged, else ``dest``."""
         return self.staged.get(Path(dest), Path(dest))
 
@@ -387,7 +400,7 @@ def current_output_set() -> Optional[OutputSet]:
 
 
 @contextlib.contextmanager
-def output_set():
+def output_set() -> Iterator[OutputSet]:
     """``with output_set():`` every :func:`atomic_write` inside (in this thread) is staged
     and renamed into place only when the block ends without an error; on any error (or
     interrupt) every staged temporary is removed and no destination is replaced. Nested
@@ -412,7 +425,7 @@ def output_set():
 
 
 @contextlib.contextmanager
-def atomic_write(dest: Path):
+def atomic_write(dest: Dest) -> Iterator[Path]:
     """``with atomic_write(dest) as tmp:`` write ``tmp``; on success it replaces ``dest``
     (inside an :func:`output_set`: when the set ends), on any error it is removed and
     ``dest`` is left as it was. The file follows the umask."""
@@ -425,14 +438,14 @@ def atomic_write(dest: Path):
             raise
 
 
-def staged_path(dest) -> Path:
+def staged_path(dest: Dest) -> Path:
     """The file holding ``dest``'s new content in the current output set (its
     temporary until the set is committed), else ``dest``."""
     s = current_output_set()
     return s.path_of(dest) if s is not None else Path(dest)
 
 
-def write_field(field, dem_path: Path, lc_path: Path) -> None:
+def write_field(field: FieldModel, dem_path: Path, lc_path: Path) -> None:
     import rasterio
 
     z = np.where(np.isfinite(field.elevation), field.elevation, -9999.0).astype(np.float32)

@@ -11,25 +11,32 @@ import csv
 import math
 import json
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from ._rasterio_io import atomic_write, output_set
+from ._rasterio_io import Dest, atomic_write, output_set
 from .errors import FieldError
 from .route import Route
 from .terrain import FieldModel
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["to_lonlat", "to_jsonable", "write_geojson", "write_csv", "write_png", "write_json", "save_figure",
            "route_set_paths", "write_route_set"]
 
 
-def to_lonlat(field: FieldModel, xs, ys):
+def to_lonlat(field: FieldModel, xs: ArrayLike, ys: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Longitudes and latitudes (degrees, WGS 84) of map points ``xs, ys`` of the field's
+    CRS; FieldError for a field without a CRS."""
     if field.crs is None:
         raise FieldError(f"{field.name}: cannot write lon/lat GeoJSON for a field without a CRS")
     from rasterio.warp import transform
 
-    lon, lat = transform(field.crs, "EPSG:4326", list(map(float, xs)), list(map(float, ys)))
+    lon, lat = transform(field.crs, "EPSG:4326", np.asarray(xs, dtype=np.float64).ravel().tolist(),
+                         np.asarray(ys, dtype=np.float64).ravel().tolist())
     return np.asarray(lon), np.asarray(lat)
 
 
@@ -53,12 +60,12 @@ def _route_zs(field: FieldModel, r: Route) -> np.ndarray:
     return r.zs if r.zs is not None else field.elevation_at(r.xs, r.ys)
 
 
-def write_json(obj, dest: Path) -> None:
+def write_json(obj: Any, dest: Dest) -> None:
     with atomic_write(dest) as tmp:
         tmp.write_text(json.dumps(to_jsonable(obj), indent=2) + "\n")
 
 
-def write_geojson(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path) -> None:
+def write_geojson(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Dest) -> None:
     """One LineString feature per (name, route), properties = the route's figures."""
     feats = []
     for name, r in routes:
@@ -70,7 +77,7 @@ def write_geojson(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: 
     write_json({"type": "FeatureCollection", "features": feats}, dest)
 
 
-def write_csv(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path) -> None:
+def write_csv(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Dest) -> None:
     """Rows: route name, vertex index, x, y, lon, lat, z, landcover class."""
     with atomic_write(dest) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
@@ -92,7 +99,8 @@ _CLASS_COLOURS = {"road": "#7f7f7f", "soil": "#c8a26b", "grass": "#8fd16a", "sto
 MAP_SAMPLES = 1000
 
 
-def display_grid(field: FieldModel, max_samples: int = MAP_SAMPLES):
+def display_grid(field: FieldModel, max_samples: int = MAP_SAMPLES
+                 ) -> tuple[np.ndarray, np.ndarray, int, tuple[float, float, float, float]]:
     """The field's elevation and landcover sampled every ``k``-th cell (views, no copies of
     the full grid), ``k`` the smallest stride that keeps both sides within ``max_samples``,
     and the extent ``(left, right, bottom, top)`` the samples cover. Memory and time of a
@@ -108,7 +116,7 @@ def display_grid(field: FieldModel, max_samples: int = MAP_SAMPLES):
     return z, lc, k, extent
 
 
-def write_png(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path, title: str = "") -> None:
+def write_png(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Dest, title: str = "") -> None:
     """Hillshade with translucent landcover and the routes on top, drawn from the raster
     sampled down to the figure's pixels (:func:`display_grid`); nodata cells are left blank.
     Axes in km of the field's CRS."""
@@ -157,7 +165,7 @@ def write_png(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Path
     save_figure(fig, dest)
 
 
-def save_figure(fig, dest) -> str:
+def save_figure(fig: Figure, dest: Dest) -> str:
     """Save a matplotlib figure as PNG, atomically, and close it; returns the path."""
     import matplotlib.pyplot as plt
 
@@ -169,13 +177,14 @@ def save_figure(fig, dest) -> str:
     return str(dest)
 
 
-def route_set_paths(geojson) -> list:
+def route_set_paths(geojson: Dest) -> list[Path]:
     """The files :func:`write_route_set` writes: ``geojson`` and the CSV and PNG beside it."""
     geojson = Path(geojson)
     return [geojson, geojson.with_suffix(".csv"), geojson.with_suffix(".png")]
 
 
-def write_route_set(field: FieldModel, routes: Sequence[tuple[str, Route]], geojson, title: str = "") -> list:
+def write_route_set(field: FieldModel, routes: Sequence[tuple[str, Route]], geojson: Dest,
+                    title: str = "") -> list[str]:
     """GeoJSON, CSV and PNG of ``routes`` (``[(name, Route)]``), all replaced or none
     (inside an enclosing ``output_set``: with the rest of that set); returns the paths."""
     gj, csv_path, png = route_set_paths(geojson)

@@ -119,7 +119,7 @@ class EnergyAStar(ob.Planner):
         self._reset()
 
     @classmethod
-    def baseline(cls, si: ob.SpaceInformation, name: str, **options) -> "EnergyAStar":
+    def baseline(cls, si: ob.SpaceInformation, name: str, **options: Any) -> "EnergyAStar":
         """One of :data:`PAPER_BASELINES` by name; ``options``: further EnergyAStar
         arguments (e.g. ``reuse_lattice``)."""
         if name not in PAPER_BASELINES:

@@ -61,7 +61,7 @@ class FieldProblem:
         return self.turn_rule.path_width
 
 
-def problem_of(si) -> FieldProblem:
+def problem_of(si: ob.SpaceInformation) -> FieldProblem:
     """The FieldProblem attached to a SpaceInformation by :func:`make_setup`."""
     prob = getattr(si, "field_problem", None)
     if prob is None:

@@ -7,13 +7,17 @@ whatever objective the route was planned with, so routes can be compared.
 from __future__ import annotations
 
 from dataclasses import dataclass, field as dc_field
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Optional, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .lattice import TurnRule
 from .physics import Physics
 from .validators.motion import motion_points
+
+if TYPE_CHECKING:
+    import ompl.geometric as og
 
 __all__ = ["Route", "FLAT_DEG", "SLOPE_BINS", "route_table"]
 
@@ -47,8 +51,9 @@ class Route:
     extra: dict = dc_field(default_factory=dict)
 
     @classmethod
-    def from_points(cls, physics: Physics, xs, ys, turn_rule: Optional[TurnRule] = None,
-                    planner: str = "", objective: str = "", vertices=None) -> "Route":
+    def from_points(cls, physics: Physics, xs: ArrayLike, ys: ArrayLike, turn_rule: Optional[TurnRule] = None,
+                    planner: str = "", objective: str = "",
+                    vertices: Optional[tuple[np.ndarray, np.ndarray]] = None) -> "Route":
         """Figures of the polyline through ``(xs, ys)``; ``vertices`` (xs, ys) are the
         planner's own states, where turns are counted (default: the points)."""
         xs = np.asarray(xs, float)
@@ -77,7 +82,7 @@ class Route:
             turn_counts=counts, planner=planner, objective=objective, vehicle=physics.vehicle.name)
 
     @classmethod
-    def from_setup(cls, setup, path=None) -> "Route":
+    def from_setup(cls, setup: og.SimpleSetup, path: Optional[og.PathGeometric] = None) -> "Route":
         """Figures of the setup's solution path (or ``path``). Dubins paths are sampled
         along their curves; their turns are smooth by construction."""
         prob = setup.field_problem
@@ -116,7 +121,7 @@ class Route:
     def passable(self) -> bool:
         return self.slope_violations == 0 and self.turn_violations == 0
 
-    def stats(self) -> dict:
+    def stats(self) -> dict[str, Any]:
         """The figures as a JSON-ready dict (Table 4 rows and passability)."""
         return {
             "planner": self.planner, "objective": self.objective, "vehicle": self.vehicle,
@@ -129,7 +134,8 @@ class Route:
         }
 
 
-def route_table(routes, reference: Optional[str] = None, by_class: bool = False) -> str:
+def route_table(routes: Sequence[tuple[str, Route, float]], reference: Optional[str] = None,
+                by_class: bool = False) -> str:
     """Table-4 rows of ``[(name, Route, seconds)]``: length (per landcover class with
     ``by_class``), ascent, descent, flat, energy, the energy saved against the route named
     ``reference``, violations and time."""

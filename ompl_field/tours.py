@@ -73,7 +73,7 @@ def leg_matrix(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, e
 
         bar = tqdm(total=k, desc="legs", unit="source", leave=False)
 
-    def take(result):
+    def take(result: tuple[int, np.ndarray, list]) -> None:
         src, costs, ps = result
         others = [j for j in range(k) if j != src]
         for j, cst, p in zip(others, costs, ps):
@@ -243,14 +243,14 @@ def read_targets(path: Union[str, Path]) -> dict:
     out: dict = {}
     decimal_comma = False
 
-    def number(v):
+    def number(v: Any) -> float:
         if isinstance(v, str) and decimal_comma and "," in v and "." not in v:
             v = v.replace(",", ".")
         if isinstance(v, bool):
             raise TypeError
         return float(v)
 
-    def add(name, x, y, where):
+    def add(name: Any, x: Any, y: Any, where: str) -> None:
         name = str(name).strip()
         if not name:
             raise TourError(f"{p}: {where}: empty target name")

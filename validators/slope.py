@@ -20,5 +20,5 @@ class FieldStateValidityChecker(ob.StateValidityChecker):
         super().__init__(si)
         self.physics = physics
 
-    def isValid(self, state) -> bool:
+    def isValid(self, state: ob.State) -> bool:
         return self.physics.state_ok(state.getX(), state.getY(), state.getYaw())

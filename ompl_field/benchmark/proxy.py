@@ -15,6 +15,7 @@ from contextlib import contextmanager
 from typing import Iterator
 
 import ompl.base as ob
+import ompl.geometric as og
 
 from ..lattice import lattice_yaw
 
@@ -23,7 +24,7 @@ __all__ = ["PROXY_OBJECTIVE", "proxy_goal", "proxy_problem"]
 PROXY_OBJECTIVE = "path-length (proxy)"
 
 
-def proxy_goal(ss) -> ob.GoalState:
+def proxy_goal(ss: og.SimpleSetup) -> ob.GoalState:
     prob = ss.field_problem
     si = ss.getSpaceInformation()
     gx, gy = prob.goal_xy
@@ -44,7 +45,7 @@ def proxy_goal(ss) -> ob.GoalState:
 
 
 @contextmanager
-def proxy_problem(setup) -> Iterator[ob.PathLengthOptimizationObjective]:
+def proxy_problem(setup: og.SimpleSetup) -> Iterator[ob.PathLengthOptimizationObjective]:
     """``setup`` with OMPL's path-length objective and the single proxy goal state while
     the context lasts (yields the objective, which the caller keeps alive as long as
     OMPL may use it); the setup's own objective and goal are restored on leaving."""

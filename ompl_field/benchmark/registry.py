@@ -45,7 +45,7 @@ def check_planners(names: Union[str, Sequence[str]]) -> list:
     return names
 
 
-def make_planner(name: str, si):
+def make_planner(name: str, si: ob.SpaceInformation) -> ob.Planner:
     # ompl-field's planners build their lattice inside every timed run (no caches), as
     # OMPL's planners build their roadmaps and trees
     if name == "EnergyAStar":

@@ -56,7 +56,7 @@ class BenchResult(BenchPlots):
                 f"{'median MJ':>10} {'valid MJ':>9} {'length m':>9} {'slope':>6} {'turn':>5} {'motion':>6}")
         lines = [head, "-" * len(head)]
 
-        def mj(v):
+        def mj(v: float) -> str:
             return f"{v / 1e6:.2f}" if np.isfinite(v) else "-"
 
         for r in self.summary():

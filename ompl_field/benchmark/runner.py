@@ -10,6 +10,8 @@ from pathlib import Path
 from typing import Any, Optional, Sequence, Union
 
 import numpy as np
+import ompl.base as ob
+import ompl.geometric as og
 import ompl.tools as ot
 import ompl.util as ou
 
@@ -60,7 +62,9 @@ def seed_ompl(seed: int) -> bool:
     return False
 
 
-def _experiment(ss, exp_name, names, req, objective, records, progress, bar):
+def _experiment(ss: og.SimpleSetup, exp_name: str, names: list[str], req: ot.Request, objective: str,
+                records: list[dict[str, Any]], progress: dict[str, list[list[tuple[float, float]]]],
+                bar: Any) -> tuple[ot.Benchmark, list[ob.Planner], dict[str, list[float]]]:
     si = ss.getSpaceInformation()
     bm = ot.Benchmark(ss, exp_name)
     planners = [make_planner(n, si) for n in names]
@@ -71,13 +75,13 @@ def _experiment(ss, exp_name, names, req, objective, records, progress, bar):
     def current() -> str:
         return names[min(done[0] // req.runCount, len(names) - 1)]
 
-    def post(_planner, _run):
+    def post(_planner: ob.Planner, _run: Any) -> None:
         records.append(score_solution(ss, current(), objective))
         done[0] += 1
         if bar is not None:
             bar.update(1)
 
-    def pre(_planner):
+    def pre(_planner: ob.Planner) -> None:
         if bar is not None:
             bar.set_postfix_str(current())
 
@@ -94,8 +98,8 @@ def _experiment(ss, exp_name, names, req, objective, records, progress, bar):
     return bm, planners, timed
 
 
-def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS, time_limit: float = 5.0,
-                  runs: int = 3, seed: Optional[int] = None, log: Union[str, Path] = "bench.log",
+def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
+                  time_limit: float = 5.0, runs: int = 3, seed: Optional[int] = None, log: Union[str, Path] = "bench.log",
                   db: Union[str, Path, None] = None, simplify: bool = False, max_mem_mb: float = 4096.0,
                   progress: bool = False, name: Optional[str] = None) -> BenchResult:
     """Benchmark ``planners`` on ``setup`` (from :func:`ompl_field.make_setup`).
@@ -174,7 +178,7 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
     return res
 
 
-def check_run(time_limit, runs, log) -> Path:
+def check_run(time_limit: Any, runs: Any, log: Union[str, Path]) -> Path:
     """The run arguments, checked (one FieldError each); returns the log path."""
     if not (isinstance(time_limit, (int, float)) and math.isfinite(time_limit) and time_limit > 0):
         raise FieldError(f"time limit must be a positive number of seconds, got {time_limit!r}")

@@ -7,6 +7,7 @@ import math
 from typing import Any
 
 import numpy as np
+import ompl.geometric as og
 
 from ..route import Route
 from .registry import FIELD_PLANNERS
@@ -14,7 +15,7 @@ from .registry import FIELD_PLANNERS
 __all__ = ["score_solution"]
 
 
-def score_solution(ss, name: str, objective: str) -> dict:
+def score_solution(ss: og.SimpleSetup, name: str, objective: str) -> dict[str, Any]:
     """Figures of the setup's current solution, checked with the setup's own validators."""
     prob = ss.field_problem
     si = ss.getSpaceInformation()

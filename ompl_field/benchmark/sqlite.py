@@ -11,13 +11,15 @@ import sys
 from pathlib import Path
 from typing import Optional, Sequence, Union
 
+import ompl.tools as ot
+
 from .._rasterio_io import atomic_write, registered_child, staged_path
 from ..errors import FieldError
 
 __all__ = ["DB_COLUMNS", "save_log", "to_sqlite", "add_field_columns"]
 
 
-def save_log(bm, dest: Path) -> str:
+def save_log(bm: ot.Benchmark, dest: Path) -> str:
     with atomic_write(dest) as tmp:
         if not bm.saveResultsToFile(str(tmp)):
             raise FieldError(f"OMPL could not write the benchmark log {dest}")

@@ -8,7 +8,11 @@ import math
 import re
 import sys
 from pathlib import Path
-from typing import Any, NoReturn, Optional, Sequence, overload
+from typing import TYPE_CHECKING, Any, NoReturn, Optional, Sequence, overload
+
+if TYPE_CHECKING:
+    from ..errors import GridTooLargeError
+    from ..terrain import FieldModel
 
 __all__ = ["EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE", "EXIT_INTERRUPTED", "InputError",
            "ArgumentParser", "normalise_argv", "check_positive", "check_point", "mute_planner_status",
@@ -127,7 +131,7 @@ def add_field_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vehicle", default="medium", help="vehicle preset or profile file (default medium)")
 
 
-def demo_field(cell_size: Optional[float]):
+def demo_field(cell_size: Optional[float]) -> FieldModel:
     """The demo field at ``--cell-size`` (default 90 m), refused before it is built when
     the value is not a positive number or the grid would not fit in memory."""
     from .. import datasets
@@ -150,7 +154,7 @@ def demo_field(cell_size: Optional[float]):
     return datasets.demo_field(cs)
 
 
-def _too_large(exc, given: bool) -> str:
+def _too_large(exc: GridTooLargeError, given: bool) -> str:
     """The memory refusal in the flags' terms."""
     from ..memory import format_bytes
 
@@ -161,7 +165,7 @@ def _too_large(exc, given: bool) -> str:
             f"{format_bytes(exc.available)} is available; {fit}")
 
 
-def load_field(args: argparse.Namespace):
+def load_field(args: argparse.Namespace) -> FieldModel:
     from ..errors import GridTooLargeError
     from ..terrain import FieldModel
 
@@ -186,7 +190,7 @@ def quiet_ompl() -> None:
     ou.setLogLevel(ou.LogLevel.LOG_ERROR)
 
 
-def write_route_outputs(field, routes, geojson: Path, title: str) -> list[str]:
+def write_route_outputs(field: FieldModel, routes: Sequence[tuple[Any, ...]], geojson: Path, title: str) -> list[str]:
     """``geojson`` and the CSV and PNG beside it, for ``[(name, Route, ...)]``; all or none."""
     from ..export import write_route_set
 

@@ -22,7 +22,8 @@ import os
 import signal
 import sys
 import threading
-from typing import Any, Callable
+from types import FrameType
+from typing import Any, Callable, Optional
 
 __all__ = ["run_interruptibly", "interrupted_exit", "flush_std_streams", "LINE"]
 
@@ -37,7 +38,8 @@ def _quiet_unlink(path: bytes) -> None:
         pass
 
 
-def _gil_holding_calls():
+def _gil_holding_calls() -> tuple[Callable[[bytes], Any], Callable[[int], Any],
+                                Callable[[int, bytes], Any], Callable[[int], Any]]:
     """libc's unlink, usleep, write and _exit called with the GIL held (ctypes.PyDLL), so
     that no other thread runs Python between them; the os module's calls without ctypes."""
     try:
@@ -77,7 +79,7 @@ def interrupted_exit() -> None:
             leave(EXIT_INTERRUPTED)
 
 
-def _on_sigint(signum, frame) -> None:
+def _on_sigint(signum: int, frame: Optional[FrameType]) -> None:
     from .._rasterio_io import when_settled
 
     when_settled(interrupted_exit)  # never raises into C++ or numba

@@ -11,7 +11,7 @@ from ._common import (EXIT_OK, InputError, add_field_args, check_point, check_po
                       print_json, quiet_ompl)
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ..benchmark import DEFAULT_PLANNERS
     from ..physics import OBJECTIVES
 

@@ -10,7 +10,7 @@ from ._common import (EXIT_OK, check_positive, demo_field, mute_planner_status, 
                       write_route_outputs)
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("demo", help="the main job on the embedded demo terrain")
     p.add_argument("--out", default="ompl-field-demo", help="output folder (default ./ompl-field-demo/)")
     p.add_argument("--vehicle", default="medium", help="vehicle preset or profile file (default medium)")

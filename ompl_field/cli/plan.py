@@ -9,7 +9,7 @@ from ._common import (EXIT_OK, InputError, add_field_args, check_point, check_po
                       mute_planner_status, parse_xy, print_json, quiet_ompl, write_route_outputs)
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ..physics import OBJECTIVES
     from ..planner import PAPER_BASELINES
 

@@ -9,7 +9,7 @@ from pathlib import Path
 from ._common import EXIT_OK, InputError, add_field_args, check_point, load_field, print_json, quiet_ompl
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ..tours import SOLVERS
 
     p = sub.add_parser("tour", help="visit several targets with the least energy")

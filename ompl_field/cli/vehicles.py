@@ -7,7 +7,7 @@ import argparse
 from ._common import EXIT_OK, print_json
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("vehicles", help="list the vehicle presets")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
