@@ -58,6 +58,15 @@ PAPER_BASELINES: dict[str, dict[str, Any]] = {
 class EnergyAStar(ob.Planner):
     """Optimal lattice A* for a problem built by :func:`ompl_field.make_setup`.
 
+    The search runs from the cell of the problem's start state to the cell of its goal
+    (the first goal state's position; make_setup puts start and goal on cell centres),
+    over the 8-connected lattice of cell centres, and reaches the goal cell in any
+    heading. The start has no arrival heading: the first move may leave in any lattice
+    heading the vehicle may stand in on the start cell (with ``constraints``), whatever
+    the start state's yaw, and is not turn-checked (DESIGN section 4); every later move
+    obeys the turn table. The solution path added to the problem definition is the cell
+    centres the route visits, each with a lattice heading as yaw.
+
     Parameters
     ----------
     si : the SpaceInformation of a setup from ``make_setup``.
@@ -93,6 +102,23 @@ class EnergyAStar(ob.Planner):
       ``extra["stopped_in"] == "lattice"`` when the termination condition stopped the
       build).
     - ``last_message``: why the last solve failed ("" on success).
+
+    Costs are in the objective's unit: joules for the energy objectives, metres for
+    ``planar`` and ``surface``.
+
+    Examples
+    --------
+    >>> import ompl_field as of
+    >>> field = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=3)
+    >>> setup = of.make_setup(field, "medium", start=(100.0, 100.0), goal=(250.0, 300.0))
+    >>> planner = of.EnergyAStar(setup.getSpaceInformation())
+    >>> setup.setPlanner(planner)
+    >>> print(setup.solve(10.0))
+    Exact solution
+    >>> f"{planner.lattice_cost / 1e6:.2f} MJ"
+    '12.97 MJ'
+    >>> planner.last_cost == planner.lattice_cost    # the lattice space, one objective
+    True
     """
 
     def __init__(self, si: ob.SpaceInformation, objective: Optional[str] = None,

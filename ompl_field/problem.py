@@ -96,21 +96,53 @@ def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[
                goal_threshold: Optional[float] = None, uniform_mu: Optional[float] = None) -> og.SimpleSetup:
     """An ``og.SimpleSetup`` for driving ``vehicle`` across ``field`` from start to goal.
 
+    ``start`` and ``goal`` are map coordinates of the field's CRS (``field.crs``). Each
+    snaps to the centre of the cell that contains it: the start state and the goal states
+    lie on cell centres, the lattice's states. A point outside the raster raises
+    OutOfBoundsError, one on an impassable cell ImpassablePointError. The goal is an
+    ``ob.GoalStates`` of eight states, the goal cell's centre in each of the eight lattice
+    headings (the goal is reached in any heading), with OMPL's goal threshold a quarter
+    of a cell unless ``goal_threshold`` says otherwise.
+
     Parameters
     ----------
-    start : ``(x, y)`` or ``(x, y, yaw)``: the start state's yaw (radians, driving
-        direction, brought into SO2's range [-pi, pi)); default: facing the goal, or the
-        first lattice heading the vehicle may stand in. The start has no arrival heading:
-        no planner's first move is turn-checked (DESIGN section 4); the yaw only decides
-        whether the start state itself is valid (the stance's slopes).
-    objective : ``energy``, ``energy-no-landcover``, ``energy-no-terrain`` (J), ``planar`` or
-        ``surface`` (m); see :data:`ompl_field.physics.OBJECTIVES`.
-    space : ``lattice`` (SE2, straight motions) or ``dubins`` (forward-only car).
+    field : the terrain (:class:`ompl_field.FieldModel`).
+    vehicle : a :class:`ompl_field.Vehicle` or a preset name (:func:`ompl_field.vehicle`).
+    start : ``(x, y)`` or ``(x, y, yaw)``. ``yaw`` is the start state's driving direction
+        in radians, brought into SO2's range [-pi, pi). Without it the start faces the
+        goal if the vehicle may stand so on the start cell, else it takes the first
+        lattice heading it may stand in (E, NE, N, NW, W, SW, S, SE, in that order);
+        ImpassablePointError when it may stand in none. The start has no arrival
+        heading: no planner's first move is turn-checked (DESIGN section 4); the yaw only
+        decides whether the start state itself is valid (the stance's slopes).
+    goal : ``(x, y)``.
+    objective : ``energy``, ``energy-no-landcover``, ``energy-no-terrain`` (costs in
+        joules), ``planar`` or ``surface`` (metres); see :data:`ompl_field.OBJECTIVES`.
+    space : ``lattice`` (SE2, straight motions) or ``dubins`` (forward-only car with the
+        vehicle's minimum turning radius).
     path_width : width of the path for the turning rule, metres (the paper: 6).
-    goal_threshold : OMPL goal tolerance; default a quarter of a cell.
+    goal_threshold : OMPL goal tolerance in map units; default a quarter of a cell.
+    uniform_mu : the friction coefficient of ``energy-no-landcover`` (default: the median
+        of the field's passable cells).
 
-    The returned setup carries ``setup.field_problem`` (a :class:`FieldProblem`); keep
-    the setup alive while planning: it owns the Python validators and objective.
+    Returns
+    -------
+    The setup, carrying ``setup.field_problem`` (a :class:`FieldProblem`: the snapped
+    cells and points, the start yaw, the validators, the objective, the goal). Keep the
+    setup alive while planning: it owns the Python validators and objective.
+
+    Examples
+    --------
+    >>> import ompl_field as of
+    >>> field = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=3)
+    >>> setup = of.make_setup(field, "medium", start=(100.0, 100.0), goal=(250.0, 300.0))
+    >>> prob = setup.field_problem
+    >>> prob.start_xy, prob.goal_xy          # snapped to the cells' centres
+    ((105.0, 105.0), (255.0, 285.0))
+    >>> prob.start_cell, prob.goal_cell      # (row, col), row 0 the northern edge
+    ((8, 3), (2, 8))
+    >>> prob.goal.getStateCount(), prob.goal.getThreshold()
+    (8, 7.5)
     """
     veh = get_vehicle(vehicle)
     if objective not in OBJECTIVES:

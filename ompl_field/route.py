@@ -29,7 +29,11 @@ SLOPE_BINS = np.arange(-50.0, 55.0, 5.0)
 
 @dataclass
 class Route:
-    """A route's vertices and figures. Lengths in metres, energy in joules."""
+    """A route's vertices and figures, computed with the full energy model whatever the
+    route was planned with: ``energy_j`` in joules, lengths, ascent, descent and flat in
+    metres (horizontal, ``surface_length_m`` along the terrain), ``slope_violations`` and
+    ``turn_violations`` counted on the route's pieces and vertices, ``zs`` the vertices'
+    elevations in metres. :meth:`stats` gives them as a JSON-ready dict."""
 
     xs: np.ndarray
     ys: np.ndarray
@@ -83,8 +87,22 @@ class Route:
 
     @classmethod
     def from_setup(cls, setup: og.SimpleSetup, path: Optional[og.PathGeometric] = None) -> "Route":
-        """Figures of the setup's solution path (or ``path``). Dubins paths are sampled
-        along their curves; their turns are smooth by construction."""
+        """Figures of the setup's solution path (or ``path``); NoRouteError when the setup
+        has none. ``setup`` comes from :func:`ompl_field.make_setup`. Dubins paths are
+        sampled along their curves; their turns are smooth by construction.
+
+        >>> import ompl_field as of
+        >>> field = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=3)
+        >>> setup = of.make_setup(field, "medium", start=(100.0, 100.0), goal=(250.0, 300.0))
+        >>> setup.setPlanner(of.EnergyAStar(setup.getSpaceInformation()))
+        >>> print(setup.solve(10.0))
+        Exact solution
+        >>> route = of.Route.from_setup(setup)
+        >>> f"{route.energy_j / 1e6:.2f} MJ over {route.length_m:.1f} m, {len(route.xs)} vertices"
+        '12.97 MJ over 577.3 m, 19 vertices'
+        >>> route.passable, route.planner
+        (True, 'EnergyAStar')
+        """
         prob = setup.field_problem
         if path is None:
             if not setup.haveSolutionPath():

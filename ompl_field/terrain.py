@@ -157,7 +157,31 @@ class FieldModel:
                     crs: Any = None, name: str = "arrays", nodata: Optional[float] = None) -> "FieldModel":
         """A field from NumPy arrays; ``nodata`` elevation values (and NaN) are impassable.
 
-        The field keeps copies: later changes to the caller's arrays do not reach it."""
+        ``elevation`` (metres) and ``landcover`` (integer class codes) are ``[row, col]``
+        arrays of one shape, row 0 the northern edge, on square cells of ``cell_size``
+        metres. ``friction``: ``"paper"`` (Table 1: 1 road .. 6 water), ``"worldcover"``, a
+        ``.json``/``.toml`` table, or a mapping of class code to coefficient, ``None``
+        marking a class impassable; every class present must be in it (FrictionError).
+        Without a ``transform``, cell ``(row, col)`` has its centre at
+        ``x = (col + 0.5) * cell_size``, ``y = (rows - row - 0.5) * cell_size`` (origin at
+        the lower-left corner); ``crs`` is anything ``rasterio.crs.CRS.from_user_input``
+        takes (None: no CRS, so no lon/lat outputs).
+
+        The field keeps copies: later changes to the caller's arrays do not reach it.
+
+        >>> import numpy as np
+        >>> import ompl_field as of
+        >>> z = np.array([[100.0, 101.0, 102.0], [100.0, 100.5, 101.0], [99.0, 99.5, 100.0]])
+        >>> lc = np.array([[1, 2, 2], [1, 7, 2], [1, 1, 3]])
+        >>> field = of.FieldModel.from_arrays(z, lc, cell_size=30.0,
+        ...                                   friction={1: 0.1, 2: 0.4, 3: 0.5, 7: None})
+        >>> field.bounds
+        (0.0, 0.0, 90.0, 90.0)
+        >>> field.passable.tolist()                 # class 7 is impassable
+        [[True, True, True], [True, False, True], [True, True, True]]
+        >>> [float(v) for v in field.cell_to_world(2, 1)], field.world_to_cell(45.0, 80.0)
+        ([45.0, 15.0], (0, 1))
+        """
         z = np.asarray(elevation, dtype=np.float64)
         if nodata is not None:
             z = np.where(z == nodata, np.nan, z)  # a new array: the caller's stays as it was

@@ -138,9 +138,36 @@ def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, st
               executor: Any = None, progress: bool = False) -> Tour:
     """Least-energy visiting order of ``targets`` (name -> (x, y)) and its legs.
 
+    Targets are map coordinates of the field's CRS; each snaps to the centre of its cell
+    (OutOfBoundsError / ImpassablePointError as for :func:`ompl_field.make_setup`). Every
+    leg is the optimal lattice route between two targets' cells under the vehicle's slope
+    limits and turning rule, found by one multi-goal search per source target (through
+    ``executor`` when given: anything with ``submit``, e.g. a ``concurrent.futures`` pool
+    or a Dask ``distributed.Client``). Each leg starts afresh: its first move may leave in
+    any heading the vehicle may stand in at its target (it is not turn-checked against
+    the previous leg's arrival), as for a single route.
+
     ``start``/``end`` fix the first/last target of an open path (the paper: C and E);
     ``closed=True`` returns to the start. ``solver``: ``exact`` (Held-Karp), ``pso``
-    (the paper's swarm plus polish) or ``auto`` (exact up to :data:`EXACT_MAX` targets).
+    (the paper's swarm plus polish, seeded by ``seed``) or ``auto`` (exact up to
+    :data:`EXACT_MAX` targets). Raises TourError for bad arguments and NoRouteError when
+    some target cannot be reached or left.
+
+    Returns a :class:`Tour`: ``order`` (target names), ``energy_j`` (joules, the sum of
+    the legs' lattice costs), ``legs`` (``from``, ``to``, ``energy_j``, ``route``: a
+    :class:`ompl_field.Route`), ``solver`` and ``gap`` to the optimum (0 = optimal; None
+    when the optimum is unknown).
+
+    >>> import ompl_field as of
+    >>> field = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=3)
+    >>> targets = {"A": (40.0, 40.0), "B": (320.0, 40.0), "C": (320.0, 320.0), "D": (40.0, 320.0)}
+    >>> tour = of.plan_tour(field, "medium", targets, start="A")
+    >>> tour.order, tour.solver, tour.gap_text
+    (['A', 'B', 'C', 'D'], 'exact', '0.00%')
+    >>> [f"{leg['from']}->{leg['to']} {leg['energy_j'] / 1e6:.2f} MJ" for leg in tour.legs]
+    ['A->B 5.90 MJ', 'B->C 6.82 MJ', 'C->D 0.70 MJ']
+    >>> float(tour.legs[0]["route"].xs[0]), float(tour.legs[0]["route"].ys[0])   # A's cell centre
+    (45.0, 45.0)
     """
     veh = get_vehicle(vehicle)
     if not isinstance(targets, dict):

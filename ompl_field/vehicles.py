@@ -150,7 +150,22 @@ VEHICLES: dict[str, Vehicle] = {n: _build_presets()[n] for n in ("medium", "larg
 
 
 def vehicle(name: Union[str, Vehicle], mass_kg: Optional[float] = None) -> Vehicle:
-    """A preset vehicle by name (``medium``, ``large`` or one of Table 3), or a profile file."""
+    """A preset vehicle by name (``medium``, ``large`` or one of Table 3), or a profile file.
+
+    ``name``: a key of :data:`VEHICLES`, a ``.json``/``.toml`` profile
+    (:func:`load_vehicle`) or a :class:`Vehicle` (returned as it is); ``mass_kg``
+    overrides the mass (kg), which scales every energy and never changes a route.
+    VehicleError names the presets for an unknown name.
+
+    >>> import ompl_field as of
+    >>> large = of.vehicle("large")
+    >>> large.max_ascent_deg, large.max_descent_deg, large.mass_kg   # Table 2; kg assumed
+    (25.0, 30.0, 15000.0)
+    >>> large.members
+    ('antiriot-water-tank-truck', 'fire-sprinkler', 'foam-fire-truck')
+    >>> of.vehicle("large", mass_kg=20000.0).weight_n                 # m g, newtons
+    196133.0
+    """
     if isinstance(name, Vehicle):
         v = name
     elif name in VEHICLES:

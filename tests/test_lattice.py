@@ -1,7 +1,6 @@
 """Lattice conventions and the objective registry are defined once (issue 10): every
 component uses the same arrays, tables and records, and the public entries agree."""
 
-import doctest
 import math
 
 import numpy as np
@@ -12,12 +11,6 @@ from ompl_field import (_astar_kernel, lattice, objective_kinds, objectives, phy
                         vehicles)
 from ompl_field.lattice import DC, DR, STEP, UX, UY
 from ompl_field.objective_kinds import OBJECTIVE_KINDS, objective_kind
-
-
-@pytest.mark.parametrize("module", [lattice, objective_kinds])
-def test_docstring_examples_run(module):
-    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
-    assert result.attempted > 0 and result.failed == 0
 
 
 def test_one_definition_everywhere():

@@ -115,6 +115,24 @@ def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = D
     is deterministic anyway. ``simplify=False`` keeps each planner's raw solution, which
     is what gets scored. EnergyAStar and the paper configurations build their lattice
     inside every timed run (``reuse_lattice=False``), as OMPL's planners build theirs.
+
+    Returns a :class:`BenchResult`: ``runs`` (one dict per run: ``planner``, ``exact``,
+    ``energy_j`` in joules by the full energy model, ``length_m``, the violation counts,
+    ``time_s``), ``progress``, ``logs``, ``db`` and ``config``; ``summary()`` and
+    ``table()`` give one row per planner.
+
+    >>> import ompl_field as of
+    >>> from ompl_field.benchmark import run_benchmark
+    >>> field = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=3)
+    >>> setup = of.make_setup(field, "medium", start=(100.0, 100.0), goal=(250.0, 300.0))
+    >>> res = run_benchmark(setup, ["EnergyAStar", "paper-astar"], time_limit=1.0, runs=2,
+    ...                     log="bench.log")          # writes ./bench.log
+    >>> for row in res.summary():
+    ...     print(f"{row['planner']:<12} solved {row['solved_pct']:.0f}%, best {row['best_energy_j'] / 1e6:.2f} MJ")
+    EnergyAStar  solved 100%, best 12.97 MJ
+    paper-astar  solved 100%, best 14.64 MJ
+    >>> res.logs
+    ['bench.log']
     """
     if getattr(setup, "field_problem", None) is None:
         raise FieldError("run_benchmark needs a setup built by ompl_field.make_setup")
