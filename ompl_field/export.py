@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._rasterio_io import Dest, atomic_write, output_set
+from .outputs import Dest, atomic_write, output_set
 from .errors import FieldError
 from .route import Route
 from .terrain import FieldModel

@@ -13,7 +13,7 @@ from typing import Optional, Sequence, Union
 
 import ompl.tools as ot
 
-from .._rasterio_io import atomic_write, registered_child, staged_path
+from ..outputs import atomic_write, registered_child, staged_path
 from ..errors import FieldError
 
 __all__ = ["DB_COLUMNS", "save_log", "to_sqlite", "add_field_columns"]
