@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import math
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 
@@ -13,12 +13,19 @@ from .crs import utm_crs_for  # the working CRS of a geographic DEM
 from .errors import RasterError
 from .outputs import atomic_write, output_set
 
+if TYPE_CHECKING:
+    from rasterio.crs import CRS
+    from rasterio.io import DatasetReader
+
+    from .friction import FrictionTable
+    from .terrain import FieldModel
+
 log = logging.getLogger("ompl_field")
 
 
 
 
-def _open(path: Path, what: str):
+def _open(path: Path, what: str) -> DatasetReader:
     import rasterio
     from rasterio.errors import RasterioIOError
 
@@ -30,7 +37,7 @@ def _open(path: Path, what: str):
         raise RasterError(f"{path}: cannot read {what} raster ({str(exc).splitlines()[0]})") from None
 
 
-def check_cell_size(cell_size, name: str = "cell_size") -> float:
+def check_cell_size(cell_size: Any, name: str = "cell_size") -> float:
     """A cell size in metres: a finite positive number (RasterError otherwise)."""
     try:
         s = float(cell_size)
@@ -59,7 +66,8 @@ def check_grid(name: str, rows: int, cols: int, s: float, width_m: float, height
     check_grid_memory(rows, cols, s, name, source_cells=source_cells)
 
 
-def read_field(cls, dem: Path, landcover: Path, friction, cell_size: Optional[float]):
+def read_field(cls: type[FieldModel], dem: Path, landcover: Path, friction: FrictionTable,
+               cell_size: Optional[float]) -> FieldModel:
     from rasterio.enums import Resampling
     from rasterio.warp import calculate_default_transform, reproject, transform_bounds
 
@@ -150,7 +158,7 @@ def read_field(cls, dem: Path, landcover: Path, friction, cell_size: Optional[fl
                landcover_name=str(landcover), source_crs=src_crs)
 
 
-def resample_field(field, cell_size: float):
+def resample_field(field: FieldModel, cell_size: float) -> FieldModel:
     from affine import Affine
     from rasterio.enums import Resampling
     from rasterio.warp import reproject
@@ -178,7 +186,7 @@ def resample_field(field, cell_size: float):
     return out
 
 
-def write_field(field, dem_path: Path, lc_path: Path) -> None:
+def write_field(field: FieldModel, dem_path: Path, lc_path: Path) -> None:
     import rasterio
 
     z = np.where(np.isfinite(field.elevation), field.elevation, -9999.0).astype(np.float32)

@@ -73,7 +73,7 @@ def leg_matrix(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, e
 
         bar = tqdm(total=k, desc="legs", unit="source", leave=False)
 
-    def take(result):
+    def take(result: tuple[int, np.ndarray, list]) -> None:
         src, costs, ps = result
         others = [j for j in range(k) if j != src]
         for j, cst, p in zip(others, costs, ps):
@@ -146,11 +146,38 @@ def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, st
               executor: Any = None, progress: bool = False, crs: Any = None) -> Tour:
     """Least-energy visiting order of ``targets`` (name -> (x, y)) and its legs.
 
+    Targets are map coordinates of the field's CRS; each snaps to the centre of its cell
+    (OutOfBoundsError / ImpassablePointError as for :func:`ompl_field.make_setup`). Every
+    leg is the optimal lattice route between two targets' cells under the vehicle's slope
+    limits and turning rule, found by one multi-goal search per source target (through
+    ``executor`` when given: anything with ``submit``, e.g. a ``concurrent.futures`` pool
+    or a Dask ``distributed.Client``). Each leg starts afresh: its first move may leave in
+    any heading the vehicle may stand in at its target (it is not turn-checked against
+    the previous leg's arrival), as for a single route.
+
     ``start``/``end`` fix the first/last target of an open path (the paper: C and E);
     ``closed=True`` returns to the start. ``solver``: ``exact`` (Held-Karp), ``pso``
-    (the paper's swarm plus polish) or ``auto`` (exact up to :data:`EXACT_MAX` targets).
-    ``crs``: the CRS of the targets' coordinates (e.g. ``"EPSG:4326"``, or the second value
-    :func:`read_targets_crs` returns); default the field's working CRS ``field.crs``.
+    (the paper's swarm plus polish, seeded by ``seed``) or ``auto`` (exact up to
+    :data:`EXACT_MAX` targets). Raises TourError for bad arguments and NoRouteError when
+    some target cannot be reached or left. ``crs``: the CRS of the targets' coordinates
+    (e.g. ``"EPSG:4326"``, or the second value :func:`read_targets_crs` returns); default
+    the field's working CRS ``field.crs``.
+
+    Returns a :class:`Tour`: ``order`` (target names), ``energy_j`` (joules, the sum of
+    the legs' lattice costs), ``legs`` (``from``, ``to``, ``energy_j``, ``route``: a
+    :class:`ompl_field.Route`), ``solver`` and ``gap`` to the optimum (0 = optimal; None
+    when the optimum is unknown).
+
+    >>> import ompl_field as of
+    >>> field = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=3)
+    >>> targets = {"A": (40.0, 40.0), "B": (320.0, 40.0), "C": (320.0, 320.0), "D": (40.0, 320.0)}
+    >>> tour = of.plan_tour(field, "medium", targets, start="A")
+    >>> tour.order, tour.solver, tour.gap_text
+    (['A', 'B', 'C', 'D'], 'exact', '0.00%')
+    >>> [f"{leg['from']}->{leg['to']} {leg['energy_j'] / 1e6:.2f} MJ" for leg in tour.legs]
+    ['A->B 5.90 MJ', 'B->C 6.82 MJ', 'C->D 0.70 MJ']
+    >>> float(tour.legs[0]["route"].xs[0]), float(tour.legs[0]["route"].ys[0])   # A's cell centre
+    (45.0, 45.0)
     """
     veh = get_vehicle(vehicle)
     if not isinstance(targets, dict):
@@ -289,14 +316,14 @@ def read_targets_crs(path: Union[str, Path]) -> tuple[dict, Optional[str]]:
     crs: Optional[str] = None
     decimal_comma = False
 
-    def number(v):
+    def number(v: Any) -> float:
         if isinstance(v, str) and decimal_comma and "," in v and "." not in v:
             v = v.replace(",", ".")
         if isinstance(v, bool):
             raise TypeError
         return float(v)
 
-    def add(name, x, y, where):
+    def add(name: Any, x: Any, y: Any, where: str) -> None:
         name = str(name).strip()
         if not name:
             raise TourError(f"{p}: {where}: empty target name")

@@ -4,8 +4,10 @@ scored by the same energy model (:class:`ompl_field.Route`), so the figures comp
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+import ompl.geometric as og
 
 from ..route import Route
 from .registry import FIELD_PLANNERS
@@ -13,11 +15,11 @@ from .registry import FIELD_PLANNERS
 __all__ = ["score_solution"]
 
 
-def score_solution(ss, name: str, objective: str) -> dict:
+def score_solution(ss: og.SimpleSetup, name: str, objective: str) -> dict[str, Any]:
     """Figures of the setup's current solution, checked with the setup's own validators."""
     prob = ss.field_problem
     si = ss.getSpaceInformation()
-    rec = dict(planner=name, objective=objective, exact=False, approximate=False, energy_j=math.nan,
+    rec: dict[str, Any] = dict(planner=name, objective=objective, exact=False, approximate=False, energy_j=math.nan,
                length_m=math.nan, slope_violations=0, turn_violations=0, invalid_states=0,
                invalid_motions=0, violations=0, vertices=0)
     if not ss.haveSolutionPath():

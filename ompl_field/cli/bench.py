@@ -11,7 +11,7 @@ from ._common import (EXIT_OK, InputError, add_field_args, check_positive, field
                       points_crs, print_json, quiet_ompl, read_point)
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ..benchmark import DEFAULT_PLANNERS
     from ..physics import OBJECTIVES
 

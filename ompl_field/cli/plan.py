@@ -10,7 +10,7 @@ from ._common import (EXIT_OK, add_field_args, check_positive, field_info, field
                       write_route_outputs)
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ..benchmark.registry import PLAN_PLANNERS
     from ..objective_kinds import OBJECTIVES
 

@@ -10,7 +10,7 @@ from ._common import (EXIT_OK, InputError, add_field_args, field_info, field_lin
                       quiet_ompl)
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ..tours import SOLVERS
 
     p = sub.add_parser("tour", help="visit several targets with the least energy")
