@@ -10,9 +10,12 @@ command line) and are transformed with pyproj, always in (x, y) = (easting, nort
 from __future__ import annotations
 
 import math
-from typing import Any, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Optional, Sequence
 
 from .errors import FieldError
+
+if TYPE_CHECKING:
+    from rasterio.crs import CRS
 
 __all__ = ["utm_crs_for", "as_crs", "crs_label", "to_working", "from_working", "bounds_in"]
 
@@ -27,7 +30,7 @@ def _utm_zone_exception(lon: float, lat: float) -> Optional[int]:
     return None
 
 
-def utm_crs_for(lon: float, lat: float):
+def utm_crs_for(lon: float, lat: float) -> "CRS":
     """The WGS 84 UTM zone (a rasterio CRS) of a point in lon/lat: the zone of the EPSG
     database whose area of use contains it (on a zone border, the zone whose central
     meridian is nearer), with the Norway and Svalbard exceptions of the UTM grid."""
@@ -46,11 +49,15 @@ def utm_crs_for(lon: float, lat: float):
     if not north:  # pragma: no cover - the database covers every lon/lat in range
         z = int(math.floor((lon + 180.0) / 6.0)) % 60 + 1
         return CRS.from_epsg((32600 if lat >= 0 else 32700) + z)
-    best = min(north, key=lambda i: abs((i.area_of_use.west + i.area_of_use.east) / 2 - lon))
+    def off(i: Any) -> float:
+        a = i.area_of_use
+        return abs((a.west + a.east) / 2 - lon) if a is not None else math.inf
+
+    best = min(north, key=off)
     return CRS.from_epsg(int(best.code))
 
 
-def as_crs(crs: Any, what: str = "crs"):
+def as_crs(crs: Any, what: str = "crs") -> Any:
     """``crs`` (an EPSG code, ``"EPSG:4326"``, WKT, a PROJ string, a rasterio or pyproj CRS)
     as a rasterio CRS; FieldError naming ``what`` when it is not one."""
     from rasterio.crs import CRS
@@ -77,7 +84,7 @@ def crs_label(crs: Any) -> Optional[str]:
     return f"EPSG:{code}" if code else crs.to_string()
 
 
-def _transformer(src: Any, dst: Any):
+def _transformer(src: Any, dst: Any) -> Any:
     from pyproj import Transformer
 
     return Transformer.from_crs(as_crs(src).to_wkt(), as_crs(dst).to_wkt(), always_xy=True)
@@ -118,4 +125,5 @@ def bounds_in(field: Any, crs: Any) -> tuple[float, float, float, float]:
     _check_field_crs(field)
     from rasterio.warp import transform_bounds
 
-    return tuple(transform_bounds(field.crs, as_crs(crs), *field.bounds, densify_pts=21))  # type: ignore[return-value]
+    left, bottom, right, top = transform_bounds(field.crs, as_crs(crs), *field.bounds, densify_pts=21)
+    return float(left), float(bottom), float(right), float(top)

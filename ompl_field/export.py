@@ -159,8 +159,7 @@ def _map_furniture(ax: Any, extent: tuple[float, float, float, float]) -> None:
     bar.add_artist(Rectangle((length / 2, 0), length / 2, h, fc="white", ec="black"))
     label = f"{length / 1000:g} km" if length >= 1000 else f"{length:g} m"
     box = VPacker(children=[bar, TextArea(label, textprops={"fontsize": 8})], align="center", pad=0, sep=3)
-    ax.add_artist(AnchoredOffsetbox(loc="lower left", child=box, pad=0.4, borderpad=0.6, frameon=True,
-                                    prop={"size": 8}))
+    ax.add_artist(AnchoredOffsetbox(loc="lower left", child=box, pad=0.4, borderpad=0.6, frameon=True))
     # beside the map, under the legend: it covers no route or target
     ax.annotate("N", xy=(1.06, 0.16), xytext=(1.06, 0.04), xycoords="axes fraction", ha="center", va="center",
                 fontsize=11, fontweight="bold",

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional, Sequence, Union
+from typing import Any, Optional, Sequence, Union
 
 import ompl.base as ob
 import ompl.geometric as og
@@ -69,13 +69,14 @@ def problem_of(si: ob.SpaceInformation) -> FieldProblem:
     return prob
 
 
-def check_point(field: FieldModel, xy: Sequence[float], what: str, crs=None) -> tuple[int, int]:
+def check_point(field: FieldModel, xy: Sequence[float], what: str, crs: Any = None) -> tuple[int, int]:
     """Cell of a start/goal/target given in ``crs`` (default the field's working CRS);
     raises OutOfBoundsError (with the bounds in ``crs``) or ImpassablePointError."""
-    return field.world_to_cell(*place_point(field, xy, what, crs)[:2])
+    x, y = place_point(field, xy, what, crs)[:2]
+    return field.world_to_cell(x, y, what)
 
 
-def place_point(field: FieldModel, xy: Sequence[float], what: str, crs=None) -> tuple:
+def place_point(field: FieldModel, xy: Sequence[float], what: str, crs: Any = None) -> tuple[float, ...]:
     """``xy`` (x, y[, yaw]) given in ``crs`` as working-CRS coordinates of ``field``, on a
     passable cell; errors name ``what`` and show the point and the bounds in ``crs``."""
     from .crs import as_crs, bounds_in, crs_label, to_working
@@ -117,7 +118,7 @@ def _bounds(field: FieldModel) -> ob.RealVectorBounds:
 def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[float], goal: Sequence[float],
                objective: str = "energy", space: str = "lattice", path_width: float = 6.0,
                goal_threshold: Optional[float] = None, uniform_mu: Optional[float] = None,
-               crs=None) -> og.SimpleSetup:
+               crs: Any = None) -> og.SimpleSetup:
     """An ``og.SimpleSetup`` for driving ``vehicle`` across ``field`` from start to goal.
 
     ``start`` and ``goal`` are map coordinates of the field's CRS (``field.crs``). Each

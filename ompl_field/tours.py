@@ -132,7 +132,7 @@ class Tour:
         from .export import write_route_set
 
         named = [(f"{leg['from']}->{leg['to']}", leg["route"]) for leg in self.legs]
-        points = {}  # the targets where the legs start and end (cell centres)
+        points: dict[str, tuple[float, float]] = {}  # the targets where the legs start and end (cell centres)
         for leg in self.legs:
             r = leg["route"]
             points.setdefault(leg["from"], (float(r.xs[0]), float(r.ys[0])))

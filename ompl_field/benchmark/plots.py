@@ -37,10 +37,10 @@ class BenchPlots:
         import matplotlib.pyplot as plt
 
         out = []
-        c = self.config
-        runs = c.get("runs")
-        about = (f"{c.get('field', '')}, vehicle {c.get('vehicle', '?')}, {c.get('objective', '?')} objective, "
-                 f"{c.get('space', '?')} space; {c.get('time_limit_s')} s x {runs} run{'s' if runs != 1 else ''}")
+        cfg = self.config
+        runs = cfg.get("runs")
+        about = (f"{cfg.get('field', '')}, vehicle {cfg.get('vehicle', '?')}, {cfg.get('objective', '?')} objective, "
+                 f"{cfg.get('space', '?')} space; {cfg.get('time_limit_s')} s x {runs} run{'s' if runs != 1 else ''}")
         fig, ax = plt.subplots(figsize=(max(6.5, 1.1 * len(self.planners)), 4.8), dpi=110)
         labels = []
         for i, name in enumerate(self.planners):

@@ -4,7 +4,7 @@ proxy experiment (:mod:`ompl_field.benchmark.proxy`), and the factory that makes
 
 from __future__ import annotations
 
-from typing import Sequence, Union
+from typing import Optional, Sequence, Union
 
 import ompl.base as ob
 import ompl.geometric as og
@@ -71,7 +71,7 @@ def check_planners(names: Union[str, Sequence[str]]) -> list:
     names = list(dict.fromkeys(names))
     if not names:
         raise FieldError("no planners given; choose from " + ", ".join(planner_names()))
-    canon = []
+    canon: list[Optional[str]] = []
     for n in names:
         try:
             canon.append(canonical_planner(n))

@@ -8,7 +8,7 @@ import math
 import re
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NoReturn, Optional, Sequence, overload
+from typing import TYPE_CHECKING, Any, Callable, NoReturn, Optional, Sequence, overload
 
 if TYPE_CHECKING:
     from ..errors import GridTooLargeError
@@ -103,7 +103,7 @@ def _is_demo(field: Any) -> bool:
     return field is not None and getattr(field, "name", "").startswith("jacksboro-demo")
 
 
-def points_crs(args: argparse.Namespace, field: Any):
+def points_crs(args: argparse.Namespace, field: Any) -> Any:
     """The CRS of the points on the command line and in CSV targets: ``--crs``, else the
     DEM file's own CRS (lon/lat for a geographic DEM; the demo: its working CRS)."""
     from ..crs import as_crs
@@ -121,10 +121,11 @@ def read_point(args: argparse.Namespace, field: Any, text: str, flag: str) -> tu
     if _is_demo(field) and text.strip().upper() in _demo_names():
         return check_point(field, parse_xy(text, flag, field), flag)
     xy = parse_xy(text, flag, field)
-    return tuple(place_point(field, xy, flag, points_crs(args, field))[:2])  # type: ignore[return-value]
+    x, y = place_point(field, xy, flag, points_crs(args, field))[:2]
+    return x, y
 
 
-def _demo_names():
+def _demo_names() -> dict[str, tuple[float, float]]:
     from .. import datasets
 
     return datasets.DEMO_POINTS
@@ -185,7 +186,7 @@ def add_field_args(p: argparse.ArgumentParser) -> None:
                         "are RFC 7946 lon/lat unless the file names a crs)")
 
 
-def planner_arg(valid: Sequence[str], flag: str):
+def planner_arg(valid: Sequence[str], flag: str) -> Callable[[str], str]:
     """An argparse ``type`` giving the canonical name of a planner (any letter case, or an
     alias, see ``ompl-field planners``), so that ``choices=valid`` then holds."""
 

@@ -5,6 +5,10 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..terrain import FieldModel
 
 from ._common import (EXIT_OK, check_positive, demo_field, field_info, field_line, mute_planner_status, print_json,
                       quiet_ompl, write_route_outputs)
@@ -75,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def demo_point_table(field, pts: dict) -> dict:
+def demo_point_table(field: "FieldModel", pts: dict) -> dict:
     """``{name: {"x", "y", "lon", "lat"}}`` of the demo points (x, y in the working CRS)."""
     from ..export import to_lonlat
 
@@ -84,7 +88,7 @@ def demo_point_table(field, pts: dict) -> dict:
             for (n, xy), a, b in zip(pts.items(), lon, lat)}
 
 
-def points_text(points: dict, field) -> str:
+def points_text(points: dict, field: "FieldModel") -> str:
     """The demo points as a table (what ``--start``/``--goal``/``--targets`` A..I mean)."""
     from ..crs import crs_label
 
