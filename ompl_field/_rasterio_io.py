@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Optional
+from typing import TYPE_CHECKING, Any, Callable, Optional, Protocol, TypeVar, cast
 
 import numpy as np
 
@@ -17,9 +17,32 @@ if TYPE_CHECKING:
     from rasterio.io import DatasetReader
 
     from .friction import FrictionTable
-    from .terrain import FieldModel
 
 log = logging.getLogger("ompl_field")
+
+
+class Grid(Protocol):
+    """What this module reads of a field (a :class:`ompl_field.terrain.FieldModel`): the IO
+    layer sits below the terrain model and never imports it."""
+
+    name: str
+    crs: Any
+    transform: Any
+    class_names: dict
+    friction_table: dict
+    landcover_nodata: Optional[int]
+
+    @property
+    def elevation(self) -> np.ndarray: ...
+
+    @property
+    def landcover(self) -> np.ndarray: ...
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]: ...
+
+
+G = TypeVar("G", bound=Grid)
 
 
 def utm_crs_for(lon: float, lat: float) -> CRS:
@@ -70,8 +93,8 @@ def check_grid(name: str, rows: int, cols: int, s: float, width_m: float, height
     check_grid_memory(rows, cols, s, name, source_cells=source_cells)
 
 
-def read_field(cls: type[FieldModel], dem: Path, landcover: Path, friction: FrictionTable,
-               cell_size: Optional[float]) -> FieldModel:
+def read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: FrictionTable,
+               cell_size: Optional[float]) -> G:
     from rasterio.enums import Resampling
     from rasterio.warp import calculate_default_transform, reproject, transform_bounds
 
@@ -162,7 +185,7 @@ def read_field(cls: type[FieldModel], dem: Path, landcover: Path, friction: Fric
                landcover_name=str(landcover))
 
 
-def resample_field(field: FieldModel, cell_size: float) -> FieldModel:
+def resample_field(field: G, cell_size: float) -> G:
     from affine import Affine
     from rasterio.enums import Resampling
     from rasterio.warp import reproject
@@ -184,12 +207,13 @@ def resample_field(field: FieldModel, cell_size: float) -> FieldModel:
     lc = np.full((rows, cols), fill, dtype=np.int64)
     reproject(src_lc, lc, src_transform=field.transform, src_crs=crs, dst_transform=tf, dst_crs=crs,
               resampling=Resampling.nearest, src_nodata=fill, dst_nodata=fill)
-    out = type(field)(z, lc, field.friction_table, float(cell_size), tf, field.crs,
-                      class_names=field.class_names, name=f"{field.name}@{cell_size:g}m", landcover_nodata=fill)
+    make = cast(Callable[..., G], type(field))  # the field's own class (FieldModel)
+    out = make(z, lc, field.friction_table, float(cell_size), tf, field.crs,
+               class_names=field.class_names, name=f"{field.name}@{cell_size:g}m", landcover_nodata=fill)
     return out
 
 
-def write_field(field: FieldModel, dem_path: Path, lc_path: Path) -> None:
+def write_field(field: Grid, dem_path: Path, lc_path: Path) -> None:
     import rasterio
 
     z = np.where(np.isfinite(field.elevation), field.elevation, -9999.0).astype(np.float32)
