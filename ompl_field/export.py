@@ -66,14 +66,19 @@ def write_json(obj: Any, dest: Dest) -> None:
 
 
 def write_geojson(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Dest) -> None:
-    """One LineString feature per (name, route), properties = the route's figures."""
+    """One LineString feature per (name, route), properties = the route's figures and
+    ``working_crs``, the CRS the route was planned in (that of the CSV's x, y); the
+    coordinates are RFC 7946 lon/lat whatever it is."""
+    from .crs import crs_label
+
+    working = crs_label(field.crs)
     feats = []
     for name, r in routes:
         lon, lat = to_lonlat(field, r.xs, r.ys)
         coords = [[round(float(a), 8), round(float(b), 8), round(float(z), 2)]
                   for a, b, z in zip(lon, lat, _route_zs(field, r))]
         feats.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": coords},
-                      "properties": {"name": name, **to_jsonable(r.stats())}})
+                      "properties": {"name": name, "working_crs": working, **to_jsonable(r.stats())}})
     write_json({"type": "FeatureCollection", "features": feats}, dest)
 
 

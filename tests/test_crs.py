@@ -221,6 +221,8 @@ def test_readme_worked_example_runs_as_written(tmp_path):
     assert "working CRS EPSG:32613" in r.stdout and "order  : A -> C -> B" in r.stdout
     for f in ("route.geojson", "route.csv", "route.png", "tour.geojson", "tour.png"):
         assert (out / f).exists(), f
+    props = json.loads((out / "tour.geojson").read_text())["features"][0]["properties"]
+    assert props["working_crs"] == "EPSG:32613"  # stored in the outputs
     # the route starts where the GeoJSON's point A is (pyproj oracle, within one cell)
     pts = {f["properties"]["name"]: f["geometry"]["coordinates"]
            for f in json.loads((out / "points.geojson").read_text())["features"]}
