@@ -1,0 +1,415 @@
+"""Campaign configuration: the TOML (or YAML) file, checked, and expanded into tasks.
+
+A campaign is fields x cell sizes x vehicles x start/goal pairs (the *problems*), times
+planners x time limits x runs (the *tasks*). Every task has a key
+``<problem>/<time limit>s/<planner>/run<k>`` and a seed derived from the base seed and
+that key (:func:`task_seed`), so any run can be reproduced alone. Errors name the file,
+the line and the key (:class:`CampaignConfigError`).
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import itertools
+import math
+import re
+from dataclasses import dataclass, field as dc_field
+from pathlib import Path
+from typing import Any, Optional, Union
+
+import numpy as np
+
+from ..errors import FieldError
+
+__all__ = ["CampaignConfigError", "CampaignConfig", "Problem", "load_config", "parse_config", "task_seed",
+           "task_key"]
+
+_TOP_KEYS = {"seed", "runs", "time_limits", "planners", "vehicles", "objective", "space", "database",
+             "timeout_margin", "setup_timeout", "fields", "problems"}
+_FIELD_KEYS = {"demo", "dem", "landcover", "friction", "cell_sizes"}
+_PROBLEM_KEYS = {"field", "start", "goal", "points", "pairs", "vehicles"}
+_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
+
+
+class CampaignConfigError(FieldError):
+    """A campaign file is malformed: the message names the file, line and key."""
+
+
+def task_key(problem: str, time_limit: float, planner: str, run: int) -> str:
+    return f"{problem}/{time_limit:g}s/{planner}/run{run}"
+
+
+def task_seed(base_seed: int, key: str) -> int:
+    """OMPL's seed for the task ``key``: 1 .. 2**32 - 1, from SHA-256 of base seed and key."""
+    h = int.from_bytes(hashlib.sha256(f"{int(base_seed)}|{key}".encode()).digest()[:4], "big")
+    return h or 1
+
+
+@dataclass
+class Problem:
+    """One experiment's problem: a field at a cell size, a vehicle, a start and a goal."""
+
+    name: str                 # <pair>/<field>@<cell size>m/<vehicle>
+    field: dict               # {"name", "demo" | "dem"+"landcover"(+"friction"), "cell_size"}
+    vehicle: str
+    start: tuple              # map units of the field's working CRS, or a demo point name
+    goal: tuple
+
+
+@dataclass
+class CampaignConfig:
+    path: Optional[Path]
+    seed: int
+    runs: int
+    time_limits: list
+    planners: list
+    objective: str
+    space: str
+    database: Path
+    timeout_margin: float
+    setup_timeout: float
+    problems: list = dc_field(default_factory=list)
+
+    def tasks(self) -> list:
+        """Every task as a spec dict (what the worker process runs), in a fixed order."""
+        out = []
+        for prob in self.problems:
+            for t in self.time_limits:
+                for planner in self.planners:
+                    for k in range(self.runs):
+                        key = task_key(prob.name, t, planner, k)
+                        out.append(dict(key=key, problem=prob.name, planner=planner, time_limit=float(t), run=k,
+                                        seed=task_seed(self.seed, key), field=prob.field, vehicle=prob.vehicle,
+                                        start=list(prob.start), goal=list(prob.goal), objective=self.objective,
+                                        space=self.space, runs=self.runs, base_seed=self.seed,
+                                        timeout_margin=self.timeout_margin, setup_timeout=self.setup_timeout))
+        return out
+
+
+class _Where:
+    """Finds the line of a key in the source text (TOML tables and YAML marks)."""
+
+    def __init__(self, path: Optional[Path], text: str, yaml_lines: Optional[dict] = None) -> None:
+        self.path, self.lines, self.yaml_lines = path, text.splitlines(), yaml_lines
+
+    def line(self, keys: tuple) -> Optional[int]:
+        if self.yaml_lines is not None:
+            for n in range(len(keys), 0, -1):
+                if keys[:n] in self.yaml_lines:
+                    return self.yaml_lines[keys[:n]]
+            return None
+        # TOML: the header [a.b] of the enclosing table, then "key =" below it
+        table, key = [str(k) for k in keys[:-1] if not isinstance(k, int)], keys[-1]
+        if len(keys) == 1 and keys[0] in ("fields", "problems"):
+            table, key = [keys[0]], None
+        start = 0
+        if table:
+            pat = re.compile(r"^\s*\[\s*" + r"\s*\.\s*".join(f'(?:{re.escape(t)}|"{re.escape(t)}")' for t in table)
+                             + r"\s*\]")
+            hit = next((i for i, ln in enumerate(self.lines) if pat.match(ln)), None)
+            if hit is None:
+                return None
+            if key is None or isinstance(key, int):
+                return hit + 1
+            start = hit + 1
+        if isinstance(key, int):
+            return None
+        kp = re.compile(rf'^\s*(?:{re.escape(str(key))}|"{re.escape(str(key))}")\s*=')
+        for i in range(start, len(self.lines)):
+            if table and re.match(r"^\s*\[", self.lines[i]):
+                break
+            if not table and re.match(r"^\s*\[", self.lines[i]):
+                break
+            if kp.match(self.lines[i]):
+                return i + 1
+        return start if table else None
+
+    def error(self, keys: tuple, message: str) -> CampaignConfigError:
+        dotted = ".".join(str(k) if not isinstance(k, int) else f"[{k}]" for k in keys).replace(".[", "[")
+        line = self.line(keys)
+        where = f"{self.path or '<config>'}" + (f", line {line}" if line else "")
+        return CampaignConfigError(f"{where}: {dotted}: {message}")
+
+
+def _yaml_lines(text: str) -> dict:
+    import yaml
+
+    out: dict = {}
+
+    def walk(node, keys):
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                kk = keys + (k.value,)
+                out[kk] = k.start_mark.line + 1
+                walk(v, kk)
+        elif isinstance(node, yaml.SequenceNode):
+            for i, v in enumerate(node.value):
+                out[keys + (i,)] = v.start_mark.line + 1
+                walk(v, keys + (i,))
+
+    root = yaml.compose(text)
+    if root is not None:
+        walk(root, ())
+    return out
+
+
+def load_config(path: Union[str, Path], database: Union[str, Path, None] = None) -> CampaignConfig:
+    """Read and check a campaign file (``.toml``; ``.yaml``/``.yml`` with PyYAML)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise CampaignConfigError(f"cannot read campaign file {path}: {exc.strerror or exc}") from None
+    return parse_config(text, path, database=database)
+
+
+def parse_config(text: str, path: Optional[Path] = None, database: Union[str, Path, None] = None,
+                 fmt: Optional[str] = None) -> CampaignConfig:
+    fmt = fmt or ("yaml" if path is not None and path.suffix.lower() in (".yaml", ".yml") else "toml")
+    if fmt == "yaml":
+        try:
+            import yaml
+        except ImportError:
+            raise CampaignConfigError(f"{path}: YAML campaign files need PyYAML (pip install pyyaml); "
+                                      "or write the campaign as TOML") from None
+        try:
+            data = yaml.safe_load(text)
+            where = _Where(path, text, _yaml_lines(text))
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            line = f", line {mark.line + 1}" if mark is not None else ""
+            raise CampaignConfigError(f"{path}{line}: invalid YAML: {getattr(exc, 'problem', exc)}") from None
+        if not isinstance(data, dict):
+            raise CampaignConfigError(f"{path}: a campaign file is a mapping of keys, got {type(data).__name__}")
+    else:
+        try:
+            import tomllib
+        except ImportError:  # Python 3.10
+            import tomli as tomllib
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise CampaignConfigError(f"{path or '<config>'}: invalid TOML: {exc}") from None
+        where = _Where(path, text)
+    return _check(data, where, path, database)
+
+
+def _num(where, keys, v, what="a positive number", positive=True, integer=False):
+    ok = (isinstance(v, int) if integer else isinstance(v, (int, float))) and not isinstance(v, bool)
+    ok = ok and math.isfinite(v) and (v > 0 if positive else v >= 0)
+    if not ok:
+        raise where.error(keys, f"must be {what}, got {v!r}")
+    return v
+
+
+def _list(where, keys, v, default=None):
+    if v is None:
+        return default
+    if not isinstance(v, list) or not v:
+        raise where.error(keys, f"must be a non-empty list, got {v!r}")
+    return v
+
+
+def _check(data: dict, where: _Where, path: Optional[Path], database) -> CampaignConfig:
+    from ..benchmark import check_planners
+    from ..objective_kinds import OBJECTIVES
+    from ..problem import SPACES
+    from ..vehicles import vehicle
+
+    base = path.parent if path is not None else Path.cwd()
+    for k in data:
+        if k not in _TOP_KEYS:
+            raise where.error((k,), f"unknown key; valid: {', '.join(sorted(_TOP_KEYS))}")
+    seed = _num(where, ("seed",), data.get("seed", 0), "an integer from 0 to 4294967295", False, True)
+    if seed >= 2 ** 32:
+        raise where.error(("seed",), f"must be an integer from 0 to 4294967295, got {seed}")
+    runs = _num(where, ("runs",), data.get("runs", 1), "a positive integer", True, True)
+    tl = _list(where, ("time_limits",), data.get("time_limits"), [5.0])
+    for i, t in enumerate(tl):
+        _num(where, ("time_limits", i), t, "a positive number of seconds")
+    if len(set(float(t) for t in tl)) != len(tl):
+        raise where.error(("time_limits",), f"has duplicates: {tl}")
+    planners = _list(where, ("planners",), data.get("planners"), ["EnergyAStar"])
+    try:
+        planners = check_planners([str(p) for p in planners])
+    except FieldError as exc:
+        raise where.error(("planners",), str(exc)) from None
+    vehicles = _list(where, ("vehicles",), data.get("vehicles"), ["medium"])
+    for i, v in enumerate(vehicles):
+        try:
+            vehicle(str(base / v) if str(v).lower().endswith((".json", ".toml")) else str(v))
+        except FieldError as exc:
+            raise where.error(("vehicles", i), str(exc)) from None
+    objective = data.get("objective", "energy")
+    if objective not in OBJECTIVES:
+        raise where.error(("objective",), f"must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    space = data.get("space", "lattice")
+    if space not in SPACES:
+        raise where.error(("space",), f"must be one of {', '.join(SPACES)}, got {space!r}")
+    margin = _num(where, ("timeout_margin",), data.get("timeout_margin", 10.0), "a positive number of seconds")
+    setup_timeout = _num(where, ("setup_timeout",), data.get("setup_timeout", 600.0), "a positive number of seconds")
+    db = Path(database) if database is not None else (
+        base / data["database"] if "database" in data else
+        (path.with_suffix(".db") if path is not None else Path("campaign.db")))
+
+    fields = data.get("fields")
+    if not isinstance(fields, dict) or not fields:
+        raise where.error(("fields",), "must be a table of named fields, e.g. [fields.demo] demo = true")
+    fspecs = {}
+    for name, f in fields.items():
+        if not isinstance(f, dict):
+            raise where.error(("fields", name), f"must be a table, got {f!r}")
+        if not _NAME.match(str(name)):
+            raise where.error(("fields", name), "names may use letters, digits, '_', '-' and '.' only")
+        for k in f:
+            if k not in _FIELD_KEYS:
+                raise where.error(("fields", name, k), f"unknown key; valid: {', '.join(sorted(_FIELD_KEYS))}")
+        demo = f.get("demo", False)
+        if not isinstance(demo, bool):
+            raise where.error(("fields", name, "demo"), f"must be true or false, got {demo!r}")
+        cs = _list(where, ("fields", name, "cell_sizes"), f.get("cell_sizes"), [90.0] if demo else [None])
+        for i, c in enumerate(cs):
+            if c is not None:
+                _num(where, ("fields", name, "cell_sizes", i), c, "a positive number of metres")
+        if demo:
+            for k in ("dem", "landcover", "friction"):
+                if k in f:
+                    raise where.error(("fields", name, k), "applies to GeoTIFF fields; the demo terrain has its own")
+            src = {"demo": True}
+        else:
+            for k in ("dem", "landcover"):
+                if not isinstance(f.get(k), str):
+                    raise where.error(("fields", name, k if k in f else "dem"),
+                                      f"a GeoTIFF field needs '{k}' (a file path), or demo = true")
+                if not (base / f[k]).is_file():
+                    raise where.error(("fields", name, k), f"no such file: {base / f[k]}")
+            src = {"dem": str((base / f["dem"]).resolve()), "landcover": str((base / f["landcover"]).resolve()),
+                   "friction": f.get("friction", "paper")}
+        fspecs[name] = (src, cs)
+
+    problems_in = data.get("problems")
+    if not isinstance(problems_in, dict) or not problems_in:
+        raise where.error(("problems",), "must be a table of named problems, e.g. [problems.A-B] field = ...")
+    problems = []
+    loaded: dict = {}
+    for pname, p in problems_in.items():
+        keys = ("problems", pname)
+        if not isinstance(p, dict):
+            raise where.error(keys, f"must be a table, got {p!r}")
+        if not _NAME.match(str(pname)):
+            raise where.error(keys, "names may use letters, digits, '_', '-' and '.' only")
+        for k in p:
+            if k not in _PROBLEM_KEYS:
+                raise where.error(keys + (k,), f"unknown key; valid: {', '.join(sorted(_PROBLEM_KEYS))}")
+        fname = p.get("field")
+        if fname not in fspecs:
+            raise where.error(keys + ("field",), f"must name one of the fields ({', '.join(fspecs)}), got {fname!r}")
+        src, cells = fspecs[fname]
+        pv = _list(where, keys + ("vehicles",), p.get("vehicles"), vehicles)
+        pairs = _pairs(where, keys, p, base, src, seed, pname)
+        for cs in cells:
+            fld = _load(loaded, src, cs, where, ("fields", fname))
+            resolved = []
+            for pair, s, g, skeys in pairs:
+                xy = []
+                for pt, k in ((s, skeys[0]), (g, skeys[1])):
+                    xy.append(_point(where, keys + (k,) if isinstance(k, str) else k, pt, fld))
+                resolved.append((pair, xy[0], xy[1]))
+            for veh in pv:
+                for pair, s, g in resolved:
+                    vname = Path(str(veh)).stem if str(veh).lower().endswith((".json", ".toml")) else str(veh)
+                    fs = dict(src, name=fname, cell_size=cs)
+                    label = f"{fld.cell_size:g}m"
+                    vspec = str(base / veh) if str(veh).lower().endswith((".json", ".toml")) else str(veh)
+                    problems.append(Problem(f"{pair}/{fname}@{label}/{vname}", fs, vspec, s, g))
+    names = [p.name for p in problems]
+    dup = next((n for n in names if names.count(n) > 1), None)
+    if dup:
+        raise where.error(("problems",), f"two problems expand to the same name {dup!r}")
+    return CampaignConfig(path, int(seed), int(runs), [float(t) for t in tl], planners, objective, space, db,
+                          float(margin), float(setup_timeout), problems)
+
+
+def _pairs(where, keys, p, base, src, seed, pname) -> list:
+    """``[(pair name, start, goal, (start key, goal key))]`` of one problem table."""
+    if "points" in p:
+        for k in ("start", "goal"):
+            if k in p:
+                raise where.error(keys + (k,), "give either start and goal, or points (with pairs)")
+        pts_path = base / str(p["points"])
+        pts = _read_points(where, keys + ("points",), pts_path)
+        if len(pts) < 2:
+            raise where.error(keys + ("points",), f"{pts_path} must list at least two points, has {len(pts)}")
+        allp = list(itertools.permutations(range(len(pts)), 2))
+        n = p.get("pairs", "all")
+        if n != "all":
+            _num(where, keys + ("pairs",), n, f'"all" or a positive integer up to {len(allp)}', True, True)
+            if n > len(allp):
+                raise where.error(keys + ("pairs",), f"asks for {n} pairs but {len(pts)} points make {len(allp)}")
+            rng = np.random.default_rng(task_seed(seed, f"pairs/{pname}"))
+            allp = [allp[i] for i in sorted(rng.choice(len(allp), size=n, replace=False))]
+        return [(f"{pname}:{pts[a][0]}-{pts[b][0]}", pts[a][1], pts[b][1],
+                 (keys + ("points",), keys + ("points",))) for a, b in allp]
+    if "pairs" in p:
+        raise where.error(keys + ("pairs",), "applies with points = <file>")
+    for k in ("start", "goal"):
+        if k not in p:
+            raise where.error(keys, f"needs '{k}' (X, Y in map units, or a demo point name), or points = <file>")
+    return [(pname, p["start"], p["goal"], ("start", "goal"))]
+
+
+def _read_points(where, keys, path: Path) -> list:
+    try:
+        rows = [r for r in csv.reader(path.read_text(encoding="utf-8").splitlines()) if r and r[0].strip()
+                and not r[0].lstrip().startswith("#")]
+    except OSError as exc:
+        raise where.error(keys, f"cannot read {path}: {exc.strerror or exc}") from None
+    if rows and [c.strip().lower() for c in rows[0]][:3] == ["name", "x", "y"]:
+        rows = rows[1:]
+    out = []
+    for i, r in enumerate(rows):
+        try:
+            name, x, y = r[0].strip(), float(r[1]), float(r[2])
+            if not (_NAME.match(name) and math.isfinite(x) and math.isfinite(y)):
+                raise ValueError
+        except (ValueError, IndexError):
+            raise where.error(keys, f"{path}: row {i + 1} must be name,x,y (a simple name, finite numbers), "
+                                    f"got {','.join(r)!r}") from None
+        out.append((name, (x, y)))
+    names = [n for n, _ in out]
+    dup = next((n for n in names if names.count(n) > 1), None)
+    if dup:
+        raise where.error(keys, f"{path}: point name {dup!r} appears twice")
+    return out
+
+
+def _load(cache: dict, src: dict, cs, where, keys):
+    from .worker import load_field
+
+    k = (tuple(sorted(src.items())), cs)
+    if k not in cache:
+        try:
+            cache[k] = load_field(dict(src, cell_size=cs))
+        except FieldError as exc:
+            raise where.error(keys, str(exc)) from None
+    return cache[k]
+
+
+def _point(where, keys, pt, fld) -> tuple:
+    from .. import datasets
+    from ..problem import check_point
+
+    if isinstance(pt, str) and fld.name.startswith("jacksboro-demo") and pt.strip().upper() in datasets.DEMO_POINTS:
+        xy = datasets.demo_points(fld)[pt.strip().upper()]
+    elif (isinstance(pt, (list, tuple)) and len(pt) == 2
+          and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in pt)):
+        xy = (float(pt[0]), float(pt[1]))
+    else:
+        names = " or a demo point name A..I" if fld.name.startswith("jacksboro-demo") else ""
+        raise where.error(keys, f"must be [X, Y] in map units{names}, got {pt!r}")
+    try:
+        check_point(fld, xy, f"{keys[-1]} ({fld.name})")
+    except FieldError as exc:
+        raise where.error(keys, str(exc)) from None
+    return xy

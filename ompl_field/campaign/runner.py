@@ -1,0 +1,249 @@
+"""Running a campaign: its pending tasks on a Dask cluster (a scheduler address, or a
+``LocalCluster`` of one-thread worker processes), or one after another without Dask
+(``workers=0``); results stored as each task finishes; the summary and plots at the end."""
+
+from __future__ import annotations
+
+import logging
+import math
+import re
+import uuid
+from dataclasses import dataclass, field as dc_field
+from pathlib import Path
+from typing import Optional, Union
+
+import numpy as np
+
+from ..errors import FieldError
+from .config import CampaignConfig, load_config
+from .database import CampaignDB
+from .worker import execute_task
+
+__all__ = ["run_campaign", "CampaignResult", "summarize"]
+
+_logger = logging.getLogger("ompl_field")
+
+
+@dataclass
+class CampaignResult:
+    """What a campaign run did and what its database holds."""
+
+    db: str
+    total: int                       # tasks in the campaign
+    skipped: int                     # finished before this run (resumed)
+    ran: int                         # finished in this run
+    failed: int                      # of those, failed (crash, hang)
+    lost: int                        # not finished: their workers died too often; re-run to retry
+    rows: list = dc_field(default_factory=list)   # per task, from the database (CampaignDB.task_rows)
+
+    def summary(self) -> list:
+        return summarize(self.rows)
+
+    def table(self) -> str:
+        head = (f"{'problem':<40} {'time':>6} {'planner':<20} {'runs':>5} {'failed':>6} {'solved':>7} "
+                f"{'median MJ':>10} {'best MJ':>9} {'/EnergyA*':>9}")
+        lines = [head, "-" * len(head)]
+
+        def f(v, scale=1e6, fmt=".2f"):
+            return format(v / scale, fmt) if v is not None and math.isfinite(v) else "-"
+
+        for r in self.summary():
+            lines.append(f"{r['problem'][:40]:<40} {r['time_limit']:>5g}s {r['planner'][:20]:<20} {r['runs']:>5} "
+                         f"{r['failed']:>6} {r['solved_pct']:>6.0f}% {f(r['median_energy_j']):>10} "
+                         f"{f(r['best_energy_j']):>9} {f(r['ratio_to_energy_astar'], 1, '.3f'):>9}")
+        lines.append("solved: exact solutions among all runs (failed ones count as unsolved); energies of the exact "
+                     "solutions; /EnergyA*: median energy over EnergyAStar's on the same problem")
+        return "\n".join(lines)
+
+    def plot(self, directory: Union[str, Path]) -> list:
+        """Per experiment ``<dir>/<experiment>-energy.png`` and ``-progress.png`` (as
+        :meth:`ompl_field.benchmark.BenchResult.plot`) and ``<dir>/campaign-ratio.png``
+        (each planner's median energy over EnergyAStar's, one point per experiment)."""
+        return plot_campaign(self, Path(directory))
+
+
+def summarize(rows: list) -> list:
+    """One row per (problem, time limit, planner): runs, failed, solved %, median and best
+    energy of the exact solutions, and the median's ratio to EnergyAStar's median."""
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault((r["problem"], r["time_limit"], r["planner"]), []).append(r)
+    out = []
+    for (prob, t, planner), rs in sorted(groups.items()):
+        ok = [r for r in rs if _exact(r)]
+        en = [r["field_energy"] for r in ok if r.get("field_energy") is not None]
+        out.append(dict(problem=prob, time_limit=t, planner=planner, runs=len(rs),
+                        failed=sum(r["status"] == "failed" for r in rs),
+                        solved_pct=100.0 * len(ok) / len(rs),
+                        median_energy_j=float(np.median(en)) if en else math.nan,
+                        best_energy_j=float(min(en)) if en else math.nan,
+                        violations=int(sum(sum(r.get(c) or 0 for c in ("slope_violations", "turn_violations",
+                                                                        "invalid_states", "invalid_motions"))
+                                           for r in ok))))
+    ref = {(r["problem"], r["time_limit"]): r["median_energy_j"] for r in out if r["planner"] == "EnergyAStar"}
+    for r in out:
+        e = ref.get((r["problem"], r["time_limit"]), math.nan)
+        r["ratio_to_energy_astar"] = r["median_energy_j"] / e if math.isfinite(e) and e > 0 else math.nan
+    return out
+
+
+def _exact(r: dict) -> bool:
+    return r["status"] == "done" and bool(r.get("solved")) and not bool(r.get("approximate_solution"))
+
+
+def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[str] = None, workers: int = 2,
+                 db: Union[str, Path, None] = None, retry_failed: bool = False, progress: bool = False,
+                 only: Optional[list] = None) -> CampaignResult:
+    """Run (or resume) the campaign ``config`` (a file path or a :class:`CampaignConfig`).
+
+    ``scheduler``: a Dask scheduler address (``tcp://host:8786``); else a ``LocalCluster``
+    of ``workers`` one-thread worker processes; ``workers=0`` runs the tasks one after
+    another from this process (no Dask; each still in a fresh process). Tasks already in
+    the database (``db``, default the config's) are not run again (``retry_failed``: the
+    failed ones are). ``only``: run just these task keys. ``progress``: a tqdm bar."""
+    cfg = config if isinstance(config, CampaignConfig) else load_config(config, database=db)
+    if db is not None:
+        cfg.database = Path(db)
+    if not (isinstance(workers, int) and not isinstance(workers, bool) and workers >= 0):
+        raise FieldError(f"workers must be a non-negative integer, got {workers!r}")
+    tasks = cfg.tasks()
+    if only is not None:
+        keys = {t["key"] for t in tasks}
+        bad = [k for k in only if k not in keys]
+        if bad:
+            raise FieldError(f"no task {bad[0]!r} in this campaign")
+        tasks = [t for t in tasks if t["key"] in set(only)]
+    store = CampaignDB(cfg.database)
+    try:
+        store.check_config(cfg.seed, cfg.problems)
+        done = store.finished(retry_failed)
+        pending = [t for t in tasks if t["key"] not in done]
+        counts = dict(ran=0, failed=0, lost=0)
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(tasks), initial=len(tasks) - len(pending), desc="campaign", unit="run",
+                       smoothing=0.1)
+
+        def finished(spec: dict, result: dict) -> None:
+            store.add(spec, result)
+            counts["ran"] += 1
+            if result["status"] == "failed":
+                counts["failed"] += 1
+                _logger.warning("%s: %s", spec["key"], result["reason"])
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(failed=counts["failed"], refresh=False)
+
+        try:
+            if pending and scheduler is None and workers == 0:
+                for spec in pending:
+                    finished(spec, execute_task(spec))
+            elif pending:
+                _run_dask(pending, scheduler, workers, finished, counts)
+        finally:
+            if bar is not None:
+                bar.close()
+        return CampaignResult(str(cfg.database), len(tasks), len(tasks) - len(pending), counts["ran"],
+                              counts["failed"], counts["lost"], rows=store.task_rows())
+    finally:
+        store.close()
+
+
+def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished, counts: dict) -> None:
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise FieldError("campaigns on a cluster need Dask's distributed (pip install 'ompl-field[campaign]'); "
+                         "or run them one after another with workers = 0") from None
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
+    client = Client(cluster if cluster is not None else scheduler, set_as_default=False)
+    token = uuid.uuid4().hex[:8]  # two campaigns on one scheduler never share a key
+    try:
+        futures = {client.submit(execute_task, spec, pure=False, key=f"ompl-field-{token}-{i}-{_slug(spec['key'])}"):
+                   spec for i, spec in enumerate(pending)}
+        for fut in as_completed(list(futures)):
+            spec = futures[fut]
+            if fut.status == "finished":
+                finished(spec, fut.result())
+                continue
+            exc = fut.exception()
+            if type(exc).__name__ == "KilledWorker":
+                counts["lost"] += 1
+                _logger.warning("%s: lost (its workers died %s); re-run the campaign to retry it", spec["key"], exc)
+            elif fut.status == "cancelled":
+                counts["lost"] += 1
+            else:
+                finished(spec, dict(key=spec["key"], status="failed", reason=f"task error: {type(exc).__name__}: "
+                                    f"{exc}", records=[], host=None, wall_s=None))
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _slug(key: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.@-]+", "_", key)
+
+
+def plot_campaign(res: CampaignResult, directory: Path) -> list:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..benchmark import BenchResult
+    from ..export import save_figure
+    from ..outputs import output_set
+
+    directory.mkdir(parents=True, exist_ok=True)
+    store = CampaignDB(res.db)
+    files = []
+    try:
+        with output_set():
+            groups: dict = {}
+            for r in res.rows:
+                groups.setdefault((r["problem"], r["time_limit"]), []).append(r)
+            for (prob, t), rs in sorted(groups.items()):
+                planners = list(dict.fromkeys(r["planner"] for r in sorted(rs, key=lambda r: r["key"])))
+                runs = [dict(planner=r["planner"], exact=_exact(r), time_s=r.get("time") or math.nan,
+                             energy_j=r.get("field_energy") if r.get("field_energy") is not None else math.nan,
+                             violations=sum(r.get(c) or 0 for c in ("slope_violations", "turn_violations",
+                                                                    "invalid_states", "invalid_motions")))
+                        for r in rs]
+                ids = {r["key"]: r for r in rs}
+                prog_rows = store.con.execute(
+                    "SELECT key, runid FROM campaign_tasks WHERE runid IS NOT NULL AND problem = ? AND time_limit = ?",
+                    (prob, t)).fetchall()
+                traces = store.progress_of([rid for _, rid in prog_rows])
+                progress: dict = {}
+                for key, rid in prog_rows:
+                    r = ids.get(key)
+                    if r is not None and rid in traces and r.get("field_objective") != "path-length (proxy)":
+                        progress.setdefault(r["planner"], []).append(traces[rid])
+                br = BenchResult(runs, progress, [], res.db, dict(time_limit_s=t, runs=max(
+                    sum(r["planner"] == p for r in rs) for p in planners), objective="energy"), planners=planners)
+                files += br.plot(directory / f"{_slug(prob)}_{t:g}s")
+            ratios: dict = {}
+            for r in res.summary():
+                if r["planner"] != "EnergyAStar" and math.isfinite(r["ratio_to_energy_astar"]):
+                    ratios.setdefault(r["planner"], []).append(r["ratio_to_energy_astar"])
+            fig, ax = plt.subplots(figsize=(max(6, 1.1 * len(ratios)), 4.5), dpi=110)
+            for i, (name, vals) in enumerate(sorted(ratios.items())):
+                ax.plot(i + np.linspace(-0.15, 0.15, len(vals)), vals, "o", color="#1f77b4", ms=5)
+                ax.plot([i - 0.25, i + 0.25], [np.median(vals)] * 2, "-", color="k")
+            ax.axhline(1.0, color="#2ca02c", lw=1, label="EnergyAStar")
+            ax.set_xticks(range(len(ratios)))
+            ax.set_xticklabels(sorted(ratios), rotation=30, ha="right")
+            ax.set_ylabel("median energy / EnergyAStar's")
+            ax.set_title("per experiment (problem, time limit); bar: median over experiments", fontsize=9)
+            ax.legend(fontsize=8)
+            fig.tight_layout()
+            files.append(save_figure(fig, directory / "campaign-ratio.png"))
+    finally:
+        store.close()
+    return files
