@@ -37,4 +37,12 @@ from .sqlite import DB_COLUMNS, to_sqlite
 
 __all__ = ["OMPL_PLANNERS", "FIELD_PLANNERS", "PROXY_PLANNERS", "DEFAULT_PLANNERS", "planner_names",
            "check_planners", "check_run", "run_benchmark", "BenchResult", "seed_ompl",
-           "plot_paths", "to_sqlite", "DB_COLUMNS", "PROXY_OBJECTIVE"]
+           "plot_paths", "to_sqlite", "DB_COLUMNS", "PROXY_OBJECTIVE", "run_campaign"]
+
+
+def __getattr__(name: str):
+    if name == "run_campaign":  # ompl_field.campaign imports this package: on first use, not at import
+        from ..campaign import run_campaign
+
+        return run_campaign
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -166,7 +166,7 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished, c
     try:
         futures = {client.submit(execute_task, spec, pure=False, key=f"ompl-field-{token}-{i}-{_slug(spec['key'])}"):
                    spec for i, spec in enumerate(pending)}
-        for fut in as_completed(list(futures)):
+        for fut in as_completed(list(futures), loop=client.loop):
             spec = futures[fut]
             if fut.status == "finished":
                 finished(spec, fut.result())

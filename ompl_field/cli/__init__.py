@@ -1,4 +1,4 @@
-"""Command line: ompl-field demo | plan | tour | bench | planners | vehicles.
+"""Command line: ompl-field demo | plan | tour | bench | planners | campaign | vehicles.
 
 One module per command (``add_parser(sub)`` and ``run(args)``); the library modules know
 nothing of argparse. Exit codes: 0 success, 2 bad input (one line on stderr), 3 no route
@@ -17,14 +17,14 @@ import threading
 import traceback
 from typing import Optional, Sequence
 
-from . import bench, demo, plan, tour, vehicles
+from . import bench, campaign, demo, plan, tour, vehicles
 from ._common import EXIT_ERROR, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_NOROUTE, EXIT_OK, InputError
 from ._common import ArgumentParser, normalise_argv
 
 __all__ = ["main", "entry", "build_parser", "InputError", "EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE",
            "EXIT_INTERRUPTED"]
 
-COMMANDS = (demo, plan, tour, bench, vehicles)
+COMMANDS = (demo, plan, tour, bench, campaign, vehicles)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,67 @@
+"""``ompl-field campaign CONFIG``: a benchmark campaign on a Dask cluster, resumable."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ._common import EXIT_OK, InputError, print_json, quiet_ompl
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("campaign", help="run (or resume) a benchmark campaign from a TOML/YAML file on Dask")
+    p.add_argument("config", type=Path, help="campaign file (.toml; .yaml/.yml with PyYAML)")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://host:port (default: a LocalCluster)")
+    p.add_argument("--workers", type=int, default=2,
+                   help="LocalCluster worker processes, one task each (default 2; 0: one task at a time, no Dask)")
+    p.add_argument("--db", type=Path, default=None, help="campaign database (default: the file's 'database', "
+                                                         "else CONFIG with .db)")
+    p.add_argument("--retry-failed", action="store_true", help="run the failed tasks again")
+    p.add_argument("--task", action="append", default=None, metavar="KEY",
+                   help="run only this task (repeatable), e.g. to reproduce one run")
+    p.add_argument("--list", action="store_true", help="list the tasks (key, seed, done or not) and exit")
+    p.add_argument("--plots", type=Path, default=None, help="directory for PNG plots")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..campaign import CampaignDB, load_config, run_campaign
+
+    if args.workers < 0:
+        raise InputError(f"--workers must be 0 or more, got {args.workers}")
+    if args.scheduler is not None and not args.scheduler.strip():
+        raise InputError("--scheduler must be an address such as tcp://host:8786")
+    cfg = load_config(args.config, database=args.db)
+    if args.list:
+        done = set()
+        if cfg.database.exists():
+            store = CampaignDB(cfg.database)
+            done = store.finished()
+            store.close()
+        rows = [{"key": t["key"], "seed": t["seed"], "finished": t["key"] in done} for t in cfg.tasks()]
+        if args.json:
+            print_json({"tasks": rows, "db": str(cfg.database)})
+        else:
+            for r in rows:
+                print(f"{'done' if r['finished'] else '-':<5} {r['seed']:>10}  {r['key']}")
+        return EXIT_OK
+    quiet_ompl()
+    res = run_campaign(cfg, scheduler=args.scheduler, workers=args.workers, retry_failed=args.retry_failed,
+                       progress=sys.stderr.isatty() and not args.json, only=args.task)
+    files = res.plot(args.plots) if args.plots else []
+    out = {"db": res.db, "tasks": res.total, "resumed": res.skipped, "ran": res.ran, "failed": res.failed,
+           "lost": res.lost, "summary": res.summary(), "files": files,
+           "failures": [{"key": r["key"], "reason": r["reason"]} for r in res.rows if r["status"] == "failed"]}
+    if args.json:
+        print_json(out)
+    else:
+        print(res.table())
+        for f in out["failures"]:
+            print(f"failed: {f['key']}: {f['reason']}")
+        print(f"{res.db}: {res.total} tasks, {res.skipped} done before, {res.ran} run now ({res.failed} failed)"
+              + (f", {res.lost} lost (workers died; re-run to retry)" if res.lost else ""))
+        for f in files:
+            print(f"wrote {f}")
+    return EXIT_OK
