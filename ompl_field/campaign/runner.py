@@ -7,6 +7,7 @@ from __future__ import annotations
 import logging
 import math
 import re
+import sys
 import uuid
 from dataclasses import dataclass, field as dc_field
 from pathlib import Path
@@ -22,6 +23,7 @@ from .worker import execute_task
 __all__ = ["run_campaign", "CampaignResult", "summarize"]
 
 _logger = logging.getLogger("ompl_field")
+_TRACKER_QUIET = "ignore:resource_tracker:UserWarning"
 
 
 @dataclass
@@ -159,8 +161,13 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished, c
                          "or run them one after another with workers = 0") from None
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)
+        # an interrupted campaign ends with os._exit: multiprocessing's resource tracker
+        # would then warn about the cluster's semaphores on stderr (after the one line)
+        if _TRACKER_QUIET not in sys.warnoptions:
+            sys.warnoptions.append(_TRACKER_QUIET)
+        logging.getLogger("distributed").setLevel(logging.ERROR)
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
     client = Client(cluster if cluster is not None else scheduler, set_as_default=False)
     token = uuid.uuid4().hex[:8]  # two campaigns on one scheduler never share a key
     try:
