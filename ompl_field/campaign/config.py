@@ -99,31 +99,39 @@ class _Where:
                 if keys[:n] in self.yaml_lines:
                     return self.yaml_lines[keys[:n]]
             return None
-        # TOML: the header [a.b] of the enclosing table, then "key =" below it
-        table, key = [str(k) for k in keys[:-1] if not isinstance(k, int)], keys[-1]
-        if len(keys) == 1 and keys[0] in ("fields", "problems"):
-            table, key = [keys[0]], None
-        start = 0
-        if table:
-            pat = re.compile(r"^\s*\[\s*" + r"\s*\.\s*".join(f'(?:{re.escape(t)}|"{re.escape(t)}")' for t in table)
-                             + r"\s*\]")
-            hit = next((i for i, ln in enumerate(self.lines) if pat.match(ln)), None)
-            if hit is None:
-                return None
-            if key is None or isinstance(key, int):
-                return hit + 1
-            start = hit + 1
-        if isinstance(key, int):
+        # TOML: the header [a.b] of the innermost table named, then "key =" below it
+        ks = list(keys)
+        while ks and isinstance(ks[-1], int):
+            ks.pop()
+        if not ks or any(isinstance(k, int) for k in ks):
             return None
+        for n in range(len(ks), 0, -1):
+            hdr = self._header(ks[:n])
+            if hdr is None:
+                continue
+            if n == len(ks):
+                return hdr + 1
+            found = self._key(ks[n], hdr + 1) if n == len(ks) - 1 else None
+            return found or hdr + 1
+        found = self._key(ks[0], 0)
+        if found is None and len(ks) == 1:  # a table of tables ([fields.x]): its first header
+            found = self._header([ks[0]], prefix=True)
+            found = None if found is None else found + 1
+        return found
+
+    def _header(self, names: list, prefix: bool = False) -> Optional[int]:
+        pat = re.compile(r"^\s*\[\s*" + r"\s*\.\s*".join(f'(?:{re.escape(str(t))}|"{re.escape(str(t))}")'
+                                                       for t in names) + (r"\s*\." if prefix else r"\s*\]"))
+        return next((i for i, ln in enumerate(self.lines) if pat.match(ln)), None)
+
+    def _key(self, key: str, start: int) -> Optional[int]:
         kp = re.compile(rf'^\s*(?:{re.escape(str(key))}|"{re.escape(str(key))}")\s*=')
         for i in range(start, len(self.lines)):
-            if table and re.match(r"^\s*\[", self.lines[i]):
-                break
-            if not table and re.match(r"^\s*\[", self.lines[i]):
-                break
+            if re.match(r"^\s*\[", self.lines[i]):
+                return None
             if kp.match(self.lines[i]):
                 return i + 1
-        return start if table else None
+        return None
 
     def error(self, keys: tuple, message: str) -> CampaignConfigError:
         dotted = ".".join(str(k) if not isinstance(k, int) else f"[{k}]" for k in keys).replace(".[", "[")
@@ -190,7 +198,11 @@ def parse_config(text: str, path: Optional[Path] = None, database: Union[str, Pa
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
-            raise CampaignConfigError(f"{path or '<config>'}: invalid TOML: {exc}") from None
+            m = re.search(r"\s*\(at line (\d+), column (\d+)\)\s*$", str(exc))
+            at = f", line {m.group(1)}" if m else ""
+            msg = str(exc)[:m.start()] if m else str(exc)
+            raise CampaignConfigError(f"{path or '<config>'}{at}: invalid TOML: {msg}"
+                                      + (f" (column {m.group(2)})" if m else "")) from None
         where = _Where(path, text)
     return _check(data, where, path, database)
 

@@ -1,0 +1,265 @@
+"""Benchmark campaigns (ompl_field.campaign, ``ompl-field campaign``): tasks and seeds,
+config errors that name the line and key, the same database on a LocalCluster as
+serially, and nothing finished lost when a worker or the campaign is killed.
+
+Every campaign here plans on a 12x12 synthetic field with EnergyAStar (deterministic) and
+RRTConnect (ends on its first solution, so with OMPL seeded first its path repeats):
+no outcome depends on the machine's speed.
+"""
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import ompl_field as of
+from ompl_field.campaign import CampaignConfigError, load_config, parse_config, run_campaign, task_seed
+
+pytest.importorskip("distributed")
+
+
+@pytest.fixture
+def campaign_dir(tmp_path):
+    """A 12x12, 30 m synthetic field as GeoTIFFs, a points file of four passable cells,
+    and ``write(runs=..., extra=...)`` that writes ``campaign.toml`` over them."""
+    f = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=3)
+    f.to_geotiffs(tmp_path / "dem.tif", tmp_path / "lc.tif")
+    cells = np.argwhere(f.passable)
+    pick = [cells[0], cells[-1], cells[len(cells) // 3], cells[2 * len(cells) // 3]]
+    pts = [f.cell_to_world(*rc) for rc in pick]
+    (tmp_path / "points.csv").write_text("name,x,y\n" + "".join(f"p{i},{x},{y}\n" for i, (x, y) in enumerate(pts)))
+
+    def write(runs=2, planners=("EnergyAStar", "RRTConnect"), extra=""):
+        s, g = pts[0], pts[1]
+        text = (f"seed = 11\nruns = {runs}\ntime_limits = [0.5]\nplanners = {json.dumps(list(planners))}\n{extra}\n"
+                "[fields.syn]\ndem = \"dem.tif\"\nlandcover = \"lc.tif\"\n\n"
+                f"[problems.diag]\nfield = \"syn\"\nstart = [{s[0]}, {s[1]}]\ngoal = [{g[0]}, {g[1]}]\n")
+        (tmp_path / "campaign.toml").write_text(text)
+        return tmp_path / "campaign.toml"
+
+    write.dir, write.points = tmp_path, pts
+    return write
+
+
+def _rows(db):
+    """Per task key: planner, status, seed, solved, field energy (what must repeat)."""
+    con = sqlite3.connect(db)
+    try:
+        return {k: (p, st, seed, solved, e) for k, p, st, seed, solved, e in con.execute(
+            "SELECT t.key, t.planner, t.status, t.seed, r.solved, r.field_energy FROM campaign_tasks t "
+            "LEFT JOIN runs r ON r.id = t.runid")}
+    finally:
+        con.close()
+
+
+def test_tasks_keys_and_seeds(campaign_dir):
+    cfg = load_config(campaign_dir(runs=3))
+    tasks = cfg.tasks()
+    assert len(tasks) == 1 * 1 * 2 * 3  # problems x time limits x planners x runs
+    assert len({t["key"] for t in tasks}) == len({t["seed"] for t in tasks}) == 6
+    t = tasks[0]
+    assert t["key"] == "diag/syn@30m/medium/0.5s/EnergyAStar/run0"
+    assert t["seed"] == task_seed(11, t["key"]) and 1 <= t["seed"] < 2 ** 32
+    assert task_seed(12, t["key"]) != t["seed"]  # the base seed reaches every task
+    assert [x["seed"] for x in load_config(campaign_dir(runs=3)).tasks()] == [x["seed"] for x in tasks]
+
+
+def test_points_file_all_and_sampled_pairs(campaign_dir):
+    path = campaign_dir()
+    text = path.read_text().split("[problems.diag]")[0]
+    path.write_text(text + '[problems.grid]\nfield = "syn"\npoints = "points.csv"\npairs = "all"\n')
+    names = [p.name for p in load_config(path).problems]
+    assert len(names) == 12  # 4 points: 4 x 3 ordered pairs
+    assert "grid:p0-p1/syn@30m/medium" in names and "grid:p1-p0/syn@30m/medium" in names
+    path.write_text(text + '[problems.grid]\nfield = "syn"\npoints = "points.csv"\npairs = 5\n')
+    sampled = [p.name for p in load_config(path).problems]
+    assert len(sampled) == 5 and set(sampled) <= set(names)
+    assert sampled == [p.name for p in load_config(path).problems]  # seeded by the base seed
+
+
+@pytest.mark.parametrize("edit, line, needle", [
+    # a TOML syntax error: tomllib's own line
+    (lambda t: t.replace("runs = 2", "runs = = 2"), 2, "invalid TOML"),
+    # a bad value: the key and its line
+    (lambda t: t.replace("time_limits = [0.5]", "time_limits = [0.5, -1]"), 3, "time_limits[1]: must be a positive"),
+    (lambda t: t.replace('"RRTConnect"', '"RRTfast"'), 4, "planners: unknown planner 'RRTfast'"),
+    (lambda t: t.replace('field = "syn"', 'field = "nope"'), 11, "problems.diag.field: must name one of"),
+    (lambda t: t.replace("start = [", "start = [9e9, 0] # ["), 12, "problems.diag.start:"),
+    (lambda t: t.replace("runs = 2", "runs = 2\nrnus = 3"), 3, "rnus: unknown key"),
+    (lambda t: t.replace('landcover = "lc.tif"', 'landcover = "missing.tif"'), 8, "fields.syn.landcover: no such file"),
+])
+def test_malformed_config_names_key_and_line(campaign_dir, edit, line, needle):
+    path = campaign_dir()
+    path.write_text(edit(path.read_text()))
+    with pytest.raises(CampaignConfigError) as e:
+        load_config(path)
+    assert f"campaign.toml, line {line}:" in str(e.value) and needle in str(e.value), str(e.value)
+
+
+def test_yaml_config_error_names_line(campaign_dir):
+    pytest.importorskip("yaml")
+    text = ("seed: 1\nruns: 0\nfields:\n  syn: {dem: dem.tif, landcover: lc.tif}\n"
+            "problems:\n  diag: {field: syn, start: [0, 0], goal: [1, 1]}\n")
+    with pytest.raises(CampaignConfigError, match=r"c\.yaml, line 2: runs: must be a positive integer, got 0"):
+        parse_config(text, campaign_dir.dir / "c.yaml")
+
+
+def test_local_cluster_gives_the_serial_database(campaign_dir):
+    cfg = campaign_dir(runs=2)
+    d = campaign_dir.dir
+    par = run_campaign(cfg, workers=2, db=d / "par.db")
+    ser = run_campaign(cfg, workers=0, db=d / "ser.db")
+    assert (par.ran, par.failed, par.lost) == (ser.ran, ser.failed, ser.lost) == (4, 0, 0)
+    rows = _rows(d / "par.db")
+    assert rows == _rows(d / "ser.db")  # planner, status, seed, solved and energy, per task
+    assert all(st == "done" and solved for _, st, _, solved, _ in rows.values())
+    ea = {e for p, _, _, _, e in rows.values() if p == "EnergyAStar"}
+    assert len(ea) == 1  # deterministic: both runs find the same optimum
+    # the Planner Arena schema: one experiment per problem and time limit, one run per task
+    con = sqlite3.connect(d / "par.db")
+    assert con.execute("SELECT name, runcount FROM experiments").fetchall() == [("diag/syn@30m/medium/0.5s", 2)]
+    assert con.execute("SELECT count(*) FROM runs").fetchone() == (4,)
+    assert {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'view'")} == {
+        "bestPlannerConfigs", "bestPlannerConfigsPerExperiment"}
+    con.close()
+    # a resumed campaign runs nothing again
+    again = run_campaign(cfg, workers=0, db=d / "par.db")
+    assert (again.skipped, again.ran) == (4, 0) and _rows(d / "par.db") == rows
+    # one run reproduced alone, from its key
+    key = "diag/syn@30m/medium/0.5s/RRTConnect/run1"
+    run_campaign(cfg, workers=0, db=d / "one.db", only=[key])
+    assert _rows(d / "one.db") == {key: rows[key]}
+    summ = {r["planner"]: r for r in par.summary()}
+    assert summ["EnergyAStar"]["ratio_to_energy_astar"] == 1.0 and summ["RRTConnect"]["solved_pct"] == 100.0
+    assert summ["RRTConnect"]["ratio_to_energy_astar"] >= 1.0  # EnergyAStar is optimal on the lattice
+
+
+def test_hung_run_is_killed_and_recorded_failed(campaign_dir):
+    """RRT* runs its whole time limit, then scores and converts its log: with a margin of
+    10 ms it is still running at the deadline and is killed; the next task still runs."""
+    cfg = campaign_dir(runs=1, planners=("RRTstar", "EnergyAStar"), extra="timeout_margin = 0.01")
+    res = run_campaign(cfg, workers=0, db=campaign_dir.dir / "hang.db")
+    rows = {r["planner"]: r for r in res.rows}
+    assert rows["RRTstar"]["status"] == "failed" and rows["RRTstar"]["reason"].startswith("hung: ")
+    assert rows["EnergyAStar"]["status"] == "done" and rows["EnergyAStar"]["solved"]
+    assert res.failed == 1
+    # --retry-failed runs it again (here with room to finish)
+    cfg.write_text(cfg.read_text().replace("timeout_margin = 0.01", "timeout_margin = 60"))
+    again = run_campaign(cfg, workers=0, db=campaign_dir.dir / "hang.db", retry_failed=True)
+    assert again.ran == 1 and {r["planner"]: r["status"] for r in again.rows} == {"RRTstar": "done",
+                                                                                 "EnergyAStar": "done"}
+
+
+def test_crashed_task_process_is_recorded_failed(campaign_dir):
+    psutil = pytest.importorskip("psutil")
+    from ompl_field.campaign import execute_task
+
+    spec = load_config(campaign_dir(runs=1, planners=("RRTstar",), extra="timeout_margin = 60")).tasks()[0]
+    import threading
+
+    def killer():
+        me = psutil.Process()
+        for _ in range(6000):
+            for ch in me.children():
+                try:
+                    if "ompl_field.campaign.worker" in " ".join(ch.cmdline()):
+                        ch.kill()
+                        return
+                except psutil.NoSuchProcess:
+                    pass
+            time.sleep(0.01)
+
+    th = threading.Thread(target=killer)
+    th.start()
+    res = execute_task(spec)
+    th.join()
+    assert res["status"] == "failed" and res["reason"].startswith("crashed: killed by SIGKILL"), res["reason"]
+
+
+def _count(db):
+    try:
+        con = sqlite3.connect(db, timeout=30)
+        try:
+            return con.execute("SELECT count(*) FROM campaign_tasks").fetchone()[0]
+        finally:
+            con.close()
+    except sqlite3.OperationalError:
+        return 0
+
+
+def _wait_for(pred, proc, what, limit=300.0):
+    t0 = time.monotonic()
+    while not pred():
+        assert proc.poll() is None, f"the campaign ended before {what}: {proc.communicate()}"
+        assert time.monotonic() - t0 < limit, f"no {what} after {limit} s"
+        time.sleep(0.05)
+
+
+@pytest.mark.slow
+def test_killed_worker_and_interrupt_lose_no_finished_run(campaign_dir):
+    """A LocalCluster worker killed mid-campaign (Dask runs its task elsewhere), then the
+    campaign interrupted (Ctrl-C: exit 130, one line): the re-run keeps every finished run
+    as it was and completes the rest."""
+    psutil = pytest.importorskip("psutil")
+    cfg = campaign_dir(runs=6)
+    db = campaign_dir.dir / "c.db"
+    proc = subprocess.Popen([sys.executable, "-m", "ompl_field.cli", "campaign", str(cfg), "--workers", "2",
+                             "--db", str(db)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        _wait_for(lambda: _count(db) >= 2, proc, "two finished tasks")
+        workers = [p for p in psutil.Process(proc.pid).children()
+                   if "multiprocessing.spawn" in " ".join(p.cmdline()) and "resource_tracker" not in
+                   " ".join(p.cmdline())]
+        assert workers
+        workers[0].kill()
+        n = _count(db)
+        _wait_for(lambda: _count(db) >= n + 2, proc, "two more finished tasks after the worker died")
+        os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    if proc.returncode == 0:  # finished before the interrupt arrived: nothing to resume
+        pytest.skip("the campaign finished before the interrupt")
+    assert proc.returncode == 130 and err.strip().splitlines()[-1] == "ompl-field: interrupted", err
+    assert len(err.strip().splitlines()) == 1, err
+    con = sqlite3.connect(db)
+    assert con.execute("PRAGMA integrity_check").fetchone() == ("ok",)
+    # whole tasks only: every finished task has its run, every run its task
+    assert con.execute("SELECT count(*) FROM campaign_tasks WHERE runid NOT IN (SELECT id FROM runs)").fetchone() == (0,)
+    assert con.execute("SELECT count(*) FROM runs").fetchone() == con.execute(
+        "SELECT count(*) FROM campaign_tasks").fetchone()
+    con.close()
+    before = _rows(db)
+    assert 4 <= len(before) < 12
+    res = run_campaign(cfg, workers=0, db=db)
+    after = _rows(db)
+    assert (res.skipped, res.ran, len(after)) == (len(before), 12 - len(before), 12)
+    assert {k: after[k] for k in before} == before
+    assert all(st == "done" for _, st, _, _, _ in after.values())
+    # and the whole campaign is the serial one
+    run_campaign(cfg, workers=0, db=campaign_dir.dir / "serial.db")
+    assert after == _rows(campaign_dir.dir / "serial.db")
+
+
+def test_cli_json_and_bad_config(campaign_dir, capsys):
+    from ompl_field.cli import main
+
+    cfg = campaign_dir(runs=1, planners=("EnergyAStar",))
+    assert main(["campaign", str(cfg), "--workers", "0", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert (out["tasks"], out["ran"], out["failed"]) == (1, 1, 0) and out["summary"][0]["solved_pct"] == 100.0
+    assert main(["campaign", str(cfg), "--list", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["tasks"][0]["finished"] is True
+    cfg.write_text(cfg.read_text().replace("runs = 1", "runs = -1"))
+    assert main(["campaign", str(cfg)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "campaign.toml, line 2: runs: must be a positive integer, got -1" in err[0]
