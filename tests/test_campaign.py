@@ -214,9 +214,7 @@ def test_killed_worker_and_interrupt_lose_no_finished_run(campaign_dir):
                             start_new_session=True)
     try:
         _wait_for(lambda: _count(db) >= 2, proc, "two finished tasks")
-        workers = [p for p in psutil.Process(proc.pid).children()
-                   if "multiprocessing.spawn" in " ".join(p.cmdline()) and "resource_tracker" not in
-                   " ".join(p.cmdline())]
+        workers = [p for p in psutil.Process(proc.pid).children() if "spawn_main" in " ".join(p.cmdline())]
         assert workers
         workers[0].kill()
         n = _count(db)
