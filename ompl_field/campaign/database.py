@@ -4,7 +4,8 @@
 (``field_energy``, ... and ``campaign_task``, ``campaign_seed``) and two tables of its own:
 
 - ``campaign_tasks``: one row per finished task, keyed by its task key (status ``done``
-  with its ``runid``, or ``failed`` with the reason; its seed, host, wall time and spec);
+  with its ``runid``, or ``failed`` with the reason; its seed, host, wall time, spec, and
+  ``timing``: the child's ``setup_s`` (start to planning) and ``bench_s`` (planning to end));
 - ``campaign_meta``: the base seed, and ``campaign_problems`` each problem's definition,
   so that resuming with a changed seed or problem is refused instead of mixed.
 
@@ -38,7 +39,7 @@ CREATE TABLE IF NOT EXISTS campaign_problems (name TEXT PRIMARY KEY, definition 
 CREATE TABLE IF NOT EXISTS campaign_tasks (
     key TEXT PRIMARY KEY, problem TEXT, planner TEXT, time_limit REAL, run INTEGER, seed INTEGER,
     status TEXT NOT NULL, reason TEXT, experimentid INTEGER, runid INTEGER, host TEXT, wall_s REAL,
-    finished TEXT, spec TEXT);
+    finished TEXT, spec TEXT, timing TEXT);
 """
 
 
@@ -111,11 +112,11 @@ class CampaignDB:
                 exp_id = run_id = None
                 if src is not None:
                     exp_id, run_id = self._copy(src, spec, result)
-                con.execute("INSERT OR REPLACE INTO campaign_tasks VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
+                con.execute("INSERT OR REPLACE INTO campaign_tasks VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
                             (spec["key"], spec["problem"], spec["planner"], spec["time_limit"], spec["run"],
                              spec["seed"], result["status"], result.get("reason") or None, exp_id, run_id,
                              result.get("host"), result.get("wall_s"), time.strftime("%Y-%m-%d %H:%M:%S"),
-                             json.dumps(spec, sort_keys=True)))
+                             json.dumps(spec, sort_keys=True), json.dumps(result.get("timing") or {})))
                 con.execute("COMMIT")
             except BaseException:
                 con.execute("ROLLBACK")

@@ -1,0 +1,108 @@
+"""Campaign throughput: a 2-worker LocalCluster campaign against one process running the
+same runs (``run_benchmark`` per problem, as OMPL's own Benchmark does), and the overhead
+per task (a fresh process, the field loaded again, the log converted and merged).
+
+Prints one JSON object per measurement, then a summary. The machine is shared and noisy:
+compare the ratios. Every task runs a fixed time limit (RRT*) or ends on a solution
+(EnergyAStar, RRTConnect), so the work is the same in every measurement.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+IN_PROCESS = r'''
+import json, sys, time
+from pathlib import Path
+t0 = time.perf_counter()
+from ompl_field.benchmark import run_benchmark, seed_ompl
+seed_ompl(1)
+import ompl.util as ou
+ou.setLogLevel(ou.LogLevel.LOG_ERROR)
+import ompl_field as of
+from ompl_field.campaign.worker import load_field
+jobs, planners, t, runs, out = json.loads(sys.argv[1])
+n = 0
+for i, (fspec, start, goal) in enumerate(jobs):
+    ss = of.make_setup(load_field(fspec), "medium", start, goal)
+    res = run_benchmark(ss, planners, time_limit=t, runs=runs, log=Path(out) / f"p{i}.log", db=Path(out) / f"p{i}.db")
+    n += len(res.runs)
+print(json.dumps({"runs": n, "wall_s": time.perf_counter() - t0}))
+'''
+
+
+def campaign_file(d: Path, cell_size: float, problems: list, planners: list, t: float, runs: int) -> Path:
+    text = (f"seed = 1\nruns = {runs}\ntime_limits = [{t}]\nplanners = {json.dumps(planners)}\n\n"
+            f"[fields.demo]\ndemo = true\ncell_sizes = [{cell_size}]\n\n")
+    for a, b in problems:
+        text += f'[problems.{a}-{b}]\nfield = "demo"\nstart = "{a}"\ngoal = "{b}"\n\n'
+    (d / "campaign.toml").write_text(text)
+    return d / "campaign.toml"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    ap.add_argument("--cell-size", type=float, default=300.0, help="demo terrain cell size, m (default 300)")
+    ap.add_argument("--problems", default="A-B,D-F", help="demo point pairs (default A-B,D-F)")
+    ap.add_argument("--planners", default="EnergyAStar,RRTConnect,RRTstar")
+    ap.add_argument("--time", type=float, default=0.5, help="time limit per run, s (default 0.5)")
+    ap.add_argument("--runs", type=int, default=3, help="runs per planner and problem (default 3)")
+    args = ap.parse_args()
+    from ompl_field.campaign import load_config, run_campaign
+
+    problems = [tuple(p.split("-")) for p in args.problems.split(",")]
+    planners = args.planners.split(",")
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        cfg_path = campaign_file(d, args.cell_size, problems, planners, args.time, args.runs)
+        cfg = load_config(cfg_path)
+        n = len(cfg.tasks())
+        jobs = [(p.field, list(p.start), list(p.goal)) for p in cfg.problems]
+        # the peer: one process, all runs one after another (OMPL Benchmark per problem)
+        t0 = time.perf_counter()
+        peer = subprocess.run([sys.executable, "-c", IN_PROCESS, json.dumps([jobs, planners, args.time, args.runs,
+                                                                              str(d)])],
+                              capture_output=True, text=True, check=True)
+        one = time.perf_counter() - t0
+        assert json.loads(peer.stdout.strip().splitlines()[-1])["runs"] == n
+        rows = {"one_process": {"tasks": n, "wall_s": one, "tasks_per_s": n / one}}
+        print(json.dumps({"measurement": "one_process", **rows["one_process"]}), flush=True)
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            res = run_campaign(cfg_path, workers=workers, db=d / f"w{workers}.db")
+            wall = time.perf_counter() - t0
+            assert res.ran == n and res.failed == 0
+            import sqlite3
+
+            con = sqlite3.connect(d / f"w{workers}.db")
+            tim = [json.loads(t) for (t,) in con.execute("SELECT timing FROM campaign_tasks")]
+            task_wall = [w for (w,) in con.execute("SELECT wall_s FROM campaign_tasks")]
+            con.close()
+            rows[f"campaign_{workers}w"] = dict(
+                tasks=n, workers=workers, wall_s=wall, tasks_per_s=n / wall,
+                task_wall_median_s=statistics.median(task_wall),
+                child_setup_median_s=statistics.median(t["setup_s"] for t in tim),
+                child_bench_median_s=statistics.median(t["bench_s"] for t in tim))
+            print(json.dumps({"measurement": f"campaign_{workers}_workers", **rows[f"campaign_{workers}w"]}),
+                  flush=True)
+        c1, c2 = rows["campaign_1w"], rows["campaign_2w"]
+        print(json.dumps({
+            "summary": True, "tasks": n, "cell_size_m": args.cell_size, "time_limit_s": args.time,
+            "throughput_2w_over_one_process": c2["tasks_per_s"] / rows["one_process"]["tasks_per_s"],
+            "throughput_2w_over_1w": c2["tasks_per_s"] / c1["tasks_per_s"],
+            # the campaign's cost per task beyond the same runs in one process (one worker: no parallelism)
+            "overhead_per_task_s": (c1["wall_s"] - one) / n,
+            # of a task's own wall time, what is not the planning (fresh process, imports, field, setup)
+            "task_overhead_median_s": c1["task_wall_median_s"] - c1["child_bench_median_s"],
+        }), flush=True)
+
+
+if __name__ == "__main__":
+    main()
