@@ -35,7 +35,7 @@ class CampaignResult:
     skipped: int                     # finished before this run (resumed)
     ran: int                         # finished in this run
     failed: int                      # of those, failed (crash, hang)
-    lost: int                        # not finished: their workers died too often; re-run to retry
+    lost: int                        # not finished: workers died too often, or the scheduler was lost
     rows: list = dc_field(default_factory=list)   # per task, from the database (CampaignDB.task_rows)
 
     def summary(self) -> list:
@@ -165,9 +165,13 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished, c
         # would then warn about the cluster's semaphores on stderr (after the one line)
         if _TRACKER_QUIET not in sys.warnoptions:
             sys.warnoptions.append(_TRACKER_QUIET)
-        logging.getLogger("distributed").setLevel(logging.ERROR)
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.ERROR)
+    # Dask's own reports (a lost connection, a restarted worker) as tracebacks on stderr:
+    # the campaign reports what they mean (tasks lost, to be run again), with -v Dask's too
+    if not _logger.isEnabledFor(logging.INFO):
+        for name in ["distributed", *(n for n in logging.root.manager.loggerDict if n.startswith("distributed."))]:
+            logging.getLogger(name).setLevel(logging.CRITICAL)
     client = Client(cluster if cluster is not None else scheduler, set_as_default=False)
     token = uuid.uuid4().hex[:8]  # two campaigns on one scheduler never share a key
     try:
@@ -181,7 +185,7 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished, c
             exc = fut.exception()
             if type(exc).__name__ == "KilledWorker":
                 counts["lost"] += 1
-                _logger.warning("%s: lost (its workers died %s); re-run the campaign to retry it", spec["key"], exc)
+                _logger.info("%s: lost (its workers died: %s)", spec["key"], exc)
             elif fut.status == "cancelled":
                 counts["lost"] += 1
             else:

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ._common import EXIT_OK, InputError, print_json, quiet_ompl
+from ._common import EXIT_ERROR, EXIT_OK, InputError, print_json, quiet_ompl
 
 
 def add_parser(sub) -> None:
@@ -60,8 +60,11 @@ def run(args: argparse.Namespace) -> int:
         print(res.table())
         for f in out["failures"]:
             print(f"failed: {f['key']}: {f['reason']}")
-        print(f"{res.db}: {res.total} tasks, {res.skipped} done before, {res.ran} run now ({res.failed} failed)"
-              + (f", {res.lost} lost (workers died; re-run to retry)" if res.lost else ""))
+        print(f"{res.db}: {res.total} tasks, {res.skipped} done before, {res.ran} run now ({res.failed} failed)")
         for f in files:
             print(f"wrote {f}")
+    if res.lost:
+        print(f"ompl-field: campaign incomplete: {res.lost} tasks not run (workers died or the scheduler was lost); "
+              "run the same command again to resume", file=sys.stderr)
+        return EXIT_ERROR
     return EXIT_OK
