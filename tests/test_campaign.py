@@ -141,19 +141,27 @@ def test_local_cluster_gives_the_serial_database(campaign_dir):
 
 
 def test_hung_run_is_killed_and_recorded_failed(campaign_dir):
-    """RRT* runs its whole time limit, then scores and converts its log: with a margin of
-    10 ms it is still running at the deadline and is killed; the next task still runs."""
+    """RRT* runs its whole 0.5 s, then scores and converts its log: with a margin of 10 ms
+    it is still running at its deadline and is killed; the next task (EnergyAStar, which
+    ends on its solution, with 20 s) still runs and finishes."""
     cfg = campaign_dir(runs=1, planners=("RRTstar", "EnergyAStar"), extra="timeout_margin = 0.01")
-    res = run_campaign(cfg, workers=0, db=campaign_dir.dir / "hang.db")
+    cfg.write_text(cfg.read_text().replace("time_limits = [0.5]", "time_limits = [0.5, 20]"))
+    keys = ["diag/syn@30m/medium/0.5s/RRTstar/run0", "diag/syn@30m/medium/20s/EnergyAStar/run0"]
+    db = campaign_dir.dir / "hang.db"
+    res = run_campaign(cfg, workers=0, db=db, only=keys)
     rows = {r["planner"]: r for r in res.rows}
     assert rows["RRTstar"]["status"] == "failed" and rows["RRTstar"]["reason"].startswith("hung: ")
     assert rows["EnergyAStar"]["status"] == "done" and rows["EnergyAStar"]["solved"]
     assert res.failed == 1
+    assert run_campaign(cfg, workers=0, db=db, only=keys).ran == 0  # a failed run is finished
     # --retry-failed runs it again (here with room to finish)
     cfg.write_text(cfg.read_text().replace("timeout_margin = 0.01", "timeout_margin = 60"))
-    again = run_campaign(cfg, workers=0, db=campaign_dir.dir / "hang.db", retry_failed=True)
+    again = run_campaign(cfg, workers=0, db=db, retry_failed=True, only=keys)
     assert again.ran == 1 and {r["planner"]: r["status"] for r in again.rows} == {"RRTstar": "done",
                                                                                  "EnergyAStar": "done"}
+    con = sqlite3.connect(db)
+    assert con.execute("SELECT count(*) FROM runs").fetchone() == (2,)
+    con.close()
 
 
 def test_crashed_task_process_is_recorded_failed(campaign_dir):
