@@ -108,6 +108,14 @@ def test_yaml_config_error_names_line(campaign_dir):
             "problems:\n  diag: {field: syn, start: [0, 0], goal: [1, 1]}\n")
     with pytest.raises(CampaignConfigError, match=r"c\.yaml, line 2: runs: must be a positive integer, got 0"):
         parse_config(text, campaign_dir.dir / "c.yaml")
+    # the same keys as TOML: the same tasks and seeds
+    toml = load_config(campaign_dir(runs=2))
+    (s0, s1), (g0, g1) = campaign_dir.points[0], campaign_dir.points[1]
+    yml = campaign_dir.dir / "campaign.yaml"
+    yml.write_text(f"seed: 11\nruns: 2\ntime_limits: [0.5]\nplanners: [EnergyAStar, RRTConnect]\nfields:\n"
+                   f"  syn: {{dem: dem.tif, landcover: lc.tif}}\nproblems:\n"
+                   f"  diag: {{field: syn, start: [{s0}, {s1}], goal: [{g0}, {g1}]}}\n")
+    assert [(t["key"], t["seed"]) for t in load_config(yml).tasks()] == [(t["key"], t["seed"]) for t in toml.tasks()]
 
 
 def test_local_cluster_gives_the_serial_database(campaign_dir):

@@ -159,22 +159,24 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished, c
     except ImportError:
         raise FieldError("campaigns on a cluster need Dask's distributed (pip install 'ompl-field[campaign]'); "
                          "or run them one after another with workers = 0") from None
-    cluster = None
-    if scheduler is None:
-        # an interrupted campaign ends with os._exit: multiprocessing's resource tracker
-        # would then warn about the cluster's semaphores on stderr (after the one line)
-        if _TRACKER_QUIET not in sys.warnoptions:
-            sys.warnoptions.append(_TRACKER_QUIET)
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
-    # Dask's own reports (a lost connection, a restarted worker) as tracebacks on stderr:
+    # Dask's own reports (a lost connection, a restarted worker, its dashboard) on stderr:
     # the campaign reports what they mean (tasks lost, to be run again), with -v Dask's too
+    levels = {}
     if not _logger.isEnabledFor(logging.INFO):
         for name in ["distributed", *(n for n in logging.root.manager.loggerDict if n.startswith("distributed."))]:
+            levels[name] = logging.getLogger(name).level
             logging.getLogger(name).setLevel(logging.CRITICAL)
-    client = Client(cluster if cluster is not None else scheduler, set_as_default=False)
-    token = uuid.uuid4().hex[:8]  # two campaigns on one scheduler never share a key
+    cluster = client = None
     try:
+        if scheduler is None:
+            # an interrupted campaign ends with os._exit: multiprocessing's resource tracker
+            # would then warn about the cluster's semaphores on stderr (after the one line)
+            if _TRACKER_QUIET not in sys.warnoptions:
+                sys.warnoptions.append(_TRACKER_QUIET)
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.ERROR)
+        client = Client(cluster if cluster is not None else scheduler, set_as_default=False)
+        token = uuid.uuid4().hex[:8]  # two campaigns on one scheduler never share a key
         futures = {client.submit(execute_task, spec, pure=False, key=f"ompl-field-{token}-{i}-{_slug(spec['key'])}"):
                    spec for i, spec in enumerate(pending)}
         for fut in as_completed(list(futures), loop=client.loop):
@@ -192,9 +194,12 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished, c
                 finished(spec, dict(key=spec["key"], status="failed", reason=f"task error: {type(exc).__name__}: "
                                     f"{exc}", records=[], host=None, wall_s=None))
     finally:
-        client.close()
+        if client is not None:
+            client.close()
         if cluster is not None:
             cluster.close()
+        for name, level in levels.items():  # as they were
+            logging.getLogger(name).setLevel(level)
 
 
 def _slug(key: str) -> str:
