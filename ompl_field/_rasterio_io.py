@@ -5,24 +5,31 @@ from __future__ import annotations
 import logging
 import math
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 
 from .errors import RasterError
 from .outputs import atomic_write, output_set
 
+if TYPE_CHECKING:
+    from rasterio.crs import CRS
+    from rasterio.io import DatasetReader
+
+    from .friction import FrictionTable
+    from .terrain import FieldModel
+
 log = logging.getLogger("ompl_field")
 
 
-def utm_crs_for(lon: float, lat: float):
+def utm_crs_for(lon: float, lat: float) -> CRS:
     from rasterio.crs import CRS
 
     zone = int(math.floor((lon + 180.0) / 6.0)) % 60 + 1
     return CRS.from_epsg((32600 if lat >= 0 else 32700) + zone)
 
 
-def _open(path: Path, what: str):
+def _open(path: Path, what: str) -> DatasetReader:
     import rasterio
     from rasterio.errors import RasterioIOError
 
@@ -34,7 +41,7 @@ def _open(path: Path, what: str):
         raise RasterError(f"{path}: cannot read {what} raster ({str(exc).splitlines()[0]})") from None
 
 
-def check_cell_size(cell_size, name: str = "cell_size") -> float:
+def check_cell_size(cell_size: Any, name: str = "cell_size") -> float:
     """A cell size in metres: a finite positive number (RasterError otherwise)."""
     try:
         s = float(cell_size)
@@ -63,7 +70,8 @@ def check_grid(name: str, rows: int, cols: int, s: float, width_m: float, height
     check_grid_memory(rows, cols, s, name, source_cells=source_cells)
 
 
-def read_field(cls, dem: Path, landcover: Path, friction, cell_size: Optional[float]):
+def read_field(cls: type[FieldModel], dem: Path, landcover: Path, friction: FrictionTable,
+               cell_size: Optional[float]) -> FieldModel:
     from rasterio.enums import Resampling
     from rasterio.warp import calculate_default_transform, reproject, transform_bounds
 
@@ -154,7 +162,7 @@ def read_field(cls, dem: Path, landcover: Path, friction, cell_size: Optional[fl
                landcover_name=str(landcover))
 
 
-def resample_field(field, cell_size: float):
+def resample_field(field: FieldModel, cell_size: float) -> FieldModel:
     from affine import Affine
     from rasterio.enums import Resampling
     from rasterio.warp import reproject
@@ -181,7 +189,7 @@ def resample_field(field, cell_size: float):
     return out
 
 
-def write_field(field, dem_path: Path, lc_path: Path) -> None:
+def write_field(field: FieldModel, dem_path: Path, lc_path: Path) -> None:
     import rasterio
 
     z = np.where(np.isfinite(field.elevation), field.elevation, -9999.0).astype(np.float32)
