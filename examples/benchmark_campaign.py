@@ -27,7 +27,7 @@ seed_ompl(1)
 import ompl.util as ou
 ou.setLogLevel(ou.LogLevel.LOG_ERROR)
 import ompl_field as of
-from ompl_field.campaign.worker import load_field
+from ompl_field.benchmark.campaign.worker import load_field
 jobs, planners, t, runs, out = json.loads(sys.argv[1])
 n = 0
 for i, (fspec, start, goal) in enumerate(jobs):
@@ -55,7 +55,7 @@ def main() -> None:
     ap.add_argument("--time", type=float, default=0.5, help="time limit per run, s (default 0.5)")
     ap.add_argument("--runs", type=int, default=3, help="runs per planner and problem (default 3)")
     args = ap.parse_args()
-    from ompl_field.campaign import load_config, run_campaign
+    from ompl_field.benchmark.campaign import load_config, run_campaign
 
     problems = [tuple(p.split("-")) for p in args.problems.split(",")]
     planners = args.planners.split(",")

@@ -1,4 +1,4 @@
-"""Benchmark campaigns (ompl_field.campaign, ``ompl-field campaign``): tasks and seeds,
+"""Benchmark campaigns (ompl_field.benchmark.campaign, ``ompl-field campaign``): tasks and seeds,
 config errors that name the line and key, the same database on a LocalCluster as
 serially, and nothing finished lost when a worker or the campaign is killed.
 
@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import ompl_field as of
-from ompl_field.campaign import CampaignConfigError, load_config, parse_config, run_campaign, task_seed
+from ompl_field.benchmark.campaign import CampaignConfigError, load_config, parse_config, run_campaign, task_seed
 
 pytest.importorskip("distributed")
 
@@ -174,7 +174,7 @@ def test_hung_run_is_killed_and_recorded_failed(campaign_dir):
 
 def test_crashed_task_process_is_recorded_failed(campaign_dir):
     psutil = pytest.importorskip("psutil")
-    from ompl_field.campaign import execute_task
+    from ompl_field.benchmark.campaign import execute_task
 
     spec = load_config(campaign_dir(runs=1, planners=("RRTstar",), extra="timeout_margin = 60")).tasks()[0]
     import threading
@@ -184,7 +184,7 @@ def test_crashed_task_process_is_recorded_failed(campaign_dir):
         for _ in range(6000):
             for ch in me.children():
                 try:
-                    if "ompl_field.campaign.worker" in " ".join(ch.cmdline()):
+                    if "ompl_field.benchmark.campaign.worker" in " ".join(ch.cmdline()):
                         ch.kill()
                         return
                 except psutil.NoSuchProcess:

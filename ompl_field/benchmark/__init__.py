@@ -22,7 +22,8 @@ factory), :mod:`~ompl_field.benchmark.results` (:class:`BenchResult`, summary, t
 :mod:`~ompl_field.benchmark.plots`, :mod:`~ompl_field.benchmark.scoring`,
 :mod:`~ompl_field.benchmark.proxy` (the PRM proxy experiment),
 :mod:`~ompl_field.benchmark.runner` (:func:`run_benchmark`, :func:`seed_ompl`) and
-:mod:`~ompl_field.benchmark.sqlite` (the log and the database). Import the names below
+:mod:`~ompl_field.benchmark.sqlite` (the log and the database); campaigns of many problems on a
+Dask cluster are :mod:`~ompl_field.benchmark.campaign` (:func:`run_campaign`). Import the names below
 from ``ompl_field.benchmark``.
 """
 
@@ -34,15 +35,9 @@ from .registry import DEFAULT_PLANNERS, FIELD_PLANNERS, OMPL_PLANNERS, PROXY_PLA
 from .results import BenchResult
 from .runner import check_run, run_benchmark, seed_ompl
 from .sqlite import DB_COLUMNS, to_sqlite
+from .campaign import run_campaign
 
 __all__ = ["OMPL_PLANNERS", "FIELD_PLANNERS", "PROXY_PLANNERS", "DEFAULT_PLANNERS", "planner_names",
            "check_planners", "check_run", "run_benchmark", "BenchResult", "seed_ompl",
            "plot_paths", "to_sqlite", "DB_COLUMNS", "PROXY_OBJECTIVE", "run_campaign"]
 
-
-def __getattr__(name: str):
-    if name == "run_campaign":  # ompl_field.campaign imports this package: on first use, not at import
-        from ..campaign import run_campaign
-
-        return run_campaign
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -27,7 +27,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..campaign import CampaignDB, load_config, run_campaign
+    from ..benchmark.campaign import CampaignDB, load_config, run_campaign
 
     if args.workers < 0:
         raise InputError(f"--workers must be 0 or more, got {args.workers}")

@@ -15,7 +15,7 @@ from typing import Optional, Union
 
 import numpy as np
 
-from ..errors import FieldError
+from ...errors import FieldError
 from .config import CampaignConfig, load_config
 from .database import CampaignDB
 from .worker import execute_task
@@ -212,9 +212,9 @@ def plot_campaign(res: CampaignResult, directory: Path) -> list:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..benchmark import BenchResult
-    from ..export import save_figure
-    from ..outputs import output_set
+    from .. import BenchResult
+    from ...export import save_figure
+    from ...outputs import output_set
 
     directory.mkdir(parents=True, exist_ok=True)
     store = CampaignDB(res.db)

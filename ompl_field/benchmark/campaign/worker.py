@@ -1,7 +1,7 @@
 """One campaign task in a fresh process.
 
 :func:`execute_task` (what a Dask worker, or the serial loop, calls) starts
-``python -m ompl_field.campaign.worker SPEC OUTDIR``, a new interpreter that seeds OMPL's
+``python -m ompl_field.benchmark.campaign.worker SPEC OUTDIR``, a new interpreter that seeds OMPL's
 generator before anything creates it (:func:`ompl_field.benchmark.seed_ompl`), builds the
 problem, runs one :func:`ompl_field.benchmark.run_benchmark` (``runs=1``) into a
 temporary log and database (the wheel's ``ompl_benchmark_statistics``) and writes its
@@ -31,8 +31,8 @@ _POLL_S = 0.02
 
 def load_field(fspec: dict):
     """The field of a task's ``field`` spec (demo, or a DEM/landcover GeoTIFF pair)."""
-    from .. import datasets
-    from ..terrain import FieldModel
+    from ... import datasets
+    from ...terrain import FieldModel
 
     cs = fspec.get("cell_size")
     if fspec.get("demo"):
@@ -56,7 +56,7 @@ def execute_task(spec: dict) -> dict:
 
     Returns ``{"key", "status": "done" | "failed", "reason", "records", "log", "db"
     (bytes of the task's SQLite database), "wall_s", "host", "timing"}``."""
-    from ..outputs import registered_child
+    from ...outputs import registered_child
 
     t0 = time.perf_counter()
     out = dict(key=spec["key"], seed=spec["seed"], status="failed", reason="", records=[], log="", db=b"",
@@ -65,7 +65,7 @@ def execute_task(spec: dict) -> dict:
         tmp = Path(tmp)
         (tmp / "spec.json").write_text(json.dumps(spec))
         with open(tmp / "stderr.txt", "wb") as err, registered_child(
-                [sys.executable, "-m", "ompl_field.campaign.worker", str(tmp / "spec.json"), str(tmp)],
+                [sys.executable, "-m", "ompl_field.benchmark.campaign.worker", str(tmp / "spec.json"), str(tmp)],
                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err,
                 preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
                 start_new_session=not sys.platform.startswith("linux")) as proc:
@@ -117,18 +117,18 @@ def execute_task(spec: dict) -> dict:
 
 
 def main(argv=None) -> None:
-    """The child: ``python -m ompl_field.campaign.worker SPEC.json OUTDIR``."""
+    """The child: ``python -m ompl_field.benchmark.campaign.worker SPEC.json OUTDIR``."""
     argv = sys.argv[1:] if argv is None else argv
     t0 = time.perf_counter()
     spec = json.loads(Path(argv[0]).read_text())
     out = Path(argv[1])
-    from ..benchmark import run_benchmark, seed_ompl
+    from .. import run_benchmark, seed_ompl
 
     seed_ompl(int(spec["seed"]))  # first: before anything creates OMPL's generator
     import ompl.util as ou
 
     ou.setLogLevel(ou.LogLevel.LOG_ERROR)
-    from ..problem import make_setup
+    from ...problem import make_setup
 
     field = load_field(spec["field"])
     ss = make_setup(field, spec["vehicle"], spec["start"], spec["goal"], objective=spec["objective"],

@@ -20,7 +20,7 @@ from typing import Any, Optional, Union
 
 import numpy as np
 
-from ..errors import FieldError
+from ...errors import FieldError
 
 __all__ = ["CampaignConfigError", "CampaignConfig", "Problem", "load_config", "parse_config", "task_seed",
            "task_key"]
@@ -224,10 +224,10 @@ def _list(where, keys, v, default=None):
 
 
 def _check(data: dict, where: _Where, path: Optional[Path], database) -> CampaignConfig:
-    from ..benchmark import check_planners
-    from ..objective_kinds import OBJECTIVES
-    from ..problem import SPACES
-    from ..vehicles import vehicle
+    from .. import check_planners
+    from ...objective_kinds import OBJECTIVES
+    from ...problem import SPACES
+    from ...vehicles import vehicle
 
     base = path.parent if path is not None else Path.cwd()
     for k in data:
@@ -409,8 +409,8 @@ def _load(cache: dict, src: dict, cs, where, keys):
 
 
 def _point(where, keys, pt, fld) -> tuple:
-    from .. import datasets
-    from ..problem import check_point
+    from ... import datasets
+    from ...problem import check_point
 
     if isinstance(pt, str) and fld.name.startswith("jacksboro-demo") and pt.strip().upper() in datasets.DEMO_POINTS:
         xy = datasets.demo_points(fld)[pt.strip().upper()]

@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 from typing import Optional, Union
 
-from ..errors import FieldError
+from ...errors import FieldError
 
 __all__ = ["CampaignDB", "ARENA_TABLES"]
 
@@ -147,7 +147,7 @@ class CampaignDB:
         for row in src.execute("SELECT name, value, description FROM enums"):
             con.execute("INSERT OR IGNORE INTO enums VALUES (?, ?, ?)", tuple(row))
 
-        from ..benchmark import PROXY_OBJECTIVE
+        from .. import PROXY_OBJECTIVE
 
         proxy = any(r.get("objective") == PROXY_OBJECTIVE for r in result["records"])
         exp_name = f"{spec['problem']}/{spec['time_limit']:g}s" + ("/prm-path-length-proxy" if proxy else "")

@@ -2,10 +2,10 @@
 task in a fresh process on a Dask cluster (or a LocalCluster), results streamed into one
 Planner Arena SQLite database that a re-run resumes.
 
-:mod:`~ompl_field.campaign.config` (the TOML/YAML file, the tasks and their seeds),
-:mod:`~ompl_field.campaign.worker` (one task in a fresh process),
-:mod:`~ompl_field.campaign.database` (the campaign database) and
-:mod:`~ompl_field.campaign.runner` (:func:`run_campaign`, the summary and plots).
+:mod:`~ompl_field.benchmark.campaign.config` (the TOML/YAML file, the tasks and their seeds),
+:mod:`~ompl_field.benchmark.campaign.worker` (one task in a fresh process),
+:mod:`~ompl_field.benchmark.campaign.database` (the campaign database) and
+:mod:`~ompl_field.benchmark.campaign.runner` (:func:`run_campaign`, the summary and plots).
 """
 
 from __future__ import annotations
