@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 from ._common import EXIT_ERROR, EXIT_OK, InputError, print_json, quiet_ompl
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: Any) -> None:
     p = sub.add_parser("campaign", help="run (or resume) a benchmark campaign from a TOML/YAML file on Dask")
     p.add_argument("config", type=Path, help="campaign file (.toml; .yaml/.yml with PyYAML)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://host:port (default: a LocalCluster)")
@@ -51,14 +52,15 @@ def run(args: argparse.Namespace) -> int:
     res = run_campaign(cfg, scheduler=args.scheduler, workers=args.workers, retry_failed=args.retry_failed,
                        progress=sys.stderr.isatty() and not args.json, only=args.task)
     files = res.plot(args.plots) if args.plots else []
+    failures = [{"key": r["key"], "reason": r["reason"]} for r in res.rows if r["status"] == "failed"]
     out = {"db": res.db, "tasks": res.total, "resumed": res.skipped, "ran": res.ran, "failed": res.failed,
            "lost": res.lost, "summary": res.summary(), "files": files,
-           "failures": [{"key": r["key"], "reason": r["reason"]} for r in res.rows if r["status"] == "failed"]}
+           "failures": failures}
     if args.json:
         print_json(out)
     else:
         print(res.table())
-        for f in out["failures"]:
+        for f in failures:
             print(f"failed: {f['key']}: {f['reason']}")
         print(f"{res.db}: {res.total} tasks, {res.skipped} done before, {res.ran} run now ({res.failed} failed)")
         for f in files:

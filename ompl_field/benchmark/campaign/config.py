@@ -14,6 +14,7 @@ import hashlib
 import itertools
 import math
 import re
+import sys
 from dataclasses import dataclass, field as dc_field
 from pathlib import Path
 from typing import Any, Optional, Union
@@ -145,7 +146,7 @@ def _yaml_lines(text: str) -> dict:
 
     out: dict = {}
 
-    def walk(node, keys):
+    def walk(node: Any, keys: tuple) -> None:
         if isinstance(node, yaml.MappingNode):
             for k, v in node.value:
                 kk = keys + (k.value,)
@@ -191,9 +192,9 @@ def parse_config(text: str, path: Optional[Path] = None, database: Union[str, Pa
         if not isinstance(data, dict):
             raise CampaignConfigError(f"{path}: a campaign file is a mapping of keys, got {type(data).__name__}")
     else:
-        try:
+        if sys.version_info >= (3, 11):
             import tomllib
-        except ImportError:  # Python 3.10
+        else:  # Python 3.10
             import tomli as tomllib
         try:
             data = tomllib.loads(text)
@@ -207,7 +208,8 @@ def parse_config(text: str, path: Optional[Path] = None, database: Union[str, Pa
     return _check(data, where, path, database)
 
 
-def _num(where, keys, v, what="a positive number", positive=True, integer=False):
+def _num(where: _Where, keys: tuple, v: Any, what: str = "a positive number", positive: bool = True,
+         integer: bool = False) -> Any:
     ok = (isinstance(v, int) if integer else isinstance(v, (int, float))) and not isinstance(v, bool)
     ok = ok and math.isfinite(v) and (v > 0 if positive else v >= 0)
     if not ok:
@@ -215,7 +217,7 @@ def _num(where, keys, v, what="a positive number", positive=True, integer=False)
     return v
 
 
-def _list(where, keys, v, default=None):
+def _list(where: _Where, keys: tuple, v: Any, default: Optional[list] = None) -> Any:
     if v is None:
         return default
     if not isinstance(v, list) or not v:
@@ -223,7 +225,7 @@ def _list(where, keys, v, default=None):
     return v
 
 
-def _check(data: dict, where: _Where, path: Optional[Path], database) -> CampaignConfig:
+def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str, Path, None]) -> CampaignConfig:
     from .. import check_planners
     from ...objective_kinds import OBJECTIVES
     from ...problem import SPACES
@@ -288,7 +290,7 @@ def _check(data: dict, where: _Where, path: Optional[Path], database) -> Campaig
             for k in ("dem", "landcover", "friction"):
                 if k in f:
                     raise where.error(("fields", name, k), "applies to GeoTIFF fields; the demo terrain has its own")
-            src = {"demo": True}
+            src: dict[str, Any] = {"demo": True}
         else:
             for k in ("dem", "landcover"):
                 if not isinstance(f.get(k), str):
@@ -343,7 +345,7 @@ def _check(data: dict, where: _Where, path: Optional[Path], database) -> Campaig
                           float(margin), float(setup_timeout), problems)
 
 
-def _pairs(where, keys, p, base, src, seed, pname) -> list:
+def _pairs(where: _Where, keys: tuple, p: dict, base: Path, src: dict, seed: int, pname: str) -> list:
     """``[(pair name, start, goal, (start key, goal key))]`` of one problem table."""
     if "points" in p:
         for k in ("start", "goal"):
@@ -371,7 +373,7 @@ def _pairs(where, keys, p, base, src, seed, pname) -> list:
     return [(pname, p["start"], p["goal"], ("start", "goal"))]
 
 
-def _read_points(where, keys, path: Path) -> list:
+def _read_points(where: _Where, keys: tuple, path: Path) -> list:
     try:
         rows = [r for r in csv.reader(path.read_text(encoding="utf-8").splitlines()) if r and r[0].strip()
                 and not r[0].lstrip().startswith("#")]
@@ -396,7 +398,7 @@ def _read_points(where, keys, path: Path) -> list:
     return out
 
 
-def _load(cache: dict, src: dict, cs, where, keys):
+def _load(cache: dict, src: dict, cs: Optional[float], where: _Where, keys: tuple) -> Any:
     from .worker import load_field
 
     k = (tuple(sorted(src.items())), cs)
@@ -408,7 +410,7 @@ def _load(cache: dict, src: dict, cs, where, keys):
     return cache[k]
 
 
-def _point(where, keys, pt, fld) -> tuple:
+def _point(where: _Where, keys: tuple, pt: Any, fld: Any) -> tuple:
     from ... import datasets
     from ...problem import check_point
 

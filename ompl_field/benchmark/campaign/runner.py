@@ -11,7 +11,7 @@ import sys
 import uuid
 from dataclasses import dataclass, field as dc_field
 from pathlib import Path
-from typing import Optional, Union
+from typing import Callable, Optional, Union
 
 import numpy as np
 
@@ -46,7 +46,7 @@ class CampaignResult:
                 f"{'median MJ':>10} {'best MJ':>9} {'/EnergyA*':>9}")
         lines = [head, "-" * len(head)]
 
-        def f(v, scale=1e6, fmt=".2f"):
+        def f(v: Optional[float], scale: float = 1e6, fmt: str = ".2f") -> str:
             return format(v / scale, fmt) if v is not None and math.isfinite(v) else "-"
 
         for r in self.summary():
@@ -153,7 +153,8 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
         store.close()
 
 
-def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished, counts: dict) -> None:
+def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished: Callable[[dict, dict], None],
+              counts: dict) -> None:
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:

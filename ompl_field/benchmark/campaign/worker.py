@@ -23,13 +23,14 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any, Optional
 
 __all__ = ["execute_task", "load_field", "main"]
 
 _POLL_S = 0.02
 
 
-def load_field(fspec: dict):
+def load_field(fspec: dict) -> Any:
     """The field of a task's ``field`` spec (demo, or a DEM/landcover GeoTIFF pair)."""
     from ... import datasets
     from ...terrain import FieldModel
@@ -61,8 +62,8 @@ def execute_task(spec: dict) -> dict:
     t0 = time.perf_counter()
     out = dict(key=spec["key"], seed=spec["seed"], status="failed", reason="", records=[], log="", db=b"",
                host=socket.gethostname(), timing={})
-    with tempfile.TemporaryDirectory(prefix="ompl-field-task-") as tmp:
-        tmp = Path(tmp)
+    with tempfile.TemporaryDirectory(prefix="ompl-field-task-") as tmpdir:
+        tmp = Path(tmpdir)
         (tmp / "spec.json").write_text(json.dumps(spec))
         with open(tmp / "stderr.txt", "wb") as err, registered_child(
                 [sys.executable, "-m", "ompl_field.benchmark.campaign.worker", str(tmp / "spec.json"), str(tmp)],
@@ -116,7 +117,7 @@ def execute_task(spec: dict) -> dict:
     return out
 
 
-def main(argv=None) -> None:
+def main(argv: Optional[list] = None) -> None:
     """The child: ``python -m ompl_field.benchmark.campaign.worker SPEC.json OUTDIR``."""
     argv = sys.argv[1:] if argv is None else argv
     t0 = time.perf_counter()
