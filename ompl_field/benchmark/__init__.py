@@ -40,4 +40,3 @@ from .campaign import run_campaign
 __all__ = ["OMPL_PLANNERS", "FIELD_PLANNERS", "PROXY_PLANNERS", "DEFAULT_PLANNERS", "planner_names",
            "check_planners", "check_run", "run_benchmark", "BenchResult", "seed_ompl",
            "plot_paths", "to_sqlite", "DB_COLUMNS", "PROXY_OBJECTIVE", "run_campaign"]
-
