@@ -11,13 +11,32 @@ from typing import Optional, Sequence
 import numpy as np
 from numba import njit
 
-__all__ = ["order_cost", "held_karp", "pso", "polish"]
+__all__ = ["order_cost", "held_karp", "pso", "polish", "inertia_weight"]
 
 
 def order_cost(C: np.ndarray, order: Sequence[int], closed: bool = False) -> float:
     """Cost of visiting ``order`` on ``C`` (closed: back to the first node)."""
     c = float(sum(C[a, b] for a, b in zip(order[:-1], order[1:])))
     return c + float(C[order[-1], order[0]]) if closed else c
+
+
+def inertia_weight(k: int, iterations: int, w_initial: float = 0.9, w_final: float = 0.4) -> float:
+    """Inertia of iteration ``k`` (0-based) of ``iterations`` by eq. 16,
+    ``w = w_i - (w_i - w_m) (g_k / g_m)^2``, counting ``g_k / g_m = k / (iterations - 1)``
+    so the first iteration uses ``w_i`` and the last exactly ``w_m`` (a single iteration
+    uses ``w_i``).
+
+    Examples
+    --------
+    >>> inertia_weight(0, 100), inertia_weight(99, 100)
+    (0.9, 0.4)
+    """
+    if not (isinstance(iterations, int) and iterations >= 1):
+        raise ValueError(f"iterations must be a positive integer, got {iterations!r}")
+    if not 0 <= k < iterations:
+        raise ValueError(f"k must be in [0, {iterations}), got {k!r}")
+    frac = k / (iterations - 1) if iterations > 1 else 0.0
+    return w_initial - (w_initial - w_final) * frac ** 2
 
 
 def _check(C, start, end, closed):
@@ -112,7 +131,8 @@ def pso(C: np.ndarray, start: Optional[int] = 0, end: Optional[int] = None, clos
 
     Each particle holds one key per free node; the order is the argsort of the keys.
     Velocities follow eq. 14, positions eq. 15, inertia eq. 16
-    ``w = w_i - (w_i - w_m) (k / k_max)^2``. Initial keys are U(0, 1), velocities
+    (:func:`inertia_weight`: ``w_initial`` in the first iteration, ``w_final`` exactly in
+    the last). Initial keys are U(0, 1), velocities
     U(-0.5, 0.5) (the paper leaves both open).
 
     ``memetic`` (default): each particle's initial order, and every new global best, is
@@ -151,7 +171,7 @@ def pso(C: np.ndarray, start: Optional[int] = 0, end: Optional[int] = None, clos
     g = int(np.argmin(PF))
     G, GF = P[g].copy(), PF[g]
     for k in range(iterations):
-        w = w_initial - (w_initial - w_final) * (k / iterations) ** 2  # eq. 16
+        w = inertia_weight(k, iterations, w_initial, w_final)  # eq. 16
         r1 = rng.random((particles, d))
         r2 = rng.random((particles, d))
         V = w * V + c1 * r1 * (P - X) + c2 * r2 * (G - X)  # eq. 14

@@ -13,7 +13,7 @@ from conftest import PATIENCE_S
 from ompl_field.tours import leg_matrix, read_targets
 
 plan_tour = of.plan_tour  # the public name (DESIGN §9)
-from ompl_field.tsp import held_karp, order_cost, polish, pso
+from ompl_field.tsp import held_karp, inertia_weight, order_cost, polish, pso
 
 DATA = Path(__file__).parent / "data"
 
@@ -54,9 +54,23 @@ def test_pso_finds_optimum_in_95_of_100_seeds():
     assert hits >= 95
 
 
+def test_inertia_runs_from_0_9_to_exactly_0_4():
+    # eq. 16 ends at w_m = 0.4 in the last iteration (was 0.410: k / iterations with k < iterations)
+    ws = [inertia_weight(k, 100) for k in range(100)]
+    assert ws[0] == 0.9 and ws[-1] == 0.4
+    assert all(a > b for a, b in zip(ws, ws[1:]))  # strictly decreasing
+    assert ws[50] == pytest.approx(0.9 - 0.5 * (50 / 99) ** 2)
+    assert inertia_weight(0, 1) == 0.9  # one iteration: w_i
+    assert inertia_weight(19, 20, 1.0, 0.5) == 0.5
+    with pytest.raises(ValueError, match="k must be in"):
+        inertia_weight(100, 100)
+    with pytest.raises(ValueError, match="iterations must be a positive integer"):
+        inertia_weight(0, 0)
+
+
 def test_bare_paper_swarm_is_weaker_than_memetic_on_the_stored_matrix():
     # the paper's swarm alone stalls in one of this matrix's two polish basins; pins that
-    # the memetic steps, not luck, make the difference (measured: 37 bare, 100 memetic)
+    # the memetic steps, not luck, make the difference (measured: 36 bare, 100 memetic; 37 bare before eq. 16 ended at 0.4)
     C = np.array(json.loads((DATA / "tour9.json").read_text())["matrix"])
     _, opt = held_karp(C, 0, 8)
     bare = sum(pso(C, 0, 8, seed=s, memetic=False, polish_result=False)[1] <= opt * (1 + 1e-12)
