@@ -27,26 +27,39 @@ import ompl.geometric as og
 from .errors import FieldError
 from .physics import OBJECTIVES, UX, UY
 from .problem import lattice_yaw, problem_of
-from .search import HEURISTICS, SearchResult, lattice_search
+from ._paper_search import BENDS, paper_search
+from .search import SearchResult, lattice_search
 
-__all__ = ["EnergyAStar", "PAPER_BASELINES", "plan_configs"]
+__all__ = ["EnergyAStar", "PAPER_BASELINES", "SEARCHES", "plan_configs"]
 
 log = logging.getLogger("ompl_field")
 
 #: The paper's experiments as named configurations of EnergyAStar, and ours: traditional
-#: A* in the plane (Fig. 9a) and in the 3-D model (Fig. 10a, Table 4a), the improved A*
-#: without terrain (Fig. 9b), without landcover (Fig. 10b, Table 4b) and complete
-#: (Fig. 9c, 10c, Table 4c), all with the paper's eq. 5 heuristic; ``energy-astar`` is
-#: ours (admissible heuristic, optimal). ``constraints=False`` avoids only impassable
-#: cells (no slope limits).
+#: A* in the plane (eq. 1-3, Fig. 9a) and in the 3-D model (Fig. 10a, Table 4a), the
+#: improved A* without terrain (Fig. 9b), without landcover (Fig. 10b, Table 4b) and
+#: complete (Fig. 9c, 10c, Table 4c). These are the paper's cell search as written
+#: (``search="cell"``, :mod:`ompl_field._paper_search`: one G and one parent per cell, the
+#: bend checked against the parent, eq. 5's heuristic ``H = Cost * D``; traditional A*:
+#: ``H = D``, eq. 3, no turning rule). ``paper-astar-heading`` is eq. 5 on our (cell,
+#: heading) lattice, a stronger cousin of the paper's search; ``energy-astar`` is ours
+#: (admissible heuristic, optimal). ``constraints=False`` avoids only impassable cells (no
+#: slope limits).
 PAPER_BASELINES = {
-    "traditional-astar": dict(objective="planar", heuristic="admissible", turning=False, constraints=False),
-    "traditional-astar-3d": dict(objective="surface", heuristic="admissible", turning=False, constraints=False),
-    "paper-astar-no-terrain": dict(objective="energy-no-terrain", heuristic="paper", turning=True),
-    "paper-astar-no-landcover": dict(objective="energy-no-landcover", heuristic="paper", turning=True),
-    "paper-astar": dict(objective="energy", heuristic="paper", turning=True),
+    "traditional-astar": dict(objective="planar", heuristic="distance", turning=False, constraints=False,
+                              search="cell"),
+    "traditional-astar-3d": dict(objective="surface", heuristic="distance", turning=False, constraints=False,
+                                 search="cell"),
+    "paper-astar-no-terrain": dict(objective="energy-no-terrain", heuristic="paper", turning=True, search="cell"),
+    "paper-astar-no-landcover": dict(objective="energy-no-landcover", heuristic="paper", turning=True,
+                                     search="cell"),
+    "paper-astar": dict(objective="energy", heuristic="paper", turning=True, search="cell"),
+    "paper-astar-heading": dict(objective="energy", heuristic="paper", turning=True, search="heading"),
     "energy-astar": dict(objective="energy", heuristic="admissible", turning=True),
 }
+
+#: Searches EnergyAStar can run: ``heading`` (ours, :func:`ompl_field.search.lattice_search`
+#: over (cell, arrival heading)) and ``cell`` (the paper's, :func:`ompl_field._paper_search.paper_search`).
+SEARCHES = ("heading", "cell")
 
 
 class EnergyAStar(ob.Planner):
@@ -57,9 +70,15 @@ class EnergyAStar(ob.Planner):
     si : the SpaceInformation of a setup from ``make_setup``.
     objective : one of ``energy``, ``energy-no-landcover``, ``planar``, ``surface``;
         default: the setup's objective.
-    heuristic : ``admissible`` (optimal) or ``paper`` (eq. 5, a baseline).
+    heuristic : ``admissible`` (optimal) or ``paper`` (eq. 5, a baseline); with
+        ``search="cell"`` also ``distance`` (eq. 3, planar or surface objective only).
     turning : apply the vehicle's turning rule (search over headings); False searches
         cells only.
+    search : ``heading`` (default; ours, over (cell, arrival heading)) or ``cell``, the
+        paper's search as written (:mod:`ompl_field._paper_search`: one G per cell, the bend
+        checked against the parent; may miss routes or return dearer ones).
+    bend : with ``search="cell"``, what a forbidden bend blocks: ``cell`` (default, the
+        paper's "added to the list of impassable nodes") or only that ``move``.
     constraints : apply slope limits (False: only impassable cells are avoided).
     chunk : expansions per kernel call between termination-condition checks.
     relax : solve the relaxation without headings first (see
@@ -92,9 +111,15 @@ class EnergyAStar(ob.Planner):
     def __init__(self, si: ob.SpaceInformation, objective: Optional[str] = None,
                  heuristic: str = "admissible", turning: bool = True, constraints: bool = True,
                  chunk: int = 100_000, name: Optional[str] = None, relax: bool = True,
-                 reuse_lattice: bool = True) -> None:
-        if heuristic not in ("admissible", "paper"):
-            raise FieldError(f"heuristic must be 'admissible' or 'paper', got {heuristic!r}")
+                 reuse_lattice: bool = True, search: str = "heading", bend: str = "cell") -> None:
+        if search not in SEARCHES:
+            raise FieldError(f"search must be one of {', '.join(SEARCHES)}, got {search!r}")
+        if bend not in BENDS:
+            raise FieldError(f"bend must be one of {', '.join(BENDS)}, got {bend!r}")
+        heuristics = ("admissible", "paper", "distance") if search == "cell" else ("admissible", "paper")
+        if heuristic not in heuristics:
+            raise FieldError(f"heuristic must be one of {', '.join(map(repr, heuristics))} with search={search!r}, "
+                             f"got {heuristic!r}")
         if objective is not None and objective not in OBJECTIVES:
             raise FieldError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
         if not (isinstance(chunk, int) and chunk > 0):
@@ -104,7 +129,12 @@ class EnergyAStar(ob.Planner):
         self.problem = problem
         self.si_ = si
         self.objective = objective or self.problem.objective
+        if heuristic == "distance" and self.objective not in ("planar", "surface"):
+            raise FieldError(f"heuristic 'distance' (eq. 3, metres) needs the planar or surface objective, "
+                             f"got {self.objective!r}")
         self.heuristic = heuristic
+        self.search = search
+        self.bend = bend
         self.turning = bool(turning)
         self.constraints = bool(constraints)
         self.chunk = chunk
@@ -192,11 +222,17 @@ class EnergyAStar(ob.Planner):
         if self.constraints:
             r, c = start_cell
             start_allowed = phys._state_ok_cells(np.full(8, r), np.full(8, c), UX, UY)
-        res = lattice_search(lat.cost, start_cell, [goal_cell], cell_size=field.cell_size, z=field.z_filled,
-                             allowed=prob.turn_rule.table if self.turning else None,
-                             heuristic=self.heuristic, h_a=lat.h_a, h_b=lat.h_b,
-                             start_allowed=start_allowed, should_stop=stop, chunk=self.chunk,
-                             relax=self.relax)
+        if self.search == "cell":  # the paper's search as written
+            res = paper_search(lat.cost, start_cell, goal_cell, cell_size=field.cell_size,
+                               allowed=prob.turn_rule.table if self.turning else None, bend=self.bend,
+                               heuristic=self.heuristic, z=field.z_filled, h_a=lat.h_a, h_b=lat.h_b,
+                               start_allowed=start_allowed, should_stop=stop, chunk=self.chunk)
+        else:
+            res = lattice_search(lat.cost, start_cell, [goal_cell], cell_size=field.cell_size, z=field.z_filled,
+                                 allowed=prob.turn_rule.table if self.turning else None,
+                                 heuristic=self.heuristic, h_a=lat.h_a, h_b=lat.h_b,
+                                 start_allowed=start_allowed, should_stop=stop, chunk=self.chunk,
+                                 relax=self.relax)
         res.extra.update(info)
         self.last_result = res
         if res.status == "timeout":
