@@ -5,7 +5,15 @@ leg matrix, and the paper's PSO with our memetic steps beside it), the driving-d
 slope histogram of the B -> D route (Fig. 13) and the turning-angle counts of the whole
 tour (Fig. 14). Prints the tables and JSON, saves the tour maps and the histograms.
 
-    python examples/paper_fig12_14_tours.py [--out DIR] [--cell-size 90] [--seed 0]
+The turning rule forbids nothing but U-turns on the demo's 90 m (and the paper's 30 m)
+cells, so the tour's turn statistics say nothing about it. The script therefore also
+prints, for every vehicle preset, the cell size from which the rule (6 m path width)
+forbids only U-turns, computed from ``Vehicle.allowed_turns``, and plans S -> T on a
+900 m window of the demo resampled to 6 m (``datasets.demo_turning_window``) where the
+medium and the large vehicle take different routes because of turning: each vehicle's
+route with and without the rule, the paper's cell search beside it, and the turn counts.
+
+    python examples/paper_fig12_14_tours.py [--out DIR] [--cell-size 90] [--seed 0] [--fine-cell-size 6]
 """
 
 from __future__ import annotations
@@ -14,11 +22,60 @@ import numpy as np
 
 from _common import demo, emit, parser, save_json
 import ompl_field as of
-from ompl_field.export import save_figure
-from ompl_field.planner import plan_configs
+from ompl_field.export import save_figure, write_png
+from ompl_field.planner import PAPER_BASELINES, plan_configs
 from ompl_field.route import SLOPE_BINS
+from ompl_field.vehicles import VEHICLES as PRESETS
 
 VEHICLES = ("medium", "large")
+PATH_WIDTH = 6.0
+
+
+def only_u_turns_from(vehicle, path_width=PATH_WIDTH):
+    """Smallest cell size (m, to 1e-6) from which ``vehicle.allowed_turns`` forbids only
+    U-turns (bisection; the table only loosens as cells grow)."""
+    u_only = np.array([[(b - a) % 8 != 4 for b in range(8)] for a in range(8)])
+    lo, hi = 0.1, 100.0
+    while hi - lo > 1e-6:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if (vehicle.allowed_turns(mid, path_width) == u_only).all() else (mid, hi)
+    return hi
+
+
+def short_90(route):
+    """90-degree turns between two straight (not diagonal) moves at the route's vertices."""
+    h = np.round(np.degrees(np.arctan2(np.diff(route.ys), np.diff(route.xs))) / 45.0).astype(int) % 8
+    return int(sum((b - a) % 8 in (2, 6) and a % 2 == 0 for a, b in zip(h[:-1], h[1:])))
+
+
+def turning_case(cell_size, out):
+    """S -> T on the demo window at ``cell_size``: per vehicle, EnergyAStar with and without
+    the turning rule, and the paper's cell search; returns (result dict, files)."""
+    field, pts = of.datasets.demo_turning_window(cell_size)
+    res = {"field": field.name, "cell_size_m": field.cell_size, "S": pts["S"], "T": pts["T"]}
+    routes = []
+    for v in VEHICLES:
+        cfgs = [("energy-astar", PAPER_BASELINES["energy-astar"]),
+                ("energy-astar, no turning rule", dict(PAPER_BASELINES["energy-astar"], turning=False)),
+                ("paper-astar", PAPER_BASELINES["paper-astar"])]
+        rows = {}
+        for name, cfg in cfgs:
+            try:
+                _, r, _ = plan_configs(field, v, pts["S"], pts["T"], [(name, cfg)])[0]
+            except of.NoRouteError:
+                rows[name] = None
+                continue
+            rows[name] = {"energy_j": r.energy_j, "length_m": r.length_m, "turn_counts": r.turn_counts,
+                          "short_90": short_90(r), "turn_violations": r.turn_violations,
+                          "slope_violations": r.slope_violations}
+            if name == "energy-astar":
+                routes.append((f"{v} (EnergyAStar)", r))
+        ours, free = rows["energy-astar"], rows["energy-astar, no turning rule"]
+        rows["turning_rule_costs_pct"] = 100.0 * (ours["energy_j"] / free["energy_j"] - 1.0)
+        res[v] = rows
+    png = out / "fig14_turning_window.png"
+    write_png(field, routes, png, title=f"S -> T at {field.cell_size:g} m: the turning rule binds")
+    return res, [str(png)]
 
 
 def abs_hist(route):
@@ -61,6 +118,7 @@ def figures(res, path):
 def main():
     ap = parser(__doc__, "fig12_14")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--fine-cell-size", type=float, default=6.0, help="cell size of the turning case, m (default 6)")
     args = ap.parse_args()
     field, pts = demo(args.cell_size)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -90,11 +148,27 @@ def main():
     for v in VEHICLES:
         s = res[v]["turn_share_pct"]
         print(f"  {v:<7} {res[v]['bends']:4d} bends: {s['45']:.1f}% / {s['90']:.1f}% / {s['135']:.1f}%")
-    files.append(save_json({"experiment": "paper 3.3, Fig. 12-14", "field": field.name, "vehicles": res},
-                           args.out / "fig12_14.json"))
+    thresholds = {n: only_u_turns_from(v) for n, v in PRESETS.items()}
+    print(f"Turning rule ({PATH_WIDTH:g} m path width): it forbids nothing but U-turns from these cell sizes on")
+    print("  " + ", ".join(f"{n} {t:.2f} m" for n, t in thresholds.items()))
+    tc, tc_files = turning_case(args.fine_cell_size, args.out)
+    files += tc_files
+    print(f"Where it binds - S -> T on {tc['field']} (a 900 m window of the demo):")
+    for v in VEHICLES:
+        for name in ("energy-astar", "energy-astar, no turning rule", "paper-astar"):
+            r = tc[v][name]
+            if r is None:
+                print(f"  {v:<7} {name:<30} no route")
+                continue
+            t = r["turn_counts"]
+            print(f"  {v:<7} {name:<30} {r['energy_j']:.4g} J  {r['length_m']:6.0f} m  turns 45/90/135: "
+                  f"{t['45']}/{t['90']}/{t['135']} (90 between straight moves: {r['short_90']})")
+        print(f"  {v:<7} the turning rule costs {tc[v]['turning_rule_costs_pct']:+.2f}% energy")
+    files.append(save_json({"experiment": "paper 3.3, Fig. 12-14", "field": field.name, "vehicles": res,
+                            "only_u_turns_from_m": thresholds, "turning_case": tc}, args.out / "fig12_14.json"))
     emit({"experiment": "fig12_14", **{v: {k: res[v][k] for k in ("order", "energy_j", "pso_gap", "bends",
                                                                  "turn_share_pct")} for v in VEHICLES},
-          "files": files})
+          "only_u_turns_from_m": thresholds, "turning_case": tc, "files": files})
 
 
 if __name__ == "__main__":

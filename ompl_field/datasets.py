@@ -20,7 +20,8 @@ from .errors import RasterError
 from .friction import PAPER_FRICTION
 from .terrain import FieldModel
 
-__all__ = ["demo_field", "demo_points", "synthetic_field", "landcover_from_terrain", "DEMO_POINTS"]
+__all__ = ["demo_field", "demo_points", "demo_turning_window", "synthetic_field", "landcover_from_terrain",
+           "DEMO_POINTS", "TURNING_WINDOW"]
 
 #: Named demo points as fractions (x, y) of the demo extent, A..I as in the paper's
 #: Fig. 12; :func:`demo_points` moves each to the nearest passable cell centre.
@@ -32,12 +33,45 @@ DEMO_POINTS: dict = {
 
 def demo_points(field: FieldModel) -> dict:
     """The named demo points A..I in map coordinates, on passable cell centres of ``field``."""
+    return _points(field, DEMO_POINTS)
+
+
+#: A window of the 30 m demo grid where the turning rule binds once it is resampled to
+#: 6 m: ``row``, ``col`` (its top-left cell) and ``size`` (cells a side, 900 m), and its
+#: two points as fractions (x, y) of the window's extent, S near the north-east corner and
+#: T near the south-west one. From S to T the medium vehicle's optimal route turns 90
+#: degrees between two straight moves (allowed for it at 6 m, forbidden for the large
+#: class), the large vehicle's cannot; without the turning rule both have the same
+#: optimum, so the slope limits do not bind there (README, "Where the turning rule binds").
+TURNING_WINDOW: dict = {"row": 848, "col": 587, "size": 30, "S": (0.963, 0.963), "T": (0.037, 0.037)}
+
+
+def demo_turning_window(cell_size: float = 6.0) -> tuple[FieldModel, dict]:
+    """:data:`TURNING_WINDOW` of the 30 m demo terrain, resampled to ``cell_size`` metres
+    (bilinear DEM, nearest landcover), and its points ``{"S": (x, y), "T": (x, y)}`` in map
+    coordinates (UTM 16N), on passable cell centres."""
+    from affine import Affine
+
+    w = TURNING_WINDOW
+    base = demo_field(30.0)
+    r0, c0, n = w["row"], w["col"], w["size"]
+    win = FieldModel.from_arrays(base.elevation[r0:r0 + n, c0:c0 + n], base.landcover[r0:r0 + n, c0:c0 + n],
+                                 base.cell_size, friction=base.friction_table,
+                                 transform=base.transform * Affine.translation(c0, r0), crs=base.crs,
+                                 name=f"jacksboro-demo-window@{cell_size:g}m")
+    field = win.resampled(cell_size)
+    field.name = f"jacksboro-demo-window@{cell_size:g}m"
+    return field, _points(field, {k: w[k] for k in ("S", "T")})
+
+
+def _points(field: FieldModel, fractions: dict) -> dict:
+    """Points given as fractions (x, y) of the extent, moved to the nearest passable cell centre."""
     from scipy.ndimage import distance_transform_edt
 
     left, bottom, right, top = field.bounds
     _, idx = distance_transform_edt(~field.passable, return_indices=True)
     out = {}
-    for name, (fx, fy) in DEMO_POINTS.items():
+    for name, (fx, fy) in fractions.items():
         r, c = field.world_to_cell(left + fx * (right - left), bottom + fy * (top - bottom), name)
         r, c = int(idx[0][r, c]), int(idx[1][r, c])
         x, y = field.cell_to_world(r, c)

@@ -91,6 +91,10 @@ def test_demo_runs_and_energy_astar_is_cheapest(tmp_path):
     res = json.loads(r.stdout)
     e = {n: v["energy_j"] for n, v in res["routes"].items()}
     assert e["energy-astar"] == min(e.values())
+    # the 6 m window where the turning rule binds: the medium turns 90 degrees, the large never
+    tc = res["turning_case"]
+    assert tc["medium"]["turn_counts"]["90"] > 0 and tc["large"]["turn_counts"]["90"] == 0
+    assert tc["medium"]["turn_violations"] == tc["large"]["turn_violations"] == 0
     assert (tmp_path / "demo" / "route_A_B.png").exists() and (tmp_path / "demo" / "summary.json").exists()
 
 

@@ -48,3 +48,10 @@ def test_fig12_14_tours(tmp_path):
         assert out[v]["order"][0] == "C" and out[v]["order"][-1] == "E" and sorted(out[v]["order"]) == list("ABCDEFGHI")
         assert out[v]["pso_gap"] >= -1e-12
     assert (tmp_path / "fig13_14_slopes_turns.png").stat().st_size > 0 and "Fig. 14" in text
+    assert out["only_u_turns_from_m"]["large"] == pytest.approx(8.39, abs=0.005)
+    assert out["only_u_turns_from_m"]["medium"] == pytest.approx(7.33, abs=0.005)
+    tc = out["turning_case"]  # the 6 m window: the rule binds for the large vehicle only
+    assert tc["medium"]["turning_rule_costs_pct"] == pytest.approx(0.0, abs=1e-9)
+    assert tc["large"]["turning_rule_costs_pct"] > 0
+    assert tc["medium"]["energy-astar"]["short_90"] > 0 == tc["large"]["energy-astar"]["short_90"]
+    assert (tmp_path / "fig14_turning_window.png").stat().st_size > 0

@@ -242,3 +242,23 @@ def test_paper_configurations_run_the_cell_search_and_today_s_under_its_own_name
         "paper-astar"}
     assert rs["energy-astar"].energy_j <= min(r.energy_j for r in rs.values()) * (1 + 1e-12)
     assert all(r.turn_violations == 0 for n, r in rs.items() if not n.startswith("traditional"))
+
+
+def test_demo_window_where_medium_and_large_differ_because_of_turning():
+    # datasets.TURNING_WINDOW at 6 m (README, "Where the turning rule binds")
+    f, pts = of.datasets.demo_turning_window(6.0)
+    assert f.shape == (150, 150) and np.isfinite(f.elevation).all()
+    free = dict(PAPER_BASELINES["energy-astar"], turning=False)
+    per_weight = {}
+    for v in ("medium", "large"):
+        (_, ours, _), (_, relaxed, _) = plan_configs(f, v, pts["S"], pts["T"], ["energy-astar", ("free", free)])
+        w = of.vehicle(v).weight_n
+        per_weight[v] = (ours.energy_j / w, relaxed.energy_j / w, ours)
+        assert ours.turn_violations == ours.slope_violations == 0
+    (m, m_free, mr), (la, la_free, lr) = per_weight["medium"], per_weight["large"]
+    assert m_free == pytest.approx(la_free, rel=1e-9)  # without the rule: the same optimum (slopes do not bind)
+    assert m == pytest.approx(m_free, rel=1e-12)       # the medium's optimum obeys its rule
+    assert la > la_free * 1.005                        # the large's does not: it pays > 0.5 % to avoid 90s
+    assert mr.turn_counts["90"] > 0 and lr.turn_counts["90"] == 0
+    with pytest.raises(NoRouteError):  # and the paper's cell search closes itself in
+        plan_configs(f, "large", pts["S"], pts["T"], ["paper-astar"])

@@ -67,6 +67,27 @@ def test_90_short_only_foam_fire_truck(name):
     assert not any(short90) == (name == "foam-fire-truck")
 
 
+U_ONLY = np.array([[(b - a) % 8 != 4 for b in range(8)] for a in range(8)])
+
+
+@pytest.mark.parametrize("name,threshold", [
+    ("large", 8.39), ("foam-fire-truck", 8.39),  # the large class takes the foam fire truck's inner ring
+    ("medium", 7.33), ("baic-warrior", 7.33),
+    ("range-rover", 6.73), ("antiriot-water-tank-truck", 6.68), ("rover-evoque", 6.22), ("fire-sprinkler", 6.18),
+])
+def test_turning_binds_below_these_cell_sizes(name, threshold):
+    # with a 6 m path the rule forbids only U-turns from these cell sizes on (README, "Where the
+    # turning rule binds"): the 135-degree turn's inner ring s (2 - sqrt 2) - w/4 reaches the
+    # vehicle's inner ring last, so s* = (r_v + w/4) / (2 - sqrt 2); nothing at 30 m or 90 m
+    v = of.vehicle(name)
+    exact = (v.inner_ring_m + 6.0 / 4.0) / (2.0 - math.sqrt(2.0))
+    assert exact == pytest.approx(threshold, abs=0.005)
+    assert (v.allowed_turns(exact * (1 + 1e-9), 6.0) == U_ONLY).all()
+    assert not (v.allowed_turns(exact * (1 - 1e-9), 6.0) == U_ONLY).all()
+    for s in (exact * 1.5, 30.0, 90.0, 300.0):
+        assert (v.allowed_turns(s, 6.0) == U_ONLY).all()
+
+
 def test_class_tables():
     med, large = _turns("medium"), _turns("large")
     assert med[0, 2] and not large[0, 2]  # large class takes the foam fire truck's rings

@@ -18,6 +18,8 @@ def add_parser(sub) -> None:
     p.add_argument("--time", type=float, default=60.0, help="time limit per route, s")
     p.add_argument("--seed", type=int, default=0, help="seed of the tour's swarm (default 0)")
     p.add_argument("--no-tour", action="store_true", help="skip the 9-target tours")
+    p.add_argument("--no-turning", action="store_true",
+                   help="skip the 6 m window where the turning rule binds (medium vs large, S -> T)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
 
@@ -55,6 +57,16 @@ def run(args: argparse.Namespace) -> int:
         result["tours"] = {v: t.summary() for v, t in tours.items()}
         tour_text = "\n".join(f"tour {v:<7}: {' -> '.join(t.order)}  energy {t.energy_j:.4g} J  gap {t.gap_text}"
                               for v, t in tours.items())
+    turning_text = None
+    if not args.no_turning:  # the rule forbids only U-turns at 90 m: show it where it binds
+        fine, fpts = datasets.demo_turning_window(6.0)
+        case = {v: plan_configs(fine, v, fpts["S"], fpts["T"], ["energy-astar"], args.time)[0][1].stats()
+                for v in ("medium", "large")}
+        result["turning_case"] = {"field": fine.name, "S": fpts["S"], "T": fpts["T"], **case}
+        turning_text = "\n".join(
+            f"turning S -> T on {fine.name}, {v:<7}: {r['energy_j']:.4g} J, {r['length_m']:.0f} m, "
+            f"turns 45/90/135: {r['turn_counts']['45']}/{r['turn_counts']['90']}/{r['turn_counts']['135']}"
+            for v, r in case.items())
     with output_set():  # the folder's files are replaced together or not at all
         files = write_route_outputs(field, routes, outdir / "route_A_B.geojson", f"Jacksboro demo A->B, {veh.name}")
         for v, t in tours.items():
@@ -68,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
         print(route_table(routes, "traditional-astar"))
         if tour_text:
             print(tour_text)
+        if turning_text:
+            print(turning_text)
         for f in files:
             print(f"wrote {f}")
     return EXIT_OK
