@@ -56,15 +56,18 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Callable, Optional
+from typing import TYPE_CHECKING, Any, Callable, Optional
 
 import numpy as np
 from numba import njit
 
-from .physics import DC, DR, STEP
+from .lattice import DC, DR, STEP
 from .search import SearchResult
 
-__all__ = ["CELL_HEURISTICS", "BENDS", "paper_search"]
+if TYPE_CHECKING:
+    from .physics import Physics
+
+__all__ = ["CELL_HEURISTICS", "BENDS", "paper_search", "field_cell_search"]
 
 #: ``paper``: eq. 5; ``distance``: eq. 3 (metres, for the distance objectives);
 #: ``admissible``: ``max(0, h_a * octile + h_b * (z_goal - z))`` as EnergyAStar's; ``none``.
@@ -317,3 +320,41 @@ def paper_search(cost: np.ndarray, start: tuple[int, int], goal: tuple[int, int]
     return SearchResult("done", np.array([g[gi]]), [(cells // cols, cells % cols, heads)], int(counters[2]),
                         time.perf_counter() - t0, extra)
 
+
+
+def field_cell_search(physics: Physics, start: tuple[int, int], goal: tuple[int, int], *,
+                      objective: str = "energy", constraints: bool = True, turning: bool = True,
+                      table: Optional[np.ndarray] = None, path_width: float = 6.0, heuristic: str = "paper",
+                      bend: str = "cell", should_stop: Optional[Callable[[], bool]] = None, chunk: int = 200_000,
+                      reuse_lattice: bool = True) -> SearchResult:
+    """:func:`paper_search` for ``physics.vehicle`` on ``physics.field``, as
+    :func:`ompl_field.search.field_search` is for ours: the move costs of
+    :meth:`Physics.lattice` under ``objective`` (``constraints`` False: only impassable
+    cells are avoided, and the start's stance is not checked), the turn ``table`` (default
+    the vehicle's at the field's cell size and ``path_width``) when ``turning``.
+
+    ``extra`` also has ``lattice_built`` and ``lattice_s``; a lattice build stopped by
+    ``should_stop`` gives status ``"timeout"`` and ``extra["stopped_in"] == "lattice"``.
+    """
+    f = physics.field
+    built: list[bool] = []
+    t0 = time.perf_counter()
+
+    def build_stop() -> bool:  # called only while a lattice is being built
+        built.append(True)
+        return should_stop is not None and bool(should_stop())
+
+    lat = physics.lattice(objective, constraints, should_stop=build_stop, cache=reuse_lattice)
+    info: dict[str, Any] = dict(lattice_built=bool(built), lattice_s=time.perf_counter() - t0)
+    if lat is None:
+        return SearchResult("timeout", np.full(1, np.inf), [None], 0, info["lattice_s"],
+                            dict(info, stopped_in="lattice", search="cell", bend=bend))
+    allowed = None
+    if turning:
+        allowed = table if table is not None else physics.vehicle.allowed_turns(f.cell_size, path_width)
+    res = paper_search(lat.cost, start, goal, cell_size=f.cell_size, allowed=allowed, bend=bend,
+                       heuristic=heuristic, z=f.z_filled, h_a=lat.h_a, h_b=lat.h_b,
+                       start_allowed=physics.start_headings(start) if constraints else None,
+                       should_stop=should_stop, chunk=chunk)
+    res.extra.update(info)
+    return res

@@ -18,10 +18,11 @@ import ompl.util as ou
 import pytest
 
 import ompl_field as of
+from conftest import heading_graph
 from ompl_field import physics as physics_mod
 from ompl_field import benchmark as bench
 from ompl_field.benchmark import run_benchmark
-from ompl_field.physics import DC, DR, UX, UY, Physics
+from ompl_field.physics import DC, DR, Physics
 from ompl_field.search import lattice_search
 
 
@@ -38,20 +39,7 @@ def heading_distances(phys, table, start):
     """networkx Dijkstra on the explicit (cell, heading) graph (as in tests/test_astar.py):
     least energy from ``start`` (no arrival heading; its first move obeys the vehicle's
     stance there) to every cell, over its arrival headings."""
-    rows, cols = phys.field.shape
-    lat = phys.lattice("energy").cost
-    G = nx.DiGraph()
-    r0, c0 = start
-    ok0 = phys._state_ok_cells(np.full(8, r0), np.full(8, c0), UX, UY)
-    for k in range(8):
-        if ok0[k] and np.isfinite(lat[k, r0, c0]):
-            G.add_edge("S", (r0 + DR[k], c0 + DC[k], k), weight=lat[k, r0, c0])
-    for r in range(rows):
-        for c in range(cols):
-            for h in range(8):
-                for k in range(8):
-                    if table[h, k] and np.isfinite(lat[k, r, c]):
-                        G.add_edge((r, c, h), (r + DR[k], c + DC[k], k), weight=lat[k, r, c])
+    G = heading_graph(phys, table, start)
     dist = nx.single_source_dijkstra_path_length(G, "S")
     out = {}
     for node, d in dist.items():
@@ -82,7 +70,7 @@ def solve(ss, planner=None, ptc=None):
 
 def test_every_direction_plans_with_the_optimal_energy():
     z, lc = rough_field(3)
-    n, c = 15, 7
+    c = 7  # the centre of the 15 x 15 field
     goals = [(c + 6 * int(DR[k]), c + 6 * int(DC[k])) for k in range(8)]  # E, NE, N, NW, W, SW, S, SE
     rng = np.random.default_rng(9)
     for _ in range(12):
@@ -156,7 +144,7 @@ def test_rrtstar_best_cost_is_the_cost_of_its_path_under_the_energy_objective():
 # ------------------------------------------------------------------ 3. termination condition
 
 def test_lattice_build_stops_when_told_and_keeps_nothing(monkeypatch):
-    monkeypatch.setattr(physics_mod, "_BLOCK_CELLS", 40)  # two rows of 20 per block: 80 blocks
+    monkeypatch.setattr(physics_mod, "LATTICE_BLOCK_CELLS", 40)  # two rows of 20 per block: 80 blocks
     physics_mod.clear_lattice_cache()
     z, lc = rough_field(4, n=20)
     f = of.FieldModel.from_arrays(z, lc, 10.0)
@@ -165,18 +153,18 @@ def test_lattice_build_stops_when_told_and_keeps_nothing(monkeypatch):
         fn, calls = counter(stop_at)
         assert phys.lattice("energy", should_stop=fn) is None
         assert calls[0] == stop_at  # it stopped at once, before the next block
-        assert phys._lattice == {} and not physics_mod._LATTICE_CACHE
+        assert phys.held_lattices == () and physics_mod.lattice_cache_info().lattices == 0
     fn, calls = counter()
     lat = phys.lattice("energy", should_stop=fn)
     assert calls[0] == 80
-    assert np.array_equal(lat.cost, Physics(f, of.vehicle("medium"))._build_lattice("energy", True).cost)
+    assert np.array_equal(lat.cost, Physics(f, of.vehicle("medium")).lattice("energy", cache=False).cost)
     assert phys.lattice("energy", should_stop=lambda: True) is lat  # held: nothing to build, nothing to stop
     fresh = phys.lattice("energy", cache=False)
     assert fresh is not lat and np.array_equal(fresh.cost, lat.cost)
 
 
 def test_solve_stopped_while_building_returns_timeout_and_a_later_solve_is_right(monkeypatch):
-    monkeypatch.setattr(physics_mod, "_BLOCK_CELLS", 15)  # one row per block: 120 blocks
+    monkeypatch.setattr(physics_mod, "LATTICE_BLOCK_CELLS", 15)  # one row per block: 120 blocks
     physics_mod.clear_lattice_cache()
     z, lc = rough_field(5)
     lc[2, 2] = lc[12, 11] = 2
@@ -187,7 +175,8 @@ def test_solve_stopped_while_building_returns_timeout_and_a_later_solve_is_right
     assert st == ob.PlannerStatus.TIMEOUT
     assert calls[0] == 3 and p.last_result.status == "timeout" and p.last_result.extra["stopped_in"] == "lattice"
     assert p.last_cost is None and p.lattice_cost is None and not ss.haveSolutionPath()
-    assert ss.field_problem.physics._lattice == {} and not physics_mod._LATTICE_CACHE  # nothing poisoned
+    # nothing poisoned
+    assert ss.field_problem.physics.held_lattices == () and physics_mod.lattice_cache_info().lattices == 0
     ss.clear()
     fn, calls = counter()
     p, st = solve(ss, p, ob.PlannerTerminationCondition(fn))
@@ -195,6 +184,22 @@ def test_solve_stopped_while_building_returns_timeout_and_a_later_solve_is_right
     veh = of.vehicle("medium")
     want = heading_distances(Physics(f, veh), veh.allowed_turns(10.0, 6.0), (2, 2))[(12, 11)]
     assert p.last_cost == pytest.approx(want, rel=1e-9)
+
+
+def test_an_infinite_time_limit_never_stops():
+    # regression: plan_configs(..., time_limit=inf) (the CLI's --time inf) handed inf to
+    # SimpleSetup.solve; OMPL's timed condition overflows and says stop at its first check,
+    # so a search longer than a few milliseconds came back "no route within inf s". The
+    # 12x12 search of test_an_infinite_time_limit_means_no_limit often ends before that
+    # check (it caught the bug in about one run of four); this one cannot.
+    from ompl_field.planner import plan_configs
+
+    f = of.datasets.synthetic_field(200, 200, cell_size=30.0, seed=1)
+    cells = np.argwhere(f.passable)
+    physics_mod.clear_lattice_cache()  # the lattice build is the first stage that checks
+    (name, route, _), = plan_configs(f, "medium", f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1]),
+                                     ["energy-astar"], math.inf)
+    assert name == "energy-astar" and route.energy_j > 0
 
 
 def test_every_stage_of_the_search_stops_when_told():

@@ -10,7 +10,8 @@ from hypothesis import example, given, settings, strategies as st
 import ompl_field as of
 from ompl_field._paper_search import paper_search
 from ompl_field.errors import NoRouteError
-from ompl_field.physics import DC, DR, UX, UY, Physics
+from ompl_field.lattice import DC, DR
+from ompl_field.physics import Physics
 from ompl_field.planner import PAPER_BASELINES, plan_configs
 from ompl_field.search import lattice_search
 
@@ -160,7 +161,7 @@ def networkx_cell_cost(phys, start, goal):
     lat = phys.lattice("energy").cost
     rows, cols = phys.field.shape
     G = nx.DiGraph()
-    ok0 = phys._state_ok_cells(np.full(8, start[0]), np.full(8, start[1]), UX, UY)
+    ok0 = phys.start_headings(start)
     for r in range(rows):
         for c in range(cols):
             for k in range(8):
@@ -175,7 +176,7 @@ def networkx_cell_cost(phys, start, goal):
 def cell_search(phys, start, goal, heuristic, table):
     lat = phys.lattice("energy")
     f = phys.field
-    ok0 = phys._state_ok_cells(np.full(8, start[0]), np.full(8, start[1]), UX, UY)
+    ok0 = phys.start_headings(start)
     return paper_search(lat.cost, start, goal, cell_size=f.cell_size, allowed=table, heuristic=heuristic,
                         z=f.z_filled, h_a=lat.h_a, h_b=lat.h_b, start_allowed=ok0)
 
@@ -217,7 +218,7 @@ def test_paper_heuristic_is_never_cheaper_than_energy_astar_and_obeys_the_turn_r
     rng = np.random.default_rng(seed)
     for _ in range(3):
         s, g = (cells[i] for i in rng.choice(len(cells), 2, replace=False))
-        ok0 = phys._state_ok_cells(np.full(8, s[0]), np.full(8, s[1]), UX, UY)
+        ok0 = phys.start_headings(s)
         ours = lattice_search(lat.cost, s, [g], cell_size=cell_size, z=f.z_filled, allowed=table,
                               h_a=lat.h_a, h_b=lat.h_b, start_allowed=ok0)
         for bend in ("cell", "move"):

@@ -16,7 +16,7 @@ from typing import Iterator
 
 import ompl.base as ob
 
-from ..problem import lattice_yaw
+from ..lattice import lattice_yaw
 
 __all__ = ["PROXY_OBJECTIVE", "proxy_goal", "proxy_problem"]
 
@@ -48,7 +48,7 @@ def proxy_problem(setup) -> Iterator[ob.PathLengthOptimizationObjective]:
     """``setup`` with OMPL's path-length objective and the single proxy goal state while
     the context lasts (yields the objective, which the caller keeps alive as long as
     OMPL may use it); the setup's own objective and goal are restored on leaving."""
-    obj, goal = setup._of_refs[3], setup._of_refs[4]
+    obj, goal = setup.field_problem.optimization_objective, setup.field_problem.goal
     plen = ob.PathLengthOptimizationObjective(setup.getSpaceInformation())
     setup.setOptimizationObjective(plen)
     setup.setGoal(proxy_goal(setup))
