@@ -22,6 +22,11 @@ TABLE4 = [("(a) traditional-astar-3d", "traditional-astar-3d"), ("(b) paper-asta
           ("(c) paper-astar", "paper-astar"), ("energy-astar (ours)", "energy-astar")]
 PAIRS = [("A", "B"), ("D", "F"), ("F", "H")]
 TABLE5 = ["traditional-astar-3d", "paper-astar", "energy-astar"]
+#: The paper's own figures (abstract and section 3.2; Table 5: savings of A->B, D->F, F->H,
+#: and F->H's energies in 1e7 J), quoted for comparison, never used in a computation above.
+PAPER_AVERAGE_PCT = 14.7
+PAPER_ROWS_PCT = (25.9, 10.6, 4.7)
+PAPER_FH_J = (1.68, 1.61)
 
 
 def main():
@@ -53,8 +58,11 @@ def main():
         s = f"{r['saved_pct']:.1f}%" if r["saved_pct"] is not None else "/"
         print(f"{r['path']:<6}{r['method']:<24}{r['length_m']:>10.1f}{r['energy_j']:>12.4g}{s:>8}")
     avg = {n: float(np.mean(v)) for n, v in savings.items()}
-    print(f"average saving: paper-astar {avg['paper-astar']:.1f}%, energy-astar {avg['energy-astar']:.1f}% "
-          f"(the paper reports 14.7% for its improved A* on its own terrain)")
+    print(f"average saving: paper-astar {avg['paper-astar']:.1f}%, energy-astar {avg['energy-astar']:.1f}%")
+    print(f"(the paper reports an average of {PAPER_AVERAGE_PCT}% for its improved A* on its own terrain, but its "
+          f"Table 5 rows, {' / '.join(f'{v:g}' for v in PAPER_ROWS_PCT)}%, average {np.mean(PAPER_ROWS_PCT):.1f}%; "
+          f"its third row, {PAPER_FH_J[0]:g} -> {PAPER_FH_J[1]:g} x 1e7 J, is "
+          f"{100 * (1 - PAPER_FH_J[1] / PAPER_FH_J[0]):.1f}%, not {PAPER_ROWS_PCT[2]:g}%)")
     ref = t4[0][1]
     result = {"experiment": "paper 3.2, Tables 4-5", "field": field.name, "vehicle": args.vehicle,
               "table4": {n: {**r.stats(), "saved_vs_a_pct": r.saving_vs(ref)} for n, r, _ in t4},
