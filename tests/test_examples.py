@@ -2,6 +2,7 @@
 savings are computed from their own runs."""
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -55,3 +56,19 @@ def test_fig12_14_tours(tmp_path):
     assert tc["large"]["turning_rule_costs_pct"] > 0
     assert tc["medium"]["energy-astar"]["short_90"] > 0 == tc["large"]["energy-astar"]["short_90"]
     assert (tmp_path / "fig14_turning_window.png").stat().st_size > 0
+
+
+def test_departures(tmp_path):
+    p = subprocess.run([sys.executable, str(EX / "paper_departures.py"), "--out", str(tmp_path), "--cell-size", "300"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = [json.loads(ln) for ln in p.stdout.splitlines() if ln.startswith("{")]
+    mass = next(r for r in rows if r["departure"] == "mass")
+    assert mass["table4a_max_kg_if_B_not_below_A"] == pytest.approx(1793, abs=1)  # 4.25e7 / (g 2417.3 m)
+    assert mass["table4c_max_kg_if_B_not_below_A"] == pytest.approx(1162, abs=1)
+    ratio = next(r for r in rows if r["departure"] == "energy-3d-length")["ratio_vs_literal_eq4_at_deg"]
+    assert ratio["45"] == pytest.approx(math.sqrt(2.0))
+    per_route = [r for r in rows if r["departure"] == "per-route"]
+    assert len(per_route) == 6 and all(r["vs_literal_eq4_pct"] >= 0 and r["vs_recovering_downhill_pct"] >= -1e-9
+                                       and r["standing_check_costs_pct"] >= -1e-9 for r in per_route)
+    assert [r["mu"] for r in rows if r["departure"] == "uniform-mu"] == [0.4, 0.5, 0.9]
