@@ -97,7 +97,8 @@ def main():
             e_free, _ = search(WithoutStance(field, veh), free, cells[a], cells[b], table)
             e_sq, _ = search(phys, no_sq, cells[a], cells[b], table)
             emit({"departure": "per-route", "vehicle": vname, "pair": a + b, "energy_j": e,
-                  "vs_literal_eq4_pct": 100 * (e / literal - 1), "vs_recovering_downhill_pct": 100 * (e / recovered - 1),
+                  "vs_literal_eq4_pct": 100 * (e / literal - 1),
+                  "vs_recovering_downhill_pct": 100 * (e / recovered - 1),
                   "clamped_length_share_pct": 100 * float(p.d[p.mu * p.d + p.dz < 0].sum() / p.d.sum()),
                   "standing_check_costs_pct": 100 * (e / e_free - 1),
                   "squeezes_on_route": int(sum(sq[k, i, j] for k, i, j in zip(_heads(r, c), r[:-1], c[:-1]))),

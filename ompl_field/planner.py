@@ -6,7 +6,9 @@ per-direction move costs precomputed by :class:`ompl_field.physics.Physics`. Wit
 ``h(n) = m g max(0, mu_min * D(n, goal) + z_goal - z_n)`` (D the octile lattice
 distance; ``D`` alone for the distance objectives) is admissible and consistent, so the
 route is optimal on the lattice. ``heuristic="paper"`` is eq. 5 (the arrival move's
-cost per metre times the straight distance), which is not admissible.
+cost per metre times the straight distance), which is not admissible. ``search="cell"``
+runs the paper's own search instead, over cells (:mod:`ompl_field._paper_search`), for the
+paper's configurations (:data:`PAPER_BASELINES`).
 
 ``solve(ptc)`` checks the termination condition at every stage: between the blocks of
 the lattice build, between the kernel's chunks and in the relaxed cost-to-go stage; it

@@ -263,3 +263,24 @@ def test_demo_window_where_medium_and_large_differ_because_of_turning():
     assert mr.turn_counts["90"] > 0 and lr.turn_counts["90"] == 0
     with pytest.raises(NoRouteError):  # and the paper's cell search closes itself in
         plan_configs(f, "large", pts["S"], pts["T"], ["paper-astar"])
+
+
+def test_cell_search_honours_the_termination_condition():
+    import ompl.base as ob
+
+    from ompl_field._paper_search import field_cell_search
+
+    f = junction_field()
+    phys = Physics(f, of.vehicle("large"))
+    res = field_cell_search(phys, START, GOAL, should_stop=lambda: True, reuse_lattice=False)
+    assert res.status == "timeout" and res.extra["stopped_in"] == "lattice"
+    ss = of.make_setup(f, "medium", f.cell_to_world(*START), f.cell_to_world(*GOAL))
+    p = of.EnergyAStar.baseline(ss.getSpaceInformation(), "paper-astar", chunk=1)
+    ss.setPlanner(p)
+    ss.setup()
+    assert p.solve(ob.timedPlannerTerminationCondition(0.0)).getStatus() == ob.PlannerStatus.TIMEOUT
+    assert p.last_result.status == "timeout"
+    ss.clear()
+    ss.solve(10.0)  # at 2 m the medium vehicle too turns 45 degrees at most: no route either
+    assert p.last_result.extra["search"] == "cell" and p.last_result.status == "exhausted"
+    assert not ss.haveExactSolutionPath()

@@ -70,7 +70,8 @@ def test_inertia_runs_from_0_9_to_exactly_0_4():
 
 def test_bare_paper_swarm_is_weaker_than_memetic_on_the_stored_matrix():
     # the paper's swarm alone stalls in one of this matrix's two polish basins; pins that
-    # the memetic steps, not luck, make the difference (measured: 36 bare, 100 memetic; 37 bare before eq. 16 ended at 0.4)
+    # the memetic steps, not luck, make the difference (measured: 36 bare, 100 memetic; 37 bare
+    # before eq. 16's inertia ended at exactly 0.4)
     C = np.array(json.loads((DATA / "tour9.json").read_text())["matrix"])
     _, opt = held_karp(C, 0, 8)
     bare = sum(pso(C, 0, 8, seed=s, memetic=False, polish_result=False)[1] <= opt * (1 + 1e-12)
