@@ -11,7 +11,8 @@ prints, for every vehicle preset, the cell size from which the rule (6 m path wi
 forbids only U-turns, computed from ``Vehicle.allowed_turns``, and plans S -> T on a
 900 m window of the demo resampled to 6 m (``datasets.demo_turning_window``) where the
 medium and the large vehicle take different routes because of turning: each vehicle's
-route with and without the rule, the paper's cell search beside it, and the turn counts.
+route with and without the rule, the paper's cell search beside it (both readings of its
+bend rule), and the turn counts.
 
     python examples/paper_fig12_14_tours.py [--out DIR] [--cell-size 90] [--seed 0] [--fine-cell-size 6]
 """
@@ -57,7 +58,8 @@ def turning_case(cell_size, out):
     for v in VEHICLES:
         cfgs = [("energy-astar", PAPER_BASELINES["energy-astar"]),
                 ("energy-astar, no turning rule", dict(PAPER_BASELINES["energy-astar"], turning=False)),
-                ("paper-astar", PAPER_BASELINES["paper-astar"])]
+                ("paper-astar", PAPER_BASELINES["paper-astar"]),
+                ("paper-astar, bend=move", dict(PAPER_BASELINES["paper-astar"], bend="move"))]
         rows = {}
         for name, cfg in cfgs:
             try:
@@ -155,7 +157,7 @@ def main():
     files += tc_files
     print(f"Where it binds - S -> T on {tc['field']} (a 900 m window of the demo):")
     for v in VEHICLES:
-        for name in ("energy-astar", "energy-astar, no turning rule", "paper-astar"):
+        for name in ("energy-astar", "energy-astar, no turning rule", "paper-astar", "paper-astar, bend=move"):
             r = tc[v][name]
             if r is None:
                 print(f"  {v:<7} {name:<30} no route")
