@@ -81,12 +81,12 @@ _RUNNING, _DONE, _EXHAUSTED = 0, 1, 2
 
 # binary min-heap on (f, seq): f first, then the order keys were set (first in, first out)
 @njit(cache=True, nogil=True)
-def _less(f1, q1, f2, q2):
+def _less(f1: float, q1: int, f2: float, q2: int) -> bool:
     return f1 < f2 or (f1 == f2 and q1 < q2)
 
 
 @njit(cache=True, nogil=True)
-def _push(hf, hq, hs, n, f, q, s):
+def _push(hf: np.ndarray, hq: np.ndarray, hs: np.ndarray, n: int, f: float, q: int, s: int) -> int:
     i = n
     while i > 0:
         p = (i - 1) >> 1
@@ -103,7 +103,7 @@ def _push(hf, hq, hs, n, f, q, s):
 
 
 @njit(cache=True, nogil=True)
-def _pop(hf, hq, hs, n):
+def _pop(hf: np.ndarray, hq: np.ndarray, hs: np.ndarray, n: int) -> tuple[int, int, int]:
     s = hs[0]
     q0 = hq[0]
     n -= 1
@@ -131,7 +131,8 @@ def _pop(hf, hq, hs, n):
 
 
 @njit(cache=True, nogil=True)
-def _heuristic(hmode, h_a, h_b, z, r, c, gr, gc, cell_size, ce, k):
+def _heuristic(hmode: int, h_a: float, h_b: float, z: np.ndarray, r: int, c: int, gr: int, gc: int,
+               cell_size: float, ce: float, k: int) -> float:
     if hmode == 1:
         dr = abs(r - gr)
         dc = abs(c - gc)
@@ -146,8 +147,11 @@ def _heuristic(hmode, h_a, h_b, z, r, c, gr, gc, cell_size, ce, k):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _search_chunk(cost, allowed, turns, block_cell, hmode, h_a, h_b, z, goal, cell_size, start_allowed,
-                  g, parent, head, closed, blocked, key, hf, hq, hs, counters, max_expansions):
+def _search_chunk(cost: np.ndarray, allowed: np.ndarray, turns: bool, block_cell: bool, hmode: int, h_a: float,
+                  h_b: float, z: np.ndarray, goal: int, cell_size: float, start_allowed: np.ndarray,
+                  g: np.ndarray, parent: np.ndarray, head: np.ndarray, closed: np.ndarray, blocked: np.ndarray,
+                  key: np.ndarray, hf: np.ndarray, hq: np.ndarray, hs: np.ndarray, counters: np.ndarray,
+                  max_expansions: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
     """Advance the cell search by at most ``max_expansions`` expansions.
 
     ``cost`` cell-major (rows, cols, 8). Per cell: ``g``, ``parent`` (-1: none), ``head``
@@ -311,10 +315,10 @@ def paper_search(cost: np.ndarray, start: tuple[int, int], goal: tuple[int, int]
     if code != _DONE:
         return SearchResult("exhausted", np.full(1, np.inf), [None], int(counters[2]), time.perf_counter() - t0,
                             extra)
-    cells = [gi]
-    while cells[-1] != s0:
-        cells.append(int(parent[cells[-1]]))
-    cells = np.array(cells[::-1], dtype=np.int64)
+    back = [gi]
+    while back[-1] != s0:
+        back.append(int(parent[back[-1]]))
+    cells = np.array(back[::-1], dtype=np.int64)
     heads = head[cells].astype(np.int64)
     heads[0] = heads[1]
     return SearchResult("done", np.array([g[gi]]), [(cells // cols, cells % cols, heads)], int(counters[2]),

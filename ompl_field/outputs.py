@@ -11,9 +11,15 @@ import os
 import tempfile
 import threading
 from pathlib import Path
-from typing import Callable, Optional
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, Optional, Union
 
 from .errors import FieldError
+
+if TYPE_CHECKING:
+    import subprocess
+
+#: A destination file: a path or its string.
+Dest = Union[str, "os.PathLike[str]"]
 
 # -- outputs: temporaries, output sets, what an interrupt must clean up -----------------
 #
@@ -36,7 +42,7 @@ _sets = threading.local()        # .current: the active OutputSet of this thread
 
 
 @contextlib.contextmanager
-def _settling():
+def _settling() -> Iterator[None]:
     """A section an interrupt must not cut (see :func:`when_settled`)."""
     with _Inflight.lock:
         _Inflight.hold += 1
@@ -86,7 +92,7 @@ def discard_inflight() -> None:
 
 
 @contextlib.contextmanager
-def registered_child(*popen_args, **popen_kw):
+def registered_child(*popen_args: Any, **popen_kw: Any) -> Iterator[subprocess.Popen[Any]]:
     """Start a ``subprocess.Popen(*popen_args, **popen_kw)`` that writes a temporary output
     and register it while it runs. An interrupt that arrives while the child is being
     started waits until it is registered, so it is always killed, never left running."""
@@ -160,7 +166,7 @@ def _unwritable(dest: Path) -> Optional[str]:
     return None
 
 
-def check_writable(paths, what: str = "output") -> None:
+def check_writable(paths: Iterable[Optional[Dest]], what: str = "output") -> None:
     """Raise FieldError naming the first of ``paths`` that cannot be written; writes nothing
     but a probe file (removed at once), so it can run before any planning."""
     for p in paths:
@@ -175,9 +181,9 @@ class OutputSet:
     """Outputs that are replaced together or not at all (see :func:`output_set`)."""
 
     def __init__(self) -> None:
-        self.staged: dict = {}   # destination -> temporary, in the order staged
+        self.staged: dict[Path, Path] = {}   # destination -> temporary, in the order staged
 
-    def stage(self, dest) -> Path:
+    def stage(self, dest: Dest) -> Path:
         """A temporary for ``dest``, renamed into place when the set is committed."""
         dest = Path(dest)
         old = self.staged.pop(dest, None)
@@ -186,12 +192,12 @@ class OutputSet:
         self.staged[dest] = tmp = atomic_path(dest)
         return tmp
 
-    def unstage(self, dest) -> None:
+    def unstage(self, dest: Dest) -> None:
         tmp = self.staged.pop(Path(dest), None)
         if tmp is not None:
             _remove(tmp)
 
-    def path_of(self, dest) -> Path:
+    def path_of(self, dest: Dest) -> Path:
         """Where ``dest``'s new content is now: its temporary if staged, else ``dest``."""
         return self.staged.get(Path(dest), Path(dest))
 
@@ -218,7 +224,7 @@ def current_output_set() -> Optional[OutputSet]:
 
 
 @contextlib.contextmanager
-def output_set():
+def output_set() -> Iterator[OutputSet]:
     """``with output_set():`` every :func:`atomic_write` inside (in this thread) is staged
     and renamed into place only when the block ends without an error; on any error (or
     interrupt) every staged temporary is removed and no destination is replaced. Nested
@@ -243,7 +249,7 @@ def output_set():
 
 
 @contextlib.contextmanager
-def atomic_write(dest: Path):
+def atomic_write(dest: Dest) -> Iterator[Path]:
     """``with atomic_write(dest) as tmp:`` write ``tmp``; on success it replaces ``dest``
     (inside an :func:`output_set`: when the set ends), on any error it is removed and
     ``dest`` is left as it was. The file follows the umask."""
@@ -256,7 +262,7 @@ def atomic_write(dest: Path):
             raise
 
 
-def staged_path(dest) -> Path:
+def staged_path(dest: Dest) -> Path:
     """The file holding ``dest``'s new content in the current output set (its
     temporary until the set is committed), else ``dest``."""
     s = current_output_set()

@@ -7,13 +7,17 @@ whatever objective the route was planned with, so routes can be compared.
 from __future__ import annotations
 
 from dataclasses import dataclass, field as dc_field
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Optional, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .lattice import TurnRule
 from .physics import Physics
 from .validators.motion import motion_points
+
+if TYPE_CHECKING:
+    import ompl.geometric as og
 
 __all__ = ["Route", "FLAT_DEG", "SLOPE_BINS", "route_table"]
 
@@ -25,7 +29,11 @@ SLOPE_BINS = np.arange(-50.0, 55.0, 5.0)
 
 @dataclass
 class Route:
-    """A route's vertices and figures. Lengths in metres, energy in joules."""
+    """A route's vertices and figures, computed with the full energy model whatever the
+    route was planned with: ``energy_j`` in joules, lengths, ascent, descent and flat in
+    metres (horizontal, ``surface_length_m`` along the terrain), ``slope_violations`` and
+    ``turn_violations`` counted on the route's pieces and vertices, ``zs`` the vertices'
+    elevations in metres. :meth:`stats` gives them as a JSON-ready dict."""
 
     xs: np.ndarray
     ys: np.ndarray
@@ -47,8 +55,9 @@ class Route:
     extra: dict = dc_field(default_factory=dict)
 
     @classmethod
-    def from_points(cls, physics: Physics, xs, ys, turn_rule: Optional[TurnRule] = None,
-                    planner: str = "", objective: str = "", vertices=None) -> "Route":
+    def from_points(cls, physics: Physics, xs: ArrayLike, ys: ArrayLike, turn_rule: Optional[TurnRule] = None,
+                    planner: str = "", objective: str = "",
+                    vertices: Optional[tuple[np.ndarray, np.ndarray]] = None) -> "Route":
         """Figures of the polyline through ``(xs, ys)``; ``vertices`` (xs, ys) are the
         planner's own states, where turns are counted (default: the points)."""
         xs = np.asarray(xs, float)
@@ -77,9 +86,23 @@ class Route:
             turn_counts=counts, planner=planner, objective=objective, vehicle=physics.vehicle.name)
 
     @classmethod
-    def from_setup(cls, setup, path=None) -> "Route":
-        """Figures of the setup's solution path (or ``path``). Dubins paths are sampled
-        along their curves; their turns are smooth by construction."""
+    def from_setup(cls, setup: og.SimpleSetup, path: Optional[og.PathGeometric] = None) -> "Route":
+        """Figures of the setup's solution path (or ``path``); NoRouteError when the setup
+        has none. ``setup`` comes from :func:`ompl_field.make_setup`. Dubins paths are
+        sampled along their curves; their turns are smooth by construction.
+
+        >>> import ompl_field as of
+        >>> field = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=3)
+        >>> setup = of.make_setup(field, "medium", start=(100.0, 100.0), goal=(250.0, 300.0))
+        >>> setup.setPlanner(of.EnergyAStar(setup.getSpaceInformation()))
+        >>> print(setup.solve(10.0))
+        Exact solution
+        >>> route = of.Route.from_setup(setup)
+        >>> f"{route.energy_j / 1e6:.2f} MJ over {route.length_m:.1f} m, {len(route.xs)} vertices"
+        '12.97 MJ over 577.3 m, 19 vertices'
+        >>> route.passable, route.planner
+        (True, 'EnergyAStar')
+        """
         prob = setup.field_problem
         if path is None:
             if not setup.haveSolutionPath():
@@ -116,7 +139,7 @@ class Route:
     def passable(self) -> bool:
         return self.slope_violations == 0 and self.turn_violations == 0
 
-    def stats(self) -> dict:
+    def stats(self) -> dict[str, Any]:
         """The figures as a JSON-ready dict (Table 4 rows and passability)."""
         return {
             "planner": self.planner, "objective": self.objective, "vehicle": self.vehicle,
@@ -129,7 +152,8 @@ class Route:
         }
 
 
-def route_table(routes, reference: Optional[str] = None, by_class: bool = False) -> str:
+def route_table(routes: Sequence[tuple[str, Route, float]], reference: Optional[str] = None,
+                by_class: bool = False) -> str:
     """Table-4 rows of ``[(name, Route, seconds)]``: length (per landcover class with
     ``by_class``), ascent, descent, flat, energy, the energy saved against the route named
     ``reference``, violations and time."""

@@ -7,9 +7,11 @@ from __future__ import annotations
 import logging
 import math
 from pathlib import Path
-from typing import Optional, Sequence, Union
+from typing import Any, Optional, Sequence, Union
 
 import numpy as np
+import ompl.base as ob
+import ompl.geometric as og
 import ompl.tools as ot
 import ompl.util as ou
 
@@ -60,7 +62,9 @@ def seed_ompl(seed: int) -> bool:
     return False
 
 
-def _experiment(ss, exp_name, names, req, objective, records, progress, bar):
+def _experiment(ss: og.SimpleSetup, exp_name: str, names: list[str], req: ot.Request, objective: str,
+                records: list[dict[str, Any]], progress: dict[str, list[list[tuple[float, float]]]],
+                bar: Any) -> tuple[ot.Benchmark, list[ob.Planner], dict[str, list[float]]]:
     si = ss.getSpaceInformation()
     bm = ot.Benchmark(ss, exp_name)
     planners = [make_planner(n, si) for n in names]
@@ -71,13 +75,13 @@ def _experiment(ss, exp_name, names, req, objective, records, progress, bar):
     def current() -> str:
         return names[min(done[0] // req.runCount, len(names) - 1)]
 
-    def post(_planner, _run):
+    def post(_planner: ob.Planner, _run: Any) -> None:
         records.append(score_solution(ss, current(), objective))
         done[0] += 1
         if bar is not None:
             bar.update(1)
 
-    def pre(_planner):
+    def pre(_planner: ob.Planner) -> None:
         if bar is not None:
             bar.set_postfix_str(current())
 
@@ -94,8 +98,8 @@ def _experiment(ss, exp_name, names, req, objective, records, progress, bar):
     return bm, planners, timed
 
 
-def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS, time_limit: float = 5.0,
-                  runs: int = 3, seed: Optional[int] = None, log: Union[str, Path] = "bench.log",
+def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
+                  time_limit: float = 5.0, runs: int = 3, seed: Optional[int] = None, log: Union[str, Path] = "bench.log",
                   db: Union[str, Path, None] = None, simplify: bool = False, max_mem_mb: float = 4096.0,
                   progress: bool = False, name: Optional[str] = None) -> BenchResult:
     """Benchmark ``planners`` on ``setup`` (from :func:`ompl_field.make_setup`).
@@ -111,6 +115,24 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
     is deterministic anyway. ``simplify=False`` keeps each planner's raw solution, which
     is what gets scored. EnergyAStar and the paper configurations build their lattice
     inside every timed run (``reuse_lattice=False``), as OMPL's planners build theirs.
+
+    Returns a :class:`BenchResult`: ``runs`` (one dict per run: ``planner``, ``exact``,
+    ``energy_j`` in joules by the full energy model, ``length_m``, the violation counts,
+    ``time_s``), ``progress``, ``logs``, ``db`` and ``config``; ``summary()`` and
+    ``table()`` give one row per planner.
+
+    >>> import ompl_field as of
+    >>> from ompl_field.benchmark import run_benchmark
+    >>> field = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=3)
+    >>> setup = of.make_setup(field, "medium", start=(100.0, 100.0), goal=(250.0, 300.0))
+    >>> res = run_benchmark(setup, ["EnergyAStar", "paper-astar"], time_limit=1.0, runs=2,
+    ...                     log="bench.log")          # writes ./bench.log
+    >>> for row in res.summary():
+    ...     print(f"{row['planner']:<12} solved {row['solved_pct']:.0f}%, best {row['best_energy_j'] / 1e6:.2f} MJ")
+    EnergyAStar  solved 100%, best 12.97 MJ
+    paper-astar  solved 100%, best 14.64 MJ
+    >>> res.logs
+    ['bench.log']
     """
     if getattr(setup, "field_problem", None) is None:
         raise FieldError("run_benchmark needs a setup built by ompl_field.make_setup")
@@ -134,7 +156,11 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
         from tqdm import tqdm
 
         bar = tqdm(total=len(names) * runs, desc="bench", unit="run", leave=False)
-    records, prog, logs, keep, timed = [], {}, [], [], {}
+    records: list[dict[str, Any]] = []                         # score_solution's, in run order
+    prog: dict[str, list[list[tuple[float, float]]]] = {}       # planner -> [[(t, best cost)] per run]
+    logs: list[str] = []
+    keep: list[tuple[Any, ...]] = []  # (Benchmark, planners[, proxy objective]): held while OMPL may use them
+    timed: dict[str, list[float]] = {}
     try:
         if main:
             bm, ps, t = _experiment(setup, exp, main, req, prob.objective, records, prog, bar)
@@ -170,7 +196,7 @@ def run_benchmark(setup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
     return res
 
 
-def check_run(time_limit, runs, log) -> Path:
+def check_run(time_limit: Any, runs: Any, log: Union[str, Path]) -> Path:
     """The run arguments, checked (one FieldError each); returns the log path."""
     if not (isinstance(time_limit, (int, float)) and math.isfinite(time_limit) and time_limit > 0):
         raise FieldError(f"time limit must be a positive number of seconds, got {time_limit!r}")
