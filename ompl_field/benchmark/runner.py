@@ -130,7 +130,7 @@ def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = D
     >>> for row in res.summary():
     ...     print(f"{row['planner']:<12} solved {row['solved_pct']:.0f}%, best {row['best_energy_j'] / 1e6:.2f} MJ")
     EnergyAStar  solved 100%, best 12.97 MJ
-    paper-astar  solved 100%, best 14.64 MJ
+    paper-astar  solved 100%, best 13.43 MJ
     >>> res.logs
     ['bench.log']
     """
