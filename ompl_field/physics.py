@@ -33,6 +33,7 @@ from typing import Any, Callable, NamedTuple, Optional, Union
 
 import numpy as np
 
+from . import _physics_kernel as _pk
 from .lattice import DC, DR, STEP, UX, UY, subdivide
 from .objective_kinds import ENERGY_KINDS, OBJECTIVES, objective_kind
 from .terrain import FieldModel
@@ -145,33 +146,38 @@ class Physics:
         self.tan_asc = math.tan(math.radians(vehicle.max_ascent_deg))
         self.tan_desc = math.tan(math.radians(vehicle.max_descent_deg))
         self.max_cross = vehicle.max_cross_slope_deg
+        # the cross-slope limit's tangent (the compiled physics decides on tangents away from it)
+        self.tan_cross = math.tan(math.radians(self.max_cross)) if self.max_cross < 90.0 else math.inf
         self._lattice: dict = {}
 
     # -------------------------------------------------------------- core formula
+    def _objective_codes(self, kind: str) -> tuple[bool, bool, int]:
+        """``(uniform, terrain, move_cost)`` of objective ``kind`` for the compiled physics."""
+        spec = objective_kind(kind)
+        mc = {"energy": _pk.MC_ENERGY, "planar": _pk.MC_PLANAR}.get(spec.move_cost, _pk.MC_SURFACE)
+        return spec.friction == "uniform", bool(spec.terrain), mc
+
     def _core(self, d: np.ndarray, dz: np.ndarray, mu_p: np.ndarray, mu_q: np.ndarray, tcross_p: np.ndarray,
               tcross_q: np.ndarray, pass_p: np.ndarray, pass_q: np.ndarray, kind: str = "energy",
               constraints: bool = True) -> PieceFigures:
-        """Cost, energy and validity of pieces from end-cell values (vectorised)."""
-        spec = objective_kind(kind)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            alpha = np.degrees(np.arctan2(dz, d))
-            theta = np.degrees(np.arctan(np.maximum(tcross_p, tcross_q)))
-            mu = 0.5 * (mu_p + mu_q)
-            mu_used = np.full_like(mu, self.uniform_mu) if spec.friction == "uniform" else mu
-            if spec.terrain:
-                energy = v_theta(theta) * self.weight * np.maximum(0.0, mu_used * d + dz)
-            else:
-                energy = self.weight * mu_used * np.asarray(d, dtype=np.float64)
-        passable = pass_p & pass_q
-        # compare tangents rather than degrees so the lattice and segments agree bit for bit
-        slope_ok = (dz <= self.tan_asc * d) & (-dz <= self.tan_desc * d) & (theta < self.max_cross)
-        if spec.move_cost == "energy":
-            cost = energy
-        elif spec.move_cost == "planar":
-            cost = np.asarray(d, dtype=np.float64) * np.ones_like(energy)
-        else:  # "surface"
-            cost = np.hypot(d, dz)
-        ok = passable & slope_ok if constraints else passable
+        """Cost, energy and validity of pieces from end-cell values (arrays of one shape,
+        or broadcastable): the compiled :func:`ompl_field._physics_kernel.piece` per piece,
+        the same code the lattice build runs."""
+        uniform, terrain, mc = self._objective_codes(kind)
+        arrs = np.broadcast_arrays(d, dz, mu_p, mu_q, tcross_p, tcross_q, pass_p, pass_q)
+        shape = arrs[0].shape
+        fl = [np.ascontiguousarray(a, dtype=np.float64).reshape(-1) for a in arrs[:6]]
+        pb = [np.ascontiguousarray(a, dtype=np.bool_).reshape(-1) for a in arrs[6:]]
+        n = fl[0].shape[0]
+        out_f = [np.empty(n) for _ in range(2)]
+        out_b = [np.empty(n, dtype=np.bool_) for _ in range(3)]
+        out_a = [np.empty(n) for _ in range(3)]
+        d_, dz_, mp, mq, tp, tq = fl
+        pp, pq = pb
+        _pk.pieces_array(d_, dz_, mp, mq, tp, tq, pp, pq, self.weight, self.uniform_mu, self.tan_asc, self.tan_desc,
+                         self.tan_cross, float(self.max_cross), uniform, terrain, mc, bool(constraints),
+                         out_f[0], out_f[1], out_b[0], out_b[1], out_b[2], out_a[0], out_a[1], out_a[2])
+        cost, energy, passable, slope_ok, ok, alpha, theta, mu = (a.reshape(shape) for a in out_f + out_b + out_a)
         return PieceFigures(cost, energy, passable, slope_ok, ok, alpha, theta, mu)
 
     def _cross_tan(self, row, col, ux, uy):
@@ -252,11 +258,17 @@ class Physics:
         return self.field.passable[rows, cols] & self._state_ok_cells(rows, cols, UX, UY)
 
     def _state_ok_cells(self, row: Any, col: Any, ux: ArrayLike, uy: ArrayLike) -> np.ndarray:
-        """Slopes along (ux, uy) and across within limits at cells (row, col) (no passability)."""
+        """Slopes along (ux, uy) and across within limits at cells (row, col) (no
+        passability): the compiled :func:`ompl_field._physics_kernel.stance_ok` per cell,
+        the same code the lattice build runs."""
         gx, gy = self.field.gradient
-        along = gx[row, col] * ux + gy[row, col] * uy
-        cross = np.degrees(np.arctan(np.abs(-gx[row, col] * uy + gy[row, col] * ux)))
-        return (along <= self.tan_asc) & (-along <= self.tan_desc) & (cross < self.max_cross)
+        arrs = np.broadcast_arrays(gx[row, col], gy[row, col], ux, uy)
+        shape = arrs[0].shape
+        fl = [np.ascontiguousarray(a, dtype=np.float64).reshape(-1) for a in arrs]
+        out = np.empty(fl[0].shape[0], dtype=np.bool_)
+        _pk.stances_array(fl[0], fl[1], fl[2], fl[3], self.tan_asc, self.tan_desc, self.tan_cross,
+                          float(self.max_cross), out)
+        return out.reshape(shape)
 
     # -------------------------------------------------------------- lattice
     def heuristic_params(self, kind: str) -> tuple[float, float]:
@@ -317,45 +329,23 @@ class Physics:
         """A new lattice (no caches), or None when ``should_stop()`` said stop before a block."""
         f = self.field
         rows, cols = f.shape
-        s = f.cell_size
-        mu = np.where(f.passable, f.friction, self.uniform_mu)
         z = f.z_filled
+        gx, gy = f.gradient
+        uniform, terrain, mc = self._objective_codes(kind)
         # stored cell-major, (rows, cols, 8): a cell's eight moves share one cache line in the
         # kernel; ``cost`` is the (8, rows, cols) view of it. Every element is written once,
-        # block by block (np.empty: the memory is first touched there, not all at once)
-        cost = np.empty((rows, cols, 8)).transpose(2, 0, 1)
-        # blocks of rows keep the temporaries small (an SRTM tile has 13 M cells) and bound
-        # the time between two termination checks
+        # block by block, by the compiled physics (np.empty: the memory is first touched there)
+        cm = np.empty((rows, cols, 8))
+        cost = cm.transpose(2, 0, 1)
+        # blocks of rows bound the time between two termination checks
         block = max(1, LATTICE_BLOCK_CELLS // max(cols, 1))
+        args = (z, f.friction, f.passable, gx, gy, f.cell_size, self.weight, self.uniform_mu, self.tan_asc,
+                self.tan_desc, self.tan_cross, float(self.max_cross), uniform, terrain, mc, bool(constraints))
         for k in range(8):
-            dr, dc = int(DR[k]), int(DC[k])
-            r0, r1 = max(0, -dr), rows - max(0, dr)
-            c0, c1 = max(0, -dc), cols - max(0, dc)
-            ck = cost[k]
             for b0 in range(0, rows, block):
                 if should_stop is not None and should_stop():
                     return None
-                b1 = min(rows, b0 + block)
-                lo, hi = max(b0, r0), min(b1, r1)  # rows of the block with a neighbour in heading k
-                if lo >= hi:
-                    ck[b0:b1] = np.inf
-                    continue
-                ck[b0:lo] = np.inf  # moves off the raster
-                ck[hi:b1] = np.inf
-                ck[lo:hi, :c0] = np.inf
-                ck[lo:hi, c1:] = np.inf
-                # slices, not index arrays: the same functions, without gathers
-                P = (slice(lo, hi), slice(c0, c1))
-                Q = (slice(lo + dr, hi + dr), slice(c0 + dc, c1 + dc))
-                d = np.full((hi - lo, c1 - c0), s * STEP[k])
-                fig = self._core(
-                    d, z[Q] - z[P], mu[P], mu[Q], self._cross_tan(*P, UX[k], UY[k]),
-                    self._cross_tan(*Q, UX[k], UY[k]), f.passable[P], f.passable[Q], kind=kind,
-                    constraints=constraints)
-                ok = fig.ok
-                if constraints:
-                    ok = ok & self._state_ok_cells(*Q, UX[k], UY[k])
-                ck[P] = np.where(ok, fig.cost, np.inf)
+                _pk.lattice_block(cm, k, b0, min(rows, b0 + block), *args)
         h_a, h_b = self.heuristic_params(kind)
         cost.flags.writeable = False  # shared: nobody may edit it
         return LatticeArrays(cost, h_a, h_b, kind, constraints)

@@ -43,9 +43,9 @@ CHILD = textwrap.dedent(r'''
     if stage == "raster-read":          # GDAL warping the DEM/landcover onto the grid
         import rasterio.warp
         rasterio.warp.reproject = repeat(rasterio.warp.reproject)
-    elif stage == "lattice":            # Physics.lattice's vectorised move costs
-        from ompl_field.physics import Physics
-        Physics._core = repeat(Physics._core)
+    elif stage == "lattice":            # Physics.lattice's compiled move costs, block after block
+        import ompl_field._physics_kernel as PK
+        PK.lattice_block = repeat(PK.lattice_block)
     elif stage == "kernel":             # inside the numba kernel (nogil), chunk after chunk
         import ompl_field._astar_kernel as K
         K.search_chunk = repeat(K.search_chunk, copy=True)

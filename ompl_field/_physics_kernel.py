@@ -1,0 +1,186 @@
+"""Compiled segment physics (private; see :mod:`ompl_field.physics`).
+
+The one definition of a piece's cost, energy and validity (DESIGN section 3) as numba
+scalar functions: :func:`piece` and :func:`stance_ok`. :class:`ompl_field.physics.Physics`
+calls them through the array loops :func:`pieces_array` and :func:`stances_array` (the
+validators, objectives and Route), and the lattice build :func:`lattice_block` calls the
+same scalars per move, so every component gets the same number, bit for bit.
+
+Objective codes (from :class:`ompl_field.objective_kinds.ObjectiveKind`): ``move_cost``
+0 = energy, 1 = planar length, 2 = surface length; ``uniform`` = one friction
+``uniform_mu`` for every passable class; ``terrain`` = the energy uses the rise and
+``V_theta`` (else ``weight * mu * d``). Cross slopes are given as tangents
+``|-gx * uy + gy * ux|`` of the Horn gradient at a cell for the unit direction (ux, uy).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .lattice import DC, DR, STEP, UX, UY  # numpy arrays, compiled in as constants
+
+MC_ENERGY, MC_PLANAR, MC_SURFACE = 0, 1, 2
+_DEG = 180.0 / math.pi
+_T15 = math.tan(math.radians(15.0))
+_T30 = math.tan(math.radians(30.0))
+#: Relative margin around a threshold's tangent inside which the angle itself is compared.
+_MARGIN = 1e-9
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _deg(x):
+    return x * _DEG
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _max_nan(a, b):
+    # np.maximum: NaN if either is NaN
+    if a != a or b != b:
+        return math.nan
+    return a if a >= b else b
+
+
+@njit(cache=True, nogil=True, inline="always")
+def v_theta_scalar(theta_deg):
+    """Cross-slope factor of eq. 9: 1 below 15 deg, 2 below 30 deg, 3 from 30 deg on."""
+    if theta_deg < 15.0:
+        return 1.0
+    if theta_deg < 30.0:
+        return 2.0
+    return 3.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _below(t, t_thr, thr_deg):
+    """``degrees(atan(t)) < thr_deg`` for ``t >= 0`` (or NaN), ``t_thr = tan(thr_deg)``:
+    decided on the tangents away from the threshold, on the angle within a relative
+    :data:`_MARGIN` of it (atan is monotonic and accurate to far better), so the answer is
+    the angle comparison's, bit for bit, without an arctangent per move."""
+    if t < t_thr * (1.0 - _MARGIN):
+        return True
+    if t > t_thr * (1.0 + _MARGIN):
+        return False
+    return _deg(math.atan(t)) < thr_deg
+
+
+@njit(cache=True, nogil=True, inline="always")
+def v_theta_tan(t):
+    """:func:`v_theta_scalar` of the angle whose tangent is ``t``."""
+    if _below(t, _T15, 15.0):
+        return 1.0
+    if _below(t, _T30, 30.0):
+        return 2.0
+    return 3.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def cross_tan(gx, gy, ux, uy):
+    """Tangent of the cross slope at a cell of gradient (gx, gy) for direction (ux, uy)."""
+    return abs(-gx * uy + gy * ux)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def piece_cost(d, dz, mu_p, mu_q, t, weight, uniform_mu, tan_asc, tan_desc, tan_cross, max_cross, uniform,
+               terrain, move_cost):
+    """``(cost, energy, slope_ok)`` of one piece with cross-slope tangent ``t`` (the larger
+    of the end cells'); passability of the end cells is the caller's."""
+    mu_used = uniform_mu if uniform else 0.5 * (mu_p + mu_q)
+    if terrain:
+        w = mu_used * d + dz
+        if not (w != w) and w < 0.0:
+            w = 0.0
+        energy = v_theta_tan(t) * weight * w
+    else:
+        energy = weight * mu_used * d
+    # compare tangents rather than degrees so the lattice and segments agree bit for bit
+    slope_ok = (dz <= tan_asc * d) and (-dz <= tan_desc * d) and _below(t, tan_cross, max_cross)
+    if move_cost == MC_ENERGY:
+        cost = energy
+    elif move_cost == MC_PLANAR:
+        cost = d
+    else:
+        cost = math.hypot(d, dz)
+    return cost, energy, slope_ok
+
+
+@njit(cache=True, nogil=True)
+def piece(d, dz, mu_p, mu_q, tp, tq, weight, uniform_mu, tan_asc, tan_desc, tan_cross, max_cross, uniform,
+          terrain, move_cost):
+    """``(cost, energy, slope_ok, alpha_deg, theta_deg, mu)`` of one piece: :func:`piece_cost`
+    and the angles and mean friction it implies."""
+    t = _max_nan(tp, tq)
+    cost, energy, slope_ok = piece_cost(d, dz, mu_p, mu_q, t, weight, uniform_mu, tan_asc, tan_desc, tan_cross,
+                                        max_cross, uniform, terrain, move_cost)
+    return cost, energy, slope_ok, _deg(math.atan2(dz, d)), _deg(math.atan(t)), 0.5 * (mu_p + mu_q)
+
+
+@njit(cache=True, nogil=True)
+def stance_ok(gx, gy, ux, uy, tan_asc, tan_desc, tan_cross, max_cross):
+    """Slopes along (ux, uy) and across within limits at a cell of gradient (gx, gy)."""
+    along = gx * ux + gy * uy
+    return (along <= tan_asc) and (-along <= tan_desc) and _below(cross_tan(gx, gy, ux, uy), tan_cross, max_cross)
+
+
+@njit(cache=True, nogil=True)
+def pieces_array(d, dz, mu_p, mu_q, tp, tq, pass_p, pass_q, weight, uniform_mu, tan_asc, tan_desc, tan_cross,
+                 max_cross, uniform, terrain, move_cost, constraints, cost, energy, passable, slope_ok, ok, alpha, theta,
+                 mu):
+    """:func:`piece` over 1-D arrays of equal length, into the output arrays."""
+    for i in range(d.shape[0]):
+        c, e, s_ok, a, t, m = piece(d[i], dz[i], mu_p[i], mu_q[i], tp[i], tq[i], weight, uniform_mu, tan_asc,
+                                    tan_desc, tan_cross, max_cross, uniform, terrain, move_cost)
+        p = pass_p[i] and pass_q[i]
+        cost[i] = c
+        energy[i] = e
+        passable[i] = p
+        slope_ok[i] = s_ok
+        ok[i] = p and (s_ok or not constraints)
+        alpha[i] = a
+        theta[i] = t
+        mu[i] = m
+
+
+@njit(cache=True, nogil=True)
+def stances_array(gx, gy, ux, uy, tan_asc, tan_desc, tan_cross, max_cross, out):
+    """:func:`stance_ok` over 1-D arrays of equal length, into ``out``."""
+    for i in range(gx.shape[0]):
+        out[i] = stance_ok(gx[i], gy[i], ux[i], uy[i], tan_asc, tan_desc, tan_cross, max_cross)
+
+
+@njit(cache=True, nogil=True)
+def lattice_block(cost, k, r_lo, r_hi, z, mu, passable, gx, gy, cell_size, weight, uniform_mu, tan_asc,
+                  tan_desc, tan_cross, max_cross, uniform, terrain, move_cost, constraints):
+    """Move costs in heading ``k`` from the cells of rows ``r_lo:r_hi`` into the cell-major
+    ``cost[r, c, k]`` (``inf``: not allowed; moves off the raster are not allowed). ``mu``
+    is the friction with ``uniform_mu`` where impassable; with ``constraints`` the slopes
+    must be within limits along the move and the vehicle must be able to stand at the
+    arrival cell facing heading k (:func:`stance_ok`)."""
+    rows, cols = z.shape
+    dr = DR[k]
+    dc = DC[k]
+    ux = UX[k]
+    uy = UY[k]
+    d = cell_size * STEP[k]
+    for r in range(r_lo, r_hi):
+        rq = r + dr
+        for c in range(cols):
+            cq = c + dc
+            if rq < 0 or rq >= rows or cq < 0 or cq >= cols:
+                cost[r, c, k] = np.inf
+                continue
+            if not (passable[r, c] and passable[rq, cq]):
+                cost[r, c, k] = np.inf
+                continue
+            tp = cross_tan(gx[r, c], gy[r, c], ux, uy)
+            tq = cross_tan(gx[rq, cq], gy[rq, cq], ux, uy)
+            ce, _, s_ok = piece_cost(d, z[rq, cq] - z[r, c], mu[r, c], mu[rq, cq], _max_nan(tp, tq), weight,
+                                     uniform_mu, tan_asc, tan_desc, tan_cross, max_cross, uniform, terrain,
+                                     move_cost)
+            if constraints and not (s_ok and stance_ok(gx[rq, cq], gy[rq, cq], ux, uy, tan_asc, tan_desc,
+                                                       tan_cross, max_cross)):
+                cost[r, c, k] = np.inf
+            else:
+                cost[r, c, k] = ce
