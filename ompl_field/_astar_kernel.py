@@ -93,14 +93,17 @@ def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, k, ht):
 @njit(cache=True, nogil=True, error_model="numpy")
 def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, goal_r, goal_c,
                  cell_size, g, parent, closed, hf, hs, counters, settled, max_expansions,
-                 start_cell, start_allowed, ht, single_goal):
+                 start_cell, start_allowed, ht, single_goal, reverse=False):
     """Advance the search by at most ``max_expansions`` expansions.
 
     ``start_allowed[k]`` says whether the first move may go in heading k (the vehicle
     must be able to stand at the start facing it). ``ht`` is the per-cell heuristic of
     ``H_TABLE`` (``inf``: the goal cannot be reached from there, the state is pruned).
     ``single_goal`` >= 0: the only goal's cell (saves a lookup per expansion; its goal
-    index is 0), else -1 and ``goal_id`` is used.
+    index is 0), else -1 and ``goal_id`` is used. ``reverse`` searches the reversed
+    lattice (cells only, a backward search from the goals): the move from v in heading k
+    costs ``cost[v + offset(k), (k + 4) % 8]``, the forward move into v, read in place
+    (no reversed copy of the costs).
     ``counters`` = [heap size, settled goals, expansions so far]. Returns
     ``(status, hf, hs)`` (the heap arrays may have grown).
     """
@@ -151,11 +154,16 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
                 continue
             if at_start and not start_allowed[k]:
                 continue
-            ce = cost[r, c, k]
-            if not (ce < np.inf):
-                continue
             rq = r + DR[k]
             cq = c + DC[k]
+            if reverse:
+                if rq < 0 or rq >= rows or cq < 0 or cq >= cols:
+                    continue
+                ce = cost[rq, cq, (k + 4) & 7]
+            else:
+                ce = cost[r, c, k]  # inf off the raster
+            if not (ce < np.inf):
+                continue
             q = rq * cols + cq
             ns = q * 8 + k if heading else q
             ng = gs + ce

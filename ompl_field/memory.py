@@ -1,12 +1,13 @@
 """How much memory a query on a grid needs, checked before anything big is allocated.
 
 A query (one route, one tour leg source, one EnergyAStar run) keeps, per cell of the
-grid (measured with tracemalloc on a 1000x1000 field: 249 bytes per cell for the full
+grid (measured with tracemalloc: 224 bytes per cell for the full
 heading search, 158 when the relaxation alone solves it):
 
 - the field: elevation, landcover, friction, passable, z_filled, Horn gradient: 49 B;
-- the lattice (``Physics.lattice``): 8 float64 move costs, 64 B, plus an 8 B friction
-  temporary while it is built;
+- the lattice (``Physics.lattice``): 8 float64 move costs, 64 B (the compiled build
+  writes them in place, no temporaries; the backward cost-to-go search reads it in reverse,
+  no reversed copy);
 - the search over (cell, heading) states (``search._state_arrays``): 8 states per cell,
   each a float64 g, an int32 parent (int64 from 2**31 states) and a uint8 closed flag,
   104 B (136 B with int64 parents); the goal ids (4 B), the relaxation's cost-to-go
@@ -31,8 +32,8 @@ __all__ = ["FIELD_BYTES_PER_CELL", "query_memory_bytes", "available_memory_bytes
 
 #: Bytes per cell of a FieldModel (elevation, landcover, friction, passable, z_filled, gradient).
 FIELD_BYTES_PER_CELL = 8 + 8 + 8 + 1 + 8 + 16
-#: Bytes per cell of the lattice of move costs (and the friction temporary of its build).
-LATTICE_BYTES_PER_CELL = 8 * 8 + 8
+#: Bytes per cell of the lattice of move costs (built in place, no temporaries).
+LATTICE_BYTES_PER_CELL = 8 * 8
 #: Bytes per cell of a heading search besides the per-state arrays: goal ids, cost-to-go table, heap.
 SEARCH_EXTRA_BYTES_PER_CELL = 4 + 8 + 32
 #: Bytes per source cell while a raster is read and reprojected.

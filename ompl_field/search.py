@@ -2,7 +2,7 @@
 
 :func:`lattice_search` works on arrays: it checks inputs, builds the kernel's arrays, runs
 it in bounded chunks (so a termination condition is honoured before each search and
-between chunks, and between the headings of the reversed lattice) and turns parent links
+between chunks) and turns parent links
 back into cell paths. :func:`field_search` is the entry for one vehicle on one field (the
 planner and the tours use it): it assembles the lattice, the turn table and the start
 headings from a :class:`ompl_field.Physics` and runs :func:`lattice_search`.
@@ -113,7 +113,7 @@ def lattice_search(cost: np.ndarray, start: Cell, goals: Sequence[Cell], *,
         distance; not admissible) or ``"none"`` (Dijkstra). Several goals force ``"none"``.
     start_allowed : (8,) bool, headings the first move may take (default all).
     should_stop : called before each search's arrays are set up, between kernel chunks and
-        between the eight headings of the reversed lattice (cost-to-go stage); True stops
+        before the backward search of the cost-to-go stage; True stops
         the search with status ``"timeout"`` (no cost, no path).
     relax : with a turn table and an optimal heuristic (``admissible`` or ``none``), first
         solve the relaxation without headings (same moves and costs, no turning rule). Its
@@ -213,21 +213,6 @@ def _stopped(should_stop: StopFn) -> bool:
     return should_stop is not None and bool(should_stop())
 
 
-def _reverse(cost: np.ndarray, should_stop: StopFn = None) -> Optional[np.ndarray]:
-    """Cell-major costs of the reversed lattice: ``rev[v, (k + 4) % 8]`` is the cost of the
-    move into v in heading k; None when ``should_stop()`` says stop before a heading."""
-    rows, cols, _ = cost.shape
-    rev = np.full(cost.shape, np.inf)
-    for k in range(8):
-        if _stopped(should_stop):
-            return None
-        dr, dc = int(DR[k]), int(DC[k])
-        r0, r1 = max(0, dr), rows + min(0, dr)
-        c0, c1 = max(0, dc), cols + min(0, dc)
-        rev[r0:r1, c0:c1, (k + 4) % 8] = cost[r0 - dr:r1 - dr, c0 - dc:c1 - dc, k]
-    return rev
-
-
 def _state_arrays(n_states: int, seeds: Sequence[int]):
     """Fresh search state: g (seeds at 0), parent, closed, a heap holding the seeds (all
     keys 0, so already a heap) and the counters the kernel keeps."""
@@ -255,8 +240,7 @@ def _drive(step, should_stop) -> Optional[int]:
 def _cost_to_go(cost: np.ndarray, goals: Sequence[Cell], should_stop: StopFn,
                 chunk: int) -> tuple[Optional[np.ndarray], int]:
     """:func:`relaxed_cost_to_go` on cell-major ``(rows, cols, 8)`` costs."""
-    rev = _reverse(cost, should_stop)
-    if rev is None or _stopped(should_stop):
+    if _stopped(should_stop):
         return None, 0
     rows, cols, _ = cost.shape
     n_cells = rows * cols
@@ -268,8 +252,8 @@ def _cost_to_go(cost: np.ndarray, goals: Sequence[Cell], should_stop: StopFn,
 
     def step():  # no goal to settle: runs until every reachable cell is closed
         code, heap[0], heap[1] = K.search_chunk(
-            rev, all_moves, False, none_goal, 1, K.H_NONE, 0.0, 0.0, z0, 0, 0, 1.0, g, parent, closed,
-            heap[0], heap[1], counters, no_settled, chunk, -1, all_moves[0], z0, -1)
+            cost, all_moves, False, none_goal, 1, K.H_NONE, 0.0, 0.0, z0, 0, 0, 1.0, g, parent, closed,
+            heap[0], heap[1], counters, no_settled, chunk, -1, all_moves[0], z0, -1, True)
         return code
 
     if _drive(step, should_stop) is None:
@@ -323,7 +307,7 @@ def _search(cost, start, z, hmode, h_a, h_b, cell_size, start_allowed, should_st
         def step():
             code, heap[0], heap[1] = K.search_chunk(
                 cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, gr, gc, cell_size, g, parent,
-                closed, heap[0], heap[1], counters, settled, chunk, start_cell, start_allowed, ht, single)
+                closed, heap[0], heap[1], counters, settled, chunk, start_cell, start_allowed, ht, single, False)
             return code
 
         code = _drive(step, should_stop)

@@ -215,8 +215,8 @@ def test_an_infinite_time_limit_never_stops():
 
 
 def test_every_stage_of_the_search_stops_when_told():
-    # a turn table that binds sends the search through every stage: relaxation, reversed
-    # lattice and backward cost-to-go, heading search
+    # a turn table that binds sends the search through every stage: relaxation, backward
+    # cost-to-go (on the forward lattice read in reverse), heading search
     h = np.arange(8)
     tight = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
     veh = of.vehicle("large")
@@ -237,9 +237,9 @@ def test_every_stage_of_the_search_stops_when_told():
         done = lattice_search(lat.cost, s, [g], should_stop=fn, chunk=chunk, **kw)
         assert done.status == "done" and done.costs[0] == full.costs[0]
         total = calls[0]
-        # one chunk per search: before the relaxation, the 8 headings of the reversed
-        # lattice, before the backward search, before the heading search
-        assert total >= 11
+        # one chunk per search: before the relaxation, before the backward search, before
+        # the heading search
+        assert total >= 3
         for stop_at in range(1, total + 1):
             fn, calls = counter(stop_at)
             res = lattice_search(lat.cost, s, [g], should_stop=fn, chunk=chunk, **kw)
