@@ -22,7 +22,7 @@ from numba import njit
 
 from .lattice import DC, DR, STEP  # numpy arrays, compiled in as constants
 
-RUNNING, DONE, EXHAUSTED = 0, 1, 2
+RUNNING, DONE, EXHAUSTED, GROW = 0, 1, 2, 3
 H_NONE, H_LINEAR, H_PAPER, H_TABLE = 0, 1, 2, 3
 
 
@@ -105,7 +105,11 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
     costs ``cost[v + offset(k), (k + 4) % 8]``, the forward move into v, read in place
     (no reversed copy of the costs).
     ``counters`` = [heap size, settled goals, expansions so far]. Returns
-    ``(status, hf, hs)`` (the heap arrays may have grown).
+    ``(status, hf, hs)``; status ``GROW`` when the heap arrays may not hold the next
+    expansion's pushes: the caller gives larger ones (same first ``counters[0]``
+    entries) and calls again. The heap is never reallocated here: an array variable
+    rebound inside the loop costs numba reference-count updates on every access path,
+    which measured 2-3x the whole search time.
     """
     rows = cost.shape[0]
     cols = cost.shape[1]
@@ -113,12 +117,17 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
     start_state = n_cells * 8 if heading else n_cells
     n = counters[0]
     zg = z[goal_r, goal_c]
+    cap = hf.shape[0]
     done = 0
     while done < max_expansions:
         if n == 0:
             counters[0] = n
             counters[2] += done
             return EXHAUSTED, hf, hs
+        if n + 8 > cap:  # an expansion pushes at most 8: the caller grows the heap
+            counters[0] = n
+            counters[2] += done
+            return GROW, hf, hs
         s, n = _heap_pop(hf, hs, n)
         if closed[s]:
             continue
@@ -175,13 +184,6 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
                     continue
                 g[ns] = ng
                 parent[ns] = s
-                if n >= hf.shape[0]:
-                    hf2 = np.empty(hf.shape[0] * 2, dtype=hf.dtype)
-                    hs2 = np.empty(hs.shape[0] * 2, dtype=hs.dtype)
-                    hf2[:n] = hf[:n]
-                    hs2[:n] = hs[:n]
-                    hf = hf2
-                    hs = hs2
                 n = _heap_push(hf, hs, n, ng + hv, ns)
     counters[0] = n
     counters[2] += done

@@ -226,6 +226,14 @@ def _state_arrays(n_states: int, seeds: Sequence[int]):
     return g, parent, closed, [hf, hs], np.array([len(seeds), 0, 0], dtype=np.int64)
 
 
+def _grow(heap: list, n: int) -> None:
+    """Double the kernel's heap arrays ``heap = [hf, hs]`` keeping their first ``n`` entries."""
+    for i in (0, 1):
+        a = np.empty(2 * heap[i].shape[0], dtype=heap[i].dtype)
+        a[:n] = heap[i][:n]
+        heap[i] = a
+
+
 def _drive(step, should_stop) -> Optional[int]:
     """Run kernel chunks (``step()`` returns the kernel's code) until the search is DONE
     or EXHAUSTED, or ``should_stop()`` says stop between chunks (then None)."""
@@ -251,9 +259,13 @@ def _cost_to_go(cost: np.ndarray, goals: Sequence[Cell], should_stop: StopFn,
     no_settled = np.full(1, -1, dtype=np.int64)
 
     def step():  # no goal to settle: runs until every reachable cell is closed
-        code, heap[0], heap[1] = K.search_chunk(
-            cost, all_moves, False, none_goal, 1, K.H_NONE, 0.0, 0.0, z0, 0, 0, 1.0, g, parent, closed,
-            heap[0], heap[1], counters, no_settled, chunk, -1, all_moves[0], z0, -1, True)
+        code = K.GROW
+        while code == K.GROW:
+            if counters[0] + 8 > heap[0].shape[0]:
+                _grow(heap, int(counters[0]))
+            code, heap[0], heap[1] = K.search_chunk(
+                cost, all_moves, False, none_goal, 1, K.H_NONE, 0.0, 0.0, z0, 0, 0, 1.0, g, parent, closed,
+                heap[0], heap[1], counters, no_settled, chunk, -1, all_moves[0], z0, -1, True)
         return code
 
     if _drive(step, should_stop) is None:
@@ -305,9 +317,14 @@ def _search(cost, start, z, hmode, h_a, h_b, cell_size, start_allowed, should_st
         single = goals[0][0] * cols + goals[0][1] if n_goals == 1 and not trivial else -1
 
         def step():
-            code, heap[0], heap[1] = K.search_chunk(
-                cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, gr, gc, cell_size, g, parent,
-                closed, heap[0], heap[1], counters, settled, chunk, start_cell, start_allowed, ht, single, False)
+            code = K.GROW
+            while code == K.GROW:
+                if counters[0] + 8 > heap[0].shape[0]:
+                    _grow(heap, int(counters[0]))
+                code, heap[0], heap[1] = K.search_chunk(
+                    cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, gr, gc, cell_size, g, parent,
+                    closed, heap[0], heap[1], counters, settled, chunk, start_cell, start_allowed, ht, single,
+                    False)
             return code
 
         code = _drive(step, should_stop)
