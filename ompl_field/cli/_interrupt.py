@@ -10,7 +10,7 @@ child processes, removes every registered temporary output, writes the line and 
 with ``os._exit(130)`` at once: wherever the work is (reading rasters, building the
 lattice, the kernel, an OMPL planner inside ``ompl.tools.Benchmark``) nothing of it needs
 to run again. Only while an output set is being renamed into place is the exit deferred,
-until the last file is in place (see ``ompl_field._rasterio_io.when_settled``).
+until the last file is in place (see ``ompl_field.outputs.when_settled``).
 
 Library code keeps Python's KeyboardInterrupt: only :func:`run_interruptibly` installs
 the handler, for the duration of one command.
@@ -22,7 +22,8 @@ import os
 import signal
 import sys
 import threading
-from typing import Any, Callable
+from types import FrameType
+from typing import Any, Callable, Optional
 
 __all__ = ["run_interruptibly", "interrupted_exit", "flush_std_streams", "LINE"]
 
@@ -37,7 +38,8 @@ def _quiet_unlink(path: bytes) -> None:
         pass
 
 
-def _gil_holding_calls():
+def _gil_holding_calls() -> tuple[Callable[[bytes], Any], Callable[[int], Any],
+                                Callable[[int, bytes], Any], Callable[[int], Any]]:
     """libc's unlink, usleep, write and _exit called with the GIL held (ctypes.PyDLL), so
     that no other thread runs Python between them; the os module's calls without ctypes."""
     try:
@@ -59,11 +61,11 @@ def interrupted_exit() -> None:
     libc calls that keep the GIL, so the worker cannot open a temporary's path again
     (which would create it anew) in between; an open() it had already begun is finished
     by the second pass, 2 ms later (shorter than the interpreter's 5 ms switch interval)."""
-    from .._rasterio_io import _Inflight, inflight_paths, kill_children
+    from ..outputs import inflight_paths, kill_children, registry_lock
 
     line = (("\r\x1b[K" if os.isatty(2) else "") + LINE + "\n").encode()  # over a progress bar or ^C
     unlink, pause, write, leave = _gil_holding_calls()
-    with _Inflight.lock:
+    with registry_lock():
         try:
             kill_children()
             paths = [os.fsencode(p) for p in inflight_paths()]
@@ -77,8 +79,8 @@ def interrupted_exit() -> None:
             leave(EXIT_INTERRUPTED)
 
 
-def _on_sigint(signum, frame) -> None:
-    from .._rasterio_io import when_settled
+def _on_sigint(signum: int, frame: Optional[FrameType]) -> None:
+    from ..outputs import when_settled
 
     when_settled(interrupted_exit)  # never raises into C++ or numba
 

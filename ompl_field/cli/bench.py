@@ -11,7 +11,7 @@ from ._common import (EXIT_OK, InputError, add_field_args, check_point, check_po
                       print_json, quiet_ompl)
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ..benchmark import DEFAULT_PLANNERS
     from ..physics import OBJECTIVES
 
@@ -51,7 +51,7 @@ def run_planners(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .._rasterio_io import check_writable, output_set
+    from ..outputs import check_writable, output_set
     from ..benchmark import PROXY_PLANNERS, check_planners, check_run, plot_paths, run_benchmark, seed_ompl
     from ..physics import OBJECTIVES
     from ..problem import make_setup

@@ -9,7 +9,7 @@ from ._common import (EXIT_OK, InputError, add_field_args, check_point, check_po
                       mute_planner_status, parse_xy, print_json, quiet_ompl, write_route_outputs)
 
 
-def add_parser(sub) -> None:
+def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from ..physics import OBJECTIVES
     from ..planner import PAPER_BASELINES
 
@@ -26,7 +26,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .._rasterio_io import check_writable
+    from ..outputs import check_writable
     from ..export import route_set_paths
     from ..planner import PAPER_BASELINES, plan_configs
     from ..route import route_table
