@@ -1,7 +1,8 @@
 """Tour benchmark: JSON lines.
 
 1. ``demo-tour``: the 9-target demo tour (C -> ... -> E, as in the paper's section 3.3)
-   end to end (leg matrix + order + legs), for the medium and the large vehicle, cold
+   end to end (leg matrix + order + legs) at ``--cell-size`` metres (default 30, the
+   target row of issue 11: warm <= 2 s), for the medium and the large vehicle, cold
    (first call, numba compiling) and warm, serial and on a 2-process pool.
 2. ``matrix``: order quality and time on seeded asymmetric matrices of 9, 12, 20 and 50
    targets (closed tours from node 0): Held-Karp where it is fast (k <= 12), the
@@ -12,7 +13,7 @@
 3. ``pso-success``: the PSO's hit rate of the exact optimum over 100 seeds on seeded
    9-target matrices and on the stored demo matrix (tests/data/tour9.json).
 
-    python examples/benchmark_tours.py [--ks 9 12 20 50] [--matrices 5]
+    python examples/benchmark_tours.py [--ks 9 12 20 50] [--matrices 5] [--cell-size 30]
 
 The matrices are energies of a synthetic hilly landscape: planar distance times
 friction plus a climb term, so uphill and downhill legs differ as on real terrain.
@@ -84,8 +85,8 @@ def elkai_tour(C):
     return order, order_cost(C, order, closed=True)
 
 
-def bench_demo_tour():
-    field = of.datasets.demo_field()
+def bench_demo_tour(cell_size: float = 30.0):
+    field = of.datasets.demo_field(cell_size)
     targets = of.datasets.demo_points(field)
     for veh in ("medium", "large"):
         tour, cold = timed(lambda: of.plan_tour(field, veh, targets, start="C", end="E"))
@@ -94,9 +95,10 @@ def bench_demo_tour():
             of.plan_tour(field, veh, targets, start="C", end="E", executor=ex)  # warm the workers
             tour2, pool = timed(lambda: of.plan_tour(field, veh, targets, start="C", end="E", executor=ex))
         assert tour2.order == tour.order
-        emit(bench="demo-tour", vehicle=veh, targets=len(targets), cells=int(field.shape[0] * field.shape[1]),
+        emit(bench="demo-tour", vehicle=veh, targets=len(targets), cell_size_m=cell_size,
+             cells=int(field.shape[0] * field.shape[1]),
              order="".join(tour.order), energy_j=tour.energy_j, solver=tour.solver, cold_s=round(cold, 3),
-             warm_serial_s=round(warm, 3), warm_pool2_s=round(pool, 3), target_s=5.0)
+             warm_serial_s=round(warm, 3), warm_pool2_s=round(pool, 3), target_warm_s=2.0)
 
 
 def bench_matrices(ks, n_mat):
@@ -143,9 +145,10 @@ def main():
     ap.add_argument("--ks", type=int, nargs="+", default=[9, 12, 20, 50])
     ap.add_argument("--matrices", type=int, default=5, help="seeded matrices per size")
     ap.add_argument("--skip-demo", action="store_true")
+    ap.add_argument("--cell-size", type=float, default=30.0, help="demo tour cell size, m (default 30)")
     args = ap.parse_args()
     if not args.skip_demo:
-        bench_demo_tour()
+        bench_demo_tour(args.cell_size)
     bench_pso_success(args.matrices)
     bench_matrices(args.ks, args.matrices)
 
