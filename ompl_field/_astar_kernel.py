@@ -22,7 +22,7 @@ from numba import njit
 
 from .lattice import DC, DR, STEP  # numpy arrays, compiled in as constants
 
-RUNNING, DONE, EXHAUSTED = 0, 1, 2
+RUNNING, DONE, EXHAUSTED, GROW = 0, 1, 2, 3
 H_NONE, H_LINEAR, H_PAPER, H_TABLE = 0, 1, 2, 3
 
 
@@ -93,16 +93,23 @@ def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, k, ht):
 @njit(cache=True, nogil=True, error_model="numpy")
 def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, goal_r, goal_c,
                  cell_size, g, parent, closed, hf, hs, counters, settled, max_expansions,
-                 start_cell, start_allowed, ht, single_goal):
+                 start_cell, start_allowed, ht, single_goal, reverse=False):
     """Advance the search by at most ``max_expansions`` expansions.
 
     ``start_allowed[k]`` says whether the first move may go in heading k (the vehicle
     must be able to stand at the start facing it). ``ht`` is the per-cell heuristic of
     ``H_TABLE`` (``inf``: the goal cannot be reached from there, the state is pruned).
     ``single_goal`` >= 0: the only goal's cell (saves a lookup per expansion; its goal
-    index is 0), else -1 and ``goal_id`` is used.
+    index is 0), else -1 and ``goal_id`` is used. ``reverse`` searches the reversed
+    lattice (cells only, a backward search from the goals): the move from v in heading k
+    costs ``cost[v + offset(k), (k + 4) % 8]``, the forward move into v, read in place
+    (no reversed copy of the costs).
     ``counters`` = [heap size, settled goals, expansions so far]. Returns
-    ``(status, hf, hs)`` (the heap arrays may have grown).
+    ``(status, hf, hs)``; status ``GROW`` when the heap arrays may not hold the next
+    expansion's pushes: the caller gives larger ones (same first ``counters[0]``
+    entries) and calls again. The heap is never reallocated here: an array variable
+    rebound inside the loop costs numba reference-count updates on every access path,
+    which measured 2-3x the whole search time.
     """
     rows = cost.shape[0]
     cols = cost.shape[1]
@@ -110,12 +117,17 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
     start_state = n_cells * 8 if heading else n_cells
     n = counters[0]
     zg = z[goal_r, goal_c]
+    cap = hf.shape[0]
     done = 0
     while done < max_expansions:
         if n == 0:
             counters[0] = n
             counters[2] += done
             return EXHAUSTED, hf, hs
+        if n + 8 > cap:  # an expansion pushes at most 8: the caller grows the heap
+            counters[0] = n
+            counters[2] += done
+            return GROW, hf, hs
         s, n = _heap_pop(hf, hs, n)
         if closed[s]:
             continue
@@ -151,11 +163,16 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
                 continue
             if at_start and not start_allowed[k]:
                 continue
-            ce = cost[r, c, k]
-            if not (ce < np.inf):
-                continue
             rq = r + DR[k]
             cq = c + DC[k]
+            if reverse:
+                if rq < 0 or rq >= rows or cq < 0 or cq >= cols:
+                    continue
+                ce = cost[rq, cq, (k + 4) & 7]
+            else:
+                ce = cost[r, c, k]  # inf off the raster
+            if not (ce < np.inf):
+                continue
             q = rq * cols + cq
             ns = q * 8 + k if heading else q
             ng = gs + ce
@@ -167,13 +184,6 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
                     continue
                 g[ns] = ng
                 parent[ns] = s
-                if n >= hf.shape[0]:
-                    hf2 = np.empty(hf.shape[0] * 2, dtype=hf.dtype)
-                    hs2 = np.empty(hs.shape[0] * 2, dtype=hs.dtype)
-                    hf2[:n] = hf[:n]
-                    hs2[:n] = hs[:n]
-                    hf = hf2
-                    hs = hs2
                 n = _heap_push(hf, hs, n, ng + hv, ns)
     counters[0] = n
     counters[2] += done
