@@ -234,8 +234,9 @@ def test_killed_worker_and_interrupt_lose_no_finished_run(campaign_dir):
         assert workers
         workers[0].kill()
         n = _count(db)
-        _wait_for(lambda: _count(db) >= n + 2, proc, "two more finished tasks after the worker died")
-        os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C
+        _wait_for(lambda: _count(db) >= n + 2 or proc.poll() == 0, proc, "two more finished tasks after the worker died")
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C
         out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
@@ -253,7 +254,7 @@ def test_killed_worker_and_interrupt_lose_no_finished_run(campaign_dir):
         "SELECT count(*) FROM campaign_tasks").fetchone()
     con.close()
     before = _rows(db)
-    assert 4 <= len(before) < 12
+    assert 4 <= len(before) <= 12  # all 12 when the interrupt came after the last task, before the exit
     res = run_campaign(cfg, workers=0, db=db)
     after = _rows(db)
     assert (res.skipped, res.ran, len(after)) == (len(before), 12 - len(before), 12)
