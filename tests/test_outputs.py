@@ -127,9 +127,10 @@ def test_output_set_replaces_every_file_or_none(tmp_path):
 @pytest.fixture(scope="module")
 def route():
     f = of.datasets.synthetic_field(16, 16, cell_size=30.0, seed=2, relief_m=40.0)
+    from ompl_field.planner import plan_configs  # (of.planner exists only once something imported it)
+
     cells = np.argwhere(f.passable)
-    r = of.planner.plan_configs(f, "medium", f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1]),
-                                ["energy-astar"])[0][1]
+    r = plan_configs(f, "medium", f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1]), ["energy-astar"])[0][1]
     return f, r
 
 
