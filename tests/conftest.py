@@ -18,6 +18,27 @@ ou.setLogLevel(ou.LogLevel.LOG_ERROR)
 PATIENCE_S = 120.0
 
 
+def run_cli(*args, timeout=300, **kw):
+    """``python -m ompl_field.cli ARGS`` in a subprocess (text output captured)."""
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "ompl_field.cli", *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, **kw)
+
+
+def corner_pair(d, n, seed, relief_m):
+    """A seeded n x n synthetic field of 30 m cells written to ``d`` as dem.tif and lc.tif;
+    returns ``(d, start, goal)``, the first and last passable cells' centres as X,Y text."""
+    import ompl_field as of
+
+    f = of.datasets.synthetic_field(n, n, cell_size=30.0, seed=seed, relief_m=relief_m)
+    f.to_geotiffs(d / "dem.tif", d / "lc.tif")
+    cells = np.argwhere(f.passable)
+    a, b = f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1])
+    return d, f"{a[0]:.3f},{a[1]:.3f}", f"{b[0]:.3f},{b[1]:.3f}"
+
+
 def heading_graph(phys, table, start):
     """The (cell, heading) lattice as an explicit networkx graph, the oracle of the search
     tests: node ``"S"`` is the start (no arrival heading; its first moves are those the

@@ -8,8 +8,6 @@ Each case's comment says what the command did before this change."""
 import json
 import math
 import re
-import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -21,15 +19,13 @@ from ompl_field.errors import GridTooLargeError
 from ompl_field.friction import PAPER_FRICTION
 from ompl_field.tours import read_targets
 
-from conftest import write_tif
+from conftest import run_cli, write_tif
 
 # what nanobind prints at interpreter exit (another part of issue 9) is not our output
 _NANOBIND = re.compile(r"^(nanobind: | - |See https://nanobind)")
 
 
-def run(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "ompl_field.cli", *map(str, args)], capture_output=True,
-                          text=True, timeout=timeout)
+run = run_cli
 
 
 def err_lines(stderr):

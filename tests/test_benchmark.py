@@ -13,7 +13,7 @@ import ompl.geometric as og
 import pytest
 
 import ompl_field as of
-from conftest import PATIENCE_S
+from conftest import PATIENCE_S, run_cli
 from ompl_field.benchmark import (DEFAULT_PLANNERS, OMPL_PLANNERS, PROXY_PLANNERS, check_planners,
                                   run_benchmark)
 from ompl_field.errors import FieldError
@@ -150,9 +150,7 @@ def test_bad_arguments_are_one_clear_error(small, tmp_path):
     assert not list(tmp_path.iterdir())
 
 
-def cli(*args):
-    return subprocess.run([sys.executable, "-m", "ompl_field.cli", *args], capture_output=True, text=True,
-                          timeout=300)
+cli = run_cli
 
 
 def test_bench_cli_json_and_errors(small, tmp_path):

@@ -1,29 +1,20 @@
 """Command line: outputs, exit codes, one-line errors without tracebacks."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 import ompl_field as of
+from conftest import corner_pair, run_cli
 
 
-def run(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "ompl_field.cli", *args], capture_output=True, text=True,
-                          timeout=timeout)
+run = run_cli
 
 
 @pytest.fixture(scope="module")
 def pair(tmp_path_factory):
-    d = tmp_path_factory.mktemp("cli")
-    f = of.datasets.synthetic_field(30, 30, cell_size=30.0, seed=11, relief_m=80.0)
-    f.to_geotiffs(d / "dem.tif", d / "lc.tif")
-    cells = np.argwhere(f.passable)
-    a = f.cell_to_world(*cells[0])
-    b = f.cell_to_world(*cells[-1])
-    return d, f"{a[0]:.3f},{a[1]:.3f}", f"{b[0]:.3f},{b[1]:.3f}"
+    return corner_pair(tmp_path_factory.mktemp("cli"), 30, seed=11, relief_m=80.0)
 
 
 def test_plan_writes_geojson_csv_png_and_json(pair):

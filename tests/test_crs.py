@@ -14,15 +14,13 @@ from pyproj import Transformer
 import ompl_field as of
 from ompl_field.crs import utm_crs_for
 
-from conftest import write_tif
+from conftest import run_cli, write_tif
 
 #: 40x40 cells of 0.0005 degrees (about 45 x 55 m) near Jacksboro, Tennessee (UTM 16N)
 LON0, LAT0, STEP, N = -84.30, 36.52, 0.0005, 40
 
 
-def run(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "ompl_field.cli", *args], capture_output=True, text=True,
-                          timeout=timeout)
+run = run_cli
 
 
 @pytest.fixture(scope="module")

@@ -15,10 +15,10 @@ import subprocess
 import sys
 import textwrap
 
-import numpy as np
 import pytest
 
 import ompl_field as of
+from conftest import corner_pair
 
 CHILD = textwrap.dedent(r'''
     import os, sys, time
@@ -154,12 +154,7 @@ def dir_listing(d):
 
 @pytest.fixture(scope="module")
 def tifs(tmp_path_factory):
-    d = tmp_path_factory.mktemp("irq")
-    f = of.datasets.synthetic_field(40, 40, cell_size=30.0, seed=3, relief_m=60.0)
-    f.to_geotiffs(d / "dem.tif", d / "lc.tif")
-    cells = np.argwhere(f.passable)
-    a, b = f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1])
-    return d, f"{a[0]:.3f},{a[1]:.3f}", f"{b[0]:.3f},{b[1]:.3f}"
+    return corner_pair(tmp_path_factory.mktemp("irq"), 40, seed=3, relief_m=60.0)
 
 
 @pytest.fixture

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import ompl_field as of
+from conftest import corner_pair
 
 
 def cli(*args, umask=None, timeout=300, script=False, **kw):
@@ -23,12 +24,7 @@ def cli(*args, umask=None, timeout=300, script=False, **kw):
 
 @pytest.fixture(scope="module")
 def pair(tmp_path_factory):
-    d = tmp_path_factory.mktemp("outputs")
-    f = of.datasets.synthetic_field(20, 20, cell_size=30.0, seed=11, relief_m=60.0)
-    f.to_geotiffs(d / "dem.tif", d / "lc.tif")
-    cells = np.argwhere(f.passable)
-    a, b = f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1])
-    return d, f"{a[0]:.3f},{a[1]:.3f}", f"{b[0]:.3f},{b[1]:.3f}"
+    return corner_pair(tmp_path_factory.mktemp("outputs"), 20, seed=11, relief_m=60.0)
 
 
 def one_line(err):
