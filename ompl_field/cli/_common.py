@@ -15,7 +15,7 @@ if TYPE_CHECKING:
     from ..terrain import FieldModel
 
 __all__ = ["EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE", "EXIT_INTERRUPTED", "InputError",
-           "ArgumentParser", "normalise_argv", "check_positive", "check_point", "mute_planner_status",
+           "ArgumentParser", "normalise_argv", "check_positive", "mute_planner_status",
            "parse_xy", "points_crs", "read_point", "field_info", "field_line", "add_verbose", "planner_arg", "add_field_args", "load_field", "quiet_ompl", "write_route_outputs", "print_json"]
 
 EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_NOROUTE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
@@ -72,14 +72,6 @@ def check_positive(value: Optional[float], flag: str, unit: str, inf: bool = Fal
     return value
 
 
-def check_point(field: Any, xy: tuple, flag: str) -> tuple:
-    """``xy`` inside the raster and on a passable cell; the error names ``flag``."""
-    from ..problem import check_point as _check
-
-    _check(field, xy, flag)
-    return xy
-
-
 class _PlannerStatusFilter(logging.Filter):
     """Drops the planner's own status warning (``EnergyAStar._status``): the command
     reports the same outcome in its last line, so it would be printed twice."""
@@ -116,10 +108,12 @@ def points_crs(args: argparse.Namespace, field: Any) -> Any:
 def read_point(args: argparse.Namespace, field: Any, text: str, flag: str) -> tuple[float, float]:
     """``--start``/``--goal`` as working-CRS coordinates on a passable cell: a demo point
     name, or X,Y in :func:`points_crs` (errors show the point and bounds in that CRS)."""
-    from ..problem import place_point
+    from ..problem import check_point, place_point
 
     if _is_demo(field) and text.strip().upper() in _demo_names():
-        return check_point(field, parse_xy(text, flag, field), flag)
+        xy = parse_xy(text, flag, field)
+        check_point(field, xy, flag)  # inside the raster, passable; the error names the flag
+        return xy
     xy = parse_xy(text, flag, field)
     x, y = place_point(field, xy, flag, points_crs(args, field))[:2]
     return x, y
