@@ -184,3 +184,48 @@ def lattice_block(cost, k, r_lo, r_hi, z, mu, passable, gx, gy, cell_size, weigh
                 cost[r, c, k] = np.inf
             else:
                 cost[r, c, k] = ce
+
+
+@njit(cache=True, nogil=True, inline="always")
+def horn(z, r, c, cell_size):
+    """Horn's gradient ``(dz/dx east, dz/dy north)`` at cell (r, c) of the planning
+    elevation ``z`` (row 0 north; neighbours outside the raster replicate the edge): the
+    one definition, used by the search kernel per cell and by :attr:`FieldModel.gradient`
+    and :class:`ompl_field.physics.Physics` through :func:`horn_cells`."""
+    rows, cols = z.shape
+    r0 = r - 1 if r > 0 else 0
+    r2 = r + 1 if r + 1 < rows else rows - 1
+    c0 = c - 1 if c > 0 else 0
+    c2 = c + 1 if c + 1 < cols else cols - 1
+    a = float(z[r0, c0])
+    b = float(z[r0, c])
+    cc = float(z[r0, c2])
+    d = float(z[r, c0])
+    f = float(z[r, c2])
+    g = float(z[r2, c0])
+    h = float(z[r2, c])
+    i = float(z[r2, c2])
+    s8 = 8.0 * cell_size
+    gx = ((cc + 2.0 * f + i) - (a + 2.0 * d + g)) / s8
+    gy = ((a + 2.0 * b + cc) - (g + 2.0 * h + i)) / s8
+    return gx, gy
+
+
+@njit(cache=True, nogil=True)
+def horn_cells(z, rows_idx, cols_idx, cell_size, gx_out, gy_out):
+    """:func:`horn` at the cells ``(rows_idx[i], cols_idx[i])`` (1-D int arrays) into the outputs."""
+    for i in range(rows_idx.shape[0]):
+        gx, gy = horn(z, rows_idx[i], cols_idx[i], cell_size)
+        gx_out[i] = gx
+        gy_out[i] = gy
+
+
+@njit(cache=True, nogil=True)
+def horn_grid(z, cell_size, gx_out, gy_out):
+    """:func:`horn` at every cell of ``z`` into the (rows, cols) outputs."""
+    rows, cols = z.shape
+    for r in range(rows):
+        for c in range(cols):
+            gx, gy = horn(z, r, c, cell_size)
+            gx_out[r, c] = gx
+            gy_out[r, c] = gy
