@@ -1,12 +1,24 @@
 """Compiled A* / Dijkstra kernel on plain arrays (private; see ompl_field.search).
 
-Grid rules: ``cost[r, c, k]`` (cell-major) is the cost of the move from cell (r, c) in
-heading k (``inf`` = not allowed); headings and the move offsets ``DR``, ``DC`` and lengths
-``STEP`` are those of :mod:`ompl_field.lattice` (0..7 = E, NE, N, NW, W, SW, S, SE; row 0
-is north). A state is a cell (``heading=False``) or ``cell * 8 + arrival heading``
-(``heading=True``). The start is an extra state
-(``n_cells * 8``, resp. ``n_cells``) with no arrival heading: only its moves are limited
+Grid rules: a move set of ``nd = 1 << sh`` moves ``(mdr[k], mdc[k])`` of length
+``mstep[k]`` cells and unit direction ``(mux[k], muy[k])`` (the 8 of
+:mod:`ompl_field.lattice`: 0..7 = E, NE, N, NW, W, SW, S, SE; row 0 is north; move ``k``
+reversed is move ``(k + nd / 2) % nd``). A state is a cell (``heading=False``) or
+``cell * nd + arrival heading`` (``heading=True``). The start is an extra state
+(``n_cells * nd``, resp. ``n_cells``) with no arrival heading: only its moves are limited
 by ``start_allowed``; the start cell reached again later is an ordinary state.
+
+Move costs come from one of three sources (``src``), computed when a move is relaxed:
+
+- ``SRC_FIELD``: the segment physics of :mod:`ompl_field._physics_kernel` on the field's
+  planning arrays (elevation ``z``, class index ``ci`` with the friction and passability
+  lookup tables, Horn's gradient per cell by :func:`~ompl_field._physics_kernel.horn`):
+  the very functions the validators and objectives run, so a move costs here exactly
+  what its motion costs there; nothing is stored per move;
+- ``SRC_CUBE``: a stored cell-major ``cube[r, c, k]`` (``inf`` = not allowed), as
+  :meth:`ompl_field.Physics.lattice` builds it;
+- ``SRC_WEIGHTS``: ``(w[p] + w[q]) / 2 * length`` on a weight grid (scikit-image
+  ``MCP_Geometric``'s isotropic model).
 
 The kernel runs at most ``max_expansions`` expansions per call and keeps all of its
 state in the arrays it is handed, so the caller can check a termination condition
@@ -20,126 +32,210 @@ import math
 import numpy as np
 from numba import njit
 
-from .lattice import DC, DR, STEP  # numpy arrays, compiled in as constants
+from . import _physics_kernel as _pk
+from .lattice import DC, DR, STEP  # noqa: F401  (re-exported: the 8-move set)
 
-RUNNING, DONE, EXHAUSTED, GROW = 0, 1, 2, 3
-H_NONE, H_LINEAR, H_PAPER, H_TABLE = 0, 1, 2, 3
+RUNNING, DONE, EXHAUSTED, GROW, GROW_STORE = 0, 1, 2, 3, 4
+H_NONE, H_LINEAR, H_PAPER, H_TABLE, H_EUCLID = 0, 1, 2, 3, 4
+SRC_CUBE, SRC_FIELD, SRC_WEIGHTS = 0, 1, 2
+#: Indices into the kernel's float parameters ``prm`` ...
+P_CELL, P_WEIGHT, P_UMU, P_TASC, P_TDESC, P_TCROSS, P_MAXCROSS = 0, 1, 2, 3, 4, 5, 6
+#: ... and integer flags ``flg``.
+F_UNIFORM, F_TERRAIN, F_MC, F_CONSTRAINTS = 0, 1, 2, 3
+_SQRT2M1 = math.sqrt(2.0) - 1.0
 
 
-# A 4-ary min-heap on (hf, hs) with lazy deletion; sifts move a hole instead of swapping.
-@njit(cache=True, nogil=True)
-def _heap_push(hf, hs, n, f, s):
+# A 4-ary min-heap of (key, state) pairs interleaved in one float64 array (a state id is
+# exact in a float64 up to 2**53), with lazy deletion; sifts move a hole instead of swapping.
+@njit(cache=True, nogil=True, inline="always")
+def _heap_push(hp, n, f, s):
     i = n
     while i > 0:
         p = (i - 1) >> 2
-        if hf[p] <= f:
+        pf = hp[2 * p]
+        if pf <= f:
             break
-        hf[i] = hf[p]
-        hs[i] = hs[p]
+        hp[2 * i] = pf
+        hp[2 * i + 1] = hp[2 * p + 1]
         i = p
-    hf[i] = f
-    hs[i] = s
+    hp[2 * i] = f
+    hp[2 * i + 1] = s
     return n + 1
 
 
-@njit(cache=True, nogil=True)
-def _heap_pop(hf, hs, n):
-    s = hs[0]
+@njit(cache=True, nogil=True, inline="always")
+def _heap_pop(hp, n):
+    """Remove the smallest entry: returns ``(key, state, new size)``."""
+    f0 = hp[0]
+    s = np.int64(hp[1])
     n -= 1
     if n > 0:
-        f = hf[n]
-        x = hs[n]
+        f = hp[2 * n]
+        x = hp[2 * n + 1]
         i = 0
         while True:
             c = 4 * i + 1
             if c >= n:
                 break
             m = c
-            mf = hf[c]
+            mf = hp[2 * c]
             e = c + 4 if c + 4 < n else n
             for j in range(c + 1, e):
-                if hf[j] < mf:
+                v = hp[2 * j]
+                if v < mf:
                     m = j
-                    mf = hf[j]
+                    mf = v
             if f <= mf:
                 break
-            hf[i] = mf
-            hs[i] = hs[m]
+            hp[2 * i] = mf
+            hp[2 * i + 1] = hp[2 * m + 1]
             i = m
-        hf[i] = f
-        hs[i] = x
-    return s, n
+        hp[2 * i] = f
+        hp[2 * i + 1] = x
+    return f0, s, n
 
 
-@njit(cache=True, nogil=True)
-def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, k, ht):
+@njit(cache=True, nogil=True, inline="always")
+def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, step_k, ht):
     if hmode == H_TABLE:
         return ht[r, c]
-    if hmode == H_LINEAR:
+    if hmode == H_LINEAR or hmode == H_EUCLID:
         dr = abs(r - gr)
         dc = abs(c - gc)
-        if dr > dc:
-            oct_ = dr + (math.sqrt(2.0) - 1.0) * dc
+        if hmode == H_EUCLID:
+            dist = math.sqrt(float(dr * dr + dc * dc))
+        elif dr > dc:
+            dist = dr + _SQRT2M1 * dc
         else:
-            oct_ = dc + (math.sqrt(2.0) - 1.0) * dr
-        v = h_a * oct_ * cell_size + h_b * (zg - z[r, c])
+            dist = dc + _SQRT2M1 * dr
+        v = h_a * dist * cell_size
+        if h_b != 0.0:
+            v += h_b * (zg - float(z[r, c]))
         return v if v > 0.0 else 0.0
     if hmode == H_PAPER:
         dist = math.hypot(r - gr, c - gc) * cell_size
-        return edge_cost / (STEP[k] * cell_size) * dist
+        return edge_cost / (step_k * cell_size) * dist
     return 0.0
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, d, ux, uy, gxp, gyp, gxq, gyq):
+    """Cost of the move from (r, c) to (rq, cq) (both passable) of length ``d`` metres in
+    direction (ux, uy), the end cells' gradients given: :func:`_physics_kernel.piece_cost`
+    and, with constraints, the arrival stance (:func:`_physics_kernel.stance_ok`), exactly
+    as :func:`_physics_kernel.lattice_block`; ``inf`` when not allowed."""
+    tp = _pk.cross_tan(gxp, gyp, ux, uy)
+    tq = _pk.cross_tan(gxq, gyq, ux, uy)
+    dz = float(z[rq, cq]) - float(z[r, c])
+    ce, _, s_ok = _pk.piece_cost(d, dz, mu_lut[ci[r, c]], mu_lut[ci[rq, cq]], _pk._max_nan(tp, tq), prm[P_WEIGHT],
+                                 prm[P_UMU], prm[P_TASC], prm[P_TDESC], prm[P_TCROSS], prm[P_MAXCROSS],
+                                 flg[F_UNIFORM] != 0, flg[F_TERRAIN] != 0, flg[F_MC])
+    if flg[F_CONSTRAINTS] != 0:
+        if not (s_ok and _pk.stance_ok(gxq, gyq, ux, uy, prm[P_TASC], prm[P_TDESC], prm[P_TCROSS],
+                                       prm[P_MAXCROSS])):
+            return np.inf
+    return ce
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _slot(keys, s):
+    """Slot of state ``s`` in the open-addressing table ``keys`` (linear probing; -1 =
+    empty): where it is, or the empty slot where it goes."""
+    m = keys.shape[0] - 1  # a power of two minus one
+    i = ((s ^ (s >> 16)) * 73244475) & m
+    while True:
+        k = keys[i]
+        if k == s or k == -1:
+            return i
+        i = (i + 1) & m
+
+
+@njit(cache=True, nogil=True)
+def rehash(keys, g, parent, closed, new_keys, new_g, new_parent, new_closed):
+    """Move a sparse state table into larger arrays (fresh: keys -1, g inf, closed 0)."""
+    for i in range(keys.shape[0]):
+        k = keys[i]
+        if k >= 0:
+            j = _slot(new_keys, k)
+            new_keys[j] = k
+            new_g[j] = g[i]
+            new_parent[j] = parent[i]
+            new_closed[j] = closed[i]
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
-def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, goal_r, goal_c,
-                 cell_size, g, parent, closed, hf, hs, counters, settled, max_expansions,
-                 start_cell, start_allowed, ht, single_goal, reverse=False):
+def search_chunk(src, cube, z, ci, mu_lut, pass_lut, w, prm, flg, rows, cols,
+                 mdr, mdc, mux, muy, mstep, sh,
+                 allowed, heading, goal_id, n_goals, hmode, h_a, h_b, goal_r, goal_c, ht, stop_key,
+                 sparse, keys, g, parent, closed, track, heap, counters, settled, max_expansions, start_allowed,
+                 single_goal, reverse):
     """Advance the search by at most ``max_expansions`` expansions.
 
-    ``start_allowed[k]`` says whether the first move may go in heading k (the vehicle
-    must be able to stand at the start facing it). ``ht`` is the per-cell heuristic of
-    ``H_TABLE`` (``inf``: the goal cannot be reached from there, the state is pruned).
-    ``single_goal`` >= 0: the only goal's cell (saves a lookup per expansion; its goal
-    index is 0), else -1 and ``goal_id`` is used. ``reverse`` searches the reversed
-    lattice (cells only, a backward search from the goals): the move from v in heading k
-    costs ``cost[v + offset(k), (k + 4) % 8]``, the forward move into v, read in place
-    (no reversed copy of the costs).
-    ``counters`` = [heap size, settled goals, expansions so far]. Returns
-    ``(status, hf, hs)``; status ``GROW`` when the heap arrays may not hold the next
-    expansion's pushes: the caller gives larger ones (same first ``counters[0]``
-    entries) and calls again. The heap is never reallocated here: an array variable
-    rebound inside the loop costs numba reference-count updates on every access path,
-    which measured 2-3x the whole search time.
+    Cost source ``src`` with its arrays (unused ones may be 1-element dummies): ``cube``
+    (SRC_CUBE), ``z, ci, mu_lut, pass_lut, prm, flg`` (SRC_FIELD; ``z`` is also the
+    elevation of the ``H_LINEAR`` heuristic when ``h_b != 0``), ``w`` (SRC_WEIGHTS).
+    ``start_allowed[k]`` says whether the first move may go in heading k. ``ht`` is the
+    per-cell heuristic of ``H_TABLE`` (``inf``: the goal cannot be reached from there, the
+    state is pruned). ``single_goal`` >= 0: the only goal's cell (its goal index is 0),
+    else -1 and ``goal_id`` is used. ``reverse`` searches the reversed lattice (cells
+    only, a backward search from the seeds): the move from v in heading k costs the
+    forward move into v from ``v + offset(k)``. ``stop_key``: a search whose next key
+    exceeds it stops (status DONE; every state not closed then costs more than
+    ``stop_key``); ``inf``: never.
+
+    State store: dense (``sparse`` False: ``g``, ``parent``, ``closed`` indexed by state)
+    or an open-addressing table (``keys`` of a power-of-two length, -1 = empty; ``g``,
+    ``parent``, ``closed`` per slot; :func:`rehash`), which costs memory only for the
+    states the search reaches. ``track`` False: parents are not kept (``parent`` may be a
+    dummy; a cost-to-go search needs none).
+
+    ``counters`` = [heap size, settled goals, expansions, states in the sparse table].
+    Returns the status; ``GROW`` when the heap array may not hold the next expansion's
+    pushes (the caller gives a larger one, same first ``counters[0]`` entries, and calls
+    again), ``GROW_STORE`` when the sparse table may not (:func:`rehash` into one twice
+    as large and call again).
     """
-    rows = cost.shape[0]
-    cols = cost.shape[1]
+    nd = 1 << sh
+    mask = nd - 1
+    half = nd >> 1
     n_cells = rows * cols
-    start_state = n_cells * 8 if heading else n_cells
+    start_state = n_cells * nd if heading else n_cells
     n = counters[0]
-    zg = z[goal_r, goal_c]
-    cap = hf.shape[0]
+    zg = float(z[goal_r, goal_c]) if h_b != 0.0 else 0.0
+    cap = heap.shape[0] >> 1
+    cell_size = prm[P_CELL]
+    field = src == SRC_FIELD
     done = 0
     while done < max_expansions:
         if n == 0:
             counters[0] = n
             counters[2] += done
-            return EXHAUSTED, hf, hs
-        if n + 8 > cap:  # an expansion pushes at most 8: the caller grows the heap
+            return EXHAUSTED
+        if n + nd > cap:  # an expansion pushes at most nd: the caller grows the heap
             counters[0] = n
             counters[2] += done
-            return GROW, hf, hs
-        s, n = _heap_pop(hf, hs, n)
-        if closed[s]:
+            return GROW
+        if sparse and 2 * (counters[3] + nd) > keys.shape[0]:  # load factor <= 1/2
+            counters[0] = n
+            counters[2] += done
+            return GROW_STORE
+        fk, s, n = _heap_pop(heap, n)
+        si = _slot(keys, s) if sparse else s
+        if closed[si]:
             continue
-        closed[s] = 1
+        if fk > stop_key:  # every open state's cost is above stop_key (the search is over)
+            counters[0] = n
+            counters[2] += done
+            return DONE
+        closed[si] = 1
         done += 1
         at_start = s == start_state
         if at_start:
-            cell = -parent[s] - 2  # the start slot stores its cell in parent as -(cell + 2)
+            cell = -parent[si] - 2  # the start slot stores its cell in parent as -(cell + 2)
             hk = -1
         elif heading:
-            cell = s >> 3
-            hk = s & 7
+            cell = s >> sh
+            hk = s & mask
         else:
             cell = s
             hk = -1
@@ -154,49 +250,70 @@ def search_chunk(cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, g
                 if counters[1] >= n_goals:
                     counters[0] = n
                     counters[2] += done
-                    return DONE, hf, hs
+                    return DONE
         r = cell // cols
         c = cell - r * cols
-        gs = g[s]
-        for k in range(8):
-            if hk >= 0 and heading and not allowed[hk, k]:
+        gs = g[si]
+        gxp = 0.0
+        gyp = 0.0
+        if field:
+            gxp, gyp = _pk.horn(z, r, c, cell_size)
+        for k in range(nd):
+            if hk >= 0 and not allowed[hk, k]:
                 continue
             if at_start and not start_allowed[k]:
                 continue
-            rq = r + DR[k]
-            cq = c + DC[k]
-            if reverse:
-                if rq < 0 or rq >= rows or cq < 0 or cq >= cols:
+            rq = r + mdr[k]
+            cq = c + mdc[k]
+            if rq < 0 or rq >= rows or cq < 0 or cq >= cols:
+                continue
+            if field:
+                if not (pass_lut[ci[rq, cq]] and pass_lut[ci[r, c]]):
                     continue
-                ce = cost[rq, cq, (k + 4) & 7]
+                gxq, gyq = _pk.horn(z, rq, cq, cell_size)
+                if reverse:  # the forward move (rq, cq) -> (r, c)
+                    kr = (k + half) & mask
+                    ce = _field_move(z, ci, mu_lut, prm, flg, rq, cq, r, c, cell_size * mstep[kr], mux[kr],
+                                     muy[kr], gxq, gyq, gxp, gyp)
+                else:
+                    ce = _field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, cell_size * mstep[k], mux[k], muy[k],
+                                     gxp, gyp, gxq, gyq)
+            elif src == SRC_CUBE:
+                ce = cube[rq, cq, (k + half) & mask] if reverse else cube[r, c, k]
             else:
-                ce = cost[r, c, k]  # inf off the raster
+                ce = 0.5 * (w[r, c] + w[rq, cq]) * mstep[k] * cell_size
             if not (ce < np.inf):
                 continue
             q = rq * cols + cq
-            ns = q * 8 + k if heading else q
+            ns = (q << sh) + k if heading else q
             ng = gs + ce
-            if ng < g[ns]:  # (a closed state seldom passes this test: read closed after it)
-                if closed[ns]:
+            nsi = _slot(keys, ns) if sparse else ns
+            if ng < g[nsi]:  # (a closed state seldom passes this test: read closed after it)
+                if closed[nsi]:
                     continue
-                hv = _h(hmode, h_a, h_b, z, zg, rq, cq, goal_r, goal_c, cell_size, ce, k, ht)
+                hv = _h(hmode, h_a, h_b, z, zg, rq, cq, goal_r, goal_c, cell_size, ce, mstep[k], ht)
                 if not (hv < np.inf):
                     continue
-                g[ns] = ng
-                parent[ns] = s
-                n = _heap_push(hf, hs, n, ng + hv, ns)
+                if sparse and keys[nsi] < 0:
+                    keys[nsi] = ns
+                    counters[3] += 1
+                g[nsi] = ng
+                if track:
+                    parent[nsi] = s
+                n = _heap_push(heap, n, ng + hv, ns)
     counters[0] = n
     counters[2] += done
-    return RUNNING, hf, hs
+    return RUNNING
 
 
 @njit(cache=True, nogil=True)
-def trace(parent, state, heading, n_cells):
-    """States from the start to ``state`` (inclusive), following parents."""
+def trace(sparse, keys, parent, state, heading, n_cells, nd):
+    """States from the start to ``state`` (inclusive), following parents (dense or
+    sparse store, as :func:`search_chunk`)."""
     out = np.empty(64, dtype=np.int64)
     m = 0
     s = state
-    start_state = n_cells * 8 if heading else n_cells
+    start_state = n_cells * nd if heading else n_cells
     while True:
         if m >= out.shape[0]:
             o2 = np.empty(out.shape[0] * 2, dtype=np.int64)
@@ -204,10 +321,14 @@ def trace(parent, state, heading, n_cells):
             out = o2
         out[m] = s
         m += 1
-        if s == start_state:
-            break
-        p = parent[s]
-        if p < 0:
+        p = parent[_slot(keys, s) if sparse else s]
+        if s == start_state or p < 0:
             break
         s = p
     return out[:m][::-1].copy()
+
+
+@njit(cache=True, nogil=True)
+def slot_of(keys, s):
+    """:func:`_slot` for callers outside the kernel."""
+    return _slot(keys, s)

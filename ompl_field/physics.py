@@ -157,6 +157,17 @@ class Physics:
         mc = {"energy": _pk.MC_ENERGY, "planar": _pk.MC_PLANAR}.get(spec.move_cost, _pk.MC_SURFACE)
         return spec.friction == "uniform", bool(spec.terrain), mc
 
+    def kernel_params(self, kind: str = "energy", constraints: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """``(prm, flg)``: the float parameters and integer flags the compiled search reads to
+        compute a move's cost on the fly under objective ``kind`` (the order of
+        :data:`ompl_field._astar_kernel.P_CELL` ... and ``F_UNIFORM`` ...), the same values
+        :meth:`_core` and :meth:`lattice` hand the compiled physics."""
+        uniform, terrain, mc = self._objective_codes(kind)
+        prm = np.array([self.field.cell_size, self.weight, self.uniform_mu, self.tan_asc, self.tan_desc,
+                        self.tan_cross, float(self.max_cross)], dtype=np.float64)
+        flg = np.array([int(uniform), int(terrain), mc, int(bool(constraints))], dtype=np.int64)
+        return prm, flg
+
     def _core(self, d: np.ndarray, dz: np.ndarray, mu_p: np.ndarray, mu_q: np.ndarray, tcross_p: np.ndarray,
               tcross_q: np.ndarray, pass_p: np.ndarray, pass_q: np.ndarray, kind: str = "energy",
               constraints: bool = True) -> PieceFigures:

@@ -38,9 +38,13 @@ if TYPE_CHECKING:
     from .terrain import FieldModel
     from .vehicles import Vehicle
 
-__all__ = ["EnergyAStar", "PAPER_BASELINES", "SEARCHES", "plan_configs"]
+__all__ = ["EnergyAStar", "PAPER_BASELINES", "SEARCHES", "COSTS", "plan_configs"]
 
 log = logging.getLogger("ompl_field")
+
+#: Where the heading search takes its move costs (:func:`ompl_field.search.field_search`):
+#: computed in the kernel from the field (``field``) or a stored lattice (``lattice``).
+COSTS = ("field", "lattice")
 
 #: The paper's experiments as named configurations of EnergyAStar, and ours: traditional
 #: A* in the plane (eq. 1-3, Fig. 9a) and in the 3-D model (Fig. 10a, Table 4a), the
@@ -100,7 +104,12 @@ class EnergyAStar(ob.Planner):
     chunk : expansions per kernel call between termination-condition checks.
     relax : solve the relaxation without headings first (see
         :func:`ompl_field.search.lattice_search`); same costs, usually much faster.
-    reuse_lattice : take the move costs from the caches of
+    costs : ``"field"`` (default): the compiled search computes each move's energy when
+        it relaxes it, from the field's arrays, with the physics every other component
+        calls (nothing stored per move, nothing to build); ``"lattice"``: from the stored
+        move costs of :meth:`ompl_field.physics.Physics.lattice` (64 B per cell, built
+        once; the paper's cell search, ``search="cell"``, always uses them).
+    reuse_lattice : with stored move costs, take them from the caches of
         :meth:`ompl_field.physics.Physics.lattice` (shared by setups, tour legs and runs);
         False builds them inside every ``solve`` and keeps nothing, so a timed run (as in
         :func:`ompl_field.benchmark.run_benchmark`) includes the build, as it does for
@@ -145,9 +154,12 @@ class EnergyAStar(ob.Planner):
     def __init__(self, si: ob.SpaceInformation, objective: Optional[str] = None,
                  heuristic: str = "admissible", turning: bool = True, constraints: bool = True,
                  chunk: int = 100_000, name: Optional[str] = None, relax: bool = True,
-                 reuse_lattice: bool = True, search: str = "heading", bend: str = "cell") -> None:
+                 reuse_lattice: bool = True, search: str = "heading", bend: str = "cell",
+                 costs: str = "field") -> None:
         if search not in SEARCHES:
             raise FieldError(f"search must be one of {', '.join(SEARCHES)}, got {search!r}")
+        if costs not in COSTS:
+            raise FieldError(f"costs must be one of {', '.join(COSTS)}, got {costs!r}")
         if bend not in BENDS:
             raise FieldError(f"bend must be one of {', '.join(BENDS)}, got {bend!r}")
         heuristics = ("admissible", "paper", "distance") if search == "cell" else ("admissible", "paper")
@@ -174,6 +186,7 @@ class EnergyAStar(ob.Planner):
         self.chunk = chunk
         self.relax = bool(relax)
         self.reuse_lattice = bool(reuse_lattice)
+        self.costs = costs
         self._reset()
 
     @classmethod
@@ -247,7 +260,7 @@ class EnergyAStar(ob.Planner):
             res = field_search(prob.physics, start_cell, [goal_cell], objective=self.objective,
                                constraints=self.constraints, turning=self.turning, table=prob.turn_rule.table,
                                heuristic=self.heuristic, should_stop=stop, chunk=self.chunk,
-                               relax=self.relax, reuse_lattice=self.reuse_lattice)
+                               relax=self.relax, reuse_lattice=self.reuse_lattice, costs=self.costs)
         self.last_result = res
         if res.status == "timeout":
             return self._status(ob.PlannerStatus.TIMEOUT)

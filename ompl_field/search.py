@@ -14,17 +14,18 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Callable, NamedTuple, Optional, Sequence
 
 import numpy as np
 
 from . import _astar_kernel as K
-from .lattice import DC, DR, heading_of_offset
+from .lattice import DC, DR, STEP, UX, UY, heading_of_offset
 
 if TYPE_CHECKING:
     from .physics import Physics
 
-__all__ = ["SearchResult", "lattice_search", "field_search", "relaxed_cost_to_go", "HEURISTICS"]
+__all__ = ["SearchResult", "lattice_search", "field_search", "grid_search", "relaxed_cost_to_go", "plan_arrays",
+           "HEURISTICS", "COST_TO_GO_SLACK"]
 
 Cell = tuple[int, int]
 StopFn = Optional[Callable[[], bool]]
@@ -44,10 +45,81 @@ class SearchResult:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
+class _Source(NamedTuple):
+    """Where the kernel takes its move costs from (the arrays of :func:`K.search_chunk`;
+    unused ones are 1-element dummies)."""
+
+    src: int
+    cube: np.ndarray
+    z: np.ndarray
+    ci: np.ndarray
+    mu_lut: np.ndarray
+    pass_lut: np.ndarray
+    w: np.ndarray
+    prm: np.ndarray
+    flg: np.ndarray
+    rows: int
+    cols: int
+
+    @property
+    def cell_size(self) -> float:
+        return float(self.prm[K.P_CELL])
+
+
+_D2F = np.zeros((1, 1))
+_D2U = np.zeros((1, 1), dtype=np.uint8)
+_D3F = np.zeros((1, 1, 1))
+_D1F = np.zeros(1)
+_D1B = np.zeros(1, dtype=np.bool_)
+_D1I = np.zeros(4, dtype=np.int64)
+_D1L = np.full(1, -1, dtype=np.int64)
+_D1P = np.zeros(1, dtype=np.int32)
+#: The move set of the lattice: 8 moves (shift 3), :mod:`ompl_field.lattice`'s.
+_MOVES = (np.ascontiguousarray(DR), np.ascontiguousarray(DC), np.ascontiguousarray(UX), np.ascontiguousarray(UY),
+          np.ascontiguousarray(STEP), 3)
+#: The cost-to-go search of the relaxation stops at this multiple of the relaxed route's
+#: cost: beyond it the table holds that bound, which keeps the heuristic consistent.
+COST_TO_GO_SLACK = 1.25
+
+
+def _prm(cell_size: float) -> np.ndarray:
+    prm = np.zeros(7)
+    prm[K.P_CELL] = cell_size
+    return prm
+
+
+def _cube_source(cost_cm: np.ndarray, z: np.ndarray, cell_size: float) -> _Source:
+    rows, cols, _ = cost_cm.shape
+    return _Source(K.SRC_CUBE, cost_cm, z, _D2U, _D1F, _D1B, _D2F, _prm(cell_size), _D1I, rows, cols)
+
+
+def _field_source(physics: Physics, kind: str, constraints: bool) -> _Source:
+    """The field's planning arrays (elevation, class index, friction and passability lookup
+    tables) and the vehicle's parameters: the kernel computes each move's physics itself."""
+    z, ci, mu_lut, pass_lut = plan_arrays(physics.field)
+    prm, flg = physics.kernel_params(kind, constraints)
+    rows, cols = z.shape
+    return _Source(K.SRC_FIELD, _D3F, z, ci, mu_lut, pass_lut, _D2F, prm, flg, rows, cols)
+
+
+def plan_arrays(f: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(z, class_index, mu_lut, pass_lut)`` of a field: the planning elevation (nodata
+    filled), the per-cell class index and, per index, the friction (NaN: impassable) and
+    passability; what the compiled search reads."""
+    if hasattr(f, "class_index"):
+        return f.z_filled, f.class_index, f.mu_lut, f.pass_lut
+    mu = np.where(f.passable, f.friction, np.nan)
+    vals, inv = np.unique(np.nan_to_num(mu, nan=-1.0), return_inverse=True)
+    ci = inv.reshape(f.shape).astype(np.uint8 if len(vals) <= 256 else np.uint16)
+    mu_lut = np.where(vals < 0, np.nan, vals)
+    return f.z_filled, ci, mu_lut, np.isfinite(mu_lut)
+
+
 def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, objective: str = "energy",
                  constraints: bool = True, turning: bool = True, table: Optional[np.ndarray] = None,
                  path_width: float = 6.0, heuristic: str = "admissible", should_stop: StopFn = None,
-                 chunk: int = 200_000, relax: bool = True, reuse_lattice: bool = True) -> SearchResult:
+                 chunk: int = 200_000, relax: bool = True, reuse_lattice: bool = True,
+                 costs: str = "field") -> SearchResult:
     """Least-cost lattice routes of ``physics.vehicle`` on ``physics.field`` from the cell
     ``start`` to every cell of ``goals`` (``(row, col)`` each).
 
@@ -59,36 +131,49 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
     turning : search over (cell, arrival heading) with the turn ``table`` (default: the
         vehicle's, :meth:`Vehicle.allowed_turns` at the field's cell size and
         ``path_width``); False searches cells only.
-    reuse_lattice : take the lattice from the caches of :meth:`Physics.lattice` (False:
-        build it afresh and keep nothing).
+    costs : ``"field"`` (default): the kernel computes each move's cost when it relaxes
+        it, from the field's arrays, with the compiled physics every other component
+        calls (nothing stored per move); ``"lattice"``: from the stored move costs of
+        :meth:`Physics.lattice` (built once, 64 B per cell; pays when many searches run
+        on one field).
+    reuse_lattice : with ``costs="lattice"``, take the lattice from the caches of
+        :meth:`Physics.lattice` (False: build it afresh and keep nothing).
     heuristic, should_stop, chunk, relax : as for :func:`lattice_search`; ``should_stop``
         is also called between the blocks of a lattice build.
 
     Returns the :class:`SearchResult` of :func:`lattice_search`, with
     ``extra["lattice_built"]`` and ``extra["lattice_s"]`` (whether this call built the
-    lattice, and the seconds it took to get it); when ``should_stop`` stopped the build,
+    lattice, and the seconds it took to get it; False and the time to gather the field's
+    arrays with ``costs="field"``); when ``should_stop`` stopped the build,
     status ``"timeout"`` and ``extra["stopped_in"] == "lattice"``.
     """
+    if costs not in ("field", "lattice"):
+        raise ValueError(f"costs must be 'field' or 'lattice', got {costs!r}")
     f = physics.field
     built: list[bool] = []
     t0 = time.perf_counter()
+    if costs == "lattice":
+        def build_stop() -> bool:  # called only while a lattice is being built
+            built.append(True)
+            return _stopped(should_stop)
 
-    def build_stop() -> bool:  # called only while a lattice is being built
-        built.append(True)
-        return _stopped(should_stop)
-
-    lat = physics.lattice(objective, constraints, should_stop=build_stop, cache=reuse_lattice)
-    info: dict[str, Any] = dict(lattice_built=bool(built), lattice_s=time.perf_counter() - t0)
-    if lat is None:
-        return SearchResult("timeout", np.full(len(goals), np.inf), [None] * len(goals), 0, info["lattice_s"],
-                            dict(info, stopped_in="lattice"))
+        lat = physics.lattice(objective, constraints, should_stop=build_stop, cache=reuse_lattice)
+        if lat is None:
+            info0: dict[str, Any] = dict(lattice_built=True, lattice_s=time.perf_counter() - t0, costs=costs)
+            return SearchResult("timeout", np.full(len(goals), np.inf), [None] * len(goals), 0,
+                                info0["lattice_s"], dict(info0, stopped_in="lattice"))
+        source = _cube_source(np.ascontiguousarray(lat.cost.transpose(1, 2, 0)), f.z_filled, f.cell_size)
+        h_a, h_b = lat.h_a, lat.h_b
+    else:
+        source = _field_source(physics, objective, constraints)
+        h_a, h_b = physics.heuristic_params(objective)
+    info: dict[str, Any] = dict(lattice_built=bool(built), lattice_s=time.perf_counter() - t0, costs=costs)
     allowed = None
     if turning:
         allowed = table if table is not None else physics.vehicle.allowed_turns(f.cell_size, path_width)
-    res = lattice_search(lat.cost, start, goals, cell_size=f.cell_size, z=f.z_filled, allowed=allowed,
-                         heuristic=heuristic, h_a=lat.h_a, h_b=lat.h_b,
-                         start_allowed=physics.start_headings(start) if constraints else None,
-                         should_stop=should_stop, chunk=chunk, relax=relax)
+    res = _lattice_search(source, start, goals, allowed=allowed, heuristic=heuristic, h_a=h_a, h_b=h_b,
+                          start_allowed=physics.start_headings(start) if constraints else None,
+                          should_stop=should_stop, chunk=chunk, relax=relax, t0=time.perf_counter())
     res.extra.update(info)
     return res
 
@@ -119,8 +204,11 @@ def lattice_search(cost: np.ndarray, start: Cell, goals: Sequence[Cell], *,
         solve the relaxation without headings (same moves and costs, no turning rule). Its
         cost is a lower bound of the heading lattice's, so a goal it cannot reach is
         unreachable, and a goal whose relaxed path obeys the turn table is solved
-        optimally; only the other goals are searched over (cell, heading). The costs are
-        those of the full search; among equal-cost routes another may be returned.
+        optimally; only the other goals are searched over (cell, heading), guided by the
+        relaxation's exact cost-to-go (a backward search over cells, stopped at
+        :data:`COST_TO_GO_SLACK` times the relaxed cost, beyond which the table holds that
+        bound). The costs are those of the full search; among equal-cost routes another
+        may be returned.
     """
     t0 = time.perf_counter()
     cost = np.asarray(cost)
@@ -129,10 +217,44 @@ def lattice_search(cost: np.ndarray, start: Cell, goals: Sequence[Cell], *,
     _, rows, cols = cost.shape
     # the kernel reads cell-major (rows, cols, 8); free when cost is a view of such an
     # array (as Physics.lattice builds it), one copy otherwise
-    cost = np.ascontiguousarray(cost.transpose(1, 2, 0), dtype=np.float64)
+    cm = np.ascontiguousarray(cost.transpose(1, 2, 0), dtype=np.float64)
+    zz = np.zeros((1, 1)) if z is None else np.ascontiguousarray(z)
+    if z is None:
+        h_b = 0.0
+    return _lattice_search(_cube_source(cm, zz, float(cell_size)), start, goals, allowed=allowed,
+                           heuristic=heuristic, h_a=h_a, h_b=h_b, start_allowed=start_allowed,
+                           should_stop=should_stop, chunk=chunk, relax=relax, t0=t0)
+
+
+def grid_search(weights: np.ndarray, start: Cell, goals: Sequence[Cell], *, cell_size: float = 1.0,
+                heuristic: str = "admissible", should_stop: StopFn = None,
+                chunk: int = 1 << 20) -> SearchResult:
+    """Least-cost 8-connected paths on an isotropic weight grid: a move between
+    neighbours p, q costs ``(w_p + w_q) / 2 * length`` (scikit-image ``MCP_Geometric``'s
+    model; ``inf`` weights are impassable), computed in the kernel as it relaxes the move.
+    ``heuristic="admissible"`` uses ``min(w) * octile distance``."""
+    w = np.ascontiguousarray(weights, dtype=np.float64)
+    if w.ndim != 2:
+        raise ValueError(f"weights must be a 2-D array, got shape {w.shape}")
+    rows, cols = w.shape
+    fin = w[np.isfinite(w)]
+    if fin.size and fin.min() < 0:
+        raise ValueError("weights must not be negative")
+    h_a = float(fin.min()) if fin.size else 0.0
+    src = _Source(K.SRC_WEIGHTS, _D3F, _D2F, _D2U, _D1F, _D1B, w, _prm(float(cell_size)), _D1I, rows, cols)
+    return _lattice_search(src, start, goals, allowed=None, heuristic=heuristic, h_a=h_a, h_b=0.0,
+                           start_allowed=None, should_stop=should_stop, chunk=chunk, relax=False,
+                           t0=time.perf_counter())
+
+
+def _lattice_search(source: _Source, start: Cell, goals: Sequence[Cell], *, allowed: Optional[np.ndarray],
+                    heuristic: str, h_a: float, h_b: float, start_allowed: Optional[np.ndarray],
+                    should_stop: StopFn, chunk: int, relax: bool, t0: float) -> SearchResult:
+    rows, cols = source.rows, source.cols
     if heuristic not in HEURISTICS:
         raise ValueError(f"heuristic must be one of {', '.join(HEURISTICS)}, got {heuristic!r}")
     goals = [_cell(g) for g in goals]
+    start = _cell(start)
     for what, (r, c) in [("start", start)] + [("goal", g) for g in goals]:
         if not (0 <= r < rows and 0 <= c < cols):
             raise ValueError(f"{what} cell ({r}, {c}) is outside the {rows}x{cols} grid")
@@ -143,16 +265,12 @@ def lattice_search(cost: np.ndarray, start: Cell, goals: Sequence[Cell], *,
         allowed = np.ascontiguousarray(allowed, dtype=np.bool_)
         if allowed.shape != (8, 8):
             raise ValueError(f"allowed must be an 8x8 table, got {allowed.shape}")
-    if z is None:
-        z = np.zeros((rows, cols))
-    z = np.ascontiguousarray(z, dtype=np.float64)
     start_allowed = (np.ones(8, dtype=np.bool_) if start_allowed is None
                      else np.ascontiguousarray(start_allowed, dtype=np.bool_))
     hmode = {"admissible": K.H_LINEAR, "paper": K.H_PAPER, "none": K.H_NONE}[heuristic]
     if len(set(goals)) > 1:
         hmode = K.H_NONE
-    args = (cost, tuple(map(int, start)), z, hmode, float(h_a), float(h_b), float(cell_size), start_allowed,
-            should_stop, int(chunk))
+    args = (source, start, hmode, float(h_a), float(h_b), start_allowed, should_stop, int(chunk))
     extra: dict = {}
     if not (heading and relax and hmode != K.H_PAPER):
         status, costs, paths, expansions = _search(*args, allowed, goals)
@@ -173,12 +291,15 @@ def lattice_search(cost: np.ndarray, start: Cell, goals: Sequence[Cell], *,
         # the relaxation's exact cost-to-go (one backward search over cells) is a
         # consistent heuristic for the heading lattice: its edges are a subset
         sub = [goals[j] for j in todo]
-        ht, eb = _cost_to_go(cost, sub, should_stop, int(chunk))
+        stop_key = COST_TO_GO_SLACK * float(max(costs[j] for j in todo))
+        ht, eb = _cost_to_go(source, sub, should_stop, int(chunk), stop_key)
         expansions += eb
+        extra["cost_to_go_expansions"] = eb
         if ht is None:
             return SearchResult("timeout", np.full(len(goals), np.inf), [None] * len(goals), expansions,
                                 time.perf_counter() - t0, extra)
         status, c2, p2, e2 = _search(*args, allowed, sub, ht)
+        del ht
         expansions += e2
         for j, cj, pj in zip(todo, c2, p2):
             costs[j], paths[j] = cj, pj
@@ -201,7 +322,8 @@ def relaxed_cost_to_go(cost: np.ndarray, goals: Sequence[Cell], *, should_stop: 
     if cost.ndim != 3 or cost.shape[0] != 8:
         raise ValueError(f"cost must have shape (8, rows, cols), got {cost.shape}")
     cm = np.ascontiguousarray(cost.transpose(1, 2, 0), dtype=np.float64)
-    return _cost_to_go(cm, [_cell(g) for g in goals], should_stop, int(chunk))
+    return _cost_to_go(_cube_source(cm, np.zeros((1, 1)), 1.0), [_cell(g) for g in goals], should_stop,
+                       int(chunk), np.inf)
 
 
 def _cell(g: Sequence[int]) -> Cell:
@@ -213,25 +335,63 @@ def _stopped(should_stop: StopFn) -> bool:
     return should_stop is not None and bool(should_stop())
 
 
-def _state_arrays(n_states: int, seeds: Sequence[int]):
-    """Fresh search state: g (seeds at 0), parent, closed, a heap holding the seeds (all
-    keys 0, so already a heap) and the counters the kernel keeps."""
-    g = np.full(n_states, np.inf)
-    parent = np.full(n_states, -1, dtype=np.int64 if n_states >= 2**31 - 1 else np.int32)
-    closed = np.zeros(n_states, dtype=np.uint8)
-    hf = np.zeros(max(1 << 14, 2 * len(seeds)), dtype=np.float64)
-    hs = np.empty(hf.shape[0], dtype=np.int64)
-    hs[:len(seeds)] = seeds
-    g[list(seeds)] = 0.0
-    return g, parent, closed, [hf, hs], np.array([len(seeds), 0, 0], dtype=np.int64)
+class _Store:
+    """The kernel's per-state arrays: dense (indexed by state) or a sparse open-addressing
+    table (memory for the states reached only), ``g`` (float64), ``parent`` (int32, int64
+    from 2**31 states or in the sparse table; a dummy when ``track`` is False) and
+    ``closed`` (uint8); with the heap of (key, state) pairs and the kernel's counters."""
 
+    def __init__(self, n_states: int, seeds: Sequence[int], *, sparse: bool = False, track: bool = True) -> None:
+        self.sparse, self.track = sparse, track
+        if sparse:
+            cap = 1 << max(12, (4 * len(seeds)).bit_length())
+            self.keys = np.full(cap, -1, dtype=np.int64)
+            n_slots = cap
+        else:
+            self.keys = _D1L
+            n_slots = n_states
+        self.g = np.full(n_slots, np.inf)
+        ptype = np.int64 if (sparse or n_states >= 2**31 - 1) else np.int32
+        self.parent = np.full(n_slots, -1, dtype=ptype) if track else _D1P
+        self.closed = np.zeros(n_slots, dtype=np.uint8)
+        self.heap = np.zeros(2 * max(1 << 14, 2 * len(seeds)))
+        self.heap[1:2 * len(seeds):2] = seeds  # all keys 0: already a heap
+        self.counters = np.array([len(seeds), 0, 0, 0], dtype=np.int64)
+        for s in seeds:
+            self.g[self.slot(s)] = 0.0
 
-def _grow(heap: list, n: int) -> None:
-    """Double the kernel's heap arrays ``heap = [hf, hs]`` keeping their first ``n`` entries."""
-    for i in (0, 1):
-        a = np.empty(2 * heap[i].shape[0], dtype=heap[i].dtype)
-        a[:n] = heap[i][:n]
-        heap[i] = a
+    def slot(self, s: int) -> int:
+        """The slot of state ``s`` (inserted when new, in the sparse table)."""
+        if not self.sparse:
+            return int(s)
+        i = int(K.slot_of(self.keys, int(s)))
+        if self.keys[i] < 0:
+            self.keys[i] = s
+            self.counters[3] += 1
+        return i
+
+    def value(self, s: int) -> float:
+        if not self.sparse:
+            return float(self.g[s])
+        i = int(K.slot_of(self.keys, int(s)))
+        return float(self.g[i]) if self.keys[i] == s else np.inf
+
+    def grow_heap(self) -> None:
+        """Double the heap keeping its first ``counters[0]`` entries."""
+        a = np.empty(2 * self.heap.shape[0])
+        m = 2 * int(self.counters[0])
+        a[:m] = self.heap[:m]
+        self.heap = a
+
+    def grow_table(self) -> None:
+        """Double the sparse table."""
+        cap = 2 * self.keys.shape[0]
+        keys, g = np.full(cap, -1, dtype=np.int64), np.full(cap, np.inf)
+        parent = np.full(cap, -1, dtype=np.int64) if self.track else _D1P
+        closed = np.zeros(cap, dtype=np.uint8)
+        K.rehash(self.keys, self.g, self.parent if self.track else np.full(self.keys.shape[0], -1, np.int64),
+                 self.closed, keys, g, parent if self.track else np.full(cap, -1, np.int64), closed)
+        self.keys, self.g, self.parent, self.closed = keys, g, parent, closed
 
 
 def _drive(step, should_stop) -> Optional[int]:
@@ -245,106 +405,128 @@ def _drive(step, should_stop) -> Optional[int]:
             return None
 
 
-def _cost_to_go(cost: np.ndarray, goals: Sequence[Cell], should_stop: StopFn,
-                chunk: int) -> tuple[Optional[np.ndarray], int]:
-    """:func:`relaxed_cost_to_go` on cell-major ``(rows, cols, 8)`` costs."""
+def _runner(source: _Source, st: _Store, *, heading: bool, allowed: np.ndarray, goal_id: np.ndarray,
+            n_goals: int, hmode: int, h_a: float, h_b: float, goal: Cell, ht: np.ndarray, stop_key: float,
+            settled: np.ndarray, chunk: int, start_allowed: np.ndarray, single: int, reverse: bool):
+    """A ``step()`` for :func:`_drive`: one kernel chunk, growing the heap and the sparse
+    table as the kernel asks."""
+    mdr, mdc, mux, muy, mstep, sh = _MOVES
+    nd = 1 << sh
+
+    def step() -> int:
+        while True:
+            if st.counters[0] + nd > st.heap.shape[0] // 2:
+                st.grow_heap()
+            code = K.search_chunk(source.src, source.cube, source.z, source.ci, source.mu_lut, source.pass_lut,
+                                  source.w, source.prm, source.flg, rows=source.rows, cols=source.cols,
+                                  mdr=mdr, mdc=mdc, mux=mux, muy=muy, mstep=mstep, sh=sh, allowed=allowed,
+                                  heading=heading, goal_id=goal_id, n_goals=n_goals, hmode=hmode, h_a=h_a, h_b=h_b,
+                                  goal_r=goal[0], goal_c=goal[1], ht=ht, stop_key=stop_key, sparse=st.sparse,
+                                  keys=st.keys, g=st.g, parent=st.parent, closed=st.closed, track=st.track,
+                                  heap=st.heap, counters=st.counters, settled=settled, max_expansions=chunk,
+                                  start_allowed=start_allowed, single_goal=single, reverse=reverse)
+            if code == K.GROW:
+                st.grow_heap()
+            elif code == K.GROW_STORE:
+                st.grow_table()
+            else:
+                return code
+
+    return step
+
+
+def _cost_to_go(source: _Source, goals: Sequence[Cell], should_stop: StopFn, chunk: int,
+                stop_key: float) -> tuple[Optional[np.ndarray], int]:
+    """:func:`relaxed_cost_to_go` on a cost source; with a finite ``stop_key`` the search
+    stops there and the table holds ``min(cost-to-go, stop_key)`` (consistent: every cell
+    not settled costs more than ``stop_key``)."""
     if _stopped(should_stop):
         return None, 0
-    rows, cols, _ = cost.shape
+    rows, cols = source.rows, source.cols
     n_cells = rows * cols
-    g, parent, closed, heap, counters = _state_arrays(n_cells + 1, sorted({r * cols + c for r, c in goals}))
-    none_goal = np.full(n_cells, -1, dtype=np.int32)
+    st = _Store(n_cells + 1, sorted({r * cols + c for r, c in goals}), track=False)
     all_moves = np.ones((8, 8), dtype=np.bool_)
-    z0 = np.zeros((1, 1))
+    none_goal = np.full(1, -1, dtype=np.int32)
     no_settled = np.full(1, -1, dtype=np.int64)
-
-    def step():  # no goal to settle: runs until every reachable cell is closed
-        code = K.GROW
-        while code == K.GROW:
-            if counters[0] + 8 > heap[0].shape[0]:
-                _grow(heap, int(counters[0]))
-            code, heap[0], heap[1] = K.search_chunk(
-                cost, all_moves, False, none_goal, 1, K.H_NONE, 0.0, 0.0, z0, 0, 0, 1.0, g, parent, closed,
-                heap[0], heap[1], counters, no_settled, chunk, -1, all_moves[0], z0, -1, True)
-        return code
-
+    # no goal to settle: runs until every reachable cell is closed (or the stop key)
+    step = _runner(source, st, heading=False, allowed=all_moves, goal_id=none_goal, n_goals=1, hmode=K.H_NONE,
+                   h_a=0.0, h_b=0.0, goal=(0, 0), ht=_D2F, stop_key=float(stop_key), settled=no_settled,
+                   chunk=chunk, start_allowed=all_moves[0], single=n_cells + 1, reverse=True)
     if _drive(step, should_stop) is None:
-        return None, int(counters[2])
-    return g[:n_cells].reshape(rows, cols), int(counters[2])
+        return None, int(st.counters[2])
+    expansions = int(st.counters[2])
+    table = st.g[:n_cells].reshape(rows, cols)
+    del st
+    if np.isfinite(stop_key):
+        np.minimum(table, stop_key, out=table)
+    return table, expansions
 
 
-def _search(cost, start, z, hmode, h_a, h_b, cell_size, start_allowed, should_stop, chunk, allowed, goals,
-            htab=None):
+def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, start_allowed: np.ndarray,
+            should_stop: StopFn, chunk: int, allowed: Optional[np.ndarray], goals: Sequence[Cell],
+            htab: Optional[np.ndarray] = None):
     """One kernel search over cells (``allowed`` None) or (cell, heading) states;
-    ``htab`` (rows, cols): a per-cell heuristic (replaces ``hmode``)."""
-    rows, cols, _ = cost.shape
+    ``htab`` (rows, cols): a per-cell heuristic (replaces ``hmode``; the states are then
+    kept in a sparse table, as such a search reaches few)."""
+    rows, cols = source.rows, source.cols
     n_cells = rows * cols
     heading = allowed is not None
+    nd = 8
     if not heading:
         allowed = np.ones((8, 8), dtype=np.bool_)
     sr, sc = start
     start_cell = sr * cols + sc
-    goal_id = np.full(n_cells, -1, dtype=np.int32)
     uniq: dict = {}
     for g in goals:
         uniq.setdefault(g, len(uniq))
     costs = np.full(len(goals), np.inf)
     paths: list = [None] * len(goals)
-    trivial = []
-    for g, i in uniq.items():
-        if g == (sr, sc):
-            trivial.append(i)
-        else:
-            goal_id[g[0] * cols + g[1]] = i
+    trivial = [i for g, i in uniq.items() if g == (sr, sc)]
     n_goals = len(uniq) - len(trivial)
     settled = np.full(len(uniq), -1, dtype=np.int64)
+    single = goals[0][0] * cols + goals[0][1] if n_goals == 1 and not trivial else -1
+    if single >= 0:
+        goal_id = np.full(1, -1, dtype=np.int32)
+    else:
+        goal_id = np.full(n_cells, -1, dtype=np.int32)
+        for g, i in uniq.items():
+            if g != (sr, sc):
+                goal_id[g[0] * cols + g[1]] = i
 
-    n_states = n_cells * 8 + 1 if heading else n_cells + 1
+    n_states = n_cells * nd + 1 if heading else n_cells + 1
     if htab is not None:
         hmode, ht = K.H_TABLE, np.ascontiguousarray(htab, dtype=np.float64)
     else:
-        ht = np.zeros((1, 1))
+        ht = _D2F
     status = "done"
     expansions = 0
     if n_goals > 0 and _stopped(should_stop):
         status = "timeout"  # before the arrays are set up
     elif n_goals > 0:
-        start_state = n_cells * 8 if heading else n_cells
-        g, parent, closed, heap, counters = _state_arrays(n_states, [start_state])
-        parent[start_state] = -(start_cell + 2)
-        gr, gc = goals[0]
-        # one goal with index 0: the kernel compares cells instead of looking up goal_id
-        single = goals[0][0] * cols + goals[0][1] if n_goals == 1 and not trivial else -1
-
-        def step():
-            code = K.GROW
-            while code == K.GROW:
-                if counters[0] + 8 > heap[0].shape[0]:
-                    _grow(heap, int(counters[0]))
-                code, heap[0], heap[1] = K.search_chunk(
-                    cost, allowed, heading, goal_id, n_goals, hmode, h_a, h_b, z, gr, gc, cell_size, g, parent,
-                    closed, heap[0], heap[1], counters, settled, chunk, start_cell, start_allowed, ht, single,
-                    False)
-            return code
-
+        start_state = n_cells * nd if heading else n_cells
+        st = _Store(n_states, [start_state], sparse=heading and htab is not None)
+        st.parent[st.slot(start_state)] = -(start_cell + 2)
+        step = _runner(source, st, heading=heading, allowed=allowed, goal_id=goal_id, n_goals=n_goals, hmode=hmode,
+                       h_a=h_a, h_b=h_b, goal=goals[0], ht=ht, stop_key=np.inf, settled=settled, chunk=chunk,
+                       start_allowed=start_allowed, single=single, reverse=False)
         code = _drive(step, should_stop)
         status = "done" if code == K.DONE else "exhausted" if code == K.EXHAUSTED else "timeout"
-        expansions = int(counters[2])
+        expansions = int(st.counters[2])
         for gg, i in uniq.items():
-            st = settled[i]
-            if st < 0:
+            s_ = int(settled[i])
+            if s_ < 0:
                 continue
-            states = K.trace(parent, st, heading, n_cells)[1:]  # drop the start slot
+            states = K.trace(st.sparse, st.keys, st.parent, s_, heading, n_cells, nd)[1:]  # drop the start slot
             if heading:
-                cells = np.concatenate([[start_cell], states >> 3])
-                heads = (states & 7).astype(np.int64)
+                cells = np.concatenate([[start_cell], states // nd])
+                heads = (states % nd).astype(np.int64)
                 heads = np.concatenate([[heads[0] if len(heads) else 0], heads])
             else:
                 cells = np.concatenate([[start_cell], states])
                 heads = _headings_of(cells, cols)
             for j, gj in enumerate(goals):
                 if gj == gg:
-                    costs[j] = g[st]
+                    costs[j] = st.value(s_)
                     paths[j] = (cells // cols, cells % cols, heads)
     for i in trivial:
         for j, gj in enumerate(goals):

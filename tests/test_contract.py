@@ -59,8 +59,8 @@ def counter(stop_at=None):
     return fn, calls
 
 
-def solve(ss, planner=None, ptc=None):
-    p = planner or of.EnergyAStar(ss.getSpaceInformation())
+def solve(ss, planner=None, ptc=None, **options):
+    p = planner or of.EnergyAStar(ss.getSpaceInformation(), **options)
     ss.setPlanner(p)
     status = ss.solve(ptc if ptc is not None else ob.PlannerTerminationCondition(counter()[0]))
     return p, status.getStatus()
@@ -171,7 +171,7 @@ def test_solve_stopped_while_building_returns_timeout_and_a_later_solve_is_right
     f = of.FieldModel.from_arrays(z, lc, 10.0)
     ss = of.make_setup(f, "medium", f.cell_to_world(2, 2), f.cell_to_world(12, 11))
     fn, calls = counter(3)
-    p, st = solve(ss, ptc=ob.PlannerTerminationCondition(fn))
+    p, st = solve(ss, ptc=ob.PlannerTerminationCondition(fn), costs="lattice")
     assert st == ob.PlannerStatus.TIMEOUT
     assert calls[0] == 3 and p.last_result.status == "timeout" and p.last_result.extra["stopped_in"] == "lattice"
     assert p.last_cost is None and p.lattice_cost is None and not ss.haveSolutionPath()
@@ -269,6 +269,8 @@ def test_fresh_and_cleared_planners_have_every_attribute():
 
 
 def test_benchmark_builds_the_lattice_inside_every_run(monkeypatch, tmp_path):
+    # EnergyAStar computes move costs in the kernel (nothing to build or carry between
+    # runs); the paper's cell search stores them: each timed run builds its own
     builds = []
     real = Physics._build_lattice
 
@@ -281,11 +283,13 @@ def test_benchmark_builds_the_lattice_inside_every_run(monkeypatch, tmp_path):
     f = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=5, relief_m=40.0)
     cells = np.argwhere(f.passable)
     ss = of.make_setup(f, "medium", f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1]))
-    solve(ss)
-    solve(ss)  # outside benchmarks the lattice is reused
+    solve(ss, costs="lattice")
+    solve(ss, costs="lattice")  # outside benchmarks the lattice is reused
     assert len(builds) == 1
+    solve(ss)
+    assert len(builds) == 1  # costs computed in the kernel: no lattice
     res = run_benchmark(ss, ["EnergyAStar", "paper-astar"], time_limit=60.0, runs=2, log=tmp_path / "b.log")
-    assert len(builds) == 1 + 4  # each timed run built its own, cache or not
+    assert len(builds) == 1 + 2  # each timed run of the cell search built its own, cache or not
     assert all(r["exact"] for r in res.runs) and len(res.runs) == 4
 
 

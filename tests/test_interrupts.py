@@ -181,8 +181,10 @@ def test_interrupt_while_reading_rasters(tifs, old_outputs):
 
 @pytest.mark.parametrize("stage", ["lattice", "kernel"])
 def test_interrupt_while_planning(stage, old_outputs):
+    # the paper's cell search builds a lattice of stored move costs; ours computes them in the kernel
+    planner = ["--planner", "paper-astar"] if stage == "lattice" else []
     res = interrupt_at(stage, ["plan", "--demo", "--start", "A", "--goal", "B", "--out",
-                               old_outputs / "route.geojson"], cwd=old_outputs)
+                               old_outputs / "route.geojson"] + planner, cwd=old_outputs)
     assert_interrupted(*res)
     assert_old_outputs_unchanged(old_outputs)
 
