@@ -6,8 +6,11 @@ the relaxation step, and with a turn table that binds (the relaxation's worst ca
     python examples/benchmark_kernel.py [--sizes 512 1024 2048]
 
 Cost model for the isotropic grids: moving between 8-neighbours p, q costs
-``(w_p + w_q) / 2 * length`` (MCP_Geometric's); pyastar2d uses its own model (cost of
-the entered cell), so only its time is comparable. Times are wall-clock seconds, warm
+``(w_p + w_q) / 2 * length`` (MCP_Geometric's), computed by the kernel as it relaxes a
+move (``search.grid_search``; ``ours_cube_s``: the same search reading a stored cube of
+move costs, built outside the timing); pyastar2d uses its own model (cost of the entered
+cell), so only its time is comparable. The demo rows run ``search.field_search`` as
+EnergyAStar does (move costs from the field's arrays in the kernel). Times are wall-clock seconds, warm
 (numba compiled beforehand); ratios are what to read on a noisy machine.
 """
 
@@ -21,7 +24,7 @@ import time
 import numpy as np
 
 from ompl_field.lattice import DC, DR
-from ompl_field.search import lattice_search
+from ompl_field.search import field_search, grid_search, lattice_search
 
 
 def iso_costs(w):
@@ -52,14 +55,18 @@ def main():
     args = ap.parse_args()
     small = np.ones((8, 8))
     lattice_search(iso_costs(small), (0, 0), [(7, 7)], cell_size=1.0, h_a=1.0)  # compile
+    grid_search(small, (0, 0), [(7, 7)])
     for n in args.sizes:
         rng = np.random.default_rng(args.seed)
         w = rng.uniform(1.0, 10.0, (n, n))
         cost = iso_costs(w)
         s, g = (0, 0), (n - 1, n - 1)
-        res, t_ours = best_of(lambda: lattice_search(cost, s, [g], cell_size=1.0, h_a=1.0, h_b=0.0))
+        res, t_ours = best_of(lambda: grid_search(w, s, [g]))
+        res_c, t_cube = best_of(lambda: lattice_search(cost, s, [g], cell_size=1.0, h_a=float(w.min()), h_b=0.0))
+        del cost
         rec = {"bench": "isotropic", "n": n, "ours_s": t_ours, "ours_cost": float(res.costs[0]),
-               "ours_expansions": res.expansions}
+               "ours_expansions": res.expansions, "ours_cube_s": t_cube,
+               "cube_same_cost": bool(res_c.costs[0] == res.costs[0])}
         try:
             import pyastar2d
 
@@ -90,13 +97,14 @@ def main():
     pts = of.datasets.demo_points(f)
     veh = of.vehicle("medium")
     ph = Physics(f, veh)
-    lat = ph.lattice("energy")
     sc, gc = f.world_to_cell(*pts["A"]), f.world_to_cell(*pts["B"])
-    kw = dict(cell_size=f.cell_size, z=f.z_filled, h_a=lat.h_a, h_b=lat.h_b)
-    r_head, t_head = best_of(lambda: lattice_search(lat.cost, sc, [gc], allowed=veh.allowed_turns(f.cell_size), **kw))
-    r_flat, t_flat = best_of(lambda: lattice_search(lat.cost, sc, [gc], allowed=None, **kw))
-    r_full, t_full = best_of(lambda: lattice_search(lat.cost, sc, [gc], allowed=veh.allowed_turns(f.cell_size),
-                                                    relax=False, **kw))
+
+    def run(**kw):
+        return field_search(ph, sc, [gc], **kw)
+
+    r_head, t_head = best_of(lambda: run())
+    r_flat, t_flat = best_of(lambda: run(turning=False))
+    r_full, t_full = best_of(lambda: run(relax=False))
     print(json.dumps({"bench": "demo-30m", "cells": int(f.shape[0] * f.shape[1]), "heading_s": t_head,
                       "no_heading_s": t_flat, "ratio_heading_vs_none": t_head / t_flat,
                       "relaxed_route_obeys_turns": r_head.extra.get("heading_goals") == 0,
@@ -107,8 +115,8 @@ def main():
     # fails, and the heading search runs after it: the worst case of the relaxation step
     h = np.arange(8)
     tight = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
-    r_t, t_t = best_of(lambda: lattice_search(lat.cost, sc, [gc], allowed=tight, **kw))
-    r_tf, t_tf = best_of(lambda: lattice_search(lat.cost, sc, [gc], allowed=tight, relax=False, **kw))
+    r_t, t_t = best_of(lambda: run(table=tight))
+    r_tf, t_tf = best_of(lambda: run(table=tight, relax=False))
     print(json.dumps({"bench": "demo-30m-binding-turns", "heading_s": t_t, "heading_without_relaxation_s": t_tf,
                       "no_heading_s": t_flat, "ratio_heading_vs_none": t_t / t_flat,
                       "heading_goals_after_relaxation": r_t.extra.get("heading_goals"),

@@ -96,9 +96,7 @@ def _heap_pop(hp, n):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, step_k, ht):
-    if hmode == H_TABLE:
-        return ht[r, c]
+def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, step_k):
     if hmode == H_LINEAR or hmode == H_EUCLID:
         dr = abs(r - gr)
         dc = abs(c - gc)
@@ -151,43 +149,51 @@ def _slot(keys, s):
 
 
 @njit(cache=True, nogil=True)
-def rehash(keys, g, parent, closed, new_keys, new_g, new_parent, new_closed):
-    """Move a sparse state table into larger arrays (fresh: keys -1, g inf, closed 0)."""
+def rehash(keys, g, parent, new_keys, new_g, new_parent):
+    """Move a sparse state table into larger arrays (fresh: keys -1, g inf)."""
     for i in range(keys.shape[0]):
         k = keys[i]
         if k >= 0:
             j = _slot(new_keys, k)
             new_keys[j] = k
             new_g[j] = g[i]
-            new_parent[j] = parent[i]
-            new_closed[j] = closed[i]
+            if parent is not None:
+                new_parent[j] = parent[i]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def search_chunk(src, cube, z, ci, mu_lut, pass_lut, w, prm, flg, rows, cols,
+def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                  mdr, mdc, mux, muy, mstep, sh,
-                 allowed, heading, goal_id, n_goals, hmode, h_a, h_b, goal_r, goal_c, ht, stop_key,
-                 sparse, keys, g, parent, closed, track, heap, counters, settled, max_expansions, start_allowed,
+                 allowed, goal_id, n_goals, hmode, h_a, h_b, goal_r, goal_c, ht, stop_key,
+                 keys, g, parent, heap, counters, settled, max_expansions, start_cell, start_allowed,
                  single_goal, reverse):
     """Advance the search by at most ``max_expansions`` expansions.
 
-    Cost source ``src`` with its arrays (unused ones may be 1-element dummies): ``cube``
-    (SRC_CUBE), ``z, ci, mu_lut, pass_lut, prm, flg`` (SRC_FIELD; ``z`` is also the
-    elevation of the ``H_LINEAR`` heuristic when ``h_b != 0``), ``w`` (SRC_WEIGHTS).
-    ``start_allowed[k]`` says whether the first move may go in heading k. ``ht`` is the
-    per-cell heuristic of ``H_TABLE`` (``inf``: the goal cannot be reached from there, the
-    state is pruned). ``single_goal`` >= 0: the only goal's cell (its goal index is 0),
-    else -1 and ``goal_id`` is used. ``reverse`` searches the reversed lattice (cells
-    only, a backward search from the seeds): the move from v in heading k costs the
+    The cost source is ``w`` (SRC_WEIGHTS) if it is not None, else ``cube`` (SRC_CUBE)
+    if not None, else the field: ``z, ci, mu_lut, pass_lut, prm, flg`` (``z`` is also the
+    elevation of the ``H_LINEAR`` heuristic when ``h_b != 0``; ``prm[P_CELL]`` the cell
+    size in every mode). Arguments that are None select a variant at compile time (numba
+    prunes the branches on ``is None``): each combination is its own specialised machine
+    code, with no test of the mode per move.
+
+    ``allowed`` None: a search over cells; else the (nd, nd) turn table ``[arrival,
+    next]`` of a search over (cell, heading) states. ``start_allowed[k]`` says whether
+    the first move may go in heading k. ``ht`` (None unless ``H_TABLE``) is a per-cell
+    heuristic (``inf``: the goal cannot be reached from there, the state is pruned).
+    ``single_goal`` >= 0: the only goal's cell (its goal index is 0; ``goal_id`` may be
+    None), else -1 and ``goal_id`` is used. ``reverse`` searches the reversed lattice
+    (cells only, a backward search from the seeds): the move from v in heading k costs the
     forward move into v from ``v + offset(k)``. ``stop_key``: a search whose next key
     exceeds it stops (status DONE; every state not closed then costs more than
     ``stop_key``); ``inf``: never.
 
-    State store: dense (``sparse`` False: ``g``, ``parent``, ``closed`` indexed by state)
-    or an open-addressing table (``keys`` of a power-of-two length, -1 = empty; ``g``,
-    ``parent``, ``closed`` per slot; :func:`rehash`), which costs memory only for the
-    states the search reaches. ``track`` False: parents are not kept (``parent`` may be a
-    dummy; a cost-to-go search needs none).
+    State store: dense (``keys`` None: ``g`` and ``parent`` indexed by state) or an
+    open-addressing table (``keys`` of a power-of-two length, -1 = empty; ``g`` and
+    ``parent`` per slot; :func:`rehash`), which costs memory only for the states the
+    search reaches. A closed state's ``g`` has its sign bit set (``-g``; the start's
+    ``-0.0``): no closed array to read, and a closed state never passes ``ng < g``, so it
+    is never reopened; the caller reads costs as ``abs(g)``. ``parent`` None: parents are
+    not kept (a cost-to-go search needs none).
 
     ``counters`` = [heap size, settled goals, expansions, states in the sparse table].
     Returns the status; ``GROW`` when the heap array may not hold the next expansion's
@@ -199,12 +205,15 @@ def search_chunk(src, cube, z, ci, mu_lut, pass_lut, w, prm, flg, rows, cols,
     mask = nd - 1
     half = nd >> 1
     n_cells = rows * cols
+    heading = allowed is not None
     start_state = n_cells * nd if heading else n_cells
     n = counters[0]
     zg = float(z[goal_r, goal_c]) if h_b != 0.0 else 0.0
     cap = heap.shape[0] >> 1
     cell_size = prm[P_CELL]
-    field = src == SRC_FIELD
+    reach = 1  # the longest move's offset, in cells
+    for k in range(nd):
+        reach = max(reach, abs(mdr[k]), abs(mdc[k]))
     done = 0
     while done < max_expansions:
         if n == 0:
@@ -215,23 +224,28 @@ def search_chunk(src, cube, z, ci, mu_lut, pass_lut, w, prm, flg, rows, cols,
             counters[0] = n
             counters[2] += done
             return GROW
-        if sparse and 2 * (counters[3] + nd) > keys.shape[0]:  # load factor <= 1/2
-            counters[0] = n
-            counters[2] += done
-            return GROW_STORE
+        if keys is not None:
+            if 2 * (counters[3] + nd) > keys.shape[0]:  # load factor <= 1/2
+                counters[0] = n
+                counters[2] += done
+                return GROW_STORE
         fk, s, n = _heap_pop(heap, n)
-        si = _slot(keys, s) if sparse else s
-        if closed[si]:
+        if keys is not None:
+            si = _slot(keys, s)
+        else:
+            si = s
+        gs = g[si]
+        if math.copysign(1.0, gs) < 0.0:  # closed already (a stale entry)
             continue
         if fk > stop_key:  # every open state's cost is above stop_key (the search is over)
             counters[0] = n
             counters[2] += done
             return DONE
-        closed[si] = 1
+        g[si] = -gs
         done += 1
         at_start = s == start_state
         if at_start:
-            cell = -parent[si] - 2  # the start slot stores its cell in parent as -(cell + 2)
+            cell = start_cell
             hk = -1
         elif heading:
             cell = s >> sh
@@ -242,8 +256,10 @@ def search_chunk(src, cube, z, ci, mu_lut, pass_lut, w, prm, flg, rows, cols,
         if not at_start:
             if single_goal >= 0:
                 gid = 0 if cell == single_goal else -1
-            else:
+            elif goal_id is not None:
                 gid = goal_id[cell]
+            else:
+                gid = -1
             if gid >= 0 and settled[gid] < 0:
                 settled[gid] = s
                 counters[1] += 1
@@ -253,22 +269,42 @@ def search_chunk(src, cube, z, ci, mu_lut, pass_lut, w, prm, flg, rows, cols,
                     return DONE
         r = cell // cols
         c = cell - r * cols
-        gs = g[si]
+        interior = r >= reach and c >= reach and r < rows - reach and c < cols - reach
         gxp = 0.0
         gyp = 0.0
-        if field:
+        p_ok = True
+        wp = 0.0
+        if w is not None:
+            wp = float(w[r, c])
+        elif cube is None:
             gxp, gyp = _pk.horn(z, r, c, cell_size)
+            p_ok = pass_lut[ci[r, c]]
         for k in range(nd):
-            if hk >= 0 and not allowed[hk, k]:
-                continue
+            if allowed is not None:
+                if hk >= 0 and not allowed[hk, k]:
+                    continue
             if at_start and not start_allowed[k]:
                 continue
             rq = r + mdr[k]
             cq = c + mdc[k]
-            if rq < 0 or rq >= rows or cq < 0 or cq >= cols:
+            if not interior:
+                if rq < 0 or rq >= rows or cq < 0 or cq >= cols:
+                    continue
+            q = rq * cols + cq
+            ns = (q << sh) + k if heading else q
+            if keys is not None:
+                nsi = _slot(keys, ns)
+            else:
+                nsi = ns
+            gq = g[nsi]
+            if math.copysign(1.0, gq) < 0.0:  # closed: no need to price the move
                 continue
-            if field:
-                if not (pass_lut[ci[rq, cq]] and pass_lut[ci[r, c]]):
+            if w is not None:
+                ce = 0.5 * (wp + float(w[rq, cq])) * mstep[k] * cell_size
+            elif cube is not None:
+                ce = cube[rq, cq, (k + half) & mask] if reverse else cube[r, c, k]
+            else:
+                if not (p_ok and pass_lut[ci[rq, cq]]):
                     continue
                 gxq, gyq = _pk.horn(z, rq, cq, cell_size)
                 if reverse:  # the forward move (rq, cq) -> (r, c)
@@ -278,27 +314,22 @@ def search_chunk(src, cube, z, ci, mu_lut, pass_lut, w, prm, flg, rows, cols,
                 else:
                     ce = _field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, cell_size * mstep[k], mux[k], muy[k],
                                      gxp, gyp, gxq, gyq)
-            elif src == SRC_CUBE:
-                ce = cube[rq, cq, (k + half) & mask] if reverse else cube[r, c, k]
-            else:
-                ce = 0.5 * (w[r, c] + w[rq, cq]) * mstep[k] * cell_size
             if not (ce < np.inf):
                 continue
-            q = rq * cols + cq
-            ns = (q << sh) + k if heading else q
             ng = gs + ce
-            nsi = _slot(keys, ns) if sparse else ns
-            if ng < g[nsi]:  # (a closed state seldom passes this test: read closed after it)
-                if closed[nsi]:
-                    continue
-                hv = _h(hmode, h_a, h_b, z, zg, rq, cq, goal_r, goal_c, cell_size, ce, mstep[k], ht)
-                if not (hv < np.inf):
-                    continue
-                if sparse and keys[nsi] < 0:
-                    keys[nsi] = ns
-                    counters[3] += 1
+            if ng < gq:
+                if ht is not None:
+                    hv = ht[rq, cq]
+                    if not (hv < np.inf):
+                        continue
+                else:
+                    hv = _h(hmode, h_a, h_b, z, zg, rq, cq, goal_r, goal_c, cell_size, ce, mstep[k])
+                if keys is not None:
+                    if keys[nsi] < 0:
+                        keys[nsi] = ns
+                        counters[3] += 1
                 g[nsi] = ng
-                if track:
+                if parent is not None:
                     parent[nsi] = s
                 n = _heap_push(heap, n, ng + hv, ns)
     counters[0] = n
@@ -307,7 +338,7 @@ def search_chunk(src, cube, z, ci, mu_lut, pass_lut, w, prm, flg, rows, cols,
 
 
 @njit(cache=True, nogil=True)
-def trace(sparse, keys, parent, state, heading, n_cells, nd):
+def trace(keys, parent, state, heading, n_cells, nd):
     """States from the start to ``state`` (inclusive), following parents (dense or
     sparse store, as :func:`search_chunk`)."""
     out = np.empty(64, dtype=np.int64)
@@ -321,7 +352,10 @@ def trace(sparse, keys, parent, state, heading, n_cells, nd):
             out = o2
         out[m] = s
         m += 1
-        p = parent[_slot(keys, s) if sparse else s]
+        if keys is not None:
+            p = parent[_slot(keys, s)]
+        else:
+            p = parent[s]
         if s == start_state or p < 0:
             break
         s = p

@@ -72,8 +72,6 @@ _D3F = np.zeros((1, 1, 1))
 _D1F = np.zeros(1)
 _D1B = np.zeros(1, dtype=np.bool_)
 _D1I = np.zeros(4, dtype=np.int64)
-_D1L = np.full(1, -1, dtype=np.int64)
-_D1P = np.zeros(1, dtype=np.int32)
 #: The move set of the lattice: 8 moves (shift 3), :mod:`ompl_field.lattice`'s.
 _MOVES = (np.ascontiguousarray(DR), np.ascontiguousarray(DC), np.ascontiguousarray(UX), np.ascontiguousarray(UY),
           np.ascontiguousarray(STEP), 3)
@@ -231,9 +229,13 @@ def grid_search(weights: np.ndarray, start: Cell, goals: Sequence[Cell], *, cell
                 chunk: int = 1 << 20) -> SearchResult:
     """Least-cost 8-connected paths on an isotropic weight grid: a move between
     neighbours p, q costs ``(w_p + w_q) / 2 * length`` (scikit-image ``MCP_Geometric``'s
-    model; ``inf`` weights are impassable), computed in the kernel as it relaxes the move.
+    model; ``inf`` weights are impassable), computed in the kernel as it relaxes the move
+    (in float64; a float32 grid is read as it is).
     ``heuristic="admissible"`` uses ``min(w) * octile distance``."""
-    w = np.ascontiguousarray(weights, dtype=np.float64)
+    w = np.asarray(weights)
+    # float32 weights stay float32 (half the memory traffic; each move's cost is still
+    # computed in float64), anything else is read as float64
+    w = np.ascontiguousarray(w, dtype=np.float32 if w.dtype == np.float32 else np.float64)
     if w.ndim != 2:
         raise ValueError(f"weights must be a 2-D array, got shape {w.shape}")
     rows, cols = w.shape
@@ -337,23 +339,22 @@ def _stopped(should_stop: StopFn) -> bool:
 
 class _Store:
     """The kernel's per-state arrays: dense (indexed by state) or a sparse open-addressing
-    table (memory for the states reached only), ``g`` (float64), ``parent`` (int32, int64
-    from 2**31 states or in the sparse table; a dummy when ``track`` is False) and
-    ``closed`` (uint8); with the heap of (key, state) pairs and the kernel's counters."""
+    table (memory for the states reached only), ``g`` (float64, the sign bit set once
+    closed) and ``parent`` (int32, int64 from 2**31 states or in the sparse table; None
+    when ``track`` is False); with the heap of (key, state) pairs and the kernel's counters."""
 
     def __init__(self, n_states: int, seeds: Sequence[int], *, sparse: bool = False, track: bool = True) -> None:
         self.sparse, self.track = sparse, track
         if sparse:
             cap = 1 << max(12, (4 * len(seeds)).bit_length())
-            self.keys = np.full(cap, -1, dtype=np.int64)
+            self.keys: Optional[np.ndarray] = np.full(cap, -1, dtype=np.int64)
             n_slots = cap
         else:
-            self.keys = _D1L
+            self.keys = None
             n_slots = n_states
         self.g = np.full(n_slots, np.inf)
         ptype = np.int64 if (sparse or n_states >= 2**31 - 1) else np.int32
-        self.parent = np.full(n_slots, -1, dtype=ptype) if track else _D1P
-        self.closed = np.zeros(n_slots, dtype=np.uint8)
+        self.parent: Optional[np.ndarray] = np.full(n_slots, -1, dtype=ptype) if track else None
         self.heap = np.zeros(2 * max(1 << 14, 2 * len(seeds)))
         self.heap[1:2 * len(seeds):2] = seeds  # all keys 0: already a heap
         self.counters = np.array([len(seeds), 0, 0, 0], dtype=np.int64)
@@ -364,6 +365,7 @@ class _Store:
         """The slot of state ``s`` (inserted when new, in the sparse table)."""
         if not self.sparse:
             return int(s)
+        assert self.keys is not None
         i = int(K.slot_of(self.keys, int(s)))
         if self.keys[i] < 0:
             self.keys[i] = s
@@ -372,9 +374,10 @@ class _Store:
 
     def value(self, s: int) -> float:
         if not self.sparse:
-            return float(self.g[s])
+            return abs(float(self.g[s]))
+        assert self.keys is not None
         i = int(K.slot_of(self.keys, int(s)))
-        return float(self.g[i]) if self.keys[i] == s else np.inf
+        return abs(float(self.g[i])) if self.keys[i] == s else np.inf
 
     def grow_heap(self) -> None:
         """Double the heap keeping its first ``counters[0]`` entries."""
@@ -385,13 +388,12 @@ class _Store:
 
     def grow_table(self) -> None:
         """Double the sparse table."""
+        assert self.keys is not None
         cap = 2 * self.keys.shape[0]
         keys, g = np.full(cap, -1, dtype=np.int64), np.full(cap, np.inf)
-        parent = np.full(cap, -1, dtype=np.int64) if self.track else _D1P
-        closed = np.zeros(cap, dtype=np.uint8)
-        K.rehash(self.keys, self.g, self.parent if self.track else np.full(self.keys.shape[0], -1, np.int64),
-                 self.closed, keys, g, parent if self.track else np.full(cap, -1, np.int64), closed)
-        self.keys, self.g, self.parent, self.closed = keys, g, parent, closed
+        parent = np.full(cap, -1, dtype=np.int64) if self.track else None
+        K.rehash(self.keys, self.g, self.parent, keys, g, parent)
+        self.keys, self.g, self.parent = keys, g, parent
 
 
 def _drive(step, should_stop) -> Optional[int]:
@@ -405,26 +407,26 @@ def _drive(step, should_stop) -> Optional[int]:
             return None
 
 
-def _runner(source: _Source, st: _Store, *, heading: bool, allowed: np.ndarray, goal_id: np.ndarray,
-            n_goals: int, hmode: int, h_a: float, h_b: float, goal: Cell, ht: np.ndarray, stop_key: float,
-            settled: np.ndarray, chunk: int, start_allowed: np.ndarray, single: int, reverse: bool):
+def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_id: Optional[np.ndarray],
+            n_goals: int, hmode: int, h_a: float, h_b: float, goal: Cell, ht: Optional[np.ndarray],
+            stop_key: float, settled: np.ndarray, chunk: int, start_cell: int, start_allowed: np.ndarray,
+            single: int, reverse: bool):
     """A ``step()`` for :func:`_drive`: one kernel chunk, growing the heap and the sparse
     table as the kernel asks."""
     mdr, mdc, mux, muy, mstep, sh = _MOVES
     nd = 1 << sh
+    cube = source.cube if source.src == K.SRC_CUBE else None
+    w = source.w if source.src == K.SRC_WEIGHTS else None
 
     def step() -> int:
         while True:
             if st.counters[0] + nd > st.heap.shape[0] // 2:
                 st.grow_heap()
-            code = K.search_chunk(source.src, source.cube, source.z, source.ci, source.mu_lut, source.pass_lut,
-                                  source.w, source.prm, source.flg, rows=source.rows, cols=source.cols,
-                                  mdr=mdr, mdc=mdc, mux=mux, muy=muy, mstep=mstep, sh=sh, allowed=allowed,
-                                  heading=heading, goal_id=goal_id, n_goals=n_goals, hmode=hmode, h_a=h_a, h_b=h_b,
-                                  goal_r=goal[0], goal_c=goal[1], ht=ht, stop_key=stop_key, sparse=st.sparse,
-                                  keys=st.keys, g=st.g, parent=st.parent, closed=st.closed, track=st.track,
-                                  heap=st.heap, counters=st.counters, settled=settled, max_expansions=chunk,
-                                  start_allowed=start_allowed, single_goal=single, reverse=reverse)
+            code = K.search_chunk(cube, w, source.z, source.ci, source.mu_lut, source.pass_lut, source.prm,
+                                  source.flg, source.rows, source.cols, mdr, mdc, mux, muy, mstep, sh, allowed,
+                                  goal_id, n_goals, hmode, h_a, h_b, goal[0], goal[1], ht, stop_key, st.keys, st.g,
+                                  st.parent, st.heap, st.counters, settled, chunk, start_cell, start_allowed,
+                                  single, reverse)
             if code == K.GROW:
                 st.grow_heap()
             elif code == K.GROW_STORE:
@@ -445,18 +447,17 @@ def _cost_to_go(source: _Source, goals: Sequence[Cell], should_stop: StopFn, chu
     rows, cols = source.rows, source.cols
     n_cells = rows * cols
     st = _Store(n_cells + 1, sorted({r * cols + c for r, c in goals}), track=False)
-    all_moves = np.ones((8, 8), dtype=np.bool_)
-    none_goal = np.full(1, -1, dtype=np.int32)
     no_settled = np.full(1, -1, dtype=np.int64)
     # no goal to settle: runs until every reachable cell is closed (or the stop key)
-    step = _runner(source, st, heading=False, allowed=all_moves, goal_id=none_goal, n_goals=1, hmode=K.H_NONE,
-                   h_a=0.0, h_b=0.0, goal=(0, 0), ht=_D2F, stop_key=float(stop_key), settled=no_settled,
-                   chunk=chunk, start_allowed=all_moves[0], single=n_cells + 1, reverse=True)
+    step = _runner(source, st, allowed=None, goal_id=None, n_goals=1, hmode=K.H_NONE, h_a=0.0, h_b=0.0,
+                   goal=(0, 0), ht=None, stop_key=float(stop_key), settled=no_settled, chunk=chunk, start_cell=-1,
+                   start_allowed=np.ones(8, dtype=np.bool_), single=n_cells + 1, reverse=True)
     if _drive(step, should_stop) is None:
         return None, int(st.counters[2])
     expansions = int(st.counters[2])
     table = st.g[:n_cells].reshape(rows, cols)
     del st
+    np.abs(table, out=table)  # closed cells have the sign bit set
     if np.isfinite(stop_key):
         np.minimum(table, stop_key, out=table)
     return table, expansions
@@ -472,8 +473,6 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
     n_cells = rows * cols
     heading = allowed is not None
     nd = 8
-    if not heading:
-        allowed = np.ones((8, 8), dtype=np.bool_)
     sr, sc = start
     start_cell = sr * cols + sc
     uniq: dict = {}
@@ -485,19 +484,17 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
     n_goals = len(uniq) - len(trivial)
     settled = np.full(len(uniq), -1, dtype=np.int64)
     single = goals[0][0] * cols + goals[0][1] if n_goals == 1 and not trivial else -1
-    if single >= 0:
-        goal_id = np.full(1, -1, dtype=np.int32)
-    else:
+    goal_id: Optional[np.ndarray] = None
+    if single < 0:
         goal_id = np.full(n_cells, -1, dtype=np.int32)
         for g, i in uniq.items():
             if g != (sr, sc):
                 goal_id[g[0] * cols + g[1]] = i
 
     n_states = n_cells * nd + 1 if heading else n_cells + 1
+    ht = None
     if htab is not None:
         hmode, ht = K.H_TABLE, np.ascontiguousarray(htab, dtype=np.float64)
-    else:
-        ht = _D2F
     status = "done"
     expansions = 0
     if n_goals > 0 and _stopped(should_stop):
@@ -505,9 +502,8 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
     elif n_goals > 0:
         start_state = n_cells * nd if heading else n_cells
         st = _Store(n_states, [start_state], sparse=heading and htab is not None)
-        st.parent[st.slot(start_state)] = -(start_cell + 2)
-        step = _runner(source, st, heading=heading, allowed=allowed, goal_id=goal_id, n_goals=n_goals, hmode=hmode,
-                       h_a=h_a, h_b=h_b, goal=goals[0], ht=ht, stop_key=np.inf, settled=settled, chunk=chunk,
+        step = _runner(source, st, allowed=allowed, goal_id=goal_id, n_goals=n_goals, hmode=hmode, h_a=h_a, h_b=h_b,
+                       goal=goals[0], ht=ht, stop_key=np.inf, settled=settled, chunk=chunk, start_cell=start_cell,
                        start_allowed=start_allowed, single=single, reverse=False)
         code = _drive(step, should_stop)
         status = "done" if code == K.DONE else "exhausted" if code == K.EXHAUSTED else "timeout"
@@ -516,7 +512,7 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
             s_ = int(settled[i])
             if s_ < 0:
                 continue
-            states = K.trace(st.sparse, st.keys, st.parent, s_, heading, n_cells, nd)[1:]  # drop the start slot
+            states = K.trace(st.keys, st.parent, s_, heading, n_cells, nd)[1:]  # drop the start slot
             if heading:
                 cells = np.concatenate([[start_cell], states // nd])
                 heads = (states % nd).astype(np.int64)

@@ -41,8 +41,20 @@ def _legs_from(field: FieldModel, veh: Vehicle, cells: list[tuple[int, int]], sr
     """Costs and cell paths from target ``src`` to every other target (one search)."""
     goals = [cells[j] for j in range(len(cells)) if j != src]
     res = field_search(Physics(field, veh), cells[src], goals, objective=objective, path_width=path_width,
-                       heuristic="none")
+                       heuristic="none", costs=leg_costs(field))
     return src, res.costs, res.paths
+
+
+def leg_costs(field: FieldModel) -> str:
+    """Where the leg searches take their move costs: every target runs a search over the
+    same field, so the stored lattice (built once, shared through
+    :func:`ompl_field.physics.lattice_cache_info`'s cache) pays while it fits in that
+    cache (:data:`ompl_field.physics.LATTICE_CACHE_BYTES`); a larger grid computes them
+    in the kernel (``"field"``)."""
+    from .physics import LATTICE_CACHE_BYTES
+
+    rows, cols = field.shape
+    return "lattice" if rows * cols * 64 <= LATTICE_CACHE_BYTES else "field"
 
 
 @dataclass
