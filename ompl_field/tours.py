@@ -3,8 +3,9 @@
 Leg energies come from one multi-goal lattice search per source
 (:func:`ompl_field.search.field_search`: Dijkstra over (cell, heading) with the
 vehicle's constraints, stopped when every target is settled),
-run serially or through any executor with ``submit`` (``concurrent.futures`` pools, a
-Dask ``distributed.Client``).
+run on a pool of threads of this process by default (the compiled search releases the
+GIL, and the legs share one stored lattice) or through any executor with ``submit``
+(``concurrent.futures`` pools, a Dask ``distributed.Client``).
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ import csv
 import json
 import logging
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field as dc_field
 from pathlib import Path
 from typing import Any, Optional, Union
@@ -96,8 +99,16 @@ def leg_matrix(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, e
             bar.update(1)
 
     if executor is None:
-        for i in range(k):
-            take(_legs_from(field, veh, cells, i, objective, path_width))
+        threads = min(k, os.cpu_count() or 1)
+        if leg_costs(field) == "lattice":
+            Physics(field, veh).lattice(objective, True)  # built once, before the threads share it
+        if threads > 1:
+            with ThreadPoolExecutor(threads) as pool:
+                for r in pool.map(lambda i: _legs_from(field, veh, cells, i, objective, path_width), range(k)):
+                    take(r)
+        else:
+            for i in range(k):
+                take(_legs_from(field, veh, cells, i, objective, path_width))
     else:
         futs = [executor.submit(_legs_from, field, veh, cells, i, objective, path_width) for i in range(k)]
         for f in futs:
@@ -163,7 +174,8 @@ def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, st
     leg is the optimal lattice route between two targets' cells under the vehicle's slope
     limits and turning rule, found by one multi-goal search per source target (through
     ``executor`` when given: anything with ``submit``, e.g. a ``concurrent.futures`` pool
-    or a Dask ``distributed.Client``). Each leg starts afresh: its first move may leave in
+    or a Dask ``distributed.Client``; by default a pool of one thread per core: the
+    compiled search releases the GIL). Each leg starts afresh: its first move may leave in
     any heading the vehicle may stand in at its target (it is not turn-checked against
     the previous leg's arrival), as for a single route.
 

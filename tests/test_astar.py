@@ -10,7 +10,7 @@ import pytest
 import ompl_field as of
 from conftest import PATIENCE_S, heading_graph
 from ompl_field.physics import DC, DR, Physics
-from ompl_field.search import lattice_search
+from ompl_field.search import field_search, grid_search, lattice_search
 
 
 def random_field(seed, n=7):
@@ -131,6 +131,87 @@ def test_isotropic_no_heading_equals_skimage_mcp():
         res = lattice_search(cost, tuple(s), [tuple(g)], cell_size=1.0, heuristic="admissible",
                              h_a=float(w[np.isfinite(w)].min()), h_b=0.0)
         assert res.costs[0] == pytest.approx(cum[tuple(g)], rel=1e-9)
+        # the same model computed in the kernel as it relaxes each move (no stored costs)
+        for h in ("admissible", "none"):
+            on_the_fly = grid_search(w, tuple(s), [tuple(g)], heuristic=h)
+            assert on_the_fly.costs[0] == pytest.approx(cum[tuple(g)], rel=1e-9)
+        w32 = w.astype(np.float32)
+        cum32, _ = MCP_Geometric(w32.astype(np.float64), fully_connected=True).find_costs([tuple(s)], [tuple(g)])
+        assert grid_search(w32, tuple(s), [tuple(g)]).costs[0] == pytest.approx(cum32[tuple(g)], rel=1e-9)
+
+
+@pytest.mark.parametrize("vehicle", ["medium", "large"])
+def test_costs_computed_in_the_kernel_equal_the_stored_lattice(vehicle):
+    # the kernel prices each move with the compiled physics Physics.lattice stores: the
+    # same costs, paths and expansions, with and without the relaxation (forward and
+    # backward first), a binding table, several goals, and the paper's heuristic
+    veh = of.vehicle(vehicle)
+    h = np.arange(8)
+    tight = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
+    compared = 0
+    for seed in range(30):
+        f = random_field(seed, n=9)
+        phys = Physics(f, veh)
+        cells = np.argwhere(f.passable)
+        rng = np.random.default_rng(seed)
+        pick = [tuple(map(int, c)) for c in cells[rng.choice(len(cells), 4, replace=False)]]
+        s, goals = pick[0], pick[1:]
+        for kw in (dict(), dict(relax=False), dict(table=tight), dict(table=tight, relax=False), dict(turning=False),
+                   dict(heuristic="paper"), dict(constraints=False), dict(objective="surface")):
+            for gs in ([goals[0]], goals):
+                if kw.get("heuristic") == "paper" and len(gs) > 1:
+                    continue
+                a = field_search(phys, s, gs, costs="field", **kw)
+                b = field_search(phys, s, gs, costs="lattice", **kw)
+                assert a.status == b.status and a.expansions == b.expansions, (seed, kw)
+                assert np.array_equal(a.costs, b.costs), (seed, kw)
+                for pa, pb in zip(a.paths, b.paths):
+                    assert (pa is None) == (pb is None)
+                    if pa is not None:
+                        assert all(np.array_equal(x, y) for x, y in zip(pa, pb)), (seed, kw)
+                compared += int(np.isfinite(a.costs).sum())
+    assert compared >= 300
+
+
+def test_backward_first_relaxation_vs_networkx():
+    # a table without 90 degree turns sends a single goal to the backward relaxation
+    # first (search._backward_first); the start's headings restricted at random
+    h = np.arange(8)
+    no90 = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
+    veh = of.vehicle("medium")
+    used = reachable = 0
+    for seed in range(60):
+        f = random_field(seed + 500)
+        phys = Physics(f, veh)
+        cells = np.argwhere(f.passable)
+        rng = np.random.default_rng(seed)
+        s, g = (tuple(map(int, v)) for v in cells[rng.choice(len(cells), 2, replace=False)])
+        lat = phys.lattice("energy")
+        ok0 = phys.start_headings(s) & (rng.random(8) < 0.7)
+        res = lattice_search(lat.cost, s, [g], cell_size=f.cell_size, z=f.z_filled, allowed=no90, h_a=lat.h_a,
+                             h_b=lat.h_b, start_allowed=ok0)
+        used += res.extra.get("relaxation") == "backward"
+        G = heading_graph(phys, no90, s)
+        for k in range(8):
+            if not ok0[k] and G.has_edge("S", (s[0] + int(DR[k]), s[1] + int(DC[k]), k)):
+                G.remove_edge("S", (s[0] + int(DR[k]), s[1] + int(DC[k]), k))
+        for k in range(8):
+            G.add_edge((g[0], g[1], k), "T", weight=0.0)
+        try:
+            want = nx.dijkstra_path_length(G, "S", "T")
+        except (nx.NetworkXNoPath, nx.NodeNotFound):
+            want = math.inf
+        if math.isinf(want):
+            assert math.isinf(res.costs[0]), seed
+            continue
+        reachable += 1
+        assert res.costs[0] == pytest.approx(want, rel=1e-9), seed
+        rows, cols, heads = res.paths[0]
+        assert (rows[0], cols[0]) == s and (rows[-1], cols[-1]) == g
+        assert ok0[heads[1]] and no90[heads[1:-1], heads[2:]].all()
+        moves = [lat.cost[heads[i + 1], rows[i], cols[i]] for i in range(len(rows) - 1)]
+        assert sum(moves) == pytest.approx(want, rel=1e-9)
+    assert used == 60 and reachable >= 30
 
 
 @pytest.fixture(scope="module")
