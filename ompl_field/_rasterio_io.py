@@ -38,7 +38,10 @@ class Grid(Protocol):
     def elevation(self) -> np.ndarray: ...
 
     @property
-    def landcover(self) -> np.ndarray: ...
+    def class_index(self) -> np.ndarray: ...
+
+    @property
+    def class_codes(self) -> np.ndarray: ...
 
     @property
     def bounds(self) -> tuple[float, float, float, float]: ...
@@ -86,6 +89,57 @@ def check_grid(name: str, rows: int, cols: int, s: float, width_m: float, height
     if rows < 2 or cols < 2:
         raise RasterError(f"{name}: {too_few_cells(s, rows, cols, width_m, height_m)}")
     check_grid_memory(rows, cols, s, name, source_cells=source_cells)
+
+
+#: The landcover code of cells without landcover data (the source's nodata, cells it does
+#: not cover) in fields read or resampled here.
+LANDCOVER_FILL = -32768
+
+
+def _read_float32(src: DatasetReader) -> np.ndarray:
+    """Band 1 in float32 (GDAL converts while reading: no copy in the file's type), NaN
+    where it is masked (nodata, a mask band)."""
+    m = src.read(1, masked=True, out_dtype=np.float32)
+    z = np.ascontiguousarray(m.data)
+    mask = np.ma.getmask(m)
+    del m
+    if mask is not np.ma.nomask:
+        z[mask] = np.nan
+    return z
+
+
+def _code_dtype(lo: int, hi: int) -> np.dtype:
+    """The smallest of int16, int32 and int64 holding ``lo``..``hi`` and :data:`LANDCOVER_FILL`."""
+    for t in (np.int16, np.int32):
+        info = np.iinfo(t)
+        if info.min <= lo and hi <= info.max:
+            return np.dtype(t)
+    return np.dtype(np.int64)
+
+
+def _codes_with_fill(lc_src: np.ndarray, no: Optional[np.ndarray]) -> np.ndarray:
+    """The landcover codes in the smallest signed integer type that holds them and
+    :data:`LANDCOVER_FILL` (int16 for uint8/int8/int16 rasters), with :data:`LANDCOVER_FILL`
+    where ``no`` (nodata) is set; the raster's own array when its type already is that."""
+    if no is not None and no.all():
+        return np.full(lc_src.shape, LANDCOVER_FILL, dtype=np.int16)
+    if no is None:
+        lo, hi = int(lc_src.min()), int(lc_src.max())
+    else:
+        big = np.inf if np.issubdtype(lc_src.dtype, np.floating) else np.iinfo(lc_src.dtype).max
+        small = -np.inf if np.issubdtype(lc_src.dtype, np.floating) else np.iinfo(lc_src.dtype).min
+        ok = ~no
+        lo, hi = int(np.min(lc_src, where=ok, initial=big)), int(np.max(lc_src, where=ok, initial=small))
+        del ok
+    dtype = _code_dtype(lo, hi)
+    if np.issubdtype(lc_src.dtype, np.floating):
+        out = np.zeros(lc_src.shape, dtype=dtype)
+        np.copyto(out, lc_src, casting="unsafe", where=~no if no is not None else True)
+    else:
+        out = lc_src.astype(dtype, copy=False)
+    if no is not None:
+        out[no] = LANDCOVER_FILL
+    return out
 
 
 def read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: FrictionTable,
@@ -136,15 +190,16 @@ def read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fric
         check_grid(str(dem), h, w, s, w0 * abs(t0.a), h0 * abs(t0.e), source_cells=src_h * src_w)
     with _open(dem, "DEM") as src:
         try:
-            z = src.read(1, masked=True).astype(np.float64).filled(np.nan)
+            z = _read_float32(src)
         except Exception as exc:  # rasterio raises several types for corrupt blocks
             raise RasterError(f"{dem}: cannot read DEM band 1 ({exc})") from None
     if not resample:
         tf, dst = src_tf, z
     else:
-        dst = np.full((h, w), np.nan)
+        dst = np.full((h, w), np.nan, dtype=np.float32)
         reproject(z, dst, src_transform=src_tf, src_crs=src_crs, dst_transform=tf, dst_crs=dst_crs,
                   resampling=Resampling.bilinear, src_nodata=np.nan, dst_nodata=np.nan)
+        del z
     rows, cols = dst.shape
 
     with _open(landcover, "landcover") as lsrc:
@@ -160,24 +215,26 @@ def read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fric
         except Exception as exc:
             raise RasterError(f"{landcover}: cannot read landcover band 1 ({exc})") from None
         lnodata = lsrc.nodata
-        fill = -32768
-        lc = np.full((rows, cols), fill, dtype=np.int64)
-        no = lc_src == lnodata if lnodata is not None else np.zeros(lc_src.shape, dtype=bool)
+        no = lc_src == lnodata if lnodata is not None else None
         if np.issubdtype(lc_src.dtype, np.floating):
-            no |= ~np.isfinite(lc_src)
+            no = ~np.isfinite(lc_src) if no is None else no | ~np.isfinite(lc_src)
             frac = ~no & (lc_src != np.round(lc_src))
             if frac.any():
                 raise RasterError(f"{landcover}: landcover values must be integer class codes, found "
                                   f"{float(lc_src[frac][0]):g} (is this an elevation raster?)")
-        src_arr = np.where(no, 0, lc_src).astype(np.int64)
-        src_arr[no] = fill
+            del frac
+        src_arr = _codes_with_fill(lc_src, no)
+        del lc_src, no
+        lc = np.full((rows, cols), LANDCOVER_FILL, dtype=src_arr.dtype)
         reproject(src_arr, lc, src_transform=lsrc.transform, src_crs=lsrc.crs, dst_transform=tf,
-                  dst_crs=dst_crs, resampling=Resampling.nearest, src_nodata=fill, dst_nodata=fill)
+                  dst_crs=dst_crs, resampling=Resampling.nearest, src_nodata=LANDCOVER_FILL,
+                  dst_nodata=LANDCOVER_FILL)
+        del src_arr
     from affine import Affine
 
     tf = Affine(s, 0.0, tf.c, 0.0, -s, tf.f)
-    return cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=fill,
-               landcover_name=str(landcover), source_crs=src_crs)
+    return cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=LANDCOVER_FILL,
+               landcover_name=str(landcover), source_crs=src_crs, copy=False)
 
 
 def resample_field(field: G, cell_size: float) -> G:
@@ -192,16 +249,24 @@ def resample_field(field: G, cell_size: float) -> G:
     check_grid(field.name, rows, cols, cell_size, right - left, top - bottom)
     tf = Affine(cell_size, 0.0, left, 0.0, -cell_size, top)
     crs = field.crs if field.crs is not None else "EPSG:3857"  # any metric CRS works for a pure resample
-    z = np.full((rows, cols), np.nan)
+    z = np.full((rows, cols), np.nan, dtype=np.float32)
     reproject(field.elevation, z, src_transform=field.transform, src_crs=crs, dst_transform=tf,
               dst_crs=crs, resampling=Resampling.bilinear, src_nodata=np.nan, dst_nodata=np.nan)
-    fill = -32768
-    src_lc = field.landcover.copy()
+    # the class index resampled (nearest), then each index's code: no copy of the codes of the
+    # whole source grid; ``fill_index`` (a value no class uses) marks cells the source does not cover
+    index, codes = field.class_index, field.class_codes.copy()
     if field.landcover_nodata is not None:
-        src_lc[src_lc == field.landcover_nodata] = fill
-    lc = np.full((rows, cols), fill, dtype=np.int64)
-    reproject(src_lc, lc, src_transform=field.transform, src_crs=crs, dst_transform=tf, dst_crs=crs,
-              resampling=Resampling.nearest, src_nodata=fill, dst_nodata=fill)
+        codes[codes == field.landcover_nodata] = LANDCOVER_FILL
+    fill_index = codes.shape[0]
+    wide = np.dtype(np.uint16) if fill_index > np.iinfo(index.dtype).max else index.dtype
+    idx = np.full((rows, cols), fill_index, dtype=wide)
+    reproject(index if index.dtype == wide else index.astype(wide), idx, src_transform=field.transform,
+              src_crs=crs, dst_transform=tf, dst_crs=crs, resampling=Resampling.nearest, src_nodata=fill_index,
+              dst_nodata=fill_index)
+    lut = np.append(codes, LANDCOVER_FILL)
+    lc = lut.astype(_code_dtype(int(lut.min()), int(lut.max())))[idx]
+    del idx
+    fill = LANDCOVER_FILL
     make = cast(Callable[..., G], type(field))  # the field's own class (FieldModel)
     out = make(z, lc, field.friction_table, float(cell_size), tf, field.crs,
                class_names=field.class_names, name=f"{field.name}@{cell_size:g}m", landcover_nodata=fill,
@@ -212,16 +277,17 @@ def resample_field(field: G, cell_size: float) -> G:
 def write_field(field: Grid, dem_path: Path, lc_path: Path) -> None:
     import rasterio
 
-    z = np.where(np.isfinite(field.elevation), field.elevation, -9999.0).astype(np.float32)
-    lc = field.landcover.copy()
+    z = np.where(np.isfinite(field.elevation), field.elevation, np.float32(-9999.0)).astype(np.float32, copy=False)
+    codes = field.class_codes.copy()
     if field.landcover_nodata is not None:
-        lc[lc == field.landcover_nodata] = -1
+        codes[codes == field.landcover_nodata] = -1
+    lc = codes.astype(np.int16)[field.class_index]  # int16 as written (codes out of its range wrap, as before)
     crs = field.crs
     if crs is None:
         raise RasterError(f"{field.name}: cannot write GeoTIFFs of a field without a CRS")
     with output_set():  # the DEM and the landcover: both replaced or neither
         for path, arr, dtype, nodata in ((dem_path, z, "float32", -9999.0),
-                                         (lc_path, lc.astype(np.int16), "int16", -1)):
+                                         (lc_path, lc, "int16", -1)):
             with atomic_write(path) as tmp, rasterio.open(
                     tmp, "w", driver="GTiff", width=arr.shape[1], height=arr.shape[0], count=1, dtype=dtype,
                     crs=crs, transform=field.transform, nodata=nodata, compress="deflate") as dst:

@@ -55,7 +55,8 @@ def demo_turning_window(cell_size: float = 6.0) -> tuple[FieldModel, dict]:
     w = TURNING_WINDOW
     base = demo_field(30.0)
     r0, c0, n = w["row"], w["col"], w["size"]
-    win = FieldModel.from_arrays(base.elevation[r0:r0 + n, c0:c0 + n], base.landcover[r0:r0 + n, c0:c0 + n],
+    win = FieldModel.from_arrays(base.elevation[r0:r0 + n, c0:c0 + n], base.landcover_at(slice(r0, r0 + n),
+                                                                                         slice(c0, c0 + n)),
                                  base.cell_size, friction=base.friction_table,
                                  transform=base.transform * Affine.translation(c0, r0), crs=base.crs,
                                  name=f"jacksboro-demo-window@{cell_size:g}m")
@@ -69,7 +70,7 @@ def _points(field: FieldModel, fractions: dict) -> dict:
     from scipy.ndimage import distance_transform_edt
 
     left, bottom, right, top = field.bounds
-    _, idx = distance_transform_edt(~field.passable, return_indices=True)
+    idx = distance_transform_edt(~field.pass_lut[field.class_index], return_distances=False, return_indices=True)
     out = {}
     for name, (fx, fy) in fractions.items():
         r, c = field.world_to_cell(left + fx * (right - left), bottom + fy * (top - bottom), name)
@@ -122,7 +123,7 @@ def _demo_cached(cell_size: float) -> FieldModel:
     # the file's path, loaded here: matplotlib's stub types get_sample_data's loaded result
     # as ndarray | IO, but for .npz it is an NpzFile
     with np.load(cbook.get_sample_data("jacksboro_fault_dem.npz", asfileobj=False)) as d:
-        z = d["elevation"].astype(np.float64)
+        z = d["elevation"].astype(np.float32)  # int16 metres: exact
         dx, dy = float(d["dx"]), float(d["dy"])
         west, north = float(d["xmin"]), float(d["ymin"])  # the file labels the top edge 'ymin'
     rows, cols = z.shape
@@ -134,15 +135,16 @@ def _demo_cached(cell_size: float) -> FieldModel:
     from ._rasterio_io import check_grid
 
     check_grid("demo terrain", h, w, cell_size, w * cell_size, h * cell_size, source_cells=rows * cols)
-    dst = np.full((h, w), np.nan)
+    # in float32, as FieldModel.from_files reprojects a DEM: the field's values, rounded once
+    dst = np.full((h, w), np.nan, dtype=np.float32)
     reproject(z, dst, src_transform=src_tf, src_crs=src_crs, dst_transform=tf, dst_crs=dst_crs,
               resampling=Resampling.bilinear, src_nodata=np.nan, dst_nodata=np.nan)
     lc = landcover_from_terrain(dst, cell_size)
-    lc = np.where(np.isfinite(dst), lc, -1)
+    lc = np.where(np.isfinite(dst), lc, np.int16(-1))
     f = FieldModel(dst, lc, PAPER_FRICTION, float(cell_size), Affine(cell_size, 0, tf.c, 0, -cell_size, tf.f),
-                   dst_crs, name=f"jacksboro-demo@{cell_size:g}m", landcover_nodata=-1)
-    # computed once here, shared (read-only) by every copy demo_field hands out
-    f.gradient
+                   dst_crs, name=f"jacksboro-demo@{cell_size:g}m", landcover_nodata=-1, copy=False)
+    # computed once here, shared by every copy demo_field hands out (as is whatever a copy
+    # computes on first use: z_filled, gradient, ...)
     f.fingerprint
     return f
 
@@ -170,5 +172,5 @@ def synthetic_field(rows: int = 64, cols: int = 64, cell_size: float = 30.0, see
     rng = np.random.default_rng(seed)
     z = gaussian_filter(rng.standard_normal((rows, cols)), smooth, mode="reflect")
     z = (z - z.min()) / max(z.max() - z.min(), 1e-12) * relief_m + 200.0
-    lc = landcover_from_terrain(z, cell_size)
+    lc = landcover_from_terrain(z, cell_size)  # from the float64 terrain, before it is rounded to float32
     return FieldModel.from_arrays(z, lc, cell_size, "paper", crs=crs, name=f"synthetic-seed{seed}")

@@ -118,15 +118,15 @@ MAP_SAMPLES = 1000
 
 def display_grid(field: FieldModel, max_samples: int = MAP_SAMPLES
                  ) -> tuple[np.ndarray, np.ndarray, int, tuple[float, float, float, float]]:
-    """The field's elevation and landcover sampled every ``k``-th cell (views, no copies of
-    the full grid), ``k`` the smallest stride that keeps both sides within ``max_samples``,
+    """The field's elevation and landcover sampled every ``k``-th cell (a view of the
+    elevation and the samples' codes: no copy of the full grid), ``k`` the smallest stride that keeps both sides within ``max_samples``,
     and the extent ``(left, right, bottom, top)`` the samples cover. Memory and time of a
     map are bounded whatever the raster's size."""
     rows, cols = field.shape
     k = max(1, math.ceil(max(rows, cols) / max_samples))
     o = k // 2  # the sample at the centre of each k x k block
     z = field.elevation[o::k, o::k]
-    lc = field.landcover[o::k, o::k]
+    lc = field.landcover_at(slice(o, None, k), slice(o, None, k))  # codes of the samples only
     left, _, _, top = field.bounds
     s = field.cell_size
     extent = (left, left + z.shape[1] * k * s, top - z.shape[0] * k * s, top)

@@ -1,10 +1,13 @@
 """How much memory a query on a grid needs, checked before anything big is allocated.
 
 A query (one route, one tour leg source, one EnergyAStar run) keeps, per cell of the
-grid (measured with tracemalloc: 224 bytes per cell for the full
-heading search, 158 when the relaxation alone solves it):
+grid (measured with tracemalloc, tests/test_bad_input.py::test_memory_estimate_is_honest):
 
-- the field: elevation, landcover, friction, passable, z_filled, Horn gradient: 49 B;
+- the field (:class:`ompl_field.terrain.FieldModel`): float32 elevation, a uint8 class
+  index (friction and passability by lookup) and, where the DEM has nodata, a float32
+  ``z_filled``: 9 B (5 B without nodata);
+- the whole-grid friction (float64), passability (bool) and Horn gradient (2 float64) the
+  stored-lattice build reads (the field's lazy views, ``Physics._build_lattice``): 25 B;
 - the lattice (``Physics.lattice``): 8 float64 move costs, 64 B (the compiled build
   writes them in place, no temporaries; the backward cost-to-go search reads it in reverse,
   no reversed copy);
@@ -13,8 +16,9 @@ heading search, 158 when the relaxation alone solves it):
   104 B (136 B with int64 parents); the goal ids (4 B), the relaxation's cost-to-go
   table (8 B) and the heap (about 32 B per cell at its largest).
 
-Reading rasters adds the source arrays while they are reprojected (about 40 B per
-source cell: the band in its own type, its mask, two float64 copies, the landcover in
+Reading rasters adds the source arrays while they are reprojected (measured: 8 B per
+source cell, the DEM band read in float32 and its mask; the landcover is read in its own
+integer type, int16 or narrower for the usual rasters, and nothing is copied to float64 or
 int64). The estimate is the larger of the reading and the planning stage.
 """
 
@@ -27,17 +31,22 @@ from typing import Optional
 
 from .errors import GridTooLargeError
 
-__all__ = ["FIELD_BYTES_PER_CELL", "query_memory_bytes", "available_memory_bytes", "fitting_cell_size",
-           "check_grid_memory", "format_bytes"]
+__all__ = ["FIELD_BYTES_PER_CELL", "FIELD_VIEWS_BYTES_PER_CELL", "query_memory_bytes", "available_memory_bytes",
+           "fitting_cell_size", "check_grid_memory", "format_bytes"]
 
-#: Bytes per cell of a FieldModel (elevation, landcover, friction, passable, z_filled, gradient).
-FIELD_BYTES_PER_CELL = 8 + 8 + 8 + 1 + 8 + 16
+#: Bytes per cell of a FieldModel: float32 elevation, uint8 class index, float32 z_filled
+#: (a copy only where the DEM has nodata; the elevation itself otherwise).
+FIELD_BYTES_PER_CELL = 4 + 1 + 4
+#: Bytes per cell of the field's whole-grid views the stored-lattice build reads: friction
+#: (float64), passability (bool), Horn gradient (2 float64), computed on first use.
+FIELD_VIEWS_BYTES_PER_CELL = 8 + 1 + 16
 #: Bytes per cell of the lattice of move costs (built in place, no temporaries).
 LATTICE_BYTES_PER_CELL = 8 * 8
 #: Bytes per cell of a heading search besides the per-state arrays: goal ids, cost-to-go table, heap.
 SEARCH_EXTRA_BYTES_PER_CELL = 4 + 8 + 32
-#: Bytes per source cell while a raster is read and reprojected.
-READ_BYTES_PER_SOURCE_CELL = 40
+#: Bytes per source cell while a raster is read and reprojected (the DEM band in float32
+#: and its mask).
+READ_BYTES_PER_SOURCE_CELL = 8
 
 
 def query_memory_bytes(rows: int, cols: int, source_cells: int = 0) -> int:
@@ -46,7 +55,8 @@ def query_memory_bytes(rows: int, cols: int, source_cells: int = 0) -> int:
     cells = int(rows) * int(cols)
     n_states = 8 * cells + 1
     per_state = 8 + (8 if n_states >= 2**31 - 1 else 4) + 1
-    plan = cells * (FIELD_BYTES_PER_CELL + LATTICE_BYTES_PER_CELL + SEARCH_EXTRA_BYTES_PER_CELL) + n_states * per_state
+    plan = (cells * (FIELD_BYTES_PER_CELL + FIELD_VIEWS_BYTES_PER_CELL + LATTICE_BYTES_PER_CELL
+                     + SEARCH_EXTRA_BYTES_PER_CELL) + n_states * per_state)
     read = int(source_cells) * READ_BYTES_PER_SOURCE_CELL + cells * FIELD_BYTES_PER_CELL
     return int(max(plan, read))
 

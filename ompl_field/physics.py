@@ -1,6 +1,8 @@
 """One physics for a straight segment p -> q, used by the lattice, validators and objectives.
 
-For a segment of horizontal length ``d`` (m) and elevation change ``dz = z(q) - z(p)``:
+For a segment of horizontal length ``d`` (m) and elevation change ``dz = z(q) - z(p)``
+(the field's elevations are float32; ``dz`` is the float32 difference of the ends'
+float32 elevations, as the lattice build takes it from ``z_filled``):
 
 - driving-direction slope ``alpha = atan(dz / d)`` (ascent when dz > 0);
 - cross slope ``theta``: the terrain slope perpendicular to the driving direction, from
@@ -180,10 +182,6 @@ class Physics:
         cost, energy, passable, slope_ok, ok, alpha, theta, mu = (a.reshape(shape) for a in out_f + out_b + out_a)
         return PieceFigures(cost, energy, passable, slope_ok, ok, alpha, theta, mu)
 
-    def _cross_tan(self, row, col, ux, uy):
-        gx, gy = self.field.gradient
-        return np.abs(-gx[row, col] * uy + gy[row, col] * ux)
-
     # -------------------------------------------------------------- polylines
     def subdivide(self, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Cut a polyline into pieces no longer than one diagonal lattice step
@@ -199,7 +197,7 @@ class Physics:
         mr, mc, _ = f.cells_of(0.5 * (xs[:-1] + xs[1:]), 0.5 * (ys[:-1] + ys[1:]))
         mu_mean = np.where(fig.passable, fig.mu, np.nan)
         return Pieces(d, dz, fig.alpha_deg, fig.theta_deg, mu_mean, fig.energy, fig.passable, fig.slope_ok,
-                      f.landcover[mr, mc])
+                      f.landcover_at(mr, mc))
 
     def _polyline(self, xs: np.ndarray, ys: np.ndarray, kind: str) -> tuple[PieceFigures, np.ndarray, np.ndarray]:
         """The core figures of a polyline's consecutive pieces, their lengths ``d`` and rises ``dz``."""
@@ -213,13 +211,16 @@ class Physics:
         with np.errstate(invalid="ignore", divide="ignore"):
             ux = np.where(d > 0, dx / np.where(d > 0, d, 1.0), 1.0)
             uy = np.where(d > 0, dy / np.where(d > 0, d, 1.0), 0.0)
-        p_ok = inside & f.passable[row, col]
-        mu = np.where(p_ok, f.friction[row, col], np.nan)
+        k = f.class_index[row, col]  # per-cell lookups: friction and passability by class
+        p_ok = inside & f.pass_lut[k]
+        mu = np.where(p_ok, f.mu_lut[k], np.nan)
         mu_filled = np.where(np.isfinite(mu), mu, self.uniform_mu)
-        rp, cp, rq, cq = row[:-1], col[:-1], row[1:], col[1:]
-        tp = self._cross_tan(rp, cp, ux, uy)
-        tq = self._cross_tan(rq, cq, ux, uy)
-        dz = np.diff(z)
+        gx, gy = f.gradient_at(row, col)  # at the vertices' cells only
+        tp = np.abs(-gx[:-1] * uy + gy[:-1] * ux)
+        tq = np.abs(-gx[1:] * uy + gy[1:] * ux)
+        # the rise is the difference of the ends' float32 elevations taken in float32, as the
+        # lattice build takes it from the field's float32 ``z_filled``: the same number
+        dz = np.diff(z.astype(np.float32)).astype(np.float64)
         return self._core(d, dz, mu_filled[:-1], mu_filled[1:], tp, tq, p_ok[:-1], p_ok[1:], kind=kind), d, dz
 
     def cost(self, xs: np.ndarray, ys: np.ndarray, kind: str = "energy", subdivide: bool = True) -> float:
@@ -245,7 +246,7 @@ class Physics:
         f = self.field
         yaws = np.asarray(yaws, dtype=np.float64)
         row, col, inside = f.cells_of(xs, ys)
-        ok = inside & f.passable[row, col]
+        ok = inside & f.passable_at(row, col)
         return ok & self._state_ok_cells(row, col, np.cos(yaws), np.sin(yaws))
 
     def start_headings(self, cell: tuple[int, int]) -> np.ndarray:
@@ -255,14 +256,14 @@ class Physics:
         are within the vehicle's limits. Headings as in :mod:`ompl_field.lattice`."""
         r, c = int(cell[0]), int(cell[1])
         rows, cols = np.full(8, r), np.full(8, c)
-        return self.field.passable[rows, cols] & self._state_ok_cells(rows, cols, UX, UY)
+        return self.field.passable_at(rows, cols) & self._state_ok_cells(rows, cols, UX, UY)
 
     def _state_ok_cells(self, row: Any, col: Any, ux: ArrayLike, uy: ArrayLike) -> np.ndarray:
         """Slopes along (ux, uy) and across within limits at cells (row, col) (no
         passability): the compiled :func:`ompl_field._physics_kernel.stance_ok` per cell,
-        the same code the lattice build runs."""
-        gx, gy = self.field.gradient
-        arrs = np.broadcast_arrays(gx[row, col], gy[row, col], ux, uy)
+        the same code the lattice build runs. The gradient is computed at those cells only."""
+        gx, gy = self.field.gradient_at(row, col)
+        arrs = np.broadcast_arrays(gx, gy, ux, uy)
         shape = arrs[0].shape
         fl = [np.ascontiguousarray(a, dtype=np.float64).reshape(-1) for a in arrs]
         out = np.empty(fl[0].shape[0], dtype=np.bool_)

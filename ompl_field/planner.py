@@ -224,7 +224,7 @@ class EnergyAStar(ob.Planner):
             return self._status(ob.PlannerStatus.INVALID_START, "no start state")
         sx, sy = st.getX(), st.getY()
         row, col, inside = field.cells_of(np.array([sx]), np.array([sy]))
-        if not inside[0] or not field.passable[row[0], col[0]]:
+        if not inside[0] or not field.passable_at(row[0], col[0]):
             return self._status(ob.PlannerStatus.INVALID_START, f"start ({sx:.6g}, {sy:.6g}) is not passable")
         start_cell = (int(row[0]), int(col[0]))
         goal = pdef.getGoal()
@@ -234,7 +234,7 @@ class EnergyAStar(ob.Planner):
             return self._status(ob.PlannerStatus.UNRECOGNIZED_GOAL_TYPE, "the goal must be a GoalState(s)")
         gx, gy = gst.getX(), gst.getY()
         row, col, inside = field.cells_of(np.array([gx]), np.array([gy]))
-        if not inside[0] or not field.passable[row[0], col[0]]:
+        if not inside[0] or not field.passable_at(row[0], col[0]):
             return self._status(ob.PlannerStatus.INVALID_GOAL, f"goal ({gx:.6g}, {gy:.6g}) is not passable")
         goal_cell = (int(row[0]), int(col[0]))
         stop = lambda: bool(ptc())  # noqa: E731

@@ -99,7 +99,7 @@ def place_point(field: FieldModel, xy: Sequence[float], what: str, crs: Any = No
         raise OutOfBoundsError(
             f"{what} ({x:.6g}, {y:.6g}) in {crs_label(crs)} is outside the raster bounds "
             f"x [{left:.6g}, {right:.6g}], y [{bottom:.6g}, {top:.6g}] (in {crs_label(crs)})") from None
-    if not field.passable[r, c]:
+    if not field.passable_at(r, c):
         where = f" in {crs_label(crs)}" if crs is not None else ""
         raise ImpassablePointError(f"{what} ({x:.6g}, {y:.6g}){where} lies on {field.describe_cell(r, c)}, impassable")
     return (wx, wy, *rest)

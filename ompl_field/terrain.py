@@ -8,7 +8,12 @@ Raster rules, written down where they are used:
   nodata or maps to ``None`` in the friction table, and everywhere outside the raster;
 - map coordinates are ``(x, y)`` = (easting, northing); a cell's coordinates are those of
   its centre. Without a transform, cell ``(row, col)`` has its centre at
-  ``x = (col + 0.5) * cell_size``, ``y = (rows - row - 0.5) * cell_size``.
+  ``x = (col + 0.5) * cell_size``, ``y = (rows - row - 0.5) * cell_size``;
+- elevation is kept in float32, as GeoTIFF DEMs are; every component sees the same
+  rounded values (a float64 array given to :meth:`FieldModel.from_arrays` is rounded once);
+- landcover is kept as a small-integer class index (uint8, uint16 past 256 classes): each
+  index stands for a pair (landcover code, the DEM has data there), and the friction and
+  passability of a cell are looked up per index (``mu_lut``, ``pass_lut``).
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import logging
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Optional, Union
+from typing import Any, Callable, Optional, Union
 
 import numpy as np
 
@@ -42,28 +47,113 @@ def _affine(cell_size: float, rows: int, left: float = 0.0, bottom: float = 0.0)
     return Affine(cell_size, 0.0, left, 0.0, -cell_size, bottom + rows * cell_size)
 
 
+#: Landcover code ranges up to this many values are indexed through a table over the range
+#: (one pass, no sort); wider ones through the sorted distinct codes.
+_CODE_TABLE_MAX = 1 << 20
+#: Most classes (pairs of landcover code and DEM data) a field holds: a uint16 index, with
+#: one value to spare (resampling marks uncovered cells with it).
+MAX_CLASSES = (1 << 16) - 1
+
+
+def _class_pairs(z: np.ndarray, lc: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(class_index, codes, has_data)``: the index per cell (uint8, or uint16 past 256
+    classes) of the pairs (landcover code, the DEM has data) present, sorted by code then
+    data, and each index's code (int64) and DEM data flag (bool). No whole-grid
+    temporaries (a sorted copy of the landcover for code ranges over ``_CODE_TABLE_MAX``)."""
+    from . import _terrain_kernel as tk
+
+    lo, hi = int(lc.min()), int(lc.max())
+    if hi - lo < _CODE_TABLE_MAX:
+        seen = np.zeros((hi - lo + 1, 2), dtype=np.bool_)
+        tk.mark_pairs_offset(lc, z, np.int64(lo), seen)
+        pos, has = np.nonzero(seen)
+        codes = pos.astype(np.int64) + lo
+    else:
+        distinct = np.unique(lc)
+        seen = np.zeros((distinct.shape[0], 2), dtype=np.bool_)
+        tk.mark_pairs_sorted(lc, z, distinct, seen)
+        pos, has = np.nonzero(seen)
+        codes = distinct[pos].astype(np.int64)
+    k = codes.shape[0]
+    if k > MAX_CLASSES:
+        raise RasterError(f"{name}: {k} distinct pairs of landcover code and DEM data, at most {MAX_CLASSES} "
+                          "are supported")
+    dtype = np.uint8 if k <= 256 else np.uint16
+    slot = np.zeros(seen.shape, dtype=dtype)
+    slot[pos, has] = np.arange(k, dtype=dtype)
+    out = np.empty(z.shape, dtype=dtype)
+    if hi - lo < _CODE_TABLE_MAX:
+        tk.fill_offset(lc, z, np.int64(lo), slot, out)
+    else:
+        tk.fill_sorted(lc, z, distinct, slot, out)
+    return out, codes, has.astype(np.bool_)
+
+
+def _nearest_fill(z: np.ndarray) -> np.ndarray:
+    """``z`` with its non-finite cells replaced by the nearest finite cell's value (scipy's
+    exact Euclidean feature transform, its tie-breaking), computed on the bounding box of
+    the nodata cells grown by one cell (the nearest valid cells of a nodata cell are
+    4-neighbours of nodata cells, so they lie in it): int32 indices of that box only."""
+    from scipy import ndimage
+
+    bad = ~np.isfinite(z)
+    rows_bad = np.flatnonzero(bad.any(axis=1))
+    cols_bad = np.flatnonzero(bad.any(axis=0))
+    r0, r1 = max(int(rows_bad[0]) - 1, 0), min(int(rows_bad[-1]) + 2, z.shape[0])
+    c0, c1 = max(int(cols_bad[0]) - 1, 0), min(int(cols_bad[-1]) + 2, z.shape[1])
+    sub = np.ascontiguousarray(bad[r0:r1, c0:c1])
+    del bad
+    ft = np.zeros((2,) + sub.shape, dtype=np.int32)
+    try:  # the transform itself, without the public wrapper's int64 copy of the mask
+        ndimage._nd_image.euclidean_feature_transform(sub.view(np.int8), None, ft)
+    except (AttributeError, TypeError):  # pragma: no cover - another scipy
+        ndimage.distance_transform_edt(sub, return_distances=False, return_indices=True, indices=ft)
+    out = z.copy()
+    zs = z[r0:r1, c0:c1]
+    out[r0:r1, c0:c1][sub] = zs[ft[0][sub], ft[1][sub]]
+    return out
+
+
 class FieldModel:
     """Elevation, landcover and friction on one north-up grid of square metric cells.
 
     Use :meth:`from_arrays` or :meth:`from_files` rather than the constructor.
 
-    A field is read-only after construction: every array it exposes (``elevation``,
-    ``landcover``, ``friction``, ``passable``, ``z_filled``, ``gradient``) is its own copy
-    with ``flags.writeable = False``, so an assignment into one raises ValueError, and
-    the arrays cannot be rebound. Make a new field for new content; :attr:`fingerprint`
+    What a field stores (5 bytes a cell; all read-only, C-contiguous):
+
+    - ``elevation``: float32, NaN where the DEM has nodata; ``z_filled`` the same with
+      nodata filled by the nearest valid value (the same object when there is no nodata);
+    - ``class_index``: uint8 (uint16 past 256 classes), an index per cell into the tables
+      ``class_codes`` (int64 landcover code), ``mu_lut`` (float64 friction, NaN where
+      impassable: impassable class, landcover nodata or DEM nodata) and ``pass_lut``
+      (bool). Each index stands for a pair (landcover code, the DEM has data there), so
+      ``passable == pass_lut[class_index]`` and ``friction == mu_lut[class_index]``.
+
+    ``landcover`` (int64 codes), ``friction`` (float64), ``passable`` (bool) and
+    ``gradient`` (Horn's, two float64 arrays) are whole-grid views computed on first use
+    and kept (shared by copies of the field); the planning code looks cells up instead
+    (:meth:`passable_at`, :meth:`friction_at`, :meth:`gradient_at`).
+
+    A field is read-only after construction: every array it exposes is its own, with
+    ``flags.writeable = False``, so an assignment into one raises ValueError, and the
+    arrays cannot be rebound. Make a new field for new content; :attr:`fingerprint`
     identifies the content (lattices are shared by it).
 
     ``landcover_name`` (default ``name``) names the landcover's source in errors.
     ``crs`` is the metric working CRS the grid is in; ``source_crs`` (default ``crs``) the
     CRS of the DEM file it was read from (e.g. EPSG:4326 for a lon/lat DEM).
+    ``copy=False`` lets the field take ``elevation`` (float32, C-contiguous) as its own
+    instead of copying it: for arrays nobody else holds (the raster readers').
     """
 
     def __init__(self, elevation: np.ndarray, landcover: np.ndarray, friction: FrictionTable,
                  cell_size: float, transform: Any = None, crs: Any = None,
                  class_names: Optional[Mapping[int, str]] = None, name: str = "field",
                  landcover_nodata: Optional[int] = None, landcover_name: Optional[str] = None,
-                 source_crs: Any = None) -> None:
-        z = np.array(elevation, dtype=np.float64)  # a copy: the caller keeps theirs
+                 source_crs: Any = None, copy: bool = True) -> None:
+        # float32, rounded once; a copy unless the caller hands the array over
+        z = (np.array(elevation, dtype=np.float32, order="C") if copy
+             else np.ascontiguousarray(elevation, dtype=np.float32))
         lc = np.asarray(landcover)
         if z.ndim != 2 or z.shape[0] < 2 or z.shape[1] < 2:
             raise RasterError(f"{name}: elevation must be a 2-D array of at least 2x2 cells, got shape {z.shape}")
@@ -75,10 +165,8 @@ class FieldModel:
             if not np.all(np.isfinite(lc) & (lc == np.round(lc))):
                 raise RasterError(f"{name}: landcover classes must be integer codes")
             lc = lc.astype(np.int64)
-        lc = lc.astype(np.int64)  # a copy
+        lc = np.ascontiguousarray(lc)
         self.name = name
-        self._elevation = _frozen(z)
-        self._landcover = _frozen(lc)
         self.cell_size = float(cell_size)
         self.transform = transform if transform is not None else _affine(self.cell_size, z.shape[0])
         self.crs = crs
@@ -86,75 +174,138 @@ class FieldModel:
         #: its UTM zone, ``crs``); points on the command line are in this CRS by default.
         self.source_crs = source_crs if source_crs is not None else crs
         self.friction_table: FrictionTable = dict(friction)
-        valid_lc = np.ones(lc.shape, dtype=bool) if landcover_nodata is None else lc != landcover_nodata
-        present = np.unique(lc[valid_lc])
-        missing = [int(c) for c in present if int(c) not in self.friction_table]
+        index, codes, has = _class_pairs(z, lc, name)
+        del lc
+        valid_lc = np.ones(codes.shape, dtype=bool) if landcover_nodata is None else codes != landcover_nodata
+        missing = sorted({int(c) for c in codes[valid_lc] if int(c) not in self.friction_table})
         if missing:
             raise FrictionError(
                 f"{landcover_name or name}: landcover class code(s) {', '.join(map(str, missing[:12]))}"
                 f"{f' and {len(missing) - 12} more' if len(missing) > 12 else ''} "
                 f"missing from the friction table "
                 f"(it has {', '.join(map(str, sorted(self.friction_table)))})")
-        mu = np.full(z.shape, np.nan)
-        for code, val in self.friction_table.items():
-            if val is not None:
-                mu[(lc == code) & valid_lc] = val
-        self._friction = _frozen(mu)
-        self._passable = _frozen(np.isfinite(z) & np.isfinite(mu))
-        if not self._passable.any():
+        mu = np.full(codes.shape, np.nan)
+        for i, (code, ok_lc, ok_z) in enumerate(zip(codes.tolist(), valid_lc.tolist(), has.tolist())):
+            val = self.friction_table.get(code) if ok_lc and ok_z else None
+            if val is not None and math.isfinite(val):
+                mu[i] = val
+        self._elevation = _frozen(z)
+        self._class_index = _frozen(index)
+        self._class_codes = _frozen(codes)
+        self._mu_lut = _frozen(mu)
+        self._pass_lut = _frozen(np.isfinite(mu))
+        self._has_nodata = not bool(has.all())
+        if not self._pass_lut.any():
             raise RasterError(f"{name}: no passable cell (all nodata or impassable landcover)")
         if class_names is None:
-            codes = set(self.friction_table)
-            class_names = PAPER_CLASSES if codes <= set(PAPER_CLASSES) else (
-                WORLDCOVER_CLASSES if codes <= set(WORLDCOVER_CLASSES) else {})
+            table_codes = set(self.friction_table)
+            class_names = PAPER_CLASSES if table_codes <= set(PAPER_CLASSES) else (
+                WORLDCOVER_CLASSES if table_codes <= set(WORLDCOVER_CLASSES) else {})
         self.class_names = {int(c): class_names.get(int(c), f"class{int(c)}") for c in self.friction_table}
         self.landcover_nodata = landcover_nodata
-        self._z_filled: Optional[np.ndarray] = None
-        self._grad: Optional[tuple[np.ndarray, np.ndarray]] = None
-        self._fingerprint: Optional[str] = None
+        #: whole-grid arrays computed on first use (z_filled, gradient, friction, passable,
+        #: landcover) and the fingerprint; one dict shared by the copies of a field
+        #: (``copy.copy``), as their content is the same
+        self._lazy: dict = {}
+
+    def __copy__(self) -> "FieldModel":
+        # a copy shares the content and what was computed from it (the ``_lazy`` dict)
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        return new
+
+    def __getstate__(self) -> dict:
+        # a pickle carries the content, not the whole-grid views computed from it
+        state = dict(self.__dict__)
+        state["_lazy"] = {k: v for k, v in self._lazy.items() if k == "fingerprint"}
+        return state
 
     def __setstate__(self, state: dict) -> None:
         # unpickled arrays (process pools, Dask workers) come back writeable
         self.__dict__.update(state)
-        for v in state.values():
+        for v in list(state.values()) + list(state.get("_lazy", {}).values()):
             for a in (v if isinstance(v, tuple) else (v,)):
                 if isinstance(a, np.ndarray):
                     a.flags.writeable = False
 
+    def _cached(self, key: str, make: Callable[[], Any]) -> Any:
+        got = self._lazy.get(key)
+        if got is None:
+            got = self._lazy[key] = make()
+        return got
+
     # ------------------------------------------------------------------ content (read-only)
     @property
     def elevation(self) -> np.ndarray:
-        """Elevation, metres, NaN where the DEM has nodata (read-only)."""
+        """Elevation, metres, float32, NaN where the DEM has nodata (read-only)."""
         return self._elevation
 
     @property
+    def class_index(self) -> np.ndarray:
+        """Class index per cell, uint8 (uint16 past 256 classes), into :attr:`class_codes`,
+        :attr:`mu_lut` and :attr:`pass_lut` (read-only)."""
+        return self._class_index
+
+    @property
+    def class_codes(self) -> np.ndarray:
+        """Landcover code of each class index, int64 (read-only)."""
+        return self._class_codes
+
+    @property
+    def mu_lut(self) -> np.ndarray:
+        """Friction of each class index, float64, NaN where impassable (read-only)."""
+        return self._mu_lut
+
+    @property
+    def pass_lut(self) -> np.ndarray:
+        """Passability of each class index, bool (read-only)."""
+        return self._pass_lut
+
+    @property
     def landcover(self) -> np.ndarray:
-        """Landcover class codes, int64 (read-only)."""
-        return self._landcover
+        """Landcover class codes, int64 (read-only; computed on first use and kept)."""
+        return self._cached("landcover", lambda: _frozen(self._class_codes[self._class_index]))
 
     @property
     def friction(self) -> np.ndarray:
-        """Friction coefficient per cell, NaN where impassable (read-only)."""
-        return self._friction
+        """Friction coefficient per cell, float64, NaN where impassable (read-only; computed
+        on first use and kept)."""
+        return self._cached("friction", lambda: _frozen(self._mu_lut[self._class_index]))
 
     @property
     def passable(self) -> np.ndarray:
-        """True where a vehicle may stand: DEM data and a passable landcover class (read-only)."""
-        return self._passable
+        """True where a vehicle may stand: DEM data and a passable landcover class (read-only;
+        computed on first use and kept)."""
+        return self._cached("passable", lambda: _frozen(self._pass_lut[self._class_index]))
+
+    def passable_at(self, row: Any, col: Any) -> Any:
+        """:attr:`passable` at cells (scalars or arrays of indices), by lookup."""
+        return self._pass_lut[self._class_index[row, col]]
+
+    def friction_at(self, row: Any, col: Any) -> Any:
+        """:attr:`friction` at cells (scalars or arrays of indices), by lookup."""
+        return self._mu_lut[self._class_index[row, col]]
+
+    def landcover_at(self, row: Any, col: Any) -> Any:
+        """:attr:`landcover` at cells (scalars, arrays of indices or slices), by lookup."""
+        return self._class_codes[self._class_index[row, col]]
 
     @property
     def fingerprint(self) -> str:
-        """A digest of everything a lattice depends on: elevation, landcover, friction, the
-        grid shape, the cell size and the friction table. Fields of the same content share
-        it (and so their lattices); computed once, as the content cannot change."""
-        if self._fingerprint is None:
+        """A digest of everything a lattice depends on: elevation, the class index and its
+        tables (codes, friction, passability), the grid shape, the cell size and the
+        friction table. Fields of the same content share it (and so their lattices);
+        computed once, as the content cannot change."""
+        def make() -> str:
             h = hashlib.blake2b(digest_size=16)
-            for a in (self.elevation, self.landcover, self.friction):
-                h.update(np.ascontiguousarray(a).tobytes())
+            for a in (self._elevation, self._class_index, self._class_codes, self._mu_lut, self._pass_lut):
+                h.update(repr((a.dtype.str, a.shape)).encode())
+                h.update(a.data)  # C-contiguous: the bytes themselves, no copy
             h.update(repr((self.shape, self.cell_size, sorted(self.friction_table.items(), key=lambda kv: kv[0])))
                      .encode())
-            self._fingerprint = h.hexdigest()
-        return self._fingerprint
+            return h.hexdigest()
+
+        return self._cached("fingerprint", make)
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -174,6 +325,9 @@ class FieldModel:
         takes (None: no CRS, so no lon/lat outputs).
 
         The field keeps copies: later changes to the caller's arrays do not reach it.
+        Elevation is kept in float32, as GeoTIFF DEMs are: float64 input is rounded once
+        here, and every component (validators, objectives, Route, lattice) sees the same
+        rounded values.
 
         >>> import numpy as np
         >>> import ompl_field as of
@@ -188,14 +342,14 @@ class FieldModel:
         >>> [float(v) for v in field.cell_to_world(2, 1)], field.world_to_cell(45.0, 80.0)
         ([45.0, 15.0], (0, 1))
         """
-        z = np.asarray(elevation, dtype=np.float64)
+        z = np.array(elevation, dtype=np.float32, order="C")  # rounded once; the caller's stays as it was
         if nodata is not None:
-            z = np.where(z == nodata, np.nan, z)  # a new array: the caller's stays as it was
+            z[np.asarray(elevation) == nodata] = np.nan
         if crs is not None:
             from rasterio.crs import CRS
 
             crs = CRS.from_user_input(crs)
-        return cls(z, landcover, load_friction(friction), cell_size, transform, crs, name=name)
+        return cls(z, landcover, load_friction(friction), cell_size, transform, crs, name=name, copy=False)
 
     @classmethod
     def from_files(cls, dem: Union[str, Path], landcover: Union[str, Path],
@@ -258,17 +412,15 @@ class FieldModel:
     # ------------------------------------------------------------------ lookups
     @property
     def z_filled(self) -> np.ndarray:
-        """Elevation with nodata replaced by the nearest valid value (for interpolation only)."""
-        if self._z_filled is None:
-            z = self.elevation
-            bad = ~np.isfinite(z)
-            if bad.any():
-                from scipy.ndimage import distance_transform_edt
+        """Elevation with nodata replaced by the nearest valid value (for interpolation and
+        gradients), float32, read-only; the :attr:`elevation` array itself when the DEM has
+        no nodata."""
+        def make() -> np.ndarray:
+            if not self._has_nodata:
+                return self._elevation
+            return _frozen(_nearest_fill(self._elevation))
 
-                idx = distance_transform_edt(bad, return_distances=False, return_indices=True)
-                z = z[tuple(idx)]
-            self._z_filled = _frozen(np.ascontiguousarray(z))
-        return self._z_filled
+        return self._cached("z_filled", make)
 
     def elevation_at(self, x, y) -> np.ndarray:
         """Bilinear elevation between cell centres (exact at centres), metres."""
@@ -283,41 +435,54 @@ class FieldModel:
         r0 = np.minimum(np.floor(fr).astype(np.int64), rows - 2)
         tc = fc - c0
         tr = fr - r0
-        z00 = zf[r0, c0]
-        z01 = zf[r0, c0 + 1]
-        z10 = zf[r0 + 1, c0]
-        z11 = zf[r0 + 1, c0 + 1]
+        # the float32 values in float64: the arithmetic is that of float64 elevations
+        z00 = zf[r0, c0].astype(np.float64)
+        z01 = zf[r0, c0 + 1].astype(np.float64)
+        z10 = zf[r0 + 1, c0].astype(np.float64)
+        z11 = zf[r0 + 1, c0 + 1].astype(np.float64)
         top_row = z00 + (z01 - z00) * tc
         bot_row = z10 + (z11 - z10) * tc
         return top_row + (bot_row - top_row) * tr
 
     @property
     def gradient(self) -> tuple[np.ndarray, np.ndarray]:
-        """Horn's gradient ``(dz/dx east, dz/dy north)`` per cell (edges replicate)."""
-        if self._grad is None:
-            z = np.pad(self.z_filled, 1, mode="edge")
-            s = self.cell_size
-            a, b, c = z[:-2, :-2], z[:-2, 1:-1], z[:-2, 2:]
-            d, f = z[1:-1, :-2], z[1:-1, 2:]
-            g, h, i = z[2:, :-2], z[2:, 1:-1], z[2:, 2:]
-            gx = ((c + 2 * f + i) - (a + 2 * d + g)) / (8 * s)
-            gy = ((a + 2 * b + c) - (g + 2 * h + i)) / (8 * s)  # row 0 is north
-            self._grad = (_frozen(np.ascontiguousarray(gx)), _frozen(np.ascontiguousarray(gy)))
-        return self._grad
+        """Horn's gradient ``(dz/dx east, dz/dy north)`` per cell (edges replicate), float64
+        (read-only; computed on first use and kept): :func:`ompl_field._physics_kernel.horn`
+        at every cell of :attr:`z_filled`, the values :meth:`gradient_at` gives."""
+        def make() -> tuple[np.ndarray, np.ndarray]:
+            from ._physics_kernel import horn_grid
+
+            gx, gy = np.empty(self.shape), np.empty(self.shape)
+            horn_grid(self.z_filled, self.cell_size, gx, gy)
+            return _frozen(gx), _frozen(gy)
+
+        return self._cached("gradient", make)
+
+    def gradient_at(self, row: Any, col: Any) -> tuple[np.ndarray, np.ndarray]:
+        """:attr:`gradient` at cells (integer arrays of one shape, or broadcastable),
+        computed there only; arrays of the broadcast shape."""
+        from ._physics_kernel import horn_cells
+
+        r, c = np.broadcast_arrays(np.asarray(row, dtype=np.int64), np.asarray(col, dtype=np.int64))
+        shape = r.shape
+        r, c = np.ascontiguousarray(r).reshape(-1), np.ascontiguousarray(c).reshape(-1)
+        gx, gy = np.empty(r.shape[0]), np.empty(r.shape[0])
+        horn_cells(self.z_filled, r, c, self.cell_size, gx, gy)
+        return gx.reshape(shape), gy.reshape(shape)
 
     @property
     def mu_min(self) -> float:
         """Smallest friction of a passable class present in the raster."""
-        return float(np.nanmin(self.friction[self.passable]))
+        return float(np.min(self._mu_lut[self._pass_lut]))
 
     def class_name_at(self, row: int, col: int) -> str:
-        code = int(self.landcover[row, col])
+        code = int(self.landcover_at(row, col))
         return self.class_names.get(code, f"class{code}")
 
     def describe_cell(self, row: int, col: int) -> str:
         if not np.isfinite(self.elevation[row, col]):
             return "a nodata DEM cell"
-        code = int(self.landcover[row, col])
+        code = int(self.landcover_at(row, col))
         if self.landcover_nodata is not None and code == self.landcover_nodata:
             return "a nodata landcover cell"
         return f"a {self.class_name_at(row, col)} cell (class {code})"

@@ -288,6 +288,38 @@ def test_memory_estimate_is_honest(tmp_path):
     assert peak <= est <= 1.6 * peak, (peak, est)
 
 
+def test_field_memory_constants_are_honest(tmp_path):
+    """A field read from GeoTIFFs keeps at most FIELD_BYTES_PER_CELL (5 B without nodata:
+    float32 elevation, uint8 class index; z_filled adds 4 B with it), and reading and
+    resampling it stays within READ_BYTES_PER_SOURCE_CELL per source cell on top
+    (tracemalloc: numpy's arrays; GDAL's own warp buffers are bounded by its warp memory)."""
+    import tracemalloc
+
+    from ompl_field.memory import FIELD_BYTES_PER_CELL, READ_BYTES_PER_SOURCE_CELL
+
+    n = 240
+    z = (np.add.outer(np.arange(n), np.arange(n)) * 0.5 + 300.0).astype(np.float32)
+    z[:10, :10] = -9999.0  # nodata: z_filled is an array of its own
+    lc = (np.add.outer(np.arange(n) // 7, np.arange(n) // 5) % 5 + 1).astype(np.int16)
+    dem = write_tif(tmp_path / "d.tif", z, nodata=-9999.0)
+    lcp = write_tif(tmp_path / "l.tif", lc)
+    for cell_size in (None, 7.0):  # the source grid as it is, and resampled
+        of.FieldModel.from_files(dem, lcp, cell_size=cell_size).z_filled  # imports out of the way
+        tracemalloc.start()
+        try:
+            f = of.FieldModel.from_files(dem, lcp, cell_size=cell_size)
+            f.z_filled
+            kept, peak = tracemalloc.get_traced_memory()
+        finally:
+            tracemalloc.stop()
+        cells = f.shape[0] * f.shape[1]
+        small = 64 * 1024  # the field's small objects: tables, transform, CRS
+        assert 9 * cells <= kept <= FIELD_BYTES_PER_CELL * cells + small, (cell_size, kept / cells)
+        assert peak <= READ_BYTES_PER_SOURCE_CELL * n * n + FIELD_BYTES_PER_CELL * cells + small, \
+            (cell_size, peak / cells)
+        del f
+
+
 def test_too_large_grid_is_refused_by_the_library(tmp_path, monkeypatch, tif_pair):
     import ompl_field.memory as mem
 

@@ -13,7 +13,9 @@ def test_display_grid_samples_a_large_raster_down_without_copying_it():
     zs, lc, k, (left, right, bottom, top) = display_grid(f)
     assert k == 4 and max(zs.shape) <= MAP_SAMPLES  # ceil(3001 / 1000) = 4: block centres 2, 6, ... 2998
     assert zs.shape == (750, 625) and lc.shape == zs.shape
-    assert np.shares_memory(zs, f.elevation) and np.shares_memory(lc, f.landcover)  # views, no copy
+    assert np.shares_memory(zs, f.elevation)  # a view, no copy
+    # the samples' codes, looked up: the whole-grid landcover is never made
+    assert "landcover" not in f._lazy and lc.size == zs.size and np.array_equal(lc, f.landcover[2::4, 2::4])
     assert np.isnan(zs[:2]).all() and np.isfinite(zs[3:]).all()
     fl, fb, fr, ft = f.bounds
     assert (left, top) == (fl, ft) and right == fl + 625 * 4 and bottom == ft - 750 * 4  # the last, partial block is not drawn

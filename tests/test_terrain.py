@@ -124,7 +124,7 @@ def test_synthetic_field_is_seeded():
 
 
 # ---------------------------------------------------------------- read-only fields, fingerprint
-ARRAYS = ("elevation", "landcover", "friction", "passable", "z_filled", "gradient[0]", "gradient[1]")
+ARRAYS = ("elevation", "landcover", "friction", "passable", "z_filled", "gradient[0]", "gradient[1]", "class_index")
 
 
 def _array(field, name):
@@ -201,17 +201,22 @@ def _variants():
     z = rng.uniform(100.0, 130.0, (7, 9))
     lc = rng.choice([1, 2, 3, 5], size=(7, 9))
     z2 = z.copy()
-    z2[3, 4] += 1e-9
+    # the smallest change the field's float32 elevation holds (a change of 1e-9 m is rounded away)
+    z2[3, 4] = np.nextafter(np.float32(z[3, 4]), np.float32(np.inf))
+    z3 = z.copy()
+    z3[3, 4] += 1e-9
     lc2 = lc.copy()
     lc2[1, 1] = 6 if lc[1, 1] != 6 else 2
     out = []
     for tag, (zz, ll, s, table) in {
             "base": (z, lc, 10.0, "paper"), "base-again": (z.copy(), lc.copy(), 10.0, "paper"),
-            "elevation": (z2, lc, 10.0, "paper"), "landcover": (z, lc2, 10.0, "paper"),
+            "elevation": (z2, lc, 10.0, "paper"), "elevation-below-float32": (z3, lc, 10.0, "paper"),
+            "landcover": (z, lc2, 10.0, "paper"),
             "cell-size": (z, lc, 12.0, "paper"),
             "friction": (z, lc, 10.0, {1: 0.1, 2: 0.45, 3: 0.5, 4: 0.8, 5: 0.9, 6: None})}.items():
         f = of.FieldModel.from_arrays(zz, ll, s, table)
-        out.append((tag, f, (zz.tobytes(), ll.tobytes(), s, sorted(f.friction_table.items()))))
+        # the content is the elevation as the field keeps it, in float32
+        out.append((tag, f, (zz.astype(np.float32).tobytes(), ll.tobytes(), s, sorted(f.friction_table.items()))))
     return out
 
 
@@ -257,3 +262,111 @@ def test_demo_field_refuses_a_grid_that_cannot_fit_before_allocating_it():
         of.datasets.demo_field(0.001)  # 7 PiB of cells: refused by the estimate, not by a MemoryError
     with pytest.raises(RasterError, match="cell_size must be a positive"):
         of.datasets.demo_field(-5.0)
+
+
+# ---------------------------------------------------------------- the lean layout
+def _nodata_field():
+    rng = np.random.default_rng(5)
+    z = rng.uniform(100.0, 140.0, (9, 11))
+    z[0, :3] = np.nan
+    z[6, 7] = np.nan
+    lc = rng.choice([1, 2, 3, 6], size=z.shape)
+    lc[0, 0] = 6  # water on a DEM-nodata cell: its code stays recoverable
+    return z, lc, of.FieldModel.from_arrays(z, lc, 10.0)
+
+
+def test_field_layout_is_float32_elevation_and_a_small_class_index():
+    z, lc, f = _nodata_field()
+    assert f.elevation.dtype == np.float32 and f.elevation.flags.c_contiguous
+    assert np.array_equal(f.elevation, z.astype(np.float32), equal_nan=True)  # rounded once
+    assert f.z_filled.dtype == np.float32 and f.z_filled.flags.c_contiguous and f.z_filled is not f.elevation
+    assert f.class_index.dtype == np.uint8 and f.class_index.flags.c_contiguous
+    assert f.class_codes.dtype == np.int64 and f.mu_lut.dtype == np.float64 and f.pass_lut.dtype == bool
+    for a in (f.elevation, f.z_filled, f.class_index, f.class_codes, f.mu_lut, f.pass_lut):
+        assert not a.flags.writeable
+    # each index is a pair (code, DEM has data)
+    assert np.array_equal(f.class_codes[f.class_index], lc)
+    assert np.array_equal(f.landcover, lc) and f.landcover.dtype == np.int64
+    assert np.array_equal(f.passable, f.pass_lut[f.class_index])
+    assert np.array_equal(f.friction, f.mu_lut[f.class_index], equal_nan=True)
+    table = of.friction.load_friction("paper")
+    want_mu = np.array([np.nan if (table[c] is None or not np.isfinite(v)) else table[c]
+                        for c, v in zip(lc.ravel(), z.ravel())]).reshape(z.shape)
+    assert np.array_equal(f.friction, want_mu, equal_nan=True)  # NaN: impassable class or DEM nodata
+    assert np.array_equal(f.passable, np.isfinite(want_mu))
+    assert f.mu_min == 0.1 and f.describe_cell(0, 0) == "a nodata DEM cell"
+    assert f.class_name_at(0, 0) == "water"
+    gx, gy = f.gradient
+    rr, cc = np.mgrid[0:9, 0:11]
+    assert np.array_equal(f.passable_at(rr, cc), f.passable) and f.passable_at(1, 1) == f.passable[1, 1]
+    assert np.array_equal(f.friction_at(rr, cc), f.friction, equal_nan=True)
+    px, py = f.gradient_at(rr, cc)
+    assert np.array_equal(px, gx) and np.array_equal(py, gy)
+
+
+def test_z_filled_is_the_elevation_itself_without_nodata():
+    f = of.datasets.synthetic_field(8, 8, seed=1)
+    assert f.z_filled is f.elevation
+
+
+def test_nearest_fill_equals_the_whole_grid_feature_transform():
+    from scipy.ndimage import distance_transform_edt
+
+    from ompl_field.terrain import _nearest_fill
+
+    rng = np.random.default_rng(2)
+    for t in range(60):
+        z = rng.uniform(0.0, 100.0, tuple(rng.integers(3, 30, 2))).astype(np.float32)
+        bad = rng.random(z.shape) < (0.05, 0.5, 0.9)[t % 3]
+        if t % 4 == 0:  # a block of nodata
+            bad[:] = False
+            bad[1:rng.integers(2, z.shape[0]), :rng.integers(1, z.shape[1])] = True
+        if bad.all() or not bad.any():
+            continue
+        z[bad] = np.nan
+        idx = distance_transform_edt(bad, return_distances=False, return_indices=True)
+        assert np.array_equal(_nearest_fill(z), z[tuple(idx)]), t
+
+
+def test_many_classes_take_a_uint16_index():
+    lc = np.arange(300).reshape(15, 20)
+    f = of.FieldModel.from_arrays(np.full(lc.shape, 10.0), lc, 10.0, friction={int(c): 0.3 for c in range(300)})
+    assert f.class_index.dtype == np.uint16 and np.array_equal(f.landcover, lc)
+    wide = lc * 10**9  # a code range too wide for a table over it
+    g = of.FieldModel.from_arrays(np.full(lc.shape, 10.0), wide, 10.0,
+                                  friction={int(c): 0.3 for c in wide.ravel()})
+    assert np.array_equal(g.landcover, wide) and g.mu_min == 0.3
+
+
+def test_physics_looks_cells_up_without_the_whole_grid_views():
+    from ompl_field.physics import Physics
+
+    f = of.datasets.synthetic_field(30, 30, seed=2)
+    phys = Physics(f, of.vehicle("medium"))
+    xs, ys = f.cell_to_world(np.array([3, 4, 6, 9]), np.array([2, 3, 5, 5]))
+    phys.pieces(xs, ys)
+    phys.cost(xs, ys)
+    phys.states_ok(xs, ys, np.zeros(4))
+    phys.start_headings((5, 5))
+    phys.heuristic_params("energy")
+    assert not {"friction", "passable", "gradient", "landcover"} & set(f._lazy)
+    # and the lookups give what the whole-grid views give
+    gx, gy = f.gradient
+    r, c, _ = f.cells_of(xs, ys)
+    assert np.array_equal(f.gradient_at(r, c)[0], gx[r, c]) and np.array_equal(f.gradient_at(r, c)[1], gy[r, c])
+
+
+def test_rasters_are_read_in_their_own_types(tmp_path):
+    rng = np.random.default_rng(3)
+    z = rng.uniform(200.0, 210.0, (12, 14))  # a float64 DEM: read in float32
+    lc = rng.choice(np.array([10, 20, 30, 80], dtype=np.uint8), size=z.shape)
+    lc[0, 0] = 0  # WorldCover-style uint8 with nodata 0
+    dem = write_tif(tmp_path / "d.tif", z, dtype="float64")
+    lcp = write_tif(tmp_path / "l.tif", lc, nodata=0)
+    f = of.FieldModel.from_files(dem, lcp, friction="worldcover")
+    assert f.elevation.dtype == np.float32 and np.array_equal(f.elevation, z.astype(np.float32))
+    assert f.landcover[0, 0] == f.landcover_nodata and f.describe_cell(0, 0) == "a nodata landcover cell"
+    assert np.array_equal(f.landcover[lc != 0], lc[lc != 0].astype(np.int64))
+    g = f.resampled(5.0)
+    assert g.shape == (24, 28) and g.landcover_nodata == f.landcover_nodata
+    assert np.array_equal(g.landcover[::2, ::2], f.landcover) and not g.passable[0, 0]
