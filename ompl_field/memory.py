@@ -1,7 +1,10 @@
 """How much memory a query on a grid needs, checked before anything big is allocated.
 
 A query (one route, one tour leg source, one EnergyAStar run) keeps, per cell of the
-grid (measured with tracemalloc, tests/test_bad_input.py::test_memory_estimate_is_honest):
+grid (measured with tracemalloc as tests/test_bad_input.py::test_memory_estimate_is_honest
+does: 222 bytes per cell for the full heading search, 131 when the relaxation alone
+solves it; the search still takes a float64 copy of ``z_filled``, 8 B, within the
+search's share):
 
 - the field (:class:`ompl_field.terrain.FieldModel`): float32 elevation, a uint8 class
   index (friction and passability by lookup) and, where the DEM has nodata, a float32
