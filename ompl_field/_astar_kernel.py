@@ -38,10 +38,8 @@ from .lattice import DC, DR, STEP  # noqa: F401  (re-exported: the 8-move set)
 RUNNING, DONE, EXHAUSTED, GROW, GROW_STORE = 0, 1, 2, 3, 4
 H_NONE, H_LINEAR, H_PAPER, H_TABLE, H_EUCLID = 0, 1, 2, 3, 4
 SRC_CUBE, SRC_FIELD, SRC_WEIGHTS = 0, 1, 2
-#: Indices into the kernel's float parameters ``prm`` ...
-P_CELL, P_WEIGHT, P_UMU, P_TASC, P_TDESC, P_TCROSS, P_MAXCROSS = 0, 1, 2, 3, 4, 5, 6
-#: ... and integer flags ``flg``.
-F_UNIFORM, F_TERRAIN, F_MC, F_CONSTRAINTS = 0, 1, 2, 3
+from ._physics_kernel import F_CONSTRAINTS, F_MC, F_TERRAIN, F_UNIFORM, P_CELL  # noqa: F401,E402
+from ._physics_kernel import P_MAXCROSS, P_TASC, P_TCROSS, P_TDESC, P_UMU, P_WEIGHT  # noqa: F401,E402
 _SQRT2M1 = math.sqrt(2.0) - 1.0
 
 
@@ -114,25 +112,6 @@ def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, step_k):
         dist = math.hypot(r - gr, c - gc) * cell_size
         return edge_cost / (step_k * cell_size) * dist
     return 0.0
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, d, ux, uy, gxp, gyp, gxq, gyq):
-    """Cost of the move from (r, c) to (rq, cq) (both passable) of length ``d`` metres in
-    direction (ux, uy), the end cells' gradients given: :func:`_physics_kernel.piece_cost`
-    and, with constraints, the arrival stance (:func:`_physics_kernel.stance_ok`), exactly
-    as :func:`_physics_kernel.lattice_block`; ``inf`` when not allowed."""
-    tp = _pk.cross_tan(gxp, gyp, ux, uy)
-    tq = _pk.cross_tan(gxq, gyq, ux, uy)
-    dz = float(z[rq, cq]) - float(z[r, c])
-    ce, _, s_ok = _pk.piece_cost(d, dz, mu_lut[ci[r, c]], mu_lut[ci[rq, cq]], _pk._max_nan(tp, tq), prm[P_WEIGHT],
-                                 prm[P_UMU], prm[P_TASC], prm[P_TDESC], prm[P_TCROSS], prm[P_MAXCROSS],
-                                 flg[F_UNIFORM] != 0, flg[F_TERRAIN] != 0, flg[F_MC])
-    if flg[F_CONSTRAINTS] != 0:
-        if not (s_ok and _pk.stance_ok(gxq, gyq, ux, uy, prm[P_TASC], prm[P_TDESC], prm[P_TCROSS],
-                                       prm[P_MAXCROSS])):
-            return np.inf
-    return ce
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -309,10 +288,10 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                 gxq, gyq = _pk.horn(z, rq, cq, cell_size)
                 if reverse:  # the forward move (rq, cq) -> (r, c)
                     kr = (k + half) & mask
-                    ce = _field_move(z, ci, mu_lut, prm, flg, rq, cq, r, c, cell_size * mstep[kr], mux[kr],
+                    ce = _pk.field_move(z, ci, mu_lut, prm, flg, rq, cq, r, c, cell_size * mstep[kr], mux[kr],
                                      muy[kr], gxq, gyq, gxp, gyp)
                 else:
-                    ce = _field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, cell_size * mstep[k], mux[k], muy[k],
+                    ce = _pk.field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, cell_size * mstep[k], mux[k], muy[k],
                                      gxp, gyp, gxq, gyq)
             if not (ce < np.inf):
                 continue

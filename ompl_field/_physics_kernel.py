@@ -23,6 +23,10 @@ from numba import njit
 from .lattice import DC, DR, STEP, UX, UY  # numpy arrays, compiled in as constants
 
 MC_ENERGY, MC_PLANAR, MC_SURFACE = 0, 1, 2
+#: Indices into the float parameters ``prm`` of :func:`field_move` ...
+P_CELL, P_WEIGHT, P_UMU, P_TASC, P_TDESC, P_TCROSS, P_MAXCROSS = 0, 1, 2, 3, 4, 5, 6
+#: ... and into its integer flags ``flg``.
+F_UNIFORM, F_TERRAIN, F_MC, F_CONSTRAINTS = 0, 1, 2, 3
 _DEG = 180.0 / math.pi
 _T15 = math.tan(math.radians(15.0))
 _T30 = math.tan(math.radians(30.0))
@@ -150,19 +154,39 @@ def stances_array(gx, gy, ux, uy, tan_asc, tan_desc, tan_cross, max_cross, out):
         out[i] = stance_ok(gx[i], gy[i], ux[i], uy[i], tan_asc, tan_desc, tan_cross, max_cross)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, d, ux, uy, gxp, gyp, gxq, gyq):
+    """Cost of the move from cell (r, c) to (rq, cq) (both passable) of length ``d``
+    metres in direction (ux, uy) on a field given as its planning arrays (elevation
+    ``z``, class index ``ci`` and friction lookup ``mu_lut``), the end cells' Horn
+    gradients given: :func:`piece_cost` and, with constraints, the arrival stance
+    (:func:`stance_ok`); ``inf`` when not allowed. ``prm``/``flg``: the parameters of
+    :meth:`ompl_field.physics.Physics.kernel_params` (indices ``P_*``, ``F_*``). The
+    search kernel prices its moves with it, and :func:`lattice_block` stores them."""
+    tp = cross_tan(gxp, gyp, ux, uy)
+    tq = cross_tan(gxq, gyq, ux, uy)
+    dz = float(z[rq, cq]) - float(z[r, c])
+    ce, _, s_ok = piece_cost(d, dz, mu_lut[ci[r, c]], mu_lut[ci[rq, cq]], _max_nan(tp, tq), prm[P_WEIGHT],
+                             prm[P_UMU], prm[P_TASC], prm[P_TDESC], prm[P_TCROSS], prm[P_MAXCROSS],
+                             flg[F_UNIFORM] != 0, flg[F_TERRAIN] != 0, flg[F_MC])
+    if flg[F_CONSTRAINTS] != 0:
+        if not (s_ok and stance_ok(gxq, gyq, ux, uy, prm[P_TASC], prm[P_TDESC], prm[P_TCROSS], prm[P_MAXCROSS])):
+            return np.inf
+    return ce
+
+
 @njit(cache=True, nogil=True)
-def lattice_block(cost, k, r_lo, r_hi, z, mu, passable, gx, gy, cell_size, weight, uniform_mu, tan_asc,
-                  tan_desc, tan_cross, max_cross, uniform, terrain, move_cost, constraints):
+def lattice_block(cost, k, r_lo, r_hi, z, ci, mu_lut, pass_lut, prm, flg):
     """Move costs in heading ``k`` from the cells of rows ``r_lo:r_hi`` into the cell-major
-    ``cost[r, c, k]`` (``inf``: not allowed; moves off the raster are not allowed). ``mu``
-    is the friction with ``uniform_mu`` where impassable; with ``constraints`` the slopes
-    must be within limits along the move and the vehicle must be able to stand at the
-    arrival cell facing heading k (:func:`stance_ok`)."""
+    ``cost[r, c, k]`` (``inf``: not allowed; moves off the raster or from or to an
+    impassable cell are not allowed): :func:`field_move` per move, the function the search
+    kernel prices its moves with."""
     rows, cols = z.shape
     dr = DR[k]
     dc = DC[k]
     ux = UX[k]
     uy = UY[k]
+    cell_size = prm[P_CELL]
     d = cell_size * STEP[k]
     for r in range(r_lo, r_hi):
         rq = r + dr
@@ -171,19 +195,12 @@ def lattice_block(cost, k, r_lo, r_hi, z, mu, passable, gx, gy, cell_size, weigh
             if rq < 0 or rq >= rows or cq < 0 or cq >= cols:
                 cost[r, c, k] = np.inf
                 continue
-            if not (passable[r, c] and passable[rq, cq]):
+            if not (pass_lut[ci[r, c]] and pass_lut[ci[rq, cq]]):
                 cost[r, c, k] = np.inf
                 continue
-            tp = cross_tan(gx[r, c], gy[r, c], ux, uy)
-            tq = cross_tan(gx[rq, cq], gy[rq, cq], ux, uy)
-            ce, _, s_ok = piece_cost(d, z[rq, cq] - z[r, c], mu[r, c], mu[rq, cq], _max_nan(tp, tq), weight,
-                                     uniform_mu, tan_asc, tan_desc, tan_cross, max_cross, uniform, terrain,
-                                     move_cost)
-            if constraints and not (s_ok and stance_ok(gx[rq, cq], gy[rq, cq], ux, uy, tan_asc, tan_desc,
-                                                       tan_cross, max_cross)):
-                cost[r, c, k] = np.inf
-            else:
-                cost[r, c, k] = ce
+            gxp, gyp = horn(z, r, c, cell_size)
+            gxq, gyq = horn(z, rq, cq, cell_size)
+            cost[r, c, k] = field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, d, ux, uy, gxp, gyp, gxq, gyq)
 
 
 @njit(cache=True, nogil=True, inline="always")

@@ -341,9 +341,6 @@ class Physics:
         """A new lattice (no caches), or None when ``should_stop()`` said stop before a block."""
         f = self.field
         rows, cols = f.shape
-        z = f.z_filled
-        gx, gy = f.gradient
-        uniform, terrain, mc = self._objective_codes(kind)
         # stored cell-major, (rows, cols, 8): a cell's eight moves share one cache line in the
         # kernel; ``cost`` is the (8, rows, cols) view of it. Every element is written once,
         # block by block, by the compiled physics (np.empty: the memory is first touched there)
@@ -351,8 +348,8 @@ class Physics:
         cost = cm.transpose(2, 0, 1)
         # blocks of rows bound the time between two termination checks
         block = max(1, LATTICE_BLOCK_CELLS // max(cols, 1))
-        args = (z, f.friction, f.passable, gx, gy, f.cell_size, self.weight, self.uniform_mu, self.tan_asc,
-                self.tan_desc, self.tan_cross, float(self.max_cross), uniform, terrain, mc, bool(constraints))
+        prm, flg = self.kernel_params(kind, constraints)
+        args = (f.z_filled, f.class_index, f.mu_lut, f.pass_lut, prm, flg)  # the field's own arrays, no views
         for k in range(8):
             for b0 in range(0, rows, block):
                 if should_stop is not None and should_stop():

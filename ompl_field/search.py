@@ -101,16 +101,10 @@ def _field_source(physics: Physics, kind: str, constraints: bool) -> _Source:
 
 
 def plan_arrays(f: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(z, class_index, mu_lut, pass_lut)`` of a field: the planning elevation (nodata
-    filled), the per-cell class index and, per index, the friction (NaN: impassable) and
-    passability; what the compiled search reads."""
-    if hasattr(f, "class_index"):
-        return f.z_filled, f.class_index, f.mu_lut, f.pass_lut
-    mu = np.where(f.passable, f.friction, np.nan)
-    vals, inv = np.unique(np.nan_to_num(mu, nan=-1.0), return_inverse=True)
-    ci = inv.reshape(f.shape).astype(np.uint8 if len(vals) <= 256 else np.uint16)
-    mu_lut = np.where(vals < 0, np.nan, vals)
-    return f.z_filled, ci, mu_lut, np.isfinite(mu_lut)
+    """``(z, class_index, mu_lut, pass_lut)`` of a field: the planning elevation (float32,
+    nodata filled), the per-cell class index and, per index, the friction (NaN:
+    impassable) and passability; what the compiled search reads (no copies)."""
+    return f.z_filled, f.class_index, f.mu_lut, f.pass_lut
 
 
 def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, objective: str = "energy",
