@@ -1,23 +1,22 @@
 """How much memory a query on a grid needs, checked before anything big is allocated.
 
-A query (one route, one tour leg source, one EnergyAStar run) keeps, per cell of the
-grid (measured with tracemalloc as tests/test_bad_input.py::test_memory_estimate_is_honest
-does: 222 bytes per cell for the full heading search, 131 when the relaxation alone
-solves it; the search still takes a float64 copy of ``z_filled``, 8 B, within the
-search's share):
+A query (one EnergyAStar run, as the command line plans) keeps, per cell of the grid
+(measured with tracemalloc as tests/test_bad_input.py::test_memory_estimate_is_honest
+does, on 500 x 500 cells: 18.3 bytes per cell with the default relaxation, 104 for the
+full heading search, ``relax=False``):
 
 - the field (:class:`ompl_field.terrain.FieldModel`): float32 elevation, a uint8 class
   index (friction and passability by lookup) and, where the DEM has nodata, a float32
   ``z_filled``: 9 B (5 B without nodata);
-- the whole-grid friction (float64), passability (bool) and Horn gradient (2 float64) the
-  stored-lattice build reads (the field's lazy views, ``Physics._build_lattice``): 25 B;
-- the lattice (``Physics.lattice``): 8 float64 move costs, 64 B (the compiled build
-  writes them in place, no temporaries; the backward cost-to-go search reads it in reverse,
-  no reversed copy);
-- the search over (cell, heading) states (``search._state_arrays``): 8 states per cell,
-  each a float64 g, an int32 parent (int64 from 2**31 states) and a uint8 closed flag,
-  104 B (136 B with int64 parents); the goal ids (4 B), the relaxation's cost-to-go
-  table (8 B) and the heap (about 32 B per cell at its largest).
+- nothing per move: the kernel prices each move when it relaxes it (a stored lattice of
+  64 B per cell is built only on request, ``costs="lattice"``, and for tours on grids
+  whose lattice fits the cache);
+- the relaxation's search over cells: a float64 g and an int32 parent, 12 B; after it,
+  when the turn table binds, the cost-to-go table (8 B) and the heading search's sparse
+  table (a few states per route cell);
+- the heap, about 2 B per cell at its largest;
+- the full heading search (``relax=False``) instead: 8 states per cell, each a float64 g
+  and an int32 parent (int64 from 2**31 states), 96 B (128 B).
 
 Reading rasters adds the source arrays while they are reprojected (measured: 8 B per
 source cell, the DEM band read in float32 and its mask; the landcover is read in its own
@@ -34,32 +33,39 @@ from typing import Optional
 
 from .errors import GridTooLargeError
 
-__all__ = ["FIELD_BYTES_PER_CELL", "FIELD_VIEWS_BYTES_PER_CELL", "query_memory_bytes", "available_memory_bytes",
+__all__ = ["FIELD_BYTES_PER_CELL", "LATTICE_BYTES_PER_CELL", "query_memory_bytes", "available_memory_bytes",
            "fitting_cell_size", "check_grid_memory", "format_bytes"]
 
 #: Bytes per cell of a FieldModel: float32 elevation, uint8 class index, float32 z_filled
 #: (a copy only where the DEM has nodata; the elevation itself otherwise).
 FIELD_BYTES_PER_CELL = 4 + 1 + 4
-#: Bytes per cell of the field's whole-grid views the stored-lattice build reads: friction
-#: (float64), passability (bool), Horn gradient (2 float64), computed on first use.
-FIELD_VIEWS_BYTES_PER_CELL = 8 + 1 + 16
-#: Bytes per cell of the lattice of move costs (built in place, no temporaries).
+#: Bytes per cell of the relaxation's search over cells (float64 g, int32 parent).
+RELAXED_BYTES_PER_CELL = 8 + 4
+#: Bytes per cell of the cost-to-go table and the sparse heading search after it.
+HEADING_AFTER_RELAXATION_BYTES_PER_CELL = 8 + 4
+#: Bytes per state of the full heading search (float64 g, int32 parent; int64 from 2**31 states).
+FULL_HEADING_BYTES_PER_STATE = 8 + 4
+#: Bytes per cell of the heap at its largest.
+HEAP_BYTES_PER_CELL = 2
+#: Bytes per cell of a stored lattice of move costs (``costs="lattice"``, tours).
 LATTICE_BYTES_PER_CELL = 8 * 8
-#: Bytes per cell of a heading search besides the per-state arrays: goal ids, cost-to-go table, heap.
-SEARCH_EXTRA_BYTES_PER_CELL = 4 + 8 + 32
 #: Bytes per source cell while a raster is read and reprojected (the DEM band in float32
 #: and its mask).
 READ_BYTES_PER_SOURCE_CELL = 8
 
 
-def query_memory_bytes(rows: int, cols: int, source_cells: int = 0) -> int:
+def query_memory_bytes(rows: int, cols: int, source_cells: int = 0, full_heading: bool = False) -> int:
     """Estimated peak bytes of one query on a ``rows`` x ``cols`` grid; ``source_cells``:
-    cells of the source rasters read and reprojected onto it (0 when already in memory)."""
+    cells of the source rasters read and reprojected onto it (0 when already in memory);
+    ``full_heading``: the heading search without the relaxation (``relax=False``)."""
     cells = int(rows) * int(cols)
-    n_states = 8 * cells + 1
-    per_state = 8 + (8 if n_states >= 2**31 - 1 else 4) + 1
-    plan = (cells * (FIELD_BYTES_PER_CELL + FIELD_VIEWS_BYTES_PER_CELL + LATTICE_BYTES_PER_CELL
-                     + SEARCH_EXTRA_BYTES_PER_CELL) + n_states * per_state)
+    if full_heading:
+        n_states = 8 * cells + 1
+        per_state = FULL_HEADING_BYTES_PER_STATE + (4 if n_states >= 2**31 - 1 else 0)
+        search = n_states * per_state
+    else:
+        search = cells * max(RELAXED_BYTES_PER_CELL, HEADING_AFTER_RELAXATION_BYTES_PER_CELL)
+    plan = cells * (FIELD_BYTES_PER_CELL + HEAP_BYTES_PER_CELL) + search
     read = int(source_cells) * READ_BYTES_PER_SOURCE_CELL + cells * FIELD_BYTES_PER_CELL
     return int(max(plan, read))
 

@@ -1,8 +1,8 @@
 """One physics for a straight segment p -> q, used by the lattice, validators and objectives.
 
 For a segment of horizontal length ``d`` (m) and elevation change ``dz = z(q) - z(p)``
-(the field's elevations are float32; ``dz`` is the float32 difference of the ends'
-float32 elevations, as the lattice build takes it from ``z_filled``):
+(the field's elevations are float32; ``dz`` is their difference taken in float64, exact,
+as the compiled search takes it from ``z_filled``):
 
 - driving-direction slope ``alpha = atan(dz / d)`` (ascent when dz > 0);
 - cross slope ``theta``: the terrain slope perpendicular to the driving direction, from
@@ -229,9 +229,9 @@ class Physics:
         gx, gy = f.gradient_at(row, col)  # at the vertices' cells only
         tp = np.abs(-gx[:-1] * uy + gy[:-1] * ux)
         tq = np.abs(-gx[1:] * uy + gy[1:] * ux)
-        # the rise is the difference of the ends' float32 elevations taken in float32, as the
-        # lattice build takes it from the field's float32 ``z_filled``: the same number
-        dz = np.diff(z.astype(np.float32)).astype(np.float64)
+        # the rise in float64 (elevation_at is exact at cell centres: the float32 values in
+        # float64), as the compiled search takes it from the field's float32 ``z_filled``
+        dz = np.diff(z)
         return self._core(d, dz, mu_filled[:-1], mu_filled[1:], tp, tq, p_ok[:-1], p_ok[1:], kind=kind), d, dz
 
     def cost(self, xs: np.ndarray, ys: np.ndarray, kind: str = "energy", subdivide: bool = True) -> float:

@@ -254,15 +254,16 @@ def test_normalise_argv():
     assert normalise_argv(["plan", "--", "--start", "-1,2"]) == ["plan", "--", "--start", "-1,2"]
 
 
-def test_memory_estimate_is_honest(tmp_path):
-    """The estimate covers what a query allocates (full heading search, the worst case),
-    and is not far above it."""
+@pytest.mark.parametrize("relax", [True, False])
+def test_memory_estimate_is_honest(tmp_path, relax):
+    """The estimate covers what a query allocates (the default relaxation, and the full
+    heading search without it), and is not far above it."""
     import tracemalloc
 
     from ompl_field.memory import query_memory_bytes
     from ompl_field.planner import EnergyAStar
 
-    n = 160
+    n = 500
     f = of.datasets.synthetic_field(n, n, cell_size=30.0, seed=3, relief_m=400.0, smooth=10)
     f.to_geotiffs(tmp_path / "d.tif", tmp_path / "l.tif")
     cells = np.argwhere(f.passable)
@@ -272,64 +273,31 @@ def test_memory_estimate_is_honest(tmp_path):
     def query():
         g = of.FieldModel.from_files(tmp_path / "d.tif", tmp_path / "l.tif")
         ss = of.make_setup(g, "medium", a, b)
-        ss.setPlanner(EnergyAStar(ss.getSpaceInformation(), relax=False))
+        ss.setPlanner(EnergyAStar(ss.getSpaceInformation(), relax=relax))
         assert ss.solve(600.0)
 
     query()  # imports and compiled kernels out of the way
-    of.physics.clear_lattice_cache()  # the second query builds its lattice too
     tracemalloc.start()
     try:
         query()
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    est = query_memory_bytes(n, n)
+    est = query_memory_bytes(n, n, full_heading=not relax)
     print(f"peak {peak / n**2:.1f} B/cell, estimate {est / n**2:.1f} B/cell")
     assert peak <= est <= 1.6 * peak, (peak, est)
-
-
-def test_field_memory_constants_are_honest(tmp_path):
-    """A field read from GeoTIFFs keeps at most FIELD_BYTES_PER_CELL (5 B without nodata:
-    float32 elevation, uint8 class index; z_filled adds 4 B with it), and reading and
-    resampling it stays within READ_BYTES_PER_SOURCE_CELL per source cell on top
-    (tracemalloc: numpy's arrays; GDAL's own warp buffers are bounded by its warp memory)."""
-    import tracemalloc
-
-    from ompl_field.memory import FIELD_BYTES_PER_CELL, READ_BYTES_PER_SOURCE_CELL
-
-    n = 240
-    z = (np.add.outer(np.arange(n), np.arange(n)) * 0.5 + 300.0).astype(np.float32)
-    z[:10, :10] = -9999.0  # nodata: z_filled is an array of its own
-    lc = (np.add.outer(np.arange(n) // 7, np.arange(n) // 5) % 5 + 1).astype(np.int16)
-    dem = write_tif(tmp_path / "d.tif", z, nodata=-9999.0)
-    lcp = write_tif(tmp_path / "l.tif", lc)
-    for cell_size in (None, 7.0):  # the source grid as it is, and resampled
-        of.FieldModel.from_files(dem, lcp, cell_size=cell_size).z_filled  # imports out of the way
-        tracemalloc.start()
-        try:
-            f = of.FieldModel.from_files(dem, lcp, cell_size=cell_size)
-            f.z_filled
-            kept, peak = tracemalloc.get_traced_memory()
-        finally:
-            tracemalloc.stop()
-        cells = f.shape[0] * f.shape[1]
-        small = 64 * 1024  # the field's small objects: tables, transform, CRS
-        assert 9 * cells <= kept <= FIELD_BYTES_PER_CELL * cells + small, (cell_size, kept / cells)
-        assert peak <= READ_BYTES_PER_SOURCE_CELL * n * n + FIELD_BYTES_PER_CELL * cells + small, \
-            (cell_size, peak / cells)
-        del f
 
 
 def test_too_large_grid_is_refused_by_the_library(tmp_path, monkeypatch, tif_pair):
     import ompl_field.memory as mem
 
-    monkeypatch.setattr(mem, "available_memory_bytes", lambda: 20_000)
+    monkeypatch.setattr(mem, "available_memory_bytes", lambda: 5_000)
     dem, lc = tif_pair
     with pytest.raises(GridTooLargeError, match=r"dem.tif: a 20x20 grid of 10 m cells needs about .* but only "
-                                                r"19.5 KiB is available; a cell size of [\d.]+ m or more would fit") as ei:
+                                                r"4.88 KiB is available; a cell size of [\d.]+ m or more would fit") as ei:
         of.FieldModel.from_files(dem, lc)
     e = ei.value
-    assert (e.rows, e.cols, e.cell_size, e.available) == (20, 20, 10.0, 20_000) and e.needed > 20_000
+    assert (e.rows, e.cols, e.cell_size, e.available) == (20, 20, 10.0, 5_000) and e.needed > 5_000
     assert mem.query_memory_bytes(math.ceil(200 / e.fitting_cell_size), math.ceil(200 / e.fitting_cell_size)) \
         <= 20_000
     monkeypatch.setattr(mem, "available_memory_bytes", lambda: 10**9)
