@@ -345,3 +345,111 @@ def trace(keys, parent, state, heading, n_cells, nd):
 def slot_of(keys, s):
     """:func:`_slot` for callers outside the kernel."""
     return _slot(keys, s)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, rq, cq, k, mux, muy, mstep):
+    """Cost of the forward move (r, c) -> (rq, cq) in heading k (``inf``: not allowed),
+    from the same source and by the same functions as :func:`search_chunk`."""
+    cell_size = prm[P_CELL]
+    if w is not None:
+        return 0.5 * (float(w[r, c]) + float(w[rq, cq])) * mstep[k] * cell_size
+    if cube is not None:
+        return cube[r, c, k]
+    if not (pass_lut[ci[r, c]] and pass_lut[ci[rq, cq]]):
+        return np.inf
+    gxp, gyp = _pk.horn(z, r, c, cell_size)
+    gxq, gyq = _pk.horn(z, rq, cq, cell_size)
+    return _pk.field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, cell_size * mstep[k], mux[k], muy[k], gxp, gyp,
+                          gxq, gyq)
+
+
+@njit(cache=True, nogil=True)
+def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mux, muy, mstep, g, start_cell,
+            start_allowed, end_cell, backward):
+    """The cells of a least-cost route read back from the costs ``g`` of a finished search
+    over cells, without parents: each step takes a neighbour whose cost plus the move's
+    equals the cell's, bit for bit (the move is priced by the very functions the search
+    added; ``abs`` of ``g``, whose sign marks closed cells).
+
+    ``backward`` False: ``g`` is the forward search's (cost from ``start_cell``; the start
+    slot ``g[rows * cols]``, its first moves limited by ``start_allowed``); the route is
+    read from ``end_cell`` (a settled goal) back to the start. True: ``g`` is a backward
+    search's cost to ``end_cell`` (the goal) and the route is read from ``start_cell``
+    forward (its first move limited by ``start_allowed``). Every step lowers the cost, or
+    keeps it and moves against the slope (with a positive friction a move costs 0 only
+    downhill), so the walk ends. For the field source only (``z`` the elevation).
+    Returns the cells from start to goal (empty if the walk got stuck or looped: the
+    caller then searches again keeping parents)."""
+    nd = mdr.shape[0]
+    half = nd >> 1
+    n_cells = rows * cols
+    out = np.empty(64, dtype=np.int64)
+    m = 0
+    v = start_cell if backward else end_cell
+    out[0] = v
+    m = 1
+    limit = n_cells + 1
+    while m <= limit:
+        if backward and v == end_cell:
+            break
+        r = v // cols
+        c = v - r * cols
+        gv = abs(g[v])
+        nxt = -1
+        if not backward:  # from the start slot first
+            sr = start_cell // cols
+            sc = start_cell - sr * cols
+            for k in range(nd):
+                if start_allowed[k] and sr + mdr[k] == r and sc + mdc[k] == c:
+                    ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, sr, sc, r, c, k, mux, muy, mstep)
+                    if ce == gv:
+                        nxt = -2
+                    break
+            if nxt == -2:
+                if m >= out.shape[0]:
+                    o2 = np.empty(out.shape[0] * 2, dtype=np.int64)
+                    o2[:m] = out[:m]
+                    out = o2
+                out[m] = start_cell
+                m += 1
+                break
+        for k in range(nd):
+            if backward:  # forward move v -> u in heading k, u = v + offset(k)
+                ur = r + mdr[k]
+                uc = c + mdc[k]
+            else:  # forward move u -> v in heading k, u = v - offset(k)
+                ur = r - mdr[k]
+                uc = c - mdc[k]
+            if ur < 0 or ur >= rows or uc < 0 or uc >= cols:
+                continue
+            u = ur * cols + uc
+            gu = abs(g[u])
+            if not (gu < np.inf):
+                continue
+            if backward:
+                if m == 1 and not start_allowed[k]:
+                    continue
+                ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, ur, uc, k, mux, muy, mstep)
+                ok = gu + ce == gv and (ce > 0.0 or float(z[ur, uc]) < float(z[r, c]))
+            else:
+                ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, ur, uc, r, c, k, mux, muy, mstep)
+                ok = gu + ce == gv and (ce > 0.0 or float(z[ur, uc]) > float(z[r, c]))
+            if ok:
+                nxt = u
+                break
+        if nxt < 0:
+            return np.empty(0, dtype=np.int64)
+        if m >= out.shape[0]:
+            o2 = np.empty(out.shape[0] * 2, dtype=np.int64)
+            o2[:m] = out[:m]
+            out = o2
+        out[m] = nxt
+        m += 1
+        v = nxt
+    if m > limit:  # zero-cost moves on flat ground (a friction of 0) can loop: give up
+        return np.empty(0, dtype=np.int64)
+    res = out[:m].copy()
+    if not backward:
+        res = res[::-1].copy()
+    return res

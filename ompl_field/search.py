@@ -334,7 +334,8 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
     if _stopped(should_stop):
         return SearchResult("timeout", np.full(len(goals), np.inf), [None] * len(goals), 0,
                             time.perf_counter() - t0, extra)
-    st = _Store(n_cells + 1, [gr * cols + gc])
+    lean = source.src == K.SRC_FIELD  # the route is read back from the costs (K.descend)
+    st = _Store(n_cells + 1, [gr * cols + gc], track=not lean)
     settled = np.full(1, -1, dtype=np.int64)
     common = dict(allowed=None, goal_id=None, n_goals=1, hmode=K.H_NONE, h_a=0.0, h_b=0.0, goal=(0, 0), ht=None,
                   settled=settled, chunk=chunk, start_cell=-1, start_allowed=np.ones(8, dtype=np.bool_),
@@ -348,10 +349,16 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
         extra["relaxed_expansions"] = int(st.counters[2])
         return SearchResult("exhausted", np.full(len(goals), np.inf), [None] * len(goals), int(st.counters[2]),
                             time.perf_counter() - t0, extra)
-    assert st.parent is not None
-    cells = K.trace(None, st.parent, start_cell, False, n_cells, 8)[::-1]  # start ... goal
-    heads = _headings_of(cells, cols)
     start_allowed = args[5]
+    if lean:
+        cells_d = _descend(source, st.g, start_cell, start_allowed, gr * cols + gc, backward=True)
+        if cells_d is None:  # (flat zero-cost ground can defeat it) keep parents instead
+            return _backward_first(source._replace(src=-1), start, goals, allowed, args, should_stop, chunk, t0)
+        cells = cells_d
+    else:
+        assert st.parent is not None
+        cells = K.trace(None, st.parent, start_cell, False, n_cells, 8)[::-1]  # start ... goal
+    heads = _headings_of(cells, cols)
     if (len(heads) < 2 or start_allowed[heads[1]]) and (len(heads) <= 2 or allowed[heads[1:-1], heads[2:]].all()):
         extra.update(relaxed_expansions=int(st.counters[2]), heading_goals=0)
         return SearchResult("done", np.full(len(goals), c_rel), [(cells // cols, cells % cols, heads)] * len(goals),
@@ -455,6 +462,16 @@ class _Store:
         parent = np.full(cap, -1, dtype=np.int64) if self.track else None
         K.rehash(self.keys, self.g, self.parent, keys, g, parent)
         self.keys, self.g, self.parent = keys, g, parent
+
+
+def _descend(source: _Source, g: np.ndarray, start_cell: int, start_allowed: np.ndarray, end_cell: int,
+             backward: bool) -> Optional[np.ndarray]:
+    """:func:`K.descend` on a field source: the route's cells, or None when the walk failed."""
+    mdr, mdc, mux, muy, mstep, _ = _MOVES
+    cells = K.descend(None, None, source.z, source.ci, source.mu_lut, source.pass_lut, source.prm, source.flg,
+                      source.rows, source.cols, mdr, mdc, mux, muy, mstep, g, start_cell, start_allowed, end_cell,
+                      backward)
+    return cells if len(cells) else None
 
 
 def _drive(step, should_stop) -> Optional[int]:
@@ -562,7 +579,10 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
         status = "timeout"  # before the arrays are set up
     elif n_goals > 0:
         start_state = n_cells * nd if heading else n_cells
-        st = _Store(n_states, [start_state], sparse=heading and htab is not None)
+        # a search over cells on the field keeps no parents: the route is read back from
+        # the costs (K.descend), 4 B per cell less
+        lean = not heading and source.src == K.SRC_FIELD
+        st = _Store(n_states, [start_state], sparse=heading and htab is not None, track=not lean)
         step = _runner(source, st, allowed=allowed, goal_id=goal_id, n_goals=n_goals, hmode=hmode, h_a=h_a, h_b=h_b,
                        goal=goals[0], ht=ht, stop_key=np.inf, settled=settled, chunk=chunk, start_cell=start_cell,
                        start_allowed=start_allowed, single=single, reverse=False)
@@ -573,6 +593,18 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
             s_ = int(settled[i])
             if s_ < 0:
                 continue
+            if lean:
+                cells = _descend(source, st.g, start_cell, start_allowed, s_, backward=False)
+                if cells is None:  # (flat zero-cost ground can defeat it) search again, keeping parents
+                    return _search(source._replace(src=-1), start, hmode, h_a, h_b, start_allowed, should_stop,
+                                   chunk, allowed, goals, htab)
+                heads = _headings_of(cells, cols)
+                for j, gj in enumerate(goals):
+                    if gj == gg:
+                        costs[j] = st.value(s_)
+                        paths[j] = (cells // cols, cells % cols, heads)
+                continue
+            assert st.parent is not None
             states = K.trace(st.keys, st.parent, s_, heading, n_cells, nd)[1:]  # drop the start slot
             if heading:
                 cells = np.concatenate([[start_cell], states // nd])
