@@ -34,6 +34,7 @@ from .problem import problem_of
 from .search import SearchResult, field_search
 
 if TYPE_CHECKING:
+    from .refine import RefineResult
     from .route import Route
     from .terrain import FieldModel
     from .vehicles import Vehicle
@@ -105,6 +106,20 @@ class EnergyAStar(ob.Planner):
         False builds them inside every ``solve`` and keeps nothing, so a timed run (as in
         :func:`ompl_field.benchmark.run_benchmark`) includes the build, as it does for
         OMPL's planners.
+    refine : after the search, refine the lattice route in continuous space
+        (:func:`ompl_field.refine.refine_route`: shortcuts and vertex sliding, a change
+        kept only when the cost strictly decreases and the segments, stances and turning
+        rule still hold as the setup's validators judge them); the solution path given to
+        OMPL is then the refined one. Default off. Only on the lattice space (on the
+        Dubins space the route is left as the search found it).
+    refine_time : seconds the refinement may spend at most (it also stops when the
+        termination condition says so); ``refine_method``: ``numpy`` (default) or
+        ``ompl`` (``og.PathSimplifier``, checked the same way; slower for less).
+
+    What is optimal: the search's route is optimal over the move set (the lattice of
+    8-direction cell-to-cell moves under the turn table); the refined route is no longer
+    a lattice path, costs at most as much (``refined_cost <= lattice_cost``) and is an
+    upper bound of the continuous optimum, not the optimum itself.
 
     After a solve (``clear()`` resets them; a fresh planner has them as None / ""):
 
@@ -116,7 +131,11 @@ class EnergyAStar(ob.Planner):
       objective.
     - ``lattice_cost``: the optimum the search found on the lattice under the planner's
       ``objective``, straight cell-to-cell moves (equal to ``last_cost`` on the lattice
-      space when the objectives agree); None without a solution.
+      space when the objectives agree and ``refine`` is off); None without a solution.
+    - ``refined_cost``: the cost of the route handed to OMPL under the planner's
+      ``objective``: the refined route's with ``refine``, else ``lattice_cost``.
+    - ``last_refine``: the :class:`ompl_field.refine.RefineResult` of the last
+      refinement (None without ``refine``).
     - ``last_result``: the :class:`ompl_field.search.SearchResult` (``status``,
       ``expansions``; ``extra["lattice_built"]``, ``extra["lattice_s"]``: whether this
       solve built the lattice and the seconds it spent getting it;
@@ -145,7 +164,8 @@ class EnergyAStar(ob.Planner):
     def __init__(self, si: ob.SpaceInformation, objective: Optional[str] = None,
                  heuristic: str = "admissible", turning: bool = True, constraints: bool = True,
                  chunk: int = 100_000, name: Optional[str] = None, relax: bool = True,
-                 reuse_lattice: bool = True, search: str = "heading", bend: str = "cell") -> None:
+                 reuse_lattice: bool = True, search: str = "heading", bend: str = "cell",
+                 refine: bool = False, refine_time: float = 1.0, refine_method: str = "numpy") -> None:
         if search not in SEARCHES:
             raise FieldError(f"search must be one of {', '.join(SEARCHES)}, got {search!r}")
         if bend not in BENDS:
@@ -158,6 +178,12 @@ class EnergyAStar(ob.Planner):
             raise FieldError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
         if not (isinstance(chunk, int) and chunk > 0):
             raise FieldError(f"chunk must be a positive integer, got {chunk!r}")
+        from .refine import METHODS as _REFINE_METHODS
+
+        if refine_method not in _REFINE_METHODS:
+            raise FieldError(f"refine_method must be one of {', '.join(_REFINE_METHODS)}, got {refine_method!r}")
+        if not (isinstance(refine_time, (int, float)) and refine_time >= 0 and not math.isnan(refine_time)):
+            raise FieldError(f"refine_time must be a non-negative number of seconds, got {refine_time!r}")
         problem = problem_of(si)
         super().__init__(si, name or "EnergyAStar")
         self.problem = problem
@@ -174,6 +200,9 @@ class EnergyAStar(ob.Planner):
         self.chunk = chunk
         self.relax = bool(relax)
         self.reuse_lattice = bool(reuse_lattice)
+        self.refine = bool(refine)
+        self.refine_time = float(refine_time)
+        self.refine_method = refine_method
         self._reset()
 
     @classmethod
@@ -189,6 +218,8 @@ class EnergyAStar(ob.Planner):
         self.last_result: Optional[SearchResult] = None
         self.last_message = ""
         self.lattice_cost: Optional[float] = None
+        self.refined_cost: Optional[float] = None
+        self.last_refine: Optional[RefineResult] = None
         self._last_cost: Optional[float] = None
         self._solution: Optional[tuple[og.PathGeometric, Any]] = None  # (path, objective) until last_cost is evaluated
 
@@ -258,17 +289,29 @@ class EnergyAStar(ob.Planner):
                 f"to goal ({gx:.6g}, {gy:.6g})")
         rows, cols, heads = res.paths[0]
         xs, ys = field.cell_to_world(rows, cols)
+        yaws = [lattice_yaw(int(h)) for h in heads]
+        self.lattice_cost = float(res.costs[0])
+        self.refined_cost = self.lattice_cost
+        if self.refine and prob.space == "lattice" and len(xs) > 2:
+            from .refine import refine_route
+
+            ref = refine_route(prob.physics, xs, ys, prob.turn_rule if self.turning else None, kind=self.objective,
+                               constraints=self.constraints, time_limit=self.refine_time, method=self.refine_method,
+                               si=self.si_, start_xy=prob.start_xy, should_stop=stop)
+            self.last_refine = ref
+            if ref.refined_energy < ref.lattice_energy:
+                xs, ys, yaws = ref.xs, ref.ys, [float(v) for v in ref.yaws]
+                self.refined_cost = ref.refined_energy
         path = og.PathGeometric(self.si_)
         tmp = self.si_.allocState()
-        for x, y, h in zip(xs, ys, heads):
+        for x, y, yaw in zip(xs, ys, yaws):
             tmp.setX(float(x))
             tmp.setY(float(y))
-            tmp.setYaw(lattice_yaw(int(h)))
+            tmp.setYaw(yaw)
             path.append(tmp)
         if len(xs) == 1:
             path.append(gst)
         pdef.addSolutionPath(path, False, 0.0, self.getName())
-        self.lattice_cost = float(res.costs[0])
         self._solution = (path, pdef.getOptimizationObjective())
         return self._status(ob.PlannerStatus.EXACT_SOLUTION)
 
