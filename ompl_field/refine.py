@@ -28,6 +28,8 @@ holds, judged by the same code the OMPL components use:
   :class:`ompl_field.Route` counts), and, where the motion validator applies the lattice
   table (the outgoing segment is one lattice step and both directions are lattice
   headings), that table (:meth:`FieldMotionValidator.checkMotion`);
+- no new segment crosses an impassable cell (sampled every :data:`CROSS_SAMPLE_CELLS`
+  of a cell; stricter than the validators, which see the pieces' end cells);
 - the cost is the objective's piece cost, the same pieces as :meth:`Physics.cost` and
   OMPL's ``path.cost(objective)`` (each segment subdivided on its own).
 
@@ -53,8 +55,8 @@ Examples
 >>> xs = np.array([5.0, 15.0, 25.0, 35.0, 45.0, 55.0])   # a staircase east, north-east ...
 >>> ys = np.array([5.0, 5.0, 15.0, 15.0, 25.0, 25.0])
 >>> res = refine_route(phys, xs, ys, time_limit=5.0)
->>> res.refined_energy < res.lattice_energy, (res.xs[0], res.ys[0]), (res.xs[-1], res.ys[-1])
-(True, (5.0, 5.0), (55.0, 25.0))
+>>> res.refined_energy < res.lattice_energy, res.xs[[0, -1]].tolist(), res.ys[[0, -1]].tolist()
+(True, [5.0, 55.0], [5.0, 25.0])
 >>> straight = phys.weight * 0.4 * float(np.hypot(50.0, 20.0))   # m g mu d on flat soil
 >>> bool(abs(res.refined_energy - straight) < 1e-6 * straight)
 True
@@ -81,6 +83,10 @@ METHODS = ("numpy", "ompl")
 
 #: Segments shorter than this many cells are never created (no zero-length segments).
 MIN_SEGMENT_CELLS = 1e-3
+#: Besides the physics' pieces, a new segment's cells are sampled this many cells apart and
+#: must all be passable, so no shortcut cuts the corner of a water (impassable) cell between
+#: two piece ends (stricter than the validators, which see the pieces' end cells).
+CROSS_SAMPLE_CELLS = 1.0 / 16.0
 
 
 @dataclass
@@ -171,8 +177,22 @@ class _Checker:
             yaw = np.arctan2(dy, dx)[seg[later]]
             st = self.physics.states_ok(X[later], Y[later], yaw)
             bad = bad + np.bincount(seg[later], weights=~st, minlength=k)
-        valid = (bad == 0) & (d >= self.min_len) & np.isfinite(cost)
+        valid = (bad == 0) & (d >= self.min_len) & np.isfinite(cost) & self.crossed_passable(px, py, qx, qy)
         return cost, valid
+
+    def crossed_passable(self, px: np.ndarray, py: np.ndarray, qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
+        """Whether every cell a segment p -> q crosses is passable, sampled
+        :data:`CROSS_SAMPLE_CELLS` cells apart."""
+        k = len(px)
+        dx, dy = qx - px, qy - py
+        n = np.maximum(1, np.ceil(np.hypot(dx, dy) / (CROSS_SAMPLE_CELLS * self.s))).astype(np.int64)
+        seg = np.repeat(np.arange(k), n + 1)
+        off = np.concatenate([[0], np.cumsum(n + 1)[:-1]])
+        t = (np.arange(int((n + 1).sum())) - off[seg]) / n[seg]
+        f = self.physics.field
+        row, col, inside = f.cells_of(px[seg] + dx[seg] * t, py[seg] + dy[seg] * t)
+        ok = inside & f.passable[row, col]
+        return np.bincount(seg, weights=~ok, minlength=k) == 0
 
     def start_ok(self, x0: float, y0: float, x1: float, y1: float) -> bool:
         """The vehicle may stand on the start facing the first segment (with constraints)."""
@@ -210,6 +230,11 @@ class _Checker:
         return all(self.turn_ok(xs[i - 1], ys[i - 1], xs[i], ys[i], xs[i + 1], ys[i + 1])
                    for i in range(1, len(xs) - 1))
 
+    def lattice_move(self, xs: np.ndarray, ys: np.ndarray) -> bool:
+        """Whether the segment is one lattice move (which may pass between two impassable
+        cells that touch at a corner, README "Departures"): kept from the input as it is."""
+        return is_lattice_step(math.hypot(xs[1] - xs[0], ys[1] - ys[0]), self.s)
+
     # ------------------------------------------------------------ whole routes
     def verify(self, xs: np.ndarray, ys: np.ndarray) -> tuple[bool, float]:
         """Every rule on the whole route with the public physics, and its cost
@@ -223,6 +248,9 @@ class _Checker:
                 break
             sx, sy = phys.subdivide(xs[i:i + 2], ys[i:i + 2])
             if math.hypot(xs[i + 1] - xs[i], ys[i + 1] - ys[i]) < self.min_len:
+                ok = False
+            elif not (self.lattice_move(xs[i:i + 2], ys[i:i + 2])
+                      or self.crossed_passable(xs[i:i + 1], ys[i:i + 1], xs[i + 1:i + 2], ys[i + 1:i + 2])[0]):
                 ok = False
             elif self.constraints:
                 yaw = math.atan2(ys[i + 1] - ys[i], xs[i + 1] - xs[i])

@@ -1,0 +1,215 @@
+"""Continuous refinement (ompl_field.refine, issue 12 point 2): never dearer than its input,
+same end points, every rule the OMPL validators apply still holds, and checked against
+hand-computed figures (the straight line on flat ground, an impassable strip, a binding
+turning rule). Budgets are iteration counts with no time limit: no outcome depends on the
+machine's speed."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import ompl_field as of
+from ompl_field.lattice import TurnRule
+from ompl_field.refine import CROSS_SAMPLE_CELLS, RefineResult, refine_route, route_checks
+
+from conftest import PATIENCE_S
+
+NO_CLOCK = dict(time_limit=math.inf)
+
+
+def lattice_route(field, veh, start, goal, **setup_kw):
+    ss = of.make_setup(field, veh, start, goal, **setup_kw)
+    planner = of.EnergyAStar(ss.getSpaceInformation())
+    ss.setPlanner(planner)
+    ss.solve(PATIENCE_S)
+    assert ss.haveExactSolutionPath()
+    st = ss.getSolutionPath().getStates()
+    return ss, planner, np.array([s.getX() for s in st]), np.array([s.getY() for s in st])
+
+
+def ompl_states(si, xs, ys, yaws):
+    out = []
+    for x, y, yaw in zip(xs, ys, yaws):
+        s = si.allocState()
+        s.setX(float(x))
+        s.setY(float(y))
+        s.setYaw(float(yaw))
+        out.append(s)
+    return out
+
+
+def assert_passes_validators(ss, xs, ys, yaws):
+    """The refined route passes the validators OMPL planners are held to."""
+    si = ss.getSpaceInformation()
+    sts = ompl_states(si, xs, ys, yaws)
+    assert all(si.isValid(s) for s in sts)
+    assert all(si.checkMotion(a, b) for a, b in zip(sts[:-1], sts[1:]))
+    prob = ss.field_problem
+    route = of.Route.from_points(prob.physics, xs, ys, prob.turn_rule)
+    assert route.slope_violations == 0 and route.turn_violations == 0
+
+
+def flat_field(n=12, cell=10.0, code=2):
+    return of.FieldModel.from_arrays(np.full((n, n), 100.0), np.full((n, n), code), cell_size=cell)
+
+
+def test_flat_staircase_becomes_the_straight_line():
+    field = flat_field()
+    veh = of.vehicle("medium")
+    start, goal = (5.0, 5.0), (85.0, 35.0)  # 8 cells east, 3 north: a lattice staircase
+    ss, planner, xs, ys = lattice_route(field, veh, start, goal)
+    straight = veh.weight_n * 0.4 * math.hypot(80.0, 30.0)   # m g mu d, soil, by hand
+    lattice_len = 10.0 * (5 + 3 * math.sqrt(2.0))              # 5 straight + 3 diagonal moves
+    assert planner.lattice_cost == pytest.approx(veh.weight_n * 0.4 * lattice_len)
+    res = refine_route(ss.field_problem.physics, xs, ys, ss.field_problem.turn_rule, **NO_CLOCK)
+    assert isinstance(res, RefineResult)
+    assert res.lattice_energy == pytest.approx(planner.lattice_cost, rel=1e-12)
+    assert res.refined_energy == pytest.approx(straight, rel=1e-9)
+    assert res.refined_energy < res.lattice_energy
+    assert (res.xs[0], res.ys[0], res.xs[-1], res.ys[-1]) == (xs[0], ys[0], xs[-1], ys[-1])
+    assert res.iterations >= 1 and res.seconds >= 0
+
+
+def test_impassable_strip_is_never_crossed():
+    n, s = 16, 10.0
+    lc = np.full((n, n), 2)
+    lc[2:n, 7:9] = 6  # a water strip two columns wide, open in rows 0-1 (the north)
+    field = of.FieldModel.from_arrays(np.full((n, n), 100.0), lc, cell_size=s)
+    veh = of.vehicle("medium")
+    start, goal = (25.0, 25.0), (135.0, 25.0)  # both south of the opening
+    ss, _, xs, ys = lattice_route(field, veh, start, goal)
+    res = refine_route(ss.field_problem.physics, xs, ys, ss.field_problem.turn_rule, **NO_CLOCK)
+    assert res.refined_energy < res.lattice_energy
+    # independent of the planner's sampling: the exact segment-rectangle test against the
+    # strip shrunk by the refinement's sampling step (a segment meeting the shrunk strip
+    # would run at least two steps inside the strip, so the sampling would have seen it)
+    left, bottom, right, top = field.bounds
+    d = CROSS_SAMPLE_CELLS * s
+    rx0, rx1 = left + 7 * s + d, left + 9 * s - d
+    ry0, ry1 = bottom + d, top - 2 * s - d
+    for i in range(len(res.xs) - 1):
+        assert not segment_meets_box(res.xs[i], res.ys[i], res.xs[i + 1], res.ys[i + 1], rx0, ry0, rx1, ry1)
+    assert_passes_validators(ss, res.xs, res.ys, res.yaws)
+
+
+def segment_meets_box(x0, y0, x1, y1, bx0, by0, bx1, by1):
+    """Liang-Barsky: does the segment meet the closed box?"""
+    t0, t1 = 0.0, 1.0
+    dx, dy = x1 - x0, y1 - y0
+    for p, q in ((-dx, x0 - bx0), (dx, bx1 - x0), (-dy, y0 - by0), (dy, by1 - y0)):
+        if p == 0:
+            if q < 0:
+                return False
+            continue
+        t = q / p
+        if p < 0:
+            t0 = max(t0, t)
+        else:
+            t1 = min(t1, t)
+        if t0 > t1:
+            return False
+    return True
+
+
+def test_binding_turn_rule_holds():
+    # rings so large that at 30 m every lattice turn of 90 degrees or more is forbidden,
+    # and turns between long segments are judged with the longer segment as tangent
+    big = of.Vehicle("big-rings", 45.0, 50.0, 30.0, inner_ring_m=40.0, outer_ring_m=60.0,
+                     min_turning_radius_m=45.0, mass_kg=2200.0)
+    rule = TurnRule(big, 30.0)
+    assert not rule.table[0, 2] and rule.table[0, 1]
+    field = of.datasets.synthetic_field(30, 30, cell_size=30.0, seed=5, relief_m=150.0)
+    cells = np.argwhere(field.passable)
+    a = field.cell_to_world(*cells[0])
+    b = field.cell_to_world(*cells[-1])
+    ss, _, xs, ys = lattice_route(field, big, a, b)
+    res = refine_route(ss.field_problem.physics, xs, ys, ss.field_problem.turn_rule, **NO_CLOCK)
+    assert res.refined_energy < res.lattice_energy
+    assert rule.violations(res.xs, res.ys) == 0
+    assert_passes_validators(ss, res.xs, res.ys, res.yaws)
+    # the rule binds: without it the refinement is free to make turns the vehicle cannot
+    free = refine_route(ss.field_problem.physics, xs, ys, None, **NO_CLOCK)
+    assert free.refined_energy <= res.refined_energy * (1 + 1e-12)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_never_dearer_on_random_fields_and_queries(seed):
+    rng = np.random.default_rng(100 + seed)
+    field = of.datasets.synthetic_field(24, 24, cell_size=30.0, seed=seed, relief_m=float(rng.uniform(50, 600)))
+    veh = of.vehicle(["medium", "large"][seed % 2])
+    cells = np.argwhere(field.passable)
+    for _ in range(20):  # the first seeded query that has a route
+        i, j = rng.choice(len(cells), 2, replace=False)
+        a, b = field.cell_to_world(*cells[i]), field.cell_to_world(*cells[j])
+        try:
+            ss = of.make_setup(field, veh, a, b)
+        except of.ImpassablePointError:  # too steep to stand on in every heading
+            continue
+        ss.setPlanner(of.EnergyAStar(ss.getSpaceInformation()))
+        ss.solve(PATIENCE_S)
+        if ss.haveExactSolutionPath():
+            break
+    assert ss.haveExactSolutionPath()
+    st = ss.getSolutionPath().getStates()
+    xs, ys = np.array([s.getX() for s in st]), np.array([s.getY() for s in st])
+    prob = ss.field_problem
+    res = refine_route(prob.physics, xs, ys, prob.turn_rule, max_iterations=30, **NO_CLOCK)
+    assert res.refined_energy <= res.lattice_energy
+    assert res.refined_energy == pytest.approx(prob.physics.cost(res.xs, res.ys), rel=1e-12)
+    assert (res.xs[0], res.ys[0], res.xs[-1], res.ys[-1]) == (xs[0], ys[0], xs[-1], ys[-1])
+    ok, cost = route_checks(prob.physics, res.xs, res.ys, prob.turn_rule, start_xy=prob.start_xy)
+    assert ok and cost == pytest.approx(res.refined_energy, rel=1e-12)
+    assert_passes_validators(ss, res.xs, res.ys, res.yaws)
+
+
+def test_ompl_path_simplifier_method_never_dearer():
+    field = of.datasets.synthetic_field(20, 20, cell_size=30.0, seed=2, relief_m=200.0)
+    cells = np.argwhere(field.passable)
+    ss, _, xs, ys = lattice_route(field, "medium", field.cell_to_world(*cells[0]), field.cell_to_world(*cells[-1]))
+    prob = ss.field_problem
+    res = refine_route(prob.physics, xs, ys, prob.turn_rule, method="ompl", si=ss.getSpaceInformation(),
+                       max_iterations=3, **NO_CLOCK)
+    assert res.method == "ompl" and res.refined_energy <= res.lattice_energy
+    assert_passes_validators(ss, res.xs, res.ys, res.yaws)
+    with pytest.raises(ValueError):
+        refine_route(prob.physics, xs, ys, prob.turn_rule, method="ompl")
+
+
+def test_short_routes_come_back_as_they_are():
+    field = flat_field()
+    phys = of.Physics(field, of.vehicle("medium"))
+    res = refine_route(phys, [5.0, 15.0], [5.0, 5.0])
+    assert res.refined_energy == res.lattice_energy and res.xs.tolist() == [5.0, 15.0]
+    with pytest.raises(ValueError):
+        refine_route(phys, [5.0, 15.0], [5.0, 5.0], method="bogus")
+
+
+def test_energy_astar_refine_option_hands_ompl_the_refined_path():
+    field = of.datasets.demo_field(300.0)
+    pts = of.datasets.demo_points(field)
+    base = of.make_setup(field, "medium", pts["A"], pts["B"])
+    p0 = of.EnergyAStar(base.getSpaceInformation())
+    base.setPlanner(p0)
+    base.solve(PATIENCE_S)
+    ss = of.make_setup(field, "medium", pts["A"], pts["B"])
+    p1 = of.EnergyAStar(ss.getSpaceInformation(), refine=True, refine_time=math.inf)
+    ss.setPlanner(p1)
+    ss.solve(PATIENCE_S)
+    assert ss.haveExactSolutionPath()
+    assert p1.lattice_cost == p0.lattice_cost == p0.refined_cost  # the lattice optimum stays
+    assert p1.refined_cost < p1.lattice_cost
+    path = ss.getSolutionPath()
+    obj = ss.getProblemDefinition().getOptimizationObjective()
+    assert p1.last_cost == pytest.approx(float(path.cost(obj).value()), rel=1e-12)
+    assert p1.last_cost == pytest.approx(p1.refined_cost, rel=1e-9)
+    st = path.getStates()
+    assert_passes_validators(ss, [s.getX() for s in st], [s.getY() for s in st], [s.getYaw() for s in st])
+    from ompl_field.benchmark.scoring import score_solution
+
+    rec = score_solution(ss, "EnergyAStar", "energy")
+    assert rec["violations"] == 0 and rec["energy_j"] == pytest.approx(p1.refined_cost, rel=1e-9)
+    with pytest.raises(of.FieldError):
+        of.EnergyAStar(ss.getSpaceInformation(), refine_method="bogus")
