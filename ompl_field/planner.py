@@ -136,6 +136,8 @@ class EnergyAStar(ob.Planner):
       ``objective``: the refined route's with ``refine``, else ``lattice_cost``.
     - ``last_refine``: the :class:`ompl_field.refine.RefineResult` of the last
       refinement (None without ``refine``).
+    - ``lattice_path``: the search's route, ``(xs, ys)`` of its cell centres (also
+      with ``refine``, when the path handed to OMPL is another).
     - ``last_result``: the :class:`ompl_field.search.SearchResult` (``status``,
       ``expansions``; ``extra["lattice_built"]``, ``extra["lattice_s"]``: whether this
       solve built the lattice and the seconds it spent getting it;
@@ -220,6 +222,7 @@ class EnergyAStar(ob.Planner):
         self.lattice_cost: Optional[float] = None
         self.refined_cost: Optional[float] = None
         self.last_refine: Optional[RefineResult] = None
+        self.lattice_path: Optional[tuple[np.ndarray, np.ndarray]] = None
         self._last_cost: Optional[float] = None
         self._solution: Optional[tuple[og.PathGeometric, Any]] = None  # (path, objective) until last_cost is evaluated
 
@@ -290,6 +293,7 @@ class EnergyAStar(ob.Planner):
         rows, cols, heads = res.paths[0]
         xs, ys = field.cell_to_world(rows, cols)
         yaws = [lattice_yaw(int(h)) for h in heads]
+        self.lattice_path = (np.asarray(xs, float), np.asarray(ys, float))
         self.lattice_cost = float(res.costs[0])
         self.refined_cost = self.lattice_cost
         if self.refine and prob.space == "lattice" and len(xs) > 2:
@@ -349,6 +353,12 @@ def plan_configs(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequenc
             raise NoRouteError(planner.last_message or f"{name}: {status}")
         r = Route.from_setup(ss)
         r.planner = name
+        if planner.lattice_path is not None:
+            # both in joules by the full energy model, whatever the objective: the search's
+            # route (optimal over the move set) and the route handed to OMPL (refined or not)
+            r.extra["lattice_energy_j"] = ss.field_problem.physics.cost(*planner.lattice_path, "energy")
+            r.extra["refined_energy_j"] = r.energy_j
+            r.extra["refined"] = planner.last_refine is not None and planner.refined_cost != planner.lattice_cost
         r.extra["seconds"] = dt
         r.extra["expansions"] = planner.last_result.expansions if planner.last_result is not None else 0
         out.append((name, r, dt))

@@ -177,8 +177,13 @@ class _Checker:
             yaw = np.arctan2(dy, dx)[seg[later]]
             st = self.physics.states_ok(X[later], Y[later], yaw)
             bad = bad + np.bincount(seg[later], weights=~st, minlength=k)
-        valid = (bad == 0) & (d >= self.min_len) & np.isfinite(cost) & self.crossed_passable(px, py, qx, qy)
+        valid = (bad == 0) & (d >= self.min_len) & np.isfinite(cost)
         return cost, valid
+
+    def crosses_ok(self, px: float, py: float, qx: float, qy: float) -> bool:
+        """:meth:`crossed_passable` of one segment (checked only for a change about to be
+        made: the costly check last)."""
+        return bool(self.crossed_passable(np.array([px]), np.array([py]), np.array([qx]), np.array([qy]))[0])
 
     def crossed_passable(self, px: np.ndarray, py: np.ndarray, qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
         """Whether every cell a segment p -> q crosses is passable, sampled
@@ -310,6 +315,8 @@ def _shortcut_pass(chk: _Checker, xs: list, ys: list, costs: list, window: int, 
                 continue
             if i == 0 and not chk.start_ok(xs[0], ys[0], xs[j], ys[j]):
                 continue
+            if not chk.crosses_ok(xs[i], ys[i], xs[j], ys[j]):
+                continue
             del xs[i + 1:j], ys[i + 1:j]
             costs[i:j] = [float(cost[o])]
             made += 1
@@ -317,6 +324,9 @@ def _shortcut_pass(chk: _Checker, xs: list, ys: list, costs: list, window: int, 
         i += 1
     return made
 
+
+#: Rounds between two shortcut passes once a pass found nothing (slides open new ones).
+SHORTCUT_EVERY = 4
 
 #: Slide directions: the eight compass directions (the ninth, toward the chord, is added per vertex).
 _DIRS = np.array([(math.cos(a), math.sin(a)) for a in np.arange(8) * math.pi / 4.0])
@@ -365,6 +375,8 @@ def _slide_sweep(chk: _Checker, xs: list, ys: list, costs: list, h: float, deadl
                     continue
                 if i + 1 < len(xs) - 1 and not chk.turn_ok(qx, qy, xs[i + 1], ys[i + 1], xs[i + 2], ys[i + 2]):
                     continue
+                if not (chk.crosses_ok(xs[i - 1], ys[i - 1], qx, qy) and chk.crosses_ok(qx, qy, xs[i + 1], ys[i + 1])):
+                    continue
                 xs[i], ys[i] = qx, qy
                 costs[i - 1], costs[i] = float(c1[r * m + o]), float(c2[r * m + o])
                 made += 1
@@ -380,16 +392,26 @@ def _refine_numpy(chk: _Checker, xs: np.ndarray, ys: np.ndarray, deadline: "_Dea
     acc = {"shortcuts": 0, "slides": 0}
     h = chk.s
     it = 0
+    last_a, idle = 1, 0  # a shortcut pass that found nothing is repeated every SHORTCUT_EVERY rounds
     while it < max_iterations and not deadline.passed():
         it += 1
-        a = _shortcut_pass(chk, X, Y, costs, window, deadline)
+        run_sc = last_a > 0 or idle >= SHORTCUT_EVERY
+        if run_sc:
+            last_a = a = _shortcut_pass(chk, X, Y, costs, window, deadline)
+            idle = 0
+        else:
+            a = 0
+            idle += 1
         b = _slide_sweep(chk, X, Y, costs, h, deadline)
         acc["shortcuts"] += a
         acc["slides"] += b
         if b == 0:
-            if a == 0 and h <= min_step * chk.s:
-                break
-            h = max(h / 2.0, min_step * chk.s) if h > min_step * chk.s else h
+            if h > min_step * chk.s:
+                h = max(h / 2.0, min_step * chk.s)
+            elif run_sc and a == 0:
+                break  # nothing moves at the smallest step and no shortcut is left
+            else:
+                idle = SHORTCUT_EVERY  # one more shortcut pass before giving up
     return np.asarray(X), np.asarray(Y), it, acc
 
 

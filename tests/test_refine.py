@@ -213,3 +213,19 @@ def test_energy_astar_refine_option_hands_ompl_the_refined_path():
     assert rec["violations"] == 0 and rec["energy_j"] == pytest.approx(p1.refined_cost, rel=1e-9)
     with pytest.raises(of.FieldError):
         of.EnergyAStar(ss.getSpaceInformation(), refine_method="bogus")
+
+
+def test_plan_reports_lattice_and_refined_energy():
+    import json
+
+    from conftest import run_cli
+
+    base = ["plan", "--demo", "--cell-size", "300", "--start", "A", "--goal", "B", "--json"]
+    on = run_cli(*base, "--refine", "--refine-time", "inf")
+    off = run_cli(*base, "--no-refine")
+    assert on.returncode == 0 and off.returncode == 0, on.stderr + off.stderr
+    a, b = json.loads(on.stdout), json.loads(off.stdout)
+    assert a["lattice_energy_j"] == pytest.approx(b["lattice_energy_j"], rel=1e-12)
+    assert b["refined_energy_j"] == pytest.approx(b["lattice_energy_j"], rel=1e-12) == b["energy_j"]
+    assert a["refined_energy_j"] == a["energy_j"] < a["lattice_energy_j"]
+    assert a["slope_violations"] == 0 and a["turn_violations"] == 0

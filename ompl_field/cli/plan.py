@@ -25,6 +25,11 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help=f"{' | '.join(PLAN_PLANNERS)} (default EnergyAStar, alias energy-astar; "
                         "'ompl-field planners' lists them)")
     p.add_argument("--time", type=float, default=60.0, help="time limit, s (default 60; inf: none)")
+    p.add_argument("--refine", action=argparse.BooleanOptionalAction, default=False,
+                   help="after the lattice search, refine the route in continuous space (shortcuts, vertex "
+                        "sliding; never dearer, every rule kept); default off")
+    p.add_argument("--refine-time", type=float, default=1.0,
+                   help="seconds the refinement may spend at most (default 1)")
     p.add_argument("--out", type=Path, default=None, help="route.geojson (CSV and PNG are written beside it)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
@@ -42,12 +47,16 @@ def run(args: argparse.Namespace) -> int:
     quiet_ompl()
     mute_planner_status()
     check_positive(args.time, "--time", "seconds", inf=True)  # inf: no limit
+    check_positive(args.refine_time, "--refine-time", "seconds", inf=True)
     # every flag that needs no raster is checked before the rasters are read
     name = "energy-astar" if args.planner == "EnergyAStar" else args.planner  # its PAPER_BASELINES entry
     cfg = dict(PAPER_BASELINES[name])
     if args.objective and args.objective != cfg["objective"]:
         cfg["objective"] = args.objective
         name = f"{name}[{args.objective}]"
+    if args.refine:
+        cfg.update(refine=True, refine_time=args.refine_time)
+        name = f"{name}+refine"
     veh = vehicle(args.vehicle)
     field = load_field(args)
     pcrs = points_crs(args, field)
@@ -63,6 +72,12 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(field_line(field, pcrs))
         print(route_table(routes))
+        ex = routes[0][1].extra
+        if "lattice_energy_j" in ex:
+            lat, ref = ex["lattice_energy_j"], ex["refined_energy_j"]
+            what = (f"refined {ref:.6g} J ({100.0 * (ref - lat) / lat:+.2f} %), an upper bound of the continuous "
+                    f"optimum" if args.refine else "not refined (--refine)")
+            print(f"lattice optimum (over the 8-direction move set) {lat:.6g} J; {what}")
         for f in out.get("files", []):
             print(f"wrote {f}")
     return EXIT_OK
