@@ -33,6 +33,7 @@ and OMPL's PathSimplifier) on the demo queries at several budgets.
 
     python examples/benchmark_any_angle.py [--time 10] [--seeds 5] [--quick] [--moves 8 16 32]
     python examples/benchmark_any_angle.py --compare-methods [--budgets 0.25 1 4]
+    python examples/benchmark_any_angle.py --table run.jsonl      # the README's table
 """
 
 from __future__ import annotations
@@ -295,6 +296,28 @@ def compare_methods(args: argparse.Namespace) -> None:
                               iterations=r.iterations, accepted=r.accepted))
 
 
+def table(path: Path) -> None:
+    """The README's Markdown table from a run's JSON lines."""
+    rows = [json.loads(ln) for ln in path.read_text().splitlines() if ln.startswith("{")]
+    print("| query | cell m | EnergyAStar 8 | + refine | best sampler (best / median) | sampler time s "
+          "| ours / best | ours s | target |")
+    print("| --- | ---: | ---: | ---: | --- | ---: | ---: | ---: | --- |")
+    for v in (r for r in rows if r["bench"] == "any-angle-verdict"):
+        q = v["query"]
+        mine = {r["planner"]: r for r in rows if r["bench"] == "any-angle" and r["query"] == q}
+        samplers = [r for n, r in mine.items() if not n.startswith("EnergyAStar") and r.get("best_energy_j")]
+        best = min(samplers, key=lambda r: r["best_energy_j"]) if samplers else None
+        plain, ref = mine.get("EnergyAStar[8]"), mine.get("EnergyAStar[8+refine]")
+        vr = v.get("EnergyAStar[8+refine]", {})
+        cell = next(iter(mine.values()))["cell_size"]
+        bs = (f"{best['planner']} {best['best_energy_j']:.4g} / {best['median_energy_j']:.4g} J" if best else "none valid")
+        print(f"| {q} | {cell:.4g} | {plain['energy_j']:.4g} J, {plain['time_s']:.2f} s | "
+              f"{ref['energy_j']:.4g} J ({100 * (ref['energy_j'] / plain['energy_j'] - 1):+.1f} %), "
+              f"{ref['time_s']:.2f} s | {bs} | {v['sampler_time_s']:.1f} | "
+              f"{vr.get('vs_best_sampler') or float('nan'):.3f} | {vr.get('time_s', float('nan')):.2f} | "
+              f"{'met' if vr.get('target_met') else ('energy only' if vr.get('energy_ok') else 'not met')} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument("--time", type=float, default=10.0, help="seconds per sampling-planner run (default 10)")
@@ -312,8 +335,11 @@ def main() -> None:
                     help="where the Debian package with the Luxembourg DEM is unpacked when R's terra is absent")
     ap.add_argument("--compare-methods", action="store_true", help="measure the refinement methods instead")
     ap.add_argument("--budgets", type=float, nargs="+", default=[0.25, 1.0, 4.0])
+    ap.add_argument("--table", type=Path, default=None, help="print the Markdown table of a run's JSON lines")
     args = ap.parse_args()
-    if args.compare_methods:
+    if args.table is not None:
+        table(args.table)
+    elif args.compare_methods:
         compare_methods(args)
     else:
         bench(args)

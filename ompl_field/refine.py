@@ -288,40 +288,56 @@ class _Deadline:
 
 # ------------------------------------------------------------------ the numpy loop
 
-def _shortcut_pass(chk: _Checker, xs: list, ys: list, costs: list, window: int, deadline: "_Deadline") -> int:
-    """One pass of greedy shortcuts from the start; returns how many were made."""
+def _shortcut_pass(chk: _Checker, xs: list, ys: list, costs: list, window: int, deadline: "_Deadline",
+                   block: int = 16) -> int:
+    """One pass of greedy shortcuts from the start; returns how many were made.
+
+    Sequential greedy (at each vertex the largest saving of a shortcut up to ``window``
+    vertices ahead, then on from the shortcut's end), with the candidates of ``block``
+    consecutive vertices computed in one physics call: a shortcut changes nothing after
+    its end, so the candidates of the vertices behind it stay exact."""
     made = 0
     i = 0
     while i < len(xs) - 2:
         if deadline.passed():
             break
         n = len(xs)
-        js = np.arange(i + 2, min(n, i + 2 + window))
-        P = np.full(len(js), xs[i]), np.full(len(js), ys[i])
-        cost, valid = chk.segments(P[0], P[1], np.asarray(xs)[js], np.asarray(ys)[js])
-        cum = np.cumsum(costs[i:js[-1]])
-        old = cum[js - i - 1]
+        X, Y = np.asarray(xs), np.asarray(ys)
+        starts = np.arange(i, min(n - 2, i + block))
+        S = np.concatenate([np.full(min(n, s + 2 + window) - (s + 2), s) for s in starts])
+        J = np.concatenate([np.arange(s + 2, min(n, s + 2 + window)) for s in starts])
+        cost, valid = chk.segments(X[S], Y[S], X[J], Y[J])
+        cum = np.concatenate([[0.0], np.cumsum(costs)])
+        old = cum[J] - cum[S]
         gain = old - cost
-        order = np.argsort(-gain)
-        for o in order:
-            if not (valid[o] and gain[o] > 1e-12 * max(old[o], 1.0)):
-                if gain[o] <= 0:
-                    break
-                continue
-            j = int(js[o])
-            if i > 0 and not chk.turn_ok(xs[i - 1], ys[i - 1], xs[i], ys[i], xs[j], ys[j]):
-                continue
-            if j < n - 1 and not chk.turn_ok(xs[i], ys[i], xs[j], ys[j], xs[j + 1], ys[j + 1]):
-                continue
-            if i == 0 and not chk.start_ok(xs[0], ys[0], xs[j], ys[j]):
-                continue
-            if not chk.crosses_ok(xs[i], ys[i], xs[j], ys[j]):
-                continue
-            del xs[i + 1:j], ys[i + 1:j]
-            costs[i:j] = [float(cost[o])]
-            made += 1
-            break
-        i += 1
+        removed = 0
+        k = int(starts[0])  # index at the time of the physics call
+        while k <= starts[-1]:
+            c = k - removed  # its index now
+            sel = np.flatnonzero(S == k)
+            nxt = k + 1
+            for o in sel[np.argsort(-gain[sel], kind="stable")]:
+                if not (valid[o] and gain[o] > 1e-12 * max(old[o], 1.0)):
+                    if gain[o] <= 0:
+                        break
+                    continue
+                jn = int(J[o]) - removed
+                if c > 0 and not chk.turn_ok(xs[c - 1], ys[c - 1], xs[c], ys[c], xs[jn], ys[jn]):
+                    continue
+                if jn < len(xs) - 1 and not chk.turn_ok(xs[c], ys[c], xs[jn], ys[jn], xs[jn + 1], ys[jn + 1]):
+                    continue
+                if c == 0 and not chk.start_ok(xs[0], ys[0], xs[jn], ys[jn]):
+                    continue
+                if not chk.crosses_ok(xs[c], ys[c], xs[jn], ys[jn]):
+                    continue
+                del xs[c + 1:jn], ys[c + 1:jn]
+                costs[c:jn] = [float(cost[o])]
+                removed += jn - c - 1
+                made += 1
+                nxt = int(J[o])
+                break
+            k = nxt
+        i = k - removed
     return made
 
 
@@ -470,7 +486,7 @@ def _refine_ompl(chk: _Checker, si: Any, xs: np.ndarray, ys: np.ndarray, deadlin
 
 def refine_route(physics: Physics, xs: Any, ys: Any, turn_rule: Optional[TurnRule] = None, *,
                  kind: str = "energy", constraints: bool = True, time_limit: float = 1.0,
-                 max_iterations: int = 1000, window: int = 48, min_step: float = 1.0 / 64.0,
+                 max_iterations: int = 1000, window: int = 8, min_step: float = 1.0 / 64.0,
                  method: str = "numpy", si: Any = None,
                  start_xy: Optional[tuple[float, float]] = None,
                  should_stop: Optional[Callable[[], bool]] = None) -> RefineResult:
@@ -488,7 +504,8 @@ def refine_route(physics: Physics, xs: Any, ys: Any, turn_rule: Optional[TurnRul
         ``EnergyAStar(constraints=False)``).
     time_limit : seconds to spend at most (checked between moves); ``max_iterations``:
         rounds at most (one round: a shortcut pass and a slide sweep).
-    window : how many vertices ahead a shortcut may reach.
+    window : a shortcut reaches up to ``window + 1`` vertices ahead (default 8: on the
+        demo short windows, repeated, gave more reduction per second than long ones).
     min_step : the smallest slide step, in cells.
     method : ``numpy`` (default) or ``ompl`` (``og.PathSimplifier``; needs ``si``, a
         SpaceInformation from :func:`ompl_field.make_setup`).

@@ -229,3 +229,25 @@ def test_plan_reports_lattice_and_refined_energy():
     assert b["refined_energy_j"] == pytest.approx(b["lattice_energy_j"], rel=1e-12) == b["energy_j"]
     assert a["refined_energy_j"] == a["energy_j"] < a["lattice_energy_j"]
     assert a["slope_violations"] == 0 and a["turn_violations"] == 0
+
+
+def test_benchmark_any_angle_quick_runs():
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "examples" / "benchmark_any_angle.py"
+    p = subprocess.run([sys.executable, str(script), "--quick", "--moves", "8", "16"], capture_output=True,
+                       text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = [json.loads(ln) for ln in p.stdout.splitlines() if ln.startswith("{")]
+    ours = {r["planner"]: r for r in rows if r["bench"] == "any-angle" and r["planner"].startswith("EnergyAStar")}
+    plain, refined = ours["EnergyAStar[8]"], ours["EnergyAStar[8+refine]"]
+    assert plain["violations"] == 0 == refined["violations"]
+    assert refined["lattice_energy_j"] == pytest.approx(plain["lattice_energy_j"], rel=1e-12)
+    assert refined["energy_j"] == pytest.approx(refined["refined_energy_j"], rel=1e-9)
+    assert refined["refined_energy_j"] <= refined["lattice_energy_j"]
+    assert "skipped" in ours["EnergyAStar[16]"] or "EnergyAStar[16+refine]" in ours  # passes on when bound
+    assert {r["planner"] for r in rows if r["bench"] == "any-angle"} >= {"RRTstar", "InformedRRTstar", "BITstar"}
+    assert [r["bench"] for r in rows][-2:] == ["any-angle-verdict", "any-angle-summary"]
