@@ -25,7 +25,7 @@ before the first setup, so the runs differ and the whole benchmark repeats). Eve
 solution is re-checked by the setup's validators and scored by the same energy model; a
 sampler's best and median count only exact solutions with no violation.
 
-JSON lines on stdout: one ``"bench": "any-angle"`` record per query and planner, one
+JSON lines on stdout (and in ``--out``/any_angle.jsonl): one ``"bench": "any-angle"`` record per query and planner, one
 ``"bench": "any-angle-verdict"`` per query (EnergyAStar's energy <= the best sampler
 energy, in <= 1/10 of the samplers' time), one ``"bench": "any-angle-summary"`` at the end.
 ``--compare-methods`` instead measures the two refinement methods (the hand-written loop
@@ -69,8 +69,17 @@ TERRA_PATHS = ["/usr/lib/R/site-library/terra/ex/elev.tif", "/usr/local/lib/R/si
                "/usr/lib/R/library/terra/ex/elev.tif"]
 
 
+#: Where emit() also writes its lines (``--out DIR``: DIR/any_angle.jsonl, or
+#: DIR/refine_methods.jsonl with --compare-methods).
+_SINK: list = []
+
+
 def emit(obj: dict) -> None:
-    print(json.dumps(to_jsonable(obj)), flush=True)
+    line = json.dumps(to_jsonable(obj))
+    print(line, flush=True)
+    for f in _SINK:
+        f.write(line + "\n")
+        f.flush()
 
 
 # ------------------------------------------------------------------ real DEMs
@@ -336,13 +345,19 @@ def main() -> None:
     ap.add_argument("--compare-methods", action="store_true", help="measure the refinement methods instead")
     ap.add_argument("--budgets", type=float, nargs="+", default=[0.25, 1.0, 4.0])
     ap.add_argument("--table", type=Path, default=None, help="print the Markdown table of a run's JSON lines")
+    ap.add_argument("--out", type=Path, default=Path("examples-out") / "any-angle",
+                    help="folder for a copy of the JSON lines (default examples-out/any-angle)")
     args = ap.parse_args()
     if args.table is not None:
         table(args.table)
-    elif args.compare_methods:
-        compare_methods(args)
-    else:
-        bench(args)
+        return
+    args.out.mkdir(parents=True, exist_ok=True)
+    with open(args.out / ("refine_methods.jsonl" if args.compare_methods else "any_angle.jsonl"), "w") as sink:
+        _SINK.append(sink)
+        if args.compare_methods:
+            compare_methods(args)
+        else:
+            bench(args)
     sys.stdout.flush()
 
 

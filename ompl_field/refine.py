@@ -8,11 +8,15 @@ continuous optimum (and never above the lattice optimum). Two moves, repeated un
 budget is spent or nothing improves:
 
 - **shortcut**: replace the sub-polyline between vertices ``i`` and ``j`` by one straight
-  segment (every ``j`` up to ``window`` vertices ahead is tried at once, the largest
+  segment (every ``j`` up to ``window + 1`` vertices ahead is tried at once, the largest
   saving is taken);
 - **slide**: move an interior vertex by a step ``h`` in one of eight compass directions or
   toward its neighbours' chord, ``h`` halved from one cell down to ``min_step`` cells when
   a sweep finds nothing.
+
+At a local optimum (nothing moves at the smallest step, no shortcut is left) the shortcut
+window is widened four-fold up to ``max_window`` (by default no widening) and both moves
+go on; else the refinement ends there.
 
 A change is accepted only if the route's cost strictly decreases and every rule still
 holds, judged by the same code the OMPL components use:
@@ -401,7 +405,7 @@ def _slide_sweep(chk: _Checker, xs: list, ys: list, costs: list, h: float, deadl
 
 
 def _refine_numpy(chk: _Checker, xs: np.ndarray, ys: np.ndarray, deadline: "_Deadline", max_iterations: int,
-                  window: int, min_step: float) -> tuple[np.ndarray, np.ndarray, int, dict]:
+                  window: int, min_step: float, max_window: int) -> tuple[np.ndarray, np.ndarray, int, dict]:
     X, Y = [float(v) for v in xs], [float(v) for v in ys]
     c, _ = chk.segments(np.asarray(X[:-1]), np.asarray(Y[:-1]), np.asarray(X[1:]), np.asarray(Y[1:]))
     costs = [float(v) for v in c]
@@ -425,7 +429,14 @@ def _refine_numpy(chk: _Checker, xs: np.ndarray, ys: np.ndarray, deadline: "_Dea
             if h > min_step * chk.s:
                 h = max(h / 2.0, min_step * chk.s)
             elif run_sc and a == 0:
-                break  # nothing moves at the smallest step and no shortcut is left
+                # a local optimum for this window: widen it (longer shortcuts, the slides
+                # again from one cell) up to max_window, then stop
+                if window >= max_window:
+                    break
+                window = min(max_window, window * 4)
+                h = chk.s
+                last_a = 1
+                acc["widened"] = acc.get("widened", 0) + 1
             else:
                 idle = SHORTCUT_EVERY  # one more shortcut pass before giving up
     return np.asarray(X), np.asarray(Y), it, acc
@@ -486,7 +497,8 @@ def _refine_ompl(chk: _Checker, si: Any, xs: np.ndarray, ys: np.ndarray, deadlin
 
 def refine_route(physics: Physics, xs: Any, ys: Any, turn_rule: Optional[TurnRule] = None, *,
                  kind: str = "energy", constraints: bool = True, time_limit: float = 1.0,
-                 max_iterations: int = 1000, window: int = 8, min_step: float = 1.0 / 64.0,
+                 max_iterations: int = 1000, window: int = 8, max_window: int = 8,
+                 min_step: float = 1.0 / 64.0,
                  method: str = "numpy", si: Any = None,
                  start_xy: Optional[tuple[float, float]] = None,
                  should_stop: Optional[Callable[[], bool]] = None) -> RefineResult:
@@ -505,7 +517,10 @@ def refine_route(physics: Physics, xs: Any, ys: Any, turn_rule: Optional[TurnRul
     time_limit : seconds to spend at most (checked between moves); ``max_iterations``:
         rounds at most (one round: a shortcut pass and a slide sweep).
     window : a shortcut reaches up to ``window + 1`` vertices ahead (default 8: on the
-        demo short windows, repeated, gave more reduction per second than long ones).
+        demo short windows, repeated, gave more reduction per second than long ones);
+        at a local optimum it is widened four-fold, up to ``max_window`` (default 8: no
+        widening; on the demo widening to 128 gained 0.04-0.11 % for 2-3 times the time),
+        and the refinement goes on (the slides again from one cell).
     min_step : the smallest slide step, in cells.
     method : ``numpy`` (default) or ``ompl`` (``og.PathSimplifier``; needs ``si``, a
         SpaceInformation from :func:`ompl_field.make_setup`).
@@ -536,7 +551,8 @@ def refine_route(physics: Physics, xs: Any, ys: Any, turn_rule: Optional[TurnRul
     end = t0 + float(time_limit)
     deadline = _Deadline(end, should_stop)
     if method == "numpy":
-        rx, ry, it, acc = _refine_numpy(chk, xs, ys, deadline, max_iterations, window, min_step)
+        rx, ry, it, acc = _refine_numpy(chk, xs, ys, deadline, max_iterations, window, min_step,
+                                        max(window, max_window))
     else:
         rx, ry, it, acc = _refine_ompl(chk, si, xs, ys, deadline, max_iterations)
     rx[0], ry[0], rx[-1], ry[-1] = xs[0], ys[0], xs[-1], ys[-1]

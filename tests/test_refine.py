@@ -231,14 +231,15 @@ def test_plan_reports_lattice_and_refined_energy():
     assert a["slope_violations"] == 0 and a["turn_violations"] == 0
 
 
-def test_benchmark_any_angle_quick_runs():
+def test_benchmark_any_angle_quick_runs(tmp_path):
     import json
     import subprocess
     import sys
     from pathlib import Path
 
     script = Path(__file__).resolve().parents[1] / "examples" / "benchmark_any_angle.py"
-    p = subprocess.run([sys.executable, str(script), "--quick", "--moves", "8", "16"], capture_output=True,
+    p = subprocess.run([sys.executable, str(script), "--quick", "--moves", "8", "16", "--out", str(tmp_path)],
+                       capture_output=True,
                        text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     rows = [json.loads(ln) for ln in p.stdout.splitlines() if ln.startswith("{")]
@@ -251,3 +252,5 @@ def test_benchmark_any_angle_quick_runs():
     assert "skipped" in ours["EnergyAStar[16]"] or "EnergyAStar[16+refine]" in ours  # passes on when bound
     assert {r["planner"] for r in rows if r["bench"] == "any-angle"} >= {"RRTstar", "InformedRRTstar", "BITstar"}
     assert [r["bench"] for r in rows][-2:] == ["any-angle-verdict", "any-angle-summary"]
+    assert (tmp_path / "any_angle.jsonl").read_text().splitlines() == [ln for ln in p.stdout.splitlines()
+                                                                       if ln.startswith("{")]
