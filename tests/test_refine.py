@@ -254,3 +254,26 @@ def test_benchmark_any_angle_quick_runs(tmp_path):
     assert [r["bench"] for r in rows][-2:] == ["any-angle-verdict", "any-angle-summary"]
     assert (tmp_path / "any_angle.jsonl").read_text().splitlines() == [ln for ln in p.stdout.splitlines()
                                                                        if ln.startswith("{")]
+
+
+def test_other_objectives_and_no_constraints():
+    # planar length on a flat field: the staircase becomes the straight line, in metres
+    field = flat_field()
+    veh = of.vehicle("medium")
+    ss, _, xs, ys = lattice_route(field, veh, (5.0, 5.0), (85.0, 35.0), objective="planar")
+    phys = ss.field_problem.physics
+    res = refine_route(phys, xs, ys, ss.field_problem.turn_rule, kind="planar", **NO_CLOCK)
+    assert res.lattice_energy == pytest.approx(10.0 * (5 + 3 * math.sqrt(2.0)))
+    assert res.refined_energy == pytest.approx(math.hypot(80.0, 30.0), rel=1e-9)
+    # without constraints only passability binds: a climb beyond the vehicle's ascent limit
+    # is allowed (as EnergyAStar(constraints=False) allows it), and the result stays passable
+    z = np.tile(np.arange(12) * 20.0, (12, 1))  # 20 m per 10 m cell eastwards: 63 degrees
+    steep = of.FieldModel.from_arrays(z, np.full((12, 12), 2), cell_size=10.0)
+    sp = of.Physics(steep, veh)
+    sx = np.array([5.0, 15.0, 25.0, 35.0, 45.0])
+    sy = np.array([5.0, 15.0, 15.0, 25.0, 25.0])
+    free = refine_route(sp, sx, sy, None, constraints=False, **NO_CLOCK)
+    assert free.refined_energy < free.lattice_energy
+    assert bool(sp.pieces(*sp.subdivide(free.xs, free.ys)).passable.all())
+    held = refine_route(sp, sx, sy, None, **NO_CLOCK)  # with the limits nothing is valid: unchanged
+    assert held.refined_energy == held.lattice_energy and held.xs.tolist() == sx.tolist()
