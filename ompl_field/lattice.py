@@ -32,14 +32,18 @@ Examples
 from __future__ import annotations
 
 import math
-from typing import Optional, Protocol
+from fractions import Fraction
+from functools import lru_cache
+from typing import NamedTuple, Optional, Protocol
 
 import numpy as np
 
 __all__ = ["N_HEADINGS", "HEADING_NAMES", "DR", "DC", "UX", "UY", "STEP", "PIECE_CELLS",
            "DUBINS_SAMPLE_CELLS", "wrap_yaw", "lattice_yaw", "heading_index", "heading_of_offset",
            "is_lattice_step", "subdivide", "turn_angle_deg", "turn_tangent", "path_rings",
-           "turn_allowed", "allowed_turn_table", "RingVehicle", "TurnRule"]
+           "turn_allowed", "allowed_turn_table", "RingVehicle", "TurnRule", "MOVE_SET_SIZES", "move_set",
+           "paper_indices", "move_turn_angle_deg", "move_turn_tangent", "move_turn_table", "crossed_cells",
+           "MoveTable", "move_table"]
 
 N_HEADINGS = 8
 HEADING_NAMES = ("E", "NE", "N", "NW", "W", "SW", "S", "SE")
@@ -223,3 +227,178 @@ class TurnRule:
             if not turn_allowed(round(phi, 6), t, self.path_width, v.inner_ring_m, v.outer_ring_m):
                 bad += 1
         return bad
+
+
+# ------------------------------------------------------------------ larger move sets
+#
+# Move sets of 8, 16 and 32 primitive moves (issue 12): the moves (dr, dc) of the 3x3, 5x5
+# and 7x7 neighbourhoods whose offsets have gcd 1 (a move that is not a multiple of a
+# shorter one), ordered counter-clockwise by angle from east. Index k of move_set(8) is
+# lattice heading k; the 8 paper moves are indices 0, n/8, 2n/8, ... of every set.
+
+#: The move-set sizes there are: 3x3, 5x5 and 7x7 neighbourhoods.
+MOVE_SET_SIZES = (8, 16, 32)
+_RADIUS = {8: 1, 16: 2, 32: 3}
+
+
+@lru_cache(maxsize=None)
+def _move_set(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    if n not in _RADIUS:
+        raise ValueError(f"a move set has 8, 16 or 32 moves, got {n!r}")
+    if n == 8:
+        arrs = [a.copy() for a in (DR, DC, UX, UY, STEP)]
+    else:
+        k = _RADIUS[n]
+        offs = [(dr, dc) for dr in range(-k, k + 1) for dc in range(-k, k + 1)
+                if (dr, dc) != (0, 0) and math.gcd(dr, dc) == 1]
+        # angle of the move (x east = dc, y north = -dr), counter-clockwise from east in [0, 2 pi)
+        offs.sort(key=lambda o: math.atan2(-o[0], o[1]) % (2.0 * math.pi))
+        assert len(offs) == n
+        dr_ = np.array([o[0] for o in offs], dtype=np.int64)
+        dc_ = np.array([o[1] for o in offs], dtype=np.int64)
+        step = np.sqrt((dr_ * dr_ + dc_ * dc_).astype(np.float64))
+        ux = dc_ / step
+        uy = -dr_ / step
+        # the 8 paper moves keep their 8-set values bit for bit (UX, UY, STEP)
+        for j in range(N_HEADINGS):
+            i = j * (n // N_HEADINGS)
+            assert (dr_[i], dc_[i]) == (DR[j], DC[j])
+            ux[i], uy[i], step[i] = UX[j], UY[j], STEP[j]
+        arrs = [dr_, dc_, ux, uy, step]
+    for a in arrs:
+        a.flags.writeable = False
+    return arrs[0], arrs[1], arrs[2], arrs[3], arrs[4]
+
+
+def move_set(n: int = 8) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The ``n`` primitive moves (n = 8, 16 or 32) as read-only arrays ``(dr, dc, ux, uy, step)``.
+
+    Ordered by angle counter-clockwise from east; ``dr``, ``dc`` row and column offsets
+    (row 0 is north), ``(ux, uy)`` the unit vector (x east, y north), ``step`` the length
+    in cells. 8: the lattice headings (``DR, DC, UX, UY, STEP`` exactly); 16: those and
+    the 8 knight moves of the 5x5 neighbourhood (as GRASS ``r.cost -k``); 32: those and
+    the 16 moves (1, 3), (2, 3) and their rotations and reflections of the 7x7
+    neighbourhood. The heading of move index k is the yaw ``atan2(uy[k], ux[k])``.
+
+    >>> dr, dc, ux, uy, step = move_set(16)
+    >>> [(int(a), int(b)) for a, b in zip(dr[:4], dc[:4])]   # E, ENE, NE, NNE
+    [(0, 1), (-1, 2), (-1, 1), (-2, 1)]
+    >>> round(math.degrees(math.atan2(uy[1], ux[1])), 2), round(float(step[1]), 4)
+    (26.57, 2.2361)
+    """
+    return _move_set(int(n))
+
+
+def paper_indices(n: int) -> np.ndarray:
+    """Indices in ``move_set(n)`` of the 8 lattice headings E, NE, N, ... (0, n/8, 2n/8, ...)."""
+    if n not in _RADIUS:
+        raise ValueError(f"a move set has 8, 16 or 32 moves, got {n!r}")
+    return np.arange(N_HEADINGS) * (n // N_HEADINGS)
+
+
+def move_turn_angle_deg(n: int, a: int, b: int) -> float:
+    """The turn (degrees, 0..180) from move ``a`` to move ``b`` of ``move_set(n)``, from
+    the integer offsets (exact multiples of 45 between the paper moves)."""
+    dr, dc = move_set(n)[:2]
+    xa, ya, xb, yb = int(dc[a]), -int(dr[a]), int(dc[b]), -int(dr[b])
+    return math.degrees(math.atan2(abs(xa * yb - ya * xb), xa * xb + ya * yb))
+
+
+def move_turn_tangent(n: int, a: int, b: int, cell_size: float) -> float:
+    """Tangent length (m) of the turn from move ``a`` to move ``b`` of ``move_set(n)``:
+    the longer of the two moves (on the 8 headings, DESIGN section 4's rule: the
+    diagonal's length when either move is diagonal, else the cell size)."""
+    step = move_set(n)[4]
+    return cell_size * float(max(step[a], step[b]))
+
+
+def move_turn_table(inner: float, outer: float, cell_size: float, path_width: float = 6.0,
+                    n: int = 8) -> np.ndarray:
+    """``(n, n)`` boolean table ``[arrival move, next move]`` of the turns between moves of
+    ``move_set(n)`` a vehicle with ring radii ``inner`` and ``outer`` (m) may make: the
+    ring rule of :func:`turn_allowed` with the turn angle :func:`move_turn_angle_deg` and
+    the tangent length :func:`move_turn_tangent` (the longer move). For ``n = 8`` it is
+    :func:`allowed_turn_table`; restricted to the 8 paper moves (:func:`paper_indices`)
+    every set gives that table.
+
+    >>> t16 = move_turn_table(2.793, 4.881, cell_size=6.0, path_width=6.0, n=16)
+    >>> p = paper_indices(16)
+    >>> bool((t16[np.ix_(p, p)] == allowed_turn_table(2.793, 4.881, 6.0, 6.0)).all())
+    True
+    """
+    if not (math.isfinite(cell_size) and cell_size > 0):
+        raise ValueError(f"cell_size must be positive, got {cell_size}")
+    if not (math.isfinite(path_width) and path_width > 0):
+        raise ValueError(f"path_width must be positive, got {path_width}")
+    n = int(n)
+    move_set(n)  # validates n
+    table = np.zeros((n, n), dtype=bool)
+    for a in range(n):
+        for b in range(n):
+            table[a, b] = turn_allowed(move_turn_angle_deg(n, a, b), move_turn_tangent(n, a, b, cell_size),
+                                       path_width, inner, outer)
+    return table
+
+
+def crossed_cells(dr: int, dc: int) -> list[tuple[int, int]]:
+    """Offsets (row, col) of the cells whose interior the straight segment between the
+    centres of cell (0, 0) and cell (dr, dc) passes through, in driving order (both end
+    cells included; a cell touched only at a corner is not crossed, as on the diagonal
+    lattice moves). Exact rational arithmetic.
+
+    >>> crossed_cells(-1, 2)            # a knight move crosses four cells
+    [(0, 0), (0, 1), (-1, 1), (-1, 2)]
+    >>> crossed_cells(-1, 1)            # a diagonal: its two end cells
+    [(0, 0), (-1, 1)]
+    """
+    dr, dc = int(dr), int(dc)
+    if (dr, dc) == (0, 0):
+        return [(0, 0)]
+    # parameters t in (0, 1) where the segment crosses a cell boundary (half-integer row or col)
+    ts = {Fraction(0), Fraction(1)}
+    for d in (dr, dc):
+        if d != 0:
+            for k in range(-abs(d), abs(d) + 1):
+                t = Fraction(2 * k + 1, 2 * d)
+                if 0 < t < 1:
+                    ts.add(t)
+    bounds = sorted(ts)
+    out: list[tuple[int, int]] = []
+    for t0, t1 in zip(bounds[:-1], bounds[1:]):
+        tm = (t0 + t1) / 2  # inside one cell: round to the nearest centre
+        cell = (math.floor(dr * tm + Fraction(1, 2)), math.floor(dc * tm + Fraction(1, 2)))
+        if not out or out[-1] != cell:
+            out.append(cell)
+    return out
+
+
+class MoveTable(NamedTuple):
+    """A move set's per-move arrays for compiled code (:func:`move_table`)."""
+
+    dr: np.ndarray       # (n,) int64 row offsets
+    dc: np.ndarray       # (n,) int64 column offsets
+    ux: np.ndarray       # (n,) unit vector, x east
+    uy: np.ndarray       # (n,) unit vector, y north
+    step: np.ndarray     # (n,) length in cells
+    pieces: np.ndarray   # (n,) int64: the physics' pieces of the move (``subdivide``)
+    cross: np.ndarray    # (n, kmax, 2) int64: offsets of the crossed cells (crossed_cells), padded
+    n_cross: np.ndarray  # (n,) int64: how many rows of ``cross`` are the move's
+
+
+@lru_cache(maxsize=None)
+def move_table(n: int = 8) -> MoveTable:
+    """Per-move arrays of ``move_set(n)`` for the compiled segment physics: the offsets,
+    unit vectors and lengths, the number of equal pieces :func:`subdivide` cuts the move
+    into (``ceil(step / PIECE_CELLS)``; 1 for the 8 lattice moves, 2 for knight moves, 3
+    for the 7x7 moves; the same for every cell and cell size) and the crossed cells."""
+    dr, dc, ux, uy, step = move_set(n)
+    pieces = np.array([max(1, math.ceil(float(s) / PIECE_CELLS - 1e-9)) for s in step], dtype=np.int64)
+    cells = [crossed_cells(int(a), int(b)) for a, b in zip(dr, dc)]
+    kmax = max(len(c) for c in cells)
+    cross = np.zeros((len(cells), kmax, 2), dtype=np.int64)
+    for i, cs in enumerate(cells):
+        cross[i, :len(cs)] = cs
+    n_cross = np.array([len(c) for c in cells], dtype=np.int64)
+    for a in (pieces, cross, n_cross):
+        a.flags.writeable = False
+    return MoveTable(dr, dc, ux, uy, step, pieces, cross, n_cross)

@@ -22,7 +22,7 @@ from typing import Optional, Union
 import numpy as np
 
 from .errors import VehicleError
-from .lattice import allowed_turn_table, path_rings, turn_allowed
+from .lattice import MOVE_SET_SIZES, allowed_turn_table, move_turn_table, path_rings, turn_allowed
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -90,20 +90,30 @@ class Vehicle:
     def with_mass(self, mass_kg: float) -> "Vehicle":
         return replace(self, mass_kg=mass_kg)
 
-    def allowed_turns(self, cell_size: float, path_width: float = 6.0) -> np.ndarray:
-        """8x8 boolean table ``[arrival heading, next heading]`` of allowed lattice turns
-        (:func:`ompl_field.lattice.allowed_turn_table` for this vehicle's rings); headings
-        0..7 = E, NE, N, NW, W, SW, S, SE.
+    def allowed_turns(self, cell_size: float, path_width: float = 6.0, moves: int = 8) -> np.ndarray:
+        """Boolean table ``[arrival heading, next heading]`` of allowed lattice turns for
+        this vehicle's rings: 8x8 (:func:`ompl_field.lattice.allowed_turn_table`; headings
+        0..7 = E, NE, N, NW, W, SW, S, SE) by default, ``moves`` x ``moves`` for the
+        16- and 32-move sets (:func:`ompl_field.lattice.move_turn_table`, headings the
+        indices of :func:`ompl_field.lattice.move_set`; on the 8 paper headings it is the
+        8x8 table).
 
         >>> table = vehicle("large").allowed_turns(cell_size=6.0, path_width=6.0)
         >>> bool(table[0, 2]), bool(table[0, 1])  # E then N (90 deg, short radius); E then NE
         (False, True)
+        >>> t16 = vehicle("large").allowed_turns(cell_size=6.0, path_width=6.0, moves=16)
+        >>> t16.shape, bool(t16[0, 4]), bool(t16[0, 1])  # E then N; E then ENE (26.6 deg)
+        ((16, 16), False, True)
         """
         if not (math.isfinite(cell_size) and cell_size > 0):
             raise VehicleError(f"cell_size must be positive, got {cell_size}")
         if not (math.isfinite(path_width) and path_width > 0):
             raise VehicleError(f"path_width must be positive, got {path_width}")
-        return allowed_turn_table(self.inner_ring_m, self.outer_ring_m, cell_size, path_width)
+        if moves not in MOVE_SET_SIZES:
+            raise VehicleError(f"moves must be one of {', '.join(map(str, MOVE_SET_SIZES))}, got {moves!r}")
+        if moves == 8:
+            return allowed_turn_table(self.inner_ring_m, self.outer_ring_m, cell_size, path_width)
+        return move_turn_table(self.inner_ring_m, self.outer_ring_m, cell_size, path_width, int(moves))
 
     def as_dict(self) -> dict:
         return {
