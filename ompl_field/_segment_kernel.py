@@ -1,0 +1,199 @@
+"""Compiled physics of one long lattice move (private; issue 12, the 16- and 32-move sets).
+
+A move of :func:`ompl_field.lattice.move_set` from the centre of cell (r, c) to the centre
+of cell (r + dr, c + dc) is scored as the continuous straight segment between the two
+centres, exactly as :meth:`ompl_field.physics.Physics.cost` scores it for a sampling
+planner (``subdivide=True``): cut into ``pieces`` equal pieces no longer than one diagonal
+step (:func:`ompl_field.lattice.subdivide`; 1 for the 8 lattice moves, 2 for knight moves,
+3 for the 7x7 moves), each piece the compiled :func:`ompl_field._physics_kernel.piece_cost`
+of its end points: bilinear elevation, the friction and Horn gradient
+(:func:`ompl_field._physics_kernel.horn`, computed here, never read from a stored
+gradient) of the cell each end point lies in. So the lattice cost of a move is the
+``motionCost`` of that motion.
+
+Validity (``inf`` when the move is not allowed) is stricter than the pieces' own test,
+because the pieces' end cells do not cover every cell a knight or (2, 3) move passes
+through (:func:`ompl_field.lattice.crossed_cells`: a knight move crosses 4 cells, its
+pieces' end points lie in 3; a (2, 3) move crosses 6, its pieces' end points lie in 4;
+the (1, 3) moves' 4 are covered): every crossed cell must be passable (no cutting through
+water), and with ``constraints`` every piece's slopes must be within limits and the
+vehicle must be able to stand in every crossed cell after the first facing the move's
+direction (:func:`ompl_field._physics_kernel.stance_ok`: no cutting through too-steep
+cells; the last one is the arrival stance of the 8-move lattice). On the 8 lattice moves
+this is :func:`ompl_field._physics_kernel.lattice_block`, bit for bit.
+
+A piece end point lying exactly on a cell boundary (the midpoint of a knight move) takes
+the cell that :meth:`FieldModel.cells_of` gives for the point Physics computes in map
+coordinates (so the kernel needs the raster's ``left`` and ``top``); every other point's
+cell is the exact one.
+
+The arrays are plain and explicit: ``z`` the planning elevation (``FieldModel.z_filled``,
+any float dtype), ``mu`` the friction per cell (any value where impassable), ``passable``
+bool per cell; the physics parameters and objective codes are those of ``lattice_block``.
+Nothing is allocated per call.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numba import njit
+
+from ._physics_kernel import _max_nan, cross_tan, horn, piece_cost, stance_ok
+
+if TYPE_CHECKING:
+    from .physics import Physics
+
+__all__ = ["move_cost", "move_costs", "physics_move_costs", "move_cost_grid"]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _vertex_cell(r: int, c: int, dr: int, dc: int, i: int, n: int, cell_size: float, left: float, top: float,
+                 rows: int, cols: int) -> tuple[int, int]:
+    """Cell (row, col) of the i-th of n+1 equally spaced points from the centre of (r, c)
+    to that of (r + dr, c + dc), as FieldModel.cells_of finds it for the map coordinates
+    Physics computes (cell_to_world, then subdivide's interpolation)."""
+    if i == 0:
+        return r, c
+    if i == n:
+        return r + dr, c + dc
+    t = i / n
+    x0 = left + (c + 0.5) * cell_size
+    x1 = left + (c + dc + 0.5) * cell_size
+    y0 = top - (r + 0.5) * cell_size
+    y1 = top - (r + dr + 0.5) * cell_size
+    x = x0 + (x1 - x0) * t
+    y = y0 + (y1 - y0) * t
+    col = math.floor((x - left) / cell_size)
+    row = math.floor((top - y) / cell_size)
+    col = min(max(col, 0), cols - 1)
+    row = min(max(row, 0), rows - 1)
+    return row, col
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _vertex_z(z: np.ndarray, r: int, c: int, dr: int, dc: int, i: int, n: int) -> float:
+    """Bilinear elevation (FieldModel.elevation_at) at the i-th of n+1 points of the move
+    (exact at the centres)."""
+    if i == 0:
+        return float(z[r, c])
+    if i == n:
+        return float(z[r + dr, c + dc])
+    rows, cols = z.shape
+    t = i / n
+    fr = r + dr * t
+    fc = c + dc * t
+    fr = min(max(fr, 0.0), rows - 1.0)
+    fc = min(max(fc, 0.0), cols - 1.0)
+    r0 = min(int(math.floor(fr)), rows - 2)
+    c0 = min(int(math.floor(fc)), cols - 2)
+    tr = fr - r0
+    tc = fc - c0
+    z00 = float(z[r0, c0])
+    z01 = float(z[r0, c0 + 1])
+    z10 = float(z[r0 + 1, c0])
+    z11 = float(z[r0 + 1, c0 + 1])
+    top_row = z00 + (z01 - z00) * tc
+    bot_row = z10 + (z11 - z10) * tc
+    return top_row + (bot_row - top_row) * tr
+
+
+@njit(cache=True, nogil=True)
+def move_cost(z: np.ndarray, mu: np.ndarray, passable: np.ndarray, r: int, c: int, dr: int, dc: int, ux: float,
+              uy: float, step: float, pieces: int, cross: np.ndarray, n_cross: int, cell_size: float, left: float,
+              top: float, weight: float, uniform_mu: float, tan_asc: float, tan_desc: float, tan_cross: float,
+              max_cross: float, uniform: bool, terrain: bool, move_cost_code: int, constraints: bool) -> float:
+    """Cost under the objective codes of the move from cell (r, c) by (dr, dc), or ``inf``
+    when it is not allowed (off the raster, a crossed cell impassable, or with
+    ``constraints`` a piece's slopes or a crossed cell's stance out of limits).
+
+    Per move (:class:`ompl_field.lattice.MoveTable`, row m): ``dr, dc`` offsets, ``ux, uy``
+    unit vector, ``step`` length in cells, ``pieces`` its number of pieces, ``cross`` the
+    ``(k, 2)`` offsets of its crossed cells of which the first ``n_cross`` count. ``left``
+    and ``top``: the raster's bounds in map units (see the module docstring)."""
+    rows, cols = z.shape
+    rq = r + dr
+    cq = c + dc
+    if rq < 0 or rq >= rows or cq < 0 or cq >= cols:
+        return np.inf
+    # passable cells all along (for the 8 moves: the two end cells)
+    for j in range(n_cross):
+        if not passable[r + cross[j, 0], c + cross[j, 1]]:
+            return np.inf
+    if constraints:
+        for j in range(1, n_cross):
+            rj = r + cross[j, 0]
+            cj = c + cross[j, 1]
+            gx, gy = horn(z, rj, cj, cell_size)
+            if not stance_ok(gx, gy, ux, uy, tan_asc, tan_desc, tan_cross, max_cross):
+                return np.inf
+    d = cell_size * step / pieces
+    total = 0.0
+    rp, cp = r, c
+    zp = float(z[r, c])
+    gx, gy = horn(z, r, c, cell_size)
+    tp = cross_tan(gx, gy, ux, uy)
+    for i in range(1, pieces + 1):
+        rv, cv = _vertex_cell(r, c, dr, dc, i, pieces, cell_size, left, top, rows, cols)
+        zv = _vertex_z(z, r, c, dr, dc, i, pieces)
+        gx, gy = horn(z, rv, cv, cell_size)
+        tq = cross_tan(gx, gy, ux, uy)
+        ce, _, s_ok = piece_cost(d, zv - zp, mu[rp, cp], mu[rv, cv], _max_nan(tp, tq), weight, uniform_mu, tan_asc,
+                                 tan_desc, tan_cross, max_cross, uniform, terrain, move_cost_code)
+        if constraints and not s_ok:
+            return np.inf
+        total += ce
+        rp, cp, zp, tp = rv, cv, zv, tq
+    return total
+
+
+@njit(cache=True, nogil=True)
+def move_costs(z: np.ndarray, mu: np.ndarray, passable: np.ndarray, rows_idx: np.ndarray, cols_idx: np.ndarray,
+               moves_idx: np.ndarray, t_dr: np.ndarray, t_dc: np.ndarray, t_ux: np.ndarray, t_uy: np.ndarray,
+               t_step: np.ndarray, t_pieces: np.ndarray, t_cross: np.ndarray, t_ncross: np.ndarray, cell_size: float,
+               left: float, top: float, weight: float, uniform_mu: float, tan_asc: float, tan_desc: float,
+               tan_cross: float, max_cross: float, uniform: bool, terrain: bool, move_cost_code: int,
+               constraints: bool, out: np.ndarray) -> None:
+    """:func:`move_cost` of move ``moves_idx[i]`` of a move table (the ``t_*`` arrays of
+    :class:`ompl_field.lattice.MoveTable`) from cell ``(rows_idx[i], cols_idx[i])`` into
+    ``out[i]`` (1-D arrays of equal length)."""
+    for i in range(rows_idx.shape[0]):
+        m = moves_idx[i]
+        out[i] = move_cost(z, mu, passable, rows_idx[i], cols_idx[i], t_dr[m], t_dc[m], t_ux[m], t_uy[m], t_step[m],
+                           t_pieces[m], t_cross[m], t_ncross[m], cell_size, left, top, weight, uniform_mu, tan_asc,
+                           tan_desc, tan_cross, max_cross, uniform, terrain, move_cost_code, constraints)
+
+
+def physics_move_costs(physics: "Physics", rows: Any, cols: Any, moves: Any, n: int = 16, kind: str = "energy",
+                       constraints: bool = True) -> np.ndarray:
+    """:func:`move_cost` for a :class:`ompl_field.physics.Physics` (its field, vehicle and
+    objective ``kind``) of the moves with indices ``moves`` of ``move_set(n)`` from the
+    cells ``(rows, cols)`` (broadcast arrays); ``inf`` where not allowed."""
+    from .lattice import move_table
+
+    tab = move_table(n)
+    r, c, m = (np.ascontiguousarray(a, dtype=np.int64) for a in np.broadcast_arrays(rows, cols, moves))
+    shape = r.shape
+    r, c, m = r.reshape(-1), c.reshape(-1), m.reshape(-1)
+    if len(m) and (m.min() < 0 or m.max() >= n):
+        raise ValueError(f"move indices must be in 0..{n - 1}")
+    out = np.empty(r.shape[0])
+    f = physics.field
+    uniform, terrain, mc = physics._objective_codes(kind)
+    mu = np.where(f.passable, f.friction, physics.uniform_mu)
+    left, _, _, top = f.bounds
+    move_costs(f.z_filled, mu, f.passable, r, c, m, tab.dr, tab.dc, tab.ux, tab.uy, tab.step, tab.pieces, tab.cross,
+               tab.n_cross, float(f.cell_size), float(left), float(top), physics.weight, physics.uniform_mu,
+               physics.tan_asc, physics.tan_desc, physics.tan_cross, float(physics.max_cross), uniform, terrain, mc,
+               bool(constraints), out)
+    return out.reshape(shape)
+
+
+def move_cost_grid(physics: "Physics", n: int = 16, kind: str = "energy", constraints: bool = True) -> np.ndarray:
+    """``(n, rows, cols)`` costs of every move of ``move_set(n)`` from every cell (for n = 8
+    the lattice of :meth:`ompl_field.physics.Physics.lattice`, bit for bit)."""
+    rows, cols = physics.field.shape
+    m, r, c = np.meshgrid(np.arange(n), np.arange(rows), np.arange(cols), indexing="ij")
+    return physics_move_costs(physics, r, c, m, n, kind, constraints)
