@@ -18,6 +18,12 @@ globals), so this module imports numpy and nothing else of the package.
   path's rings are ``r - w/2`` and ``r + w/2`` (135 degree turns: ``r - w/4`` and
   ``r + 3w/4``) for a path of width ``w``; a turn is allowed iff both path rings are at
   least the vehicle's. On the lattice the rule is an 8x8 table ``[arrival, next]``.
+- Larger move sets (:func:`move_set`: 8, 16 or 32 moves by angle from east, the 8 paper
+  moves at indices 0, n/8, 2n/8, ...): the same rule with the tangent length ``t`` the
+  longer of the two moves and the ``w/4``, ``3w/4`` rings for every turn above 90 degrees
+  (:func:`move_turn_table`; on the 8 paper moves it is :func:`allowed_turn_table`, and it
+  is what :class:`TurnRule` applies to a polyline). :func:`crossed_cells` and
+  :func:`move_table` give the compiled segment physics a move's cells and pieces.
 
 Examples
 --------

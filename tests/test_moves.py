@@ -172,3 +172,48 @@ def test_move_table_pieces_are_subdivide_s():
             assert len(xs) - 1 == tab.pieces[m]
             cells = [tuple(x) for x in tab.cross[m, :tab.n_cross[m]]]
             assert cells == L.crossed_cells(int(tab.dr[m]), int(tab.dc[m]))
+
+
+def _forbidden(v, n, s=6.0, w=6.0):
+    """{angle (2 decimals): sorted squared tangent lengths in cells} of the forbidden turns but U-turns."""
+    t = _tables(v, s, w, n)
+    step = L.move_set(n)[4]
+    out: dict = {}
+    for a in range(n):
+        for b in range(n):
+            phi = round(L.move_turn_angle_deg(n, a, b), 2)
+            if not t[a, b] and phi < 180.0:
+                out.setdefault(phi, set()).add(round(float(max(step[a], step[b])) ** 2))
+    return {k: sorted(v) for k, v in sorted(out.items())}
+
+
+MEDIUM_16 = {135.0: [2], 153.43: [5], 161.57: [5]}
+LARGE_16 = {90.0: [1], 135.0: [2], 143.13: [5], 153.43: [5], 161.57: [5]}
+MEDIUM_32 = {135.0: [2], 153.43: [5], 161.57: [5, 10], 164.74: [13], 168.69: [13], 171.87: [10], 172.87: [13]}
+LARGE_32 = {90.0: [1], 135.0: [2], 143.13: [5], 153.43: [5, 10], 157.38: [13], 161.57: [5, 10], 164.74: [13],
+            168.69: [13], 171.87: [10], 172.87: [13]}
+
+
+@pytest.mark.parametrize("name", list(VEHICLES))
+def test_readme_tables_of_forbidden_turns_at_six_metres(name):
+    big = name in ("large", "foam-fire-truck")
+    v = VEHICLES[name]
+    assert _forbidden(v, 16) == (LARGE_16 if big else MEDIUM_16)
+    assert _forbidden(v, 32) == (LARGE_32 if big else MEDIUM_32)
+
+
+@pytest.mark.parametrize("name", list(VEHICLES))
+def test_largest_turn_per_tangent_is_the_closed_form(name):
+    # README: with t >= s sqrt(2) a turn is allowed iff phi <= 2 atan(t / max(r_v + w/4, R_v - 3w/4))
+    v = VEHICLES[name]
+    s = w = 6.0
+    rho = max(v.inner_ring_m + w / 4, v.outer_ring_m - 3 * w / 4)
+    for n in (16, 32):
+        t = _tables(v, s, w, n)
+        step = L.move_set(n)[4]
+        for a in range(n):
+            for b in range(n):
+                tan_len = s * float(max(step[a], step[b]))
+                phi = L.move_turn_angle_deg(n, a, b)
+                if tan_len > s and phi < 179.0:
+                    assert t[a, b] == (phi <= 2 * math.degrees(math.atan(tan_len / rho)))
