@@ -28,9 +28,13 @@ coordinates (so the kernel needs the raster's ``left`` and ``top``); every other
 cell is the exact one.
 
 The arrays are plain and explicit: ``z`` the planning elevation (``FieldModel.z_filled``,
-any float dtype), ``mu`` the friction per cell (any value where impassable), ``passable``
-bool per cell; the physics parameters and objective codes are those of ``lattice_block``.
-Nothing is allocated per call.
+any float dtype), ``ci`` an integer class index per cell and the lookup tables ``mu_lut``
+(friction per class; any value where impassable) and ``pass_lut`` (bool per class), the
+lean field's layout and the search kernel's; per-cell friction and passability arrays
+feed it through :func:`dense_layout` (each cell its own class). The physics parameters
+and objective codes are those of ``lattice_block``. Nothing is allocated per call.
+Every move set is symmetric: move ``k`` reversed is move ``(k + n/2) % n``, so a
+backward search prices the forward move by calling :func:`move_cost` from the other end.
 """
 
 from __future__ import annotations
@@ -46,7 +50,7 @@ from ._physics_kernel import _max_nan, cross_tan, horn, piece_cost, stance_ok
 if TYPE_CHECKING:
     from .physics import Physics
 
-__all__ = ["move_cost", "move_costs", "physics_move_costs", "move_cost_grid"]
+__all__ = ["move_cost", "move_costs", "dense_layout", "field_layout", "physics_move_costs", "move_cost_grid"]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -101,7 +105,7 @@ def _vertex_z(z: np.ndarray, r: int, c: int, dr: int, dc: int, i: int, n: int) -
 
 
 @njit(cache=True, nogil=True)
-def move_cost(z: np.ndarray, mu: np.ndarray, passable: np.ndarray, r: int, c: int, dr: int, dc: int, ux: float,
+def move_cost(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.ndarray, r: int, c: int, dr: int, dc: int, ux: float,
               uy: float, step: float, pieces: int, cross: np.ndarray, n_cross: int, cell_size: float, left: float,
               top: float, weight: float, uniform_mu: float, tan_asc: float, tan_desc: float, tan_cross: float,
               max_cross: float, uniform: bool, terrain: bool, move_cost_code: int, constraints: bool) -> float:
@@ -120,7 +124,7 @@ def move_cost(z: np.ndarray, mu: np.ndarray, passable: np.ndarray, r: int, c: in
         return np.inf
     # passable cells all along (for the 8 moves: the two end cells)
     for j in range(n_cross):
-        if not passable[r + cross[j, 0], c + cross[j, 1]]:
+        if not pass_lut[ci[r + cross[j, 0], c + cross[j, 1]]]:
             return np.inf
     if constraints:
         for j in range(1, n_cross):
@@ -140,7 +144,7 @@ def move_cost(z: np.ndarray, mu: np.ndarray, passable: np.ndarray, r: int, c: in
         zv = _vertex_z(z, r, c, dr, dc, i, pieces)
         gx, gy = horn(z, rv, cv, cell_size)
         tq = cross_tan(gx, gy, ux, uy)
-        ce, _, s_ok = piece_cost(d, zv - zp, mu[rp, cp], mu[rv, cv], _max_nan(tp, tq), weight, uniform_mu, tan_asc,
+        ce, _, s_ok = piece_cost(d, zv - zp, mu_lut[ci[rp, cp]], mu_lut[ci[rv, cv]], _max_nan(tp, tq), weight, uniform_mu, tan_asc,
                                  tan_desc, tan_cross, max_cross, uniform, terrain, move_cost_code)
         if constraints and not s_ok:
             return np.inf
@@ -150,7 +154,7 @@ def move_cost(z: np.ndarray, mu: np.ndarray, passable: np.ndarray, r: int, c: in
 
 
 @njit(cache=True, nogil=True)
-def move_costs(z: np.ndarray, mu: np.ndarray, passable: np.ndarray, rows_idx: np.ndarray, cols_idx: np.ndarray,
+def move_costs(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.ndarray, rows_idx: np.ndarray, cols_idx: np.ndarray,
                moves_idx: np.ndarray, t_dr: np.ndarray, t_dc: np.ndarray, t_ux: np.ndarray, t_uy: np.ndarray,
                t_step: np.ndarray, t_pieces: np.ndarray, t_cross: np.ndarray, t_ncross: np.ndarray, cell_size: float,
                left: float, top: float, weight: float, uniform_mu: float, tan_asc: float, tan_desc: float,
@@ -161,9 +165,28 @@ def move_costs(z: np.ndarray, mu: np.ndarray, passable: np.ndarray, rows_idx: np
     ``out[i]`` (1-D arrays of equal length)."""
     for i in range(rows_idx.shape[0]):
         m = moves_idx[i]
-        out[i] = move_cost(z, mu, passable, rows_idx[i], cols_idx[i], t_dr[m], t_dc[m], t_ux[m], t_uy[m], t_step[m],
+        out[i] = move_cost(z, ci, mu_lut, pass_lut, rows_idx[i], cols_idx[i], t_dr[m], t_dc[m], t_ux[m], t_uy[m], t_step[m],
                            t_pieces[m], t_cross[m], t_ncross[m], cell_size, left, top, weight, uniform_mu, tan_asc,
                            tan_desc, tan_cross, max_cross, uniform, terrain, move_cost_code, constraints)
+
+
+def dense_layout(friction: np.ndarray, passable: np.ndarray, fill: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(ci, mu_lut, pass_lut)`` for per-cell friction and passability arrays: each cell
+    its own class (``ci`` the flat cell index), ``fill`` as the friction where impassable."""
+    rows, cols = passable.shape
+    ci = np.arange(rows * cols, dtype=np.int64).reshape(rows, cols)
+    mu_lut = np.where(passable, friction, fill).astype(np.float64).reshape(-1)
+    return ci, mu_lut, np.ascontiguousarray(passable, dtype=np.bool_).reshape(-1)
+
+
+def field_layout(field: Any, fill: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(ci, mu_lut, pass_lut)`` of a FieldModel: its own class index and lookup tables
+    when it has them (``class_index``, ``mu_lut``, ``pass_lut``; NaN friction where
+    impassable is replaced by ``fill``), else :func:`dense_layout` of its per-cell arrays."""
+    if hasattr(field, "class_index"):
+        lut = np.asarray(field.mu_lut, dtype=np.float64)
+        return field.class_index, np.where(np.asarray(field.pass_lut), lut, fill), np.asarray(field.pass_lut)
+    return dense_layout(field.friction, field.passable, fill)
 
 
 def physics_move_costs(physics: "Physics", rows: Any, cols: Any, moves: Any, n: int = 16, kind: str = "energy",
@@ -182,9 +205,9 @@ def physics_move_costs(physics: "Physics", rows: Any, cols: Any, moves: Any, n: 
     out = np.empty(r.shape[0])
     f = physics.field
     uniform, terrain, mc = physics._objective_codes(kind)
-    mu = np.where(f.passable, f.friction, physics.uniform_mu)
+    ci, mu_lut, pass_lut = field_layout(f, physics.uniform_mu)
     left, _, _, top = f.bounds
-    move_costs(f.z_filled, mu, f.passable, r, c, m, tab.dr, tab.dc, tab.ux, tab.uy, tab.step, tab.pieces, tab.cross,
+    move_costs(f.z_filled, ci, mu_lut, pass_lut, r, c, m, tab.dr, tab.dc, tab.ux, tab.uy, tab.step, tab.pieces, tab.cross,
                tab.n_cross, float(f.cell_size), float(left), float(top), physics.weight, physics.uniform_mu,
                physics.tan_asc, physics.tan_desc, physics.tan_cross, float(physics.max_cross), uniform, terrain, mc,
                bool(constraints), out)

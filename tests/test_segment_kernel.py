@@ -166,3 +166,31 @@ def test_bad_move_index():
     ph = Physics(FIELDS["demo"], of.vehicle("medium"))
     with pytest.raises(ValueError, match="0..15"):
         physics_move_costs(ph, 0, 0, 16, 16)
+
+
+def test_a_class_index_layout_gives_the_same_costs():
+    # the lean field's layout (uint8 class index, friction and passability by lookup)
+    # and per-cell arrays (dense_layout) feed the same kernel to the same numbers
+    from ompl_field._segment_kernel import dense_layout, move_costs
+
+    f = FIELDS["synthetic0"]
+    ph = Physics(f, of.vehicle("medium"))
+    key = np.where(f.passable, f.friction, -1.0)
+    vals, inv = np.unique(key, return_inverse=True)
+    ci = inv.reshape(f.shape).astype(np.uint8)
+    mu_lut = np.where(vals >= 0, vals, ph.uniform_mu)
+    pass_lut = vals >= 0
+    rows, cols = f.shape
+    tab = L.move_table(32)
+    m, r, c = (a.reshape(-1) for a in np.meshgrid(np.arange(32), np.arange(rows), np.arange(cols), indexing="ij"))
+    left, _, _, top = f.bounds
+    uniform, terrain, mc = ph._objective_codes("energy")
+    outs = []
+    for layout in ((ci, mu_lut, pass_lut), dense_layout(f.friction, f.passable, ph.uniform_mu)):
+        out = np.empty(len(m))
+        move_costs(f.z_filled, *layout, r, c, m, tab.dr, tab.dc, tab.ux, tab.uy, tab.step, tab.pieces, tab.cross,
+                   tab.n_cross, f.cell_size, left, top, ph.weight, ph.uniform_mu, ph.tan_asc, ph.tan_desc,
+                   ph.tan_cross, float(ph.max_cross), uniform, terrain, mc, True, out)
+        outs.append(out)
+    assert np.array_equal(outs[0], outs[1])
+    assert np.array_equal(outs[1], physics_move_costs(ph, r, c, m, 32))
