@@ -49,7 +49,7 @@ __all__ = ["N_HEADINGS", "HEADING_NAMES", "DR", "DC", "UX", "UY", "STEP", "PIECE
            "is_lattice_step", "subdivide", "turn_angle_deg", "turn_tangent", "path_rings",
            "turn_allowed", "allowed_turn_table", "RingVehicle", "TurnRule", "MOVE_SET_SIZES", "move_set",
            "paper_indices", "move_turn_angle_deg", "move_turn_tangent", "move_turn_table", "crossed_cells",
-           "MoveTable", "move_table"]
+           "MoveTable", "move_table", "move_of_offset", "move_of_yaw"]
 
 N_HEADINGS = 8
 HEADING_NAMES = ("E", "NE", "N", "NW", "W", "SW", "S", "SE")
@@ -300,6 +300,29 @@ def paper_indices(n: int) -> np.ndarray:
     if n not in _RADIUS:
         raise ValueError(f"a move set has 8, 16 or 32 moves, got {n!r}")
     return np.arange(N_HEADINGS) * (n // N_HEADINGS)
+
+
+def move_of_offset(dr: int, dc: int, n: int = 8) -> int:
+    """The index in ``move_set(n)`` of the move by ``(dr, dc)`` rows and columns
+    (ValueError when it is not one of the set's moves).
+
+    >>> move_of_offset(-1, 2, 16), move_of_offset(-1, 0, 32)
+    (1, 8)
+    """
+    dr_, dc_ = move_set(n)[:2]
+    hit = np.flatnonzero((dr_ == int(dr)) & (dc_ == int(dc)))
+    if len(hit) != 1:
+        raise ValueError(f"({dr}, {dc}) is not a move of the {n}-move set")
+    return int(hit[0])
+
+
+def move_of_yaw(yaw: float, n: int = 8, tol: float = 1e-6) -> Optional[int]:
+    """The index in ``move_set(n)`` of the move whose yaw is ``yaw`` (radians, within
+    ``tol``), or None (for ``n = 8`` it is :func:`heading_index`)."""
+    ux, uy = move_set(n)[2:4]
+    d = np.abs(np.angle(np.exp(1j * (np.arctan2(uy, ux) - float(yaw)))))
+    k = int(np.argmin(d))
+    return k if d[k] <= tol else None
 
 
 def move_turn_angle_deg(n: int, a: int, b: int) -> float:

@@ -217,3 +217,25 @@ def test_largest_turn_per_tangent_is_the_closed_form(name):
                 phi = L.move_turn_angle_deg(n, a, b)
                 if tan_len > s and phi < 179.0:
                     assert t[a, b] == (phi <= 2 * math.degrees(math.atan(tan_len / rho)))
+
+
+@pytest.mark.parametrize("n", SETS)
+def test_move_k_reversed_is_move_k_plus_half(n):
+    dr, dc, ux, uy, step = L.move_set(n)
+    back = (np.arange(n) + n // 2) % n
+    assert np.array_equal(dr[back], -dr) and np.array_equal(dc[back], -dc) and np.array_equal(step[back], step)
+    assert np.allclose(ux[back], -ux, atol=1e-15) and np.allclose(uy[back], -uy, atol=1e-15)
+
+
+@pytest.mark.parametrize("n", SETS)
+def test_move_of_offset_and_of_yaw(n):
+    dr, dc, ux, uy, _ = L.move_set(n)
+    for k in range(n):
+        assert L.move_of_offset(int(dr[k]), int(dc[k]), n) == k
+        yaw = L.wrap_yaw(math.atan2(uy[k], ux[k]))
+        assert L.move_of_yaw(yaw, n) == k
+        if n == 8:
+            assert L.heading_index(yaw) == k
+    assert L.move_of_yaw(math.radians(10.0), n) is None
+    with pytest.raises(ValueError):
+        L.move_of_offset(0, 2, n)
