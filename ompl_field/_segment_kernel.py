@@ -142,9 +142,15 @@ def move_cost(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.nd
     for i in range(1, pieces + 1):
         rv, cv = _vertex_cell(r, c, dr, dc, i, pieces, cell_size, left, top, rows, cols)
         zv = _vertex_z(z, r, c, dr, dc, i, pieces)
+        if z.itemsize == 4:
+            # a float32 field: the rise is the difference of the end points' float32
+            # elevations taken in float32, as Physics takes it there
+            dz = float(np.float32(zv) - np.float32(zp))
+        else:
+            dz = zv - zp
         gx, gy = horn(z, rv, cv, cell_size)
         tq = cross_tan(gx, gy, ux, uy)
-        ce, _, s_ok = piece_cost(d, zv - zp, mu_lut[ci[rp, cp]], mu_lut[ci[rv, cv]], _max_nan(tp, tq), weight, uniform_mu, tan_asc,
+        ce, _, s_ok = piece_cost(d, dz, mu_lut[ci[rp, cp]], mu_lut[ci[rv, cv]], _max_nan(tp, tq), weight, uniform_mu, tan_asc,
                                  tan_desc, tan_cross, max_cross, uniform, terrain, move_cost_code)
         if constraints and not s_ok:
             return np.inf
