@@ -28,7 +28,8 @@ coordinates (so the kernel needs the raster's ``left`` and ``top``); every other
 cell is the exact one.
 
 The arrays are plain and explicit: ``z`` the planning elevation (``FieldModel.z_filled``,
-any float dtype), ``ci`` an integer class index per cell and the lookup tables ``mu_lut``
+float64 or float32; on float32 the rise of a piece is the difference of its end points'
+float32 elevations taken in float32, as the float32 field's Physics takes it), ``ci`` an integer class index per cell and the lookup tables ``mu_lut``
 (friction per class; any value where impassable) and ``pass_lut`` (bool per class), the
 lean field's layout and the search kernel's; per-cell friction and passability arrays
 feed it through :func:`dense_layout` (each cell its own class). The physics parameters
