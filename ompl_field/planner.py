@@ -176,7 +176,8 @@ class EnergyAStar(ob.Planner):
                  heuristic: str = "admissible", turning: bool = True, constraints: bool = True,
                  chunk: int = 100_000, name: Optional[str] = None, relax: bool = True,
                  reuse_lattice: bool = True, search: str = "heading", bend: str = "cell",
-<<<<<<< HEAD
+                 costs: str = "field", refine: bool = False, refine_time: float = 1.0,
+                 refine_method: str = "numpy") -> None:
         if search not in SEARCHES:
             raise FieldError(f"search must be one of {', '.join(SEARCHES)}, got {search!r}")
         if costs not in COSTS:
