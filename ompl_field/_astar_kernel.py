@@ -106,7 +106,7 @@ def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, step_k):
             dist = dc + _SQRT2M1 * dr
         v = h_a * dist * cell_size
         if h_b != 0.0:
-            v += h_b * (zg - float(z[r, c]))
+            v += h_b * (zg - np.float64(z[r, c]))
         return v if v > 0.0 else 0.0
     if hmode == H_PAPER:
         dist = math.hypot(r - gr, c - gc) * cell_size
@@ -187,7 +187,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     heading = allowed is not None
     start_state = n_cells * nd if heading else n_cells
     n = counters[0]
-    zg = float(z[goal_r, goal_c]) if h_b != 0.0 else 0.0
+    zg = np.float64(z[goal_r, goal_c]) if h_b != 0.0 else 0.0
     cap = heap.shape[0] >> 1
     cell_size = prm[P_CELL]
     reach = 1  # the longest move's offset, in cells
@@ -254,7 +254,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
         p_ok = True
         wp = 0.0
         if w is not None:
-            wp = float(w[r, c])
+            wp = np.float64(w[r, c])
         elif cube is None:
             gxp, gyp = _pk.horn(z, r, c, cell_size)
             p_ok = pass_lut[ci[r, c]]
@@ -279,7 +279,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
             if math.copysign(1.0, gq) < 0.0:  # closed: no need to price the move
                 continue
             if w is not None:
-                ce = 0.5 * (wp + float(w[rq, cq])) * mstep[k] * cell_size
+                ce = 0.5 * (wp + np.float64(w[rq, cq])) * mstep[k] * cell_size
             elif cube is not None:
                 ce = cube[rq, cq, (k + half) & mask] if reverse else cube[r, c, k]
             else:
@@ -353,7 +353,7 @@ def _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, rq, cq, k, mux, muy
     from the same source and by the same functions as :func:`search_chunk`."""
     cell_size = prm[P_CELL]
     if w is not None:
-        return 0.5 * (float(w[r, c]) + float(w[rq, cq])) * mstep[k] * cell_size
+        return 0.5 * (np.float64(w[r, c]) + np.float64(w[rq, cq])) * mstep[k] * cell_size
     if cube is not None:
         return cube[r, c, k]
     if not (pass_lut[ci[r, c]] and pass_lut[ci[rq, cq]]):
@@ -431,10 +431,10 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
                 if m == 1 and not start_allowed[k]:
                     continue
                 ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, ur, uc, k, mux, muy, mstep)
-                ok = gu + ce == gv and (ce > 0.0 or float(z[ur, uc]) < float(z[r, c]))
+                ok = gu + ce == gv and (ce > 0.0 or np.float64(z[ur, uc]) < np.float64(z[r, c]))
             else:
                 ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, ur, uc, r, c, k, mux, muy, mstep)
-                ok = gu + ce == gv and (ce > 0.0 or float(z[ur, uc]) > float(z[r, c]))
+                ok = gu + ce == gv and (ce > 0.0 or np.float64(z[ur, uc]) > np.float64(z[r, c]))
             if ok:
                 nxt = u
                 break

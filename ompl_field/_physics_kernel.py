@@ -165,7 +165,7 @@ def field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, d, ux, uy, gxp, gyp, gxq, 
     search kernel prices its moves with it, and :func:`lattice_block` stores them."""
     tp = cross_tan(gxp, gyp, ux, uy)
     tq = cross_tan(gxq, gyq, ux, uy)
-    dz = float(z[rq, cq]) - float(z[r, c])
+    dz = np.float64(z[rq, cq]) - np.float64(z[r, c])
     ce, _, s_ok = piece_cost(d, dz, mu_lut[ci[r, c]], mu_lut[ci[rq, cq]], _max_nan(tp, tq), prm[P_WEIGHT],
                              prm[P_UMU], prm[P_TASC], prm[P_TDESC], prm[P_TCROSS], prm[P_MAXCROSS],
                              flg[F_UNIFORM] != 0, flg[F_TERRAIN] != 0, flg[F_MC])
@@ -214,14 +214,14 @@ def horn(z, r, c, cell_size):
     r2 = r + 1 if r + 1 < rows else rows - 1
     c0 = c - 1 if c > 0 else 0
     c2 = c + 1 if c + 1 < cols else cols - 1
-    a = float(z[r0, c0])
-    b = float(z[r0, c])
-    cc = float(z[r0, c2])
-    d = float(z[r, c0])
-    f = float(z[r, c2])
-    g = float(z[r2, c0])
-    h = float(z[r2, c])
-    i = float(z[r2, c2])
+    a = np.float64(z[r0, c0])
+    b = np.float64(z[r0, c])
+    cc = np.float64(z[r0, c2])
+    d = np.float64(z[r, c0])
+    f = np.float64(z[r, c2])
+    g = np.float64(z[r2, c0])
+    h = np.float64(z[r2, c])
+    i = np.float64(z[r2, c2])
     s8 = 8.0 * cell_size
     gx = ((cc + 2.0 * f + i) - (a + 2.0 * d + g)) / s8
     gy = ((a + 2.0 * b + cc) - (g + 2.0 * h + i)) / s8

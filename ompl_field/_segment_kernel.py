@@ -28,8 +28,8 @@ coordinates (so the kernel needs the raster's ``left`` and ``top``); every other
 cell is the exact one.
 
 The arrays are plain and explicit: ``z`` the planning elevation (``FieldModel.z_filled``,
-float64 or float32; on float32 the rise of a piece is the difference of its end points'
-float32 elevations taken in float32, as the float32 field's Physics takes it), ``ci`` an integer class index per cell and the lookup tables ``mu_lut``
+float64 or float32; the rise of a piece is taken in float64, as Physics takes it), ``ci``
+an integer class index per cell and the lookup tables ``mu_lut``
 (friction per class; any value where impassable) and ``pass_lut`` (bool per class), the
 lean field's layout and the search kernel's; per-cell friction and passability arrays
 feed it through :func:`dense_layout` (each cell its own class). The physics parameters
@@ -83,9 +83,9 @@ def _vertex_z(z: np.ndarray, r: int, c: int, dr: int, dc: int, i: int, n: int) -
     """Bilinear elevation (FieldModel.elevation_at) at the i-th of n+1 points of the move
     (exact at the centres)."""
     if i == 0:
-        return float(z[r, c])
+        return np.float64(z[r, c])
     if i == n:
-        return float(z[r + dr, c + dc])
+        return np.float64(z[r + dr, c + dc])
     rows, cols = z.shape
     t = i / n
     fr = r + dr * t
@@ -96,10 +96,10 @@ def _vertex_z(z: np.ndarray, r: int, c: int, dr: int, dc: int, i: int, n: int) -
     c0 = min(int(math.floor(fc)), cols - 2)
     tr = fr - r0
     tc = fc - c0
-    z00 = float(z[r0, c0])
-    z01 = float(z[r0, c0 + 1])
-    z10 = float(z[r0 + 1, c0])
-    z11 = float(z[r0 + 1, c0 + 1])
+    z00 = np.float64(z[r0, c0])
+    z01 = np.float64(z[r0, c0 + 1])
+    z10 = np.float64(z[r0 + 1, c0])
+    z11 = np.float64(z[r0 + 1, c0 + 1])
     top_row = z00 + (z01 - z00) * tc
     bot_row = z10 + (z11 - z10) * tc
     return top_row + (bot_row - top_row) * tr
@@ -137,18 +137,13 @@ def move_cost(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.nd
     d = cell_size * step / pieces
     total = 0.0
     rp, cp = r, c
-    zp = float(z[r, c])
+    zp = np.float64(z[r, c])
     gx, gy = horn(z, r, c, cell_size)
     tp = cross_tan(gx, gy, ux, uy)
     for i in range(1, pieces + 1):
         rv, cv = _vertex_cell(r, c, dr, dc, i, pieces, cell_size, left, top, rows, cols)
         zv = _vertex_z(z, r, c, dr, dc, i, pieces)
-        if z.itemsize == 4:
-            # a float32 field: the rise is the difference of the end points' float32
-            # elevations taken in float32, as Physics takes it there
-            dz = float(np.float32(zv) - np.float32(zp))
-        else:
-            dz = zv - zp
+        dz = zv - zp  # in float64, as Physics takes it
         gx, gy = horn(z, rv, cv, cell_size)
         tq = cross_tan(gx, gy, ux, uy)
         ce, _, s_ok = piece_cost(d, dz, mu_lut[ci[rp, cp]], mu_lut[ci[rv, cv]], _max_nan(tp, tq), weight, uniform_mu, tan_asc,

@@ -365,7 +365,7 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
                             int(st.counters[2]), time.perf_counter() - t0, extra)
     st.parent = None  # the table needs no parents
     stop_key = COST_TO_GO_SLACK * c_rel
-    if _drive(_runner(source, st, stop_key=stop_key, single=-1, **common), should_stop) is None:
+    if _stopped(should_stop) or _drive(_runner(source, st, stop_key=stop_key, single=-1, **common), should_stop) is None:
         return SearchResult("timeout", np.full(len(goals), np.inf), [None] * len(goals), int(st.counters[2]),
                             time.perf_counter() - t0, extra)
     eb = int(st.counters[2])
