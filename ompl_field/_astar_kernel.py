@@ -33,6 +33,7 @@ import numpy as np
 from numba import njit
 
 from . import _physics_kernel as _pk
+from . import _segment_kernel as _sk
 from .lattice import DC, DR, STEP  # noqa: F401  (re-exported: the 8-move set)
 
 RUNNING, DONE, EXHAUSTED, GROW, GROW_STORE = 0, 1, 2, 3, 4
@@ -115,6 +116,15 @@ def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, step_k):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _long_move(z, ci, mu_lut, pass_lut, prm, flg, r, c, k, mdr, mdc, mux, muy, mstep, mpieces, mcross, mncross, geo):
+    """:func:`ompl_field._segment_kernel.move_cost` of move k from cell (r, c)."""
+    return _sk.move_cost(z, ci, mu_lut, pass_lut, r, c, mdr[k], mdc[k], mux[k], muy[k], mstep[k], mpieces[k], mcross[k],
+                         mncross[k], prm[P_CELL], geo[0], geo[1], prm[P_WEIGHT], prm[P_UMU], prm[P_TASC], prm[P_TDESC],
+                         prm[P_TCROSS], prm[P_MAXCROSS], flg[F_UNIFORM] != 0, flg[F_TERRAIN] != 0, flg[F_MC],
+                         flg[F_CONSTRAINTS] != 0)
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _slot(keys, s):
     """Slot of state ``s`` in the open-addressing table ``keys`` (linear probing; -1 =
     empty): where it is, or the empty slot where it goes."""
@@ -142,7 +152,7 @@ def rehash(keys, g, parent, new_keys, new_g, new_parent):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
-                 mdr, mdc, mux, muy, mstep, sh,
+                 mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross, geo,
                  allowed, goal_id, n_goals, hmode, h_a, h_b, goal_r, goal_c, ht, stop_key,
                  keys, g, parent, heap, counters, settled, max_expansions, start_cell, start_allowed,
                  single_goal, reverse):
@@ -154,6 +164,11 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     size in every mode). Arguments that are None select a variant at compile time (numba
     prunes the branches on ``is None``): each combination is its own specialised machine
     code, with no test of the mode per move.
+
+    Long moves (the 16- and 32-move sets; ``mpieces[k] > 1``, with the crossed cells
+    ``mcross[k, :mncross[k]]``) are priced on the field by
+    :func:`ompl_field._segment_kernel.move_cost` (``geo`` = the raster's left and top
+    edges); the 8 paper moves by :func:`ompl_field._physics_kernel.field_move`.
 
     ``allowed`` None: a search over cells; else the (nd, nd) turn table ``[arrival,
     next]`` of a search over (cell, heading) states. ``start_allowed[k]`` says whether
@@ -282,6 +297,14 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                 ce = 0.5 * (wp + np.float64(w[rq, cq])) * mstep[k] * cell_size
             elif cube is not None:
                 ce = cube[rq, cq, (k + half) & mask] if reverse else cube[r, c, k]
+            elif mpieces[k] > 1:  # a long move: the continuous segment physics of its motion
+                if reverse:
+                    kr = (k + half) & mask
+                    ce = _long_move(z, ci, mu_lut, pass_lut, prm, flg, rq, cq, kr, mdr, mdc, mux, muy, mstep, mpieces,
+                                    mcross, mncross, geo)
+                else:
+                    ce = _long_move(z, ci, mu_lut, pass_lut, prm, flg, r, c, k, mdr, mdc, mux, muy, mstep, mpieces,
+                                    mcross, mncross, geo)
             else:
                 if not (p_ok and pass_lut[ci[rq, cq]]):
                     continue
@@ -348,7 +371,8 @@ def slot_of(keys, s):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, rq, cq, k, mux, muy, mstep):
+def _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, rq, cq, k, mdr, mdc, mux, muy, mstep, mpieces, mcross,
+           mncross, geo):
     """Cost of the forward move (r, c) -> (rq, cq) in heading k (``inf``: not allowed),
     from the same source and by the same functions as :func:`search_chunk`."""
     cell_size = prm[P_CELL]
@@ -356,6 +380,9 @@ def _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, rq, cq, k, mux, muy
         return 0.5 * (np.float64(w[r, c]) + np.float64(w[rq, cq])) * mstep[k] * cell_size
     if cube is not None:
         return cube[r, c, k]
+    if mpieces[k] > 1:
+        return _long_move(z, ci, mu_lut, pass_lut, prm, flg, r, c, k, mdr, mdc, mux, muy, mstep, mpieces, mcross,
+                          mncross, geo)
     if not (pass_lut[ci[r, c]] and pass_lut[ci[rq, cq]]):
         return np.inf
     gxp, gyp = _pk.horn(z, r, c, cell_size)
@@ -365,8 +392,8 @@ def _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, rq, cq, k, mux, muy
 
 
 @njit(cache=True, nogil=True)
-def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mux, muy, mstep, g, start_cell,
-            start_allowed, end_cell, backward):
+def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mux, muy, mstep, mpieces, mcross,
+            mncross, geo, g, start_cell, start_allowed, end_cell, backward):
     """The cells of a least-cost route read back from the costs ``g`` of a finished search
     over cells, without parents: each step takes a neighbour whose cost plus the move's
     equals the cell's, bit for bit (the move is priced by the very functions the search
@@ -402,7 +429,8 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
             sc = start_cell - sr * cols
             for k in range(nd):
                 if start_allowed[k] and sr + mdr[k] == r and sc + mdc[k] == c:
-                    ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, sr, sc, r, c, k, mux, muy, mstep)
+                    ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, sr, sc, r, c, k, mdr, mdc, mux, muy, mstep,
+                                mpieces, mcross, mncross, geo)
                     if ce == gv:
                         nxt = -2
                     break
@@ -430,10 +458,12 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
             if backward:
                 if m == 1 and not start_allowed[k]:
                     continue
-                ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, ur, uc, k, mux, muy, mstep)
+                ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, ur, uc, k, mdr, mdc, mux, muy, mstep,
+                            mpieces, mcross, mncross, geo)
                 ok = gu + ce == gv and (ce > 0.0 or np.float64(z[ur, uc]) < np.float64(z[r, c]))
             else:
-                ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, ur, uc, r, c, k, mux, muy, mstep)
+                ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, ur, uc, r, c, k, mdr, mdc, mux, muy, mstep,
+                            mpieces, mcross, mncross, geo)
                 ok = gu + ce == gv and (ce > 0.0 or np.float64(z[ur, uc]) > np.float64(z[r, c]))
             if ok:
                 nxt = u

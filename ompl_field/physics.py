@@ -36,7 +36,7 @@ from typing import Any, Callable, NamedTuple, Optional, Union
 import numpy as np
 
 from . import _physics_kernel as _pk
-from .lattice import DC, DR, STEP, UX, UY, subdivide
+from .lattice import DC, DR, STEP, UX, UY, move_set, subdivide
 from .objective_kinds import ENERGY_KINDS, OBJECTIVES, objective_kind
 from .terrain import FieldModel
 from .vehicles import Vehicle
@@ -260,14 +260,32 @@ class Physics:
         ok = inside & f.passable_at(row, col)
         return ok & self._state_ok_cells(row, col, np.cos(yaws), np.sin(yaws))
 
-    def start_headings(self, cell: tuple[int, int]) -> np.ndarray:
-        """(8,) bool: the lattice headings the vehicle may stand in on ``cell`` (row, col),
-        that is the first moves it may take from there (the start has no arrival heading,
-        DESIGN section 4): the cell is passable and the slope along heading k and across it
-        are within the vehicle's limits. Headings as in :mod:`ompl_field.lattice`."""
+    def start_headings(self, cell: tuple[int, int], moves: int = 8) -> np.ndarray:
+        """(moves,) bool: the lattice headings the vehicle may stand in on ``cell`` (row,
+        col), that is the first moves it may take from there (the start has no arrival
+        heading, DESIGN section 4): the cell is passable and the slope along heading k and
+        across it are within the vehicle's limits. Headings as in :mod:`ompl_field.lattice`
+        (``moves`` 16 or 32: the moves of :func:`ompl_field.lattice.move_set`)."""
         r, c = int(cell[0]), int(cell[1])
-        rows, cols = np.full(8, r), np.full(8, c)
-        return self.field.passable_at(rows, cols) & self._state_ok_cells(rows, cols, UX, UY)
+        ux, uy = (UX, UY) if moves == 8 else move_set(moves)[2:4]
+        rows, cols = np.full(moves, r), np.full(moves, c)
+        return self.field.passable_at(rows, cols) & self._state_ok_cells(rows, cols, ux, uy)
+
+    def move_lattice(self, moves: int, kind: str = "energy", constraints: bool = True) -> np.ndarray:
+        """Cell-major ``(rows, cols, moves)`` costs of every move of the ``moves``-move set
+        (:func:`ompl_field.lattice.move_set`) from every cell (``inf``: not allowed), by the
+        compiled segment physics of :mod:`ompl_field._segment_kernel` (a long move costs
+        what :meth:`cost` gives its motion); built once per object and objective (8 bytes
+        per move per cell), read-only."""
+        key = (moves, kind, constraints)
+        held = self.__dict__.setdefault("_move_lattices", {})
+        if key not in held:
+            from ._segment_kernel import move_cost_grid
+
+            cm = np.ascontiguousarray(move_cost_grid(self, moves, kind, constraints).transpose(1, 2, 0))
+            cm.flags.writeable = False
+            held[key] = cm
+        return held[key]
 
     def _state_ok_cells(self, row: Any, col: Any, ux: ArrayLike, uy: ArrayLike) -> np.ndarray:
         """Slopes along (ux, uy) and across within limits at cells (row, col) (no

@@ -28,10 +28,10 @@ import ompl.geometric as og
 
 from .errors import FieldError
 from ._paper_search import BENDS, field_cell_search
-from .lattice import lattice_yaw
+from .lattice import lattice_yaw, move_set, wrap_yaw
 from .objective_kinds import OBJECTIVES, objective_kind
 from .problem import problem_of
-from .search import SearchResult, field_search
+from .search import MOVE_SETS, SearchResult, field_search
 
 if TYPE_CHECKING:
     from .refine import RefineResult
@@ -115,6 +115,13 @@ class EnergyAStar(ob.Planner):
         False builds them inside every ``solve`` and keeps nothing, so a timed run (as in
         :func:`ompl_field.benchmark.run_benchmark`) includes the build, as it does for
         OMPL's planners.
+    moves : the move set of the heading search: 8 (the paper's, default), 16 (the 5x5
+        neighbourhood's knight moves too, as GRASS ``r.cost -k``) or 32 (the 7x7
+        neighbourhood's); a long move costs the continuous segment physics of its motion
+        (what ``motionCost`` gives it) and needs every cell it crosses passable, and the
+        turning rule is :meth:`ompl_field.vehicles.Vehicle.allowed_turns` for the set
+        (README, "Turning rule on 16 and 32 directions"). The route is optimal over the
+        chosen move set.
     refine : after the search, refine the lattice route in continuous space
         (:func:`ompl_field.refine.refine_route`: shortcuts and vertex sliding, a change
         kept only when the cost strictly decreases and the segments, stances and turning
@@ -177,7 +184,11 @@ class EnergyAStar(ob.Planner):
                  chunk: int = 100_000, name: Optional[str] = None, relax: bool = True,
                  reuse_lattice: bool = True, search: str = "heading", bend: str = "cell",
                  costs: str = "field", refine: bool = False, refine_time: float = 1.0,
-                 refine_method: str = "numpy") -> None:
+                 refine_method: str = "numpy", moves: int = 8) -> None:
+        if moves not in MOVE_SETS:
+            raise FieldError(f"moves must be one of {', '.join(map(str, MOVE_SETS))}, got {moves!r}")
+        if moves != 8 and search == "cell":
+            raise FieldError("the paper's cell search (search='cell') runs on the 8 paper moves only")
         if search not in SEARCHES:
             raise FieldError(f"search must be one of {', '.join(SEARCHES)}, got {search!r}")
         if costs not in COSTS:
@@ -215,6 +226,7 @@ class EnergyAStar(ob.Planner):
         self.relax = bool(relax)
         self.reuse_lattice = bool(reuse_lattice)
         self.costs = costs
+        self.moves = int(moves)
         self.refine = bool(refine)
         self.refine_time = float(refine_time)
         self.refine_method = refine_method
@@ -291,10 +303,13 @@ class EnergyAStar(ob.Planner):
                                     heuristic=self.heuristic, bend=self.bend, should_stop=stop, chunk=self.chunk,
                                     reuse_lattice=self.reuse_lattice)
         else:
+            table = prob.turn_rule.table if self.moves == 8 else prob.vehicle.allowed_turns(
+                prob.turn_rule.cell_size, prob.turn_rule.path_width, moves=self.moves)
             res = field_search(prob.physics, start_cell, [goal_cell], objective=self.objective,
-                               constraints=self.constraints, turning=self.turning, table=prob.turn_rule.table,
+                               constraints=self.constraints, turning=self.turning, table=table,
                                heuristic=self.heuristic, should_stop=stop, chunk=self.chunk,
-                               relax=self.relax, reuse_lattice=self.reuse_lattice, costs=self.costs)
+                               relax=self.relax, reuse_lattice=self.reuse_lattice, costs=self.costs,
+                               moves=self.moves)
         self.last_result = res
         if res.status == "timeout":
             return self._status(ob.PlannerStatus.TIMEOUT)
@@ -305,7 +320,11 @@ class EnergyAStar(ob.Planner):
                 f"to goal ({gx:.6g}, {gy:.6g})")
         rows, cols, heads = res.paths[0]
         xs, ys = field.cell_to_world(rows, cols)
-        yaws = [lattice_yaw(int(h)) for h in heads]
+        if self.moves == 8:
+            yaws = [lattice_yaw(int(h)) for h in heads]
+        else:
+            mux, muy = move_set(self.moves)[2:4]
+            yaws = [wrap_yaw(math.atan2(float(muy[h]), float(mux[h]))) for h in heads]
         self.lattice_path = (np.asarray(xs, float), np.asarray(ys, float))
         self.lattice_cost = float(res.costs[0])
         self.refined_cost = self.lattice_cost

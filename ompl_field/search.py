@@ -12,6 +12,7 @@ Headings and move offsets are those of :mod:`ompl_field.lattice`.
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable, NamedTuple, Optional, Sequence
@@ -19,7 +20,7 @@ from typing import TYPE_CHECKING, Any, Callable, NamedTuple, Optional, Sequence
 import numpy as np
 
 from . import _astar_kernel as K
-from .lattice import DC, DR, STEP, UX, UY, heading_of_offset
+from .lattice import DC, DR, STEP, UX, UY, heading_of_offset, move_of_offset, move_set, move_table
 
 if TYPE_CHECKING:
     from .physics import Physics
@@ -60,6 +61,8 @@ class _Source(NamedTuple):
     flg: np.ndarray
     rows: int
     cols: int
+    moves: int = 8
+    geo: np.ndarray = np.zeros(2)  # the raster's left and top edges (long moves' midpoints)
 
     @property
     def cell_size(self) -> float:
@@ -72,9 +75,22 @@ _D3F = np.zeros((1, 1, 1))
 _D1F = np.zeros(1)
 _D1B = np.zeros(1, dtype=np.bool_)
 _D1I = np.zeros(4, dtype=np.int64)
-#: The move set of the lattice: 8 moves (shift 3), :mod:`ompl_field.lattice`'s.
-_MOVES = (np.ascontiguousarray(DR), np.ascontiguousarray(DC), np.ascontiguousarray(UX), np.ascontiguousarray(UY),
-          np.ascontiguousarray(STEP), 3)
+#: The move sets the search runs on (:func:`ompl_field.lattice.move_set`).
+MOVE_SETS = (8, 16, 32)
+
+
+@functools.lru_cache(maxsize=None)
+def _moves(n: int) -> tuple:
+    """``(dr, dc, ux, uy, step, shift, pieces, cross, n_cross)`` of the n-move set (n =
+    1 << shift; for 8 the lattice's own ``DR, DC, UX, UY, STEP``) with its
+    :func:`ompl_field.lattice.move_table` (pieces per move, crossed cells)."""
+    if n == 8:
+        arrs = (DR, DC, UX, UY, STEP)
+    else:
+        arrs = move_set(n)
+    tab = move_table(n)
+    return tuple(np.ascontiguousarray(a) for a in arrs) + (n.bit_length() - 1,) + (
+        np.ascontiguousarray(tab.pieces), np.ascontiguousarray(tab.cross), np.ascontiguousarray(tab.n_cross))
 #: The cost-to-go search of the relaxation stops at this multiple of the relaxed route's
 #: cost: beyond it the table holds that bound, which keeps the heuristic consistent.
 COST_TO_GO_SLACK = 1.25
@@ -87,17 +103,19 @@ def _prm(cell_size: float) -> np.ndarray:
 
 
 def _cube_source(cost_cm: np.ndarray, z: np.ndarray, cell_size: float) -> _Source:
-    rows, cols, _ = cost_cm.shape
-    return _Source(K.SRC_CUBE, cost_cm, z, _D2U, _D1F, _D1B, _D2F, _prm(cell_size), _D1I, rows, cols)
+    rows, cols, n = cost_cm.shape
+    return _Source(K.SRC_CUBE, cost_cm, z, _D2U, _D1F, _D1B, _D2F, _prm(cell_size), _D1I, rows, cols, n)
 
 
-def _field_source(physics: Physics, kind: str, constraints: bool) -> _Source:
+def _field_source(physics: Physics, kind: str, constraints: bool, moves: int = 8) -> _Source:
     """The field's planning arrays (elevation, class index, friction and passability lookup
     tables) and the vehicle's parameters: the kernel computes each move's physics itself."""
     z, ci, mu_lut, pass_lut = plan_arrays(physics.field)
     prm, flg = physics.kernel_params(kind, constraints)
     rows, cols = z.shape
-    return _Source(K.SRC_FIELD, _D3F, z, ci, mu_lut, pass_lut, _D2F, prm, flg, rows, cols)
+    left, _, _, top = physics.field.bounds
+    return _Source(K.SRC_FIELD, _D3F, z, ci, mu_lut, pass_lut, _D2F, prm, flg, rows, cols, moves,
+                   np.array([left, top], dtype=np.float64))
 
 
 def plan_arrays(f: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -111,7 +129,7 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
                  constraints: bool = True, turning: bool = True, table: Optional[np.ndarray] = None,
                  path_width: float = 6.0, heuristic: str = "admissible", should_stop: StopFn = None,
                  chunk: int = 200_000, relax: bool = True, reuse_lattice: bool = True,
-                 costs: str = "field") -> SearchResult:
+                 costs: str = "field", moves: int = 8) -> SearchResult:
     """Least-cost lattice routes of ``physics.vehicle`` on ``physics.field`` from the cell
     ``start`` to every cell of ``goals`` (``(row, col)`` each).
 
@@ -130,6 +148,12 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
         on one field).
     reuse_lattice : with ``costs="lattice"``, take the lattice from the caches of
         :meth:`Physics.lattice` (False: build it afresh and keep nothing).
+    moves : the move set, 8 (the paper's), 16 (with the knight moves of the 5x5
+        neighbourhood) or 32 (the 7x7 neighbourhood's), :func:`ompl_field.lattice.move_set`;
+        a long move costs the continuous segment physics of its motion
+        (:mod:`ompl_field._segment_kernel`, computed in the kernel like the 8 moves; with
+        ``costs="lattice"`` stored, :meth:`Physics.move_lattice`) and needs every cell it
+        crosses passable; the turn table is :meth:`Vehicle.allowed_turns` for that set.
     heuristic, should_stop, chunk, relax : as for :func:`lattice_search`; ``should_stop``
         is also called between the blocks of a lattice build.
 
@@ -141,10 +165,20 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
     """
     if costs not in ("field", "lattice"):
         raise ValueError(f"costs must be 'field' or 'lattice', got {costs!r}")
+    if moves not in MOVE_SETS:
+        raise ValueError(f"moves must be one of {', '.join(map(str, MOVE_SETS))}, got {moves!r}")
     f = physics.field
     built: list[bool] = []
     t0 = time.perf_counter()
-    if costs == "lattice":
+    if moves != 8 and costs == "lattice":
+        if _stopped(should_stop):
+            return SearchResult("timeout", np.full(len(goals), np.inf), [None] * len(goals), 0,
+                                time.perf_counter() - t0, dict(stopped_in="lattice", costs="lattice"))
+        cm = physics.move_lattice(moves, objective, constraints)
+        built.append(True)
+        source = _cube_source(cm, f.z_filled, f.cell_size)
+        h_a, h_b = physics.heuristic_params(objective)
+    elif costs == "lattice":
         def build_stop() -> bool:  # called only while a lattice is being built
             built.append(True)
             return _stopped(should_stop)
@@ -157,14 +191,15 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
         source = _cube_source(np.ascontiguousarray(lat.cost.transpose(1, 2, 0)), f.z_filled, f.cell_size)
         h_a, h_b = lat.h_a, lat.h_b
     else:
-        source = _field_source(physics, objective, constraints)
+        source = _field_source(physics, objective, constraints, moves)
         h_a, h_b = physics.heuristic_params(objective)
     info: dict[str, Any] = dict(lattice_built=bool(built), lattice_s=time.perf_counter() - t0, costs=costs)
     allowed = None
     if turning:
-        allowed = table if table is not None else physics.vehicle.allowed_turns(f.cell_size, path_width)
+        allowed = table if table is not None else physics.vehicle.allowed_turns(f.cell_size, path_width,
+                                                                                moves=moves)
     res = _lattice_search(source, start, goals, allowed=allowed, heuristic=heuristic, h_a=h_a, h_b=h_b,
-                          start_allowed=physics.start_headings(start) if constraints else None,
+                          start_allowed=physics.start_headings(start, moves) if constraints else None,
                           should_stop=should_stop, chunk=chunk, relax=relax, t0=time.perf_counter())
     res.extra.update(info)
     return res
@@ -180,15 +215,16 @@ def lattice_search(cost: np.ndarray, start: Cell, goals: Sequence[Cell], *,
 
     Parameters
     ----------
-    cost : (8, rows, cols) float64 array of move costs, ``inf`` = not allowed (cheapest
-        when it is a view of a cell-major (rows, cols, 8) array, as Physics.lattice builds).
+    cost : (n, rows, cols) float64 array of move costs, ``inf`` = not allowed (cheapest
+        when it is a view of a cell-major (rows, cols, n) array, as Physics.lattice builds);
+        n = 8, 16 or 32 moves of :func:`ompl_field.lattice.move_set` (8: the paper's).
     start, goals : (row, col) cells.
-    allowed : (8, 8) bool turn table ``[arrival, next]``; None searches cells without
+    allowed : (n, n) bool turn table ``[arrival, next]``; None searches cells without
         headings (no turning rule).
     heuristic : ``"admissible"`` (``max(0, h_a * octile + h_b * (z_goal - z))``, one goal
         only), ``"paper"`` (eq. 5: the arrival move's cost per metre times the straight
         distance; not admissible) or ``"none"`` (Dijkstra). Several goals force ``"none"``.
-    start_allowed : (8,) bool, headings the first move may take (default all).
+    start_allowed : (n,) bool, headings the first move may take (default all).
     should_stop : called before each search's arrays are set up, between kernel chunks and
         before the backward search of the cost-to-go stage; True stops
         the search with status ``"timeout"`` (no cost, no path).
@@ -204,8 +240,8 @@ def lattice_search(cost: np.ndarray, start: Cell, goals: Sequence[Cell], *,
     """
     t0 = time.perf_counter()
     cost = np.asarray(cost)
-    if cost.ndim != 3 or cost.shape[0] != 8:
-        raise ValueError(f"cost must have shape (8, rows, cols), got {cost.shape}")
+    if cost.ndim != 3 or cost.shape[0] not in MOVE_SETS:
+        raise ValueError(f"cost must have shape (n, rows, cols) with n in {MOVE_SETS}, got {cost.shape}")
     _, rows, cols = cost.shape
     # the kernel reads cell-major (rows, cols, 8); free when cost is a view of such an
     # array (as Physics.lattice builds it), one copy otherwise
@@ -247,6 +283,7 @@ def _lattice_search(source: _Source, start: Cell, goals: Sequence[Cell], *, allo
                     heuristic: str, h_a: float, h_b: float, start_allowed: Optional[np.ndarray],
                     should_stop: StopFn, chunk: int, relax: bool, t0: float) -> SearchResult:
     rows, cols = source.rows, source.cols
+    nd = source.moves
     if heuristic not in HEURISTICS:
         raise ValueError(f"heuristic must be one of {', '.join(HEURISTICS)}, got {heuristic!r}")
     goals = [_cell(g) for g in goals]
@@ -259,11 +296,14 @@ def _lattice_search(source: _Source, start: Cell, goals: Sequence[Cell], *, allo
     heading = allowed is not None
     if heading:
         allowed = np.ascontiguousarray(allowed, dtype=np.bool_)
-        if allowed.shape != (8, 8):
-            raise ValueError(f"allowed must be an 8x8 table, got {allowed.shape}")
-    start_allowed = (np.ones(8, dtype=np.bool_) if start_allowed is None
+        if allowed.shape != (nd, nd):
+            raise ValueError(f"allowed must be an {nd}x{nd} table for {nd} moves, got {allowed.shape}")
+    start_allowed = (np.ones(nd, dtype=np.bool_) if start_allowed is None
                      else np.ascontiguousarray(start_allowed, dtype=np.bool_))
-    hmode = {"admissible": K.H_LINEAR, "paper": K.H_PAPER, "none": K.H_NONE}[heuristic]
+    if start_allowed.shape != (nd,):
+        raise ValueError(f"start_allowed must have {nd} entries, got {start_allowed.shape}")
+    # octile distance bounds 8-move routes; longer moves cut corners: the straight line
+    hmode = {"admissible": K.H_LINEAR if nd == 8 else K.H_EUCLID, "paper": K.H_PAPER, "none": K.H_NONE}[heuristic]
     if len(set(goals)) > 1:
         hmode = K.H_NONE
     args = (source, start, hmode, float(h_a), float(h_b), start_allowed, should_stop, int(chunk))
@@ -272,7 +312,7 @@ def _lattice_search(source: _Source, start: Cell, goals: Sequence[Cell], *, allo
         status, costs, paths, expansions = _search(*args, allowed, goals)
         return SearchResult(status, costs, paths, expansions, time.perf_counter() - t0, extra)
     assert allowed is not None
-    if len(set(goals)) == 1 and goals[0] != start and not _gentle_turns_allowed(allowed):
+    if len(set(goals)) == 1 and goals[0] != start and nd == 8 and not _gentle_turns_allowed(allowed):
         return _backward_first(source, start, goals, allowed, args, should_stop, int(chunk), t0)
     # relaxation first: no headings, same moves and costs
     status, costs, paths, expansions = _search(*args, None, goals)
@@ -338,7 +378,7 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
     st = _Store(n_cells + 1, [gr * cols + gc], track=not lean)
     settled = np.full(1, -1, dtype=np.int64)
     common = dict(allowed=None, goal_id=None, n_goals=1, hmode=K.H_NONE, h_a=0.0, h_b=0.0, goal=(0, 0), ht=None,
-                  settled=settled, chunk=chunk, start_cell=-1, start_allowed=np.ones(8, dtype=np.bool_),
+                  settled=settled, chunk=chunk, start_cell=-1, start_allowed=np.ones(source.moves, dtype=np.bool_),
                   reverse=True)
     code = _drive(_runner(source, st, stop_key=np.inf, single=start_cell, **common), should_stop)
     if code is None:
@@ -357,8 +397,8 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
         cells = cells_d
     else:
         assert st.parent is not None
-        cells = K.trace(None, st.parent, start_cell, False, n_cells, 8)[::-1]  # start ... goal
-    heads = _headings_of(cells, cols)
+        cells = K.trace(None, st.parent, start_cell, False, n_cells, source.moves)[::-1]  # start ... goal
+    heads = _headings_of(cells, cols, source.moves)
     if (len(heads) < 2 or start_allowed[heads[1]]) and (len(heads) <= 2 or allowed[heads[1:-1], heads[2:]].all()):
         extra.update(relaxed_expansions=int(st.counters[2]), heading_goals=0)
         return SearchResult("done", np.full(len(goals), c_rel), [(cells // cols, cells % cols, heads)] * len(goals),
@@ -467,10 +507,10 @@ class _Store:
 def _descend(source: _Source, g: np.ndarray, start_cell: int, start_allowed: np.ndarray, end_cell: int,
              backward: bool) -> Optional[np.ndarray]:
     """:func:`K.descend` on a field source: the route's cells, or None when the walk failed."""
-    mdr, mdc, mux, muy, mstep, _ = _MOVES
+    mdr, mdc, mux, muy, mstep, _, mpieces, mcross, mncross = _moves(source.moves)
     cells = K.descend(None, None, source.z, source.ci, source.mu_lut, source.pass_lut, source.prm, source.flg,
-                      source.rows, source.cols, mdr, mdc, mux, muy, mstep, g, start_cell, start_allowed, end_cell,
-                      backward)
+                      source.rows, source.cols, mdr, mdc, mux, muy, mstep, mpieces, mcross, mncross, source.geo, g,
+                      start_cell, start_allowed, end_cell, backward)
     return cells if len(cells) else None
 
 
@@ -491,7 +531,7 @@ def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_
             single: int, reverse: bool):
     """A ``step()`` for :func:`_drive`: one kernel chunk, growing the heap and the sparse
     table as the kernel asks."""
-    mdr, mdc, mux, muy, mstep, sh = _MOVES
+    mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross = _moves(source.moves)
     nd = 1 << sh
     cube = source.cube if source.src == K.SRC_CUBE else None
     w = source.w if source.src == K.SRC_WEIGHTS else None
@@ -501,7 +541,8 @@ def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_
             if st.counters[0] + nd > st.heap.shape[0] // 2:
                 st.grow_heap()
             code = K.search_chunk(cube, w, source.z, source.ci, source.mu_lut, source.pass_lut, source.prm,
-                                  source.flg, source.rows, source.cols, mdr, mdc, mux, muy, mstep, sh, allowed,
+                                  source.flg, source.rows, source.cols, mdr, mdc, mux, muy, mstep, sh, mpieces,
+                                  mcross, mncross, source.geo, allowed,
                                   goal_id, n_goals, hmode, h_a, h_b, goal[0], goal[1], ht, stop_key, st.keys, st.g,
                                   st.parent, st.heap, st.counters, settled, chunk, start_cell, start_allowed,
                                   single, reverse)
@@ -529,7 +570,7 @@ def _cost_to_go(source: _Source, goals: Sequence[Cell], should_stop: StopFn, chu
     # no goal to settle: runs until every reachable cell is closed (or the stop key)
     step = _runner(source, st, allowed=None, goal_id=None, n_goals=1, hmode=K.H_NONE, h_a=0.0, h_b=0.0,
                    goal=(0, 0), ht=None, stop_key=float(stop_key), settled=no_settled, chunk=chunk, start_cell=-1,
-                   start_allowed=np.ones(8, dtype=np.bool_), single=n_cells + 1, reverse=True)
+                   start_allowed=np.ones(source.moves, dtype=np.bool_), single=n_cells + 1, reverse=True)
     if _drive(step, should_stop) is None:
         return None, int(st.counters[2])
     expansions = int(st.counters[2])
@@ -550,7 +591,7 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
     rows, cols = source.rows, source.cols
     n_cells = rows * cols
     heading = allowed is not None
-    nd = 8
+    nd = source.moves
     sr, sc = start
     start_cell = sr * cols + sc
     uniq: dict = {}
@@ -598,7 +639,7 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
                 if cells is None:  # (flat zero-cost ground can defeat it) search again, keeping parents
                     return _search(source._replace(src=-1), start, hmode, h_a, h_b, start_allowed, should_stop,
                                    chunk, allowed, goals, htab)
-                heads = _headings_of(cells, cols)
+                heads = _headings_of(cells, cols, nd)
                 for j, gj in enumerate(goals):
                     if gj == gg:
                         costs[j] = st.value(s_)
@@ -612,7 +653,7 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
                 heads = np.concatenate([[heads[0] if len(heads) else 0], heads])
             else:
                 cells = np.concatenate([[start_cell], states])
-                heads = _headings_of(cells, cols)
+                heads = _headings_of(cells, cols, nd)
             for j, gj in enumerate(goals):
                 if gj == gg:
                     costs[j] = st.value(s_)
@@ -627,11 +668,14 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
     return status, costs, paths, expansions
 
 
-def _headings_of(cells: np.ndarray, cols: int) -> np.ndarray:
+def _headings_of(cells: np.ndarray, cols: int, nd: int = 8) -> np.ndarray:
     """Arrival heading of each cell of a path (the first takes the first move's heading)."""
     if len(cells) < 2:
         return np.zeros(len(cells), dtype=np.int64)
     r, c = cells // cols, cells % cols
     dr, dc = np.diff(r), np.diff(c)
-    h = np.array([heading_of_offset(a, b) for a, b in zip(dr, dc)], dtype=np.int64)
+    if nd == 8:
+        h = np.array([heading_of_offset(a, b) for a, b in zip(dr, dc)], dtype=np.int64)
+    else:
+        h = np.array([move_of_offset(a, b, nd) for a, b in zip(dr, dc)], dtype=np.int64)
     return np.concatenate([[h[0]], h])

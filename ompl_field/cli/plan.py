@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import (EXIT_OK, add_field_args, check_positive, field_info, field_line, load_field,
+from ._common import (EXIT_OK, InputError, add_field_args, check_positive, field_info, field_line, load_field,
                       mute_planner_status, planner_arg, points_crs, print_json, quiet_ompl, read_point,
                       write_route_outputs)
 
@@ -25,6 +25,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help=f"{' | '.join(PLAN_PLANNERS)} (default EnergyAStar, alias energy-astar; "
                         "'ompl-field planners' lists them)")
     p.add_argument("--time", type=float, default=60.0, help="time limit, s (default 60; inf: none)")
+    p.add_argument("--moves", type=int, default=8, choices=(8, 16, 32),
+                   help="EnergyAStar's move set: 8 (the paper's, default), 16 (with knight moves) or 32 (7x7)")
     p.add_argument("--refine", action=argparse.BooleanOptionalAction, default=False,
                    help="after the lattice search, refine the route in continuous space (shortcuts, vertex "
                         "sliding; never dearer, every rule kept); default off")
@@ -54,6 +56,12 @@ def run(args: argparse.Namespace) -> int:
     if args.objective and args.objective != cfg["objective"]:
         cfg["objective"] = args.objective
         name = f"{name}[{args.objective}]"
+    if args.moves != 8:
+        if cfg.get("search") == "cell":
+            raise InputError(f"--moves {args.moves}: the paper's cell search ({args.planner}) runs on the 8 paper "
+                           f"moves only")
+        cfg["moves"] = args.moves
+        name = f"{name}[{args.moves} moves]"
     if args.refine:
         cfg.update(refine=True, refine_time=args.refine_time)
         name = f"{name}+refine"
