@@ -25,7 +25,7 @@ except _metadata.PackageNotFoundError:  # pragma: no cover - running from a sour
 
 #: public name -> the module that defines it ("" : the name is a submodule)
 _LAZY = {
-    "datasets": "",
+    "datasets": "", "progress": "",
     "OBJECTIVES": ".physics", "Physics": ".physics",
     "EnergyAStar": ".planner", "PAPER_BASELINES": ".planner",
     "FieldProblem": ".problem", "make_setup": ".problem", "problem_of": ".problem",
@@ -37,7 +37,7 @@ _LAZY = {
 
 __all__ = [
     "FieldModel", "Vehicle", "vehicle", "VEHICLES", "Physics", "OBJECTIVES", "make_setup", "FieldProblem",
-    "problem_of", "EnergyAStar", "PAPER_BASELINES", "Route", "datasets",
+    "problem_of", "EnergyAStar", "PAPER_BASELINES", "Route", "datasets", "progress",
     "FieldError", "RasterError", "FrictionError", "OutOfBoundsError", "ImpassablePointError", "VehicleError",
     "NoRouteError", "TourError", "plan_tour", "Tour", "leg_matrix", "LegMatrix", "__version__",
 ]
@@ -58,7 +58,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # what the lazy names are, for type checkers and IDEs
-    from . import datasets
+    from . import datasets, progress
     from .physics import OBJECTIVES, Physics
     from .planner import PAPER_BASELINES, EnergyAStar
     from .problem import FieldProblem, make_setup, problem_of

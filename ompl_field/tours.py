@@ -22,6 +22,7 @@ import numpy as np
 from .errors import NoRouteError, TourError
 from .physics import Physics
 from .problem import check_point
+from .progress import TerminalBar, get_reporter, report, reporting
 from .route import Route
 from .search import field_search
 from .terrain import FieldModel
@@ -59,7 +60,11 @@ class LegMatrix:
 
 def leg_matrix(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, executor: Any = None,
                objective: str = "energy", path_width: float = 6.0, progress: bool = False) -> LegMatrix:
-    """Pairwise leg costs (asymmetric) by one multi-goal search per source target."""
+    """Pairwise leg costs (asymmetric) by one multi-goal search per source target.
+
+    Each finished source is reported as stage ``"legs"`` through
+    :func:`ompl_field.progress.report`; ``progress=True`` shows those reports as a bar on
+    stderr when no reporter is installed."""
     veh = get_vehicle(vehicle)
     names = list(targets)
     cells = [check_point(field, targets[n], f"target {n}") for n in names]
@@ -67,22 +72,23 @@ def leg_matrix(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, e
     C = np.full((k, k), np.inf)
     np.fill_diagonal(C, 0.0)
     paths: dict = {}
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=k, desc="legs", unit="source", leave=False)
+    if progress and get_reporter() is None:  # a bar of its own; the command line installs one itself
+        with reporting(TerminalBar(delay=0.0)):
+            return leg_matrix(field, veh, targets, executor, objective, path_width)
+    done = 0
 
     def take(result: tuple[int, np.ndarray, list]) -> None:
+        nonlocal done
         src, costs, ps = result
         others = [j for j in range(k) if j != src]
         for j, cst, p in zip(others, costs, ps):
             C[src, j] = cst
             if p is not None:
                 paths[(src, j)] = p
-        if bar is not None:
-            bar.update(1)
+        done += 1
+        report("legs", done, k)
 
+    report("legs", 0, k)
     if executor is None:
         for i in range(k):
             take(_legs_from(field, veh, cells, i, objective, path_width))
@@ -90,8 +96,6 @@ def leg_matrix(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, e
         futs = [executor.submit(_legs_from, field, veh, cells, i, objective, path_width) for i in range(k)]
         for f in futs:
             take(f.result())
-    if bar is not None:
-        bar.close()
     return LegMatrix(names, dict(targets), C, paths)
 
 

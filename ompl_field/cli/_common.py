@@ -8,7 +8,8 @@ import math
 import re
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, NoReturn, Optional, Sequence, overload
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any, Callable, Iterator, NoReturn, Optional, Sequence, overload
 
 if TYPE_CHECKING:
     from ..errors import GridTooLargeError
@@ -16,7 +17,8 @@ if TYPE_CHECKING:
 
 __all__ = ["EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE", "EXIT_INTERRUPTED", "InputError",
            "ArgumentParser", "normalise_argv", "check_positive", "mute_planner_status",
-           "parse_xy", "points_crs", "read_point", "field_info", "field_line", "add_verbose", "planner_arg", "add_field_args", "load_field", "quiet_ompl", "write_route_outputs", "print_json"]
+           "parse_xy", "points_crs", "read_point", "field_info", "field_line", "add_verbose", "planner_arg", "add_field_args", "load_field", "quiet_ompl", "write_route_outputs", "print_json",
+           "progress_bar", "stage", "PROGRESS_DELAY_ENV"]
 
 EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_NOROUTE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -286,3 +288,41 @@ def print_json(obj: Any, out: Optional[Any] = None) -> None:
     from ..export import to_jsonable
 
     print(json.dumps(to_jsonable(obj)), file=out or sys.stdout)
+
+
+#: Seconds of work before the progress bar appears (default 2; the tests set 0).
+PROGRESS_DELAY_ENV = "OMPL_FIELD_PROGRESS_DELAY"
+
+
+@contextmanager
+def progress_bar(args: argparse.Namespace) -> Iterator[None]:
+    """A progress bar on stderr for the ``with`` block, only when stderr is a terminal and
+    ``-v`` is off (its log lines are the progress then), drawn once the work has lasted
+    2 s (``$OMPL_FIELD_PROGRESS_DELAY``) and cleared when the block ends, so the result
+    lines follow on a clean line. Ctrl-C silences it (``_interrupt.interrupted_exit``)."""
+    import os
+
+    from ..progress import TerminalBar, reporting
+
+    if getattr(args, "verbose", False) or not sys.stderr.isatty():
+        yield
+        return
+    try:
+        delay = float(os.environ.get(PROGRESS_DELAY_ENV, "2"))
+    except ValueError:
+        delay = 2.0
+    with reporting(TerminalBar(sys.stderr, delay=delay)):
+        yield
+
+
+@contextmanager
+def stage(name: str) -> Iterator[None]:
+    """One stage of a command (``"reading rasters"``, ``"planning"``, ``"writing"``) for
+    the progress bar: a one-unit stage opened and closed around the block."""
+    from ..progress import report
+
+    report(name, 0, 1)
+    try:
+        yield
+    finally:
+        report(name, 1, 1)

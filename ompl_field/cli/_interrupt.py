@@ -62,7 +62,11 @@ def interrupted_exit() -> None:
     (which would create it anew) in between; an open() it had already begun is finished
     by the second pass, 2 ms later (shorter than the interpreter's 5 ms switch interval)."""
     from ..outputs import inflight_paths, kill_children, registry_lock
+    from ..progress import get_reporter
 
+    silence = getattr(get_reporter(), "silence", None)
+    if silence is not None:
+        silence()  # a progress bar draws no more: the line below clears what it drew
     line = (("\r\x1b[K" if os.isatty(2) else "") + LINE + "\n").encode()  # over a progress bar or ^C
     unlink, pause, write, leave = _gil_holding_calls()
     with registry_lock():

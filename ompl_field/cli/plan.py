@@ -6,8 +6,8 @@ import argparse
 from pathlib import Path
 
 from ._common import (EXIT_OK, add_field_args, check_positive, field_info, field_line, load_field,
-                      mute_planner_status, planner_arg, points_crs, print_json, quiet_ompl, read_point,
-                      write_route_outputs)
+                      mute_planner_status, planner_arg, points_crs, print_json, progress_bar, quiet_ompl, read_point,
+                      stage, write_route_outputs)
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -49,15 +49,19 @@ def run(args: argparse.Namespace) -> int:
         cfg["objective"] = args.objective
         name = f"{name}[{args.objective}]"
     veh = vehicle(args.vehicle)
-    field = load_field(args)
-    pcrs = points_crs(args, field)
-    start = read_point(args, field, args.start, "--start")
-    goal = read_point(args, field, args.goal, "--goal")
-    routes = plan_configs(field, veh, start, goal, [(name, cfg)], args.time)
-    out = {"command": "plan", "field": field_info(field, pcrs), "vehicle": veh.name, "start": start, "goal": goal,
-           **routes[0][1].stats(), "seconds": routes[0][2]}
-    if args.out:
-        out["files"] = write_route_outputs(field, routes, args.out, field.name)  # the map adds the vehicle and energy
+    with progress_bar(args):  # cleared before the result lines
+        with stage("reading rasters"):
+            field = load_field(args)
+        pcrs = points_crs(args, field)
+        start = read_point(args, field, args.start, "--start")
+        goal = read_point(args, field, args.goal, "--goal")
+        with stage("planning"):
+            routes = plan_configs(field, veh, start, goal, [(name, cfg)], args.time)
+        out = {"command": "plan", "field": field_info(field, pcrs), "vehicle": veh.name, "start": start,
+               "goal": goal, **routes[0][1].stats(), "seconds": routes[0][2]}
+        if args.out:
+            with stage("writing"):  # the map adds the vehicle and energy
+                out["files"] = write_route_outputs(field, routes, args.out, field.name)
     if args.json:
         print_json(out)
     else:

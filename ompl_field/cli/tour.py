@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from ._common import (EXIT_OK, InputError, add_field_args, field_info, field_line, load_field, points_crs, print_json,
-                      quiet_ompl)
+                      progress_bar, quiet_ompl, stage)
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -45,21 +44,26 @@ def run(args: argparse.Namespace) -> int:
         if n is not None and n not in targets:
             raise InputError(f"{flag} {n!r} is not a target in {args.targets} (targets: {', '.join(targets)})")
     vehicle(args.vehicle)
-    field = load_field(args)
-    from ..problem import place_point
+    with progress_bar(args):  # cleared before the result lines
+        with stage("reading rasters"):
+            field = load_field(args)
+        from ..problem import place_point
 
-    if args.demo and tcrs == "demo":  # demo point names
-        from .. import datasets
+        if args.demo and tcrs == "demo":  # demo point names
+            from .. import datasets
 
-        pts = datasets.demo_points(field)
-        targets, tcrs = {n: pts[n] for n in targets}, field.crs
-    pcrs = tcrs if tcrs is not None else points_crs(args, field)
-    targets = {n: tuple(place_point(field, xy, f"{args.targets}: target {n}", pcrs)[:2]) for n, xy in targets.items()}
-    t = plan_tour(field, args.vehicle, targets, start=args.start, end=args.end, closed=args.closed,
-                  solver=args.solver, seed=args.seed, progress=sys.stderr.isatty())
-    out = {"command": "tour", "field": field_info(field, pcrs), **t.summary()}
-    if args.out:
-        out["files"] = t.write(args.out)
+            pts = datasets.demo_points(field)
+            targets, tcrs = {n: pts[n] for n in targets}, field.crs
+        pcrs = tcrs if tcrs is not None else points_crs(args, field)
+        targets = {n: tuple(place_point(field, xy, f"{args.targets}: target {n}", pcrs)[:2])
+                   for n, xy in targets.items()}
+        with stage("planning"):  # the tour reports each leg search inside it
+            t = plan_tour(field, args.vehicle, targets, start=args.start, end=args.end, closed=args.closed,
+                          solver=args.solver, seed=args.seed)
+        out = {"command": "tour", "field": field_info(field, pcrs), **t.summary()}
+        if args.out:
+            with stage("writing"):
+                out["files"] = t.write(args.out)
     if args.json:
         print_json(out)
     else:
