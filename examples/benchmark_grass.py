@@ -5,7 +5,8 @@ GIS: ``r.walk`` (an anisotropic cost surface, Dijkstra) and ``r.drain`` (the pat
 along its movement directions). Both sides start from the same two GeoTIFFs (the seeded
 synthetic tile of ``benchmark_srtm.py``: 3601 x 3601 cells of 30 m by default, landcover
 from the terrain rules) and end with the route as a GeoJSON file, corner to corner (the
-passable cells nearest 10 % and 90 % of the rows and columns, as ``benchmark_srtm.py``):
+passable cells nearest 10 % and 90 % of the rows and columns, as ``benchmark_srtm.py``, in
+the largest connected region of passable cells):
 
 - ompl-field: ``ompl-field plan --dem dem.tif --landcover lc.tif --start X,Y --goal X,Y
   --out route.geojson --json`` (which also writes the CSV and PNG beside the GeoJSON);
@@ -41,9 +42,9 @@ slope and turn violations for the vehicle are reported beside it.
     python examples/benchmark_grass.py [--size 3601] [--runs 3] [--keep DIR]
                                        [--grass-model closest|langmuir] [--profile]
 
-``--profile`` adds one more ompl-field run (not in the timings) under ``-v`` and cProfile,
-sampling its resident memory: each stage log line with its time and RSS, and the heaviest
-functions. Where ``grass`` is not on PATH it prints one line and ``{"skipped": ...}``.
+``--profile`` adds one more ompl-field run (not in the timings) under ``-v`` and cProfile
+(``OMPL_FIELD_PROFILE``: the CLI profiles its command thread), sampling its resident
+memory: each stage log line with its time and RSS, and the heaviest functions. Where ``grass`` is not on PATH it prints one line and ``{"skipped": ...}``.
 Needs GRASS GIS (Debian: ``apt-get install grass-core``). Prints JSON lines.
 """
 
@@ -93,10 +94,14 @@ def tile_shape(dem: Path) -> tuple[int, int]:
         return src.height, src.width
 
 
-def pick_points(dem: Path, lc: Path, friction: dict) -> tuple[tuple[float, float], tuple[float, float]]:
-    """Centres of the passable cells nearest 10 % and 90 % of the rows and columns."""
+def pick_points(dem: Path, lc: Path, friction: dict, near: float = 0.1) -> tuple[tuple[float, float],
+                                                                               tuple[float, float]]:
+    """Centres of the passable cells nearest ``near`` and ``1 - near`` of the rows and
+    columns, both in the largest 8-connected region of passable cells (a point on a small
+    island beside a lake would leave no route to find)."""
     import numpy as np
     import rasterio
+    from scipy import ndimage
 
     with rasterio.open(dem) as s:
         z = s.read(1, masked=True)
@@ -105,6 +110,10 @@ def pick_points(dem: Path, lc: Path, friction: dict) -> tuple[tuple[float, float
         c = s.read(1)
     ok = np.isin(c, [k for k, v in friction.items() if v is not None]) & ~np.ma.getmaskarray(z)
     del z, c
+    labels, n = ndimage.label(ok, structure=np.ones((3, 3), bool))
+    if n > 1:
+        ok = labels == np.argmax(np.bincount(labels.ravel())[1:]) + 1
+    del labels
     cells = np.argwhere(ok)
     rows, cols = ok.shape
 
@@ -113,7 +122,7 @@ def pick_points(dem: Path, lc: Path, friction: dict) -> tuple[tuple[float, float
         x, y = transform * (k + 0.5, r + 0.5)
         return float(x), float(y)
 
-    return pick(0.1, 0.1), pick(0.9, 0.9)
+    return pick(near, near), pick(1 - near, 1 - near)
 
 
 # ---------------------------------------------------------------- commands
@@ -204,13 +213,13 @@ def timed(cmd: list[str], stdout: Path, stderr: Path) -> dict:
             "rc": code if rc == 0 or code else rc}
 
 
-def sampled(cmd: list[str], stdout: Path, stderr: Path) -> dict:
+def sampled(cmd: list[str], stdout: Path, stderr: Path, env: dict | None = None) -> dict:
     """Run ``cmd`` reading its stderr as it comes: each line with its time and the process's
     RSS then, and the RSS every 0.05 s (the profile run; not a timed measurement)."""
     lines, samples, done = [], [], threading.Event()
     with open(stdout, "wb") as fout:
         t0 = time.perf_counter()
-        p = subprocess.Popen(cmd, stdout=fout, stderr=subprocess.PIPE)
+        p = subprocess.Popen(cmd, stdout=fout, stderr=subprocess.PIPE, env=env)
 
         def rss_mb() -> float:
             try:
@@ -295,15 +304,21 @@ def score(dem: Path, lc: Path, vehicle: str, grass_route: Path, ours_route: Path
 
 # ---------------------------------------------------------------- profile
 def profile_ours(cmd: list[str], work: Path) -> dict:
-    """One extra ompl-field run: -v stage lines with time and RSS, cProfile's heaviest calls."""
+    """One extra ompl-field run: -v stage lines with time and RSS, cProfile's heaviest calls.
+
+    The command runs in a worker thread and leaves with ``os._exit``, so ``python -m
+    cProfile`` would see an idle main thread and write nothing; the CLI itself profiles
+    the command's thread when ``OMPL_FIELD_PROFILE`` names a file (``ompl_field.cli._interrupt``)."""
     import pstats
 
     prof = work / "ours.prof"
-    exe = cmd[0]
-    # run the console script's module under cProfile: python -m cProfile -o F -m ompl_field.cli ...
-    pcmd = [sys.executable, "-m", "cProfile", "-o", str(prof), "-m", "ompl_field.cli"] + cmd[1:]
-    rec = sampled(pcmd, work / "prof.out", work / "prof.err")
-    check(rec, f"profiled {exe}", work / "prof.err")
+    prof.unlink(missing_ok=True)
+    env = {**os.environ, "OMPL_FIELD_PROFILE": str(prof)}
+    rec = sampled(cmd, work / "prof.out", work / "prof.err", env=env)
+    check(rec, f"profiled {cmd[0]}", work / "prof.err")
+    if not prof.exists():
+        raise SystemExit(f"benchmark_grass: the profiled run wrote no {prof} (an ompl-field without "
+                         f"OMPL_FIELD_PROFILE?)")
     samples = rec.pop("rss_samples")
     lines = [ln for ln in rec.pop("stderr_lines") if ln[2].startswith("ompl-field:")]
     st = pstats.Stats(str(prof))
@@ -320,7 +335,8 @@ def profile_ours(cmd: list[str], work: Path) -> dict:
             coarse.append([round(t, 2), round(mb, 1)])
             last = t
     return {"bench": "grass-vs-ompl-field-profile", "note": "ompl-field under -v and cProfile (slower than the "
-            "timed runs); stage lines as [seconds, RSS MB, line]", "wall_s": rec["wall_s"],
+            "timed runs); stage lines as [seconds, RSS MB, line]; profile of the command's thread",
+            "wall_s": rec["wall_s"], "profiled_s": round(st.total_tt, 3),
             "peak_rss_mb_sampled": max((mb for _, mb in samples if mb == mb), default=None),
             "stage_lines": lines, "rss_mb_over_time": coarse,
             "top_cumulative_s (ompl_field functions: [name, s, calls])": top(3, True),

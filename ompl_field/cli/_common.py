@@ -317,12 +317,20 @@ def progress_bar(args: argparse.Namespace) -> Iterator[None]:
 
 @contextmanager
 def stage(name: str) -> Iterator[None]:
-    """One stage of a command (``"reading rasters"``, ``"planning"``, ``"writing"``) for
-    the progress bar: a one-unit stage opened and closed around the block."""
+    """One stage of a command (``"reading rasters"``, ``"planning"``, ``"writing"``): a
+    one-unit stage for the progress bar around the block, and with ``-v`` a log line when
+    it starts and one with its seconds when it ends (none when it raises: the error's line
+    is the last)."""
+    import time
+
     from ..progress import report
 
+    log = logging.getLogger("ompl_field.cli")
+    log.info("%s ...", name)
+    t0 = time.perf_counter()
     report(name, 0, 1)
     try:
         yield
     finally:
         report(name, 1, 1)
+    log.info("%s: %.3f s", name, time.perf_counter() - t0)

@@ -25,7 +25,7 @@ import threading
 from types import FrameType
 from typing import Any, Callable, Optional
 
-__all__ = ["run_interruptibly", "interrupted_exit", "flush_std_streams", "LINE"]
+__all__ = ["run_interruptibly", "interrupted_exit", "flush_std_streams", "LINE", "PROFILE_ENV"]
 
 LINE = "ompl-field: interrupted"
 EXIT_INTERRUPTED = 130
@@ -89,17 +89,37 @@ def _on_sigint(signum: int, frame: Optional[FrameType]) -> None:
     when_settled(interrupted_exit)  # never raises into C++ or numba
 
 
+#: A file to write a cProfile of the command to (pstats format; the command runs in a
+#: worker thread and the process leaves with ``os._exit``, so ``python -m cProfile`` sees
+#: neither). Written when the command returns or raises, not on Ctrl-C.
+PROFILE_ENV = "OMPL_FIELD_PROFILE"
+
+
+def _call(fn: Callable[..., Any], args: tuple) -> Any:
+    """``fn(*args)``, under cProfile when ``$OMPL_FIELD_PROFILE`` names a file."""
+    out = os.environ.get(PROFILE_ENV)
+    if not out:
+        return fn(*args)
+    import cProfile
+
+    prof = cProfile.Profile()
+    try:
+        return prof.runcall(fn, *args)
+    finally:
+        prof.dump_stats(out)
+
+
 def run_interruptibly(fn: Callable[..., Any], *args: Any) -> Any:
     """``fn(*args)`` with the command line's SIGINT handling; returns its result or raises
     its exception (with its traceback). Off the main thread (no signal handler can be
     installed there) it simply calls ``fn``."""
     if threading.current_thread() is not threading.main_thread():
-        return fn(*args)
+        return _call(fn, args)
     box: dict = {}
 
     def work() -> None:
         try:
-            box["result"] = fn(*args)
+            box["result"] = _call(fn, args)
         except BaseException as exc:  # handed to the main thread
             box["error"] = exc
 
