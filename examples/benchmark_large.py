@@ -20,6 +20,11 @@ on-disk cache, the page cache) unless ``--no-warmup``.
     python examples/benchmark_large.py [--size 10000] [--keep DIR] [--vehicle medium]
                                        [--runs 1] [--no-warmup] [--seed 0]
 
+The turning rule is the vehicle's turn table at 1 m (``Vehicle.allowed_turns(1.0)``, path
+width 6 m; ``turns_allowed_deg`` in the output): today it allows no turn at all between two
+1 m moves for the medium vehicle, so most corner-to-corner queries end in ``no route``
+after the search has exhausted the straight rays from the start.
+
 Prints one JSON line per run: ``size``, ``wall_s``, ``peak_rss_gb``, ``cpu_s``,
 ``energy_j``, ``status`` (``ok``, ``refused``: the command's memory estimate refused the
 grid, its line in ``refusal``; ``no route``; ``error``), the target (120 s, 6 GB) and
@@ -213,6 +218,11 @@ def main() -> int:
             emit({"bench": "large-lidar-make", "size": args.size, "seconds": round(time.perf_counter() - t, 2),
                   "dem_mb": round(dem.stat().st_size / 2**20, 1), "lc_mb": round(lc.stat().st_size / 2**20, 1)})
         a, b = pick_points(dem, lc, load_friction("paper"), near=0.05)
+        import ompl_field as of
+
+        # the turning rule at this cell size: the turns (degrees) a move may make after the one before
+        table = of.vehicle(args.vehicle).allowed_turns(CELL, 6.0)
+        turns = sorted({45 * min(k, 8 - k) for k in range(8) if table[0, k]})
         cmd = plan_cmd(dem, lc, a, b, args.vehicle, args.time)
         work = Path(tmp)
         out, err = work / "plan.out", work / "plan.err"
@@ -224,6 +234,7 @@ def main() -> int:
             peak_gb = rec["peak_rss_mb"] / 1024.0
             emit({"bench": "large-lidar", "size": args.size, "cells": args.size ** 2, "cell_size_m": CELL,
                   "run": i + 1, "vehicle": args.vehicle, "start": list(a), "goal": list(b),
+                  "turns_allowed_deg": turns,
                   "wall_s": round(rec["wall_s"], 3), "peak_rss_gb": round(peak_gb, 3),
                   "cpu_s": round(rec["user_s"] + rec["sys_s"], 2), **res, "target": TARGET,
                   "meets_target": res["status"] == "ok" and rec["wall_s"] <= TARGET["wall_s"]
