@@ -10,18 +10,12 @@ from __future__ import annotations
 
 import importlib as _importlib
 import logging as _logging
-from importlib import metadata as _metadata
 from typing import TYPE_CHECKING, Any
 
 from .errors import (FieldError, FrictionError, ImpassablePointError, NoRouteError, OutOfBoundsError,
                      RasterError, TourError, VehicleError)
 
 _logging.getLogger("ompl_field").addHandler(_logging.NullHandler())
-
-try:
-    __version__ = _metadata.version("ompl-field")
-except _metadata.PackageNotFoundError:  # pragma: no cover - running from a source tree without installing
-    __version__ = "0+unknown"
 
 #: public name -> the module that defines it ("" : the name is a submodule)
 _LAZY = {
@@ -43,7 +37,20 @@ __all__ = [
 ]
 
 
+def _version() -> str:
+    # importlib.metadata costs more to import than the rest of this module: on first use only
+    from importlib import metadata
+
+    try:
+        return metadata.version("ompl-field")
+    except metadata.PackageNotFoundError:  # pragma: no cover - a source tree without installing
+        return "0+unknown"
+
+
 def __getattr__(name: str) -> Any:
+    if name == "__version__":
+        globals()[name] = version = _version()
+        return version
     where = _LAZY.get(name)
     if where is None:
         raise AttributeError(f"module 'ompl_field' has no attribute {name!r}")
@@ -58,6 +65,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # what the lazy names are, for type checkers and IDEs
+    __version__: str
     from . import datasets, progress
     from .physics import OBJECTIVES, Physics
     from .planner import PAPER_BASELINES, EnergyAStar

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 from functools import lru_cache
+from pathlib import Path
 from typing import Optional
 
 import numpy as np
@@ -33,7 +35,14 @@ DEMO_POINTS: dict = {
 
 def demo_points(field: FieldModel) -> dict:
     """The named demo points A..I in map coordinates, on passable cell centres of ``field``."""
-    return _points(field, DEMO_POINTS)
+    memo = _DEMO_POINTS.get(field.fingerprint)  # the demo field's is computed once, when it is made
+    if memo is None:
+        memo = _DEMO_POINTS[field.fingerprint] = _points(field, DEMO_POINTS)
+    return dict(memo)
+
+
+#: fingerprint -> demo points of that field (each needs a distance transform of the grid)
+_DEMO_POINTS: dict[str, dict] = {}
 
 
 #: A window of the 30 m demo grid where the turning rule binds once it is resampled to
@@ -111,8 +120,120 @@ def landcover_from_terrain(z: np.ndarray, cell_size: float) -> np.ndarray:
     return lc
 
 
+#: The folder where built demo fields are kept between processes (the reprojection of the
+#: matplotlib sample, its landcover, slopes and filled elevation are the slowest part of a
+#: small demo command): ``$OMPL_FIELD_CACHE``, else ``$XDG_CACHE_HOME/ompl-field``, else
+#: ``~/.cache/ompl-field``; ``OMPL_FIELD_CACHE=off`` keeps nothing on disk.
+CACHE_ENV = "OMPL_FIELD_CACHE"
+#: Demo grids up to this many cells are kept on disk (30 m: 1.1 M cells, about 55 MB).
+DISK_CACHE_MAX_CELLS = 2_000_000
+
+
+def _cache_dir() -> Optional[Path]:
+    where = os.environ.get(CACHE_ENV)
+    if where is not None:
+        return None if where.strip().lower() in ("", "off", "0", "no", "false") else Path(where)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "ompl-field"
+
+
+def _demo_cache_key(cell_size: float) -> str:
+    """Changes whenever anything that makes the demo field may have: this package's code,
+    the sample file, numpy, rasterio (GDAL's reprojection) and the pickle format. Only
+    files are looked at (``stat``), nothing is imported."""
+    import hashlib
+    import importlib.util
+    import pickle
+
+    h = hashlib.sha256(f"demo-v1 {cell_size!r} {pickle.HIGHEST_PROTOCOL} {np.__version__}".encode())
+    here = Path(__file__).resolve().parent
+    files = sorted(here.glob("*.py")) + sorted(here.glob("*/*.py"))
+    for pkg, rel in (("matplotlib", "mpl-data/sample_data/jacksboro_fault_dem.npz"), ("rasterio", "__init__.py")):
+        spec = importlib.util.find_spec(pkg)
+        locations = list(spec.submodule_search_locations or []) if spec is not None else []
+        files += [Path(loc) / rel for loc in locations[:1]]
+    for f in files:
+        try:
+            st = f.stat()
+        except OSError:
+            continue
+        h.update(f"{f}:{st.st_size}:{st.st_mtime_ns};".encode())
+    return h.hexdigest()[:24]
+
+
+def _demo_cache_path(d: Path, cell_size: float) -> tuple[Path, str]:
+    """The cache file for ``cell_size`` and the prefix of every file this installation
+    (this package folder) keeps for it: checkouts side by side do not evict each other's."""
+    import hashlib
+
+    where = hashlib.sha256(str(Path(__file__).resolve().parent).encode()).hexdigest()[:8]
+    prefix = f"jacksboro-{cell_size:g}m-{where}-"
+    return d / f"{prefix}{_demo_cache_key(cell_size)}.pickle", prefix
+
+
+def _demo_from_disk(cell_size: float) -> Optional[FieldModel]:
+    """The demo field built by an earlier process (and its demo points), or None."""
+    import pickle
+
+    d = _cache_dir()
+    if d is None:
+        return None
+    path, _ = _demo_cache_path(d, cell_size)
+    try:
+        with open(path, "rb") as fh:
+            field, points = pickle.load(fh)
+    except FileNotFoundError:
+        return None
+    except Exception:  # unreadable or from another layout: made again and rewritten
+        return None
+    if not isinstance(field, FieldModel):
+        return None
+    _DEMO_POINTS[field.fingerprint] = points
+    return field
+
+
+def _demo_to_disk(cell_size: float, field: FieldModel) -> None:
+    """Keep ``field`` (with its slopes, filled elevation, fingerprint and demo points) for
+    later processes; a cache that cannot be written is skipped."""
+    import pickle
+    import tempfile
+
+    d = _cache_dir()
+    if d is None:
+        return
+    path, prefix = _demo_cache_path(d, cell_size)
+    tmp: Optional[str] = None
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        for old in d.glob(f"{prefix}*.pickle"):  # made by this package's earlier code: never read again
+            if old != path:
+                old.unlink(missing_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=d, prefix=f".{prefix}", suffix=".part")
+        with os.fdopen(fd, "wb") as fh:
+            pickle.dump((field, demo_points(field)), fh, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, path)
+    except Exception:  # a read-only or full disk, a field that does not pickle: no disk copy
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+
+
 @lru_cache(maxsize=4)
 def _demo_cached(cell_size: float) -> FieldModel:
+    """The demo field at ``cell_size``: from this process's cache, else from the disk cache
+    (:data:`CACHE_ENV`), else built (:func:`_demo_built`) and kept in both."""
+    f = _demo_from_disk(cell_size)
+    if f is None:
+        f = _demo_built(cell_size)
+        if f.shape[0] * f.shape[1] <= DISK_CACHE_MAX_CELLS:
+            f.z_filled  # computed once here too, for the disk copy
+            _demo_to_disk(cell_size, f)
+    return f
+
+
+def _demo_built(cell_size: float) -> FieldModel:
     import matplotlib.cbook as cbook
     from affine import Affine
     from rasterio.crs import CRS

@@ -29,16 +29,49 @@ from ``ompl_field.benchmark``.
 
 from __future__ import annotations
 
-from .plots import plot_paths
-from .proxy import PROXY_OBJECTIVE
-from .registry import (ALIASES, DEFAULT_PLANNERS, FIELD_PLANNERS, OMPL_PLANNERS, PLAN_PLANNERS, PROXY_PLANNERS,
-                       canonical_planner, check_planners, planner_names, planner_rows)
-from .results import BenchResult
-from .runner import check_run, run_benchmark, seed_ompl
-from .sqlite import DB_COLUMNS, to_sqlite
-from .campaign import run_campaign
+import importlib as _importlib
+from typing import TYPE_CHECKING, Any
+
+#: public name -> the submodule that defines it; imported on first use (PEP 562), so that
+#: ``ompl-field plan`` (which needs only the registry's planner names) loads no runner,
+#: database, plotting or campaign code
+_LAZY = {
+    "plot_paths": ".plots", "PROXY_OBJECTIVE": ".proxy",
+    "ALIASES": ".registry", "DEFAULT_PLANNERS": ".registry", "FIELD_PLANNERS": ".registry",
+    "OMPL_PLANNERS": ".registry", "PLAN_PLANNERS": ".registry", "PROXY_PLANNERS": ".registry",
+    "canonical_planner": ".registry", "check_planners": ".registry", "planner_names": ".registry",
+    "planner_rows": ".registry", "BenchResult": ".results", "check_run": ".runner", "run_benchmark": ".runner",
+    "seed_ompl": ".runner", "DB_COLUMNS": ".sqlite", "to_sqlite": ".sqlite", "run_campaign": ".campaign",
+}
+_SUBMODULES = ("campaign", "plots", "proxy", "registry", "results", "runner", "scoring", "sqlite")
 
 __all__ = ["OMPL_PLANNERS", "FIELD_PLANNERS", "PROXY_PLANNERS", "DEFAULT_PLANNERS", "PLAN_PLANNERS", "ALIASES",
            "canonical_planner", "planner_rows", "planner_names",
            "check_planners", "check_run", "run_benchmark", "BenchResult", "seed_ompl",
            "plot_paths", "to_sqlite", "DB_COLUMNS", "PROXY_OBJECTIVE", "run_campaign"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _SUBMODULES:
+        return _importlib.import_module(f".{name}", __name__)
+    where = _LAZY.get(name)
+    if where is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(_importlib.import_module(where, __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+if TYPE_CHECKING:  # what the lazy names are, for type checkers and IDEs
+    from .campaign import run_campaign
+    from .plots import plot_paths
+    from .proxy import PROXY_OBJECTIVE
+    from .registry import (ALIASES, DEFAULT_PLANNERS, FIELD_PLANNERS, OMPL_PLANNERS, PLAN_PLANNERS,
+                           PROXY_PLANNERS, canonical_planner, check_planners, planner_names, planner_rows)
+    from .results import BenchResult
+    from .runner import check_run, run_benchmark, seed_ompl
+    from .sqlite import DB_COLUMNS, to_sqlite

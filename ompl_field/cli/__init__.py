@@ -30,15 +30,25 @@ COMMANDS = (demo, plan, tour, bench, campaign, vehicles)
 def build_parser() -> argparse.ArgumentParser:
     ap = ArgumentParser(prog="ompl-field", description=(__doc__ or "").splitlines()[0])
     add_verbose(ap, top=True)
-    from .. import __version__
-
-    ap.add_argument("--version", action="version", version=f"ompl-field {__version__}")
+    ap.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     sub = ap.add_subparsers(dest="command", required=True)
     for mod in COMMANDS:
         mod.add_parser(sub)
     for p in sub.choices.values():  # -v after the subcommand too
         add_verbose(p)
     return ap
+
+
+class _Version(argparse.Action):
+    """``--version``, the installed package's version looked up only when asked for
+    (importlib.metadata is slow to import)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: object,
+                 option_string: Optional[str] = None) -> None:
+        from .. import __version__
+
+        print(f"ompl-field {__version__}")  # on stdout, as argparse's own version action
+        parser.exit()
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
