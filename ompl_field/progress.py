@@ -141,18 +141,21 @@ class TerminalBar:
         *outer, (name, done, total, started) = self._stages
         prefix = " · ".join([f"{n} {d}/{t}" if t > 1 else n for n, d, t, _ in outer] + [name])
         try:
-            width = os.get_terminal_size(self._stream.fileno()).columns
+            width = os.get_terminal_size(self._stream.fileno()).columns or 80  # 0: a pty never sized
         except (OSError, ValueError, AttributeError):
             width = 80
+        # 3 columns short of the edge: a terminal's "^C" echo then stays on the bar's line
+        # (wrapping, it would leave the bar above the interrupt handler's line)
+        width = max(width - 3, 10)
         if total > 1:
-            line = self._format(done, total, now - started, ncols=width - 1, prefix=prefix,
+            line = self._format(done, total, now - started, ncols=width, prefix=prefix,
                                 unit_scale=total >= 10_000, bar_format=_BAR)
         elif total == 0 and done > 0:  # a count without a bound
             line = self._format(done, None, now - started, prefix=prefix, unit_scale=done >= 10_000,
                                 bar_format="{desc}: {n_fmt} [{elapsed}]")
         else:
             line = self._format(0, None, now - started, prefix=prefix, bar_format="{desc} [{elapsed}]")
-        self._write("\r" + line[:width - 1] + "\x1b[K")
+        self._write("\r" + line[:width] + "\x1b[K")
         self._shown = True
 
     def _write(self, text: str) -> None:

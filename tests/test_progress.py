@@ -5,13 +5,17 @@ bar's delay forced to 0 (``OMPL_FIELD_PROGRESS_DELAY``), so that whether a bar i
 never depends on how fast the machine is.
 """
 
+import fcntl
 import io
 import os
 import pty
+import re
 import select
 import signal
+import struct
 import subprocess
 import sys
+import termios
 import threading
 
 import pytest
@@ -132,9 +136,14 @@ def _read_all(fd):
     return b"".join(chunks).decode(errors="replace")
 
 
+#: the pseudo-terminal's width
+COLUMNS = 60
+
+
 def _cli_on_a_tty(args, env=None, cwd=None):
     """Run the CLI with stderr on a pseudo-terminal; returns (rc, stdout, stderr text)."""
     master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, COLUMNS, 0, 0))
     full_env = {**os.environ, "OMPL_FIELD_PROGRESS_DELAY": "0", **(env or {})}
     p = subprocess.Popen([sys.executable, "-m", "ompl_field.cli", *map(str, args)], stdout=subprocess.PIPE,
                          stderr=slave, env=full_env, cwd=cwd)
@@ -160,6 +169,10 @@ def test_cli_draws_a_bar_on_a_terminal_and_clears_it(args):
     assert "reading rasters" in err and "planning" in err, repr(err)
     assert "\n" not in err and err.endswith("\r\x1b[K"), repr(err[-200:])  # cleared: nothing left drawn
     assert out.startswith("field jacksboro-demo")
+    # 3 columns to spare: the "^C" a terminal echoes on Ctrl-C stays on the bar's line (a
+    # wrapped one left the bar on screen above the interrupt line)
+    drawn = re.findall(r"\r([^\r]*?)\x1b\[K", err)
+    assert drawn and max(len(d) for d in drawn) <= COLUMNS - 3, drawn
     if args[0] == "tour":
         assert "planning · legs" in err, repr(err)
 
