@@ -166,8 +166,14 @@ def tile_size(dem: Path) -> int:
 
 
 # ---------------------------------------------------------------- the run
+def ompl_field_exe() -> str | None:
+    """``ompl-field`` on PATH, else the one beside this Python (its environment not activated)."""
+    beside = Path(sys.executable).with_name("ompl-field")
+    return shutil.which("ompl-field") or (str(beside) if beside.exists() else None)
+
+
 def plan_cmd(dem: Path, lc: Path, a, b, vehicle: str, time_limit: str) -> list[str]:
-    exe = shutil.which("ompl-field") or "ompl-field"
+    exe = ompl_field_exe() or "ompl-field"
     return [exe, "plan", "--dem", str(dem), "--landcover", str(lc), "--vehicle", vehicle,
             "--start", f"{a[0]!r},{a[1]!r}", "--goal", f"{b[0]!r},{b[1]!r}", "--time", time_limit, "--json"]
 
@@ -204,7 +210,7 @@ def main() -> int:
     args = ap.parse_args()
     if args.size < 16 or args.runs < 1:
         ap.error("--size must be >= 16 and --runs >= 1")
-    if shutil.which("ompl-field") is None:
+    if ompl_field_exe() is None:
         raise SystemExit("benchmark_large: ompl-field is not on PATH (pip install -e . in this environment)")
     from ompl_field.friction import load_friction
 
