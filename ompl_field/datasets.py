@@ -145,7 +145,7 @@ def _demo_cache_key(cell_size: float) -> str:
     import importlib.util
     import pickle
 
-    h = hashlib.sha256(f"demo-v1 {cell_size!r} {pickle.HIGHEST_PROTOCOL} {np.__version__}".encode())
+    h = hashlib.sha256(f"demo-v2 {cell_size!r} {pickle.HIGHEST_PROTOCOL} {np.__version__}".encode())
     here = Path(__file__).resolve().parent
     files = sorted(here.glob("*.py")) + sorted(here.glob("*/*.py"))
     for pkg, rel in (("matplotlib", "mpl-data/sample_data/jacksboro_fault_dem.npz"), ("rasterio", "__init__.py")):
@@ -181,15 +181,34 @@ def _demo_from_disk(cell_size: float) -> Optional[FieldModel]:
     path, _ = _demo_cache_path(d, cell_size)
     try:
         with open(path, "rb") as fh:
-            field, points = pickle.load(fh)
+            field, points, derived = pickle.load(fh)
     except FileNotFoundError:
         return None
     except Exception:  # unreadable or from another layout: made again and rewritten
         return None
     if not isinstance(field, FieldModel):
         return None
+    _keep_derived(field, derived)
     _DEMO_POINTS[field.fingerprint] = points
     return field
+
+
+#: Arrays computed from a field that its disk copy keeps (the filled elevation needs
+#: scipy.ndimage, whose import alone costs a small command 0.1-0.3 s).
+_DERIVED = ("z_filled",)
+
+
+def _keep_derived(field: FieldModel, derived: dict) -> None:
+    """Put back the derived arrays a FieldModel's pickle may leave out (one that keeps its
+    computed views in a ``_lazy`` dict pickles only its content, to keep the pickles sent
+    to workers small); a field that pickles them itself needs nothing."""
+    lazy = field.__dict__.get("_lazy")
+    if not isinstance(lazy, dict):
+        return
+    for key, value in derived.items():
+        if key in _DERIVED and isinstance(value, np.ndarray):
+            value.flags.writeable = False
+            lazy.setdefault(key, value)
 
 
 def _demo_to_disk(cell_size: float, field: FieldModel) -> None:
@@ -210,7 +229,8 @@ def _demo_to_disk(cell_size: float, field: FieldModel) -> None:
                 old.unlink(missing_ok=True)
         fd, tmp = tempfile.mkstemp(dir=d, prefix=f".{prefix}", suffix=".part")
         with os.fdopen(fd, "wb") as fh:
-            pickle.dump((field, demo_points(field)), fh, protocol=pickle.HIGHEST_PROTOCOL)
+            derived = {key: getattr(field, key) for key in _DERIVED}
+            pickle.dump((field, demo_points(field), derived), fh, protocol=pickle.HIGHEST_PROTOCOL)
         os.replace(tmp, path)
     except Exception:  # a read-only or full disk, a field that does not pickle: no disk copy
         if tmp is not None:

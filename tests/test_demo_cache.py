@@ -13,6 +13,7 @@ import json, sys
 import ompl_field.datasets as d
 f = d.demo_field(90.0)
 pts = d.demo_points(f)
+f.z_filled  # what a plan reads (slopes, the search's elevations)
 print(json.dumps({"matplotlib": "matplotlib" in sys.modules, "scipy.ndimage": "scipy.ndimage" in sys.modules,
                   "fingerprint": f.fingerprint, "points": pts}))
 """
