@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import importlib as _importlib
 import logging as _logging
-from importlib import metadata as _metadata
 from typing import TYPE_CHECKING, Any
 
 from .errors import (FieldError, FrictionError, ImpassablePointError, NoRouteError, OutOfBoundsError,
@@ -18,14 +17,9 @@ from .errors import (FieldError, FrictionError, ImpassablePointError, NoRouteErr
 
 _logging.getLogger("ompl_field").addHandler(_logging.NullHandler())
 
-try:
-    __version__ = _metadata.version("ompl-field")
-except _metadata.PackageNotFoundError:  # pragma: no cover - running from a source tree without installing
-    __version__ = "0+unknown"
-
 #: public name -> the module that defines it ("" : the name is a submodule)
 _LAZY = {
-    "datasets": "",
+    "datasets": "", "progress": "",
     "OBJECTIVES": ".physics", "Physics": ".physics",
     "EnergyAStar": ".planner", "PAPER_BASELINES": ".planner",
     "FieldProblem": ".problem", "make_setup": ".problem", "problem_of": ".problem",
@@ -37,13 +31,26 @@ _LAZY = {
 
 __all__ = [
     "FieldModel", "Vehicle", "vehicle", "VEHICLES", "Physics", "OBJECTIVES", "make_setup", "FieldProblem",
-    "problem_of", "EnergyAStar", "PAPER_BASELINES", "Route", "datasets",
+    "problem_of", "EnergyAStar", "PAPER_BASELINES", "Route", "datasets", "progress",
     "FieldError", "RasterError", "FrictionError", "OutOfBoundsError", "ImpassablePointError", "VehicleError",
     "NoRouteError", "TourError", "plan_tour", "Tour", "leg_matrix", "LegMatrix", "__version__",
 ]
 
 
+def _version() -> str:
+    # importlib.metadata costs more to import than the rest of this module: on first use only
+    from importlib import metadata
+
+    try:
+        return metadata.version("ompl-field")
+    except metadata.PackageNotFoundError:  # pragma: no cover - a source tree without installing
+        return "0+unknown"
+
+
 def __getattr__(name: str) -> Any:
+    if name == "__version__":
+        globals()[name] = version = _version()
+        return version
     where = _LAZY.get(name)
     if where is None:
         raise AttributeError(f"module 'ompl_field' has no attribute {name!r}")
@@ -58,7 +65,8 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # what the lazy names are, for type checkers and IDEs
-    from . import datasets
+    __version__: str
+    from . import datasets, progress
     from .physics import OBJECTIVES, Physics
     from .planner import PAPER_BASELINES, EnergyAStar
     from .problem import FieldProblem, make_setup, problem_of
