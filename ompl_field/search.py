@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any, Callable, NamedTuple, Optional, Sequence
 import numpy as np
 
 from . import _astar_kernel as K
+from .progress import report
 from .lattice import DC, DR, STEP, UX, UY, heading_of_offset, move_of_offset, move_set, move_table
 
 if TYPE_CHECKING:
@@ -535,8 +536,16 @@ def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_
     nd = 1 << sh
     cube = source.cube if source.src == K.SRC_CUBE else None
     w = source.w if source.src == K.SRC_WEIGHTS else None
+    # progress: expansions out of the states there are (ompl_field.progress; free unless shown)
+    label = "cost-to-go" if reverse else ("heading search" if allowed is not None else "search")
+    total = source.rows * source.cols * (nd if allowed is not None else 1)
 
     def step() -> int:
+        code = chunk_step()
+        report(label, min(int(st.counters[2]), total - 1) if code == K.RUNNING else total, total)
+        return code
+
+    def chunk_step() -> int:
         while True:
             if st.counters[0] + nd > st.heap.shape[0] // 2:
                 st.grow_heap()
