@@ -358,7 +358,7 @@ def _gentle_turns_allowed(allowed: np.ndarray) -> bool:
     return all(allowed[k, (k + d) % n] for k in range(n) for d in (-2, -1, 1, 2))
 
 
-def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarray, args: tuple,
+def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarray, args: tuple[Any, ...],
                     should_stop: StopFn, chunk: int, t0: float) -> SearchResult:
     """The relaxation of one goal for a turn table that binds: one backward search over
     cells from the goal, until the start is settled and then on to
@@ -378,9 +378,9 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
     lean = source.src == K.SRC_FIELD  # the route is read back from the costs (K.descend)
     st = _Store(n_cells + 1, [gr * cols + gc], track=not lean)
     settled = np.full(1, -1, dtype=np.int64)
-    common = dict(allowed=None, goal_id=None, n_goals=1, hmode=K.H_NONE, h_a=0.0, h_b=0.0, goal=(0, 0), ht=None,
-                  settled=settled, chunk=chunk, start_cell=-1, start_allowed=np.ones(source.moves, dtype=np.bool_),
-                  reverse=True)
+    common: dict[str, Any] = dict(allowed=None, goal_id=None, n_goals=1, hmode=K.H_NONE, h_a=0.0, h_b=0.0, goal=(0, 0), ht=None,
+                                  settled=settled, chunk=chunk, start_cell=-1,
+                                  start_allowed=np.ones(source.moves, dtype=np.bool_), reverse=True)
     code = _drive(_runner(source, st, stop_key=np.inf, single=start_cell, **common), should_stop)
     if code is None:
         return SearchResult("timeout", np.full(len(goals), np.inf), [None] * len(goals), int(st.counters[2]),
@@ -415,7 +415,8 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
     np.abs(table, out=table)
     np.minimum(table, stop_key, out=table)
     extra.update(relaxed_expansions=eb, cost_to_go_expansions=eb, heading_goals=1)
-    status, costs, paths, e2 = _search(*args, allowed, goals, table)
+    src_, start_, hmode, h_a, h_b, start_ok, stop_fn, chunk_ = args
+    status, costs, paths, e2 = _search(src_, start_, hmode, h_a, h_b, start_ok, stop_fn, chunk_, allowed, goals, table)
     return SearchResult(status, costs, paths, eb + e2, time.perf_counter() - t0, extra)
 
 
