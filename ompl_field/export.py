@@ -111,9 +111,11 @@ _CLASS_COLOURS = {"road": "#3a3a3a", "soil": "#c8a26b", "grass": "#8fd16a", "sto
 _OTHER_COLOURS = ["#8c564b", "#e377c2", "#bcbd22", "#17becf", "#9467bd", "#ff9896", "#c49c94", "#dbdb8d"]
 
 
-#: Longest side, in raster samples, of the grid a map is drawn from (the figure is about
-#: 900 pixels wide: finer samples would only be averaged away by the renderer).
-MAP_SAMPLES = 1000
+#: Longest side, in raster samples, of the grid a map is drawn from: the map's axes are
+#: about 600 of the figure's 880 pixels wide (8 in at 110 dpi, the legend beside them), so
+#: finer samples would only be averaged away by the renderer (and the hillshade's
+#: float64 temporaries grow with the samples: measured 106 MB to draw 1000 x 1000).
+MAP_SAMPLES = 640
 
 
 def display_grid(field: FieldModel, max_samples: int = MAP_SAMPLES

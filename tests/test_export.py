@@ -11,14 +11,14 @@ def test_display_grid_samples_a_large_raster_down_without_copying_it():
     z[:10] = np.nan  # a nodata strip
     f = of.FieldModel.from_arrays(z, np.full(z.shape, 2), cell_size=1.0)
     zs, lc, k, (left, right, bottom, top) = display_grid(f)
-    assert k == 4 and max(zs.shape) <= MAP_SAMPLES  # ceil(3001 / 1000) = 4: block centres 2, 6, ... 2998
-    assert zs.shape == (750, 625) and lc.shape == zs.shape
+    assert k == 5 and max(zs.shape) <= MAP_SAMPLES  # ceil(3001 / 640) = 5: block centres 2, 7, ... 2997
+    assert zs.shape == (600, 500) and lc.shape == zs.shape
     assert np.shares_memory(zs, f.elevation)  # a view, no copy
     # the samples' codes, looked up: the whole-grid landcover is never made
-    assert "landcover" not in f._lazy and lc.size == zs.size and np.array_equal(lc, f.landcover[2::4, 2::4])
-    assert np.isnan(zs[:2]).all() and np.isfinite(zs[3:]).all()
+    assert "landcover" not in f._lazy and lc.size == zs.size and np.array_equal(lc, f.landcover[2::5, 2::5])
+    assert np.isnan(zs[:2]).all() and np.isfinite(zs[2:]).all()
     fl, fb, fr, ft = f.bounds
-    assert (left, top) == (fl, ft) and right == fl + 625 * 4 and bottom == ft - 750 * 4  # the last, partial block is not drawn
+    assert (left, top) == (fl, ft) and right == fl + 500 * 5 and bottom == ft - 600 * 5  # the last, partial block is not drawn
 
 
 def test_a_small_raster_is_drawn_cell_for_cell(tmp_path):
