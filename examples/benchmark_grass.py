@@ -9,7 +9,9 @@ passable cells nearest 10 % and 90 % of the rows and columns, as ``benchmark_srt
 the largest connected region of passable cells):
 
 - ompl-field: ``ompl-field plan --dem dem.tif --landcover lc.tif --start X,Y --goal X,Y
-  --out route.geojson --json`` (which also writes the CSV and PNG beside the GeoJSON);
+  --out route.geojson --json --no-refine`` (which also writes the CSV and PNG beside the
+  GeoJSON; the lattice route, as GRASS's is a raster route: ``plan`` refines by default,
+  which lowers the energy further for up to its 1 s budget);
 - GRASS: one ``grass -c dem.tif LOCATION --exec sh job.sh`` process tree: create the
   location from the DEM, ``r.in.gdal`` the DEM and the landcover, ``r.mapcalc`` a
   friction raster from the class codes with the paper's mu (Table 1, water and unknown
@@ -130,7 +132,7 @@ def ours_cmd(dem: Path, lc: Path, a, b, out: Path, vehicle: str, verbose: bool =
     exe = shutil.which("ompl-field") or "ompl-field"
     return ([exe] + (["-v"] if verbose else []) +
             ["plan", "--dem", str(dem), "--landcover", str(lc), "--vehicle", vehicle, "--start", f"{a[0]!r},{a[1]!r}",
-             "--goal", f"{b[0]!r},{b[1]!r}", "--out", str(out), "--json"])
+             "--goal", f"{b[0]!r},{b[1]!r}", "--out", str(out), "--json", "--no-refine"])
 
 
 def mapcalc_friction(friction: dict) -> str:
@@ -437,7 +439,7 @@ def main() -> int:
                            "cpu_s": spread([p[0]["user_s"] + p[0]["sys_s"] for p in pairs]),
                            "planner_seconds_last_run": ours_json.get("seconds"),
                            "command": "ompl-field plan --dem dem.tif --landcover lc.tif --start X,Y --goal X,Y "
-                                      "--out route.geojson --json"},
+                                      "--out route.geojson --json --no-refine"},
             "grass": {"version": version, "wall_s": spread(g_wall), "peak_rss_mb": spread(g_mem),
                       "cpu_s": spread([p[1]["user_s"] + p[1]["sys_s"] for p in pairs]),
                       "stages_s_median": {k: statistics.median(p[1]["stages"].get(k, float("nan")) for p in pairs)

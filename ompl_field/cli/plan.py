@@ -27,11 +27,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--time", type=float, default=60.0, help="time limit, s (default 60; inf: none)")
     p.add_argument("--moves", type=int, default=8, choices=(8, 16, 32),
                    help="EnergyAStar's move set: 8 (the paper's, default), 16 (with knight moves) or 32 (7x7)")
-    p.add_argument("--refine", action=argparse.BooleanOptionalAction, default=False,
+    p.add_argument("--refine", action=argparse.BooleanOptionalAction, default=None,
                    help="after the lattice search, refine the route in continuous space (shortcuts, vertex "
-                        "sliding; never dearer, every rule kept); default off")
-    p.add_argument("--refine-time", type=float, default=1.0,
-                   help="seconds the refinement may spend at most (default 1)")
+                        "sliding; never dearer, every rule kept); default on for EnergyAStar (measured: 5-16 %% "
+                        "less energy for 0.1-0.5 s), off for the paper's searches (as written)")
+    p.add_argument("--refine-time", type=float, default=0.25,
+                   help="seconds the refinement may spend at most (default 0.25: on the demo at 90 m it "
+                        "gives 13.45 %% of the 13.51 %% a full second gives)")
     p.add_argument("--out", type=Path, default=None, help="route.geojson (CSV and PNG are written beside it)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
@@ -62,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
                              f"moves only")
         cfg["moves"] = args.moves
         name = f"{name}[{args.moves} moves]"
+    if args.refine is None:  # the default: ours refined, the paper's searches as written
+        args.refine = cfg.get("search", "heading") == "heading" and name.startswith("energy-astar")
     if args.refine:
         cfg.update(refine=True, refine_time=args.refine_time)
         name = f"{name}+refine"
@@ -85,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         print(field_line(field, pcrs))
         print(route_table(routes))
         ex = routes[0][1].extra
-        if "lattice_energy_j" in ex:
+        if "lattice_energy_j" in ex and name.startswith("energy-astar"):
             lat, ref = ex["lattice_energy_j"], ex["refined_energy_j"]
             what = (f"refined {ref:.6g} J ({100.0 * (ref - lat) / lat:+.2f} %), an upper bound of the continuous "
                     f"optimum" if args.refine else "not refined (--refine)")
