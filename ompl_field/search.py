@@ -92,6 +92,10 @@ def _moves(n: int) -> tuple:
     tab = move_table(n)
     return tuple(np.ascontiguousarray(a) for a in arrs) + (n.bit_length() - 1,) + (
         np.ascontiguousarray(tab.pieces), np.ascontiguousarray(tab.cross), np.ascontiguousarray(tab.n_cross))
+
+
+#: The field source, searched keeping parents (when reading a route back from the costs failed).
+_SRC_FIELD_WITH_PARENTS = -1
 #: The cost-to-go search of the relaxation stops at this multiple of the relaxed route's
 #: cost: beyond it the table holds that bound, which keeps the heuristic consistent.
 COST_TO_GO_SLACK = 1.25
@@ -378,7 +382,8 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
     lean = source.src == K.SRC_FIELD  # the route is read back from the costs (K.descend)
     st = _Store(n_cells + 1, [gr * cols + gc], track=not lean)
     settled = np.full(1, -1, dtype=np.int64)
-    common: dict[str, Any] = dict(allowed=None, goal_id=None, n_goals=1, hmode=K.H_NONE, h_a=0.0, h_b=0.0, goal=(0, 0), ht=None,
+    common: dict[str, Any] = dict(allowed=None, goal_id=None, n_goals=1, hmode=K.H_NONE, h_a=0.0, h_b=0.0,
+                                  goal=(0, 0), ht=None,
                                   settled=settled, chunk=chunk, start_cell=-1,
                                   start_allowed=np.ones(source.moves, dtype=np.bool_), reverse=True)
     code = _drive(_runner(source, st, stop_key=np.inf, single=start_cell, **common), should_stop)
@@ -394,7 +399,8 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
     if lean:
         cells_d = _descend(source, st.g, start_cell, start_allowed, gr * cols + gc, backward=True)
         if cells_d is None:  # (flat zero-cost ground can defeat it) keep parents instead
-            return _backward_first(source._replace(src=-1), start, goals, allowed, args, should_stop, chunk, t0)
+            keep = source._replace(src=_SRC_FIELD_WITH_PARENTS)
+            return _backward_first(keep, start, goals, allowed, args, should_stop, chunk, t0)
         cells = cells_d
     else:
         assert st.parent is not None
@@ -406,7 +412,8 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
                             int(st.counters[2]), time.perf_counter() - t0, extra)
     st.parent = None  # the table needs no parents
     stop_key = COST_TO_GO_SLACK * c_rel
-    if _stopped(should_stop) or _drive(_runner(source, st, stop_key=stop_key, single=-1, **common), should_stop) is None:
+    if _stopped(should_stop) or _drive(_runner(source, st, stop_key=stop_key, single=-1, **common),
+                                       should_stop) is None:
         return SearchResult("timeout", np.full(len(goals), np.inf), [None] * len(goals), int(st.counters[2]),
                             time.perf_counter() - t0, extra)
     eb = int(st.counters[2])
@@ -647,8 +654,9 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
             if lean:
                 cells = _descend(source, st.g, start_cell, start_allowed, s_, backward=False)
                 if cells is None:  # (flat zero-cost ground can defeat it) search again, keeping parents
-                    return _search(source._replace(src=-1), start, hmode, h_a, h_b, start_allowed, should_stop,
-                                   chunk, allowed, goals, htab)
+                    keep = source._replace(src=_SRC_FIELD_WITH_PARENTS)
+                    return _search(keep, start, hmode, h_a, h_b, start_allowed, should_stop, chunk, allowed, goals,
+                                   htab)
                 heads = _headings_of(cells, cols, nd)
                 for j, gj in enumerate(goals):
                     if gj == gg:

@@ -368,3 +368,23 @@ def test_multi_goal_search_with_fallback_equals_single_full_searches():
             one = lattice_search(lat.cost, s, [g], relax=False, **kw).costs[0]
             assert multi.costs[j] == pytest.approx(one, rel=1e-9) if np.isfinite(one) else math.isinf(multi.costs[j])
     assert fallbacks >= 5
+
+
+def test_a_route_that_cannot_be_read_back_from_the_costs_is_searched_again_with_parents(monkeypatch):
+    # K.descend gives up on zero-cost loops (frictionless flat ground): the search then
+    # runs again keeping parents, with the same costs
+    import ompl_field._astar_kernel as K
+
+    f = random_field(3, n=9)
+    phys = Physics(f, of.vehicle("medium"))
+    cells = np.argwhere(f.passable)
+    s, g = tuple(map(int, cells[0])), tuple(map(int, cells[-1]))
+    h = np.arange(8)
+    no90 = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
+    want = [field_search(phys, s, [g], **kw) for kw in (dict(turning=False), dict(table=no90))]
+    monkeypatch.setattr(K, "descend", lambda *a: np.empty(0, dtype=np.int64))
+    for kw, w in zip((dict(turning=False), dict(table=no90)), want):
+        got = field_search(phys, s, [g], **kw)
+        assert got.costs[0] == pytest.approx(w.costs[0], rel=1e-12) and np.isfinite(got.costs[0])
+        rows, cols, _ = got.paths[0]
+        assert (rows[0], cols[0]) == s and (rows[-1], cols[-1]) == g
