@@ -55,7 +55,6 @@ def measure(out: Path, binding: bool = False, relax: bool = True) -> None:
     import numpy as np
 
     import ompl_field as of
-    from ompl_field.physics import Physics
 
     rec = {"bench": "srtm-tile"}
     t = time.perf_counter()

@@ -409,7 +409,6 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
     Returns the cells from start to goal (empty if the walk got stuck or looped: the
     caller then searches again keeping parents)."""
     nd = mdr.shape[0]
-    half = nd >> 1
     n_cells = rows * cols
     out = np.empty(64, dtype=np.int64)
     m = 0
