@@ -96,16 +96,13 @@ def _heap_pop(hp, n):
 
 @njit(cache=True, nogil=True, inline="always")
 def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, step_k):
-    if hmode == H_LINEAR or hmode == H_EUCLID:
+    """The heuristics other than ``H_LINEAR`` (written out in :func:`search_chunk`'s loop,
+    where a call measured 17 % slower) and ``H_TABLE``: the straight-line distance
+    (``H_EUCLID``, long moves cut an octile's corners), the paper's eq. 5, or none."""
+    if hmode == H_EUCLID:
         dr = abs(r - gr)
         dc = abs(c - gc)
-        if hmode == H_EUCLID:
-            dist = math.sqrt(float(dr * dr + dc * dc))
-        elif dr > dc:
-            dist = dr + _SQRT2M1 * dc
-        else:
-            dist = dc + _SQRT2M1 * dr
-        v = h_a * dist * cell_size
+        v = h_a * math.sqrt(float(dr * dr + dc * dc)) * cell_size
         if h_b != 0.0:
             v += h_b * (zg - np.float64(z[r, c]))
         return v if v > 0.0 else 0.0
@@ -348,6 +345,17 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     return RUNNING
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _append(out, m, v):
+    """``out[m] = v`` in a growing int64 buffer (doubled when full): ``(out, m + 1)``."""
+    if m >= out.shape[0]:
+        o2 = np.empty(out.shape[0] * 2, dtype=np.int64)
+        o2[:m] = out[:m]
+        out = o2
+    out[m] = v
+    return out, m + 1
+
+
 @njit(cache=True, nogil=True)
 def trace(keys, parent, state, heading, n_cells, nd):
     """States from the start to ``state`` (inclusive), following parents (dense or
@@ -357,12 +365,7 @@ def trace(keys, parent, state, heading, n_cells, nd):
     s = state
     start_state = n_cells * nd if heading else n_cells
     while True:
-        if m >= out.shape[0]:
-            o2 = np.empty(out.shape[0] * 2, dtype=np.int64)
-            o2[:m] = out[:m]
-            out = o2
-        out[m] = s
-        m += 1
+        out, m = _append(out, m, s)
         if keys is not None:
             p = parent[_slot(keys, s)]
         else:
@@ -443,12 +446,7 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
                         nxt = -2
                     break
             if nxt == -2:
-                if m >= out.shape[0]:
-                    o2 = np.empty(out.shape[0] * 2, dtype=np.int64)
-                    o2[:m] = out[:m]
-                    out = o2
-                out[m] = start_cell
-                m += 1
+                out, m = _append(out, m, start_cell)
                 break
         for k in range(nd):
             if backward:  # forward move v -> u in heading k, u = v + offset(k)
@@ -478,12 +476,7 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
                 break
         if nxt < 0:
             return np.empty(0, dtype=np.int64)
-        if m >= out.shape[0]:
-            o2 = np.empty(out.shape[0] * 2, dtype=np.int64)
-            o2[:m] = out[:m]
-            out = o2
-        out[m] = nxt
-        m += 1
+        out, m = _append(out, m, nxt)
         v = nxt
     if m > limit:  # zero-cost moves on flat ground (a friction of 0) can loop: give up
         return np.empty(0, dtype=np.int64)

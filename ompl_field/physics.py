@@ -151,6 +151,7 @@ class Physics:
         # the cross-slope limit's tangent (the compiled physics decides on tangents away from it)
         self.tan_cross = math.tan(math.radians(self.max_cross)) if self.max_cross < 90.0 else math.inf
         self._lattice: dict = {}
+        self._move_lattices: dict = {}  # move_lattice's, by (moves, kind, constraints)
 
     # -------------------------------------------------------------- core formula
     def _objective_codes(self, kind: str) -> tuple[bool, bool, int]:
@@ -278,7 +279,7 @@ class Physics:
         what :meth:`cost` gives its motion); built once per object and objective (8 bytes
         per move per cell), read-only."""
         key = (moves, kind, constraints)
-        held = self.__dict__.setdefault("_move_lattices", {})
+        held = self._move_lattices
         if key not in held:
             from ._segment_kernel import move_cost_grid
 

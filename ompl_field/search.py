@@ -26,7 +26,7 @@ from .lattice import DC, DR, STEP, UX, UY, heading_of_offset, move_of_offset, mo
 if TYPE_CHECKING:
     from .physics import Physics
 
-__all__ = ["SearchResult", "lattice_search", "field_search", "grid_search", "relaxed_cost_to_go", "plan_arrays",
+__all__ = ["SearchResult", "lattice_search", "field_search", "grid_search", "relaxed_cost_to_go",
            "HEURISTICS", "COST_TO_GO_SLACK"]
 
 Cell = tuple[int, int]
@@ -113,21 +113,16 @@ def _cube_source(cost_cm: np.ndarray, z: np.ndarray, cell_size: float) -> _Sourc
 
 
 def _field_source(physics: Physics, kind: str, constraints: bool, moves: int = 8) -> _Source:
-    """The field's planning arrays (elevation, class index, friction and passability lookup
-    tables) and the vehicle's parameters: the kernel computes each move's physics itself."""
-    z, ci, mu_lut, pass_lut = plan_arrays(physics.field)
+    """The field's own planning arrays (elevation with nodata filled, class index, friction
+    and passability lookup tables; no copies) and the vehicle's parameters: the kernel
+    computes each move's physics itself."""
+    f = physics.field
+    z, ci, mu_lut, pass_lut = f.z_filled, f.class_index, f.mu_lut, f.pass_lut
     prm, flg = physics.kernel_params(kind, constraints)
     rows, cols = z.shape
     left, _, _, top = physics.field.bounds
     return _Source(K.SRC_FIELD, _D3F, z, ci, mu_lut, pass_lut, _D2F, prm, flg, rows, cols, moves,
                    np.array([left, top], dtype=np.float64))
-
-
-def plan_arrays(f: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(z, class_index, mu_lut, pass_lut)`` of a field: the planning elevation (float32,
-    nodata filled), the per-cell class index and, per index, the friction (NaN:
-    impassable) and passability; what the compiled search reads (no copies)."""
-    return f.z_filled, f.class_index, f.mu_lut, f.pass_lut
 
 
 def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, objective: str = "energy",
@@ -461,7 +456,6 @@ class _Store:
     when ``track`` is False); with the heap of (key, state) pairs and the kernel's counters."""
 
     def __init__(self, n_states: int, seeds: Sequence[int], *, sparse: bool = False, track: bool = True) -> None:
-        self.sparse, self.track = sparse, track
         if sparse:
             cap = 1 << max(12, (4 * len(seeds)).bit_length())
             self.keys: Optional[np.ndarray] = np.full(cap, -1, dtype=np.int64)
@@ -480,7 +474,7 @@ class _Store:
 
     def slot(self, s: int) -> int:
         """The slot of state ``s`` (inserted when new, in the sparse table)."""
-        if not self.sparse:
+        if self.keys is None:
             return int(s)
         assert self.keys is not None
         i = int(K.slot_of(self.keys, int(s)))
@@ -490,7 +484,7 @@ class _Store:
         return i
 
     def value(self, s: int) -> float:
-        if not self.sparse:
+        if self.keys is None:
             return abs(float(self.g[s]))
         assert self.keys is not None
         i = int(K.slot_of(self.keys, int(s)))
@@ -508,7 +502,7 @@ class _Store:
         assert self.keys is not None
         cap = 2 * self.keys.shape[0]
         keys, g = np.full(cap, -1, dtype=np.int64), np.full(cap, np.inf)
-        parent = np.full(cap, -1, dtype=np.int64) if self.track else None
+        parent = np.full(cap, -1, dtype=np.int64) if self.parent is not None else None
         K.rehash(self.keys, self.g, self.parent, keys, g, parent)
         self.keys, self.g, self.parent = keys, g, parent
 
