@@ -39,6 +39,18 @@ def corner_pair(d, n, seed, relief_m):
     return d, f"{a[0]:.3f},{a[1]:.3f}", f"{b[0]:.3f},{b[1]:.3f}"
 
 
+def random_field(seed, n=7, water=0.15):
+    """Small seeded terrain (10 m cells) with water obstacles (a ``water`` share of the
+    cells) and steep bits: the search tests' terrains."""
+    import ompl_field as of
+
+    rng = np.random.default_rng(seed)
+    z = np.cumsum(rng.normal(0, 1.5, (n, n)), axis=0) + np.cumsum(rng.normal(0, 1.5, (n, n)), axis=1)
+    lc = rng.choice([1, 2, 3, 4, 5], size=(n, n))
+    lc[rng.random((n, n)) < water] = 6
+    return of.FieldModel.from_arrays(z, lc, 10.0)
+
+
 def heading_graph(phys, table, start):
     """The (cell, heading) lattice as an explicit networkx graph, the oracle of the search
     tests: node ``"S"`` is the start (no arrival heading; its first moves are those the

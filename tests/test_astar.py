@@ -8,18 +8,9 @@ import ompl.base as ob
 import pytest
 
 import ompl_field as of
-from conftest import PATIENCE_S, heading_graph
+from conftest import PATIENCE_S, heading_graph, random_field
 from ompl_field.physics import DC, DR, Physics
 from ompl_field.search import field_search, grid_search, lattice_search
-
-
-def random_field(seed, n=7):
-    """Small seeded terrain with water obstacles and steep bits."""
-    rng = np.random.default_rng(seed)
-    z = np.cumsum(rng.normal(0, 1.5, (n, n)), axis=0) + np.cumsum(rng.normal(0, 1.5, (n, n)), axis=1)
-    lc = rng.choice([1, 2, 3, 4, 5], size=(n, n))
-    lc[rng.random((n, n)) < 0.15] = 6
-    return of.FieldModel.from_arrays(z, lc, 10.0)
 
 
 def networkx_heading_cost(phys, table, start, goal):

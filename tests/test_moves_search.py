@@ -13,13 +13,7 @@ from ompl_field.lattice import move_set
 from ompl_field.physics import Physics
 from ompl_field.search import field_search
 
-
-def random_field(seed, n=9):
-    rng = np.random.default_rng(seed)
-    z = np.cumsum(rng.normal(0, 1.5, (n, n)), axis=0) + np.cumsum(rng.normal(0, 1.5, (n, n)), axis=1)
-    lc = rng.choice([1, 2, 3, 4, 5], size=(n, n))
-    lc[rng.random((n, n)) < 0.12] = 6
-    return of.FieldModel.from_arrays(z, lc, 10.0)
+from conftest import random_field
 
 
 def oracle(phys, n, table, start, goal):
@@ -53,7 +47,7 @@ def oracle(phys, n, table, start, goal):
 def test_search_on_larger_move_sets_equals_networkx(n, seeds):
     reachable = 0
     for seed in seeds:
-        f = random_field(seed)
+        f = random_field(seed, n=9, water=0.12)
         veh = of.vehicle("large" if seed % 2 else "medium")
         phys = Physics(f, veh)
         table = veh.allowed_turns(f.cell_size, 6.0, moves=n)
