@@ -290,6 +290,11 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
             gq = g[nsi]
             if math.copysign(1.0, gq) < 0.0:  # closed: no need to price the move
                 continue
+            if heading and hmode != H_PAPER and gq < np.inf:
+                # (q, k) is entered only from this cell, whose states share one heuristic
+                # value, so they are expanded in the order of their costs: the one that
+                # reached (q, k) first cost no more than this one, and its cost is final
+                continue
             if w is not None:
                 ce = 0.5 * (wp + np.float64(w[rq, cq])) * mstep[k] * cell_size
             elif cube is not None:
