@@ -85,6 +85,13 @@ def _less(f1: float, q1: int, f2: float, q2: int) -> bool:
     return f1 < f2 or (f1 == f2 and q1 < q2)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _put(hf: np.ndarray, hq: np.ndarray, hs: np.ndarray, i: int, f: float, q: int, s: int) -> None:
+    hf[i] = f
+    hq[i] = q
+    hs[i] = s
+
+
 @njit(cache=True, nogil=True)
 def _push(hf: np.ndarray, hq: np.ndarray, hs: np.ndarray, n: int, f: float, q: int, s: int) -> int:
     i = n
@@ -92,13 +99,9 @@ def _push(hf: np.ndarray, hq: np.ndarray, hs: np.ndarray, n: int, f: float, q: i
         p = (i - 1) >> 1
         if not _less(f, q, hf[p], hq[p]):
             break
-        hf[i] = hf[p]
-        hq[i] = hq[p]
-        hs[i] = hs[p]
+        _put(hf, hq, hs, i, hf[p], hq[p], hs[p])
         i = p
-    hf[i] = f
-    hq[i] = q
-    hs[i] = s
+    _put(hf, hq, hs, i, f, q, s)
     return n + 1
 
 
@@ -120,13 +123,9 @@ def _pop(hf: np.ndarray, hq: np.ndarray, hs: np.ndarray, n: int) -> tuple[int, i
                 c += 1
             if not _less(hf[c], hq[c], f, q):
                 break
-            hf[i] = hf[c]
-            hq[i] = hq[c]
-            hs[i] = hs[c]
+            _put(hf, hq, hs, i, hf[c], hq[c], hs[c])
             i = c
-        hf[i] = f
-        hq[i] = q
-        hs[i] = x
+        _put(hf, hq, hs, i, f, q, x)
     return s, q0, n
 
 

@@ -63,17 +63,13 @@ def _class_pairs(z: np.ndarray, lc: np.ndarray, name: str) -> tuple[np.ndarray, 
     from . import _terrain_kernel as tk
 
     lo, hi = int(lc.min()), int(lc.max())
-    if hi - lo < _CODE_TABLE_MAX:
-        seen = np.zeros((hi - lo + 1, 2), dtype=np.bool_)
-        tk.mark_pairs_offset(lc, z, np.int64(lo), seen)
-        pos, has = np.nonzero(seen)
-        codes = pos.astype(np.int64) + lo
-    else:
-        distinct = np.unique(lc)
-        seen = np.zeros((distinct.shape[0], 2), dtype=np.bool_)
-        tk.mark_pairs_sorted(lc, z, distinct, seen)
-        pos, has = np.nonzero(seen)
-        codes = distinct[pos].astype(np.int64)
+    # codes by their offset from the smallest (a table over the code range), or by binary
+    # search in the sorted distinct codes (wide code ranges)
+    distinct = None if hi - lo < _CODE_TABLE_MAX else np.unique(lc)
+    seen = np.zeros((hi - lo + 1 if distinct is None else distinct.shape[0], 2), dtype=np.bool_)
+    tk.class_pairs(lc, z, np.int64(lo), distinct, seen, None)
+    pos, has = np.nonzero(seen)
+    codes = pos.astype(np.int64) + lo if distinct is None else distinct[pos].astype(np.int64)
     k = codes.shape[0]
     if k > MAX_CLASSES:
         raise RasterError(f"{name}: {k} distinct pairs of landcover code and DEM data, at most {MAX_CLASSES} "
@@ -82,10 +78,7 @@ def _class_pairs(z: np.ndarray, lc: np.ndarray, name: str) -> tuple[np.ndarray, 
     slot = np.zeros(seen.shape, dtype=dtype)
     slot[pos, has] = np.arange(k, dtype=dtype)
     out = np.empty(z.shape, dtype=dtype)
-    if hi - lo < _CODE_TABLE_MAX:
-        tk.fill_offset(lc, z, np.int64(lo), slot, out)
-    else:
-        tk.fill_sorted(lc, z, distinct, slot, out)
+    tk.class_pairs(lc, z, np.int64(lo), distinct, slot, out)
     return out, codes, has.astype(np.bool_)
 
 

@@ -274,6 +274,16 @@ def quiet_ompl() -> None:
     ou.setLogLevel(ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_ERROR)
 
 
+def check_route_out(args: argparse.Namespace) -> None:
+    """``--out`` (a GeoJSON with its CSV and PNG beside it): writable, checked before
+    anything is loaded or planned."""
+    if args.out:
+        from ..export import route_set_paths
+        from ..outputs import check_writable
+
+        check_writable(route_set_paths(args.out), "--out")
+
+
 def write_route_outputs(field: FieldModel, routes: Sequence[tuple[Any, ...]], geojson: Path, title: str) -> list[str]:
     """``geojson`` and the CSV and PNG beside it, for ``[(name, Route, ...)]``; all or none."""
     from ..export import write_route_set

@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import (EXIT_OK, InputError, add_field_args, check_positive, field_info, field_line, load_field,
-                      mute_planner_status, planner_arg, points_crs, print_json, progress_bar, quiet_ompl, read_point,
-                      stage, write_route_outputs)
+from ._common import (EXIT_OK, InputError, add_field_args, check_positive, check_route_out, field_info, field_line,
+                      load_field, mute_planner_status, planner_arg, points_crs, print_json, progress_bar, quiet_ompl,
+                      read_point, stage, write_route_outputs)
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -40,14 +40,11 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..outputs import check_writable
-    from ..export import route_set_paths
     from ..planner import PAPER_BASELINES, plan_configs
     from ..route import route_table
     from ..vehicles import vehicle
 
-    if args.out:
-        check_writable(route_set_paths(args.out), "--out")  # before anything is loaded or planned
+    check_route_out(args)
     quiet_ompl()
     mute_planner_status()
     check_positive(args.time, "--time", "seconds", inf=True)  # inf: no limit

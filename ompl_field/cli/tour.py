@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import (EXIT_OK, InputError, add_field_args, field_info, field_line, load_field, points_crs, print_json,
-                      progress_bar, quiet_ompl, stage)
+from ._common import (EXIT_OK, InputError, add_field_args, check_route_out, field_info, field_line, load_field,
+                      points_crs, print_json, progress_bar, quiet_ompl, stage)
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -28,13 +28,10 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..outputs import check_writable
-    from ..export import route_set_paths
     from ..tours import plan_tour
     from ..vehicles import vehicle
 
-    if args.out:
-        check_writable(route_set_paths(args.out), "--out")  # before anything is loaded or planned
+    check_route_out(args)
     quiet_ompl()
     # the targets file and the names that refer to it are checked before the rasters are read
     targets, tcrs = _targets(args)
