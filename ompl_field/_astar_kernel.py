@@ -152,7 +152,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                  mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross, geo,
                  allowed, goal_id, n_goals, hmode, h_a, h_b, goal_r, goal_c, ht, stop_key,
                  keys, g, parent, heap, counters, settled, max_expansions, start_cell, start_allowed,
-                 single_goal, reverse):
+                 single_goal, reverse, cover):
     """Advance the search by at most ``max_expansions`` expansions.
 
     The cost source is ``w`` (SRC_WEIGHTS) if it is not None, else ``cube`` (SRC_CUBE)
@@ -186,6 +186,16 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     is never reopened; the caller reads costs as ``abs(g)``. ``parent`` None: parents are
     not kept (a cost-to-go search needs none).
 
+    ``cover`` (None, or with a dense store of heading states: int32 per cell, zeros at
+    first): bit k of ``cover[cell]`` is set once an expanded state of the cell has
+    relaxed move k. A state (q, k) is entered only from the cell q - offset(k), whose
+    states share one heuristic value and so are expanded in the order of their costs:
+    the first arrival's cost is final (later ones are skipped before the move is priced),
+    and once the moves a state allows are all covered, expanding it can improve nothing.
+    Such a state is not pushed (its cost is kept for the route; a goal's states are
+    pushed all the same), or not expanded when it became so after its push. Costs are
+    those of the full search.
+
     ``counters`` = [heap size, settled goals, expansions, states in the sparse table].
     Returns the status; ``GROW`` when the heap array may not hold the next expansion's
     pushes (the caller gives a larger one, same first ``counters[0]`` entries, and calls
@@ -205,6 +215,15 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     reach = 1  # the longest move's offset, in cells
     for k in range(nd):
         reach = max(reach, abs(mdr[k]), abs(mdc[k]))
+    abits = np.zeros(nd, dtype=np.int64)  # the moves each arrival heading allows, as bits
+    sbits = 0  # the start's
+    for k in range(nd):
+        if start_allowed[k]:
+            sbits |= 1 << k
+        if allowed is not None:
+            for k2 in range(nd):
+                if allowed[k, k2]:
+                    abits[k] |= 1 << k2
     done = 0
     while done < max_expansions:
         if n == 0:
@@ -258,6 +277,13 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     counters[0] = n
                     counters[2] += done
                     return DONE
+        todo = 0  # with ``cover``: the moves still to relax, as bits
+        if cover is not None:
+            covered = np.int64(cover[cell])
+            todo = (sbits if at_start else abits[hk]) & ~covered
+            if todo == 0:  # every move it allows is final already
+                continue
+            cover[cell] = covered | todo
         r = cell // cols
         c = cell - r * cols
         interior = r >= reach and c >= reach and r < rows - reach and c < cols - reach
@@ -271,11 +297,15 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
             gxp, gyp = _pk.horn(z, r, c, cell_size)
             p_ok = pass_lut[ci[r, c]]
         for k in range(nd):
-            if allowed is not None:
-                if hk >= 0 and not allowed[hk, k]:
+            if cover is not None:
+                if not (todo >> k) & 1:
                     continue
-            if at_start and not start_allowed[k]:
-                continue
+            else:
+                if allowed is not None:
+                    if hk >= 0 and not allowed[hk, k]:
+                        continue
+                if at_start and not start_allowed[k]:
+                    continue
             rq = r + mdr[k]
             cq = c + mdc[k]
             if not interior:
@@ -344,6 +374,19 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                 g[nsi] = ng
                 if parent is not None:
                     parent[nsi] = s
+                if cover is not None:  # pushed only if it may relax a move no cheaper state of q will
+                    u = np.int64(cover[q])
+                    if abits[k] & ~u != 0:
+                        b0 = q << sh
+                        for j in range(nd):
+                            if j != k and abs(g[b0 + j]) <= ng:
+                                u |= abits[j]
+                    if abits[k] & ~u == 0:  # (a goal's states are all pushed: one of them settles it)
+                        if single_goal >= 0:
+                            if q != single_goal:
+                                continue
+                        elif goal_id is None or goal_id[q] < 0:
+                            continue
                 n = _heap_push(heap, n, ng + hv, ns)
     counters[0] = n
     counters[2] += done

@@ -469,6 +469,7 @@ class _Store:
         self.heap = np.zeros(2 * max(1 << 14, 2 * len(seeds)))
         self.heap[1:2 * len(seeds):2] = seeds  # all keys 0: already a heap
         self.counters = np.array([len(seeds), 0, 0, 0], dtype=np.int64)
+        self.cover: Optional[np.ndarray] = None  # the kernel's ``cover`` (set by the caller)
         for s in seeds:
             self.g[self.slot(s)] = 0.0
 
@@ -556,7 +557,7 @@ def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_
                                   mcross, mncross, source.geo, allowed,
                                   goal_id, n_goals, hmode, h_a, h_b, goal[0], goal[1], ht, stop_key, st.keys, st.g,
                                   st.parent, st.heap, st.counters, settled, chunk, start_cell, start_allowed,
-                                  single, reverse)
+                                  single, reverse, st.cover)
             if code == K.GROW:
                 st.grow_heap()
             elif code == K.GROW_STORE:
@@ -635,6 +636,8 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
         # the costs (K.descend), 4 B per cell less
         lean = not heading and source.src == K.SRC_FIELD
         st = _Store(n_states, [start_state], sparse=heading and htab is not None, track=not lean)
+        if heading and htab is None and hmode != K.H_PAPER:  # (the paper's heuristic depends on the move)
+            st.cover = np.zeros(n_cells, dtype=np.uint32)
         step = _runner(source, st, allowed=allowed, goal_id=goal_id, n_goals=n_goals, hmode=hmode, h_a=h_a, h_b=h_b,
                        goal=goals[0], ht=ht, stop_key=np.inf, settled=settled, chunk=chunk, start_cell=start_cell,
                        start_allowed=start_allowed, single=single, reverse=False)

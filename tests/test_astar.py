@@ -51,10 +51,11 @@ def check_block_vs_networkx(block, table=None):
                 assert got == pytest.approx(want, rel=1e-9), seed
         if not math.isinf(want):
             reachable += 1
-            rows, cols, heads = res.paths[0]
-            assert table[heads[1:-1], heads[2:]].all()  # the returned route obeys the turn table
-            moves = [lat.cost[heads[i + 1], rows[i], cols[i]] for i in range(len(rows) - 1)]
-            assert sum(moves) == pytest.approx(want, rel=1e-9)
+            for r in (res, full):
+                rows, cols, heads = r.paths[0]
+                assert table[heads[1:-1], heads[2:]].all()  # the returned route obeys the turn table
+                moves = [lat.cost[heads[i + 1], rows[i], cols[i]] for i in range(len(rows) - 1)]
+                assert sum(moves) == pytest.approx(want, rel=1e-9)
     assert reachable >= 35  # the oracle must compare real routes, not only "no route"
     return fallback
 
@@ -70,6 +71,51 @@ def test_relaxation_fallback_vs_networkx_with_a_binding_turn_table():
     h = np.arange(8)
     tight = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
     assert check_block_vs_networkx(4, tight) >= 10
+
+
+def test_full_heading_search_with_any_turn_table_vs_networkx():
+    # the full search skips a state whose allowed moves cheaper states of its cell have
+    # all taken (or will take): exact for any table, asymmetric and sparse ones included,
+    # with the moves priced in the kernel (the vehicle's start) and stored (a random start)
+    veh = of.vehicle("large")
+    reachable = 0
+    for seed in range(40):
+        rng = np.random.default_rng(1000 + seed)
+        f = random_field(300 + seed)
+        phys = Physics(f, veh)
+        lat = phys.lattice("energy")
+        table = rng.random((8, 8)) < (0.3, 0.5, 0.8)[seed % 3]
+        cells = np.argwhere(f.passable)
+        s, g = (tuple(int(v) for v in c) for c in cells[rng.choice(len(cells), 2, replace=False)])
+        ok0 = phys.start_headings(s) & (rng.random(8) < 0.7)
+        G = heading_graph(phys, table, s)
+        for h in range(8):
+            G.add_edge((g[0], g[1], h), "T", weight=0.0)
+        want_vehicle = networkx_heading_cost(phys, table, s, g)
+        if "S" in G:
+            G.remove_node("S")  # the random start restriction's first moves instead
+        for k in np.flatnonzero(ok0 & np.isfinite(lat.cost[:, s[0], s[1]])):
+            G.add_edge("S", (s[0] + int(DR[k]), s[1] + int(DC[k]), int(k)), weight=float(lat.cost[k, s[0], s[1]]))
+        try:
+            want = nx.dijkstra_path_length(G, "S", "T")
+        except (nx.NetworkXNoPath, nx.NodeNotFound):
+            want = math.inf
+        kernel = field_search(phys, s, [g], table=table, relax=False)
+        stored = lattice_search(lat.cost, s, [g], cell_size=f.cell_size, z=f.z_filled, allowed=table, h_a=lat.h_a,
+                                h_b=lat.h_b, start_allowed=ok0, relax=False)
+        for res, w in ((kernel, want_vehicle), (stored, want)):
+            if math.isinf(w):
+                assert math.isinf(res.costs[0]), seed
+                continue
+            reachable += 1
+            assert res.costs[0] == pytest.approx(w, rel=1e-9), seed
+            rows, cols, heads = res.paths[0]
+            assert table[heads[1:-1], heads[2:]].all()  # the route obeys the table
+            moves = [lat.cost[heads[i + 1], rows[i], cols[i]] for i in range(len(rows) - 1)]
+            assert sum(moves) == pytest.approx(w, rel=1e-9)
+        if np.isfinite(want):
+            assert ok0[stored.paths[0][2][1]]  # the first move is one the start allows
+    assert reachable >= 40
 
 
 def test_no_heading_start_restriction_vs_networkx():
