@@ -21,7 +21,7 @@ import numpy as np
 
 from . import _astar_kernel as K
 from .progress import report
-from .lattice import DC, DR, STEP, UX, UY, heading_of_offset, move_of_offset, move_set, move_table
+from .lattice import DC, DR, STEP, UX, UY, move_set, move_table
 
 if TYPE_CHECKING:
     from .physics import Physics
@@ -269,10 +269,10 @@ def grid_search(weights: np.ndarray, start: Cell, goals: Sequence[Cell], *, cell
     if w.ndim != 2:
         raise ValueError(f"weights must be a 2-D array, got shape {w.shape}")
     rows, cols = w.shape
-    fin = w[np.isfinite(w)]
-    if fin.size and fin.min() < 0:
+    lo = float(np.min(w, initial=np.inf, where=~np.isnan(w)))  # (no copy of the grid)
+    if lo < 0:
         raise ValueError("weights must not be negative")
-    h_a = float(fin.min()) if fin.size else 0.0
+    h_a = lo if np.isfinite(lo) else 0.0
     src = _Source(K.SRC_WEIGHTS, _D3F, _D2F, _D2U, _D1F, _D1B, w, _prm(float(cell_size)), _D1I, rows, cols)
     return _lattice_search(src, start, goals, allowed=None, heuristic=heuristic, h_a=h_a, h_b=0.0,
                            start_allowed=None, should_stop=should_stop, chunk=chunk, relax=False,
@@ -689,8 +689,24 @@ def _headings_of(cells: np.ndarray, cols: int, nd: int = 8) -> np.ndarray:
         return np.zeros(len(cells), dtype=np.int64)
     r, c = cells // cols, cells % cols
     dr, dc = np.diff(r), np.diff(c)
-    if nd == 8:
-        h = np.array([heading_of_offset(a, b) for a, b in zip(dr, dc)], dtype=np.int64)
-    else:
-        h = np.array([move_of_offset(a, b, nd) for a, b in zip(dr, dc)], dtype=np.int64)
+    reach, table = _offset_moves(nd)
+    side = 2 * reach + 1
+    ok = (np.abs(dr) <= reach) & (np.abs(dc) <= reach)
+    h = np.full(len(dr), -1, dtype=np.int64)
+    h[ok] = table[(dr[ok] + reach) * side + dc[ok] + reach]
+    if (h < 0).any():
+        i = int(np.flatnonzero(h < 0)[0])
+        raise ValueError(f"({dr[i]}, {dc[i]}) is not a move of the {nd}-move set")
     return np.concatenate([[h[0]], h])
+
+
+@functools.lru_cache(maxsize=None)
+def _offset_moves(nd: int) -> tuple[int, np.ndarray]:
+    """``(reach, table)``: the move index of each offset (dr, dc) within ``reach`` cells at
+    ``table[(dr + reach) * (2 reach + 1) + dc + reach]``, -1 for none."""
+    mdr, mdc = move_set(nd)[:2]
+    reach = int(max(np.abs(mdr).max(), np.abs(mdc).max()))
+    side = 2 * reach + 1
+    table = np.full(side * side, -1, dtype=np.int64)
+    table[(np.asarray(mdr) + reach) * side + np.asarray(mdc) + reach] = np.arange(nd)
+    return reach, table
