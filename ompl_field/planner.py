@@ -75,6 +75,19 @@ PAPER_BASELINES: dict[str, dict[str, Any]] = {
 SEARCHES = ("heading", "cell")
 
 
+def turning_blocks(table: np.ndarray, moves: int, cell_size: float) -> str:
+    """Why a route exists without the turning rule but not with it, in one clause: the
+    largest turn the ``moves``-direction ``table`` allows at ``cell_size`` m cells, and
+    what allows more."""
+    mux, muy = move_set(moves)[2:4]
+    ang = np.degrees(np.arccos(np.clip(np.outer(mux, mux) + np.outer(muy, muy), -1.0, 1.0)))
+    turns = ang[np.asarray(table, dtype=bool) & (ang > 1e-6)]
+    rule = (f"the turning rule allows no turn at all between {moves}-direction moves" if turns.size == 0 else
+            f"the turning rule allows turns of at most {turns.max():.3g} deg between {moves}-direction moves")
+    more = "16 or 32 move directions, or coarser cells, allow more" if moves < 32 else "coarser cells allow more"
+    return f"a route exists without the turning rule, but at {cell_size:g} m cells {rule}; {more}"
+
+
 class EnergyAStar(ob.Planner):
     """Optimal lattice A* for a problem built by :func:`ompl_field.make_setup`.
 
@@ -314,10 +327,14 @@ class EnergyAStar(ob.Planner):
         if res.status == "timeout":
             return self._status(ob.PlannerStatus.TIMEOUT)
         if not np.isfinite(res.costs[0]):
+            why = ""
+            if self.turning and res.extra.get("heading_goals", 0) > 0 and self.search != "cell":
+                # the relaxation reached the goal: the turning rule alone blocks it
+                why = "; " + turning_blocks(table, self.moves, prob.turn_rule.cell_size)
             return self._status(
                 ob.PlannerStatus.INFEASIBLE,
                 f"no route for vehicle {prob.vehicle.name} from start ({sx:.6g}, {sy:.6g}) "
-                f"to goal ({gx:.6g}, {gy:.6g})")
+                f"to goal ({gx:.6g}, {gy:.6g}){why}")
         rows, cols, heads = res.paths[0]
         xs, ys = field.cell_to_world(rows, cols)
         if self.moves == 8:

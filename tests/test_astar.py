@@ -311,6 +311,26 @@ def test_no_route_status_and_message():
     assert "no route for vehicle medium from start (5, 35) to goal (55, 35)" == p.last_message
 
 
+def test_no_route_names_the_turning_rule_when_it_alone_blocks_the_route():
+    # at 1 m cells the 8-move rule allows no turn for the medium vehicle (6 m path): an
+    # off-axis goal is reached only by the 16-move set, whose knight moves allow turns
+    z = np.zeros((40, 40))
+    f = of.FieldModel.from_arrays(z, np.full(z.shape, 2), 1.0)
+    a, b = f.cell_to_world(5, 5), f.cell_to_world(30, 12)
+    assert not of.vehicle("medium").allowed_turns(1.0, 6.0)[~np.eye(8, dtype=bool)].any()
+    _, p, st = _solve(f, "medium", a, b)
+    assert st.getStatus() == ob.PlannerStatus.INFEASIBLE
+    assert p.last_message == ("no route for vehicle medium from start (5.5, 34.5) to goal (12.5, 9.5); a route exists "
+                              "without the turning rule, but at 1 m cells the turning rule allows no turn at all "
+                              "between 8-direction moves; 16 or 32 move directions, or coarser cells, allow more")
+    _, p16, st16 = _solve(f, "medium", a, b, moves=16)
+    assert st16.getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+    _, pr, str_ = _solve(f, "medium", a, b, turning=False)  # and the relaxation's route exists indeed
+    assert str_.getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+    _, pf, stf = _solve(f, "medium", a, b, relax=False)  # the full search knows no relaxed route: the plain line
+    assert p.last_message.startswith(pf.last_message) and pf.last_message.endswith("(12.5, 9.5)")
+
+
 def test_invalid_start_goal_and_timeout_statuses():
     f = of.datasets.synthetic_field(30, 30, seed=3, relief_m=30)
     cells = np.argwhere(f.passable)
