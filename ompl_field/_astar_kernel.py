@@ -186,7 +186,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     is never reopened; the caller reads costs as ``abs(g)``. ``parent`` None: parents are
     not kept (a cost-to-go search needs none).
 
-    ``cover`` (None, or with a dense store of heading states: int32 per cell, zeros at
+    ``cover`` (None, or with a dense store of heading states: uint32 per cell, zeros at
     first): bit k of ``cover[cell]`` is set once an expanded state of the cell has
     relaxed move k. A state (q, k) is entered only from the cell q - offset(k), whose
     states share one heuristic value and so are expanded in the order of their costs:

@@ -709,4 +709,5 @@ def _offset_moves(nd: int) -> tuple[int, np.ndarray]:
     side = 2 * reach + 1
     table = np.full(side * side, -1, dtype=np.int64)
     table[(np.asarray(mdr) + reach) * side + np.asarray(mdc) + reach] = np.arange(nd)
+    table.flags.writeable = False  # (shared by every call)
     return reach, table
