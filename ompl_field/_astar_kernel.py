@@ -325,6 +325,13 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                 # value, so they are expanded in the order of their costs: the one that
                 # reached (q, k) first cost no more than this one, and its cost is final
                 continue
+            if cover is not None:
+                if abits[k] & ~np.int64(cover[q]) == 0:  # every move (q, k) allows is final already
+                    if single_goal >= 0:
+                        if q != single_goal:
+                            continue
+                    elif goal_id is None or goal_id[q] < 0:
+                        continue
             if w is not None:
                 ce = 0.5 * (wp + np.float64(w[rq, cq])) * mstep[k] * cell_size
             elif cube is not None:
