@@ -41,17 +41,14 @@ backward search prices the forward move by calling :func:`move_cost` from the ot
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numba import njit
 
 from ._physics_kernel import _max_nan, cross_tan, horn, piece_cost, stance_ok
 
-if TYPE_CHECKING:
-    from .physics import Physics
-
-__all__ = ["move_cost", "move_costs", "dense_layout", "field_layout", "physics_move_costs", "move_cost_grid"]
+__all__ = ["move_cost", "move_costs", "dense_layout", "field_layout"]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -189,36 +186,3 @@ def field_layout(field: Any, fill: float) -> tuple[np.ndarray, np.ndarray, np.nd
         lut = np.asarray(field.mu_lut, dtype=np.float64)
         return field.class_index, np.where(np.asarray(field.pass_lut), lut, fill), np.asarray(field.pass_lut)
     return dense_layout(field.friction, field.passable, fill)
-
-
-def physics_move_costs(physics: "Physics", rows: Any, cols: Any, moves: Any, n: int = 16, kind: str = "energy",
-                       constraints: bool = True) -> np.ndarray:
-    """:func:`move_cost` for a :class:`ompl_field.physics.Physics` (its field, vehicle and
-    objective ``kind``) of the moves with indices ``moves`` of ``move_set(n)`` from the
-    cells ``(rows, cols)`` (broadcast arrays); ``inf`` where not allowed."""
-    from .lattice import move_table
-
-    tab = move_table(n)
-    r, c, m = (np.ascontiguousarray(a, dtype=np.int64) for a in np.broadcast_arrays(rows, cols, moves))
-    shape = r.shape
-    r, c, m = r.reshape(-1), c.reshape(-1), m.reshape(-1)
-    if len(m) and (m.min() < 0 or m.max() >= n):
-        raise ValueError(f"move indices must be in 0..{n - 1}")
-    out = np.empty(r.shape[0])
-    f = physics.field
-    uniform, terrain, mc = physics._objective_codes(kind)
-    ci, mu_lut, pass_lut = field_layout(f, physics.uniform_mu)
-    left, _, _, top = f.bounds
-    move_costs(f.z_filled, ci, mu_lut, pass_lut, r, c, m, tab.dr, tab.dc, tab.ux, tab.uy, tab.step, tab.pieces, tab.cross,
-               tab.n_cross, float(f.cell_size), float(left), float(top), physics.weight, physics.uniform_mu,
-               physics.tan_asc, physics.tan_desc, physics.tan_cross, float(physics.max_cross), uniform, terrain, mc,
-               bool(constraints), out)
-    return out.reshape(shape)
-
-
-def move_cost_grid(physics: "Physics", n: int = 16, kind: str = "energy", constraints: bool = True) -> np.ndarray:
-    """``(n, rows, cols)`` costs of every move of ``move_set(n)`` from every cell (for n = 8
-    the lattice of :meth:`ompl_field.physics.Physics.lattice`, bit for bit)."""
-    rows, cols = physics.field.shape
-    m, r, c = np.meshgrid(np.arange(n), np.arange(rows), np.arange(cols), indexing="ij")
-    return physics_move_costs(physics, r, c, m, n, kind, constraints)

@@ -36,14 +36,14 @@ from typing import Any, Callable, NamedTuple, Optional, Union
 import numpy as np
 
 from . import _physics_kernel as _pk
-from .lattice import DC, DR, STEP, UX, UY, move_set, subdivide
+from .lattice import DC, DR, STEP, UX, UY, move_set, move_table, subdivide
 from .objective_kinds import ENERGY_KINDS, OBJECTIVES, objective_kind
 from .terrain import FieldModel
 from .vehicles import Vehicle
 
 __all__ = ["DR", "DC", "UX", "UY", "STEP", "OBJECTIVES", "ENERGY_KINDS", "LATTICE_CACHE_BYTES",
            "LATTICE_BLOCK_CELLS", "clear_lattice_cache", "lattice_cache_info", "LatticeCacheInfo", "v_theta",
-           "Physics", "Pieces", "PieceFigures", "LatticeArrays"]
+           "Physics", "Pieces", "PieceFigures", "LatticeArrays", "physics_move_costs", "move_cost_grid"]
 
 ArrayLike = Union[np.ndarray, float]
 
@@ -281,7 +281,6 @@ class Physics:
         key = (moves, kind, constraints)
         held = self._move_lattices
         if key not in held:
-            from ._segment_kernel import move_cost_grid
 
             cm = np.ascontiguousarray(move_cost_grid(self, moves, kind, constraints).transpose(1, 2, 0))
             cm.flags.writeable = False
@@ -377,3 +376,36 @@ class Physics:
         h_a, h_b = self.heuristic_params(kind)
         cost.flags.writeable = False  # shared: nobody may edit it
         return LatticeArrays(cost, h_a, h_b, kind, constraints)
+
+
+def physics_move_costs(physics: "Physics", rows: Any, cols: Any, moves: Any, n: int = 16, kind: str = "energy",
+                       constraints: bool = True) -> np.ndarray:
+    """:func:`ompl_field._segment_kernel.move_cost` for a :class:`Physics` (its field, vehicle and
+    objective ``kind``) of the moves with indices ``moves`` of ``move_set(n)`` from the
+    cells ``(rows, cols)`` (broadcast arrays); ``inf`` where not allowed."""
+    from ._segment_kernel import field_layout, move_costs
+
+    tab = move_table(n)
+    r, c, m = (np.ascontiguousarray(a, dtype=np.int64) for a in np.broadcast_arrays(rows, cols, moves))
+    shape = r.shape
+    r, c, m = r.reshape(-1), c.reshape(-1), m.reshape(-1)
+    if len(m) and (m.min() < 0 or m.max() >= n):
+        raise ValueError(f"move indices must be in 0..{n - 1}")
+    out = np.empty(r.shape[0])
+    f = physics.field
+    uniform, terrain, mc = physics._objective_codes(kind)
+    ci, mu_lut, pass_lut = field_layout(f, physics.uniform_mu)
+    left, _, _, top = f.bounds
+    move_costs(f.z_filled, ci, mu_lut, pass_lut, r, c, m, tab.dr, tab.dc, tab.ux, tab.uy, tab.step, tab.pieces, tab.cross,
+               tab.n_cross, float(f.cell_size), float(left), float(top), physics.weight, physics.uniform_mu,
+               physics.tan_asc, physics.tan_desc, physics.tan_cross, float(physics.max_cross), uniform, terrain, mc,
+               bool(constraints), out)
+    return out.reshape(shape)
+
+
+def move_cost_grid(physics: "Physics", n: int = 16, kind: str = "energy", constraints: bool = True) -> np.ndarray:
+    """``(n, rows, cols)`` costs of every move of ``move_set(n)`` from every cell (for n = 8
+    the lattice of :meth:`ompl_field.physics.Physics.lattice`, bit for bit)."""
+    rows, cols = physics.field.shape
+    m, r, c = np.meshgrid(np.arange(n), np.arange(rows), np.arange(cols), indexing="ij")
+    return physics_move_costs(physics, r, c, m, n, kind, constraints)

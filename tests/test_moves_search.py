@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import ompl_field as of
-from ompl_field._segment_kernel import move_cost_grid
+from ompl_field.physics import move_cost_grid
 from ompl_field.lattice import move_set
 from ompl_field.physics import Physics
 from ompl_field.search import field_search

@@ -7,7 +7,7 @@ import pytest
 
 import ompl_field as of
 from ompl_field import lattice as L
-from ompl_field._segment_kernel import move_cost_grid, physics_move_costs
+from ompl_field.physics import move_cost_grid, physics_move_costs
 from ompl_field.objective_kinds import OBJECTIVES
 from ompl_field.physics import Physics
 
