@@ -13,15 +13,35 @@ from ompl_field.physics import DC, DR, Physics
 from ompl_field.search import field_search, grid_search, lattice_search
 
 
-def networkx_heading_cost(phys, table, start, goal):
-    """Dijkstra by networkx on the explicitly built (cell, heading) graph."""
+def networkx_heading_cost(phys, table, start, goal, start_allowed=None):
+    """Dijkstra by networkx on the explicitly built (cell, heading) graph; the first move
+    limited to ``start_allowed`` (as well as to the vehicle's stance) when given."""
     G = heading_graph(phys, table, start)
+    if start_allowed is not None:
+        for k in range(8):
+            first = ("S", (start[0] + int(DR[k]), start[1] + int(DC[k]), k))
+            if not start_allowed[k] and G.has_edge(*first):
+                G.remove_edge(*first)
     for h in range(8):
         G.add_edge((goal[0], goal[1], h), "T", weight=0.0)
     try:
         return nx.dijkstra_path_length(G, "S", "T")
     except (nx.NetworkXNoPath, nx.NodeNotFound):
         return math.inf
+
+
+def assert_route(res, table, lat, want, seed):
+    """``res`` costs ``want`` and its route obeys ``table`` and sums to it move by move;
+    returns the route's headings (None when ``want`` is inf: then ``res`` has no route)."""
+    if math.isinf(want):
+        assert math.isinf(res.costs[0]), seed
+        return None
+    assert res.costs[0] == pytest.approx(want, rel=1e-9), seed
+    rows, cols, heads = res.paths[0]
+    assert table[heads[1:-1], heads[2:]].all()  # the route obeys the turn table
+    moves = [lat.cost[heads[i + 1], rows[i], cols[i]] for i in range(len(rows) - 1)]
+    assert sum(moves) == pytest.approx(want, rel=1e-9), seed
+    return heads
 
 
 def check_block_vs_networkx(block, table=None):
@@ -44,18 +64,9 @@ def check_block_vs_networkx(block, table=None):
         full = lattice_search(lat.cost, tuple(s), [tuple(g)], relax=False, **kw)
         fallback += res.extra.get("heading_goals", 0)
         want = networkx_heading_cost(phys, table, tuple(s), tuple(g))
-        for got in (res.costs[0], full.costs[0]):
-            if math.isinf(want):
-                assert math.isinf(got), seed
-            else:
-                assert got == pytest.approx(want, rel=1e-9), seed
-        if not math.isinf(want):
-            reachable += 1
-            for r in (res, full):
-                rows, cols, heads = r.paths[0]
-                assert table[heads[1:-1], heads[2:]].all()  # the returned route obeys the turn table
-                moves = [lat.cost[heads[i + 1], rows[i], cols[i]] for i in range(len(rows) - 1)]
-                assert sum(moves) == pytest.approx(want, rel=1e-9)
+        for r in (res, full):
+            assert_route(r, table, lat, want, seed)
+        reachable += not math.isinf(want)
     assert reachable >= 35  # the oracle must compare real routes, not only "no route"
     return fallback
 
@@ -88,33 +99,13 @@ def test_full_heading_search_with_any_turn_table_vs_networkx():
         cells = np.argwhere(f.passable)
         s, g = (tuple(int(v) for v in c) for c in cells[rng.choice(len(cells), 2, replace=False)])
         ok0 = phys.start_headings(s) & (rng.random(8) < 0.7)
-        G = heading_graph(phys, table, s)
-        for h in range(8):
-            G.add_edge((g[0], g[1], h), "T", weight=0.0)
-        want_vehicle = networkx_heading_cost(phys, table, s, g)
-        if "S" in G:
-            G.remove_node("S")  # the random start restriction's first moves instead
-        for k in np.flatnonzero(ok0 & np.isfinite(lat.cost[:, s[0], s[1]])):
-            G.add_edge("S", (s[0] + int(DR[k]), s[1] + int(DC[k]), int(k)), weight=float(lat.cost[k, s[0], s[1]]))
-        try:
-            want = nx.dijkstra_path_length(G, "S", "T")
-        except (nx.NetworkXNoPath, nx.NodeNotFound):
-            want = math.inf
         kernel = field_search(phys, s, [g], table=table, relax=False)
         stored = lattice_search(lat.cost, s, [g], cell_size=f.cell_size, z=f.z_filled, allowed=table, h_a=lat.h_a,
                                 h_b=lat.h_b, start_allowed=ok0, relax=False)
-        for res, w in ((kernel, want_vehicle), (stored, want)):
-            if math.isinf(w):
-                assert math.isinf(res.costs[0]), seed
-                continue
-            reachable += 1
-            assert res.costs[0] == pytest.approx(w, rel=1e-9), seed
-            rows, cols, heads = res.paths[0]
-            assert table[heads[1:-1], heads[2:]].all()  # the route obeys the table
-            moves = [lat.cost[heads[i + 1], rows[i], cols[i]] for i in range(len(rows) - 1)]
-            assert sum(moves) == pytest.approx(w, rel=1e-9)
-        if np.isfinite(want):
-            assert ok0[stored.paths[0][2][1]]  # the first move is one the start allows
+        for res, first in ((kernel, None), (stored, ok0)):
+            heads = assert_route(res, table, lat, networkx_heading_cost(phys, table, s, g, start_allowed=first), seed)
+            reachable += heads is not None
+            assert heads is None or first is None or first[heads[1]]  # a first move the start allows
     assert reachable >= 40
 
 
@@ -244,26 +235,12 @@ def test_backward_first_relaxation_vs_networkx():
         res = lattice_search(lat.cost, s, [g], cell_size=f.cell_size, z=f.z_filled, allowed=no90, h_a=lat.h_a,
                              h_b=lat.h_b, start_allowed=ok0)
         used += res.extra.get("relaxation") == "backward"
-        G = heading_graph(phys, no90, s)
-        for k in range(8):
-            if not ok0[k] and G.has_edge("S", (s[0] + int(DR[k]), s[1] + int(DC[k]), k)):
-                G.remove_edge("S", (s[0] + int(DR[k]), s[1] + int(DC[k]), k))
-        for k in range(8):
-            G.add_edge((g[0], g[1], k), "T", weight=0.0)
-        try:
-            want = nx.dijkstra_path_length(G, "S", "T")
-        except (nx.NetworkXNoPath, nx.NodeNotFound):
-            want = math.inf
-        if math.isinf(want):
-            assert math.isinf(res.costs[0]), seed
+        heads = assert_route(res, no90, lat, networkx_heading_cost(phys, no90, s, g, start_allowed=ok0), seed)
+        if heads is None:
             continue
         reachable += 1
-        assert res.costs[0] == pytest.approx(want, rel=1e-9), seed
-        rows, cols, heads = res.paths[0]
-        assert (rows[0], cols[0]) == s and (rows[-1], cols[-1]) == g
-        assert ok0[heads[1]] and no90[heads[1:-1], heads[2:]].all()
-        moves = [lat.cost[heads[i + 1], rows[i], cols[i]] for i in range(len(rows) - 1)]
-        assert sum(moves) == pytest.approx(want, rel=1e-9)
+        rows, cols, _ = res.paths[0]
+        assert (rows[0], cols[0]) == s and (rows[-1], cols[-1]) == g and ok0[heads[1]]
     assert used == 60 and reachable >= 30
 
 
