@@ -453,9 +453,11 @@ class _Store:
     """The kernel's per-state arrays: dense (indexed by state) or a sparse open-addressing
     table (memory for the states reached only), ``g`` (float64, the sign bit set once
     closed) and ``parent`` (int32, int64 from 2**31 states or in the sparse table; None
-    when ``track`` is False); with the heap of (key, state) pairs and the kernel's counters."""
+    when ``track`` is False); with the heap of (key, state) pairs, the kernel's counters and,
+    for ``cover_cells`` > 0, its per-cell ``cover`` mask (uint32, zeros; else None)."""
 
-    def __init__(self, n_states: int, seeds: Sequence[int], *, sparse: bool = False, track: bool = True) -> None:
+    def __init__(self, n_states: int, seeds: Sequence[int], *, sparse: bool = False, track: bool = True,
+                 cover_cells: int = 0) -> None:
         if sparse:
             cap = 1 << max(12, (4 * len(seeds)).bit_length())
             self.keys: Optional[np.ndarray] = np.full(cap, -1, dtype=np.int64)
@@ -469,7 +471,7 @@ class _Store:
         self.heap = np.zeros(2 * max(1 << 14, 2 * len(seeds)))
         self.heap[1:2 * len(seeds):2] = seeds  # all keys 0: already a heap
         self.counters = np.array([len(seeds), 0, 0, 0], dtype=np.int64)
-        self.cover: Optional[np.ndarray] = None  # the kernel's ``cover`` (set by the caller)
+        self.cover = np.zeros(cover_cells, dtype=np.uint32) if cover_cells > 0 else None
         for s in seeds:
             self.g[self.slot(s)] = 0.0
 
@@ -635,9 +637,10 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
         # a search over cells on the field keeps no parents: the route is read back from
         # the costs (K.descend), 4 B per cell less
         lean = not heading and source.src == K.SRC_FIELD
-        st = _Store(n_states, [start_state], sparse=heading and htab is not None, track=not lean)
-        if heading and htab is None and hmode != K.H_PAPER:  # (the paper's heuristic depends on the move)
-            st.cover = np.zeros(n_cells, dtype=np.uint32)
+        # the full heading search's mask of moves taken (the paper's heuristic depends on the move)
+        full = heading and htab is None and hmode != K.H_PAPER
+        st = _Store(n_states, [start_state], sparse=heading and htab is not None, track=not lean,
+                    cover_cells=n_cells if full else 0)
         step = _runner(source, st, allowed=allowed, goal_id=goal_id, n_goals=n_goals, hmode=hmode, h_a=h_a, h_b=h_b,
                        goal=goals[0], ht=ht, stop_key=np.inf, settled=settled, chunk=chunk, start_cell=start_cell,
                        start_allowed=start_allowed, single=single, reverse=False)
