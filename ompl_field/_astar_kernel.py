@@ -37,7 +37,8 @@ from . import _segment_kernel as _sk
 from .lattice import DC, DR, STEP  # noqa: F401  (re-exported: the 8-move set)
 
 RUNNING, DONE, EXHAUSTED, GROW, GROW_STORE = 0, 1, 2, 3, 4
-H_NONE, H_LINEAR, H_PAPER, H_TABLE, H_EUCLID = 0, 1, 2, 3, 4
+H_NONE, H_LINEAR, H_PAPER, H_TABLE, H_EUCLID, H_BIDIR = 0, 1, 2, 3, 4, 5
+M_MU, M_TOP, M_FWD, M_BWD, M_OR, M_OC = 0, 1, 2, 3, 4, 5  # the slots of a bidirectional search's ``meet``
 SRC_CUBE, SRC_FIELD, SRC_WEIGHTS = 0, 1, 2
 from ._physics_kernel import F_CONSTRAINTS, F_MC, F_TERRAIN, F_UNIFORM, P_CELL  # noqa: F401,E402
 from ._physics_kernel import P_MAXCROSS, P_TASC, P_TCROSS, P_TDESC, P_UMU, P_WEIGHT  # noqa: F401,E402
@@ -113,6 +114,44 @@ def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, step_k):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _bound(nd, h_a, dr, dc, cell_size):
+    """``h_a`` times the length of the shortest ``nd``-move route over (dr, dc) cells
+    (octile for the 8 moves, the straight line for the longer move sets)."""
+    adr = abs(dr)
+    adc = abs(dc)
+    if nd == 8:
+        dist = adr + _SQRT2M1 * adc if adr > adc else adc + _SQRT2M1 * adr
+    else:
+        dist = math.sqrt(float(adr * adr + adc * adc))
+    return h_a * dist * cell_size
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _potential(nd, h_a, h_b, z, zg, r, c, goal_r, goal_c, meet, cell_size, reverse):
+    """A bidirectional side's key offset at cell (r, c): half of (the bound to its goal
+    minus the bound from its own start); both bounds are ``H_LINEAR``'s (clipped at 0),
+    the climb counted along the forward direction (``reverse``: this side runs backward)."""
+    orr = np.int64(meet[M_OR])
+    occ = np.int64(meet[M_OC])
+    to_goal = _bound(nd, h_a, r - goal_r, c - goal_c, cell_size)
+    from_start = _bound(nd, h_a, r - orr, c - occ, cell_size)
+    if h_b != 0.0:
+        zq = np.float64(z[r, c])
+        zo = np.float64(z[orr, occ])
+        if reverse:  # own goal = the route's start, own start = the route's goal
+            to_goal += h_b * (zq - zg)
+            from_start += h_b * (zo - zq)
+        else:
+            to_goal += h_b * (zg - zq)
+            from_start += h_b * (zq - zo)
+    if to_goal < 0.0:
+        to_goal = 0.0
+    if from_start < 0.0:
+        from_start = 0.0
+    return 0.5 * (to_goal - from_start)
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _long_move(z, ci, mu_lut, pass_lut, prm, flg, r, c, k, mdr, mdc, mux, muy, mstep, mpieces, mcross, mncross, geo):
     """:func:`ompl_field._segment_kernel.move_cost` of move k from cell (r, c)."""
     return _sk.move_cost(z, ci, mu_lut, pass_lut, r, c, mdr[k], mdc[k], mux[k], muy[k], mstep[k], mpieces[k], mcross[k],
@@ -152,7 +191,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                  mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross, geo,
                  allowed, goal_id, n_goals, hmode, h_a, h_b, goal_r, goal_c, ht, stop_key,
                  keys, g, parent, heap, counters, settled, max_expansions, start_cell, start_allowed,
-                 single_goal, reverse, cover):
+                 single_goal, reverse, cover, g_other, meet):
     """Advance the search by at most ``max_expansions`` expansions.
 
     The cost source is ``w`` (SRC_WEIGHTS) if it is not None, else ``cube`` (SRC_CUBE)
@@ -195,6 +234,20 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     Such a state is not pushed (its cost is kept for the route; a goal's states are
     pushed all the same), or not expanded when it became so after its push. Costs are
     those of the full search.
+
+    ``g_other`` (None, or with ``hmode == H_BIDIR``): the costs of the opposite search of
+    a bidirectional search over cells (one forward from the start, one with ``reverse``
+    from the goal; each is the other's ``g_other``), run alternately, in chunks, by the
+    caller, with ``meet`` (float64) = [the best route found through a cell closed by one
+    side and reached by the other (``M_MU``, ``inf`` at first), the opposite heap's least
+    key (``M_TOP``, set by the caller before each call), that route's forward and
+    backward states (``M_FWD``, ``M_BWD``), this side's own start cell (``M_OR``,
+    ``M_OC``)]. Both sides run A* on one potential, ``p = (pi_goal - pi_start) / 2`` with
+    the ``H_LINEAR`` bounds to the goal and from the start, forward ``+p``, backward
+    ``-p`` (both consistent: Ikeda et al.'s average potential). The search is over (DONE)
+    once the next key plus the opposite side's least key reaches ``meet[M_MU]``: no route
+    through a state open on both sides can then cost less (Goldberg & Harrelson's
+    stopping rule for A* with potentials).
 
     ``counters`` = [heap size, settled goals, expansions, states in the sparse table].
     Returns the status; ``GROW`` when the heap array may not hold the next expansion's
@@ -251,6 +304,11 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
             counters[0] = n
             counters[2] += done
             return DONE
+        if g_other is not None:
+            if fk + meet[M_TOP] >= meet[M_MU]:  # no cheaper route than meet's is left
+                counters[0] = n
+                counters[2] += done
+                return DONE
         g[si] = -gs
         done += 1
         at_start = s == start_state
@@ -277,6 +335,12 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     counters[0] = n
                     counters[2] += done
                     return DONE
+        if g_other is not None:  # a route through this cell, if the other side reached it
+            mu = gs + abs(g_other[cell])
+            if mu < meet[M_MU]:
+                meet[M_MU] = mu
+                meet[M_FWD] = cell if reverse else s
+                meet[M_BWD] = s if reverse else cell
         todo = 0  # with ``cover``: the moves still to relax, as bits
         if cover is not None:
             covered = np.int64(cover[cell])
@@ -372,6 +436,8 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                         hv += h_b * (zg - np.float64(z[rq, cq]))
                     if hv < 0.0:
                         hv = 0.0
+                elif meet is not None:  # (H_BIDIR: comes with meet, so this branch is compiled only then)
+                    hv = _potential(nd, h_a, h_b, z, zg, rq, cq, goal_r, goal_c, meet, cell_size, reverse)
                 else:
                     hv = _h(hmode, h_a, h_b, z, zg, rq, cq, goal_r, goal_c, cell_size, ce, mstep[k])
                 if keys is not None:

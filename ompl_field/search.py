@@ -534,20 +534,23 @@ def _drive(step, should_stop) -> Optional[int]:
 def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_id: Optional[np.ndarray],
             n_goals: int, hmode: int, h_a: float, h_b: float, goal: Cell, ht: Optional[np.ndarray],
             stop_key: float, settled: np.ndarray, chunk: int, start_cell: int, start_allowed: np.ndarray,
-            single: int, reverse: bool):
+            single: int, reverse: bool, g_other: Optional[np.ndarray] = None, meet: Optional[np.ndarray] = None,
+            done: Optional[Callable[[], int]] = None):
     """A ``step()`` for :func:`_drive`: one kernel chunk, growing the heap and the sparse
-    table as the kernel asks."""
+    table as the kernel asks (``g_other``, ``meet``: one side of a bidirectional search,
+    :func:`K.search_chunk`; ``done()``: the expansions to report, default this search's)."""
     mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross = _moves(source.moves)
     nd = 1 << sh
     cube = source.cube if source.src == K.SRC_CUBE else None
     w = source.w if source.src == K.SRC_WEIGHTS else None
     # progress: expansions out of the states there are (ompl_field.progress; free unless shown)
-    label = "cost-to-go" if reverse else ("heading search" if allowed is not None else "search")
+    label = "cost-to-go" if reverse and g_other is None else ("heading search" if allowed is not None else "search")
     total = source.rows * source.cols * (nd if allowed is not None else 1)
+    count = done if done is not None else (lambda: int(st.counters[2]))
 
     def step() -> int:
         code = chunk_step()
-        report(label, min(int(st.counters[2]), total - 1) if code == K.RUNNING else total, total)
+        report(label, min(count(), total - 1) if code == K.RUNNING else total, total)
         return code
 
     def chunk_step() -> int:
@@ -559,7 +562,7 @@ def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_
                                   mcross, mncross, source.geo, allowed,
                                   goal_id, n_goals, hmode, h_a, h_b, goal[0], goal[1], ht, stop_key, st.keys, st.g,
                                   st.parent, st.heap, st.counters, settled, chunk, start_cell, start_allowed,
-                                  single, reverse, st.cover)
+                                  single, reverse, st.cover, g_other, meet)
             if code == K.GROW:
                 st.grow_heap()
             elif code == K.GROW_STORE:
@@ -596,6 +599,85 @@ def _cost_to_go(source: _Source, goals: Sequence[Cell], should_stop: StopFn, chu
     return table, expansions
 
 
+#: The cost sources whose one-goal searches over cells run from both ends (measured
+#: faster; the field's not yet: its second cost array would raise the peak memory).
+BIDIRECTIONAL_SOURCES = frozenset({K.SRC_WEIGHTS, K.SRC_CUBE})
+_BIDIR_HMODES = (K.H_LINEAR, K.H_EUCLID, K.H_NONE)
+# a bidirectional side runs this many expansions before the other side's turn
+BIDIR_CHUNK = 1 << 15
+
+
+def _bidirectional(source: _Source, start: Cell, goal: Cell, hmode: int, h_a: float, h_b: float,
+                   should_stop: StopFn, chunk: int):
+    """One goal over cells, searched from both ends at once (:func:`K.search_chunk`'s
+    ``H_BIDIR``): a forward A* from the start and a backward one from the goal, in turns
+    of :data:`BIDIR_CHUNK` expansions, until the route through the best meeting cell is
+    proved least (or one side settles the other's end). Returns what :func:`_search` does."""
+    rows, cols = source.rows, source.cols
+    n_cells = rows * cols
+    (sr, sc), (gr, gc) = start, goal
+    start_cell, goal_cell = sr * cols + sc, gr * cols + gc
+    if hmode == K.H_NONE:
+        h_a = h_b = 0.0  # (the potential is then 0: bidirectional Dijkstra)
+    lean = source.src == K.SRC_FIELD  # routes read back from the costs (K.descend), no parents
+    fwd = _Store(n_cells + 1, [n_cells], track=not lean)
+    bwd = _Store(n_cells + 1, [goal_cell], track=not lean)
+    meet = np.array([np.inf, 0.0, -1.0, -1.0, 0.0, 0.0])
+    settled_f = np.full(1, -1, dtype=np.int64)
+    settled_b = np.full(1, -1, dtype=np.int64)
+    ones = np.ones(source.moves, dtype=np.bool_)
+    bchunk = max(1, min(int(chunk), BIDIR_CHUNK))
+    both = (lambda: int(fwd.counters[2] + bwd.counters[2]))
+    common: dict[str, Any] = dict(allowed=None, goal_id=None, n_goals=1, hmode=K.H_BIDIR, h_a=h_a, h_b=h_b, ht=None,
+                                  stop_key=np.inf, chunk=bchunk, start_allowed=ones, meet=meet, done=both)
+    step_f = _runner(source, fwd, goal=goal, settled=settled_f, start_cell=start_cell, single=goal_cell,
+                     reverse=False, g_other=bwd.g, **common)
+    step_b = _runner(source, bwd, goal=start, settled=settled_b, start_cell=-1, single=start_cell, reverse=True,
+                     g_other=fwd.g, **common)
+    sides = ((step_f, bwd, (sr, sc)), (step_b, fwd, (gr, gc)))
+    code = K.RUNNING
+    while code == K.RUNNING:
+        for step, other, own_start in sides:
+            if _stopped(should_stop):
+                return "timeout", np.full(1, np.inf), [None], both()
+            meet[K.M_TOP] = other.heap[0] if other.counters[0] > 0 else np.inf
+            meet[K.M_OR], meet[K.M_OC] = own_start
+            code = step()
+            if code != K.RUNNING:
+                break
+
+    def forward_cells(state: int) -> Optional[np.ndarray]:  # start .. the cell of state
+        if state == n_cells:
+            return np.array([start_cell])
+        if lean:
+            return _descend(source, fwd.g, start_cell, ones, state, backward=False)
+        assert fwd.parent is not None
+        return np.concatenate([[start_cell], K.trace(None, fwd.parent, state, False, n_cells, 1)[1:]])
+
+    def backward_cells(cell: int) -> Optional[np.ndarray]:  # cell .. the goal
+        if lean:
+            return _descend(source, bwd.g, cell, ones, goal_cell, backward=True)
+        assert bwd.parent is not None
+        return K.trace(None, bwd.parent, cell, False, n_cells, 1)[::-1].copy()
+
+    if settled_f[0] >= 0:
+        cost, cells = fwd.value(goal_cell), forward_cells(goal_cell)
+    elif settled_b[0] >= 0:
+        cost, cells = bwd.value(start_cell), backward_cells(start_cell)
+    elif not np.isfinite(meet[K.M_MU]):  # one side ran out of states: the goal cannot be reached
+        return "exhausted", np.full(1, np.inf), [None], both()
+    else:
+        f_state, b_cell = int(meet[K.M_FWD]), int(meet[K.M_BWD])
+        cost = fwd.value(f_state) + bwd.value(b_cell)
+        head, tail = forward_cells(f_state), backward_cells(b_cell)
+        cells = None if head is None or tail is None else np.concatenate([head, tail[1:]])
+    if cells is None:  # (flat zero-cost ground can defeat K.descend) search again, keeping parents
+        keep = source._replace(src=_SRC_FIELD_WITH_PARENTS)
+        return _bidirectional(keep, start, goal, hmode, h_a, h_b, should_stop, chunk)
+    heads = _headings_of(cells, cols, source.moves)
+    return "done", np.array([cost]), [(cells // cols, cells % cols, heads)], both()
+
+
 def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, start_allowed: np.ndarray,
             should_stop: StopFn, chunk: int, allowed: Optional[np.ndarray], goals: Sequence[Cell],
             htab: Optional[np.ndarray] = None):
@@ -624,6 +706,10 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
             if g != (sr, sc):
                 goal_id[g[0] * cols + g[1]] = i
 
+    if (single >= 0 and not heading and htab is None and hmode in _BIDIR_HMODES and bool(start_allowed.all())
+            and source.src in BIDIRECTIONAL_SOURCES):
+        status, c1, p1, expansions = _bidirectional(source, start, goals[0], hmode, h_a, h_b, should_stop, chunk)
+        return status, np.full(len(goals), c1[0]), [p1[0]] * len(goals), expansions
     n_states = n_cells * nd + 1 if heading else n_cells + 1
     ht = None
     if htab is not None:

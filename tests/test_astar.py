@@ -422,3 +422,88 @@ def test_a_route_that_cannot_be_read_back_from_the_costs_is_searched_again_with_
         assert got.costs[0] == pytest.approx(w.costs[0], rel=1e-12) and np.isfinite(got.costs[0])
         rows, cols, _ = got.paths[0]
         assert (rows[0], cols[0]) == s and (rows[-1], cols[-1]) == g
+
+
+def _grid_graph(w, diag_len=math.sqrt(2)):
+    """networkx's 8-connected graph of an isotropic weight grid (MCP_Geometric's model)."""
+    G = nx.DiGraph()
+    rows, cols = w.shape
+    for r in range(rows):
+        for c in range(cols):
+            for k in range(8):
+                rq, cq = r + int(DR[k]), c + int(DC[k])
+                if 0 <= rq < rows and 0 <= cq < cols and np.isfinite(w[r, c]) and np.isfinite(w[rq, cq]):
+                    G.add_edge((r, c), (rq, cq), weight=0.5 * (w[r, c] + w[rq, cq]) * (diag_len if k % 2 else 1.0))
+    return G
+
+
+@pytest.mark.parametrize("heuristic", ["admissible", "none"])
+def test_bidirectional_search_vs_networkx_and_the_one_sided_search(heuristic, monkeypatch):
+    # a one-goal search over cells runs from both ends (search._bidirectional): the same
+    # cost as networkx's Dijkstra and as the one-sided search, and a route of real moves
+    # that sums to it; thin and holed grids, neighbours, unreachable goals, tiny turns
+    import ompl_field.search as S
+
+    both = S.BIDIRECTIONAL_SOURCES
+    met = 0
+    for seed in range(60):
+        rng = np.random.default_rng(seed)
+        rows, cols = int(rng.integers(1, 14)), int(rng.integers(2, 14))
+        w = rng.uniform(0.5, 10.0, (rows, cols))
+        w[rng.random(w.shape) < rng.uniform(0.0, 0.35)] = np.inf
+        free = np.argwhere(np.isfinite(w))
+        if len(free) < 2:
+            continue
+        s, g = (tuple(map(int, free[i])) for i in rng.choice(len(free), 2, replace=False))
+        G = _grid_graph(w)
+        try:
+            want = nx.dijkstra_path_length(G, s, g)
+        except (nx.NetworkXNoPath, nx.NodeNotFound):
+            want = math.inf
+        monkeypatch.setattr(S, "BIDIR_CHUNK", int(rng.integers(1, 6)))  # short turns: many meetings to weigh
+        monkeypatch.setattr(S, "BIDIRECTIONAL_SOURCES", both)
+        res = grid_search(w, s, [g, g], heuristic=heuristic)
+        monkeypatch.setattr(S, "BIDIRECTIONAL_SOURCES", frozenset())
+        one = grid_search(w, s, [g], heuristic=heuristic)
+        if math.isinf(want):
+            assert np.isinf(res.costs).all() and res.paths == [None, None] and res.status == "exhausted", seed
+            continue
+        assert res.costs[0] == res.costs[1] == pytest.approx(want, rel=1e-12), seed
+        assert one.costs[0] == pytest.approx(want, rel=1e-12), seed
+        pr, pc, _ = res.paths[0]
+        assert (pr[0], pc[0]) == s and (pr[-1], pc[-1]) == g, seed
+        steps = [((int(a), int(b)), (int(c), int(d))) for a, b, c, d in zip(pr[:-1], pc[:-1], pr[1:], pc[1:])]
+        assert all(G.has_edge(*e) for e in steps), seed
+        assert sum(G.edges[e]["weight"] for e in steps) == pytest.approx(want, rel=1e-12), seed
+        met += res.expansions < one.expansions
+    assert met > 0  # (the bidirectional search did run, and closed fewer cells somewhere)
+
+
+def test_bidirectional_stops_between_turns_and_on_the_stored_lattice_equals_networkx(monkeypatch):
+    import ompl_field.search as S
+
+    w = np.random.default_rng(1).uniform(1.0, 10.0, (30, 30))
+    calls = []
+    monkeypatch.setattr(S, "BIDIR_CHUNK", 50)
+    res = grid_search(w, (0, 0), [(29, 29)], should_stop=lambda: calls.append(1) or len(calls) > 3)
+    assert res.status == "timeout" and np.isinf(res.costs[0]) and res.paths == [None]
+    assert 0 < res.expansions <= 3 * 50
+    # the stored-lattice source (SRC_CUBE), backward side reading the reversed moves
+    rng = np.random.default_rng(2)
+    lat = np.full((8, 12, 12), np.inf)
+    for k in range(8):
+        ok = rng.random((12, 12)) < 0.8
+        lat[k][ok] = rng.uniform(0.1, 5.0, ok.sum())  # asymmetric: the move back costs another amount
+    G = nx.DiGraph()
+    for k in range(8):
+        for r, c in np.argwhere(np.isfinite(lat[k])):
+            rq, cq = r + int(DR[k]), c + int(DC[k])
+            if 0 <= rq < 12 and 0 <= cq < 12:
+                G.add_edge((int(r), int(c)), (int(rq), int(cq)), weight=lat[k, r, c])
+    for s, g in [((0, 0), (11, 11)), ((3, 9), (10, 1)), ((5, 5), (5, 6))]:
+        want = nx.dijkstra_path_length(G, s, g)
+        got = lattice_search(lat, s, [g], cell_size=1.0, h_a=0.1, h_b=0.0)
+        assert got.costs[0] == pytest.approx(want, rel=1e-12)
+        pr, pc, _ = got.paths[0]
+        steps = list(zip(zip(pr[:-1].tolist(), pc[:-1].tolist()), zip(pr[1:].tolist(), pc[1:].tolist())))
+        assert sum(G.edges[e]["weight"] for e in steps) == pytest.approx(want, rel=1e-12)
