@@ -30,7 +30,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 from . import _physics_kernel as _pk
 from . import _segment_kernel as _sk
@@ -43,6 +45,39 @@ SRC_CUBE, SRC_FIELD, SRC_WEIGHTS = 0, 1, 2
 from ._physics_kernel import F_CONSTRAINTS, F_MC, F_TERRAIN, F_UNIFORM, P_CELL  # noqa: F401,E402
 from ._physics_kernel import P_MAXCROSS, P_TASC, P_TCROSS, P_TDESC, P_UMU, P_WEIGHT  # noqa: F401,E402
 _SQRT2M1 = math.sqrt(2.0) - 1.0
+
+# A state's cost is stored as the bits of the float64 XOR those of +inf (``G_BITS`` arrays,
+# int64): a state not reached is all zero bits, so a store made by ``np.zeros`` takes
+# memory only for the pages the search touches. The sign bit (closed) is kept as it is.
+INF_BITS = 0x7FF0000000000000
+ZERO_BITS = INF_BITS  # the stored form of a cost of 0.0
+
+
+@intrinsic
+def _as_f64(typingctx, x):
+    """The float64 whose bits are the int64 ``x``."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+    return types.float64(types.int64), codegen
+
+
+@intrinsic
+def _as_bits(typingctx, x):
+    """The bits of the float64 ``x`` as an int64."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+    return types.int64(types.float64), codegen
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _gload(g, i):
+    """The cost stored at ``g[i]`` (``inf``: not reached; the sign bit set: closed)."""
+    return _as_f64(g[i] ^ INF_BITS)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _gstore(g, i, v):
+    g[i] = _as_bits(v) ^ INF_BITS
 
 
 # A 4-ary min-heap of (key, state) pairs interleaved in one float64 array (a state id is
@@ -175,7 +210,7 @@ def _slot(keys, s):
 
 @njit(cache=True, nogil=True)
 def rehash(keys, g, parent, new_keys, new_g, new_parent):
-    """Move a sparse state table into larger arrays (fresh: keys -1, g inf)."""
+    """Move a sparse state table into larger arrays (fresh: keys -1, g zeros)."""
     for i in range(keys.shape[0]):
         k = keys[i]
         if k >= 0:
@@ -220,10 +255,13 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     State store: dense (``keys`` None: ``g`` and ``parent`` indexed by state) or an
     open-addressing table (``keys`` of a power-of-two length, -1 = empty; ``g`` and
     ``parent`` per slot; :func:`rehash`), which costs memory only for the states the
-    search reaches. A closed state's ``g`` has its sign bit set (``-g``; the start's
+    search reaches. ``parent`` holds each parent state plus one (zeros: none). ``g`` holds
+    each cost in its stored form (int64, :data:`INF_BITS`:
+    zero bits for a state not reached, so a dense store of zeros takes memory only where
+    the search goes). A closed state's cost has its sign bit set (``-g``; the start's
     ``-0.0``): no closed array to read, and a closed state never passes ``ng < g``, so it
-    is never reopened; the caller reads costs as ``abs(g)``. ``parent`` None: parents are
-    not kept (a cost-to-go search needs none).
+    is never reopened; the caller reads costs as ``abs`` of them decoded. ``parent``
+    None: parents are not kept (a cost-to-go search needs none).
 
     ``cover`` (None, or with a dense store of heading states: uint32 per cell, zeros at
     first): bit k of ``cover[cell]`` is set once an expanded state of the cell has
@@ -297,7 +335,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
             si = _slot(keys, s)
         else:
             si = s
-        gs = g[si]
+        gs = _gload(g, si)
         if math.copysign(1.0, gs) < 0.0:  # closed already (a stale entry)
             continue
         if fk > stop_key:  # every open state's cost is above stop_key (the search is over)
@@ -309,7 +347,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                 counters[0] = n
                 counters[2] += done
                 return DONE
-        g[si] = -gs
+        _gstore(g, si, -gs)
         done += 1
         at_start = s == start_state
         if at_start:
@@ -336,7 +374,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     counters[2] += done
                     return DONE
         if g_other is not None:  # a route through this cell, if the other side reached it
-            mu = gs + abs(g_other[cell])
+            mu = gs + abs(_gload(g_other, cell))
             if mu < meet[M_MU]:
                 meet[M_MU] = mu
                 meet[M_FWD] = cell if reverse else s
@@ -381,7 +419,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                 nsi = _slot(keys, ns)
             else:
                 nsi = ns
-            gq = g[nsi]
+            gq = _gload(g, nsi)
             if math.copysign(1.0, gq) < 0.0:  # closed: no need to price the move
                 continue
             if heading and hmode != H_PAPER and gq < np.inf:
@@ -444,15 +482,15 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     if keys[nsi] < 0:
                         keys[nsi] = ns
                         counters[3] += 1
-                g[nsi] = ng
+                _gstore(g, nsi, ng)
                 if parent is not None:
-                    parent[nsi] = s
+                    parent[nsi] = s + 1  # (stored + 1: zeros = no parent)
                 if cover is not None:  # pushed only if it may relax a move no cheaper state of q will
                     u = np.int64(cover[q])
                     if abits[k] & ~u != 0:
                         b0 = q << sh
                         for j in range(nd):
-                            if j != k and abs(g[b0 + j]) <= ng:
+                            if j != k and abs(_gload(g, b0 + j)) <= ng:
                                 u |= abits[j]
                     if abits[k] & ~u == 0:  # (a goal's states are all pushed: one of them settles it)
                         if single_goal >= 0:
@@ -488,9 +526,9 @@ def trace(keys, parent, state, heading, n_cells, nd):
     while True:
         out, m = _append(out, m, s)
         if keys is not None:
-            p = parent[_slot(keys, s)]
+            p = parent[_slot(keys, s)] - 1
         else:
-            p = parent[s]
+            p = parent[s] - 1
         if s == start_state or p < 0:
             break
         s = p
@@ -530,7 +568,7 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
     """The cells of a least-cost route read back from the costs ``g`` of a finished search
     over cells, without parents: each step takes a neighbour whose cost plus the move's
     equals the cell's, bit for bit (the move is priced by the very functions the search
-    added; ``abs`` of ``g``, whose sign marks closed cells).
+    added; ``abs`` of the stored ``g``, whose sign marks closed cells).
 
     ``backward`` False: ``g`` is the forward search's (cost from ``start_cell``; the start
     slot ``g[rows * cols]``, its first moves limited by ``start_allowed``); the route is
@@ -554,7 +592,7 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
             break
         r = v // cols
         c = v - r * cols
-        gv = abs(g[v])
+        gv = abs(_gload(g, v))
         nxt = -1
         if not backward:  # from the start slot first
             sr = start_cell // cols
@@ -579,7 +617,7 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
             if ur < 0 or ur >= rows or uc < 0 or uc >= cols:
                 continue
             u = ur * cols + uc
-            gu = abs(g[u])
+            gu = abs(_gload(g, u))
             if not (gu < np.inf):
                 continue
             if backward:

@@ -142,8 +142,21 @@ def _codes_with_fill(lc_src: np.ndarray, no: Optional[np.ndarray]) -> np.ndarray
     return out
 
 
+#: GDAL's block cache while a field is read, in MB: each band is read whole, once, so a
+#: cache would only keep a copy of the file's blocks (by default up to 5 % of the RAM).
+READ_CACHE_MB = 16
+
+
 def read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: FrictionTable,
                cell_size: Optional[float]) -> G:
+    import rasterio
+
+    with rasterio.Env(GDAL_CACHEMAX=READ_CACHE_MB):
+        return _read_field(cls, dem, landcover, friction, cell_size)
+
+
+def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: FrictionTable,
+                cell_size: Optional[float]) -> G:
     from rasterio.enums import Resampling
     from rasterio.warp import calculate_default_transform, reproject, transform_bounds
 

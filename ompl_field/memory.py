@@ -2,7 +2,7 @@
 
 A query (one EnergyAStar run, as the command line plans) keeps, per cell of the grid
 (measured with tracemalloc as tests/test_bad_input.py::test_memory_estimate_is_honest
-does, on 500 x 500 cells: 14.3 bytes per cell with the default relaxation, 106 for the
+does, on 500 x 500 cells: 23.4 bytes per cell with the default relaxation, 106 for the
 full heading search, ``relax=False``):
 
 - the field (:class:`ompl_field.terrain.FieldModel`): float32 elevation, a uint8 class
@@ -11,8 +11,10 @@ full heading search, ``relax=False``):
 - nothing per move: the kernel prices each move when it relaxes it (a stored lattice of
   64 B per cell is built only on request, ``costs="lattice"``, and for tours on grids
   whose lattice fits the cache);
-- the relaxation's search over cells: a float64 g, 8 B (no parents: the route is read
-  back from the costs); after it, when the turn table binds, the cost-to-go table (8 B)
+- the relaxation's search over cells, from both ends: a float64 g for each side, 16 B at
+  most (no parents: the route is read back from the costs; the arrays take memory only
+  for the pages a side reaches, about half of them each on a corner-to-corner query);
+  after it, when the turn table binds, the cost-to-go table (8 B)
   and the heading search's sparse table (a few states per route cell);
 - the heap, about 2 B per cell at its largest;
 - the full heading search (``relax=False``) instead: 8 states per cell, each a float64 g
@@ -40,9 +42,9 @@ __all__ = ["FIELD_BYTES_PER_CELL", "LATTICE_BYTES_PER_CELL", "query_memory_bytes
 #: Bytes per cell of a FieldModel: float32 elevation, uint8 class index, float32 z_filled
 #: (a copy only where the DEM has nodata; the elevation itself otherwise).
 FIELD_BYTES_PER_CELL = 4 + 1 + 4
-#: Bytes per cell of the relaxation's search over cells: a float64 g (no parents: the
-#: route is read back from the costs).
-RELAXED_BYTES_PER_CELL = 8
+#: Bytes per cell of the relaxation's search over cells: a float64 g for each of its two
+#: sides (no parents: the route is read back from the costs).
+RELAXED_BYTES_PER_CELL = 8 + 8
 #: Bytes per cell of the cost-to-go table and the sparse heading search after it.
 HEADING_AFTER_RELAXATION_BYTES_PER_CELL = 8 + 2
 #: Bytes per state of the full heading search (float64 g, int32 parent; int64 from 2**31 states).

@@ -412,9 +412,8 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
         return SearchResult("timeout", np.full(len(goals), np.inf), [None] * len(goals), int(st.counters[2]),
                             time.perf_counter() - t0, extra)
     eb = int(st.counters[2])
-    table = st.g[:n_cells].reshape(rows, cols)
+    table = st.costs(n_cells).reshape(rows, cols)
     del st
-    np.abs(table, out=table)
     np.minimum(table, stop_key, out=table)
     extra.update(relaxed_expansions=eb, cost_to_go_expansions=eb, heading_goals=1)
     src_, start_, hmode, h_a, h_b, start_ok, stop_fn, chunk_ = args
@@ -451,9 +450,11 @@ def _stopped(should_stop: StopFn) -> bool:
 
 class _Store:
     """The kernel's per-state arrays: dense (indexed by state) or a sparse open-addressing
-    table (memory for the states reached only), ``g`` (float64, the sign bit set once
-    closed) and ``parent`` (int32, int64 from 2**31 states or in the sparse table; None
-    when ``track`` is False); with the heap of (key, state) pairs, the kernel's counters and,
+    table (memory for the states reached only), ``g`` (float64 costs in the kernel's stored
+    form, int64 :data:`K.INF_BITS`, the sign bit set once closed) and ``parent`` (the
+    parent state + 1; int32, int64 from 2**31 states or in the sparse table; None when
+    ``track`` is False), both zeros at first (the dense ones take memory only where the
+    search goes); with the heap of (key, state) pairs, the kernel's counters and,
     for ``cover_cells`` > 0, its per-cell ``cover`` mask (uint32, zeros; else None)."""
 
     def __init__(self, n_states: int, seeds: Sequence[int], *, sparse: bool = False, track: bool = True,
@@ -465,15 +466,17 @@ class _Store:
         else:
             self.keys = None
             n_slots = n_states
-        self.g = np.full(n_slots, np.inf)
+        # costs in the kernel's stored form (K.INF_BITS): zeros = not reached, so the
+        # operating system gives memory only to the pages the search touches
+        self.g = np.zeros(n_slots, dtype=np.int64)
         ptype = np.int64 if (sparse or n_states >= 2**31 - 1) else np.int32
-        self.parent: Optional[np.ndarray] = np.full(n_slots, -1, dtype=ptype) if track else None
+        self.parent: Optional[np.ndarray] = np.zeros(n_slots, dtype=ptype) if track else None  # (+1: 0 = none)
         self.heap = np.zeros(2 * max(1 << 14, 2 * len(seeds)))
         self.heap[1:2 * len(seeds):2] = seeds  # all keys 0: already a heap
         self.counters = np.array([len(seeds), 0, 0, 0], dtype=np.int64)
         self.cover = np.zeros(cover_cells, dtype=np.uint32) if cover_cells > 0 else None
         for s in seeds:
-            self.g[self.slot(s)] = 0.0
+            self.g[self.slot(s)] = K.ZERO_BITS
 
     def slot(self, s: int) -> int:
         """The slot of state ``s`` (inserted when new, in the sparse table)."""
@@ -487,11 +490,22 @@ class _Store:
         return i
 
     def value(self, s: int) -> float:
+        """The cost of state ``s`` (``inf``: not reached)."""
         if self.keys is None:
-            return abs(float(self.g[s]))
+            return _cost(self.g[s])
         assert self.keys is not None
         i = int(K.slot_of(self.keys, int(s)))
-        return abs(float(self.g[i])) if self.keys[i] == s else np.inf
+        return _cost(self.g[i]) if self.keys[i] == s else np.inf
+
+    def costs(self, n: int) -> np.ndarray:
+        """The first ``n`` costs as float64 (``inf``: not reached), decoded in place: the
+        store's costs are used up."""
+        bits = self.g[:n]
+        bits ^= K.INF_BITS
+        out = bits.view(np.float64)
+        np.abs(out, out=out)  # closed states have the sign bit set
+        self.g = np.empty(0, dtype=np.int64)
+        return out
 
     def grow_heap(self) -> None:
         """Double the heap keeping its first ``counters[0]`` entries."""
@@ -504,10 +518,15 @@ class _Store:
         """Double the sparse table."""
         assert self.keys is not None
         cap = 2 * self.keys.shape[0]
-        keys, g = np.full(cap, -1, dtype=np.int64), np.full(cap, np.inf)
-        parent = np.full(cap, -1, dtype=np.int64) if self.parent is not None else None
+        keys, g = np.full(cap, -1, dtype=np.int64), np.zeros(cap, dtype=np.int64)
+        parent = np.zeros(cap, dtype=np.int64) if self.parent is not None else None
         K.rehash(self.keys, self.g, self.parent, keys, g, parent)
         self.keys, self.g, self.parent = keys, g, parent
+
+
+def _cost(bits: Any) -> float:
+    """A cost from its stored form (:data:`K.INF_BITS`), the closed mark dropped."""
+    return abs(float(np.int64(np.int64(bits) ^ K.INF_BITS).view(np.float64)))
 
 
 def _descend(source: _Source, g: np.ndarray, start_cell: int, start_allowed: np.ndarray, end_cell: int,
@@ -591,17 +610,15 @@ def _cost_to_go(source: _Source, goals: Sequence[Cell], should_stop: StopFn, chu
     if _drive(step, should_stop) is None:
         return None, int(st.counters[2])
     expansions = int(st.counters[2])
-    table = st.g[:n_cells].reshape(rows, cols)
+    table = st.costs(n_cells).reshape(rows, cols)
     del st
-    np.abs(table, out=table)  # closed cells have the sign bit set
     if np.isfinite(stop_key):
         np.minimum(table, stop_key, out=table)
     return table, expansions
 
 
-#: The cost sources whose one-goal searches over cells run from both ends (measured
-#: faster; the field's not yet: its second cost array would raise the peak memory).
-BIDIRECTIONAL_SOURCES = frozenset({K.SRC_WEIGHTS, K.SRC_CUBE})
+#: The cost sources whose one-goal searches over cells run from both ends (measured faster).
+BIDIRECTIONAL_SOURCES = frozenset({K.SRC_WEIGHTS, K.SRC_CUBE, K.SRC_FIELD, _SRC_FIELD_WITH_PARENTS})
 _BIDIR_HMODES = (K.H_LINEAR, K.H_EUCLID, K.H_NONE)
 # a bidirectional side runs this many expansions before the other side's turn
 BIDIR_CHUNK = 1 << 15
