@@ -162,17 +162,15 @@ def _bound(nd, h_a, dr, dc, cell_size):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _potential(nd, h_a, h_b, z, zg, r, c, goal_r, goal_c, meet, cell_size, reverse):
+def _potential(nd, h_a, h_b, z, zg, zo, r, c, goal_r, goal_c, orr, occ, cell_size, reverse):
     """A bidirectional side's key offset at cell (r, c): half of (the bound to its goal
-    minus the bound from its own start); both bounds are ``H_LINEAR``'s (clipped at 0),
-    the climb counted along the forward direction (``reverse``: this side runs backward)."""
-    orr = np.int64(meet[M_OR])
-    occ = np.int64(meet[M_OC])
+    minus the bound from its own start (orr, occ), of elevation ``zo``); both bounds are
+    ``H_LINEAR``'s (clipped at 0), the climb counted along the forward direction
+    (``reverse``: this side runs backward)."""
     to_goal = _bound(nd, h_a, r - goal_r, c - goal_c, cell_size)
     from_start = _bound(nd, h_a, r - orr, c - occ, cell_size)
     if h_b != 0.0:
         zq = np.float64(z[r, c])
-        zo = np.float64(z[orr, occ])
         if reverse:  # own goal = the route's start, own start = the route's goal
             to_goal += h_b * (zq - zg)
             from_start += h_b * (zo - zq)
@@ -315,6 +313,18 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
             for k2 in range(nd):
                 if allowed[k, k2]:
                     abits[k] |= 1 << k2
+    mu = np.inf  # a bidirectional side's meet, in locals (written back when it improves)
+    top_o = np.inf
+    orr = 0
+    occ = 0
+    zo = 0.0
+    if meet is not None:
+        mu = meet[M_MU]
+        top_o = meet[M_TOP]
+        orr = np.int64(meet[M_OR])
+        occ = np.int64(meet[M_OC])
+        if h_b != 0.0:
+            zo = np.float64(z[orr, occ])
     done = 0
     while done < max_expansions:
         if n == 0:
@@ -343,7 +353,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
             counters[2] += done
             return DONE
         if g_other is not None:
-            if fk + meet[M_TOP] >= meet[M_MU]:  # no cheaper route than meet's is left
+            if fk + top_o >= mu:  # no cheaper route than meet's is left
                 counters[0] = n
                 counters[2] += done
                 return DONE
@@ -374,9 +384,10 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     counters[2] += done
                     return DONE
         if g_other is not None:  # a route through this cell, if the other side reached it
-            mu = gs + abs(_gload(g_other, cell))
-            if mu < meet[M_MU]:
-                meet[M_MU] = mu
+            via = gs + abs(_gload(g_other, cell))
+            if via < mu:
+                mu = via
+                meet[M_MU] = via
                 meet[M_FWD] = cell if reverse else s
                 meet[M_BWD] = s if reverse else cell
         todo = 0  # with ``cover``: the moves still to relax, as bits
@@ -475,7 +486,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     if hv < 0.0:
                         hv = 0.0
                 elif meet is not None:  # (H_BIDIR: comes with meet, so this branch is compiled only then)
-                    hv = _potential(nd, h_a, h_b, z, zg, rq, cq, goal_r, goal_c, meet, cell_size, reverse)
+                    hv = _potential(nd, h_a, h_b, z, zg, zo, rq, cq, goal_r, goal_c, orr, occ, cell_size, reverse)
                 else:
                     hv = _h(hmode, h_a, h_b, z, zg, rq, cq, goal_r, goal_c, cell_size, ce, mstep[k])
                 if keys is not None:
@@ -485,6 +496,15 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                 _gstore(g, nsi, ng)
                 if parent is not None:
                     parent[nsi] = s + 1  # (stored + 1: zeros = no parent)
+                if g_other is not None:
+                    via = ng + abs(_gload(g_other, nsi))  # a route through q, if the other side reached it
+                    if via < mu:
+                        mu = via
+                        meet[M_MU] = via
+                        meet[M_FWD] = ns  # (the cell q on both sides)
+                        meet[M_BWD] = ns
+                    if ng + hv + top_o >= mu:  # no route through (q, this cost) can beat meet's
+                        continue
                 if cover is not None:  # pushed only if it may relax a move no cheaper state of q will
                     u = np.int64(cover[q])
                     if abits[k] & ~u != 0:

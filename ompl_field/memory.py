@@ -139,13 +139,14 @@ def available_memory_bytes() -> int:
 
 
 def format_bytes(n: float) -> str:
-    """``1536`` -> ``'1.5 KiB'``."""
+    """``1536`` -> ``'1.5 KiB'``, ``1010 * 2**30`` -> ``'1010 GiB'`` (three significant
+    digits, never an exponent)."""
     n = float(n)
     for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
         if n < 1024 or unit == "PiB":
-            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.3g} {unit}"
+            return f"{n:.0f} {unit}" if unit == "B" or n >= 1000 else f"{n:.3g} {unit}"
         n /= 1024
-    return f"{n:.3g} EiB"  # pragma: no cover
+    return f"{n:.0f} EiB"  # pragma: no cover
 
 
 def fitting_cell_size(rows: int, cols: int, cell_size: float, available: int, source_cells: int = 0) -> float:

@@ -343,3 +343,13 @@ def test_missing_codes_are_listed_up_to_twelve():
                                                r"missing from the friction table \(it has 1, 2, 3, 4, 5, 6\)$"):
         of.FieldModel(np.zeros(lc.shape), lc, PAPER_FRICTION, 10.0, name="dem.tif",
                       landcover_name="codes.tif")
+
+
+def test_format_bytes_never_writes_an_exponent():
+    from ompl_field.memory import format_bytes
+
+    assert format_bytes(512) == "512 B"
+    assert format_bytes(1536) == "1.5 KiB"
+    assert format_bytes(1000 * 2**20) == "1000 MiB"  # (not 1e+03)
+    assert format_bytes(1010.4 * 2**30) == "1010 GiB"
+    assert format_bytes(3 * 2**50 * 1024) == "3072 PiB"
