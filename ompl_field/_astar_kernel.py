@@ -41,6 +41,7 @@ from .lattice import DC, DR, STEP  # noqa: F401  (re-exported: the 8-move set)
 RUNNING, DONE, EXHAUSTED, GROW, GROW_STORE = 0, 1, 2, 3, 4
 H_NONE, H_LINEAR, H_PAPER, H_TABLE, H_EUCLID, H_BIDIR = 0, 1, 2, 3, 4, 5
 M_MU, M_TOP, M_FWD, M_BWD, M_OR, M_OC = 0, 1, 2, 3, 4, 5  # the slots of a bidirectional search's ``meet``
+SEEN_SHIFT = 9  # a bidirectional search's ``seen`` has a flag per 2**9 states: a 4 KiB page of costs
 SRC_CUBE, SRC_FIELD, SRC_WEIGHTS = 0, 1, 2
 from ._physics_kernel import F_CONSTRAINTS, F_MC, F_TERRAIN, F_UNIFORM, P_CELL  # noqa: F401,E402
 from ._physics_kernel import P_MAXCROSS, P_TASC, P_TCROSS, P_TDESC, P_UMU, P_WEIGHT  # noqa: F401,E402
@@ -224,7 +225,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                  mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross, geo,
                  allowed, goal_id, n_goals, hmode, h_a, h_b, goal_r, goal_c, ht, stop_key,
                  keys, g, parent, heap, counters, settled, max_expansions, start_cell, start_allowed,
-                 single_goal, reverse, cover, g_other, meet):
+                 single_goal, reverse, cover, g_other, meet, seen):
     """Advance the search by at most ``max_expansions`` expansions.
 
     The cost source is ``w`` (SRC_WEIGHTS) if it is not None, else ``cube`` (SRC_CUBE)
@@ -283,7 +284,10 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     ``-p`` (both consistent: Ikeda et al.'s average potential). The search is over (DONE)
     once the next key plus the opposite side's least key reaches ``meet[M_MU]``: no route
     through a state open on both sides can then cost less (Goldberg & Harrelson's
-    stopping rule for A* with potentials).
+    stopping rule for A* with potentials). ``seen`` (uint8 (2, states >> SEEN_SHIFT), row 0
+    the forward side's, row 1 the backward's): a side flags each page of its costs it
+    writes, and reads the other side's cost of a state only on a page flagged so (a page
+    read is a page the operating system must give memory to, though all zeros).
 
     ``counters`` = [heap size, settled goals, expansions, states in the sparse table].
     Returns the status; ``GROW`` when the heap array may not hold the next expansion's
@@ -318,6 +322,8 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     orr = 0
     occ = 0
     zo = 0.0
+    own_row = 1 if reverse else 0
+    other_row = 1 - own_row
     if meet is not None:
         mu = meet[M_MU]
         top_o = meet[M_TOP]
@@ -383,7 +389,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     counters[0] = n
                     counters[2] += done
                     return DONE
-        if g_other is not None:  # a route through this cell, if the other side reached it
+        if g_other is not None and seen[other_row, cell >> SEEN_SHIFT]:  # a route through this cell
             via = gs + abs(_gload(g_other, cell))
             if via < mu:
                 mu = via
@@ -497,7 +503,10 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                 if parent is not None:
                     parent[nsi] = s + 1  # (stored + 1: zeros = no parent)
                 if g_other is not None:
-                    via = ng + abs(_gload(g_other, nsi))  # a route through q, if the other side reached it
+                    seen[own_row, nsi >> SEEN_SHIFT] = 1
+                    via = np.inf  # a route through q, if the other side reached it
+                    if seen[other_row, nsi >> SEEN_SHIFT]:
+                        via = ng + abs(_gload(g_other, nsi))
                     if via < mu:
                         mu = via
                         meet[M_MU] = via

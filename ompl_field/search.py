@@ -13,6 +13,7 @@ Headings and move offsets are those of :mod:`ompl_field.lattice`.
 from __future__ import annotations
 
 import functools
+import mmap
 import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable, NamedTuple, Optional, Sequence
@@ -448,6 +449,21 @@ def _stopped(should_stop: StopFn) -> bool:
     return should_stop is not None and bool(should_stop())
 
 
+def lazy_zeros(n: int, dtype: Any) -> np.ndarray:
+    """``n`` zeros that take memory only for the pages written: an anonymous mapping in
+    the system's small pages (``np.zeros`` asks for 2 MiB huge pages on large arrays, and
+    a search that touches one cell of such a page is given all of it). Small arrays are
+    plain ``np.zeros``."""
+    dt = np.dtype(dtype)
+    if n * dt.itemsize < LAZY_ZEROS_MIN_BYTES:
+        return np.zeros(n, dtype=dt)
+    return np.frombuffer(mmap.mmap(-1, n * dt.itemsize), dtype=dt, count=n)
+
+
+#: From this size on, a store's arrays are :func:`lazy_zeros` mappings.
+LAZY_ZEROS_MIN_BYTES = 1 << 20
+
+
 class _Store:
     """The kernel's per-state arrays: dense (indexed by state) or a sparse open-addressing
     table (memory for the states reached only), ``g`` (float64 costs in the kernel's stored
@@ -468,13 +484,13 @@ class _Store:
             n_slots = n_states
         # costs in the kernel's stored form (K.INF_BITS): zeros = not reached, so the
         # operating system gives memory only to the pages the search touches
-        self.g = np.zeros(n_slots, dtype=np.int64)
+        self.g = lazy_zeros(n_slots, np.int64)
         ptype = np.int64 if (sparse or n_states >= 2**31 - 1) else np.int32
-        self.parent: Optional[np.ndarray] = np.zeros(n_slots, dtype=ptype) if track else None  # (+1: 0 = none)
+        self.parent: Optional[np.ndarray] = lazy_zeros(n_slots, ptype) if track else None  # (+1: 0 = none)
         self.heap = np.zeros(2 * max(1 << 14, 2 * len(seeds)))
         self.heap[1:2 * len(seeds):2] = seeds  # all keys 0: already a heap
         self.counters = np.array([len(seeds), 0, 0, 0], dtype=np.int64)
-        self.cover = np.zeros(cover_cells, dtype=np.uint32) if cover_cells > 0 else None
+        self.cover = lazy_zeros(cover_cells, np.uint32) if cover_cells > 0 else None
         for s in seeds:
             self.g[self.slot(s)] = K.ZERO_BITS
 
@@ -554,9 +570,9 @@ def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_
             n_goals: int, hmode: int, h_a: float, h_b: float, goal: Cell, ht: Optional[np.ndarray],
             stop_key: float, settled: np.ndarray, chunk: int, start_cell: int, start_allowed: np.ndarray,
             single: int, reverse: bool, g_other: Optional[np.ndarray] = None, meet: Optional[np.ndarray] = None,
-            done: Optional[Callable[[], int]] = None):
+            seen: Optional[np.ndarray] = None, done: Optional[Callable[[], int]] = None):
     """A ``step()`` for :func:`_drive`: one kernel chunk, growing the heap and the sparse
-    table as the kernel asks (``g_other``, ``meet``: one side of a bidirectional search,
+    table as the kernel asks (``g_other``, ``meet``, ``seen``: one side of a bidirectional search,
     :func:`K.search_chunk`; ``done()``: the expansions to report, default this search's)."""
     mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross = _moves(source.moves)
     nd = 1 << sh
@@ -581,7 +597,7 @@ def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_
                                   mcross, mncross, source.geo, allowed,
                                   goal_id, n_goals, hmode, h_a, h_b, goal[0], goal[1], ht, stop_key, st.keys, st.g,
                                   st.parent, st.heap, st.counters, settled, chunk, start_cell, start_allowed,
-                                  single, reverse, st.cover, g_other, meet)
+                                  single, reverse, st.cover, g_other, meet, seen)
             if code == K.GROW:
                 st.grow_heap()
             elif code == K.GROW_STORE:
@@ -640,13 +656,16 @@ def _bidirectional(source: _Source, start: Cell, goal: Cell, hmode: int, h_a: fl
     fwd = _Store(n_cells + 1, [n_cells], track=not lean)
     bwd = _Store(n_cells + 1, [goal_cell], track=not lean)
     meet = np.array([np.inf, 0.0, -1.0, -1.0, 0.0, 0.0])
+    seen = np.zeros((2, ((n_cells + 1) >> K.SEEN_SHIFT) + 1), dtype=np.uint8)  # the pages each side wrote
+    seen[0, n_cells >> K.SEEN_SHIFT] = seen[1, goal_cell >> K.SEEN_SHIFT] = 1  # (the seeds)
     settled_f = np.full(1, -1, dtype=np.int64)
     settled_b = np.full(1, -1, dtype=np.int64)
     ones = np.ones(source.moves, dtype=np.bool_)
     bchunk = max(1, min(int(chunk), BIDIR_CHUNK))
     both = (lambda: int(fwd.counters[2] + bwd.counters[2]))
     common: dict[str, Any] = dict(allowed=None, goal_id=None, n_goals=1, hmode=K.H_BIDIR, h_a=h_a, h_b=h_b, ht=None,
-                                  stop_key=np.inf, chunk=bchunk, start_allowed=ones, meet=meet, done=both)
+                                  stop_key=np.inf, chunk=bchunk, start_allowed=ones, meet=meet, seen=seen,
+                                  done=both)
     step_f = _runner(source, fwd, goal=goal, settled=settled_f, start_cell=start_cell, single=goal_cell,
                      reverse=False, g_other=bwd.g, **common)
     step_b = _runner(source, bwd, goal=start, settled=settled_b, start_cell=-1, single=start_cell, reverse=True,
