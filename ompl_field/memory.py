@@ -13,7 +13,7 @@ full heading search, ``relax=False``):
   whose lattice fits the cache);
 - the relaxation's search over cells, from both ends: a float64 g for each side, 16 B at
   most (no parents: the route is read back from the costs; the arrays take memory only
-  for the pages a side reaches, about half of them each on a corner-to-corner query);
+  for the pages a side writes: 64 MB of the 208 on a 3601 x 3601 corner-to-corner query);
   after it, when the turn table binds, the cost-to-go table (8 B)
   and the heading search's sparse table (a few states per route cell);
 - the heap, about 2 B per cell at its largest;

@@ -636,7 +636,7 @@ def _cost_to_go(source: _Source, goals: Sequence[Cell], should_stop: StopFn, chu
 #: The cost sources whose one-goal searches over cells run from both ends (measured faster).
 BIDIRECTIONAL_SOURCES = frozenset({K.SRC_WEIGHTS, K.SRC_CUBE, K.SRC_FIELD, _SRC_FIELD_WITH_PARENTS})
 _BIDIR_HMODES = (K.H_LINEAR, K.H_EUCLID, K.H_NONE)
-# a bidirectional side runs this many expansions before the other side's turn
+# a bidirectional side runs this many expansions (at most) before the other side's turn
 BIDIR_CHUNK = 1 << 15
 
 
@@ -661,7 +661,8 @@ def _bidirectional(source: _Source, start: Cell, goal: Cell, hmode: int, h_a: fl
     settled_f = np.full(1, -1, dtype=np.int64)
     settled_b = np.full(1, -1, dtype=np.int64)
     ones = np.ones(source.moves, dtype=np.bool_)
-    bchunk = max(1, min(int(chunk), BIDIR_CHUNK))
+    # (turns of at most a 16th of the grid: on a small one a single turn would do it all)
+    bchunk = max(1, min(int(chunk), BIDIR_CHUNK, max(64, n_cells // 16)))
     both = (lambda: int(fwd.counters[2] + bwd.counters[2]))
     common: dict[str, Any] = dict(allowed=None, goal_id=None, n_goals=1, hmode=K.H_BIDIR, h_a=h_a, h_b=h_b, ht=None,
                                   stop_key=np.inf, chunk=bchunk, start_allowed=ones, meet=meet, seen=seen,

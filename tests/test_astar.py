@@ -507,3 +507,34 @@ def test_bidirectional_stops_between_turns_and_on_the_stored_lattice_equals_netw
         pr, pc, _ = got.paths[0]
         steps = list(zip(zip(pr[:-1].tolist(), pc[:-1].tolist()), zip(pr[1:].tolist(), pc[1:].tolist())))
         assert sum(G.edges[e]["weight"] for e in steps) == pytest.approx(want, rel=1e-12)
+
+
+def test_bidirectional_search_meets_in_the_middle():
+    # the two sides meet (the flags of the pages each side wrote let them see each other's
+    # costs): a corner-to-corner query closes well under all the cells a one-sided search does
+    import ompl_field.search as S
+
+    w = np.random.default_rng(5).uniform(1.0, 10.0, (120, 120))
+    both = grid_search(w, (0, 0), [(119, 119)])
+    S_before = S.BIDIRECTIONAL_SOURCES
+    try:
+        S.BIDIRECTIONAL_SOURCES = frozenset()
+        one = grid_search(w, (0, 0), [(119, 119)])
+    finally:
+        S.BIDIRECTIONAL_SOURCES = S_before
+    assert both.costs[0] == pytest.approx(one.costs[0], rel=1e-12)
+    assert both.expansions < 0.8 * one.expansions, (both.expansions, one.expansions)
+
+
+def test_lazy_zeros_are_writable_zeros_of_the_type_asked():
+    import mmap
+
+    from ompl_field.search import LAZY_ZEROS_MIN_BYTES, lazy_zeros
+
+    for n, dt in ((10, np.int64), (LAZY_ZEROS_MIN_BYTES // 4 + 3, np.uint32), (LAZY_ZEROS_MIN_BYTES, np.int64)):
+        a = lazy_zeros(n, dt)
+        assert a.shape == (n,) and a.dtype == dt and a.flags.writeable and a.flags.c_contiguous
+        assert not a.any()
+        a[-1] = 7
+        assert a[-1] == 7 and a.sum() == 7
+    assert isinstance(lazy_zeros(LAZY_ZEROS_MIN_BYTES, np.int64).base.obj, mmap.mmap)  # (not np.zeros)

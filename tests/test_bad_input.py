@@ -255,13 +255,18 @@ def test_normalise_argv():
 
 
 @pytest.mark.parametrize("relax", [True, False])
-def test_memory_estimate_is_honest(tmp_path, relax):
+def test_memory_estimate_is_honest(tmp_path, relax, monkeypatch):
     """The estimate covers what a query allocates (the default relaxation, and the full
     heading search without it), and is not far above it."""
     import tracemalloc
 
+    import ompl_field.search as S
     from ompl_field.memory import query_memory_bytes
     from ompl_field.planner import EnergyAStar
+
+    # the search's stores as np.zeros, which tracemalloc sees whole (their lazy mappings
+    # take memory only for the pages written, tracemalloc sees none of it)
+    monkeypatch.setattr(S, "LAZY_ZEROS_MIN_BYTES", 1 << 62)
 
     n = 500
     f = of.datasets.synthetic_field(n, n, cell_size=30.0, seed=3, relief_m=400.0, smooth=10)
