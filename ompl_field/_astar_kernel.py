@@ -605,8 +605,8 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
     search's cost to ``end_cell`` (the goal) and the route is read from ``start_cell``
     forward (its first move limited by ``start_allowed``). Every step lowers the cost, or
     keeps it and moves against the slope (with a positive friction a move costs 0 only
-    downhill), so the walk ends. For the field source only (``z`` the elevation).
-    Returns the cells from start to goal (empty if the walk got stuck or looped: the
+    downhill), so the walk ends. For the field source (``z`` the elevation) and weight
+    grids (``w``; there only moves costing more than 0 are taken). Returns the cells from start to goal (empty if the walk got stuck or looped: the
     caller then searches again keeping parents)."""
     nd = mdr.shape[0]
     n_cells = rows * cols
@@ -654,11 +654,17 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
                     continue
                 ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, ur, uc, k, mdr, mdc, mux, muy, mstep,
                             mpieces, mcross, mncross, geo)
-                ok = gu + ce == gv and (ce > 0.0 or np.float64(z[ur, uc]) < np.float64(z[r, c]))
+                if w is not None:  # (a weight grid has no elevation: a move costing 0 ends the walk)
+                    ok = gu + ce == gv and ce > 0.0
+                else:
+                    ok = gu + ce == gv and (ce > 0.0 or np.float64(z[ur, uc]) < np.float64(z[r, c]))
             else:
                 ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, ur, uc, r, c, k, mdr, mdc, mux, muy, mstep,
                             mpieces, mcross, mncross, geo)
-                ok = gu + ce == gv and (ce > 0.0 or np.float64(z[ur, uc]) > np.float64(z[r, c]))
+                if w is not None:
+                    ok = gu + ce == gv and ce > 0.0
+                else:
+                    ok = gu + ce == gv and (ce > 0.0 or np.float64(z[ur, uc]) > np.float64(z[r, c]))
             if ok:
                 nxt = u
                 break

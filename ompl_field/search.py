@@ -65,6 +65,13 @@ class _Source(NamedTuple):
     cols: int
     moves: int = 8
     geo: np.ndarray = np.zeros(2)  # the raster's left and top edges (long moves' midpoints)
+    parents: bool = False  # keep parents even where routes are read back from the costs
+
+    @property
+    def lean(self) -> bool:
+        """Whether a search over cells keeps no parents and reads its route back from the
+        costs (:func:`K.descend`): the field and weight grids, unless ``parents``."""
+        return self.src in (K.SRC_FIELD, K.SRC_WEIGHTS) and not self.parents
 
     @property
     def cell_size(self) -> float:
@@ -95,8 +102,6 @@ def _moves(n: int) -> tuple:
         np.ascontiguousarray(tab.pieces), np.ascontiguousarray(tab.cross), np.ascontiguousarray(tab.n_cross))
 
 
-#: The field source, searched keeping parents (when reading a route back from the costs failed).
-_SRC_FIELD_WITH_PARENTS = -1
 #: The cost-to-go search of the relaxation stops at this multiple of the relaxed route's
 #: cost: beyond it the table holds that bound, which keeps the heuristic consistent.
 COST_TO_GO_SLACK = 1.25
@@ -375,7 +380,7 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
     if _stopped(should_stop):
         return SearchResult("timeout", np.full(len(goals), np.inf), [None] * len(goals), 0,
                             time.perf_counter() - t0, extra)
-    lean = source.src == K.SRC_FIELD  # the route is read back from the costs (K.descend)
+    lean = source.lean  # the route is read back from the costs (K.descend)
     st = _Store(n_cells + 1, [gr * cols + gc], track=not lean)
     settled = np.full(1, -1, dtype=np.int64)
     common: dict[str, Any] = dict(allowed=None, goal_id=None, n_goals=1, hmode=K.H_NONE, h_a=0.0, h_b=0.0,
@@ -395,7 +400,7 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
     if lean:
         cells_d = _descend(source, st.g, start_cell, start_allowed, gr * cols + gc, backward=True)
         if cells_d is None:  # (flat zero-cost ground can defeat it) keep parents instead
-            keep = source._replace(src=_SRC_FIELD_WITH_PARENTS)
+            keep = source._replace(parents=True)
             return _backward_first(keep, start, goals, allowed, args, should_stop, chunk, t0)
         cells = cells_d
     else:
@@ -547,9 +552,11 @@ def _cost(bits: Any) -> float:
 
 def _descend(source: _Source, g: np.ndarray, start_cell: int, start_allowed: np.ndarray, end_cell: int,
              backward: bool) -> Optional[np.ndarray]:
-    """:func:`K.descend` on a field source: the route's cells, or None when the walk failed."""
+    """:func:`K.descend` on a field or weight-grid source: the route's cells, or None when
+    the walk failed."""
     mdr, mdc, mux, muy, mstep, _, mpieces, mcross, mncross = _moves(source.moves)
-    cells = K.descend(None, None, source.z, source.ci, source.mu_lut, source.pass_lut, source.prm, source.flg,
+    w = source.w if source.src == K.SRC_WEIGHTS else None
+    cells = K.descend(None, w, source.z, source.ci, source.mu_lut, source.pass_lut, source.prm, source.flg,
                       source.rows, source.cols, mdr, mdc, mux, muy, mstep, mpieces, mcross, mncross, source.geo, g,
                       start_cell, start_allowed, end_cell, backward)
     return cells if len(cells) else None
@@ -634,7 +641,7 @@ def _cost_to_go(source: _Source, goals: Sequence[Cell], should_stop: StopFn, chu
 
 
 #: The cost sources whose one-goal searches over cells run from both ends (measured faster).
-BIDIRECTIONAL_SOURCES = frozenset({K.SRC_WEIGHTS, K.SRC_CUBE, K.SRC_FIELD, _SRC_FIELD_WITH_PARENTS})
+BIDIRECTIONAL_SOURCES = frozenset({K.SRC_WEIGHTS, K.SRC_CUBE, K.SRC_FIELD})
 _BIDIR_HMODES = (K.H_LINEAR, K.H_EUCLID, K.H_NONE)
 # a bidirectional side runs this many expansions (at most) before the other side's turn
 BIDIR_CHUNK = 1 << 15
@@ -652,7 +659,7 @@ def _bidirectional(source: _Source, start: Cell, goal: Cell, hmode: int, h_a: fl
     start_cell, goal_cell = sr * cols + sc, gr * cols + gc
     if hmode == K.H_NONE:
         h_a = h_b = 0.0  # (the potential is then 0: bidirectional Dijkstra)
-    lean = source.src == K.SRC_FIELD  # routes read back from the costs (K.descend), no parents
+    lean = source.lean  # routes read back from the costs (K.descend), no parents
     fwd = _Store(n_cells + 1, [n_cells], track=not lean)
     bwd = _Store(n_cells + 1, [goal_cell], track=not lean)
     meet = np.array([np.inf, 0.0, -1.0, -1.0, 0.0, 0.0])
@@ -709,7 +716,7 @@ def _bidirectional(source: _Source, start: Cell, goal: Cell, hmode: int, h_a: fl
         head, tail = forward_cells(f_state), backward_cells(b_cell)
         cells = None if head is None or tail is None else np.concatenate([head, tail[1:]])
     if cells is None:  # (flat zero-cost ground can defeat K.descend) search again, keeping parents
-        keep = source._replace(src=_SRC_FIELD_WITH_PARENTS)
+        keep = source._replace(parents=True)
         return _bidirectional(keep, start, goal, hmode, h_a, h_b, should_stop, chunk)
     heads = _headings_of(cells, cols, source.moves)
     return "done", np.array([cost]), [(cells // cols, cells % cols, heads)], both()
@@ -759,7 +766,7 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
         start_state = n_cells * nd if heading else n_cells
         # a search over cells on the field keeps no parents: the route is read back from
         # the costs (K.descend), 4 B per cell less
-        lean = not heading and source.src == K.SRC_FIELD
+        lean = not heading and source.lean
         # the full heading search's mask of moves taken (the paper's heuristic depends on the move)
         full = heading and htab is None and hmode != K.H_PAPER
         st = _Store(n_states, [start_state], sparse=heading and htab is not None, track=not lean,
@@ -777,7 +784,7 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
             if lean:
                 cells = _descend(source, st.g, start_cell, start_allowed, s_, backward=False)
                 if cells is None:  # (flat zero-cost ground can defeat it) search again, keeping parents
-                    keep = source._replace(src=_SRC_FIELD_WITH_PARENTS)
+                    keep = source._replace(parents=True)
                     return _search(keep, start, hmode, h_a, h_b, start_allowed, should_stop, chunk, allowed, goals,
                                    htab)
                 heads = _headings_of(cells, cols, nd)

@@ -441,7 +441,8 @@ def _grid_graph(w, diag_len=math.sqrt(2)):
 def test_bidirectional_search_vs_networkx_and_the_one_sided_search(heuristic, monkeypatch):
     # a one-goal search over cells runs from both ends (search._bidirectional): the same
     # cost as networkx's Dijkstra and as the one-sided search, and a route of real moves
-    # that sums to it; thin and holed grids, neighbours, unreachable goals, tiny turns
+    # that sums to it; thin and holed grids, free cells, neighbours, unreachable goals,
+    # tiny turns
     import ompl_field.search as S
 
     both = S.BIDIRECTIONAL_SOURCES
@@ -450,6 +451,8 @@ def test_bidirectional_search_vs_networkx_and_the_one_sided_search(heuristic, mo
         rng = np.random.default_rng(seed)
         rows, cols = int(rng.integers(1, 14)), int(rng.integers(2, 14))
         w = rng.uniform(0.5, 10.0, (rows, cols))
+        if seed % 3 == 0:  # free cells: moves costing 0 (the route is then read back with parents)
+            w[rng.random(w.shape) < 0.4] = 0.0
         w[rng.random(w.shape) < rng.uniform(0.0, 0.35)] = np.inf
         free = np.argwhere(np.isfinite(w))
         if len(free) < 2:
