@@ -454,18 +454,20 @@ def _stopped(should_stop: StopFn) -> bool:
     return should_stop is not None and bool(should_stop())
 
 
-def lazy_zeros(n: int, dtype: Any) -> np.ndarray:
-    """``n`` zeros that take memory only for the pages written: an anonymous mapping in
-    the system's small pages (``np.zeros`` asks for 2 MiB huge pages on large arrays, and
-    a search that touches one cell of such a page is given all of it). Small arrays are
-    plain ``np.zeros``."""
+def lazy_zeros(n: int, dtype: Any, small_pages: bool = True) -> np.ndarray:
+    """``n`` zeros that take memory only for the pages written. ``small_pages``: an
+    anonymous mapping in the system's small pages, for a search that reaches part of the
+    grid (``np.zeros`` asks for 2 MiB huge pages on large arrays, and a search that
+    touches one cell of such a page is given all of it); else ``np.zeros``, whose huge
+    pages are faster for a search that reaches all of it (10000² cost-to-go: 44-46 s
+    against 50-54 s in small pages). Small arrays are plain ``np.zeros``."""
     dt = np.dtype(dtype)
-    if n * dt.itemsize < LAZY_ZEROS_MIN_BYTES:
+    if not small_pages or n * dt.itemsize < LAZY_ZEROS_MIN_BYTES:
         return np.zeros(n, dtype=dt)
     return np.frombuffer(mmap.mmap(-1, n * dt.itemsize), dtype=dt, count=n)
 
 
-#: From this size on, a store's arrays are :func:`lazy_zeros` mappings.
+#: From this size on, the arrays of a store that asks for small pages are mappings.
 LAZY_ZEROS_MIN_BYTES = 1 << 20
 
 
@@ -474,12 +476,12 @@ class _Store:
     table (memory for the states reached only), ``g`` (float64 costs in the kernel's stored
     form, int64 :data:`K.INF_BITS`, the sign bit set once closed) and ``parent`` (the
     parent state + 1; int32, int64 from 2**31 states or in the sparse table; None when
-    ``track`` is False), both zeros at first (the dense ones take memory only where the
-    search goes); with the heap of (key, state) pairs, the kernel's counters and,
+    ``track`` is False), both zeros at first, which take memory only for the pages
+    touched (:func:`lazy_zeros`: 2 MiB pages, or small ones with ``small_pages``); with the heap of (key, state) pairs, the kernel's counters and,
     for ``cover_cells`` > 0, its per-cell ``cover`` mask (uint32, zeros; else None)."""
 
     def __init__(self, n_states: int, seeds: Sequence[int], *, sparse: bool = False, track: bool = True,
-                 cover_cells: int = 0) -> None:
+                 cover_cells: int = 0, small_pages: bool = False) -> None:
         if sparse:
             cap = 1 << max(12, (4 * len(seeds)).bit_length())
             self.keys: Optional[np.ndarray] = np.full(cap, -1, dtype=np.int64)
@@ -487,15 +489,14 @@ class _Store:
         else:
             self.keys = None
             n_slots = n_states
-        # costs in the kernel's stored form (K.INF_BITS): zeros = not reached, so the
-        # operating system gives memory only to the pages the search touches
-        self.g = lazy_zeros(n_slots, np.int64)
+        # costs in the kernel's stored form (K.INF_BITS): zeros = not reached
+        self.g = lazy_zeros(n_slots, np.int64, small_pages)
         ptype = np.int64 if (sparse or n_states >= 2**31 - 1) else np.int32
-        self.parent: Optional[np.ndarray] = lazy_zeros(n_slots, ptype) if track else None  # (+1: 0 = none)
+        self.parent: Optional[np.ndarray] = lazy_zeros(n_slots, ptype, small_pages) if track else None  # (+1: 0 = none)
         self.heap = np.zeros(2 * max(1 << 14, 2 * len(seeds)))
         self.heap[1:2 * len(seeds):2] = seeds  # all keys 0: already a heap
         self.counters = np.array([len(seeds), 0, 0, 0], dtype=np.int64)
-        self.cover = lazy_zeros(cover_cells, np.uint32) if cover_cells > 0 else None
+        self.cover = lazy_zeros(cover_cells, np.uint32, small_pages) if cover_cells > 0 else None
         for s in seeds:
             self.g[self.slot(s)] = K.ZERO_BITS
 
@@ -660,8 +661,10 @@ def _bidirectional(source: _Source, start: Cell, goal: Cell, hmode: int, h_a: fl
     if hmode == K.H_NONE:
         h_a = h_b = 0.0  # (the potential is then 0: bidirectional Dijkstra)
     lean = source.lean  # routes read back from the costs (K.descend), no parents
-    fwd = _Store(n_cells + 1, [n_cells], track=not lean)
-    bwd = _Store(n_cells + 1, [goal_cell], track=not lean)
+    # (each side reaches a part of the grid, and reads the other's costs only on the pages
+    # the other has written: small pages)
+    fwd = _Store(n_cells + 1, [n_cells], track=not lean, small_pages=True)
+    bwd = _Store(n_cells + 1, [goal_cell], track=not lean, small_pages=True)
     meet = np.array([np.inf, 0.0, -1.0, -1.0, 0.0, 0.0])
     seen = np.zeros((2, ((n_cells + 1) >> K.SEEN_SHIFT) + 1), dtype=np.uint8)  # the pages each side wrote
     seen[0, n_cells >> K.SEEN_SHIFT] = seen[1, goal_cell >> K.SEEN_SHIFT] = 1  # (the seeds)
