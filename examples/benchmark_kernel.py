@@ -83,7 +83,7 @@ def main():
                 cum, _ = m.find_costs([s], [g])
                 return cum[g]
 
-            mc, t_mcp = best_of(mcp, repeat=1)
+            mc, t_mcp = best_of(mcp)  # (best of 3, as ours)
             rec.update(mcp_s=t_mcp, mcp_cost=float(mc), speedup_vs_mcp=t_mcp / t_ours,
                        same_cost_as_mcp=bool(abs(mc - res.costs[0]) <= 1e-9 * mc))
         except ImportError:

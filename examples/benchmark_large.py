@@ -21,9 +21,10 @@ on-disk cache, the page cache) unless ``--no-warmup``.
                                        [--runs 1] [--no-warmup] [--seed 0]
 
 The turning rule is the vehicle's turn table at 1 m (``Vehicle.allowed_turns(1.0)``, path
-width 6 m; ``turns_allowed_deg`` in the output): today it allows no turn at all between two
-1 m moves for the medium vehicle, so most corner-to-corner queries end in ``no route``
-after the search has exhausted the straight rays from the start.
+width 6 m; ``turns_allowed_deg`` in the output): it allows no turn at all between two 1 m
+moves for the medium vehicle, so a route is a straight line from the start (the seeded
+query's diagonal is one), and a query no straight line joins ends in ``no route``, whose
+message names the turning rule as the cause.
 
 Prints one JSON line per run: ``size``, ``wall_s``, ``peak_rss_gb``, ``cpu_s``,
 ``energy_j``, ``status`` (``ok``, ``refused``: the command's memory estimate refused the
