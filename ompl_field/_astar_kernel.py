@@ -28,6 +28,7 @@ between calls and resume.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from llvmlite import ir
@@ -47,27 +48,30 @@ from ._physics_kernel import F_CONSTRAINTS, F_MC, F_TERRAIN, F_UNIFORM, P_CELL  
 from ._physics_kernel import P_MAXCROSS, P_TASC, P_TCROSS, P_TDESC, P_UMU, P_WEIGHT  # noqa: F401,E402
 _SQRT2M1 = math.sqrt(2.0) - 1.0
 
-# A state's cost is stored as the bits of the float64 XOR those of +inf (``G_BITS`` arrays,
-# int64): a state not reached is all zero bits, so a store made by ``np.zeros`` takes
-# memory only for the pages the search touches. The sign bit (closed) is kept as it is.
+# A state's cost is stored as the bits of the float64 XOR those of +inf (in int64 arrays):
+# a state not reached is all zero bits, so a store of zeros takes memory only for the pages
+# the search touches. The sign bit (closed) is kept as it is.
 INF_BITS = 0x7FF0000000000000
 ZERO_BITS = INF_BITS  # the stored form of a cost of 0.0
 
 
-@intrinsic
-def _as_f64(typingctx, x):
-    """The float64 whose bits are the int64 ``x``."""
+def _f64_of_bits(typingctx, x):
+    """The float64 whose bits are the int64 ``x`` (an LLVM bit cast)."""
     def codegen(context, builder, signature, args):
         return builder.bitcast(args[0], ir.DoubleType())
     return types.float64(types.int64), codegen
 
 
-@intrinsic
-def _as_bits(typingctx, x):
-    """The bits of the float64 ``x`` as an int64."""
+def _bits_of_f64(typingctx, x):
+    """The bits of the float64 ``x`` as an int64 (an LLVM bit cast)."""
     def codegen(context, builder, signature, args):
         return builder.bitcast(args[0], ir.IntType(64))
     return types.int64(types.float64), codegen
+
+
+# (numba intrinsics, called in compiled code with the one argument ``x``)
+_as_f64: Any = intrinsic(_f64_of_bits)
+_as_bits: Any = intrinsic(_bits_of_f64)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -606,8 +610,9 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
     forward (its first move limited by ``start_allowed``). Every step lowers the cost, or
     keeps it and moves against the slope (with a positive friction a move costs 0 only
     downhill), so the walk ends. For the field source (``z`` the elevation) and weight
-    grids (``w``; there only moves costing more than 0 are taken). Returns the cells from start to goal (empty if the walk got stuck or looped: the
-    caller then searches again keeping parents)."""
+    grids (``w``; there only moves costing more than 0 are taken). Returns the cells
+    from start to goal (empty if the walk got stuck or looped: the caller then searches
+    again keeping parents)."""
     nd = mdr.shape[0]
     n_cells = rows * cols
     out = np.empty(64, dtype=np.int64)

@@ -477,8 +477,9 @@ class _Store:
     form, int64 :data:`K.INF_BITS`, the sign bit set once closed) and ``parent`` (the
     parent state + 1; int32, int64 from 2**31 states or in the sparse table; None when
     ``track`` is False), both zeros at first, which take memory only for the pages
-    touched (:func:`lazy_zeros`: 2 MiB pages, or small ones with ``small_pages``); with the heap of (key, state) pairs, the kernel's counters and,
-    for ``cover_cells`` > 0, its per-cell ``cover`` mask (uint32, zeros; else None)."""
+    touched (:func:`lazy_zeros`: 2 MiB pages, or small ones with ``small_pages``); with
+    the heap of (key, state) pairs, the kernel's counters and, for ``cover_cells`` > 0,
+    its per-cell ``cover`` mask (uint32, zeros; else None)."""
 
     def __init__(self, n_states: int, seeds: Sequence[int], *, sparse: bool = False, track: bool = True,
                  cover_cells: int = 0, small_pages: bool = False) -> None:
@@ -492,7 +493,8 @@ class _Store:
         # costs in the kernel's stored form (K.INF_BITS): zeros = not reached
         self.g = lazy_zeros(n_slots, np.int64, small_pages)
         ptype = np.int64 if (sparse or n_states >= 2**31 - 1) else np.int32
-        self.parent: Optional[np.ndarray] = lazy_zeros(n_slots, ptype, small_pages) if track else None  # (+1: 0 = none)
+        # parents + 1 (0: none)
+        self.parent: Optional[np.ndarray] = lazy_zeros(n_slots, ptype, small_pages) if track else None
         self.heap = np.zeros(2 * max(1 << 14, 2 * len(seeds)))
         self.heap[1:2 * len(seeds):2] = seeds  # all keys 0: already a heap
         self.counters = np.array([len(seeds), 0, 0, 0], dtype=np.int64)
@@ -580,8 +582,9 @@ def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_
             single: int, reverse: bool, g_other: Optional[np.ndarray] = None, meet: Optional[np.ndarray] = None,
             seen: Optional[np.ndarray] = None, done: Optional[Callable[[], int]] = None):
     """A ``step()`` for :func:`_drive`: one kernel chunk, growing the heap and the sparse
-    table as the kernel asks (``g_other``, ``meet``, ``seen``: one side of a bidirectional search,
-    :func:`K.search_chunk`; ``done()``: the expansions to report, default this search's)."""
+    table as the kernel asks (``g_other``, ``meet``, ``seen``: one side of a bidirectional
+    search, :func:`K.search_chunk`; ``done()``: the expansions to report, default this
+    search's)."""
     mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross = _moves(source.moves)
     nd = 1 << sh
     cube = source.cube if source.src == K.SRC_CUBE else None
@@ -652,7 +655,7 @@ def _bidirectional(source: _Source, start: Cell, goal: Cell, hmode: int, h_a: fl
                    should_stop: StopFn, chunk: int):
     """One goal over cells, searched from both ends at once (:func:`K.search_chunk`'s
     ``H_BIDIR``): a forward A* from the start and a backward one from the goal, in turns
-    of :data:`BIDIR_CHUNK` expansions, until the route through the best meeting cell is
+    of at most :data:`BIDIR_CHUNK` expansions, until the route through the best meeting cell is
     proved least (or one side settles the other's end). Returns what :func:`_search` does."""
     rows, cols = source.rows, source.cols
     n_cells = rows * cols
