@@ -137,16 +137,12 @@ def _heap_pop(hp, n):
 
 @njit(cache=True, nogil=True, inline="always")
 def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, step_k):
-    """The heuristics other than ``H_LINEAR`` (written out in :func:`search_chunk`'s loop,
-    where a call measured 17 % slower) and ``H_TABLE``: the straight-line distance
-    (``H_EUCLID``, long moves cut an octile's corners), the paper's eq. 5, or none."""
+    """The heuristics other than ``H_LINEAR`` (:func:`_bound`, called in
+    :func:`search_chunk`'s loop itself, where going through this dispatch measured 17 %
+    slower), ``H_TABLE`` and ``H_BIDIR``: the straight-line bound (``H_EUCLID``), the
+    paper's eq. 5, or none."""
     if hmode == H_EUCLID:
-        dr = abs(r - gr)
-        dc = abs(c - gc)
-        v = h_a * math.sqrt(float(dr * dr + dc * dc)) * cell_size
-        if h_b != 0.0:
-            v += h_b * (zg - np.float64(z[r, c]))
-        return v if v > 0.0 else 0.0
+        return _bound(False, h_a, h_b, z, zg, r, c, gr, gc, cell_size)
     if hmode == H_PAPER:
         dist = math.hypot(r - gr, c - gc) * cell_size
         return edge_cost / (step_k * cell_size) * dist
@@ -154,26 +150,34 @@ def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, step_k):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _bound(nd, h_a, dr, dc, cell_size):
-    """``h_a`` times the length of the shortest ``nd``-move route over (dr, dc) cells
-    (octile for the 8 moves, the straight line for the longer move sets)."""
-    adr = abs(dr)
-    adc = abs(dc)
-    if nd == 8:
-        dist = adr + _SQRT2M1 * adc if adr > adc else adc + _SQRT2M1 * adr
-    else:
-        dist = math.sqrt(float(adr * adr + adc * adc))
-    return h_a * dist * cell_size
+def _dist(octile, r, c, tr, tc):
+    """The length in cells of the shortest route from cell (r, c) to (tr, tc): octile
+    (``octile``: the 8 moves) or the straight line (longer moves cut an octile's corners)."""
+    adr = abs(r - tr)
+    adc = abs(c - tc)
+    if octile:
+        return adr + _SQRT2M1 * adc if adr > adc else adc + _SQRT2M1 * adr
+    return math.sqrt(float(adr * adr + adc * adc))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _bound(octile, h_a, h_b, z, zt, r, c, tr, tc, cell_size):
+    """The ``H_LINEAR`` / ``H_EUCLID`` bound from cell (r, c) to cell (tr, tc) of
+    elevation ``zt``: ``max(0, h_a * distance + h_b * (zt - z[r, c]))`` (:func:`_dist`)."""
+    v = h_a * _dist(octile, r, c, tr, tc) * cell_size
+    if h_b != 0.0:
+        v += h_b * (zt - np.float64(z[r, c]))
+    return v if v > 0.0 else 0.0
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _potential(nd, h_a, h_b, z, zg, zo, r, c, goal_r, goal_c, orr, occ, cell_size, reverse):
     """A bidirectional side's key offset at cell (r, c): half of (the bound to its goal
     minus the bound from its own start (orr, occ), of elevation ``zo``); both bounds are
-    ``H_LINEAR``'s (clipped at 0), the climb counted along the forward direction
-    (``reverse``: this side runs backward)."""
-    to_goal = _bound(nd, h_a, r - goal_r, c - goal_c, cell_size)
-    from_start = _bound(nd, h_a, r - orr, c - occ, cell_size)
+    :func:`_bound`'s (written out: one test of ``h_b`` for both), the climb counted along
+    the forward direction (``reverse``: this side runs backward)."""
+    to_goal = h_a * _dist(nd == 8, r, c, goal_r, goal_c) * cell_size
+    from_start = h_a * _dist(nd == 8, r, c, orr, occ) * cell_size
     if h_b != 0.0:
         zq = np.float64(z[r, c])
         if reverse:  # own goal = the route's start, own start = the route's goal
@@ -187,6 +191,18 @@ def _potential(nd, h_a, h_b, z, zg, zo, r, c, goal_r, goal_c, orr, occ, cell_siz
     if from_start < 0.0:
         from_start = 0.0
     return 0.5 * (to_goal - from_start)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _record_meet(meet, mu, via, fwd_state, bwd_state):
+    """``min(mu, via)``; when ``via`` is less, it is a bidirectional search's new best
+    route (``meet``'s ``M_MU``, ``M_FWD``, ``M_BWD``)."""
+    if via < mu:
+        meet[M_MU] = via
+        meet[M_FWD] = fwd_state
+        meet[M_BWD] = bwd_state
+        return via
+    return mu
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -395,11 +411,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     return DONE
         if g_other is not None and seen[other_row, cell >> SEEN_SHIFT]:  # a route through this cell
             via = gs + abs(_gload(g_other, cell))
-            if via < mu:
-                mu = via
-                meet[M_MU] = via
-                meet[M_FWD] = cell if reverse else s
-                meet[M_BWD] = s if reverse else cell
+            mu = _record_meet(meet, mu, via, cell if reverse else s, s if reverse else cell)
         todo = 0  # with ``cover``: the moves still to relax, as bits
         if cover is not None:
             covered = np.int64(cover[cell])
@@ -486,15 +498,8 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     hv = ht[rq, cq]
                     if not (hv < np.inf):
                         continue
-                elif hmode == H_LINEAR:  # :func:`_h`'s, written out here (measured 17 % faster)
-                    adr = abs(rq - goal_r)
-                    adc = abs(cq - goal_c)
-                    dist = adr + _SQRT2M1 * adc if adr > adc else adc + _SQRT2M1 * adr
-                    hv = h_a * dist * cell_size
-                    if h_b != 0.0:
-                        hv += h_b * (zg - np.float64(z[rq, cq]))
-                    if hv < 0.0:
-                        hv = 0.0
+                elif hmode == H_LINEAR:  # (not through :func:`_h`: its dispatch measured 17 % slower)
+                    hv = _bound(True, h_a, h_b, z, zg, rq, cq, goal_r, goal_c, cell_size)
                 elif meet is not None:  # (H_BIDIR: comes with meet, so this branch is compiled only then)
                     hv = _potential(nd, h_a, h_b, z, zg, zo, rq, cq, goal_r, goal_c, orr, occ, cell_size, reverse)
                 else:
@@ -508,14 +513,8 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     parent[nsi] = s + 1  # (stored + 1: zeros = no parent)
                 if g_other is not None:
                     seen[own_row, nsi >> SEEN_SHIFT] = 1
-                    via = np.inf  # a route through q, if the other side reached it
-                    if seen[other_row, nsi >> SEEN_SHIFT]:
-                        via = ng + abs(_gload(g_other, nsi))
-                    if via < mu:
-                        mu = via
-                        meet[M_MU] = via
-                        meet[M_FWD] = ns  # (the cell q on both sides)
-                        meet[M_BWD] = ns
+                    if seen[other_row, nsi >> SEEN_SHIFT]:  # a route through q (the same cell on both sides)
+                        mu = _record_meet(meet, mu, ng + abs(_gload(g_other, nsi)), ns, ns)
                     if ng + hv + top_o >= mu:  # no route through (q, this cost) can beat meet's
                         continue
                 if cover is not None:  # pushed only if it may relax a move no cheaper state of q will

@@ -397,15 +397,10 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
         return SearchResult("exhausted", np.full(len(goals), np.inf), [None] * len(goals), int(st.counters[2]),
                             time.perf_counter() - t0, extra)
     start_allowed = args[5]
-    if lean:
-        cells_d = _descend(source, st.g, start_cell, start_allowed, gr * cols + gc, backward=True)
-        if cells_d is None:  # (flat zero-cost ground can defeat it) keep parents instead
-            keep = source._replace(parents=True)
-            return _backward_first(keep, start, goals, allowed, args, should_stop, chunk, t0)
-        cells = cells_d
-    else:
-        assert st.parent is not None
-        cells = K.trace(None, st.parent, start_cell, False, n_cells, source.moves)[::-1]  # start ... goal
+    cells = _route_from(source, st, start_cell, gr * cols + gc, start_allowed)
+    if cells is None:  # (flat zero-cost ground can defeat reading it back) keep parents instead
+        keep = source._replace(parents=True)
+        return _backward_first(keep, start, goals, allowed, args, should_stop, chunk, t0)
     heads = _headings_of(cells, cols, source.moves)
     if (len(heads) < 2 or start_allowed[heads[1]]) and (len(heads) <= 2 or allowed[heads[1:-1], heads[2:]].all()):
         extra.update(relaxed_expansions=int(st.counters[2]), heading_goals=0)
@@ -550,7 +545,7 @@ class _Store:
 
 def _cost(bits: Any) -> float:
     """A cost from its stored form (:data:`K.INF_BITS`), the closed mark dropped."""
-    return abs(float(np.int64(np.int64(bits) ^ K.INF_BITS).view(np.float64)))
+    return abs(float((np.int64(bits) ^ K.INF_BITS).view(np.float64)))
 
 
 def _descend(source: _Source, g: np.ndarray, start_cell: int, start_allowed: np.ndarray, end_cell: int,
@@ -563,6 +558,30 @@ def _descend(source: _Source, g: np.ndarray, start_cell: int, start_allowed: np.
                       source.rows, source.cols, mdr, mdc, mux, muy, mstep, mpieces, mcross, mncross, source.geo, g,
                       start_cell, start_allowed, end_cell, backward)
     return cells if len(cells) else None
+
+
+def _route_to(source: _Source, st: _Store, start_cell: int, start_allowed: np.ndarray,
+              state: int) -> Optional[np.ndarray]:
+    """The cells from the start to the cell of ``state`` (a cell, or the start slot) of a
+    forward search over cells: read back from the costs on a lean source, else from the
+    parents; None when the reading back failed (then search again keeping parents)."""
+    n_cells = source.rows * source.cols
+    if state == n_cells:
+        return np.array([start_cell])
+    if source.lean:
+        return _descend(source, st.g, start_cell, start_allowed, state, backward=False)
+    assert st.parent is not None
+    return np.concatenate([[start_cell], K.trace(None, st.parent, state, False, n_cells, 1)[1:]])
+
+
+def _route_from(source: _Source, st: _Store, cell: int, goal_cell: int,
+                start_allowed: np.ndarray) -> Optional[np.ndarray]:
+    """The cells from ``cell`` to the goal of a backward search over cells seeded at
+    ``goal_cell`` (the first move limited by ``start_allowed``), as :func:`_route_to`."""
+    if source.lean:
+        return _descend(source, st.g, cell, start_allowed, goal_cell, backward=True)
+    assert st.parent is not None
+    return K.trace(None, st.parent, cell, False, source.rows * source.cols, 1)[::-1].copy()
 
 
 def _drive(step, should_stop) -> Optional[int]:
@@ -696,30 +715,17 @@ def _bidirectional(source: _Source, start: Cell, goal: Cell, hmode: int, h_a: fl
             if code != K.RUNNING:
                 break
 
-    def forward_cells(state: int) -> Optional[np.ndarray]:  # start .. the cell of state
-        if state == n_cells:
-            return np.array([start_cell])
-        if lean:
-            return _descend(source, fwd.g, start_cell, ones, state, backward=False)
-        assert fwd.parent is not None
-        return np.concatenate([[start_cell], K.trace(None, fwd.parent, state, False, n_cells, 1)[1:]])
-
-    def backward_cells(cell: int) -> Optional[np.ndarray]:  # cell .. the goal
-        if lean:
-            return _descend(source, bwd.g, cell, ones, goal_cell, backward=True)
-        assert bwd.parent is not None
-        return K.trace(None, bwd.parent, cell, False, n_cells, 1)[::-1].copy()
-
     if settled_f[0] >= 0:
-        cost, cells = fwd.value(goal_cell), forward_cells(goal_cell)
+        cost, cells = fwd.value(goal_cell), _route_to(source, fwd, start_cell, ones, goal_cell)
     elif settled_b[0] >= 0:
-        cost, cells = bwd.value(start_cell), backward_cells(start_cell)
+        cost, cells = bwd.value(start_cell), _route_from(source, bwd, start_cell, goal_cell, ones)
     elif not np.isfinite(meet[K.M_MU]):  # one side ran out of states: the goal cannot be reached
         return "exhausted", np.full(1, np.inf), [None], both()
     else:
         f_state, b_cell = int(meet[K.M_FWD]), int(meet[K.M_BWD])
         cost = fwd.value(f_state) + bwd.value(b_cell)
-        head, tail = forward_cells(f_state), backward_cells(b_cell)
+        head = _route_to(source, fwd, start_cell, ones, f_state)
+        tail = _route_from(source, bwd, b_cell, goal_cell, ones)
         cells = None if head is None or tail is None else np.concatenate([head, tail[1:]])
     if cells is None:  # (flat zero-cost ground can defeat K.descend) search again, keeping parents
         keep = source._replace(parents=True)
@@ -770,8 +776,8 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
         status = "timeout"  # before the arrays are set up
     elif n_goals > 0:
         start_state = n_cells * nd if heading else n_cells
-        # a search over cells on the field keeps no parents: the route is read back from
-        # the costs (K.descend), 4 B per cell less
+        # a search over cells on the field or a weight grid keeps no parents: the route is
+        # read back from the costs (K.descend), 4 B per cell less
         lean = not heading and source.lean
         # the full heading search's mask of moves taken (the paper's heuristic depends on the move)
         full = heading and htab is None and hmode != K.H_PAPER
@@ -787,26 +793,19 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
             s_ = int(settled[i])
             if s_ < 0:
                 continue
-            if lean:
-                cells = _descend(source, st.g, start_cell, start_allowed, s_, backward=False)
-                if cells is None:  # (flat zero-cost ground can defeat it) search again, keeping parents
-                    keep = source._replace(parents=True)
-                    return _search(keep, start, hmode, h_a, h_b, start_allowed, should_stop, chunk, allowed, goals,
-                                   htab)
-                heads = _headings_of(cells, cols, nd)
-                for j, gj in enumerate(goals):
-                    if gj == gg:
-                        costs[j] = st.value(s_)
-                        paths[j] = (cells // cols, cells % cols, heads)
-                continue
-            assert st.parent is not None
-            states = K.trace(st.keys, st.parent, s_, heading, n_cells, nd)[1:]  # drop the start slot
             if heading:
+                assert st.parent is not None
+                states = K.trace(st.keys, st.parent, s_, heading, n_cells, nd)[1:]  # drop the start slot
                 cells = np.concatenate([[start_cell], states // nd])
                 heads = (states % nd).astype(np.int64)
                 heads = np.concatenate([[heads[0] if len(heads) else 0], heads])
             else:
-                cells = np.concatenate([[start_cell], states])
+                route = _route_to(source, st, start_cell, start_allowed, s_)
+                if route is None:  # (flat zero-cost ground can defeat reading it back) search again, keeping parents
+                    keep = source._replace(parents=True)
+                    return _search(keep, start, hmode, h_a, h_b, start_allowed, should_stop, chunk, allowed, goals,
+                                   htab)
+                cells = route
                 heads = _headings_of(cells, cols, nd)
             for j, gj in enumerate(goals):
                 if gj == gg:
