@@ -240,12 +240,19 @@ def rehash(keys, g, parent, new_keys, new_g, new_parent):
                 new_parent[j] = parent[i]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+# ``_nrt=False``: no reference counting in the kernel (it allocates nothing; the turn table's
+# bits come in as ``abits``). With it, numba wrapped each inlined helper that takes an array
+# (the heap, the physics, the bounds) in an atomic incref/decref pair its pruning pass left
+# in place: perf put a fifth of a heading search's samples in those two calls. Without them,
+# measured (best of alternated runs on the demo at 30 m and a 1024² weight grid): the heading
+# search 18 %, the search over cells 16 % and the weight grid 11 % faster. (The ignore:
+# numba's type stubs do not list ``_nrt``.)
+@njit(cache=True, nogil=True, error_model="numpy", _nrt=False)  # type: ignore[call-overload]
 def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                  mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross, geo,
                  allowed, goal_id, n_goals, hmode, h_a, h_b, goal_r, goal_c, ht, stop_key,
                  keys, g, parent, heap, counters, settled, max_expansions, start_cell, start_allowed,
-                 single_goal, reverse, cover, g_other, meet, seen):
+                 single_goal, reverse, cover, g_other, meet, seen, abits):
     """Advance the search by at most ``max_expansions`` expansions.
 
     The cost source is ``w`` (SRC_WEIGHTS) if it is not None, else ``cube`` (SRC_CUBE)
@@ -309,6 +316,9 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     writes, and reads the other side's cost of a state only on a page flagged so (a page
     read is a page the operating system must give memory to, though all zeros).
 
+    ``abits`` (int64, nd): ``allowed`` as bits, bit ``k2`` of ``abits[k]`` set when
+    ``allowed[k, k2]`` (:func:`turn_bits`; zeros for a search over cells).
+
     ``counters`` = [heap size, settled goals, expansions, states in the sparse table].
     Returns the status; ``GROW`` when the heap array may not hold the next expansion's
     pushes (the caller gives a larger one, same first ``counters[0]`` entries, and calls
@@ -328,15 +338,10 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     reach = 1  # the longest move's offset, in cells
     for k in range(nd):
         reach = max(reach, abs(mdr[k]), abs(mdc[k]))
-    abits = np.zeros(nd, dtype=np.int64)  # the moves each arrival heading allows, as bits
-    sbits = 0  # the start's
+    sbits = 0  # the moves the start allows, as bits (abits: each arrival heading's)
     for k in range(nd):
         if start_allowed[k]:
             sbits |= 1 << k
-        if allowed is not None:
-            for k2 in range(nd):
-                if allowed[k, k2]:
-                    abits[k] |= 1 << k2
     mu = np.inf  # a bidirectional side's meet, in locals (written back when it improves)
     top_o = np.inf
     orr = 0
@@ -534,6 +539,14 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     counters[0] = n
     counters[2] += done
     return RUNNING
+
+
+def turn_bits(allowed: Any, nd: int) -> np.ndarray:
+    """:func:`search_chunk`'s ``abits``: the moves each arrival heading of the turn table
+    ``allowed`` allows, as bits (zeros when ``allowed`` is None)."""
+    if allowed is None:
+        return np.zeros(nd, dtype=np.int64)
+    return (np.asarray(allowed, dtype=np.int64) << np.arange(nd, dtype=np.int64)).sum(axis=1)
 
 
 @njit(cache=True, nogil=True, inline="always")

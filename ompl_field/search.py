@@ -612,6 +612,7 @@ def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_
     label = "cost-to-go" if reverse and g_other is None else ("heading search" if allowed is not None else "search")
     total = source.rows * source.cols * (nd if allowed is not None else 1)
     count = done if done is not None else (lambda: int(st.counters[2]))
+    abits = K.turn_bits(allowed, nd)
 
     def step() -> int:
         code = chunk_step()
@@ -627,7 +628,7 @@ def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_
                                   mcross, mncross, source.geo, allowed,
                                   goal_id, n_goals, hmode, h_a, h_b, goal[0], goal[1], ht, stop_key, st.keys, st.g,
                                   st.parent, st.heap, st.counters, settled, chunk, start_cell, start_allowed,
-                                  single, reverse, st.cover, g_other, meet, seen)
+                                  single, reverse, st.cover, g_other, meet, seen, abits)
             if code == K.GROW:
                 st.grow_heap()
             elif code == K.GROW_STORE:

@@ -541,3 +541,18 @@ def test_lazy_zeros_are_writable_zeros_of_the_type_asked():
         a[-1] = 7
         assert a[-1] == 7 and a.sum() == 7
     assert isinstance(lazy_zeros(LAZY_ZEROS_MIN_BYTES, np.int64).base.obj, mmap.mmap)  # (not np.zeros)
+
+
+def test_turn_bits_hold_every_table_entry():
+    # the kernel reads the turn table as one bit mask per arrival heading (up to 32 moves)
+    from ompl_field._astar_kernel import turn_bits
+
+    rng = np.random.default_rng(7)
+    for nd in (8, 16, 32):
+        table = rng.random((nd, nd)) < 0.5
+        table[0, nd - 1] = True  # the highest bit
+        bits = turn_bits(table, nd)
+        assert bits.dtype == np.int64
+        back = (bits[:, None] >> np.arange(nd)) & 1
+        assert np.array_equal(back.astype(bool), table)
+    assert not turn_bits(None, 8).any()
