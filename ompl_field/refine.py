@@ -164,17 +164,18 @@ class _Checker:
         t = j / n[seg]
         X = px[seg] + dx[seg] * t
         Y = py[seg] + dy[seg] * t
-        p = self.physics.pieces(X, Y, self.kind)
+        # the core figures only (Physics.pieces adds the landcover and mean friction, unused here)
+        fig, pd, pdz = self.physics._polyline(X, Y, self.kind)
         inner = seg[:-1] == seg[1:]  # pieces inside a segment (not the joins between two)
         if self.move_cost == "energy":
-            c = p.energy
+            c = fig.energy
         elif self.move_cost == "planar":
-            c = p.d
+            c = pd
         else:
-            c = np.hypot(p.d, p.dz)
+            c = np.hypot(pd, pdz)
         sid = seg[:-1][inner]
         cost = np.bincount(sid, weights=c[inner], minlength=k)
-        ok = p.valid if self.constraints else p.passable
+        ok = (fig.passable & fig.slope_ok) if self.constraints else fig.passable
         bad = np.bincount(sid, weights=(~ok[inner]) | ~np.isfinite(c[inner]), minlength=k)
         if self.constraints:
             later = j > 0
