@@ -1,4 +1,5 @@
-"""Compiled physics of one long lattice move (private; issue 12, the 16- and 32-move sets).
+"""Compiled physics of one long lattice move (private; issue 12, the 16- and 32-move sets),
+and of the free segments the refinement tries (:func:`segments_figures`, at the end).
 
 A move of :func:`ompl_field.lattice.move_set` from the centre of cell (r, c) to the centre
 of cell (r + dr, c + dc) is scored as the continuous straight segment between the two
@@ -186,3 +187,144 @@ def field_layout(field: Any, fill: float) -> tuple[np.ndarray, np.ndarray, np.nd
         lut = np.asarray(field.mu_lut, dtype=np.float64)
         return field.class_index, np.where(np.asarray(field.pass_lut), lut, fill), np.asarray(field.pass_lut)
     return dense_layout(field.friction, field.passable, fill)
+
+
+# ----------------------------------------------------------------- free segments
+# The refinement (:mod:`ompl_field.refine`) prices straight segments between any two points,
+# not only between cell centres. The functions below are what :meth:`Physics._polyline`,
+# :meth:`Physics.states_ok` and :meth:`FieldModel.cells_of` / ``elevation_at`` compute, point
+# by point in the same arithmetic, with the same compiled physics (``piece_cost``,
+# ``stance_ok``, ``horn``; only the stance direction's cosine and sine come from the C
+# library here and from numpy there, which may differ in the last bit); the refinement calls
+# them once per batch of candidate segments instead of some fifty numpy calls. What it keeps
+# is scored again by Physics itself (its final check).
+
+@njit(cache=True, nogil=True, inline="always")
+def _point_cell(x: float, y: float, left: float, bottom: float, right: float, top: float, cell_size: float,
+                rows: int, cols: int) -> tuple[int, int, bool]:
+    """:meth:`FieldModel.cells_of` of one point: (row, col) clipped to the raster, inside."""
+    inside = (x >= left) and (x < right) and (y > bottom) and (y <= top)
+    fc = min(max(np.floor((x - left) / cell_size), 0.0), cols - 1.0)  # (floats, as numpy's clip)
+    fr = min(max(np.floor((top - y) / cell_size), 0.0), rows - 1.0)
+    return int(fr), int(fc), inside
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _point_z(z: np.ndarray, x: float, y: float, left: float, top: float, cell_size: float, rows: int,
+             cols: int) -> float:
+    """:meth:`FieldModel.elevation_at` of one point (bilinear between cell centres)."""
+    fc = (x - left) / cell_size - 0.5
+    fr = (top - y) / cell_size - 0.5
+    fc = min(max(fc, 0.0), cols - 1.0)
+    fr = min(max(fr, 0.0), rows - 1.0)
+    c0 = min(int(np.floor(fc)), cols - 2)
+    r0 = min(int(np.floor(fr)), rows - 2)
+    tc = fc - c0
+    tr = fr - r0
+    z00 = np.float64(z[r0, c0])
+    z01 = np.float64(z[r0, c0 + 1])
+    z10 = np.float64(z[r0 + 1, c0])
+    z11 = np.float64(z[r0 + 1, c0 + 1])
+    top_row = z00 + (z01 - z00) * tc
+    bot_row = z10 + (z11 - z10) * tc
+    return top_row + (bot_row - top_row) * tr
+
+
+@njit(cache=True, nogil=True)
+def segments_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.ndarray, bounds: np.ndarray,
+                     cell_size: float, px: np.ndarray, py: np.ndarray, qx: np.ndarray, qy: np.ndarray,
+                     step: float, weight: float, uniform_mu: float, tan_asc: float, tan_desc: float,
+                     tan_cross: float, max_cross: float, uniform: bool, terrain: bool, cost_code: int,
+                     constraints: bool, cost: np.ndarray, bad: np.ndarray) -> None:
+    """Cost and faults of each straight segment p -> q (1-D arrays), cut into
+    ``max(1, ceil(length / step - 1e-9))`` equal pieces: ``cost[i]`` the sum of its pieces'
+    costs (``cost_code`` 0: the energy under ``uniform`` and ``terrain``, 1: the length,
+    2: the surface length), ``bad[i]`` the number of its pieces that are
+    impassable, out of slope limits (with ``constraints``) or of no finite cost, plus
+    (with ``constraints``) the points after the first where the vehicle may not stand
+    facing the segment. ``bounds`` = (left, bottom, right, top)."""
+    rows, cols = z.shape
+    left, bottom, right, top = bounds[0], bounds[1], bounds[2], bounds[3]
+    for i in range(px.shape[0]):
+        x0, y0 = px[i], py[i]
+        dx = qx[i] - x0
+        dy = qy[i] - y0
+        n = max(1, int(math.ceil(math.hypot(dx, dy) / step - 1e-9)))
+        yaw = math.atan2(dy, dx)
+        sux, suy = math.cos(yaw), math.sin(yaw)  # the stance direction (Physics.states_ok's)
+        total = 0.0
+        faults = 0
+        xa, ya = x0, y0
+        ra, ca, ina = _point_cell(xa, ya, left, bottom, right, top, cell_size, rows, cols)
+        za = _point_z(z, xa, ya, left, top, cell_size, rows, cols)
+        ka = ci[ra, ca]
+        oka = ina and pass_lut[ka]
+        mua = mu_lut[ka] if oka else math.nan
+        if not np.isfinite(mua):
+            mua = uniform_mu
+        gxa, gya = horn(z, ra, ca, cell_size)
+        for j in range(1, n + 1):
+            t = j / n
+            xb = x0 + dx * t
+            yb = y0 + dy * t
+            rb, cb, inb = _point_cell(xb, yb, left, bottom, right, top, cell_size, rows, cols)
+            zb = _point_z(z, xb, yb, left, top, cell_size, rows, cols)
+            kb = ci[rb, cb]
+            okb = inb and pass_lut[kb]
+            mub = mu_lut[kb] if okb else math.nan
+            if not np.isfinite(mub):
+                mub = uniform_mu
+            gxb, gyb = horn(z, rb, cb, cell_size)
+            ex = xb - xa
+            ey = yb - ya
+            d = math.hypot(ex, ey)
+            if d > 0.0:
+                ux = ex / d
+                uy = ey / d
+            else:
+                ux = 1.0
+                uy = 0.0
+            dz = zb - za
+            tp = cross_tan(gxa, gya, ux, uy)
+            tq = cross_tan(gxb, gyb, ux, uy)
+            c, e, s_ok = piece_cost(d, dz, mua, mub, _max_nan(tp, tq), weight, uniform_mu, tan_asc, tan_desc,
+                                    tan_cross, max_cross, uniform, terrain, 0)
+            if cost_code == 0:  # MC_ENERGY
+                c = e
+            elif cost_code == 1:  # MC_PLANAR
+                c = d
+            else:
+                c = math.hypot(d, dz)
+            ok = oka and okb
+            if constraints:
+                ok = ok and s_ok
+            if not ok or not np.isfinite(c):
+                faults += 1
+            if constraints and not (okb and stance_ok(gxb, gyb, sux, suy, tan_asc, tan_desc, tan_cross, max_cross)):
+                faults += 1
+            total += c
+            xa, ya, za, oka, mua, gxa, gya = xb, yb, zb, okb, mub, gxb, gyb
+        cost[i] = total
+        bad[i] = faults
+
+
+@njit(cache=True, nogil=True)
+def segments_passable(passable: np.ndarray, bounds: np.ndarray, cell_size: float, px: np.ndarray, py: np.ndarray,
+                      qx: np.ndarray, qy: np.ndarray, sample: float, out: np.ndarray) -> None:
+    """Whether every point sampled along each segment p -> q (``max(1, ceil(length /
+    sample))`` equal intervals, ends included) lies inside the raster on a passable cell."""
+    rows, cols = passable.shape
+    left, bottom, right, top = bounds[0], bounds[1], bounds[2], bounds[3]
+    for i in range(px.shape[0]):
+        dx = qx[i] - px[i]
+        dy = qy[i] - py[i]
+        n = max(1, int(math.ceil(math.hypot(dx, dy) / sample)))
+        ok = True
+        for j in range(n + 1):
+            t = j / n
+            r, c, inside = _point_cell(px[i] + dx * t, py[i] + dy * t, left, bottom, right, top, cell_size, rows,
+                                       cols)
+            if not (inside and passable[r, c]):
+                ok = False
+                break
+        out[i] = ok

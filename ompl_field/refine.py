@@ -75,6 +75,8 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
+from . import _physics_kernel as _pk
+from . import _segment_kernel as _sk
 from .lattice import PIECE_CELLS, TurnRule, heading_index, is_lattice_step, turn_allowed, wrap_yaw
 from .objective_kinds import objective_kind
 from .physics import Physics
@@ -142,6 +144,12 @@ class _Checker:
         self.step = self.s * PIECE_CELLS
         self.min_len = MIN_SEGMENT_CELLS * self.s
         self.start_xy = start_xy
+        # the field's planning arrays and the objective's codes, for the compiled segments
+        f = physics.field
+        self.z, self.ci, self.mu_lut, self.pass_lut = f.z_filled, f.class_index, f.mu_lut, f.pass_lut
+        self.bounds = np.asarray(f.bounds, dtype=np.float64)
+        self.uniform, self.terrain, _ = physics._objective_codes(kind)
+        self.cost_code = {"energy": _pk.MC_ENERGY, "planar": _pk.MC_PLANAR}.get(self.move_cost, _pk.MC_SURFACE)
         if turn_rule is not None:
             v = turn_rule.vehicle
             self.inner, self.outer, self.width = v.inner_ring_m, v.outer_ring_m, turn_rule.path_width
@@ -150,38 +158,21 @@ class _Checker:
     def segments(self, px: np.ndarray, py: np.ndarray, qx: np.ndarray, qy: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray]:
         """Cost and validity of the straight segments p -> q (1-D arrays), each cut into
-        the pieces of :func:`ompl_field.lattice.subdivide`, all in one physics call."""
+        the pieces of :func:`ompl_field.lattice.subdivide`: the compiled
+        :func:`ompl_field._segment_kernel.segments_figures`, Physics' pieces and stances
+        point by point."""
         k = len(px)
         if k == 0:
             return np.zeros(0), np.zeros(0, dtype=bool)
-        dx, dy = qx - px, qy - py
-        d = np.hypot(dx, dy)
-        n = np.maximum(1, np.ceil(d / self.step - 1e-9)).astype(np.int64)
-        npts = n + 1
-        off = np.concatenate([[0], np.cumsum(npts)[:-1]])
-        seg = np.repeat(np.arange(k), npts)
-        j = np.arange(int(npts.sum())) - off[seg]
-        t = j / n[seg]
-        X = px[seg] + dx[seg] * t
-        Y = py[seg] + dy[seg] * t
-        # the core figures only (Physics.pieces adds the landcover and mean friction, unused here)
-        fig, pd, pdz = self.physics._polyline(X, Y, self.kind)
-        inner = seg[:-1] == seg[1:]  # pieces inside a segment (not the joins between two)
-        if self.move_cost == "energy":
-            c = fig.energy
-        elif self.move_cost == "planar":
-            c = pd
-        else:
-            c = np.hypot(pd, pdz)
-        sid = seg[:-1][inner]
-        cost = np.bincount(sid, weights=c[inner], minlength=k)
-        ok = (fig.passable & fig.slope_ok) if self.constraints else fig.passable
-        bad = np.bincount(sid, weights=(~ok[inner]) | ~np.isfinite(c[inner]), minlength=k)
-        if self.constraints:
-            later = j > 0
-            yaw = np.arctan2(dy, dx)[seg[later]]
-            st = self.physics.states_ok(X[later], Y[later], yaw)
-            bad = bad + np.bincount(seg[later], weights=~st, minlength=k)
+        px, py, qx, qy = (np.ascontiguousarray(a, dtype=np.float64) for a in (px, py, qx, qy))
+        cost = np.empty(k)
+        bad = np.empty(k, dtype=np.int64)
+        ph = self.physics
+        _sk.segments_figures(self.z, self.ci, self.mu_lut, self.pass_lut, self.bounds, self.s, px, py, qx, qy,
+                             self.step, ph.weight, ph.uniform_mu, ph.tan_asc, ph.tan_desc, ph.tan_cross,
+                             float(ph.max_cross), self.uniform, self.terrain, self.cost_code, bool(self.constraints),
+                             cost, bad)
+        d = np.hypot(qx - px, qy - py)
         valid = (bad == 0) & (d >= self.min_len) & np.isfinite(cost)
         return cost, valid
 
@@ -193,16 +184,11 @@ class _Checker:
     def crossed_passable(self, px: np.ndarray, py: np.ndarray, qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
         """Whether every cell a segment p -> q crosses is passable, sampled
         :data:`CROSS_SAMPLE_CELLS` cells apart."""
-        k = len(px)
-        dx, dy = qx - px, qy - py
-        n = np.maximum(1, np.ceil(np.hypot(dx, dy) / (CROSS_SAMPLE_CELLS * self.s))).astype(np.int64)
-        seg = np.repeat(np.arange(k), n + 1)
-        off = np.concatenate([[0], np.cumsum(n + 1)[:-1]])
-        t = (np.arange(int((n + 1).sum())) - off[seg]) / n[seg]
-        f = self.physics.field
-        row, col, inside = f.cells_of(px[seg] + dx[seg] * t, py[seg] + dy[seg] * t)
-        ok = inside & f.passable[row, col]
-        return np.bincount(seg, weights=~ok, minlength=k) == 0
+        px, py, qx, qy = (np.ascontiguousarray(a, dtype=np.float64) for a in (px, py, qx, qy))
+        out = np.empty(len(px), dtype=np.bool_)
+        _sk.segments_passable(self.physics.field.passable, self.bounds, self.s, px, py, qx, qy,
+                              CROSS_SAMPLE_CELLS * self.s, out)
+        return out
 
     def start_ok(self, x0: float, y0: float, x1: float, y1: float) -> bool:
         """The vehicle may stand on the start facing the first segment (with constraints)."""

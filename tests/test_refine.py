@@ -277,3 +277,71 @@ def test_other_objectives_and_no_constraints():
     assert bool(sp.pieces(*sp.subdivide(free.xs, free.ys)).passable.all())
     held = refine_route(sp, sx, sy, None, **NO_CLOCK)  # with the limits nothing is valid: unchanged
     assert held.refined_energy == held.lattice_energy and held.xs.tolist() == sx.tolist()
+
+
+def _segments_by_physics(chk, px, py, qx, qy):
+    """The candidate segments' cost and validity from Physics' own vectorised pieces and
+    stances (the numpy formulas the compiled checker follows point by point)."""
+    k = len(px)
+    dx, dy = qx - px, qy - py
+    d = np.hypot(dx, dy)
+    n = np.maximum(1, np.ceil(d / chk.step - 1e-9)).astype(np.int64)
+    off = np.concatenate([[0], np.cumsum(n + 1)[:-1]])
+    seg = np.repeat(np.arange(k), n + 1)
+    j = np.arange(int((n + 1).sum())) - off[seg]
+    t = j / n[seg]
+    X, Y = px[seg] + dx[seg] * t, py[seg] + dy[seg] * t
+    p = chk.physics.pieces(X, Y, chk.kind)
+    inner = seg[:-1] == seg[1:]
+    c = {"energy": p.energy, "planar": p.d}.get(chk.move_cost, np.hypot(p.d, p.dz))
+    sid = seg[:-1][inner]
+    cost = np.bincount(sid, weights=c[inner], minlength=k)
+    ok = p.valid if chk.constraints else p.passable
+    bad = np.bincount(sid, weights=(~ok[inner]) | ~np.isfinite(c[inner]), minlength=k)
+    if chk.constraints:
+        later = j > 0
+        st = chk.physics.states_ok(X[later], Y[later], np.arctan2(dy, dx)[seg[later]])
+        bad = bad + np.bincount(seg[later], weights=~st, minlength=k)
+    return cost, (bad == 0) & (d >= chk.min_len) & np.isfinite(cost)
+
+
+@pytest.mark.parametrize("cell", [90.0, 30.0])
+def test_compiled_segments_equal_physics_pieces_and_stances(cell):
+    # the refinement prices its candidates in compiled code: the same costs, bit for bit, and
+    # the same validity as Physics' pieces and stances, for every objective, with and without
+    # the slope limits, on segments inside, across the edge of and outside the raster
+    from ompl_field.physics import Physics
+    from ompl_field.refine import _Checker
+
+    f = of.datasets.demo_field(cell)
+    left, bottom, right, top = f.bounds
+    rng = np.random.default_rng(int(cell))
+    checked = 0
+    for veh in ("medium", "large"):
+        ph = Physics(f, of.vehicle(veh))
+        for kind in of.OBJECTIVES:
+            for constraints in (True, False):
+                chk = _Checker(ph, None, kind, constraints, None)
+                m = 300
+                px = rng.uniform(left - 2 * cell, right + 2 * cell, m)
+                py = rng.uniform(bottom - 2 * cell, top + 2 * cell, m)
+                length = rng.uniform(0.0, 8.0 * cell, m)
+                length[:20] = 0.0  # degenerate segments
+                a = rng.uniform(-math.pi, math.pi, m)
+                cx, cy = f.cell_to_world(rng.integers(0, f.shape[0], 40), rng.integers(0, f.shape[1], 40))
+                px[20:60], py[20:60] = cx, cy  # from cell centres, along lattice headings
+                a[20:60] = rng.integers(0, 8, 40) * (math.pi / 4)
+                qx, qy = px + length * np.cos(a), py + length * np.sin(a)
+                cost, valid = chk.segments(px, py, qx, qy)
+                want_cost, want_valid = _segments_by_physics(chk, px, py, qx, qy)
+                assert np.array_equal(cost, want_cost), (veh, kind, constraints)
+                assert np.array_equal(valid, want_valid), (veh, kind, constraints)
+                # crossed cells: sampled every CROSS_SAMPLE_CELLS cells, ends included
+                n = np.maximum(1, np.ceil(np.hypot(qx - px, qy - py) / (CROSS_SAMPLE_CELLS * cell))).astype(int)
+                want = np.array([bool(np.all(ok)) for ok in (
+                    (lambda r, c, inside: inside & f.passable[r, c])(*f.cells_of(px[i] + (qx[i] - px[i]) * t,
+                                                                                 py[i] + (qy[i] - py[i]) * t))
+                    for i, t in ((i, np.arange(n[i] + 1) / n[i]) for i in range(m)))])
+                assert np.array_equal(chk.crossed_passable(px, py, qx, qy), want)
+                checked += int(valid.sum())
+    assert checked > 500  # many of them valid, not only the faults

@@ -29,11 +29,12 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help="EnergyAStar's move set: 8 (the paper's, default), 16 (with knight moves) or 32 (7x7)")
     p.add_argument("--refine", action=argparse.BooleanOptionalAction, default=None,
                    help="after the lattice search, refine the route in continuous space (shortcuts, vertex "
-                        "sliding; never dearer, every rule kept); default on for EnergyAStar (measured: 5-16 %% "
-                        "less energy for 0.1-0.5 s), off for the paper's searches (as written)")
+                        "sliding; never dearer, every rule kept); default on for EnergyAStar (measured on the demo: "
+                        "13.4 %% less energy in 0.09 s at 90 m, 5.4 %% in 0.19 s at 30 m), off for the paper's "
+                        "searches (as written)")
     p.add_argument("--refine-time", type=float, default=0.25,
-                   help="seconds the refinement may spend at most (default 0.25: on the demo at 90 m it "
-                        "gives 13.45 %% of the 13.51 %% a full second gives)")
+                   help="seconds the refinement may spend at most (default 0.25: on the demo at 30 and 90 m "
+                        "it converges within it)")
     p.add_argument("--out", type=Path, default=None, help="route.geojson (CSV and PNG are written beside it)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
