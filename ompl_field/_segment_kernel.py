@@ -84,14 +84,20 @@ def _vertex_z(z: np.ndarray, r: int, c: int, dr: int, dc: int, i: int, n: int) -
         return np.float64(z[r, c])
     if i == n:
         return np.float64(z[r + dr, c + dc])
-    rows, cols = z.shape
     t = i / n
-    fr = r + dr * t
-    fc = c + dc * t
+    return _bilinear(z, r + dr * t, c + dc * t)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _bilinear(z: np.ndarray, fr: float, fc: float) -> float:
+    """The elevation at fractional row ``fr`` and column ``fc`` (cell centres at whole
+    numbers; clamped to the raster), bilinear between the four centres around it, in
+    float64: FieldModel.elevation_at's arithmetic."""
+    rows, cols = z.shape
     fr = min(max(fr, 0.0), rows - 1.0)
     fc = min(max(fc, 0.0), cols - 1.0)
-    r0 = min(int(math.floor(fr)), rows - 2)
-    c0 = min(int(math.floor(fc)), cols - 2)
+    r0 = min(int(np.floor(fr)), rows - 2)
+    c0 = min(int(np.floor(fc)), cols - 2)
     tr = fr - r0
     tc = fc - c0
     z00 = np.float64(z[r0, c0])
@@ -210,24 +216,27 @@ def _point_cell(x: float, y: float, left: float, bottom: float, right: float, to
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _point_z(z: np.ndarray, x: float, y: float, left: float, top: float, cell_size: float, rows: int,
-             cols: int) -> float:
+def _point_z(z: np.ndarray, x: float, y: float, left: float, top: float, cell_size: float) -> float:
     """:meth:`FieldModel.elevation_at` of one point (bilinear between cell centres)."""
-    fc = (x - left) / cell_size - 0.5
-    fr = (top - y) / cell_size - 0.5
-    fc = min(max(fc, 0.0), cols - 1.0)
-    fr = min(max(fr, 0.0), rows - 1.0)
-    c0 = min(int(np.floor(fc)), cols - 2)
-    r0 = min(int(np.floor(fr)), rows - 2)
-    tc = fc - c0
-    tr = fr - r0
-    z00 = np.float64(z[r0, c0])
-    z01 = np.float64(z[r0, c0 + 1])
-    z10 = np.float64(z[r0 + 1, c0])
-    z11 = np.float64(z[r0 + 1, c0 + 1])
-    top_row = z00 + (z01 - z00) * tc
-    bot_row = z10 + (z11 - z10) * tc
-    return top_row + (bot_row - top_row) * tr
+    return _bilinear(z, (top - y) / cell_size - 0.5, (x - left) / cell_size - 0.5)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _point_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.ndarray, x: float, y: float,
+                   left: float, bottom: float, right: float, top: float, cell_size: float,
+                   uniform_mu: float) -> tuple[float, bool, float, float, float]:
+    """What Physics._polyline takes at one vertex: ``(elevation, passable (inside the
+    raster, a passable class), friction (``uniform_mu`` where impassable or not finite),
+    gx, gy)`` (Horn's gradient of the vertex's cell)."""
+    rows, cols = z.shape
+    r, c, inside = _point_cell(x, y, left, bottom, right, top, cell_size, rows, cols)
+    k = ci[r, c]
+    ok = inside and pass_lut[k]
+    mu = mu_lut[k] if ok else math.nan
+    if not np.isfinite(mu):
+        mu = uniform_mu
+    gx, gy = horn(z, r, c, cell_size)
+    return _point_z(z, x, y, left, top, cell_size), ok, mu, gx, gy
 
 
 @njit(cache=True, nogil=True)
@@ -243,7 +252,6 @@ def segments_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut
     impassable, out of slope limits (with ``constraints``) or of no finite cost, plus
     (with ``constraints``) the points after the first where the vehicle may not stand
     facing the segment. ``bounds`` = (left, bottom, right, top)."""
-    rows, cols = z.shape
     left, bottom, right, top = bounds[0], bounds[1], bounds[2], bounds[3]
     for i in range(px.shape[0]):
         x0, y0 = px[i], py[i]
@@ -255,26 +263,14 @@ def segments_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut
         total = 0.0
         faults = 0
         xa, ya = x0, y0
-        ra, ca, ina = _point_cell(xa, ya, left, bottom, right, top, cell_size, rows, cols)
-        za = _point_z(z, xa, ya, left, top, cell_size, rows, cols)
-        ka = ci[ra, ca]
-        oka = ina and pass_lut[ka]
-        mua = mu_lut[ka] if oka else math.nan
-        if not np.isfinite(mua):
-            mua = uniform_mu
-        gxa, gya = horn(z, ra, ca, cell_size)
+        za, oka, mua, gxa, gya = _point_figures(z, ci, mu_lut, pass_lut, xa, ya, left, bottom, right, top, cell_size,
+                                                uniform_mu)
         for j in range(1, n + 1):
             t = j / n
             xb = x0 + dx * t
             yb = y0 + dy * t
-            rb, cb, inb = _point_cell(xb, yb, left, bottom, right, top, cell_size, rows, cols)
-            zb = _point_z(z, xb, yb, left, top, cell_size, rows, cols)
-            kb = ci[rb, cb]
-            okb = inb and pass_lut[kb]
-            mub = mu_lut[kb] if okb else math.nan
-            if not np.isfinite(mub):
-                mub = uniform_mu
-            gxb, gyb = horn(z, rb, cb, cell_size)
+            zb, okb, mub, gxb, gyb = _point_figures(z, ci, mu_lut, pass_lut, xb, yb, left, bottom, right, top,
+                                                    cell_size, uniform_mu)
             ex = xb - xa
             ey = yb - ya
             d = math.hypot(ex, ey)
