@@ -175,7 +175,9 @@ def field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, d, ux, uy, gxp, gyp, gxq, 
     return ce
 
 
-@njit(cache=True, nogil=True)
+# (no reference counting, as the search kernel: see ompl_field._astar_kernel.search_chunk;
+# measured: the demo's 30 m lattice in 0.176 s instead of 0.254 s)
+@njit(cache=True, nogil=True, _nrt=False)  # type: ignore[call-overload]
 def lattice_block(cost, k, r_lo, r_hi, z, ci, mu_lut, pass_lut, prm, flg):
     """Move costs in heading ``k`` from the cells of rows ``r_lo:r_hi`` into the cell-major
     ``cost[r, c, k]`` (``inf``: not allowed; moves off the raster or from or to an

@@ -159,7 +159,9 @@ def move_cost(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.nd
     return total
 
 
-@njit(cache=True, nogil=True)
+# (no reference counting, as the search kernel: see ompl_field._astar_kernel.search_chunk;
+# measured: the demo's 16-move lattice at 90 m in 0.166 s instead of 0.265 s)
+@njit(cache=True, nogil=True, _nrt=False)  # type: ignore[call-overload]
 def move_costs(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.ndarray, rows_idx: np.ndarray, cols_idx: np.ndarray,
                moves_idx: np.ndarray, t_dr: np.ndarray, t_dc: np.ndarray, t_ux: np.ndarray, t_uy: np.ndarray,
                t_step: np.ndarray, t_pieces: np.ndarray, t_cross: np.ndarray, t_ncross: np.ndarray, cell_size: float,
