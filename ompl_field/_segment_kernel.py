@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from ._physics_kernel import _max_nan, cross_tan, horn, piece_cost, stance_ok
+from ._physics_kernel import MC_ENERGY, MC_PLANAR, _max_nan, cross_tan, horn, piece_cost, stance_ok
 
 __all__ = ["move_cost", "move_costs", "dense_layout", "field_layout"]
 
@@ -227,9 +227,9 @@ def _point_z(z: np.ndarray, x: float, y: float, left: float, top: float, cell_si
 def _point_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.ndarray, x: float, y: float,
                    left: float, bottom: float, right: float, top: float, cell_size: float,
                    uniform_mu: float) -> tuple[float, bool, float, float, float]:
-    """What Physics._polyline takes at one vertex: ``(elevation, passable (inside the
-    raster, a passable class), friction (``uniform_mu`` where impassable or not finite),
-    gx, gy)`` (Horn's gradient of the vertex's cell)."""
+    """What Physics._polyline takes at one vertex: (elevation, passable, friction, gx, gy).
+    Passable: inside the raster, on a passable class; the friction is ``uniform_mu`` where
+    not passable or not finite; (gx, gy): Horn's gradient of the vertex's cell."""
     rows, cols = z.shape
     r, c, inside = _point_cell(x, y, left, bottom, right, top, cell_size, rows, cols)
     k = ci[r, c]
@@ -249,8 +249,8 @@ def segments_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut
                      constraints: bool, cost: np.ndarray, bad: np.ndarray) -> None:
     """Cost and faults of each straight segment p -> q (1-D arrays), cut into
     ``max(1, ceil(length / step - 1e-9))`` equal pieces: ``cost[i]`` the sum of its pieces'
-    costs (``cost_code`` 0: the energy under ``uniform`` and ``terrain``, 1: the length,
-    2: the surface length), ``bad[i]`` the number of its pieces that are
+    costs (``cost_code`` ``MC_ENERGY``: the energy under ``uniform`` and ``terrain``,
+    ``MC_PLANAR``: the length, else the surface length), ``bad[i]`` the number of its pieces that are
     impassable, out of slope limits (with ``constraints``) or of no finite cost, plus
     (with ``constraints``) the points after the first where the vehicle may not stand
     facing the segment. ``bounds`` = (left, bottom, right, top)."""
@@ -286,10 +286,10 @@ def segments_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut
             tp = cross_tan(gxa, gya, ux, uy)
             tq = cross_tan(gxb, gyb, ux, uy)
             c, e, s_ok = piece_cost(d, dz, mua, mub, _max_nan(tp, tq), weight, uniform_mu, tan_asc, tan_desc,
-                                    tan_cross, max_cross, uniform, terrain, 0)
-            if cost_code == 0:  # MC_ENERGY
+                                    tan_cross, max_cross, uniform, terrain, MC_ENERGY)
+            if cost_code == MC_ENERGY:
                 c = e
-            elif cost_code == 1:  # MC_PLANAR
+            elif cost_code == MC_PLANAR:
                 c = d
             else:
                 c = math.hypot(d, dz)
