@@ -6,10 +6,10 @@ called aborts the process or turns into a SystemError, so the command line's SIG
 handler never raises. The command runs in a worker thread while the main thread only
 waits (Python runs signal handlers on the main thread, between bytecodes: a C++ call that
 blocked the main thread would delay them). On SIGINT the handler kills the registered
-child processes, removes every registered temporary output, writes the line and leaves
-with ``os._exit(130)`` at once: wherever the work is (reading rasters, building the
-lattice, the kernel, an OMPL planner inside ``ompl.tools.Benchmark``) nothing of it needs
-to run again. Only while an output set is being renamed into place is the exit deferred,
+child processes and the multiprocessing ones (a campaign's local Dask workers), removes
+every registered temporary output, writes the line and leaves with ``os._exit(130)`` at
+once: wherever the work is (reading rasters, building the lattice, the kernel, an OMPL
+planner inside ``ompl.tools.Benchmark``) nothing of it needs to run again. Only while an output set is being renamed into place is the exit deferred,
 until the last file is in place (see ``ompl_field.outputs.when_settled``).
 
 Library code keeps Python's KeyboardInterrupt: only :func:`run_interruptibly` installs
@@ -53,8 +53,8 @@ def _gil_holding_calls() -> tuple[Callable[[bytes], Any], Callable[[int], Any],
 
 
 def interrupted_exit() -> None:
-    """Kill the registered children, remove every registered temporary, write the line and
-    end the process (exit 130).
+    """Kill the registered children and the multiprocessing ones, remove every registered
+    temporary, write the line and end the process (exit 130).
 
     The command's worker thread may still be running. Temporaries cannot be registered
     meanwhile (the registry's lock is held), and the removal, the line and the exit are
@@ -72,6 +72,7 @@ def interrupted_exit() -> None:
     with registry_lock():
         try:
             kill_children()
+            _kill_process_pools()
             paths = [os.fsencode(p) for p in inflight_paths()]
             for p in paths:
                 unlink(p)
@@ -81,6 +82,26 @@ def interrupted_exit() -> None:
             write(2, line)
         finally:
             leave(EXIT_INTERRUPTED)
+
+
+def _kill_process_pools() -> None:
+    """Kill the command's multiprocessing children (a campaign's LocalCluster workers, a
+    tour's process pool): they share the terminal's process group, so they got the SIGINT
+    too, but one that outlived the command by a moment could still write to stderr after
+    the line (seen: a Dask worker logging its lost heartbeat, in CI under load). Nothing
+    to do when multiprocessing was never imported."""
+    mp = sys.modules.get("multiprocessing")
+    if mp is None:
+        return
+    try:
+        children = mp.active_children()
+    except Exception:
+        return
+    for proc in children:  # (SIGKILL, not joined: a join lets a Dask nanny's thread run and respawn one)
+        try:
+            proc.kill()
+        except Exception:
+            pass
 
 
 def _on_sigint(signum: int, frame: Optional[FrameType]) -> None:
