@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from ._physics_kernel import MC_ENERGY, MC_PLANAR, _max_nan, cross_tan, horn, piece_cost, stance_ok
+from ._physics_kernel import _max_nan, cross_tan, horn, piece_cost, stance_ok
 
 __all__ = ["move_cost", "move_costs", "dense_layout", "field_layout"]
 
@@ -245,15 +245,14 @@ def _point_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: 
 def segments_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.ndarray, bounds: np.ndarray,
                      cell_size: float, px: np.ndarray, py: np.ndarray, qx: np.ndarray, qy: np.ndarray,
                      step: float, weight: float, uniform_mu: float, tan_asc: float, tan_desc: float,
-                     tan_cross: float, max_cross: float, uniform: bool, terrain: bool, cost_code: int,
+                     tan_cross: float, max_cross: float, uniform: bool, terrain: bool, move_cost_code: int,
                      constraints: bool, cost: np.ndarray, bad: np.ndarray) -> None:
     """Cost and faults of each straight segment p -> q (1-D arrays), cut into
-    ``max(1, ceil(length / step - 1e-9))`` equal pieces: ``cost[i]`` the sum of its pieces'
-    costs (``cost_code`` ``MC_ENERGY``: the energy under ``uniform`` and ``terrain``,
-    ``MC_PLANAR``: the length, else the surface length), ``bad[i]`` the number of its pieces that are
-    impassable, out of slope limits (with ``constraints``) or of no finite cost, plus
-    (with ``constraints``) the points after the first where the vehicle may not stand
-    facing the segment. ``bounds`` = (left, bottom, right, top)."""
+    ``max(1, ceil(length / step - 1e-9))`` equal pieces: ``cost[i]`` the sum of its
+    pieces' costs under the objective codes (as :func:`move_cost`), ``bad[i]`` the number
+    of its pieces that are impassable, out of slope limits (with ``constraints``) or of no
+    finite cost, plus (with ``constraints``) the points after the first where the vehicle
+    may not stand facing the segment. ``bounds`` = (left, bottom, right, top)."""
     left, bottom, right, top = bounds[0], bounds[1], bounds[2], bounds[3]
     for i in range(px.shape[0]):
         x0, y0 = px[i], py[i]
@@ -285,14 +284,8 @@ def segments_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut
             dz = zb - za
             tp = cross_tan(gxa, gya, ux, uy)
             tq = cross_tan(gxb, gyb, ux, uy)
-            c, e, s_ok = piece_cost(d, dz, mua, mub, _max_nan(tp, tq), weight, uniform_mu, tan_asc, tan_desc,
-                                    tan_cross, max_cross, uniform, terrain, MC_ENERGY)
-            if cost_code == MC_ENERGY:
-                c = e
-            elif cost_code == MC_PLANAR:
-                c = d
-            else:
-                c = math.hypot(d, dz)
+            c, _, s_ok = piece_cost(d, dz, mua, mub, _max_nan(tp, tq), weight, uniform_mu, tan_asc, tan_desc,
+                                    tan_cross, max_cross, uniform, terrain, move_cost_code)
             ok = oka and okb
             if constraints:
                 ok = ok and s_ok

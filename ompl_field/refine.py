@@ -75,7 +75,6 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
-from . import _physics_kernel as _pk
 from . import _segment_kernel as _sk
 from .lattice import PIECE_CELLS, TurnRule, heading_index, is_lattice_step, turn_allowed, wrap_yaw
 from .objective_kinds import objective_kind
@@ -148,8 +147,7 @@ class _Checker:
         f = physics.field
         self.z, self.ci, self.mu_lut, self.pass_lut = f.z_filled, f.class_index, f.mu_lut, f.pass_lut
         self.bounds = np.asarray(f.bounds, dtype=np.float64)
-        self.uniform, self.terrain, _ = physics._objective_codes(kind)
-        self.cost_code = {"energy": _pk.MC_ENERGY, "planar": _pk.MC_PLANAR}.get(self.move_cost, _pk.MC_SURFACE)
+        self.uniform, self.terrain, self.cost_code = physics._objective_codes(kind)
         if turn_rule is not None:
             v = turn_rule.vehicle
             self.inner, self.outer, self.width = v.inner_ring_m, v.outer_ring_m, turn_rule.path_width
