@@ -695,3 +695,56 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
     if not backward:
         res = res[::-1].copy()
     return res
+
+
+@njit(cache=True, nogil=True)
+def descend_headings(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mux, muy, mstep, mpieces,
+                     mcross, mncross, geo, g, sh, allowed, start_cell, start_allowed, state):
+    """The states of a least-cost route of a finished dense search over (cell, heading)
+    states, read back from its costs ``g`` without parents, from the first move's state to
+    ``state`` (a settled goal's): state (q, k) is entered only from the cell
+    p = q - offset(k), by a move priced by the very functions the search added, so its
+    predecessor is the start (when p is the start cell, ``start_allowed[k]`` and the move
+    alone costs ``g[q, k]``) or a state (p, j) with ``allowed[j, k]`` whose cost plus the
+    move's equals it, bit for bit. Every step lowers the cost, or keeps it and climbs
+    back up (a move costs 0 only downhill, on the field; on weight grids only moves
+    costing more than 0 are taken), so the walk ends. Returns the states in route order
+    (empty if the walk got stuck or looped: the caller then searches again keeping
+    parents)."""
+    nd = 1 << sh
+    mask = nd - 1
+    n_cells = rows * cols
+    out = np.empty(64, dtype=np.int64)
+    m = 0
+    s = state
+    limit = n_cells * nd + 1
+    while m <= limit:
+        out, m = _append(out, m, s)
+        q = s >> sh
+        k = s & mask
+        qr = q // cols
+        qc = q - qr * cols
+        pr = qr - mdr[k]
+        pc = qc - mdc[k]
+        if pr < 0 or pr >= rows or pc < 0 or pc >= cols:
+            return np.empty(0, dtype=np.int64)
+        gv = abs(_gload(g, s))
+        ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, pr, pc, qr, qc, k, mdr, mdc, mux, muy, mstep, mpieces,
+                    mcross, mncross, geo)
+        p = pr * cols + pc
+        if p == start_cell and start_allowed[k] and ce == gv:
+            return out[:m][::-1].copy()
+        climbs = np.float64(z[pr, pc]) > np.float64(z[qr, qc]) if w is None else False
+        if not (ce > 0.0 or climbs):
+            return np.empty(0, dtype=np.int64)
+        nxt = -1
+        for j in range(nd):
+            if allowed[j, k]:
+                gp = abs(_gload(g, (p << sh) + j))
+                if gp < np.inf and gp + ce == gv:
+                    nxt = (p << sh) + j
+                    break
+        if nxt < 0:
+            return np.empty(0, dtype=np.int64)
+        s = nxt
+    return np.empty(0, dtype=np.int64)

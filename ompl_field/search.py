@@ -574,6 +574,24 @@ def _route_to(source: _Source, st: _Store, start_cell: int, start_allowed: np.nd
     return np.concatenate([[start_cell], K.trace(None, st.parent, state, False, n_cells, 1)[1:]])
 
 
+def _route_headings(source: _Source, st: _Store, allowed: np.ndarray, start_cell: int, start_allowed: np.ndarray,
+                    state: int) -> Optional[np.ndarray]:
+    """The states of the route to ``state`` (the first move's state first; none for the
+    start slot) of a dense forward search over (cell, heading) states, read back from its
+    costs (:func:`K.descend_headings`); None when the reading back failed."""
+    n_cells = source.rows * source.cols
+    nd = source.moves
+    if state == n_cells * nd:
+        return np.zeros(0, dtype=np.int64)
+    mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross = _moves(nd)
+    w = source.w if source.src == K.SRC_WEIGHTS else None
+    states = K.descend_headings(None, w, source.z, source.ci, source.mu_lut, source.pass_lut, source.prm, source.flg,
+                                source.rows, source.cols, mdr, mdc, mux, muy, mstep, mpieces, mcross, mncross,
+                                source.geo, st.g, sh, np.ascontiguousarray(allowed, dtype=np.bool_), start_cell,
+                                start_allowed, state)
+    return states if len(states) else None
+
+
 def _route_from(source: _Source, st: _Store, cell: int, goal_cell: int,
                 start_allowed: np.ndarray) -> Optional[np.ndarray]:
     """The cells from ``cell`` to the goal of a backward search over cells seeded at
@@ -777,9 +795,10 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
         status = "timeout"  # before the arrays are set up
     elif n_goals > 0:
         start_state = n_cells * nd if heading else n_cells
-        # a search over cells on the field or a weight grid keeps no parents: the route is
-        # read back from the costs (K.descend), 4 B per cell less
-        lean = not heading and source.lean
+        # a search on the field or a weight grid keeps no parents: the route is read back
+        # from the costs (K.descend, K.descend_headings; not from a sparse table's), 4 B
+        # per state less
+        lean = source.lean and (not heading or htab is None)
         # the full heading search's mask of moves taken (the paper's heuristic depends on the move)
         full = heading and htab is None and hmode != K.H_PAPER
         st = _Store(n_states, [start_state], sparse=heading and htab is not None, track=not lean,
@@ -795,8 +814,15 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
             if s_ < 0:
                 continue
             if heading:
-                assert st.parent is not None
-                states = K.trace(st.keys, st.parent, s_, heading, n_cells, nd)[1:]  # drop the start slot
+                if lean:
+                    states = _route_headings(source, st, allowed, start_cell, start_allowed, s_)
+                    if states is None:  # (zero-cost ground can defeat reading it back) search again, keeping parents
+                        keep = source._replace(parents=True)
+                        return _search(keep, start, hmode, h_a, h_b, start_allowed, should_stop, chunk, allowed,
+                                       goals, htab)
+                else:
+                    assert st.parent is not None
+                    states = K.trace(st.keys, st.parent, s_, heading, n_cells, nd)[1:]  # drop the start slot
                 cells = np.concatenate([[start_cell], states // nd])
                 heads = (states % nd).astype(np.int64)
                 heads = np.concatenate([[heads[0] if len(heads) else 0], heads])

@@ -109,6 +109,30 @@ def test_full_heading_search_with_any_turn_table_vs_networkx():
     assert reachable >= 40
 
 
+def test_full_heading_search_reads_its_route_back_from_the_costs(monkeypatch):
+    # the dense heading search keeps no parents on the field: its route is read back from
+    # the costs (no search again), obeys the table and sums to the networkx optimum
+    import ompl_field._astar_kernel as K
+
+    read = []
+    real = K.descend_headings
+    monkeypatch.setattr(K, "descend_headings", lambda *a: read.append(len(real(*a))) or real(*a))
+    veh = of.vehicle("large")
+    h = np.arange(8)
+    tight = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
+    reachable = 0
+    for seed in range(12):
+        rng = np.random.default_rng(2000 + seed)
+        f = random_field(500 + seed)
+        phys = Physics(f, veh)
+        lat = phys.lattice("energy")
+        cells = np.argwhere(f.passable)
+        s, g = (tuple(int(v) for v in c) for c in cells[rng.choice(len(cells), 2, replace=False)])
+        res = field_search(phys, s, [g], table=tight, relax=False)
+        reachable += assert_route(res, tight, lat, networkx_heading_cost(phys, tight, s, g), seed) is not None
+    assert reachable >= 8 and len(read) == reachable and min(read) > 0
+
+
 def test_no_heading_start_restriction_vs_networkx():
     # the first move obeys start_allowed; the start cell reached again later is free
     veh = of.vehicle("medium")
@@ -405,8 +429,8 @@ def test_multi_goal_search_with_fallback_equals_single_full_searches():
 
 
 def test_a_route_that_cannot_be_read_back_from_the_costs_is_searched_again_with_parents(monkeypatch):
-    # K.descend gives up on zero-cost loops (frictionless flat ground): the search then
-    # runs again keeping parents, with the same costs
+    # K.descend and K.descend_headings give up on zero-cost loops (frictionless flat
+    # ground): the search then runs again keeping parents, with the same costs
     import ompl_field._astar_kernel as K
 
     f = random_field(3, n=9)
@@ -415,9 +439,11 @@ def test_a_route_that_cannot_be_read_back_from_the_costs_is_searched_again_with_
     s, g = tuple(map(int, cells[0])), tuple(map(int, cells[-1]))
     h = np.arange(8)
     no90 = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
-    want = [field_search(phys, s, [g], **kw) for kw in (dict(turning=False), dict(table=no90))]
+    kws = (dict(turning=False), dict(table=no90), dict(table=no90, relax=False))
+    want = [field_search(phys, s, [g], **kw) for kw in kws]
     monkeypatch.setattr(K, "descend", lambda *a: np.empty(0, dtype=np.int64))
-    for kw, w in zip((dict(turning=False), dict(table=no90)), want):
+    monkeypatch.setattr(K, "descend_headings", lambda *a: np.empty(0, dtype=np.int64))
+    for kw, w in zip(kws, want):
         got = field_search(phys, s, [g], **kw)
         assert got.costs[0] == pytest.approx(w.costs[0], rel=1e-12) and np.isfinite(got.costs[0])
         rows, cols, _ = got.paths[0]
