@@ -119,6 +119,8 @@ def main():
     r_tf, t_tf = best_of(lambda: run(table=tight, relax=False))
     print(json.dumps({"bench": "demo-30m-binding-turns", "heading_s": t_t, "heading_without_relaxation_s": t_tf,
                       "no_heading_s": t_flat, "ratio_heading_vs_none": t_t / t_flat,
+                      "ratio_full_heading_vs_none": t_tf / t_flat, "ratio_full_vs_relaxation_on": t_tf / t_t,
+                      "full_heading_expansions": r_tf.expansions, "no_heading_expansions": r_flat.expansions,
                       "heading_goals_after_relaxation": r_t.extra.get("heading_goals"),
                       "cost_j": float(r_t.costs[0]), "cost_without_relaxation_j": float(r_tf.costs[0])}),
           flush=True)
