@@ -84,12 +84,18 @@ def test_relaxation_fallback_vs_networkx_with_a_binding_turn_table():
     assert check_block_vs_networkx(4, tight) >= 10
 
 
-def test_full_heading_search_with_any_turn_table_vs_networkx():
+def test_full_heading_search_with_any_turn_table_vs_networkx(monkeypatch):
     # the full search skips a state whose allowed moves cheaper states of its cell have
     # all taken (or will take): exact for any table, asymmetric and sparse ones included,
-    # with the moves priced in the kernel (the vehicle's start) and stored (a random start)
+    # with the moves priced in the kernel (the vehicle's start) and stored (a random start).
+    # On the field it keeps no parents: the route is read back from the costs (no search again)
+    import ompl_field._astar_kernel as K
+
+    read = []
+    real = K.descend_headings
+    monkeypatch.setattr(K, "descend_headings", lambda *a: read.append(len(real(*a))) or real(*a))
     veh = of.vehicle("large")
-    reachable = 0
+    reachable = kernel_routes = 0
     for seed in range(40):
         rng = np.random.default_rng(1000 + seed)
         f = random_field(300 + seed)
@@ -105,32 +111,10 @@ def test_full_heading_search_with_any_turn_table_vs_networkx():
         for res, first in ((kernel, None), (stored, ok0)):
             heads = assert_route(res, table, lat, networkx_heading_cost(phys, table, s, g, start_allowed=first), seed)
             reachable += heads is not None
+            kernel_routes += heads is not None and res is kernel
             assert heads is None or first is None or first[heads[1]]  # a first move the start allows
     assert reachable >= 40
-
-
-def test_full_heading_search_reads_its_route_back_from_the_costs(monkeypatch):
-    # the dense heading search keeps no parents on the field: its route is read back from
-    # the costs (no search again), obeys the table and sums to the networkx optimum
-    import ompl_field._astar_kernel as K
-
-    read = []
-    real = K.descend_headings
-    monkeypatch.setattr(K, "descend_headings", lambda *a: read.append(len(real(*a))) or real(*a))
-    veh = of.vehicle("large")
-    h = np.arange(8)
-    tight = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
-    reachable = 0
-    for seed in range(12):
-        rng = np.random.default_rng(2000 + seed)
-        f = random_field(500 + seed)
-        phys = Physics(f, veh)
-        lat = phys.lattice("energy")
-        cells = np.argwhere(f.passable)
-        s, g = (tuple(int(v) for v in c) for c in cells[rng.choice(len(cells), 2, replace=False)])
-        res = field_search(phys, s, [g], table=tight, relax=False)
-        reachable += assert_route(res, tight, lat, networkx_heading_cost(phys, tight, s, g), seed) is not None
-    assert reachable >= 8 and len(read) == reachable and min(read) > 0
+    assert len(read) == kernel_routes >= 15 and min(read) > 0  # read back, once each (the stored lattice keeps parents)
 
 
 def test_no_heading_start_restriction_vs_networkx():
