@@ -2,7 +2,7 @@
 
 A query (one EnergyAStar run, as the command line plans) keeps, per cell of the grid
 (measured with tracemalloc as tests/test_bad_input.py::test_memory_estimate_is_honest
-does, on 500 x 500 cells: 23.4 bytes per cell with the default relaxation, 106 for the
+does, on 500 x 500 cells: 23.4 bytes per cell with the default relaxation, 74.2 for the
 full heading search, ``relax=False``):
 
 - the field (:class:`ompl_field.terrain.FieldModel`): float32 elevation, a uint8 class
@@ -18,8 +18,8 @@ full heading search, ``relax=False``):
   and the heading search's sparse table (a few states per route cell);
 - the heap, about 2 B per cell at its largest;
 - the full heading search (``relax=False``) instead: 8 states per cell, each a float64 g
-  and an int32 parent (int64 from 2**31 states), and per cell the int32 mask of the moves
-  its expanded states have taken: 100 B (132 B).
+  (no parents: the route is read back from the costs), and per cell the int32 mask of the
+  moves its expanded states have taken: 68 B.
 
 Reading rasters adds the source arrays while they are reprojected (measured: 8 B per
 source cell, the DEM band read in float32 and its mask; the landcover is read in its own
@@ -47,8 +47,9 @@ FIELD_BYTES_PER_CELL = 4 + 1 + 4
 RELAXED_BYTES_PER_CELL = 8 + 8
 #: Bytes per cell of the cost-to-go table and the sparse heading search after it.
 HEADING_AFTER_RELAXATION_BYTES_PER_CELL = 8 + 2
-#: Bytes per state of the full heading search (float64 g, int32 parent; int64 from 2**31 states).
-FULL_HEADING_BYTES_PER_STATE = 8 + 4
+#: Bytes per state of the full heading search (a float64 g; no parents: the route is read
+#: back from the costs).
+FULL_HEADING_BYTES_PER_STATE = 8
 #: Bytes per cell of the full heading search's mask of the moves taken (``cover``).
 FULL_HEADING_BYTES_PER_CELL = 4
 #: Bytes per cell of the heap at its largest.
@@ -66,9 +67,7 @@ def query_memory_bytes(rows: int, cols: int, source_cells: int = 0, full_heading
     ``full_heading``: the heading search without the relaxation (``relax=False``)."""
     cells = int(rows) * int(cols)
     if full_heading:
-        n_states = 8 * cells + 1
-        per_state = FULL_HEADING_BYTES_PER_STATE + (4 if n_states >= 2**31 - 1 else 0)
-        search = n_states * per_state + cells * FULL_HEADING_BYTES_PER_CELL
+        search = (8 * cells + 1) * FULL_HEADING_BYTES_PER_STATE + cells * FULL_HEADING_BYTES_PER_CELL
     else:
         search = cells * max(RELAXED_BYTES_PER_CELL, HEADING_AFTER_RELAXATION_BYTES_PER_CELL)
     plan = cells * (FIELD_BYTES_PER_CELL + HEAP_BYTES_PER_CELL) + search
