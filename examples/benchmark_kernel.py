@@ -3,7 +3,7 @@ scikit-image MCP_Geometric on the same seeded isotropic random grids, and the he
 lattice (turning rule) against no heading on the demo terrain at 30 m, with and without
 the relaxation step, and with a turn table that binds (the relaxation's worst case).
 
-    python examples/benchmark_kernel.py [--sizes 512 1024 2048]
+    python examples/benchmark_kernel.py [--sizes 512 1024 2048] [--rounds 5]
 
 Cost model for the isotropic grids: moving between 8-neighbours p, q costs
 ``(w_p + w_q) / 2 * length`` (MCP_Geometric's), computed by the kernel as it relaxes a
@@ -11,7 +11,10 @@ move (``search.grid_search``; ``ours_cube_s``: the same search reading a stored 
 move costs, built outside the timing); pyastar2d uses its own model (cost of the entered
 cell), so only its time is comparable. The demo rows run ``search.field_search`` as
 EnergyAStar does (move costs from the field's arrays in the kernel). Times are wall-clock seconds, warm
-(numba compiled beforehand); ratios are what to read on a noisy machine.
+(numba compiled beforehand); ratios are what to read on a noisy machine. The searches of a
+row run in turn, ``--rounds`` times (ours, pyastar2d, MCP, ours, ...; on the demo the five
+searches): the ``*_s`` figures are each one's best, the ratios the median of the rounds'
+ratios.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import statistics
 import time
 
 import numpy as np
@@ -48,10 +52,25 @@ def best_of(fn, repeat=3):
     return out, best
 
 
+def in_turn(fns, rounds):
+    """Run each of ``fns`` (name -> callable) once per round, in turn, ``rounds`` times
+    (A B C A B C ...): the last results and each one's times, round by round, so the
+    ratios pair runs of the same moment while the machine's speed drifts."""
+    out, times = {}, {k: [] for k in fns}
+    for _ in range(rounds):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            out[k] = fn()
+            times[k].append(time.perf_counter() - t0)
+    return out, times
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[512, 1024, 2048])
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--rounds", type=int, default=5,
+                    help="rounds of runs, each search (ours and the peers) once per round, in turn (default 5)")
     args = ap.parse_args()
     small = np.ones((8, 8))
     lattice_search(iso_costs(small), (0, 0), [(7, 7)], cell_size=1.0, h_a=1.0)  # compile
@@ -61,20 +80,16 @@ def main():
         w = rng.uniform(1.0, 10.0, (n, n))
         cost = iso_costs(w)
         s, g = (0, 0), (n - 1, n - 1)
-        res, t_ours = best_of(lambda: grid_search(w, s, [g]))
         res_c, t_cube = best_of(lambda: lattice_search(cost, s, [g], cell_size=1.0, h_a=float(w.min()), h_b=0.0))
         del cost
-        rec = {"bench": "isotropic", "n": n, "ours_s": t_ours, "ours_cost": float(res.costs[0]),
-               "ours_expansions": res.expansions, "ours_cube_s": t_cube,
-               "cube_same_cost": bool(res_c.costs[0] == res.costs[0])}
+        runs = {"ours": lambda: grid_search(w, s, [g])}
         try:
             import pyastar2d
 
             w32 = w.astype(np.float32)
-            _, t_py = best_of(lambda: pyastar2d.astar_path(w32, s, g, allow_diagonal=True))
-            rec.update(pyastar2d_s=t_py, ratio_vs_pyastar2d=t_ours / t_py)
+            runs["pyastar2d"] = lambda: pyastar2d.astar_path(w32, s, g, allow_diagonal=True)
         except ImportError:
-            rec["pyastar2d"] = "not installed"
+            pass
         try:
             from skimage.graph import MCP_Geometric
 
@@ -83,10 +98,25 @@ def main():
                 cum, _ = m.find_costs([s], [g])
                 return cum[g]
 
-            mc, t_mcp = best_of(mcp)  # (best of 3, as ours)
-            rec.update(mcp_s=t_mcp, mcp_cost=float(mc), speedup_vs_mcp=t_mcp / t_ours,
-                       same_cost_as_mcp=bool(abs(mc - res.costs[0]) <= 1e-9 * mc))
+            runs["mcp"] = mcp
         except ImportError:
+            pass
+        out, times = in_turn(runs, args.rounds)
+        res, t_ours = out["ours"], min(times["ours"])
+        rec = {"bench": "isotropic", "n": n, "rounds": args.rounds, "ours_s": t_ours, "ours_cost": float(res.costs[0]),
+               "ours_expansions": res.expansions, "ours_cube_s": t_cube,
+               "cube_same_cost": bool(res_c.costs[0] == res.costs[0])}
+        if "pyastar2d" in runs:
+            rec.update(pyastar2d_s=min(times["pyastar2d"]),
+                       ratio_vs_pyastar2d=statistics.median(a / b for a, b in zip(times["ours"], times["pyastar2d"])))
+        else:
+            rec["pyastar2d"] = "not installed"
+        if "mcp" in runs:
+            mc = out["mcp"]
+            rec.update(mcp_s=min(times["mcp"]), mcp_cost=float(mc),
+                       speedup_vs_mcp=statistics.median(b / a for a, b in zip(times["ours"], times["mcp"])),
+                       same_cost_as_mcp=bool(abs(mc - res.costs[0]) <= 1e-9 * mc))
+        else:
             rec["mcp"] = "not installed"
         print(json.dumps(rec), flush=True)
 
@@ -102,29 +132,34 @@ def main():
     def run(**kw):
         return field_search(ph, sc, [gc], **kw)
 
-    r_head, t_head = best_of(lambda: run())
-    r_flat, t_flat = best_of(lambda: run(turning=False))
-    r_full, t_full = best_of(lambda: run(relax=False))
-    print(json.dumps({"bench": "demo-30m", "cells": int(f.shape[0] * f.shape[1]), "heading_s": t_head,
-                      "no_heading_s": t_flat, "ratio_heading_vs_none": t_head / t_flat,
-                      "relaxed_route_obeys_turns": r_head.extra.get("heading_goals") == 0,
-                      "heading_without_relaxation_s": t_full, "ratio_full_heading_vs_none": t_full / t_flat,
-                      "heading_cost_j": float(r_head.costs[0]), "no_heading_cost_j": float(r_flat.costs[0]),
-                      "full_heading_cost_j": float(r_full.costs[0])}), flush=True)
     # a turn table that binds (0 and 45 degree turns only): the relaxation is checked,
     # fails, and the heading search runs after it: the worst case of the relaxation step
     h = np.arange(8)
     tight = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
-    r_t, t_t = best_of(lambda: run(table=tight))
-    r_tf, t_tf = best_of(lambda: run(table=tight, relax=False))
-    print(json.dumps({"bench": "demo-30m-binding-turns", "heading_s": t_t, "heading_without_relaxation_s": t_tf,
-                      "no_heading_s": t_flat, "ratio_heading_vs_none": t_t / t_flat,
-                      "ratio_full_heading_vs_none": t_tf / t_flat, "ratio_full_vs_relaxation_on": t_tf / t_t,
+    out, times = in_turn({"head": lambda: run(), "flat": lambda: run(turning=False),
+                          "full": lambda: run(relax=False), "tight": lambda: run(table=tight),
+                          "tight_full": lambda: run(table=tight, relax=False)}, args.rounds)
+    t = {k: min(v) for k, v in times.items()}
+
+    def ratio(a, b):  # the median of the rounds' ratios
+        return statistics.median(x / y for x, y in zip(times[a], times[b]))
+
+    r_head, r_flat, r_full, r_t, r_tf = (out[k] for k in ("head", "flat", "full", "tight", "tight_full"))
+    print(json.dumps({"bench": "demo-30m", "cells": int(f.shape[0] * f.shape[1]), "rounds": args.rounds,
+                      "heading_s": t["head"], "no_heading_s": t["flat"], "ratio_heading_vs_none": ratio("head", "flat"),
+                      "relaxed_route_obeys_turns": r_head.extra.get("heading_goals") == 0,
+                      "heading_without_relaxation_s": t["full"], "ratio_full_heading_vs_none": ratio("full", "flat"),
+                      "heading_cost_j": float(r_head.costs[0]), "no_heading_cost_j": float(r_flat.costs[0]),
+                      "full_heading_cost_j": float(r_full.costs[0])}), flush=True)
+    print(json.dumps({"bench": "demo-30m-binding-turns", "rounds": args.rounds, "heading_s": t["tight"],
+                      "heading_without_relaxation_s": t["tight_full"], "no_heading_s": t["flat"],
+                      "ratio_heading_vs_none": ratio("tight", "flat"),
+                      "ratio_full_heading_vs_none": ratio("tight_full", "flat"),
+                      "ratio_full_vs_relaxation_on": ratio("tight_full", "tight"),
                       "full_heading_expansions": r_tf.expansions, "no_heading_expansions": r_flat.expansions,
                       "heading_goals_after_relaxation": r_t.extra.get("heading_goals"),
                       "cost_j": float(r_t.costs[0]), "cost_without_relaxation_j": float(r_tf.costs[0])}),
           flush=True)
-
 
 if __name__ == "__main__":
     main()
