@@ -5,7 +5,9 @@ never asserted: benchmarks are not timed tests).
   seams, landcover by the rules of ``datasets.landcover_from_terrain``), one small run end
   to end, and a memory refusal reported as a result;
 - ``examples/benchmark_grass.py --profile``: the CLI's ``OMPL_FIELD_PROFILE`` hook it
-  relies on writes a profile of the command's thread.
+  relies on writes a profile of the command's thread;
+- ``examples/benchmark_kernel.py``: one round on a small grid and the demo, each search
+  once, every row with the costs that must agree.
 """
 
 import json
@@ -80,6 +82,23 @@ def test_benchmark_large_runs_end_to_end(tmp_path):
     assert r["target"] == {"wall_s": 120.0, "peak_rss_gb": 6.0}
     assert {"wall_s", "peak_rss_gb", "cpu_s", "meets_target", "refusal"} <= set(r)
     assert r["turn_violations"] == 0 and r["slope_violations"] == 0
+
+
+def test_benchmark_kernel_runs_in_turn_and_its_searches_agree():
+    p = subprocess.run([sys.executable, str(EX / "benchmark_kernel.py"), "--sizes", "48", "--rounds", "1"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    iso, demo, tight = (json.loads(ln) for ln in p.stdout.splitlines())
+    assert (iso["bench"], iso["n"], iso["rounds"], demo["bench"], tight["bench"]) == (
+        "isotropic", 48, 1, "demo-30m", "demo-30m-binding-turns")
+    assert iso["cube_same_cost"] and iso.get("same_cost_as_mcp", True)
+    # with or without the relaxation, the heading search finds the same least energy;
+    # without headings it can only be cheaper, and the binding table only dearer
+    assert abs(demo["full_heading_cost_j"] - demo["heading_cost_j"]) <= 1e-9 * demo["heading_cost_j"]
+    assert abs(tight["cost_without_relaxation_j"] - tight["cost_j"]) <= 1e-9 * tight["cost_j"]
+    assert demo["no_heading_cost_j"] <= demo["heading_cost_j"] * (1 + 1e-12) <= tight["cost_j"] * (1 + 1e-12)
+    assert tight["full_heading_expansions"] > tight["no_heading_expansions"] > 0
+    assert {"ratio_full_heading_vs_none", "ratio_full_vs_relaxation_on", "heading_s"} <= set(tight)
 
 
 def test_benchmark_large_reports_a_memory_refusal(tmp_path):
