@@ -287,7 +287,9 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     the search goes). A closed state's cost has its sign bit set (``-g``; the start's
     ``-0.0``): no closed array to read, and a closed state never passes ``ng < g``, so it
     is never reopened; the caller reads costs as ``abs`` of them decoded. ``parent``
-    None: parents are not kept (a cost-to-go search needs none).
+    None: parents are not kept (a cost-to-go search needs none; the searches on the field
+    and on weight grids read their routes back from the costs: :func:`descend`,
+    :func:`descend_headings`).
 
     ``cover`` (None, or with a dense store of heading states: uint32 per cell, zeros at
     first): bit k of ``cover[cell]`` is set once an expanded state of the cell has
