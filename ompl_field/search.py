@@ -815,6 +815,7 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
                 continue
             if heading:
                 if lean:
+                    assert allowed is not None
                     states = _route_headings(source, st, allowed, start_cell, start_allowed, s_)
                     if states is None:  # (zero-cost ground can defeat reading it back) search again, keeping parents
                         keep = source._replace(parents=True)
