@@ -29,15 +29,12 @@ from .progress import TerminalBar, get_reporter, report, reporting
 from .route import Route
 from .search import field_search
 from .terrain import FieldModel
-from .tsp import held_karp, order_cost, pso
+from .tsp import EXACT_MAX, SOLVERS, held_karp, order_cost, pso
 from .vehicles import Vehicle, vehicle as get_vehicle
 
 __all__ = ["LegMatrix", "Tour", "leg_matrix", "plan_tour", "read_targets", "read_targets_crs", "GEOJSON_CRS", "SOLVERS", "EXACT_MAX"]
 
 log = logging.getLogger("ompl_field")
-SOLVERS = ("auto", "exact", "pso")
-#: Largest target count that ``solver="auto"`` solves exactly (Held-Karp).
-EXACT_MAX = 12
 
 
 def _legs_from(field: FieldModel, veh: Vehicle, cells: list[tuple[int, int]], src: int, objective: str,

@@ -11,7 +11,13 @@ from typing import Optional, Sequence
 import numpy as np
 from numba import njit
 
-__all__ = ["order_cost", "held_karp", "pso", "polish", "inertia_weight"]
+__all__ = ["order_cost", "held_karp", "pso", "polish", "inertia_weight", "SOLVERS", "EXACT_MAX"]
+
+#: The tour solvers (:func:`ompl_field.tours.plan_tour`'s ``solver``): ``auto`` is Held-Karp
+#: up to :data:`EXACT_MAX` targets, the swarm beyond.
+SOLVERS = ("auto", "exact", "pso")
+#: Largest target count that ``solver="auto"`` solves exactly (Held-Karp).
+EXACT_MAX = 12
 
 
 def order_cost(C: np.ndarray, order: Sequence[int], closed: bool = False) -> float:

@@ -10,7 +10,7 @@ from ._common import (EXIT_OK, InputError, add_field_args, check_route_out, fiel
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    from ..tours import SOLVERS
+    from ..tsp import SOLVERS  # (not from tours, whose imports every command would pay for)
 
     p = sub.add_parser("tour", help="visit several targets with the least energy")
     add_field_args(p)
