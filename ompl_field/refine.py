@@ -77,7 +77,6 @@ import numpy as np
 
 from . import _segment_kernel as _sk
 from .lattice import PIECE_CELLS, TurnRule, heading_index, is_lattice_step, turn_allowed, wrap_yaw
-from .objective_kinds import objective_kind
 from .physics import Physics
 
 __all__ = ["RefineResult", "refine_route", "route_checks", "METHODS"]
@@ -137,7 +136,6 @@ class _Checker:
         self.physics = physics
         self.turn_rule = turn_rule
         self.kind = kind
-        self.move_cost = objective_kind(kind).move_cost
         self.constraints = constraints
         self.s = physics.field.cell_size
         self.step = self.s * PIECE_CELLS

@@ -293,7 +293,9 @@ def _segments_by_physics(chk, px, py, qx, qy):
     X, Y = px[seg] + dx[seg] * t, py[seg] + dy[seg] * t
     p = chk.physics.pieces(X, Y, chk.kind)
     inner = seg[:-1] == seg[1:]
-    c = {"energy": p.energy, "planar": p.d}.get(chk.move_cost, np.hypot(p.d, p.dz))
+    from ompl_field.objective_kinds import objective_kind
+
+    c = {"energy": p.energy, "planar": p.d}.get(objective_kind(chk.kind).move_cost, np.hypot(p.d, p.dz))
     sid = seg[:-1][inner]
     cost = np.bincount(sid, weights=c[inner], minlength=k)
     ok = p.valid if chk.constraints else p.passable
