@@ -577,12 +577,15 @@ def _route_to(source: _Source, st: _Store, start_cell: int, start_allowed: np.nd
 def _route_headings(source: _Source, st: _Store, allowed: np.ndarray, start_cell: int, start_allowed: np.ndarray,
                     state: int) -> Optional[np.ndarray]:
     """The states of the route to ``state`` (the first move's state first; none for the
-    start slot) of a dense forward search over (cell, heading) states, read back from its
-    costs (:func:`K.descend_headings`); None when the reading back failed."""
+    start slot) of a forward search over (cell, heading) states: from the parents where it
+    kept them, else read back from its costs (a dense store, :func:`K.descend_headings`);
+    None when the reading back failed (then search again keeping parents)."""
     n_cells = source.rows * source.cols
     nd = source.moves
     if state == n_cells * nd:
         return np.zeros(0, dtype=np.int64)
+    if st.parent is not None:
+        return K.trace(st.keys, st.parent, state, True, n_cells, nd)[1:]  # (the start slot dropped)
     mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross = _moves(nd)
     w = source.w if source.src == K.SRC_WEIGHTS else None
     states = K.descend_headings(None, w, source.z, source.ci, source.mu_lut, source.pass_lut, source.prm, source.flg,
@@ -814,26 +817,19 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
             if s_ < 0:
                 continue
             if heading:
-                if lean:
-                    assert allowed is not None
-                    states = _route_headings(source, st, allowed, start_cell, start_allowed, s_)
-                    if states is None:  # (zero-cost ground can defeat reading it back) search again, keeping parents
-                        keep = source._replace(parents=True)
-                        return _search(keep, start, hmode, h_a, h_b, start_allowed, should_stop, chunk, allowed,
-                                       goals, htab)
-                else:
-                    assert st.parent is not None
-                    states = K.trace(st.keys, st.parent, s_, heading, n_cells, nd)[1:]  # drop the start slot
-                cells = np.concatenate([[start_cell], states // nd])
+                assert allowed is not None
+                states = _route_headings(source, st, allowed, start_cell, start_allowed, s_)
+                cells = None if states is None else np.concatenate([[start_cell], states // nd])
+            else:
+                cells = _route_to(source, st, start_cell, start_allowed, s_)
+            if cells is None:  # (zero-cost ground can defeat reading it back) search again, keeping parents
+                keep = source._replace(parents=True)
+                return _search(keep, start, hmode, h_a, h_b, start_allowed, should_stop, chunk, allowed, goals, htab)
+            if heading:
+                assert states is not None
                 heads = (states % nd).astype(np.int64)
                 heads = np.concatenate([[heads[0] if len(heads) else 0], heads])
             else:
-                route = _route_to(source, st, start_cell, start_allowed, s_)
-                if route is None:  # (flat zero-cost ground can defeat reading it back) search again, keeping parents
-                    keep = source._replace(parents=True)
-                    return _search(keep, start, hmode, h_a, h_b, start_allowed, should_stop, chunk, allowed, goals,
-                                   htab)
-                cells = route
                 heads = _headings_of(cells, cols, nd)
             for j, gj in enumerate(goals):
                 if gj == gg:
