@@ -67,13 +67,15 @@ def _vertex_cell(r: int, c: int, dr: int, dc: int, i: int, n: int, cell_size: fl
     x1 = left + (c + dc + 0.5) * cell_size
     y0 = top - (r + 0.5) * cell_size
     y1 = top - (r + dr + 0.5) * cell_size
-    x = x0 + (x1 - x0) * t
-    y = y0 + (y1 - y0) * t
-    col = math.floor((x - left) / cell_size)
-    row = math.floor((top - y) / cell_size)
-    col = min(max(col, 0), cols - 1)
-    row = min(max(row, 0), rows - 1)
-    return row, col
+    return _cell_of(x0 + (x1 - x0) * t, y0 + (y1 - y0) * t, left, top, cell_size, rows, cols)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _cell_of(x: float, y: float, left: float, top: float, cell_size: float, rows: int, cols: int) -> tuple[int, int]:
+    """:meth:`FieldModel.cells_of` of one point: its (row, col), clipped to the raster."""
+    fc = min(max(np.floor((x - left) / cell_size), 0.0), cols - 1.0)  # (floats, as numpy's clip)
+    fr = min(max(np.floor((top - y) / cell_size), 0.0), rows - 1.0)
+    return int(fr), int(fc)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -210,11 +212,10 @@ def field_layout(field: Any, fill: float) -> tuple[np.ndarray, np.ndarray, np.nd
 @njit(cache=True, nogil=True, inline="always")
 def _point_cell(x: float, y: float, left: float, bottom: float, right: float, top: float, cell_size: float,
                 rows: int, cols: int) -> tuple[int, int, bool]:
-    """:meth:`FieldModel.cells_of` of one point: (row, col) clipped to the raster, inside."""
+    """:meth:`FieldModel.cells_of` of one point: (row, col) clipped to the raster (:func:`_cell_of`), inside."""
     inside = (x >= left) and (x < right) and (y > bottom) and (y <= top)
-    fc = min(max(np.floor((x - left) / cell_size), 0.0), cols - 1.0)  # (floats, as numpy's clip)
-    fr = min(max(np.floor((top - y) / cell_size), 0.0), rows - 1.0)
-    return int(fr), int(fc), inside
+    r, c = _cell_of(x, y, left, top, cell_size, rows, cols)
+    return r, c, inside
 
 
 @njit(cache=True, nogil=True, inline="always")
