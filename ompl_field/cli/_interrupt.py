@@ -9,8 +9,9 @@ blocked the main thread would delay them). On SIGINT the handler kills the regis
 child processes and the multiprocessing ones (a campaign's local Dask workers), removes
 every registered temporary output, writes the line and leaves with ``os._exit(130)`` at
 once: wherever the work is (reading rasters, building the lattice, the kernel, an OMPL
-planner inside ``ompl.tools.Benchmark``) nothing of it needs to run again. Only while an output set is being renamed into place is the exit deferred,
-until the last file is in place (see ``ompl_field.outputs.when_settled``).
+planner inside ``ompl.tools.Benchmark``) nothing of it needs to run again. Only while an
+output set is being renamed into place is the exit deferred, until the last file is in
+place (see ``ompl_field.outputs.when_settled``).
 
 Library code keeps Python's KeyboardInterrupt: only :func:`run_interruptibly` installs
 the handler, for the duration of one command.
