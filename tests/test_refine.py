@@ -13,6 +13,7 @@ import pytest
 
 import ompl_field as of
 from ompl_field.lattice import TurnRule
+from ompl_field.objective_kinds import objective_kind
 from ompl_field.refine import CROSS_SAMPLE_CELLS, RefineResult, refine_route, route_checks
 
 from conftest import PATIENCE_S
@@ -293,8 +294,6 @@ def _segments_by_physics(chk, px, py, qx, qy):
     X, Y = px[seg] + dx[seg] * t, py[seg] + dy[seg] * t
     p = chk.physics.pieces(X, Y, chk.kind)
     inner = seg[:-1] == seg[1:]
-    from ompl_field.objective_kinds import objective_kind
-
     c = {"energy": p.energy, "planar": p.d}.get(objective_kind(chk.kind).move_cost, np.hypot(p.d, p.dz))
     sid = seg[:-1][inner]
     cost = np.bincount(sid, weights=c[inner], minlength=k)
