@@ -31,15 +31,15 @@ import math
 from typing import Any
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
 
 from . import _physics_kernel as _pk
 from . import _segment_kernel as _sk
+from ._queue_kernel import C_BIG, C_CNT, C_HW, _as_bits, _as_f64, _cal_push, _cal_refill, _cal_split, _heap3_pop
+from ._queue_kernel import _heap_pop, _heap_push
 from .lattice import DC, DR, STEP  # noqa: F401  (re-exported: the 8-move set)
 
-RUNNING, DONE, EXHAUSTED, GROW, GROW_STORE = 0, 1, 2, 3, 4
+RUNNING, DONE, EXHAUSTED, GROW, GROW_STORE, GROW_POOL = 0, 1, 2, 3, 4, 5
 H_NONE, H_LINEAR, H_PAPER, H_TABLE, H_EUCLID, H_BIDIR = 0, 1, 2, 3, 4, 5
 M_MU, M_TOP, M_FWD, M_BWD, M_OR, M_OC = 0, 1, 2, 3, 4, 5  # the slots of a bidirectional search's ``meet``
 SEEN_SHIFT = 9  # a bidirectional search's ``seen`` has a flag per 2**9 states: a 4 KiB page of costs
@@ -55,25 +55,6 @@ INF_BITS = 0x7FF0000000000000
 ZERO_BITS = INF_BITS  # the stored form of a cost of 0.0
 
 
-def _f64_of_bits(typingctx, x):
-    """The float64 whose bits are the int64 ``x`` (an LLVM bit cast)."""
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.DoubleType())
-    return types.float64(types.int64), codegen
-
-
-def _bits_of_f64(typingctx, x):
-    """The bits of the float64 ``x`` as an int64 (an LLVM bit cast)."""
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.IntType(64))
-    return types.int64(types.float64), codegen
-
-
-# (numba intrinsics, called in compiled code with the one argument ``x``)
-_as_f64: Any = intrinsic(_f64_of_bits)
-_as_bits: Any = intrinsic(_bits_of_f64)
-
-
 @njit(cache=True, nogil=True, inline="always")
 def _gload(g, i):
     """The cost stored at ``g[i]`` (``inf``: not reached; the sign bit set: closed)."""
@@ -83,56 +64,6 @@ def _gload(g, i):
 @njit(cache=True, nogil=True, inline="always")
 def _gstore(g, i, v):
     g[i] = _as_bits(v) ^ INF_BITS
-
-
-# A 4-ary min-heap of (key, state) pairs interleaved in one float64 array (a state id is
-# exact in a float64 up to 2**53), with lazy deletion; sifts move a hole instead of swapping.
-@njit(cache=True, nogil=True, inline="always")
-def _heap_push(hp, n, f, s):
-    i = n
-    while i > 0:
-        p = (i - 1) >> 2
-        pf = hp[2 * p]
-        if pf <= f:
-            break
-        hp[2 * i] = pf
-        hp[2 * i + 1] = hp[2 * p + 1]
-        i = p
-    hp[2 * i] = f
-    hp[2 * i + 1] = s
-    return n + 1
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _heap_pop(hp, n):
-    """Remove the smallest entry: returns ``(key, state, new size)``."""
-    f0 = hp[0]
-    s = np.int64(hp[1])
-    n -= 1
-    if n > 0:
-        f = hp[2 * n]
-        x = hp[2 * n + 1]
-        i = 0
-        while True:
-            c = 4 * i + 1
-            if c >= n:
-                break
-            m = c
-            mf = hp[2 * c]
-            e = c + 4 if c + 4 < n else n
-            for j in range(c + 1, e):
-                v = hp[2 * j]
-                if v < mf:
-                    m = j
-                    mf = v
-            if f <= mf:
-                break
-            hp[2 * i] = mf
-            hp[2 * i + 1] = hp[2 * m + 1]
-            i = m
-        hp[2 * i] = f
-        hp[2 * i + 1] = x
-    return f0, s, n
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -252,7 +183,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                  mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross, geo,
                  allowed, goal_id, n_goals, hmode, h_a, h_b, goal_r, goal_c, ht, stop_key,
                  keys, g, parent, heap, counters, settled, max_expansions, start_cell, start_allowed,
-                 single_goal, reverse, cover, g_other, meet, seen, abits):
+                 single_goal, reverse, cover, g_other, meet, seen, abits, cal, slab, pool):
     """Advance the search by at most ``max_expansions`` expansions.
 
     The cost source is ``w`` (SRC_WEIGHTS) if it is not None, else ``cube`` (SRC_CUBE)
@@ -321,11 +252,19 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     ``abits`` (int64, nd): ``allowed`` as bits, bit ``k2`` of ``abits[k]`` set when
     ``allowed[k, k2]`` (:func:`turn_bits`; zeros for a search over cells).
 
+    ``cal``, ``slab``, ``pool`` (None, or with ``cover``): the full heading search's
+    calendar queue (:mod:`ompl_field._queue_kernel`), ``heap`` then holding its current
+    bucket as (key, state, cost) triples. A state of that search is pushed once, with its
+    final cost (the first arrival's), so no entry is ever stale: a pop takes the cost from
+    the entry and neither reads nor marks the state's stored cost (its sign bit stays
+    clear; costs are read as ``abs`` anyway).
+
     ``counters`` = [heap size, settled goals, expansions, states in the sparse table].
     Returns the status; ``GROW`` when the heap array may not hold the next expansion's
-    pushes (the caller gives a larger one, same first ``counters[0]`` entries, and calls
-    again), ``GROW_STORE`` when the sparse table may not (:func:`rehash` into one twice
-    as large and call again).
+    pushes (or, with ``cal``, a whole refill: the caller gives a larger one, same first
+    ``counters[0]`` entries, and calls again), ``GROW_STORE`` when the sparse table may
+    not (:func:`rehash` into one twice as large and call again), ``GROW_POOL`` when the
+    calendar's pool may not (the caller doubles it, same content).
     """
     nd = 1 << sh
     mask = nd - 1
@@ -360,37 +299,61 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
             zo = np.float64(z[orr, occ])
     done = 0
     while done < max_expansions:
-        if n == 0:
-            counters[0] = n
-            counters[2] += done
-            return EXHAUSTED
-        if n + nd > cap:  # an expansion pushes at most nd: the caller grows the heap
-            counters[0] = n
-            counters[2] += done
-            return GROW
-        if keys is not None:
-            if 2 * (counters[3] + nd) > keys.shape[0]:  # load factor <= 1/2
+        if cal is not None:  # the full heading search's calendar queue: the heap is its current bucket
+            if n == 0 and cal[C_CNT] == 0:
                 counters[0] = n
                 counters[2] += done
-                return GROW_STORE
-        fk, s, n = _heap_pop(heap, n)
-        if keys is not None:
-            si = _slot(keys, s)
-        else:
+                return EXHAUSTED
+            if n + nd + cal[C_CNT] > heap.shape[0] // 3:  # (a refill may move every entry into the heap)
+                counters[0] = n
+                counters[2] += done
+                return GROW
+            if 4 * (cal[C_HW] + cal[C_CNT] + n + nd) > pool.shape[0]:  # (a rescaling moves every entry there)
+                counters[0] = n
+                counters[2] += done
+                return GROW_POOL
+            if n == 0:  # (calls, not inlined: the loop's own code stays small)
+                n = _cal_refill(heap, n, cal, slab, pool)
+            elif n > cal[C_BIG]:
+                n = _cal_split(heap, n, cal, slab, pool)
+            fk, s, gs, n = _heap3_pop(heap, n)
             si = s
-        gs = _gload(g, si)
-        if math.copysign(1.0, gs) < 0.0:  # closed already (a stale entry)
-            continue
-        if fk > stop_key:  # every open state's cost is above stop_key (the search is over)
-            counters[0] = n
-            counters[2] += done
-            return DONE
-        if g_other is not None:
-            if fk + top_o >= mu:  # no cheaper route than meet's is left
+            if fk > stop_key:
                 counters[0] = n
                 counters[2] += done
                 return DONE
-        _gstore(g, si, -gs)
+        else:
+            if n == 0:
+                counters[0] = n
+                counters[2] += done
+                return EXHAUSTED
+            if n + nd > cap:  # an expansion pushes at most nd: the caller grows the heap
+                counters[0] = n
+                counters[2] += done
+                return GROW
+            if keys is not None:
+                if 2 * (counters[3] + nd) > keys.shape[0]:  # load factor <= 1/2
+                    counters[0] = n
+                    counters[2] += done
+                    return GROW_STORE
+            fk, s, n = _heap_pop(heap, n)
+            if keys is not None:
+                si = _slot(keys, s)
+            else:
+                si = s
+            gs = _gload(g, si)
+            if math.copysign(1.0, gs) < 0.0:  # closed already (a stale entry)
+                continue
+            if fk > stop_key:  # every open state's cost is above stop_key (the search is over)
+                counters[0] = n
+                counters[2] += done
+                return DONE
+            if g_other is not None:
+                if fk + top_o >= mu:  # no cheaper route than meet's is left
+                    counters[0] = n
+                    counters[2] += done
+                    return DONE
+            _gstore(g, si, -gs)
         done += 1
         at_start = s == start_state
         if at_start:
@@ -537,7 +500,10 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                                 continue
                         elif goal_id is None or goal_id[q] < 0:
                             continue
-                n = _heap_push(heap, n, ng + hv, ns)
+                if cal is not None:
+                    n = _cal_push(heap, n, cal, slab, pool, ng + hv, ns, ng)
+                else:
+                    n = _heap_push(heap, n, ng + hv, ns)
     counters[0] = n
     counters[2] += done
     return RUNNING

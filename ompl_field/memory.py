@@ -54,6 +54,11 @@ FULL_HEADING_BYTES_PER_STATE = 8
 FULL_HEADING_BYTES_PER_CELL = 4
 #: Bytes per cell of the heap at its largest.
 HEAP_BYTES_PER_CELL = 2
+#: Bytes of the full heading search's calendar queue beside its heap, whatever the grid
+#: (:func:`ompl_field._queue_kernel.new_calendar`: the buckets' slabs, 16384 x 16 float64,
+#: and their chain heads and scalars, 16400 int64; its pool grows with the queue as the
+#: heap does).
+FULL_HEADING_QUEUE_BYTES = 16384 * 16 * 8 + 16400 * 8
 #: Bytes per cell of a stored lattice of move costs (``costs="lattice"``, tours).
 LATTICE_BYTES_PER_CELL = 8 * 8
 #: Bytes per source cell while a raster is read and reprojected (the DEM band in float32
@@ -67,7 +72,8 @@ def query_memory_bytes(rows: int, cols: int, source_cells: int = 0, full_heading
     ``full_heading``: the heading search without the relaxation (``relax=False``)."""
     cells = int(rows) * int(cols)
     if full_heading:
-        search = (8 * cells + 1) * FULL_HEADING_BYTES_PER_STATE + cells * FULL_HEADING_BYTES_PER_CELL
+        search = ((8 * cells + 1) * FULL_HEADING_BYTES_PER_STATE + cells * FULL_HEADING_BYTES_PER_CELL
+                  + FULL_HEADING_QUEUE_BYTES)
     else:
         search = cells * max(RELAXED_BYTES_PER_CELL, HEADING_AFTER_RELAXATION_BYTES_PER_CELL)
     plan = cells * (FIELD_BYTES_PER_CELL + HEAP_BYTES_PER_CELL) + search

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any, Callable, NamedTuple, Optional, Sequence
 import numpy as np
 
 from . import _astar_kernel as K
+from . import _queue_kernel as Q
 from .progress import report
 from .lattice import DC, DR, STEP, UX, UY, move_set, move_table
 
@@ -474,10 +475,13 @@ class _Store:
     ``track`` is False), both zeros at first, which take memory only for the pages
     touched (:func:`lazy_zeros`: 2 MiB pages, or small ones with ``small_pages``); with
     the heap of (key, state) pairs, the kernel's counters and, for ``cover_cells`` > 0,
-    its per-cell ``cover`` mask (uint32, zeros; else None)."""
+    its per-cell ``cover`` mask (uint32, zeros; else None). With ``calendar`` > 0 (the
+    full heading search), its queue is a calendar queue of buckets that wide at first
+    (``cal``, ``slab``, ``pool``: :mod:`ompl_field._queue_kernel`), the heap holding its
+    current bucket as (key, state, cost) triples."""
 
     def __init__(self, n_states: int, seeds: Sequence[int], *, sparse: bool = False, track: bool = True,
-                 cover_cells: int = 0, small_pages: bool = False) -> None:
+                 cover_cells: int = 0, small_pages: bool = False, calendar: float = 0.0) -> None:
         if sparse:
             cap = 1 << max(12, (4 * len(seeds)).bit_length())
             self.keys: Optional[np.ndarray] = np.full(cap, -1, dtype=np.int64)
@@ -490,8 +494,14 @@ class _Store:
         ptype = np.int64 if (sparse or n_states >= 2**31 - 1) else np.int32
         # parents + 1 (0: none)
         self.parent: Optional[np.ndarray] = lazy_zeros(n_slots, ptype, small_pages) if track else None
-        self.heap = np.zeros(2 * max(1 << 14, 2 * len(seeds)))
-        self.heap[1:2 * len(seeds):2] = seeds  # all keys 0: already a heap
+        self.cal: Optional[np.ndarray] = None
+        self.slab: Optional[np.ndarray] = None
+        self.pool: Optional[np.ndarray] = None
+        if calendar > 0.0:  # the full heading search's calendar queue, buckets ``calendar`` wide at first
+            self.cal, self.slab, self.pool, self.heap = Q.new_calendar(calendar, seeds)
+        else:
+            self.heap = np.zeros(2 * max(1 << 14, 2 * len(seeds)))
+            self.heap[1:2 * len(seeds):2] = seeds  # all keys 0: already a heap
         self.counters = np.array([len(seeds), 0, 0, 0], dtype=np.int64)
         self.cover = lazy_zeros(cover_cells, np.uint32, small_pages) if cover_cells > 0 else None
         for s in seeds:
@@ -529,9 +539,16 @@ class _Store:
     def grow_heap(self) -> None:
         """Double the heap keeping its first ``counters[0]`` entries."""
         a = np.empty(2 * self.heap.shape[0])
-        m = 2 * int(self.counters[0])
+        m = (3 if self.cal is not None else 2) * int(self.counters[0])
         a[:m] = self.heap[:m]
         self.heap = a
+
+    def grow_pool(self) -> None:
+        """Double the calendar queue's pool."""
+        assert self.pool is not None
+        a = np.zeros(2 * self.pool.shape[0])
+        a[:self.pool.shape[0]] = self.pool
+        self.pool = a
 
     def grow_table(self) -> None:
         """Double the sparse table."""
@@ -642,16 +659,19 @@ def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_
 
     def chunk_step() -> int:
         while True:
-            if st.counters[0] + nd > st.heap.shape[0] // 2:
+            if st.counters[0] + nd > st.heap.shape[0] // 3:
                 st.grow_heap()
             code = K.search_chunk(cube, w, source.z, source.ci, source.mu_lut, source.pass_lut, source.prm,
                                   source.flg, source.rows, source.cols, mdr, mdc, mux, muy, mstep, sh, mpieces,
                                   mcross, mncross, source.geo, allowed,
                                   goal_id, n_goals, hmode, h_a, h_b, goal[0], goal[1], ht, stop_key, st.keys, st.g,
                                   st.parent, st.heap, st.counters, settled, chunk, start_cell, start_allowed,
-                                  single, reverse, st.cover, g_other, meet, seen, abits)
+                                  single, reverse, st.cover, g_other, meet, seen, abits, st.cal, st.slab,
+                                  st.pool)
             if code == K.GROW:
                 st.grow_heap()
+            elif code == K.GROW_POOL:
+                st.grow_pool()
             elif code == K.GROW_STORE:
                 st.grow_table()
             else:
@@ -804,8 +824,10 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
         lean = source.lean and (not heading or htab is None)
         # the full heading search's mask of moves taken (the paper's heuristic depends on the move)
         full = heading and htab is None and hmode != K.H_PAPER
+        # its queue: a calendar queue, buckets about 1/256 of the cheapest move wide at first (they adapt)
+        width = h_a * float(source.prm[K.P_CELL]) / 256.0 if full else 0.0
         st = _Store(n_states, [start_state], sparse=heading and htab is not None, track=not lean,
-                    cover_cells=n_cells if full else 0)
+                    cover_cells=n_cells if full else 0, calendar=(width if width > 0.0 else 1.0) if full else 0.0)
         step = _runner(source, st, allowed=allowed, goal_id=goal_id, n_goals=n_goals, hmode=hmode, h_a=h_a, h_b=h_b,
                        goal=goals[0], ht=ht, stop_key=np.inf, settled=settled, chunk=chunk, start_cell=start_cell,
                        start_allowed=start_allowed, single=single, reverse=False)
