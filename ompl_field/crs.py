@@ -17,7 +17,7 @@ from .errors import FieldError
 if TYPE_CHECKING:
     from rasterio.crs import CRS
 
-__all__ = ["utm_crs_for", "as_crs", "crs_label", "to_working", "from_working", "bounds_in"]
+__all__ = ["utm_crs_for", "as_crs", "crs_label", "field_crs_label", "to_working", "from_working", "bounds_in"]
 
 
 def _utm_zone_exception(lon: float, lat: float) -> Optional[int]:
@@ -60,11 +60,11 @@ def utm_crs_for(lon: float, lat: float) -> "CRS":
 def as_crs(crs: Any, what: str = "crs") -> Any:
     """``crs`` (an EPSG code, ``"EPSG:4326"``, WKT, a PROJ string, a rasterio or pyproj CRS)
     as a rasterio CRS; FieldError naming ``what`` when it is not one."""
+    if crs is None:  # before rasterio is imported: the working CRS's points need none
+        return None
     from rasterio.crs import CRS
     from rasterio.errors import CRSError
 
-    if crs is None:
-        return None
     if isinstance(crs, CRS):
         return crs
     try:
@@ -82,6 +82,14 @@ def crs_label(crs: Any) -> Optional[str]:
     crs = as_crs(crs)
     code = crs.to_epsg()
     return f"EPSG:{code}" if code else crs.to_string()
+
+
+def field_crs_label(field: Any, which: str = "crs") -> Optional[str]:
+    """:func:`crs_label` of ``field.crs`` (``which="source_crs"``: of ``field.source_crs``);
+    a FieldModel gives the label it keeps, so that a field read back from the demo cache
+    names its CRS without making it (and importing rasterio)."""
+    kept = getattr(field, "_crs_label", None)
+    return kept(which) if kept is not None else crs_label(getattr(field, which))
 
 
 def _transformer(src: Any, dst: Any) -> Any:

@@ -146,7 +146,7 @@ def _demo_cache_key(cell_size: float) -> str:
     import importlib.util
     import pickle
 
-    h = hashlib.sha256(f"demo-v2 {cell_size!r} {pickle.HIGHEST_PROTOCOL} {np.__version__}".encode())
+    h = hashlib.sha256(f"demo-v3 {cell_size!r} {pickle.HIGHEST_PROTOCOL} {np.__version__}".encode())
     here = Path(__file__).resolve().parent
     files = sorted(here.glob("*.py")) + sorted(here.glob("*/*.py"))
     for pkg, rel in (("matplotlib", "mpl-data/sample_data/jacksboro_fault_dem.npz"), ("rasterio", "__init__.py")):
@@ -213,8 +213,8 @@ def _keep_derived(field: FieldModel, derived: dict) -> None:
 
 
 def _demo_to_disk(cell_size: float, field: FieldModel) -> None:
-    """Keep ``field`` (with its slopes, filled elevation, fingerprint and demo points) for
-    later processes; a cache that cannot be written is skipped."""
+    """Keep ``field`` (with its filled elevation, fingerprint, CRS labels and demo points)
+    for later processes; a cache that cannot be written is skipped."""
     import pickle
     import tempfile
 
@@ -228,6 +228,8 @@ def _demo_to_disk(cell_size: float, field: FieldModel) -> None:
         for old in d.glob(f"{prefix}*.pickle"):  # made by this package's earlier code: never read again
             if old != path:
                 old.unlink(missing_ok=True)
+        for which in ("crs", "source_crs"):  # kept in the pickle: a plan names the CRS without rasterio
+            field._crs_label(which)
         fd, tmp = tempfile.mkstemp(dir=d, prefix=f".{prefix}", suffix=".part")
         with os.fdopen(fd, "wb") as fh:
             derived = {key: getattr(field, key) for key in _DERIVED}

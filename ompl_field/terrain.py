@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import math
+import pickle
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Callable, Optional, Union
@@ -45,6 +46,54 @@ def _affine(cell_size: float, rows: int, left: float = 0.0, bottom: float = 0.0)
     from affine import Affine
 
     return Affine(cell_size, 0.0, left, 0.0, -cell_size, bottom + rows * cell_size)
+
+
+class _Kept:
+    """A field's CRS or transform as an unpickled field keeps it: its own pickle (``blob``)
+    until first use, so that reading a field back (the demo cache, a worker's task) imports
+    neither rasterio nor affine when nothing asks for them; then the object the pickle
+    makes, as unpickling the object itself would have made it. A live field's is the object
+    itself. Copies of a field share it (and so the object, once made), as they shared the
+    object. ``label()`` is :func:`ompl_field.crs.crs_label` of a CRS, computed once and
+    carried by the pickle once known (the summary line's CRS names need no rasterio)."""
+
+    __slots__ = ("_value", "_blob", "_label")
+
+    def __init__(self, value: Any = None, blob: Optional[bytes] = None, label: Optional[str] = None) -> None:
+        self._value = value
+        self._blob = blob
+        self._label = label
+
+    def get(self) -> Any:
+        blob = self._blob
+        if blob is not None:
+            self._value = pickle.loads(blob)
+            self._blob = None
+        return self._value
+
+    def label(self) -> Optional[str]:
+        if self._label is None:
+            from .crs import crs_label
+
+            self._label = crs_label(self.get())
+        return self._label
+
+    def __reduce__(self) -> tuple:
+        blob = self._blob if self._blob is not None else pickle.dumps(self._value, protocol=pickle.HIGHEST_PROTOCOL)
+        return (_Kept, (None, blob, self._label))
+
+
+def _kept(value: Any) -> Optional[_Kept]:
+    return None if value is None else _Kept(value)
+
+
+def _origin(transform: Any) -> Optional[tuple]:
+    """``(c, f)`` of an affine transform (its top-left corner, what :attr:`FieldModel.bounds`
+    reads), or None for an object without them."""
+    try:
+        return (transform.c, transform.f)
+    except AttributeError:
+        return None
 
 
 #: Landcover code ranges up to this many values are indexed through a table over the range
@@ -162,10 +211,9 @@ class FieldModel:
         self.name = name
         self.cell_size = float(cell_size)
         self.transform = transform if transform is not None else _affine(self.cell_size, z.shape[0])
-        self.crs = crs
-        #: The CRS of the DEM file the field was read from (a geographic DEM is planned on in
-        #: its UTM zone, ``crs``); points on the command line are in this CRS by default.
-        self.source_crs = source_crs if source_crs is not None else crs
+        self._crs = _kept(crs)
+        # the same kept object as crs by default, so that source_crs is crs, also unpickled
+        self._source_crs = _kept(source_crs) if source_crs is not None else self._crs
         self.friction_table: FrictionTable = dict(friction)
         index, codes, has = _class_pairs(z, lc, name)
         del lc
@@ -208,12 +256,21 @@ class FieldModel:
         return new
 
     def __getstate__(self) -> dict:
-        # a pickle carries the content, not the whole-grid views computed from it
+        # a pickle carries the content, not the whole-grid views computed from it; the CRS
+        # and transform go as their own pickles (_Kept), made into objects on first use
         state = dict(self.__dict__)
         state["_lazy"] = {k: v for k, v in self._lazy.items() if k == "fingerprint"}
         return state
 
     def __setstate__(self, state: dict) -> None:
+        state = dict(state)
+        if "transform" in state:  # a pickle of the layout that kept the objects themselves
+            crs = state.pop("crs", None)
+            source_crs = state.pop("source_crs", None)
+            state["_crs"] = _kept(crs)
+            state["_source_crs"] = state["_crs"] if source_crs is crs else _kept(source_crs)
+            transform = state.pop("transform")
+            state["_transform"], state["_origin"] = _kept(transform), _origin(transform)
         # unpickled arrays (process pools, Dask workers) come back writeable
         self.__dict__.update(state)
         for v in list(state.values()) + list(state.get("_lazy", {}).values()):
@@ -226,6 +283,46 @@ class FieldModel:
         if got is None:
             got = self._lazy[key] = make()
         return got
+
+    # ------------------------------------------------------------------ georeferencing
+    @property
+    def transform(self) -> Any:
+        """The affine transform of the grid (an ``affine.Affine``, as rasterio's), north up."""
+        kept = self._transform
+        return None if kept is None else kept.get()
+
+    @transform.setter
+    def transform(self, value: Any) -> None:
+        self._transform = _kept(value)
+        self._origin = _origin(value)
+
+    @property
+    def crs(self) -> Any:
+        """The metric working CRS the grid is in (a rasterio CRS), or None."""
+        kept = self._crs
+        return None if kept is None else kept.get()
+
+    @crs.setter
+    def crs(self, value: Any) -> None:
+        self._crs = _kept(value)
+
+    @property
+    def source_crs(self) -> Any:
+        """The CRS of the DEM file the field was read from (a geographic DEM is planned on in
+        its UTM zone, :attr:`crs`); points on the command line are in this CRS by default."""
+        kept = self._source_crs
+        return None if kept is None else kept.get()
+
+    @source_crs.setter
+    def source_crs(self, value: Any) -> None:
+        self._source_crs = _kept(value)
+
+    def _crs_label(self, which: str = "crs") -> Optional[str]:
+        """:func:`ompl_field.crs.crs_label` of :attr:`crs` (``which="source_crs"``: of
+        :attr:`source_crs`), computed once per CRS; a field read back from a pickle that
+        carried it (the demo cache) answers without making the CRS (no rasterio import)."""
+        kept = {"crs": self._crs, "source_crs": self._source_crs}[which]
+        return None if kept is None else kept.label()
 
     # ------------------------------------------------------------------ content (read-only)
     @property
@@ -367,9 +464,13 @@ class FieldModel:
     @property
     def bounds(self) -> tuple[float, float, float, float]:
         """(left, bottom, right, top) in map units, as rasterio."""
-        t = self.transform
+        origin = self._origin  # the transform's c, f, read without making it (an unpickled field's)
+        if origin is None:
+            t = self.transform
+            origin = (t.c, t.f)
+        c, f = origin
         rows, cols = self.shape
-        return (t.c, t.f - rows * self.cell_size, t.c + cols * self.cell_size, t.f)
+        return (c, f - rows * self.cell_size, c + cols * self.cell_size, f)
 
     def contains(self, x: float, y: float) -> bool:
         left, bottom, right, top = self.bounds

@@ -59,6 +59,93 @@ def test_field_remembers_the_source_crs(lonlat):
     assert f.resampled(100.0).source_crs.to_epsg() == 4326
 
 
+def _route_figures(route):
+    return {k: v for k, v in route.stats().items() if "second" not in k}
+
+
+def test_a_pickled_field_has_the_same_crs_transform_and_routes(lonlat):
+    # what a process pool, a Dask worker or the demo cache reads back: the CRS and the
+    # transform are kept as their own pickles until first use (rasterio CRS, affine.Affine)
+    import pickle
+
+    from rasterio.crs import CRS
+
+    from ompl_field.crs import crs_label, field_crs_label
+    from ompl_field.planner import plan_configs
+
+    d, a, b = lonlat
+    f = of.FieldModel.from_files(d / "dem.tif", d / "lc.tif")
+    back = pickle.loads(pickle.dumps(f))
+    assert back.bounds == f.bounds  # read before the transform is made
+    assert field_crs_label(back) == "EPSG:32616" and field_crs_label(back, "source_crs") == "EPSG:4326"
+    assert isinstance(back.crs, CRS) and isinstance(back.source_crs, CRS) and isinstance(back.transform, Affine)
+    assert (back.crs, back.source_crs, back.transform) == (f.crs, f.source_crs, f.transform)
+    assert back.crs.to_wkt() == f.crs.to_wkt() and back.source_crs.to_wkt() == f.source_crs.to_wkt()
+    assert repr(back) == repr(f) and back.fingerprint == f.fingerprint
+    assert crs_label(back.crs) == field_crs_label(back)
+    assert crs_label(back.source_crs) == field_crs_label(f, "source_crs")
+    twice = pickle.loads(pickle.dumps(pickle.loads(pickle.dumps(back))))  # made or not, the same again
+    assert (twice.crs, twice.source_crs, twice.transform) == (f.crs, f.source_crs, f.transform)
+    ua, ub = to_utm(*a), to_utm(*b)
+    (_, want, _), = plan_configs(f, "medium", ua, ub, ["energy-astar"])
+    (_, got, _), = plan_configs(pickle.loads(pickle.dumps(f)), "medium", ua, ub, ["energy-astar"])
+    assert _route_figures(got) == _route_figures(want)
+    assert np.array_equal(got.xs, want.xs) and np.array_equal(got.ys, want.ys)
+    # copies share one object, made once; a default source CRS is the CRS, also unpickled
+    dup = pickle.loads(pickle.dumps(of.datasets.synthetic_field(8, 8, seed=1)))
+    import copy
+
+    twin = copy.copy(dup)
+    assert twin.crs is dup.crs and dup.source_crs is dup.crs and dup.crs == CRS.from_epsg(32616)
+    twin.crs = "EPSG:4326"  # a plain attribute as before: rebinding one copy's leaves the other's
+    assert twin.crs == "EPSG:4326" and dup.crs == CRS.from_epsg(32616) and twin.source_crs is dup.crs
+    twin.transform = Affine(30.0, 0.0, 10.0, 0.0, -30.0, 20.0)
+    assert twin.bounds == (10.0, -220.0, 250.0, 20.0) and dup.bounds == (0.0, 0.0, 240.0, 240.0)
+
+
+def test_an_unpickled_field_makes_its_crs_and_transform_only_when_asked(lonlat, tmp_path):
+    import pickle
+
+    d, a, b = lonlat
+    f = of.FieldModel.from_files(d / "dem.tif", d / "lc.tif")
+    f._crs_label("crs")  # labels known before pickling travel with it (the demo cache's are)
+    f._crs_label("source_crs")
+    (tmp_path / "f.pickle").write_bytes(pickle.dumps(f))
+    child = f"""
+import json, pickle, sys
+from ompl_field.crs import field_crs_label
+with open({str(tmp_path / "f.pickle")!r}, "rb") as fh:
+    f = pickle.load(fh)
+out = {{"bounds": list(f.bounds), "labels": [field_crs_label(f), field_crs_label(f, "source_crs")],
+       "cell": list(f.world_to_cell(*f.cell_to_world(3, 4))),
+       "lazy": not any(m in sys.modules for m in ("rasterio", "rasterio.crs", "affine"))}}
+out.update(crs=f.crs.to_wkt(), source_crs=f.source_crs.to_wkt(), transform=list(f.transform)[:6],
+           made="rasterio.crs" in sys.modules and "affine" in sys.modules)
+print(json.dumps(out))
+"""
+    p = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    assert out["lazy"] and out["made"]
+    assert out["bounds"] == list(f.bounds) and out["labels"] == ["EPSG:32616", "EPSG:4326"]
+    assert out["cell"] == [3, 4]
+    assert (out["crs"], out["source_crs"]) == (f.crs.to_wkt(), f.source_crs.to_wkt())
+    assert out["transform"] == list(f.transform)[:6]
+
+
+def test_a_pickle_of_the_earlier_layout_still_loads():
+    # FieldModel's state as it was before the CRS and transform were kept as pickles
+    f = of.datasets.synthetic_field(8, 8, seed=2)
+    state = f.__getstate__()
+    for key in ("_crs", "_source_crs", "_transform", "_origin"):
+        del state[key]
+    state.update(transform=f.transform, crs=f.crs, source_crs=f.crs)
+    old = object.__new__(of.FieldModel)
+    old.__setstate__(state)
+    assert (old.crs, old.transform, old.bounds) == (f.crs, f.transform, f.bounds) and old.source_crs is old.crs
+    assert old.fingerprint == f.fingerprint
+
+
 def test_make_setup_and_plan_tour_take_points_in_another_crs(lonlat):
     d, a, b = lonlat
     f = of.FieldModel.from_files(d / "dem.tif", d / "lc.tif")

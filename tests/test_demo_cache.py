@@ -14,8 +14,13 @@ import ompl_field.datasets as d
 f = d.demo_field(90.0)
 pts = d.demo_points(f)
 f.z_filled  # what a plan reads (slopes, the search's elevations)
-print(json.dumps({"matplotlib": "matplotlib" in sys.modules, "scipy.ndimage": "scipy.ndimage" in sys.modules,
-                  "fingerprint": f.fingerprint, "points": pts}))
+from ompl_field.crs import field_crs_label
+out = {"matplotlib": "matplotlib" in sys.modules, "scipy.ndimage": "scipy.ndimage" in sys.modules,
+       "fingerprint": f.fingerprint, "points": pts, "bounds": list(f.bounds),
+       "labels": [field_crs_label(f), field_crs_label(f, "source_crs")]}
+out["rasterio"] = any(m in sys.modules for m in ("rasterio", "affine"))  # what plan --demo reads needs neither
+out["crs"], out["transform"] = f.crs.to_wkt(), list(f.transform)[:6]  # made on first use
+print(json.dumps(out))
 """
 
 
@@ -34,7 +39,9 @@ def test_a_later_process_reads_the_demo_field_from_disk(tmp_path):
     assert len(list(tmp_path.glob("jacksboro-90m-*.pickle"))) == 1
     second = _child(tmp_path)
     assert not second["matplotlib"] and not second["scipy.ndimage"]  # read back, points too
-    assert second["fingerprint"] == first["fingerprint"] and second["points"] == first["points"]
+    assert not second["rasterio"] and second["labels"] == ["EPSG:32616", "EPSG:32616"]
+    for key in ("fingerprint", "points", "bounds", "labels", "crs", "transform"):
+        assert second[key] == first[key], key
 
 
 def test_the_disk_copy_is_the_built_field(tmp_path, monkeypatch):

@@ -17,7 +17,8 @@ if TYPE_CHECKING:
 
 __all__ = ["EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE", "EXIT_INTERRUPTED", "InputError",
            "ArgumentParser", "normalise_argv", "check_positive", "mute_planner_status",
-           "parse_xy", "points_crs", "read_point", "field_info", "field_line", "add_verbose", "planner_arg", "add_field_args", "load_field", "quiet_ompl", "write_route_outputs", "print_json",
+           "parse_xy", "points_crs", "info_points_crs", "read_point", "field_info", "field_line", "add_verbose",
+           "planner_arg", "add_field_args", "load_field", "quiet_ompl", "write_route_outputs", "print_json",
            "progress_bar", "stage", "PROGRESS_DELAY_ENV"]
 
 EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_NOROUTE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
@@ -131,11 +132,22 @@ def field_info(field: Any, pcrs: Any = None) -> dict:
     """The ``field`` member of every command's JSON: name, working CRS (the one the
     outputs' x, y are in), the DEM's own CRS, the CRS points were read in, cell size,
     shape and bounds (working CRS)."""
-    from ..crs import crs_label
+    from ..crs import crs_label, field_crs_label
 
-    return {"name": field.name, "crs": crs_label(field.crs), "source_crs": crs_label(field.source_crs),
-            "points_crs": crs_label(pcrs if pcrs is not None else field.source_crs),
+    source = field_crs_label(field, "source_crs")
+    return {"name": field.name, "crs": field_crs_label(field, "crs"), "source_crs": source,
+            "points_crs": crs_label(pcrs) if pcrs is not None else source,
             "cell_size": field.cell_size, "shape": list(field.shape), "bounds": list(field.bounds)}
+
+
+def info_points_crs(args: argparse.Namespace, field: Any) -> Any:
+    """:func:`points_crs` for :func:`field_info`, or None where that is ``field.source_crs``,
+    which field_info names from the field's kept label (no CRS made, no rasterio import)."""
+    from ..crs import field_crs_label
+
+    if getattr(args, "crs", None) or field_crs_label(field, "source_crs") is None:
+        return points_crs(args, field)
+    return None
 
 
 def field_line(field: Any, pcrs: Any = None) -> str:

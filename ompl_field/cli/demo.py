@@ -104,9 +104,9 @@ def demo_point_table(field: "FieldModel", pts: dict) -> dict:
 
 def points_text(points: dict, field: "FieldModel") -> str:
     """The demo points as a table (what ``--start``/``--goal``/``--targets`` A..I mean)."""
-    from ..crs import crs_label
+    from ..crs import field_crs_label
 
-    lines = [f"demo points (use the names with --demo; x, y in {crs_label(field.crs)}):",
+    lines = [f"demo points (use the names with --demo; x, y in {field_crs_label(field)}):",
              f"  {'name':<5}{'x':>12}{'y':>13}{'lon':>12}{'lat':>11}"]
     lines += [f"  {n:<5}{p['x']:>12.1f}{p['y']:>13.1f}{p['lon']:>12.5f}{p['lat']:>11.5f}" for n, p in points.items()]
     return "\n".join(lines)

@@ -6,8 +6,8 @@ import argparse
 from pathlib import Path
 
 from ._common import (EXIT_OK, InputError, add_field_args, check_positive, check_route_out, field_info, field_line,
-                      load_field, mute_planner_status, planner_arg, points_crs, print_json, progress_bar, quiet_ompl,
-                      read_point, stage, write_route_outputs)
+                      info_points_crs, load_field, mute_planner_status, planner_arg, print_json, progress_bar,
+                      quiet_ompl, read_point, stage, write_route_outputs)
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     with progress_bar(args):  # cleared before the result lines
         with stage("reading rasters"):
             field = load_field(args)
-        pcrs = points_crs(args, field)
+        pcrs = info_points_crs(args, field)  # for the summary's CRS names only
         start = read_point(args, field, args.start, "--start")
         goal = read_point(args, field, args.goal, "--goal")
         with stage("planning"):
