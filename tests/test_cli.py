@@ -133,3 +133,30 @@ def test_version_comes_from_the_package_metadata():
     p = run("--version")
     assert p.returncode == 0 and p.stdout.strip() == f"ompl-field {version('ompl-field')}"
     assert of.__version__ == version("ompl-field")
+
+
+def test_the_console_script_holds_the_collector_only_while_importing():
+    # entry() turns the cyclic garbage collector off while the command's modules are
+    # imported and freezes what they made; the command itself runs with it on. main(), for
+    # in-process callers, leaves the collector alone.
+    import gc
+    import subprocess
+    import sys
+
+    child = (
+        "import gc, json\n"
+        "import ompl_field.cli as cli, ompl_field.cli.vehicles as v\n"
+        "def run(args):\n"
+        "    print(json.dumps([gc.isenabled(), gc.get_freeze_count()]), flush=True)\n"
+        "    return 0\n"
+        "v.run = run\n"
+        "cli.entry(['vehicles'])\n")
+    p = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    enabled, frozen = json.loads(p.stdout)
+    assert enabled and frozen > 1000
+    from ompl_field.cli import main
+
+    before = gc.get_freeze_count()
+    assert main(["vehicles", "--json"]) == 0
+    assert gc.isenabled() and gc.get_freeze_count() == before

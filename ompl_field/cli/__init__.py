@@ -9,13 +9,14 @@ stdout.
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import os
 import signal
 import sys
 import threading
 import traceback
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
 from . import bench, campaign, demo, plan, tour, vehicles
 from ._common import EXIT_ERROR, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_NOROUTE, EXIT_OK, InputError
@@ -54,8 +55,16 @@ class _Version(argparse.Action):
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run one command; returns its exit code (for in-process callers; the console script
     is :func:`entry`). Ctrl-C while the command runs ends the process: see ``_interrupt``."""
+    return _main(argv)
+
+
+def _main(argv: Optional[Sequence[str]], parsed: Optional[Callable[[], None]] = None) -> int:
+    """:func:`main`, calling ``parsed()`` once the parser is built (the command modules and
+    what they import, numba and OMPL, are loaded) and the arguments parsed."""
     ap = build_parser()
     args = ap.parse_args(normalise_argv(argv))
+    if parsed is not None:
+        parsed()
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="ompl-field: %(message)s", stream=sys.stderr)
     from ..errors import FieldError, NoRouteError
@@ -82,18 +91,32 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return EXIT_ERROR
 
 
+def _imports_done() -> None:
+    """The cyclic garbage collector back on (:func:`entry` holds it while the modules are
+    imported), with what the imports made (about 100,000 objects, numba's above all, that
+    live until the process leaves) set aside, so that no collection walks them again."""
+    gc.freeze()
+    gc.enable()
+
+
 def entry(argv: Optional[Sequence[str]] = None) -> None:
     """The ``ompl-field`` console script and ``python -m ompl_field.cli``: :func:`main`,
     then leave at once, so that nothing (nanobind's "leaked instances" report at
-    interpreter exit) is printed after the command's last line."""
+    interpreter exit) is printed after the command's last line. The cyclic garbage
+    collector is held while the command's modules are imported: their objects live until
+    the process leaves, and its passes over them took ``plan --demo`` 0.085 s of its 0.8 s
+    (0.025 s with them held and then frozen, :func:`_imports_done`)."""
     from ._interrupt import flush_std_streams, interrupted_exit
 
     if threading.current_thread() is threading.main_thread():
         # from the start: Ctrl-C while the package's heavy modules (OMPL, numba) are
         # imported and the arguments parsed is one line and exit 130 too
         signal.signal(signal.SIGINT, lambda *_: interrupted_exit())
+    held = gc.isenabled()
+    if held:
+        gc.disable()
     try:
-        code = main(argv)
+        code = _main(argv, _imports_done if held else None)
     except SystemExit as exc:  # argparse: --help, usage errors
         code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_INPUT)
         if not isinstance(exc.code, (int, type(None))):
