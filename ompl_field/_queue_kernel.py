@@ -324,10 +324,12 @@ def _cal_rescale(hp, n, cal, slab, pool, factor):
 
 @njit(cache=True, nogil=True)
 def _cal_refill(hp, n, cal, slab, pool):
-    """Advance to the next bucket holding entries and move them into the (empty) heap;
-    every 1024 buckets (or 8192 entries) rescale the width by 4 when the buckets held
-    more than ``CAL_CAP / 2`` or fewer than 0.5 entries each. (The pool must have room
-    for every entry.)"""
+    """Advance to the next bucket holding entries and move them into the (empty) heap.
+    Every 1024 buckets (or 8192 entries), adapt the width: double it when the buckets
+    held fewer than 0.5 entries each or a quarter of the entries wait in the far chain
+    (and then do not halve it for the next 8 periods: that would shorten the window
+    again), halve it when they held more than ``CAL_CAP``. (The pool must have room for
+    every entry.)"""
     n = _cal_advance(hp, n, cal, slab, pool)
     if cal[C_STEPS] >= 1024 or cal[C_DRAINED] >= 8192:
         per = cal[C_DRAINED] / cal[C_STEPS]
@@ -353,6 +355,7 @@ def _cal_split(hp, n, cal, slab, pool):
     if 2 * n > cal[C_BIG]:
         cal[C_BIG] *= 2
     return n
+
 
 def new_calendar(width: float, seeds: Sequence[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """A calendar queue of buckets ``width`` wide (> 0; it adapts) holding the ``seeds``
