@@ -172,6 +172,13 @@ class _Checker:
         valid = (bad == 0) & (d >= self.min_len) & np.isfinite(cost)
         return cost, valid
 
+    def warm(self, xs: np.ndarray, ys: np.ndarray) -> None:
+        """Run the compiled segment checks once on the route's first segment: their code is
+        compiled (a first run) or read from numba's cache before the refinement's clock
+        starts, so that neither is spent from its time limit."""
+        self.segments(xs[:1], ys[:1], xs[1:2], ys[1:2])
+        self.crossed_passable(xs[:1], ys[:1], xs[1:2], ys[1:2])
+
     def crosses_ok(self, px: float, py: float, qx: float, qy: float) -> bool:
         """:meth:`crossed_passable` of one segment (checked only for a change about to be
         made: the costly check last)."""
@@ -497,7 +504,9 @@ def refine_route(physics: Physics, xs: Any, ys: Any, turn_rule: Optional[TurnRul
         :data:`ompl_field.OBJECTIVES`).
     constraints : keep the slope limits and stances (False: passable cells only, as
         ``EnergyAStar(constraints=False)``).
-    time_limit : seconds to spend at most (checked between moves); ``max_iterations``:
+    time_limit : seconds to spend at most (checked between moves), counted once the
+        compiled segment checks are ready (a first run's compilation is not spent from
+        it); ``max_iterations``:
         rounds at most (one round: a shortcut pass and a slide sweep).
     window : a shortcut reaches up to ``window + 1`` vertices ahead (default 8: on the
         demo short windows, repeated, gave more reduction per second than long ones);
@@ -531,7 +540,8 @@ def refine_route(physics: Physics, xs: Any, ys: Any, turn_rule: Optional[TurnRul
     base = physics.cost(xs, ys, kind) if len(xs) > 1 else 0.0
     if len(xs) < 3:
         return RefineResult(xs, ys, _arrival_yaws(xs, ys), base, base, 0, time.perf_counter() - t0, method)
-    end = t0 + float(time_limit)
+    chk.warm(xs, ys)
+    end = time.perf_counter() + float(time_limit)  # (the clock starts once the compiled code is ready)
     deadline = _Deadline(end, should_stop)
     if method == "numpy":
         rx, ry, it, acc = _refine_numpy(chk, xs, ys, deadline, max_iterations, window, min_step,

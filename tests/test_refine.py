@@ -346,3 +346,35 @@ def test_compiled_segments_equal_physics_pieces_and_stances(cell):
                 assert np.array_equal(chk.crossed_passable(px, py, qx, qy), want)
                 checked += int(valid.sum())
     assert checked > 500  # many of them valid, not only the faults
+
+
+def test_compilation_is_not_spent_from_the_time_limit(monkeypatch):
+    """A first call of the compiled segment checks that takes long (numba compiling them,
+    the first run after an install) happens before the refinement's clock starts: with
+    a time limit shorter than that delay, the refinement still does what it does without
+    the delay (one iteration of a tiny route, well within the limit)."""
+    import time
+
+    import ompl_field.refine as R
+
+    field = flat_field()
+    veh = of.vehicle("medium")
+    ss, _, xs, ys = lattice_route(field, veh, (5.0, 5.0), (85.0, 35.0))
+    phys, rule = ss.field_problem.physics, ss.field_problem.turn_rule
+    want = refine_route(phys, xs, ys, rule, max_iterations=1, **NO_CLOCK)
+    assert want.refined_energy < want.lattice_energy and want.iterations == 1
+
+    real = R._sk.segments_figures
+    calls = []
+
+    def slow_first(*a):  # the first call stands for numba compiling the kernel
+        if not calls:
+            time.sleep(1.0)
+        calls.append(1)
+        return real(*a)
+
+    monkeypatch.setattr(R._sk, "segments_figures", slow_first)
+    got = refine_route(phys, xs, ys, rule, max_iterations=1, time_limit=0.5)
+    assert got.iterations == 1
+    assert got.refined_energy == want.refined_energy
+    assert np.array_equal(got.xs, want.xs) and np.array_equal(got.ys, want.ys)
