@@ -716,3 +716,9 @@ def descend_headings(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr
             return np.empty(0, dtype=np.int64)
         s = nxt
     return np.empty(0, dtype=np.int64)
+
+
+# numba's cache of this module's functions keyed to every source compiled into them
+# (ompl_field._kernel_cache: numba's own key is this file alone)
+from . import _kernel_cache, _queue_kernel, lattice  # noqa: E402
+_kernel_cache.key_to_sources(globals(), [__file__, _pk.__file__, _sk.__file__, _queue_kernel.__file__, lattice.__file__])

@@ -361,3 +361,9 @@ def field_cell_search(physics: Physics, start: tuple[int, int], goal: tuple[int,
                        should_stop=should_stop, chunk=chunk)
     res.extra.update(info)
     return res
+
+
+# numba's cache of this module's functions keyed to every source compiled into them
+# (ompl_field._kernel_cache: numba's own key is this file alone)
+from . import _kernel_cache, lattice  # noqa: E402
+_kernel_cache.key_to_sources(globals(), [__file__, lattice.__file__])

@@ -248,3 +248,9 @@ def horn_grid(z, cell_size, gx_out, gy_out):
             gx, gy = horn(z, r, c, cell_size)
             gx_out[r, c] = gx
             gy_out[r, c] = gy
+
+
+# numba's cache of this module's functions keyed to every source compiled into them
+# (ompl_field._kernel_cache: numba's own key is this file alone)
+from . import _kernel_cache, lattice  # noqa: E402
+_kernel_cache.key_to_sources(globals(), [__file__, lattice.__file__])

@@ -320,3 +320,9 @@ def segments_passable(passable: np.ndarray, bounds: np.ndarray, cell_size: float
                 ok = False
                 break
         out[i] = ok
+
+
+# numba's cache of this module's functions keyed to every source compiled into them
+# (ompl_field._kernel_cache: numba's own key is this file alone)
+from . import _kernel_cache, _physics_kernel, lattice  # noqa: E402
+_kernel_cache.key_to_sources(globals(), [__file__, _physics_kernel.__file__, lattice.__file__])
