@@ -659,7 +659,7 @@ def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_
 
     def chunk_step() -> int:
         while True:
-            if st.counters[0] + nd > st.heap.shape[0] // 3:
+            if st.counters[0] + nd > st.heap.shape[0] // (3 if st.cal is not None else 2):
                 st.grow_heap()
             code = K.search_chunk(cube, w, source.z, source.ci, source.mu_lut, source.pass_lut, source.prm,
                                   source.flg, source.rows, source.cols, mdr, mdc, mux, muy, mstep, sh, mpieces,
