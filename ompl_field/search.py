@@ -536,10 +536,15 @@ class _Store:
         self.g = np.empty(0, dtype=np.int64)
         return out
 
+    @property
+    def entry_floats(self) -> int:
+        """float64 per heap entry: (key, state), or the calendar's (key, state, cost)."""
+        return 3 if self.cal is not None else 2
+
     def grow_heap(self) -> None:
         """Double the heap keeping its first ``counters[0]`` entries."""
         a = np.empty(2 * self.heap.shape[0])
-        m = (3 if self.cal is not None else 2) * int(self.counters[0])
+        m = self.entry_floats * int(self.counters[0])
         a[:m] = self.heap[:m]
         self.heap = a
 
@@ -659,7 +664,7 @@ def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_
 
     def chunk_step() -> int:
         while True:
-            if st.counters[0] + nd > st.heap.shape[0] // (3 if st.cal is not None else 2):
+            if st.counters[0] + nd > st.heap.shape[0] // st.entry_floats:
                 st.grow_heap()
             code = K.search_chunk(cube, w, source.z, source.ci, source.mu_lut, source.pass_lut, source.prm,
                                   source.flg, source.rows, source.cols, mdr, mdc, mux, muy, mstep, sh, mpieces,
@@ -824,10 +829,12 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
         lean = source.lean and (not heading or htab is None)
         # the full heading search's mask of moves taken (the paper's heuristic depends on the move)
         full = heading and htab is None and hmode != K.H_PAPER
-        # its queue: a calendar queue, buckets about 1/256 of the cheapest move wide at first (they adapt)
-        width = h_a * float(source.prm[K.P_CELL]) / 256.0 if full else 0.0
+        calendar = 0.0
+        if full:  # its queue: a calendar queue, buckets about 1/256 of the cheapest move wide at first (they adapt)
+            width = h_a * float(source.prm[K.P_CELL]) / 256.0
+            calendar = width if width > 0.0 else 1.0
         st = _Store(n_states, [start_state], sparse=heading and htab is not None, track=not lean,
-                    cover_cells=n_cells if full else 0, calendar=(width if width > 0.0 else 1.0) if full else 0.0)
+                    cover_cells=n_cells if full else 0, calendar=calendar)
         step = _runner(source, st, allowed=allowed, goal_id=goal_id, n_goals=n_goals, hmode=hmode, h_a=h_a, h_b=h_b,
                        goal=goals[0], ht=ht, stop_key=np.inf, settled=settled, chunk=chunk, start_cell=start_cell,
                        start_allowed=start_allowed, single=single, reverse=False)
