@@ -459,8 +459,24 @@ def lazy_zeros(n: int, dtype: Any, small_pages: bool = True) -> np.ndarray:
     against 50-54 s in small pages). Small arrays are plain ``np.zeros``."""
     dt = np.dtype(dtype)
     if not small_pages or n * dt.itemsize < LAZY_ZEROS_MIN_BYTES:
-        return np.zeros(n, dtype=dt)
-    return np.frombuffer(mmap.mmap(-1, n * dt.itemsize), dtype=dt, count=n)
+        return aligned_zeros(n, dt)
+    return np.frombuffer(mmap.mmap(-1, n * dt.itemsize), dtype=dt, count=n)  # (page-aligned)
+
+
+def aligned_zeros(n: int, dtype: Any) -> np.ndarray:
+    """``np.zeros(n, dtype)`` starting on a 64-byte cache line. A large ``np.zeros`` comes
+    from the C library 16 bytes past a page's start, so the 8 int64 costs of one cell in a
+    heading search (64 bytes) would straddle two cache lines, each sibling check then
+    reading both."""
+    dt = np.dtype(dtype)
+    pad = CACHE_LINE // dt.itemsize
+    buf = np.zeros(n + pad, dtype=dt)
+    off = (-buf.ctypes.data % CACHE_LINE) // dt.itemsize
+    return buf[off:off + n]
+
+
+#: Bytes per cache line (x86-64, arm64).
+CACHE_LINE = 64
 
 
 #: From this size on, the arrays of a store that asks for small pages are mappings.

@@ -553,6 +553,19 @@ def test_lazy_zeros_are_writable_zeros_of_the_type_asked():
     assert isinstance(lazy_zeros(LAZY_ZEROS_MIN_BYTES, np.int64).base.obj, mmap.mmap)  # (not np.zeros)
 
 
+def test_a_heading_search_store_puts_each_cells_costs_on_one_cache_line():
+    # 8 int64 costs per cell: 64 bytes, on one line only if the array starts on one (a large
+    # np.zeros starts 16 bytes past a page, so every cell's costs would span two lines)
+    from ompl_field.search import CACHE_LINE, _Store, aligned_zeros, lazy_zeros
+
+    for n, dt in ((8 * 300_000, np.int64), (1000, np.int32), (5, np.uint8)):
+        for a in (aligned_zeros(n, dt), lazy_zeros(n, dt, small_pages=False), lazy_zeros(n, dt, small_pages=True)):
+            assert a.ctypes.data % CACHE_LINE == 0
+            assert a.shape == (n,) and a.dtype == dt and not a.any()
+    st = _Store(8 * 300_000 + 1, [8 * 300_000], track=False, cover_cells=300_000)
+    assert st.g.ctypes.data % CACHE_LINE == 0 and st.g.shape == (8 * 300_000 + 1,)
+
+
 def test_turn_bits_hold_every_table_entry():
     # the kernel reads the turn table as one bit mask per arrival heading (up to 32 moves)
     from ompl_field._astar_kernel import turn_bits
