@@ -5,25 +5,30 @@
 - The full heading search's calendar queue (Brown 1988), whose entries are (key, state,
   cost) triples: the bucket being drained is a 4-ary heap of triples (:func:`_heap3_push`,
   :func:`_heap3_pop`); the later entries wait, unsorted, in ``CAL_NB`` buckets of width
-  ``1 / inv`` by key. Each bucket is a slab of ``CAL_SLOT`` float64 in ``slab`` (its count,
-  then up to ``CAL_CAP`` entries), bucket after bucket, so draining them in turn reads
-  memory in order; a full slab continues in a chain in ``pool`` ((key, state, cost, next)
-  quadruples), and keys past the buckets' window wait in a "far" chain, spread into the
-  buckets when the window wraps. ``cal`` (int64) holds the queue's scalars (``C_*``) and
-  each bucket's chain head (from ``C_CH``; -1: none); :func:`new_calendar` makes one. The
-  width adapts: every 1024 buckets (or 8192 entries) it doubles when the buckets held
-  fewer than 0.5 entries each or a quarter of the entries wait in the far chain, and
-  halves when they held more than ``CAL_CAP``; a current bucket past ``cal[C_BIG]``
-  entries is split (:func:`_cal_split`). Pops come in key order, exactly as from the heap:
-  the heap holds every entry of the current bucket and of none later. The entry's cost
-  travels with it, so a pop reads nothing from the state store.
+  ``1 / inv`` by key. Each bucket is a slab of ``CAL_SLOT`` float64 in ``slab`` (up to
+  ``CAL_CAP`` entries), bucket after bucket, so draining them in turn reads memory in
+  order; its count is kept apart, in ``cal`` (from ``C_N``: 128 KB that stay in cache, so
+  a push only writes to the slab and does not wait to read it); a full slab continues in a
+  chain in ``pool`` ((key, state, cost, next) quadruples), and keys past the buckets'
+  window wait in a "far" chain, spread into the buckets when the window wraps. ``cal``
+  (int64) holds the queue's scalars (``C_*``), each bucket's chain head (from ``C_CH``;
+  -1: none) and count (from ``C_N``); :func:`new_calendar` makes one. The width adapts:
+  every 1024 buckets (or 8192 entries) it doubles when the buckets held fewer than 0.5
+  entries each or a quarter of the entries wait in the far chain, and halves when they
+  held more than ``CAL_CAP``; a current bucket past ``cal[C_BIG]`` entries is split
+  (:func:`_cal_split`). Pops come in key order, exactly as from the heap: the heap holds
+  every entry of the current bucket and of none later. The entry's cost travels with it,
+  so a pop reads nothing from the state store.
 
 Measured on the demo at 30 m, the binding 0/45 degree table, relaxation off (alternated
 processes, best of 4 each): the search 0.69-0.79 s against 0.77-0.85 s with the heap of
 (key, state) pairs (and 0.84-0.90 s with a heap of triples: the gain is the small heap,
 not the cost carried). Replayed alone, on that search's 9.4 M pushes and pops, the
 calendar takes longer than the heap (0.56 against 0.31 s): there the 320 KB heap stays in
-cache, which the search's own memory traffic does not let it do.
+cache, which the search's own memory traffic does not let it do. The counts apart from the
+slabs: 0.61-0.65 s against 0.64-0.66 s with each count at its slab's head (5 alternated
+pairs); in perf's samples the wait on that count's load fell from 12.7 % of the kernel's
+to 1.8 %.
 """
 
 from __future__ import annotations
@@ -107,11 +112,12 @@ def _heap_pop(hp, n):
 
 CAL_LOG = 14
 CAL_NB = 1 << CAL_LOG
-CAL_CAP = 5  # a bucket's slab: its count, then 5 (key, state, cost) triples: 16 float64, two cache lines
+CAL_CAP = 5  # a bucket's slab: 5 (key, state, cost) triples, 16 float64 with a pad: two cache lines
 CAL_SLOT = 16
 C_CUR, C_FREE, C_CNT, C_HW, C_INV, C_FAR, C_NFAR, C_STEPS, C_DRAINED, C_BIG, C_RESCALES, C_LOCK = range(12)
 C_CH = 16
-CAL_LEN = C_CH + CAL_NB
+C_N = C_CH + CAL_NB  # each bucket's count in its slab, apart from the slabs (see _cal_place)
+CAL_LEN = C_N + CAL_NB
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -193,13 +199,13 @@ def _cal_place(cal, slab, pool, b, f, s, v):
         cal[C_NFAR] += 1
         return
     i = b & (CAL_NB - 1)
-    c = np.int64(slab[i * CAL_SLOT])
+    c = cal[C_N + i]  # (the counts, 128 KB, stay in cache; the slab is then only written to)
     if c < CAL_CAP:
-        o = i * CAL_SLOT + 1 + 3 * c
+        o = i * CAL_SLOT + 3 * c
         slab[o] = f
         slab[o + 1] = s
         slab[o + 2] = v
-        slab[i * CAL_SLOT] = c + 1
+        cal[C_N + i] = c + 1
     else:
         cal[C_CH + i] = _pool_new(cal, pool, f, s, v, cal[C_CH + i])
 
@@ -265,11 +271,11 @@ def _cal_advance(hp, n, cal, slab, pool):
         i = cur & m
         if i == 0 and cal[C_NFAR] > 0:
             n = _cal_spread_far(hp, n, cal, slab, pool)
-        c = np.int64(slab[i * CAL_SLOT])
+        c = cal[C_N + i]
         for t in range(c):
-            o = i * CAL_SLOT + 1 + 3 * t
+            o = i * CAL_SLOT + 3 * t
             n = _heap3_push(hp, n, slab[o], slab[o + 1], slab[o + 2])
-        slab[i * CAL_SLOT] = 0.0
+        cal[C_N + i] = 0
         j = cal[C_CH + i]
         cal[C_CH + i] = -1
         while j >= 0:
@@ -300,13 +306,13 @@ def _cal_rescale(hp, n, cal, slab, pool, factor):
         cal[C_FAR] = _pool_new(cal, pool, f, hp[3 * i + 1], hp[3 * i + 2], cal[C_FAR])
     cal[C_CNT] += n
     for i in range(CAL_NB):
-        c = np.int64(slab[i * CAL_SLOT])
+        c = cal[C_N + i]
         for t in range(c):
-            o = i * CAL_SLOT + 1 + 3 * t
+            o = i * CAL_SLOT + 3 * t
             if slab[o] > kmax:
                 kmax = slab[o]
             cal[C_FAR] = _pool_new(cal, pool, slab[o], slab[o + 1], slab[o + 2], cal[C_FAR])
-        slab[i * CAL_SLOT] = 0.0
+        cal[C_N + i] = 0
         j = cal[C_CH + i]
         cal[C_CH + i] = -1
         while j >= 0:
@@ -362,6 +368,7 @@ def new_calendar(width: float, seeds: Sequence[int]) -> tuple[np.ndarray, np.nda
     (states) at key and cost 0: ``(cal, slab, pool, heap)``."""
     cal = np.full(CAL_LEN, -1, dtype=np.int64)
     cal[[C_CUR, C_CNT, C_HW, C_NFAR, C_STEPS, C_DRAINED]] = 0
+    cal[C_N:] = 0
     cal[C_INV] = np.float64(1.0 / width).view(np.int64)
     cal[C_BIG] = 1 << 14
     cal[C_RESCALES] = 0

@@ -56,9 +56,9 @@ FULL_HEADING_BYTES_PER_CELL = 4
 HEAP_BYTES_PER_CELL = 2
 #: Bytes of the full heading search's calendar queue beside its heap, whatever the grid
 #: (:func:`ompl_field._queue_kernel.new_calendar`: the buckets' slabs, 16384 x 16 float64,
-#: and their chain heads and scalars, 16400 int64; its pool grows with the queue as the
-#: heap does).
-FULL_HEADING_QUEUE_BYTES = 16384 * 16 * 8 + 16400 * 8
+#: and their counts, chain heads and scalars, 32784 int64; its pool grows with the queue as
+#: the heap does).
+FULL_HEADING_QUEUE_BYTES = 16384 * 16 * 8 + 32784 * 8
 #: Bytes per cell of a stored lattice of move costs (``costs="lattice"``, tours).
 LATTICE_BYTES_PER_CELL = 8 * 8
 #: Bytes per source cell while a raster is read and reprojected (the DEM band in float32
