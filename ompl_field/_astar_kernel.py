@@ -36,7 +36,7 @@ from numba import njit
 from . import _physics_kernel as _pk
 from . import _segment_kernel as _sk
 from ._queue_kernel import C_BIG, C_CNT, C_HW, _as_bits, _as_f64, _cal_push, _cal_refill, _cal_split, _heap3_pop
-from ._queue_kernel import _heap_pop, _heap_push
+from ._queue_kernel import _heap_pop, _heap_push, _lowest_bit
 from .lattice import DC, DR, STEP  # noqa: F401  (re-exported: the 8-move set)
 
 RUNNING, DONE, EXHAUSTED, GROW, GROW_STORE, GROW_POOL = 0, 1, 2, 3, 4, 5
@@ -279,6 +279,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     reach = 1  # the longest move's offset, in cells
     for k in range(nd):
         reach = max(reach, abs(mdr[k]), abs(mdc[k]))
+    all_moves = (np.int64(1) << nd) - 1
     sbits = 0  # the moves the start allows, as bits (abits: each arrival heading's)
     for k in range(nd):
         if start_allowed[k]:
@@ -401,16 +402,17 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
         elif cube is None:
             gxp, gyp = _pk.horn(z, r, c, cell_size)
             p_ok = pass_lut[ci[r, c]]
-        for k in range(nd):
-            if cover is not None:
-                if not (todo >> k) & 1:
-                    continue
-            else:
-                if allowed is not None:
-                    if hk >= 0 and not allowed[hk, k]:
-                        continue
-                if at_start and not start_allowed[k]:
-                    continue
+        if cover is not None:  # the moves to relax, as bits (taken lowest first: no branch per move left out)
+            mv = todo
+        else:
+            mv = all_moves
+            if heading and hk >= 0:
+                mv = abits[hk]
+            if at_start:
+                mv &= sbits
+        while mv != 0:
+            k = _lowest_bit(mv)
+            mv &= mv - 1
             rq = r + mdr[k]
             cq = c + mdc[k]
             if not interior:

@@ -38,6 +38,7 @@ from typing import Any, Sequence
 import numpy as np
 from llvmlite import ir
 from numba import njit, types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
 
@@ -55,9 +56,20 @@ def _bits_of_f64(typingctx, x):
     return types.int64(types.float64), codegen
 
 
+def _trailing_zeros(typingctx, x):
+    """The index of the lowest set bit of the int64 ``x`` (not 0; ``llvm.cttz``)."""
+    def codegen(context, builder, signature, args):
+        i64 = ir.IntType(64)
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(i64, [i64, ir.IntType(1)]),
+                                            "llvm.cttz.i64")
+        return builder.call(fn, [args[0], ir.Constant(ir.IntType(1), 1)])
+    return types.int64(types.int64), codegen
+
+
 # (numba intrinsics, called in compiled code with the one argument ``x``)
 _as_f64: Any = intrinsic(_f64_of_bits)
 _as_bits: Any = intrinsic(_bits_of_f64)
+_lowest_bit: Any = intrinsic(_trailing_zeros)
 
 
 # A 4-ary min-heap of (key, state) pairs interleaved in one float64 array (a state id is
