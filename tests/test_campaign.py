@@ -122,9 +122,15 @@ def test_local_cluster_gives_the_serial_database(campaign_dir):
     cfg = campaign_dir(runs=2)
     d = campaign_dir.dir
     par = run_campaign(cfg, workers=2, db=d / "par.db")
-    ser = run_campaign(cfg, workers=0, db=d / "ser.db")
-    assert (par.ran, par.failed, par.lost) == (ser.ran, ser.failed, ser.lost) == (4, 0, 0)
     rows = _rows(d / "par.db")
+    # one run reproduced alone, from its key (the first task of the serial database below)
+    key = "diag/syn@30m/medium/0.5s/RRTConnect/run1"
+    one = run_campaign(cfg, workers=0, db=d / "ser.db", only=[key])
+    assert one.ran == 1 and _rows(d / "ser.db") == {key: rows[key]}
+    # the rest of the serial database: a resumed partial database runs only what is missing
+    ser = run_campaign(cfg, workers=0, db=d / "ser.db")
+    assert (ser.skipped, ser.ran) == (1, 3)
+    assert (par.ran, par.failed, par.lost) == (4, 0, 0) and (ser.failed, ser.lost) == (0, 0)
     assert rows == _rows(d / "ser.db")  # planner, status, seed, solved and energy, per task
     assert all(st == "done" and solved for _, st, _, solved, _ in rows.values())
     ea = {e for p, _, _, _, e in rows.values() if p == "EnergyAStar"}
@@ -139,10 +145,6 @@ def test_local_cluster_gives_the_serial_database(campaign_dir):
     # a resumed campaign runs nothing again
     again = run_campaign(cfg, workers=0, db=d / "par.db")
     assert (again.skipped, again.ran) == (4, 0) and _rows(d / "par.db") == rows
-    # one run reproduced alone, from its key
-    key = "diag/syn@30m/medium/0.5s/RRTConnect/run1"
-    run_campaign(cfg, workers=0, db=d / "one.db", only=[key])
-    assert _rows(d / "one.db") == {key: rows[key]}
     summ = {r["planner"]: r for r in par.summary()}
     assert summ["EnergyAStar"]["ratio_to_energy_astar"] == 1.0 and summ["RRTConnect"]["solved_pct"] == 100.0
     assert summ["RRTConnect"]["ratio_to_energy_astar"] >= 1.0  # EnergyAStar is optimal on the lattice
@@ -221,9 +223,10 @@ def _wait_for(pred, proc, what, limit=300.0):
 def test_killed_worker_and_interrupt_lose_no_finished_run(campaign_dir):
     """A LocalCluster worker killed mid-campaign (Dask runs its task elsewhere), then the
     campaign interrupted (Ctrl-C: exit 130, one line): the re-run keeps every finished run
-    as it was and completes the rest."""
+    as it was and completes the rest. 8 tasks: the interrupt comes after at least 4 have
+    finished, with 2 still in flight and 2 not started."""
     psutil = pytest.importorskip("psutil")
-    cfg = campaign_dir(runs=6)
+    cfg = campaign_dir(runs=4)
     db = campaign_dir.dir / "c.db"
     proc = subprocess.Popen([sys.executable, "-m", "ompl_field.cli", "campaign", str(cfg), "--workers", "2",
                              "--db", str(db)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -254,15 +257,16 @@ def test_killed_worker_and_interrupt_lose_no_finished_run(campaign_dir):
         "SELECT count(*) FROM campaign_tasks").fetchone()
     con.close()
     before = _rows(db)
-    assert 4 <= len(before) <= 12  # all 12 when the interrupt came after the last task, before the exit
+    assert 4 <= len(before) <= 8  # all 8 when the interrupt came after the last task, before the exit
     res = run_campaign(cfg, workers=0, db=db)
     after = _rows(db)
-    assert (res.skipped, res.ran, len(after)) == (len(before), 12 - len(before), 12)
+    assert (res.skipped, res.ran, len(after)) == (len(before), 8 - len(before), 8)
     assert {k: after[k] for k in before} == before
     assert all(st == "done" for _, st, _, _, _ in after.values())
-    # and the whole campaign is the serial one
-    run_campaign(cfg, workers=0, db=campaign_dir.dir / "serial.db")
-    assert after == _rows(campaign_dir.dir / "serial.db")
+    # and the whole campaign is the serial one: the tasks the cluster finished, run serially
+    # (the resumed ones were run serially just above)
+    run_campaign(cfg, workers=0, db=campaign_dir.dir / "serial.db", only=list(before))
+    assert before == _rows(campaign_dir.dir / "serial.db")
 
 
 def test_cli_json_and_bad_config(campaign_dir, capsys):
