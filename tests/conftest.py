@@ -27,6 +27,88 @@ def run_cli(*args, timeout=300, **kw):
                           text=True, timeout=timeout, **kw)
 
 
+_FORK_SERVER = r"""
+import json, os, sys, threading, time, traceback
+import ompl_field.cli as cli
+cli.build_parser()  # the command modules and what they import (numba, OMPL), as entry() loads them
+import numpy, rasterio, ompl_field
+# numba's compiler context, loaded on a process's first call of a compiled kernel (0.5-1 s)
+ompl_field.FieldModel.from_arrays(numpy.zeros((2, 2)), numpy.full((2, 2), 2), 10.0)
+assert threading.active_count() == 1, threading.enumerate()  # fork only a single-threaded process
+devnull = os.open(os.devnull, os.O_RDONLY)
+reply = os.fdopen(os.dup(1), "w")
+for line in sys.stdin:
+    job = json.loads(line)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:  # the case's own process: fds 0, 1, 2 as a subprocess would have them
+        try:
+            os.dup2(devnull, 0)
+            for fd, path in ((1, job["out"]), (2, job["err"])):
+                os.dup2(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644), fd)
+            sys.argv = ["ompl-field", *job["args"]]
+            cli.entry(job["args"])  # leaves with os._exit(code)
+            os._exit(99)  # entry() returned: not what the console script does
+        except BaseException:
+            traceback.print_exc()  # as an uncaught exception in a fresh process: traceback, exit 1
+            sys.stderr.flush()
+            os._exit(1)
+    deadline = time.monotonic() + job["timeout"]
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            code = os.waitstatus_to_exitcode(status)
+            break
+        if time.monotonic() > deadline:
+            os.kill(pid, 9)
+            os.waitpid(pid, 0)
+            code = "timeout"
+            break
+        time.sleep(0.002)
+    reply.write(json.dumps(code) + "\n")
+    reply.flush()
+"""
+
+
+class CliForkServer:
+    """Runs ``ompl-field`` cases, each in its own process, without paying the imports each
+    time: one server process imports the command line (numba, OMPL, rasterio) and loads
+    numba's compiler context (most of a case's 1-2 s) once, then forks a child per case whose stdin is /dev/null and whose stdout and stderr
+    are files, and which runs the console script's :func:`ompl_field.cli.entry` (the same
+    exit code, streams and ``os._exit`` as ``python -m ompl_field.cli``). Not for what
+    happens while the modules are imported (test_interrupts does that in real processes)."""
+
+    def __init__(self, workdir):
+        import subprocess
+        import sys
+
+        self.dir = workdir
+        self.n = 0
+        self.proc = subprocess.Popen([sys.executable, "-c", _FORK_SERVER], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, text=True)
+
+    def __call__(self, *args, timeout=300):
+        import json
+        import subprocess
+
+        self.n += 1
+        out, err = self.dir / f"case{self.n}.out", self.dir / f"case{self.n}.err"
+        args = list(map(str, args))
+        self.proc.stdin.write(json.dumps(dict(args=args, out=str(out), err=str(err), timeout=timeout)) + "\n")
+        self.proc.stdin.flush()
+        line = self.proc.stdout.readline()
+        assert line, f"the fork server died (exit {self.proc.wait()})"
+        code = json.loads(line)
+        assert code != "timeout", f"ompl-field {' '.join(args)}: no exit after {timeout} s"
+        return subprocess.CompletedProcess(["ompl-field", *args], code, out.read_text(), err.read_text())
+
+    def close(self):
+        self.proc.stdin.close()
+        self.proc.wait(timeout=60)
+        self.proc.stdout.close()
+
+
 def corner_pair(d, n, seed, relief_m):
     """A seeded n x n synthetic field of 30 m cells written to ``d`` as dem.tif and lc.tif;
     returns ``(d, start, goal)``, the first and last passable cells' centres as X,Y text."""

@@ -1,14 +1,14 @@
 """Bad input on the command line (issue 9): exit 2 (3 for no route), one line on stderr
 that names the file, flag or value and what is wrong, no traceback.
 
-Every command-line case is one ``ompl-field`` process; they run a few at a time (each
-spends most of its 0.6 s importing), once per module, and the tests read their results.
+Every command-line case is one ``ompl-field`` process, forked from one that imported the
+command line once (a fresh process spends most of its 0.6-1 s importing), once per module,
+and the tests read their results.
 Each case's comment says what the command did before this change."""
 
 import json
 import math
 import re
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -19,7 +19,7 @@ from ompl_field.errors import GridTooLargeError
 from ompl_field.friction import PAPER_FRICTION
 from ompl_field.tours import read_targets
 
-from conftest import run_cli, write_tif
+from conftest import CliForkServer, run_cli, write_tif
 
 # what nanobind prints at interpreter exit (another part of issue 9) is not our output
 _NANOBIND = re.compile(r"^(nanobind: | - |See https://nanobind)")
@@ -191,14 +191,20 @@ def d(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def results(d):
-    """Every case of CASES, run three at a time."""
-    def go(args):
-        return run(*(a.format(d=d) for a in args))
-
-    with ThreadPoolExecutor(3) as ex:
-        futs = {k: ex.submit(go, args) for k, (args, _, _) in CASES.items()}
-        return {k: f.result() for k, f in futs.items()}
+def results(d, tmp_path_factory):
+    """Every case of CASES, each in its own process forked from one that has imported the
+    command line (conftest.CliForkServer); one case also as a fresh
+    ``python -m ompl_field.cli`` process, which must give the very same result."""
+    fresh_case = "goal on water"  # reads both rasters and builds the field: numba's kernels run
+    server = CliForkServer(tmp_path_factory.mktemp("cases"))
+    try:
+        got = {k: server(*(a.format(d=d) for a in args)) for k, (args, _, _) in CASES.items()}
+    finally:
+        server.close()
+    fresh = run(*(a.format(d=d) for a in CASES[fresh_case][0]))
+    forked = got[fresh_case]
+    assert (fresh.returncode, fresh.stdout, fresh.stderr) == (forked.returncode, forked.stdout, forked.stderr)
+    return got
 
 
 @pytest.mark.parametrize("case", [k for k, v in CASES.items() if v[2] is not None])
