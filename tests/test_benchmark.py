@@ -53,8 +53,9 @@ def test_log_of_every_planner_loads_into_sqlite_with_all_runs(small, tmp_path):
     f, a, b = small
     ss = of.make_setup(f, "medium", a, b)
     names = ["EnergyAStar", "paper-astar"] + list(OMPL_PLANNERS)
-    # what is asserted of this short study holds whatever each planner achieved in 0.3 s
-    res = run_benchmark(ss, names, time_limit=0.3, runs=2, seed=1, log=tmp_path / "b.log", db=tmp_path / "b.db")
+    # what is asserted of this short study holds whatever each planner achieved in 0.1 s
+    # (16 planners x 2 runs: most of them use their whole time limit)
+    res = run_benchmark(ss, names, time_limit=0.1, runs=2, seed=1, log=tmp_path / "b.log", db=tmp_path / "b.db")
     assert [p.split("/")[-1] for p in res.logs] == ["b.log", "b.proxy.log"]
     rows = planner_runs(res.db)
     assert len(rows) == len(names)  # every planner is in the database ...
