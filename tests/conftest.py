@@ -74,10 +74,11 @@ for line in sys.stdin:
 class CliForkServer:
     """Runs ``ompl-field`` cases, each in its own process, without paying the imports each
     time: one server process imports the command line (numba, OMPL, rasterio) and loads
-    numba's compiler context (most of a case's 1-2 s) once, then forks a child per case whose stdin is /dev/null and whose stdout and stderr
-    are files, and which runs the console script's :func:`ompl_field.cli.entry` (the same
-    exit code, streams and ``os._exit`` as ``python -m ompl_field.cli``). Not for what
-    happens while the modules are imported (test_interrupts does that in real processes)."""
+    numba's compiler context (most of a case's 1-2 s) once, then forks a child per case
+    whose stdin is /dev/null and whose stdout and stderr are files, and which runs the
+    console script's :func:`ompl_field.cli.entry` (the same exit code, streams and
+    ``os._exit`` as ``python -m ompl_field.cli``). Not for what happens while the modules
+    are imported (test_interrupts does that in real processes)."""
 
     def __init__(self, workdir):
         import subprocess
