@@ -41,7 +41,7 @@ from .lattice import DC, DR, STEP  # noqa: F401  (re-exported: the 8-move set)
 
 RUNNING, DONE, EXHAUSTED, GROW, GROW_STORE, GROW_POOL = 0, 1, 2, 3, 4, 5
 H_NONE, H_LINEAR, H_PAPER, H_TABLE, H_EUCLID, H_BIDIR = 0, 1, 2, 3, 4, 5
-M_MU, M_TOP, M_FWD, M_BWD, M_OR, M_OC = 0, 1, 2, 3, 4, 5  # the slots of a bidirectional search's ``meet``
+M_MU, M_TOP, M_FWD, M_BWD, M_OR, M_OC, M_XC, M_XB = range(8)  # the slots of a bidirectional search's ``meet``
 SEEN_SHIFT = 9  # a bidirectional search's ``seen`` has a flag per 2**9 states: a 4 KiB page of costs
 SRC_CUBE, SRC_FIELD, SRC_WEIGHTS = 0, 1, 2
 from ._physics_kernel import F_CONSTRAINTS, F_MC, F_TERRAIN, F_UNIFORM, P_CELL  # noqa: F401,E402
@@ -249,6 +249,16 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     writes, and reads the other side's cost of a state only on a page flagged so (a page
     read is a page the operating system must give memory to, though all zeros).
 
+    With ``allowed`` (the full heading search from both ends, ``cover`` and ``cal`` on
+    both sides): the backward side runs on the reversed lattice with the reversed turn
+    table (its state (q, a): the route leaves q in heading ``a + nd / 2``). A state (q, k)
+    this side reaches joins the other side's state (q, y + nd / 2) for each move y that
+    ``abits[k]`` allows, and the other side's start (the cell ``meet[M_XC]``; the moves it
+    allows, in this side's headings, as the bits ``meet[M_XB]``) when q is its cell: each
+    pair is checked when the later of the two is reached, so ``meet`` holds the best of
+    them all (with this side's states that cheaper ones made needless, which are reached
+    and not pushed).
+
     ``abits`` (int64, nd): ``allowed`` as bits, bit ``k2`` of ``abits[k]`` set when
     ``allowed[k, k2]`` (:func:`turn_bits`; zeros for a search over cells).
 
@@ -291,11 +301,16 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     zo = 0.0
     own_row = 1 if reverse else 0
     other_row = 1 - own_row
+    x_cell = -1  # a bidirectional heading search's other side: its start cell, the moves it allows as bits, its slot
+    x_bits = 0
+    x_state = start_state
     if meet is not None:
         mu = meet[M_MU]
         top_o = meet[M_TOP]
         orr = np.int64(meet[M_OR])
         occ = np.int64(meet[M_OC])
+        x_cell = np.int64(meet[M_XC])
+        x_bits = np.int64(meet[M_XB])
         if h_b != 0.0:
             zo = np.float64(z[orr, occ])
     done = 0
@@ -323,6 +338,11 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                 counters[0] = n
                 counters[2] += done
                 return DONE
+            if g_other is not None:
+                if fk + top_o >= mu:  # no cheaper route than meet's is left
+                    counters[0] = n
+                    counters[2] += done
+                    return DONE
         else:
             if n == 0:
                 counters[0] = n
@@ -380,7 +400,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     counters[0] = n
                     counters[2] += done
                     return DONE
-        if g_other is not None and seen[other_row, cell >> SEEN_SHIFT]:  # a route through this cell
+        if g_other is not None and not heading and seen[other_row, cell >> SEEN_SHIFT]:  # a route through this cell
             via = gs + abs(_gload(g_other, cell))
             mu = _record_meet(meet, mu, via, cell if reverse else s, s if reverse else cell)
         todo = 0  # with ``cover``: the moves still to relax, as bits
@@ -485,7 +505,25 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     parent[nsi] = s + 1  # (stored + 1: zeros = no parent)
                 if g_other is not None:
                     seen[own_row, nsi >> SEEN_SHIFT] = 1
-                    if seen[other_row, nsi >> SEEN_SHIFT]:  # a route through q (the same cell on both sides)
+                    if heading:
+                        if q == x_cell and (x_bits >> ((k + half) & mask)) & 1:  # the other side's start: a route
+                            if reverse:
+                                mu = _record_meet(meet, mu, ng, x_state, ns)
+                            else:
+                                mu = _record_meet(meet, mu, ng, ns, x_state)
+                        if seen[other_row, nsi >> SEEN_SHIFT]:  # routes on through the other side's states of q
+                            b0 = q << sh
+                            bk = abits[k]
+                            for y in range(nd):
+                                if (bk >> y) & 1:
+                                    so = b0 + ((y + half) & mask)
+                                    go = abs(_gload(g_other, so))
+                                    if go < np.inf:
+                                        if reverse:
+                                            mu = _record_meet(meet, mu, ng + go, so, ns)
+                                        else:
+                                            mu = _record_meet(meet, mu, ng + go, ns, so)
+                    elif seen[other_row, nsi >> SEEN_SHIFT]:  # a route through q (the same cell on both sides)
                         mu = _record_meet(meet, mu, ng + abs(_gload(g_other, nsi)), ns, ns)
                     if ng + hv + top_o >= mu:  # no route through (q, this cost) can beat meet's
                         continue
@@ -669,7 +707,7 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
 
 @njit(cache=True, nogil=True)
 def descend_headings(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mux, muy, mstep, mpieces,
-                     mcross, mncross, geo, g, sh, allowed, start_cell, start_allowed, state):
+                     mcross, mncross, geo, g, sh, allowed, start_cell, start_allowed, state, backward):
     """The states of a least-cost route of a finished dense search over (cell, heading)
     states, read back from its costs ``g`` without parents, from the first move's state to
     ``state`` (a settled goal's): state (q, k) is entered only from the cell
@@ -680,7 +718,13 @@ def descend_headings(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr
     back up (a move costs 0 only downhill, on the field; on weight grids only moves
     costing more than 0 are taken), so the walk ends. Returns the states in route order
     (empty if the walk got stuck or looped: the caller then searches again keeping
-    parents)."""
+    parents).
+
+    ``backward``: ``g`` is the backward side of a bidirectional heading search (the
+    reversed lattice: its state (q, k) is reached by the reversed move k, i.e. the forward
+    move from q in heading ``k + nd / 2``, and its turn table ``allowed`` is the reversed
+    one; ``start_cell`` is the goal), so each move is priced forward from q to p and a
+    zero-cost step walks down; the states come from the goal's end to ``state``."""
     nd = 1 << sh
     mask = nd - 1
     n_cells = rows * cols
@@ -699,12 +743,22 @@ def descend_headings(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr
         if pr < 0 or pr >= rows or pc < 0 or pc >= cols:
             return np.empty(0, dtype=np.int64)
         gv = abs(_gload(g, s))
-        ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, pr, pc, qr, qc, k, mdr, mdc, mux, muy, mstep, mpieces,
-                    mcross, mncross, geo)
+        if backward:
+            kf = (k + (nd >> 1)) & mask
+            ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, qr, qc, pr, pc, kf, mdr, mdc, mux, muy, mstep,
+                        mpieces, mcross, mncross, geo)
+        else:
+            ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, pr, pc, qr, qc, k, mdr, mdc, mux, muy, mstep,
+                        mpieces, mcross, mncross, geo)
         p = pr * cols + pc
         if p == start_cell and start_allowed[k] and ce == gv:
             return out[:m][::-1].copy()
-        climbs = np.float64(z[pr, pc]) > np.float64(z[qr, qc]) if w is None else False
+        if w is not None:
+            climbs = False
+        elif backward:
+            climbs = np.float64(z[qr, qc]) > np.float64(z[pr, pc])
+        else:
+            climbs = np.float64(z[pr, pc]) > np.float64(z[qr, qc])
         if not (ce > 0.0 or climbs):
             return np.empty(0, dtype=np.int64)
         nxt = -1

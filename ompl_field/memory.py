@@ -69,7 +69,9 @@ READ_BYTES_PER_SOURCE_CELL = 8
 def query_memory_bytes(rows: int, cols: int, source_cells: int = 0, full_heading: bool = False) -> int:
     """Estimated peak bytes of one query on a ``rows`` x ``cols`` grid; ``source_cells``:
     cells of the source rasters read and reprojected onto it (0 when already in memory);
-    ``full_heading``: the heading search without the relaxation (``relax=False``)."""
+    ``full_heading``: the heading search without the relaxation (``relax=False``; one way:
+    a one-goal search runs from both ends, with two such stores, only where both fit in the
+    memory available)."""
     cells = int(rows) * int(cols)
     if full_heading:
         search = ((8 * cells + 1) * FULL_HEADING_BYTES_PER_STATE + cells * FULL_HEADING_BYTES_PER_CELL

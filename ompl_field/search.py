@@ -22,6 +22,7 @@ import numpy as np
 
 from . import _astar_kernel as K
 from . import _queue_kernel as Q
+from . import memory as M
 from .progress import report
 from .lattice import DC, DR, STEP, UX, UY, move_set, move_table
 
@@ -613,11 +614,13 @@ def _route_to(source: _Source, st: _Store, start_cell: int, start_allowed: np.nd
 
 
 def _route_headings(source: _Source, st: _Store, allowed: np.ndarray, start_cell: int, start_allowed: np.ndarray,
-                    state: int) -> Optional[np.ndarray]:
+                    state: int, backward: bool = False) -> Optional[np.ndarray]:
     """The states of the route to ``state`` (the first move's state first; none for the
     start slot) of a forward search over (cell, heading) states: from the parents where it
     kept them, else read back from its costs (a dense store, :func:`K.descend_headings`);
-    None when the reading back failed (then search again keeping parents)."""
+    None when the reading back failed (then search again keeping parents). ``backward``:
+    of the backward side of :func:`_bidirectional_headings` (no parents; ``allowed`` its
+    reversed table, ``start_cell`` the goal)."""
     n_cells = source.rows * source.cols
     nd = source.moves
     if state == n_cells * nd:
@@ -629,7 +632,7 @@ def _route_headings(source: _Source, st: _Store, allowed: np.ndarray, start_cell
     states = K.descend_headings(None, w, source.z, source.ci, source.mu_lut, source.pass_lut, source.prm, source.flg,
                                 source.rows, source.cols, mdr, mdc, mux, muy, mstep, mpieces, mcross, mncross,
                                 source.geo, st.g, sh, np.ascontiguousarray(allowed, dtype=np.bool_), start_cell,
-                                start_allowed, state)
+                                start_allowed, state, backward)
     return states if len(states) else None
 
 
@@ -729,8 +732,13 @@ def _cost_to_go(source: _Source, goals: Sequence[Cell], should_stop: StopFn, chu
 #: The cost sources whose one-goal searches over cells run from both ends (measured faster).
 BIDIRECTIONAL_SOURCES = frozenset({K.SRC_WEIGHTS, K.SRC_CUBE, K.SRC_FIELD})
 _BIDIR_HMODES = (K.H_LINEAR, K.H_EUCLID, K.H_NONE)
+#: Whether a one-goal full heading search (no heuristic table) runs from both ends.
+BIDIRECTIONAL_HEADINGS = True
 # a bidirectional side runs this many expansions (at most) before the other side's turn
 BIDIR_CHUNK = 1 << 15
+# the same for the heading search, whose turns cost more: each side's frontier is evicted
+# from the cache in the other's turn
+HEADING_BIDIR_CHUNK = 1 << 18
 
 
 def _bidirectional(source: _Source, start: Cell, goal: Cell, hmode: int, h_a: float, h_b: float,
@@ -750,7 +758,7 @@ def _bidirectional(source: _Source, start: Cell, goal: Cell, hmode: int, h_a: fl
     # the other has written: small pages)
     fwd = _Store(n_cells + 1, [n_cells], track=not lean, small_pages=True)
     bwd = _Store(n_cells + 1, [goal_cell], track=not lean, small_pages=True)
-    meet = np.array([np.inf, 0.0, -1.0, -1.0, 0.0, 0.0])
+    meet = np.array([np.inf, 0.0, -1.0, -1.0, 0.0, 0.0, -1.0, 0.0])
     seen = np.zeros((2, ((n_cells + 1) >> K.SEEN_SHIFT) + 1), dtype=np.uint8)  # the pages each side wrote
     seen[0, n_cells >> K.SEEN_SHIFT] = seen[1, goal_cell >> K.SEEN_SHIFT] = 1  # (the seeds)
     settled_f = np.full(1, -1, dtype=np.int64)
@@ -797,6 +805,118 @@ def _bidirectional(source: _Source, start: Cell, goal: Cell, hmode: int, h_a: fl
     return "done", np.array([cost]), [(cells // cols, cells % cols, heads)], both()
 
 
+def _calendar_width(source: _Source, h_a: float) -> float:
+    """The full heading search's first bucket width: about 1/256 of the cheapest move (it adapts)."""
+    width = h_a * float(source.prm[K.P_CELL]) / 256.0
+    return width if width > 0.0 else 1.0
+
+
+def _least_key(st: _Store) -> float:
+    """A lower bound of the keys queued in a full heading search's store (``inf``: none):
+    its heap's least key, or with the heap empty the start of the calendar's current
+    bucket (every key queued lies in a later bucket)."""
+    if st.counters[0] > 0:
+        return float(st.heap[0])
+    assert st.cal is not None
+    if st.cal[Q.C_CNT] == 0:
+        return np.inf
+    inv = float(st.cal[Q.C_INV:Q.C_INV + 1].view(np.float64)[0])
+    return max(0.0, float(st.cal[Q.C_CUR]) / inv)
+
+
+def _two_heading_stores_fit(n_cells: int, nd: int) -> bool:
+    """Whether the two stores of :func:`_bidirectional_headings` fit in the memory available
+    (each as large as the one-way search's, :func:`ompl_field.memory.query_memory_bytes`
+    with ``full_heading``, though each side reaches a part of the grid); else the search
+    runs one way."""
+    one = ((n_cells * nd + 1) * M.FULL_HEADING_BYTES_PER_STATE + n_cells * M.FULL_HEADING_BYTES_PER_CELL
+           + M.FULL_HEADING_QUEUE_BYTES)
+    return 2 * one <= M.available_memory_bytes()
+
+
+def _bidirectional_headings(source: _Source, start: Cell, goal: Cell, allowed: np.ndarray, hmode: int, h_a: float,
+                            h_b: float, start_allowed: np.ndarray, should_stop: StopFn, chunk: int):
+    """One goal over (cell, heading) states with no heuristic table (the full heading
+    search), searched from both ends at once, as :func:`_bidirectional` searches cells: a
+    forward search from the start, and one on the reversed lattice from the goal (its
+    state (q, k) reached by the reversed move k: the route leaves q in heading
+    ``k + nd / 2``; its turn table ``allowed[b + nd/2, a + nd/2]`` for ``[a, b]``), each
+    with the ``cover`` mask and the calendar queue of the one-way search, in turns of at
+    most :data:`BIDIR_CHUNK` expansions. A forward state (q, k) and a backward one (q, a)
+    join into a route when ``allowed[k, a + nd / 2]``; every pair is checked when the later
+    of the two is reached (the kernel's ``M_XC``, ``M_XB``: the other side's start cell and
+    the moves its start allows, a route's end). Returns what :func:`_search` does; None
+    when the route could not be read back from the costs (the caller then runs the one-way
+    search)."""
+    rows, cols, nd = source.rows, source.cols, source.moves
+    n_cells = rows * cols
+    half = nd // 2
+    (sr, sc), (gr, gc) = start, goal
+    start_cell, goal_cell = sr * cols + sc, gr * cols + gc
+    if hmode == K.H_NONE:
+        h_a = h_b = 0.0
+    turn = (np.arange(nd) + half) % nd
+    allowed_rev = np.ascontiguousarray(allowed[np.ix_(turn, turn)].T)  # [a, b] = allowed[b + nd/2, a + nd/2]
+    n_states = n_cells * nd + 1
+    x_state = n_cells * nd  # each store's start slot
+    width = _calendar_width(source, h_a)
+    fwd = _Store(n_states, [x_state], track=False, cover_cells=n_cells, calendar=width)
+    bwd = _Store(n_states, [x_state], track=False, cover_cells=n_cells, calendar=width)
+    meet = np.array([np.inf, 0.0, -1.0, -1.0, 0.0, 0.0, -1.0, 0.0])
+    seen = np.zeros((2, (n_states >> K.SEEN_SHIFT) + 1), dtype=np.uint8)
+    seen[:, x_state >> K.SEEN_SHIFT] = 1
+    settled_f = np.full(1, -1, dtype=np.int64)
+    settled_b = np.full(1, -1, dtype=np.int64)
+    ones = np.ones(nd, dtype=np.bool_)
+    bits_f = sum(1 << int(k) for k in np.flatnonzero(start_allowed))
+    bchunk = max(1, min(int(chunk), HEADING_BIDIR_CHUNK, max(64, n_states // 16)))
+    both = (lambda: int(fwd.counters[2] + bwd.counters[2]))
+    common: dict[str, Any] = dict(goal_id=None, n_goals=1, hmode=K.H_BIDIR, h_a=h_a, h_b=h_b, ht=None,
+                                  stop_key=np.inf, chunk=bchunk, meet=meet, seen=seen, done=both)
+    step_f = _runner(source, fwd, allowed=allowed, goal=goal, settled=settled_f, start_cell=start_cell,
+                     start_allowed=start_allowed, single=goal_cell, reverse=False, g_other=bwd.g, **common)
+    step_b = _runner(source, bwd, allowed=allowed_rev, goal=start, settled=settled_b, start_cell=goal_cell,
+                     start_allowed=ones, single=-1, reverse=True, g_other=fwd.g, **common)
+    # (own start cell; the other side's start cell and the moves its start allows, in the
+    # own side's headings: the backward side's start allows every move; the forward side's,
+    # reversed, are start_allowed)
+    sides = ((step_f, bwd, (sr, sc), goal_cell, (1 << nd) - 1), (step_b, fwd, (gr, gc), start_cell, bits_f))
+    code = K.RUNNING
+    while code == K.RUNNING:
+        for step, other, own_start, x_cell, x_bits in sides:
+            if _stopped(should_stop):
+                return "timeout", np.full(1, np.inf), [None], both()
+            meet[K.M_TOP] = _least_key(other)
+            meet[K.M_OR], meet[K.M_OC] = own_start
+            meet[K.M_XC], meet[K.M_XB] = x_cell, x_bits
+            code = step()
+            if code != K.RUNNING:
+                break
+    if settled_f[0] >= 0:
+        f_state, b_state = int(settled_f[0]), x_state
+    elif not np.isfinite(meet[K.M_MU]):  # one side ran out of states: the goal cannot be reached
+        return "exhausted", np.full(1, np.inf), [None], both()
+    else:
+        f_state, b_state = int(meet[K.M_FWD]), int(meet[K.M_BWD])
+    cost = fwd.value(f_state) + bwd.value(b_state)
+    head = _route_headings(source, fwd, allowed, start_cell, start_allowed, f_state)
+    tail = _route_headings(source, bwd, allowed_rev, goal_cell, ones, b_state, backward=True)
+    if head is None or tail is None:
+        return None
+    # the route: the start, the forward states, then the backward states' cells from the
+    # meeting cell's on towards the goal, each entered in the reverse of its reversed move
+    cells = [start_cell] + [int(v) >> (nd.bit_length() - 1) for v in head]
+    heads = [int(v) % nd for v in head]
+    tk = [int(v) % nd for v in tail]
+    tc = [int(v) >> (nd.bit_length() - 1) for v in tail]
+    for i in range(len(tail) - 1, -1, -1):
+        cells.append(tc[i - 1] if i > 0 else goal_cell)
+        heads.append((tk[i] + half) % nd)
+    heads = [heads[0] if heads else 0] + heads
+    c_arr = np.array(cells, dtype=np.int64)
+    return "done", np.array([cost]), [(c_arr // cols, c_arr % cols, np.array(heads, dtype=np.int64))], both()
+
+
 def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, start_allowed: np.ndarray,
             should_stop: StopFn, chunk: int, allowed: Optional[np.ndarray], goals: Sequence[Cell],
             htab: Optional[np.ndarray] = None):
@@ -829,6 +949,14 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
             and source.src in BIDIRECTIONAL_SOURCES):
         status, c1, p1, expansions = _bidirectional(source, start, goals[0], hmode, h_a, h_b, should_stop, chunk)
         return status, np.full(len(goals), c1[0]), [p1[0]] * len(goals), expansions
+    if (single >= 0 and heading and htab is None and hmode in _BIDIR_HMODES and source.lean and BIDIRECTIONAL_HEADINGS
+            and source.src in BIDIRECTIONAL_SOURCES and _two_heading_stores_fit(n_cells, nd)):
+        assert allowed is not None
+        res = _bidirectional_headings(source, start, goals[0], allowed, hmode, h_a, h_b, start_allowed, should_stop,
+                                      chunk)
+        if res is not None:
+            status, c1, p1, expansions = res
+            return status, np.full(len(goals), c1[0]), [p1[0]] * len(goals), expansions
     n_states = n_cells * nd + 1 if heading else n_cells + 1
     ht = None
     if htab is not None:
@@ -845,10 +973,7 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
         lean = source.lean and (not heading or htab is None)
         # the full heading search's mask of moves taken (the paper's heuristic depends on the move)
         full = heading and htab is None and hmode != K.H_PAPER
-        calendar = 0.0
-        if full:  # its queue: a calendar queue, buckets about 1/256 of the cheapest move wide at first (they adapt)
-            width = h_a * float(source.prm[K.P_CELL]) / 256.0
-            calendar = width if width > 0.0 else 1.0
+        calendar = _calendar_width(source, h_a) if full else 0.0  # its queue: a calendar queue
         st = _Store(n_states, [start_state], sparse=heading and htab is not None, track=not lean,
                     cover_cells=n_cells if full else 0, calendar=calendar)
         step = _runner(source, st, allowed=allowed, goal_id=goal_id, n_goals=n_goals, hmode=hmode, h_a=h_a, h_b=h_b,

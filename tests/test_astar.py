@@ -114,7 +114,53 @@ def test_full_heading_search_with_any_turn_table_vs_networkx(monkeypatch):
             kernel_routes += heads is not None and res is kernel
             assert heads is None or first is None or first[heads[1]]  # a first move the start allows
     assert reachable >= 40
-    assert len(read) == kernel_routes >= 15 and min(read) > 0  # read back, once each (the stored lattice keeps parents)
+    # read back, once a side (a route found from both ends has two halves; the stored lattice keeps parents)
+    assert kernel_routes <= len(read) <= 2 * kernel_routes and kernel_routes >= 15 and min(read) > 0
+
+
+def test_full_heading_search_from_both_ends_vs_networkx_and_one_way(monkeypatch):
+    # one goal, no relaxation: a forward search and one on the reversed lattice (reversed
+    # turn table) meet; any table (asymmetric, sparse), a start that allows some headings
+    # only, and unreachable goals. Costs as networkx's and as the one-way search's; the
+    # route is joined from both halves (each move a real move of its heading, the turns
+    # allowed); the meeting of the two sides, not only a goal settled by the forward
+    # side, must be what ends many of them
+    import ompl_field._astar_kernel as K
+    import ompl_field.search as S
+
+    walks = []
+    real = K.descend_headings
+    monkeypatch.setattr(K, "descend_headings", lambda *a: walks.append(a[-1]) or real(*a))
+    veh = of.vehicle("large")
+    reachable = 0
+    for seed in range(40):
+        rng = np.random.default_rng(2000 + seed)
+        f = random_field(500 + seed)
+        phys = Physics(f, veh)
+        lat = phys.lattice("energy")
+        table = rng.random((8, 8)) < (0.35, 0.55, 0.85)[seed % 3]
+        cells = np.argwhere(f.passable)
+        s, g = (tuple(int(v) for v in c) for c in cells[rng.choice(len(cells), 2, replace=False)])
+        ok0 = phys.start_headings(s) & (rng.random(8) < 0.75)
+        monkeypatch.setattr(phys, "start_headings", lambda *a, ok0=ok0, **k: ok0)
+        monkeypatch.setattr(S, "BIDIRECTIONAL_HEADINGS", True)
+        monkeypatch.setattr(S, "HEADING_BIDIR_CHUNK", 32)  # (short turns on these small grids: the sides meet)
+        both = field_search(phys, s, [g], table=table, relax=False)
+        monkeypatch.setattr(S, "BIDIRECTIONAL_HEADINGS", False)
+        one = field_search(phys, s, [g], table=table, relax=False)
+        want = networkx_heading_cost(phys, table, s, g, start_allowed=ok0)
+        heads = assert_route(both, table, lat, want, seed)
+        assert_route(one, table, lat, want, seed)
+        if heads is None:
+            continue
+        reachable += 1
+        assert both.costs[0] == pytest.approx(one.costs[0], rel=1e-12)
+        rows, cols, _ = both.paths[0]
+        assert (rows[0], cols[0]) == s and (rows[-1], cols[-1]) == g
+        assert (np.diff(rows) == DR[heads[1:]]).all() and (np.diff(cols) == DC[heads[1:]]).all(), seed
+        assert ok0[heads[1]]  # a first move the start allows
+    assert reachable >= 25
+    assert sum(walks) >= 10  # routes read back on the backward side too (the two sides met)
 
 
 def test_no_heading_start_restriction_vs_networkx():
@@ -177,10 +223,15 @@ def test_isotropic_no_heading_equals_skimage_mcp():
 
 
 @pytest.mark.parametrize("vehicle", ["medium", "large"])
-def test_costs_computed_in_the_kernel_equal_the_stored_lattice(vehicle):
+def test_costs_computed_in_the_kernel_equal_the_stored_lattice(vehicle, monkeypatch):
     # the kernel prices each move with the compiled physics Physics.lattice stores: the
     # same costs and expansions (and routes, up to ties), with and without the relaxation
-    # (forward and backward first), a binding table, several goals, the paper's heuristic
+    # (forward and backward first), a binding table, several goals, the paper's heuristic.
+    # (One way: on the field, a one-goal full heading search runs from both ends, a stored
+    # lattice's keeps parents and one way; the two directions are compared elsewhere)
+    import ompl_field.search as S
+
+    monkeypatch.setattr(S, "BIDIRECTIONAL_HEADINGS", False)
     veh = of.vehicle(vehicle)
     h = np.arange(8)
     tight = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
