@@ -37,7 +37,7 @@ from typing import Optional
 from .errors import GridTooLargeError
 
 __all__ = ["FIELD_BYTES_PER_CELL", "LATTICE_BYTES_PER_CELL", "query_memory_bytes", "available_memory_bytes",
-           "fitting_cell_size", "check_grid_memory", "format_bytes"]
+           "full_heading_store_bytes", "fitting_cell_size", "check_grid_memory", "format_bytes"]
 
 #: Bytes per cell of a FieldModel: float32 elevation, uint8 class index, float32 z_filled
 #: (a copy only where the DEM has nodata; the elevation itself otherwise).
@@ -66,16 +66,22 @@ LATTICE_BYTES_PER_CELL = 8 * 8
 READ_BYTES_PER_SOURCE_CELL = 8
 
 
+def full_heading_store_bytes(cells: int, moves: int = 8) -> int:
+    """Bytes of one side's store in the full heading search on a grid of ``cells`` cells
+    (a cost per state, the mask of the moves taken per cell, the calendar queue)."""
+    return ((moves * int(cells) + 1) * FULL_HEADING_BYTES_PER_STATE + int(cells) * FULL_HEADING_BYTES_PER_CELL
+            + FULL_HEADING_QUEUE_BYTES)
+
+
 def query_memory_bytes(rows: int, cols: int, source_cells: int = 0, full_heading: bool = False) -> int:
     """Estimated peak bytes of one query on a ``rows`` x ``cols`` grid; ``source_cells``:
     cells of the source rasters read and reprojected onto it (0 when already in memory);
-    ``full_heading``: the heading search without the relaxation (``relax=False``; one way:
-    a one-goal search runs from both ends, with two such stores, only where both fit in the
-    memory available)."""
+    ``full_heading``: the heading search without the relaxation (``relax=False``), from
+    both ends: two stores, each as large as a one-way search's (:func:`full_heading_store_bytes`;
+    each side writes to a part of it only)."""
     cells = int(rows) * int(cols)
     if full_heading:
-        search = ((8 * cells + 1) * FULL_HEADING_BYTES_PER_STATE + cells * FULL_HEADING_BYTES_PER_CELL
-                  + FULL_HEADING_QUEUE_BYTES)
+        search = 2 * full_heading_store_bytes(cells)
     else:
         search = cells * max(RELAXED_BYTES_PER_CELL, HEADING_AFTER_RELAXATION_BYTES_PER_CELL)
     plan = cells * (FIELD_BYTES_PER_CELL + HEAP_BYTES_PER_CELL) + search

@@ -115,9 +115,25 @@ def _prm(cell_size: float) -> np.ndarray:
     return prm
 
 
-def _cube_source(cost_cm: np.ndarray, z: np.ndarray, cell_size: float) -> _Source:
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a``. numba compiles a read-only array and a writable one as
+    two types, so the kernel is handed its input arrays always read-only (a field's are;
+    a stored lattice may come either way): one compiled variant instead of two."""
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
+#: The elevation a stored lattice's search is given when it has none (read-only float32,
+#: as a field's elevation: the same compiled variant).
+_NO_Z = _read_only(np.zeros((1, 1), dtype=np.float32))
+
+
+def _cube_source(cost_cm: np.ndarray, z: Optional[np.ndarray], cell_size: float) -> _Source:
     rows, cols, n = cost_cm.shape
-    return _Source(K.SRC_CUBE, cost_cm, z, _D2U, _D1F, _D1B, _D2F, _prm(cell_size), _D1I, rows, cols, n)
+    zz = _NO_Z if z is None else _read_only(z)
+    return _Source(K.SRC_CUBE, _read_only(cost_cm), zz, _D2U, _D1F, _D1B, _D2F, _prm(cell_size), _D1I, rows, cols,
+                   n)
 
 
 def _field_source(physics: Physics, kind: str, constraints: bool, moves: int = 8) -> _Source:
@@ -254,7 +270,7 @@ def lattice_search(cost: np.ndarray, start: Cell, goals: Sequence[Cell], *,
     # the kernel reads cell-major (rows, cols, 8); free when cost is a view of such an
     # array (as Physics.lattice builds it), one copy otherwise
     cm = np.ascontiguousarray(cost.transpose(1, 2, 0), dtype=np.float64)
-    zz = np.zeros((1, 1)) if z is None else np.ascontiguousarray(z)
+    zz = None if z is None else np.ascontiguousarray(z)
     if z is None:
         h_b = 0.0
     return _lattice_search(_cube_source(cm, zz, float(cell_size)), start, goals, allowed=allowed,
@@ -438,7 +454,7 @@ def relaxed_cost_to_go(cost: np.ndarray, goals: Sequence[Cell], *, should_stop: 
     if cost.ndim != 3 or cost.shape[0] != 8:
         raise ValueError(f"cost must have shape (8, rows, cols), got {cost.shape}")
     cm = np.ascontiguousarray(cost.transpose(1, 2, 0), dtype=np.float64)
-    return _cost_to_go(_cube_source(cm, np.zeros((1, 1)), 1.0), [_cell(g) for g in goals], should_stop,
+    return _cost_to_go(_cube_source(cm, None, 1.0), [_cell(g) for g in goals], should_stop,
                        int(chunk), np.inf)
 
 
@@ -826,12 +842,9 @@ def _least_key(st: _Store) -> float:
 
 def _two_heading_stores_fit(n_cells: int, nd: int) -> bool:
     """Whether the two stores of :func:`_bidirectional_headings` fit in the memory available
-    (each as large as the one-way search's, :func:`ompl_field.memory.query_memory_bytes`
-    with ``full_heading``, though each side reaches a part of the grid); else the search
-    runs one way."""
-    one = ((n_cells * nd + 1) * M.FULL_HEADING_BYTES_PER_STATE + n_cells * M.FULL_HEADING_BYTES_PER_CELL
-           + M.FULL_HEADING_QUEUE_BYTES)
-    return 2 * one <= M.available_memory_bytes()
+    (each as large as the one-way search's, :func:`ompl_field.memory.full_heading_store_bytes`,
+    though each side writes to a part of it only); else the search runs one way."""
+    return 2 * M.full_heading_store_bytes(n_cells, nd) <= M.available_memory_bytes()
 
 
 def _bidirectional_headings(source: _Source, start: Cell, goal: Cell, allowed: np.ndarray, hmode: int, h_a: float,
