@@ -36,7 +36,7 @@ from numba import njit
 from . import _physics_kernel as _pk
 from . import _segment_kernel as _sk
 from ._queue_kernel import C_BIG, C_CNT, C_HW, _as_bits, _as_f64, _cal_push, _cal_refill, _cal_split, _heap3_pop
-from ._queue_kernel import _heap_pop, _heap_push, _lowest_bit
+from ._queue_kernel import _bit_count, _heap_pop, _heap_push, _lowest_bit
 from .lattice import DC, DR, STEP  # noqa: F401  (re-exported: the 8-move set)
 
 RUNNING, DONE, EXHAUSTED, GROW, GROW_STORE, GROW_POOL = 0, 1, 2, 3, 4, 5
@@ -289,7 +289,6 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     reach = 1  # the longest move's offset, in cells
     for k in range(nd):
         reach = max(reach, abs(mdr[k]), abs(mdc[k]))
-    all_moves = (np.int64(1) << nd) - 1
     sbits = 0  # the moves the start allows, as bits (abits: each arrival heading's)
     for k in range(nd):
         if start_allowed[k]:
@@ -422,17 +421,18 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
         elif cube is None:
             gxp, gyp = _pk.horn(z, r, c, cell_size)
             p_ok = pass_lut[ci[r, c]]
-        if cover is not None:  # the moves to relax, as bits (taken lowest first: no branch per move left out)
-            mv = todo
-        else:
-            mv = all_moves
-            if heading and hk >= 0:
-                mv = abits[hk]
-            if at_start:
-                mv &= sbits
-        while mv != 0:
-            k = _lowest_bit(mv)
-            mv &= mv - 1
+        # a search over (cell, heading) states takes its moves from a bit mask, lowest first
+        # (no branch per move left out: the full search relaxes about 1.4 of 8 an expansion);
+        # one over cells, all nd in turn
+        mv = todo if cover is not None else (abits[hk] if hk >= 0 else sbits)
+        for it in range(_bit_count(mv) if heading else nd):
+            if heading:
+                k = _lowest_bit(mv)
+                mv &= mv - 1
+            else:
+                k = it
+                if at_start and not start_allowed[k]:
+                    continue
             rq = r + mdr[k]
             cq = c + mdc[k]
             if not interior:

@@ -66,10 +66,20 @@ def _trailing_zeros(typingctx, x):
     return types.int64(types.int64), codegen
 
 
+def _population_count(typingctx, x):
+    """The number of set bits of the int64 ``x`` (``llvm.ctpop``)."""
+    def codegen(context, builder, signature, args):
+        i64 = ir.IntType(64)
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(i64, [i64]), "llvm.ctpop.i64")
+        return builder.call(fn, [args[0]])
+    return types.int64(types.int64), codegen
+
+
 # (numba intrinsics, called in compiled code with the one argument ``x``)
 _as_f64: Any = intrinsic(_f64_of_bits)
 _as_bits: Any = intrinsic(_bits_of_f64)
 _lowest_bit: Any = intrinsic(_trailing_zeros)
+_bit_count: Any = intrinsic(_population_count)
 
 
 # A 4-ary min-heap of (key, state) pairs interleaved in one float64 array (a state id is
