@@ -855,7 +855,7 @@ def _bidirectional_headings(source: _Source, start: Cell, goal: Cell, allowed: n
     state (q, k) reached by the reversed move k: the route leaves q in heading
     ``k + nd / 2``; its turn table ``allowed[b + nd/2, a + nd/2]`` for ``[a, b]``), each
     with the ``cover`` mask and the calendar queue of the one-way search, in turns of at
-    most :data:`BIDIR_CHUNK` expansions. A forward state (q, k) and a backward one (q, a)
+    most :data:`HEADING_BIDIR_CHUNK` expansions. A forward state (q, k) and a backward one (q, a)
     join into a route when ``allowed[k, a + nd / 2]``; every pair is checked when the later
     of the two is reached (the kernel's ``M_XC``, ``M_XB``: the other side's start cell and
     the moves its start allows, a route's end). Returns what :func:`_search` does; None
@@ -918,10 +918,11 @@ def _bidirectional_headings(source: _Source, start: Cell, goal: Cell, allowed: n
         return None
     # the route: the start, the forward states, then the backward states' cells from the
     # meeting cell's on towards the goal, each entered in the reverse of its reversed move
-    cells = [start_cell] + [int(v) >> (nd.bit_length() - 1) for v in head]
+    sh = nd.bit_length() - 1
+    cells = [start_cell] + [int(v) >> sh for v in head]
     heads = [int(v) % nd for v in head]
     tk = [int(v) % nd for v in tail]
-    tc = [int(v) >> (nd.bit_length() - 1) for v in tail]
+    tc = [int(v) >> sh for v in tail]
     for i in range(len(tail) - 1, -1, -1):
         cells.append(tc[i - 1] if i > 0 else goal_cell)
         heads.append((tk[i] + half) % nd)
