@@ -35,7 +35,8 @@ from numba import njit
 
 from . import _physics_kernel as _pk
 from . import _segment_kernel as _sk
-from ._queue_kernel import C_BIG, C_CNT, C_HW, _as_bits, _as_f64, _cal_push, _cal_refill, _cal_split, _heap3_pop
+from ._queue_kernel import C_BIG, C_CNT, C_HW, _as_bits, _as_f64, _cal_next, _cal_push, _cal_refill, _cal_split
+from ._queue_kernel import _heap3_pop
 from ._queue_kernel import _bit_count, _heap_pop, _heap_push, _lowest_bit
 from .lattice import DC, DR, STEP  # noqa: F401  (re-exported: the 8-move set)
 
@@ -327,8 +328,10 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                 counters[0] = n
                 counters[2] += done
                 return GROW_POOL
-            if n == 0:  # (calls, not inlined: the loop's own code stays small)
-                n = _cal_refill(heap, n, cal, slab, pool)
+            if n == 0:  # (the common next bucket inlined; the rest calls, not inlined: the loop's code stays small)
+                n = _cal_next(heap, n, cal, slab)
+                if n == 0:
+                    n = _cal_refill(heap, n, cal, slab, pool)
             elif n > cal[C_BIG]:
                 n = _cal_split(heap, n, cal, slab, pool)
             fk, s, gs, n = _heap3_pop(heap, n)

@@ -313,6 +313,28 @@ def _cal_advance(hp, n, cal, slab, pool):
     return n
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _cal_next(hp, n, cal, slab):
+    """:func:`_cal_refill` (the heap empty) in its common case, inlined: the next bucket has
+    entries, all in its slab, is not the window's first (no far chain to spread) and does
+    not end an adaptation period; returns the heap's new size, 0 when the case is not
+    that one (then call :func:`_cal_refill`)."""
+    cur = cal[C_CUR] + 1
+    i = cur & (CAL_NB - 1)
+    c = cal[C_N + i]
+    if c == 0 or i == 0 or cal[C_CH + i] >= 0 or cal[C_STEPS] + 1 >= 1024 or cal[C_DRAINED] + c >= 8192:
+        return 0
+    cal[C_CUR] = cur
+    for t in range(c):
+        o = i * CAL_SLOT + 3 * t
+        n = _heap3_push(hp, n, slab[o], slab[o + 1], slab[o + 2])
+    cal[C_N + i] = 0
+    cal[C_CNT] -= c
+    cal[C_STEPS] += 1
+    cal[C_DRAINED] += c
+    return n
+
+
 @njit(cache=True, nogil=True)
 def _cal_rescale(hp, n, cal, slab, pool, factor):
     """Make the buckets ``factor`` times narrower: every entry (the heap's too) goes to the

@@ -25,8 +25,10 @@ def _drive(ops, keys, cal, slab, pool, heap):
         if ops[i] == 1:
             n = Q._cal_push(heap, n, cal, slab, pool, keys[i], float(i), -float(i))
         else:
-            if n == 0:
-                n = Q._cal_refill(heap, n, cal, slab, pool)
+            if n == 0:  # as the kernel: the common next bucket inlined, else the refill
+                n = Q._cal_next(heap, n, cal, slab)
+                if n == 0:
+                    n = Q._cal_refill(heap, n, cal, slab, pool)
             elif n > cal[Q.C_BIG]:
                 n = Q._cal_split(heap, n, cal, slab, pool)
             f, s, v, n = Q._heap3_pop(heap, n)
