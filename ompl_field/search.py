@@ -477,6 +477,9 @@ def lazy_zeros(n: int, dtype: Any, small_pages: bool = True) -> np.ndarray:
     dt = np.dtype(dtype)
     if not small_pages or n * dt.itemsize < LAZY_ZEROS_MIN_BYTES:
         return aligned_zeros(n, dt)
+    # (shared, as mmap makes it by default: its page faults map 64 KiB around the page, and
+    # measured faster than a private mapping's one page each: demo heading search from both
+    # ends 0.50 s against 0.52 s)
     return np.frombuffer(mmap.mmap(-1, n * dt.itemsize), dtype=dt, count=n)  # (page-aligned)
 
 
@@ -873,8 +876,10 @@ def _bidirectional_headings(source: _Source, start: Cell, goal: Cell, allowed: n
     n_states = n_cells * nd + 1
     x_state = n_cells * nd  # each store's start slot
     width = _calendar_width(source, h_a)
-    fwd = _Store(n_states, [x_state], track=False, cover_cells=n_cells, calendar=width)
-    bwd = _Store(n_states, [x_state], track=False, cover_cells=n_cells, calendar=width)
+    # (small pages: np.zeros's 2 MiB huge pages made the same search take 0.49-1.44 s, median
+    # 0.73, as the kernel compacted memory to find them; in small pages 0.50-1.08, median 0.53)
+    fwd = _Store(n_states, [x_state], track=False, cover_cells=n_cells, calendar=width, small_pages=True)
+    bwd = _Store(n_states, [x_state], track=False, cover_cells=n_cells, calendar=width, small_pages=True)
     meet = np.array([np.inf, 0.0, -1.0, -1.0, 0.0, 0.0, -1.0, 0.0])
     seen = np.zeros((2, (n_states >> K.SEEN_SHIFT) + 1), dtype=np.uint8)
     seen[:, x_state >> K.SEEN_SHIFT] = 1
