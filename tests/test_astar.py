@@ -84,6 +84,20 @@ def test_relaxation_fallback_vs_networkx_with_a_binding_turn_table():
     assert check_block_vs_networkx(4, tight) >= 10
 
 
+def random_heading_case(veh, seed, rng_base, field_base, densities, keep):
+    """A seeded terrain with a random turn table (of density ``densities[seed % 3]``), two
+    passable cells and the start headings the vehicle allows, each kept with probability
+    ``keep``: ``(phys, lattice, table, start, goal, start_allowed)``."""
+    rng = np.random.default_rng(rng_base + seed)
+    f = random_field(field_base + seed)
+    phys = Physics(f, veh)
+    lat = phys.lattice("energy")
+    table = rng.random((8, 8)) < densities[seed % 3]
+    cells = np.argwhere(f.passable)
+    s, g = (tuple(int(v) for v in c) for c in cells[rng.choice(len(cells), 2, replace=False)])
+    return phys, lat, table, s, g, phys.start_headings(s) & (rng.random(8) < keep)
+
+
 def test_full_heading_search_with_any_turn_table_vs_networkx(monkeypatch):
     # the full search skips a state whose allowed moves cheaper states of its cell have
     # all taken (or will take): exact for any table, asymmetric and sparse ones included,
@@ -97,14 +111,8 @@ def test_full_heading_search_with_any_turn_table_vs_networkx(monkeypatch):
     veh = of.vehicle("large")
     reachable = kernel_routes = 0
     for seed in range(40):
-        rng = np.random.default_rng(1000 + seed)
-        f = random_field(300 + seed)
-        phys = Physics(f, veh)
-        lat = phys.lattice("energy")
-        table = rng.random((8, 8)) < (0.3, 0.5, 0.8)[seed % 3]
-        cells = np.argwhere(f.passable)
-        s, g = (tuple(int(v) for v in c) for c in cells[rng.choice(len(cells), 2, replace=False)])
-        ok0 = phys.start_headings(s) & (rng.random(8) < 0.7)
+        phys, lat, table, s, g, ok0 = random_heading_case(veh, seed, 1000, 300, (0.3, 0.5, 0.8), 0.7)
+        f = phys.field
         kernel = field_search(phys, s, [g], table=table, relax=False)
         stored = lattice_search(lat.cost, s, [g], cell_size=f.cell_size, z=f.z_filled, allowed=table, h_a=lat.h_a,
                                 h_b=lat.h_b, start_allowed=ok0, relax=False)
@@ -134,14 +142,7 @@ def test_full_heading_search_from_both_ends_vs_networkx_and_one_way(monkeypatch)
     veh = of.vehicle("large")
     reachable = 0
     for seed in range(40):
-        rng = np.random.default_rng(2000 + seed)
-        f = random_field(500 + seed)
-        phys = Physics(f, veh)
-        lat = phys.lattice("energy")
-        table = rng.random((8, 8)) < (0.35, 0.55, 0.85)[seed % 3]
-        cells = np.argwhere(f.passable)
-        s, g = (tuple(int(v) for v in c) for c in cells[rng.choice(len(cells), 2, replace=False)])
-        ok0 = phys.start_headings(s) & (rng.random(8) < 0.75)
+        phys, lat, table, s, g, ok0 = random_heading_case(veh, seed, 2000, 500, (0.35, 0.55, 0.85), 0.75)
         monkeypatch.setattr(phys, "start_headings", lambda *a, ok0=ok0, **k: ok0)
         monkeypatch.setattr(S, "BIDIRECTIONAL_HEADINGS", True)
         monkeypatch.setattr(S, "HEADING_BIDIR_CHUNK", 32)  # (short turns on these small grids: the sides meet)
