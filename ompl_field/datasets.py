@@ -10,6 +10,7 @@ paper's Table 1 occur. No download happens at run time.
 from __future__ import annotations
 
 import copy
+import logging
 import math
 import os
 from functools import lru_cache
@@ -21,6 +22,8 @@ import numpy as np
 from .errors import RasterError
 from .friction import PAPER_FRICTION
 from .terrain import FieldModel
+
+_logger = logging.getLogger("ompl_field")
 
 __all__ = ["demo_field", "demo_points", "demo_turning_window", "synthetic_field", "landcover_from_terrain",
            "DEMO_POINTS", "TURNING_WINDOW"]
@@ -140,13 +143,14 @@ def _cache_dir() -> Optional[Path]:
 
 def _demo_cache_key(cell_size: float) -> str:
     """Changes whenever anything that makes the demo field may have: this package's code,
-    the sample file, numpy, rasterio (GDAL's reprojection) and the pickle format. Only
+    the sample file, numpy, rasterio (GDAL's reprojection) and the cache's format. Only
     files are looked at (``stat``), nothing is imported."""
     import hashlib
     import importlib.util
-    import pickle
 
-    h = hashlib.sha256(f"demo-v3 {cell_size!r} {pickle.HIGHEST_PROTOCOL} {np.__version__}".encode())
+    from .demo_cache import FORMAT
+
+    h = hashlib.sha256(f"demo-v4 {cell_size!r} {FORMAT} {np.__version__}".encode())
     here = Path(__file__).resolve().parent
     files = sorted(here.glob("*.py")) + sorted(here.glob("*/*.py"))
     for pkg, rel in (("matplotlib", "mpl-data/sample_data/jacksboro_fault_dem.npz"), ("rasterio", "__init__.py")):
@@ -169,78 +173,45 @@ def _demo_cache_path(d: Path, cell_size: float) -> tuple[Path, str]:
 
     where = hashlib.sha256(str(Path(__file__).resolve().parent).encode()).hexdigest()[:8]
     prefix = f"jacksboro-{cell_size:g}m-{where}-"
-    return d / f"{prefix}{_demo_cache_key(cell_size)}.pickle", prefix
+    return d / f"{prefix}{_demo_cache_key(cell_size)}.npz", prefix
 
 
 def _demo_from_disk(cell_size: float) -> Optional[FieldModel]:
-    """The demo field built by an earlier process (and its demo points), or None."""
-    import pickle
+    """The demo field built by an earlier process (and its demo points), or None (no
+    cache, or a file that is not a valid cache file: see :mod:`ompl_field.demo_cache`)."""
+    from .demo_cache import load_field, usable_dir
 
     d = _cache_dir()
-    if d is None:
+    if d is None or not d.is_dir() or not usable_dir(d):
         return None
-    path, _ = _demo_cache_path(d, cell_size)
-    try:
-        with open(path, "rb") as fh:
-            field, points, derived = pickle.load(fh)
-    except FileNotFoundError:
+    got = load_field(_demo_cache_path(d, cell_size)[0])
+    if got is None:
         return None
-    except Exception:  # unreadable or from another layout: made again and rewritten
-        return None
-    if not isinstance(field, FieldModel):
-        return None
-    _keep_derived(field, derived)
+    field, points = got
     _DEMO_POINTS[field.fingerprint] = points
     return field
-
-
-#: Arrays computed from a field that its disk copy keeps (the filled elevation needs
-#: scipy.ndimage, whose import alone costs a small command 0.1-0.3 s).
-_DERIVED = ("z_filled",)
-
-
-def _keep_derived(field: FieldModel, derived: dict) -> None:
-    """Put back the derived arrays a FieldModel's pickle may leave out (one that keeps its
-    computed views in a ``_lazy`` dict pickles only its content, to keep the pickles sent
-    to workers small); a field that pickles them itself needs nothing."""
-    lazy = field.__dict__.get("_lazy")
-    if not isinstance(lazy, dict):
-        return
-    for key, value in derived.items():
-        if key in _DERIVED and isinstance(value, np.ndarray):
-            value.flags.writeable = False
-            lazy.setdefault(key, value)
 
 
 def _demo_to_disk(cell_size: float, field: FieldModel) -> None:
     """Keep ``field`` (with its filled elevation, fingerprint, CRS labels and demo points)
     for later processes; a cache that cannot be written is skipped."""
-    import pickle
-    import tempfile
+    from .demo_cache import save_field, usable_dir
 
     d = _cache_dir()
-    if d is None:
+    if d is None or not usable_dir(d):
         return
     path, prefix = _demo_cache_path(d, cell_size)
-    tmp: Optional[str] = None
     try:
-        d.mkdir(parents=True, exist_ok=True)
-        for old in d.glob(f"{prefix}*.pickle"):  # made by this package's earlier code: never read again
-            if old != path:
-                old.unlink(missing_ok=True)
-        for which in ("crs", "source_crs"):  # kept in the pickle: a plan names the CRS without rasterio
+        for pattern in (f"{prefix}*.pickle", f"{prefix}*.npz"):  # earlier versions': never read again
+            for old in d.glob(pattern):
+                if old != path:
+                    old.unlink(missing_ok=True)
+        for which in ("crs", "source_crs"):  # kept in the file: a plan names the CRS without rasterio
             field._crs_label(which)
-        fd, tmp = tempfile.mkstemp(dir=d, prefix=f".{prefix}", suffix=".part")
-        with os.fdopen(fd, "wb") as fh:
-            derived = {key: getattr(field, key) for key in _DERIVED}
-            pickle.dump((field, demo_points(field), derived), fh, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(tmp, path)
-    except Exception:  # a read-only or full disk, a field that does not pickle: no disk copy
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
+        field.z_filled
+        save_field(path, field, demo_points(field))
+    except (OSError, ValueError) as exc:  # a read-only or full disk, a field the format cannot hold
+        _logger.info("demo cache %s not written: %s", path, exc)
 
 
 @lru_cache(maxsize=4)

@@ -57,18 +57,24 @@ class _Kept:
     object. ``label()`` is :func:`ompl_field.crs.crs_label` of a CRS, computed once and
     carried by the pickle once known (the summary line's CRS names need no rasterio)."""
 
-    __slots__ = ("_value", "_blob", "_label")
+    __slots__ = ("_value", "_blob", "_label", "_make")
 
-    def __init__(self, value: Any = None, blob: Optional[bytes] = None, label: Optional[str] = None) -> None:
+    def __init__(self, value: Any = None, blob: Optional[bytes] = None, label: Optional[str] = None,
+                 make: Optional[Callable[[], Any]] = None) -> None:
         self._value = value
         self._blob = blob
         self._label = label
+        self._make = make
 
     def get(self) -> Any:
         blob = self._blob
         if blob is not None:
             self._value = pickle.loads(blob)
             self._blob = None
+        make = self._make
+        if make is not None:
+            self._value = make()
+            self._make = None
         return self._value
 
     def label(self) -> Optional[str]:
@@ -79,12 +85,19 @@ class _Kept:
         return self._label
 
     def __reduce__(self) -> tuple:
-        blob = self._blob if self._blob is not None else pickle.dumps(self._value, protocol=pickle.HIGHEST_PROTOCOL)
+        blob = self._blob if self._blob is not None else pickle.dumps(self.get(), protocol=pickle.HIGHEST_PROTOCOL)
         return (_Kept, (None, blob, self._label))
 
 
 def _kept(value: Any) -> Optional[_Kept]:
     return None if value is None else _Kept(value)
+
+
+def deferred_value(make: Callable[[], Any], label: Optional[str] = None) -> Any:
+    """A field's CRS or transform (an entry of its ``__getstate__``) that ``make()`` makes
+    on first use, with its :func:`ompl_field.crs.crs_label` already known: how a field read
+    back from data (the demo cache) keeps rasterio and affine unimported until asked."""
+    return _Kept(None, None, label, make)
 
 
 def _origin(transform: Any) -> Optional[tuple]:
