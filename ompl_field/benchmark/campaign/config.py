@@ -24,7 +24,7 @@ import numpy as np
 from ...errors import FieldError
 
 __all__ = ["CampaignConfigError", "CampaignConfig", "Problem", "load_config", "parse_config", "task_seed",
-           "task_key"]
+           "task_key", "input_fingerprints"]
 
 _TOP_KEYS = {"seed", "runs", "time_limits", "planners", "vehicles", "objective", "space", "database",
              "timeout_margin", "setup_timeout", "fields", "problems"}
@@ -71,6 +71,9 @@ class CampaignConfig:
     timeout_margin: float
     setup_timeout: float
     problems: list = dc_field(default_factory=list)
+    #: every file the tasks read (DEMs, landcovers, points, friction and vehicle files),
+    #: absolute paths: the database keeps their content fingerprints (``input_fingerprints``)
+    inputs: list = dc_field(default_factory=list)
 
     def tasks(self) -> list:
         """Every task as a spec dict (what the worker process runs), in a fixed order."""
@@ -342,7 +345,43 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
     if dup:
         raise where.error(("problems",), f"two problems expand to the same name {dup!r}")
     return CampaignConfig(path, int(seed), int(runs), [float(t) for t in tl], planners, objective, space, db,
-                          float(margin), float(setup_timeout), problems)
+                          float(margin), float(setup_timeout), problems, _input_files(problems, problems_in, base))
+
+
+def _input_files(problems: list, problems_in: dict, base: Path) -> list:
+    """The files the campaign's tasks read (and its points files), absolute, sorted."""
+    out = set()
+    for prob in problems:
+        for k in ("dem", "landcover"):
+            if prob.field.get(k):
+                out.add(str(Path(prob.field[k]).resolve()))
+        fr = prob.field.get("friction")
+        if isinstance(fr, str) and Path(fr).is_file():  # a table file (the worker reads it as given)
+            out.add(str(Path(fr).resolve()))
+        if Path(prob.vehicle).is_file():
+            out.add(str(Path(prob.vehicle).resolve()))
+    for p in problems_in.values():
+        if "points" in p:
+            out.add(str((base / str(p["points"])).resolve()))
+    return sorted(out)
+
+
+def input_fingerprints(files: list, chunk: int = 1 << 20) -> dict:
+    """``{path: SHA-256 hex}`` of each file, read in chunks of ``chunk`` bytes."""
+    out = {}
+    for name in files:
+        h = hashlib.sha256()
+        try:
+            with open(name, "rb") as fh:
+                while True:
+                    block = fh.read(chunk)
+                    if not block:
+                        break
+                    h.update(block)
+        except OSError as exc:
+            raise FieldError(f"cannot read campaign input {name}: {exc.strerror or exc}") from None
+        out[name] = h.hexdigest()
+    return out
 
 
 def _pairs(where: _Where, keys: tuple, p: dict, base: Path, src: dict, seed: int, pname: str) -> list:

@@ -6,8 +6,10 @@
 - ``campaign_tasks``: one row per finished task, keyed by its task key (status ``done``
   with its ``runid``, or ``failed`` with the reason; its seed, host, wall time, spec, and
   ``timing``: the child's ``setup_s`` (start to planning) and ``bench_s`` (planning to end));
-- ``campaign_meta``: the base seed, and ``campaign_problems`` each problem's definition,
-  so that resuming with a changed seed or problem is refused instead of mixed.
+- ``campaign_meta``: the base seed, ``campaign_problems`` each problem's definition and
+  ``campaign_inputs`` the SHA-256 of each input file (DEM, landcover, points, friction and
+  vehicle files), so that resuming with a changed seed, problem or input file is refused
+  instead of mixed.
 
 Each task arrives as its own small database (the wheel's script run on its log); its rows
 are copied in with new ids in one transaction together with its ``campaign_tasks`` row,
@@ -36,6 +38,7 @@ ARENA_TABLES = ("experiments", "plannerConfigs", "enums", "runs", "progress")
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS campaign_meta (key TEXT PRIMARY KEY, value TEXT);
 CREATE TABLE IF NOT EXISTS campaign_problems (name TEXT PRIMARY KEY, definition TEXT);
+CREATE TABLE IF NOT EXISTS campaign_inputs (path TEXT PRIMARY KEY, sha256 TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS campaign_tasks (
     key TEXT PRIMARY KEY, problem TEXT, planner TEXT, time_limit REAL, run INTEGER, seed INTEGER,
     status TEXT NOT NULL, reason TEXT, experimentid INTEGER, runid INTEGER, host TEXT, wall_s REAL,
@@ -63,9 +66,11 @@ class CampaignDB:
         return {r[0] for r in self.con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
 
     # -- the campaign's identity -------------------------------------------------------
-    def check_config(self, base_seed: int, problems: list) -> None:
-        """Record the base seed and the problems, or refuse when they differ from the ones
-        the database was made with (its finished runs would no longer be the same study)."""
+    def check_config(self, base_seed: int, problems: list, inputs: Optional[dict] = None) -> None:
+        """Record the base seed, the problems and the inputs' content fingerprints
+        (``{path: SHA-256}``), or refuse when they differ from the ones the database was
+        made with (its finished runs would no longer be the same study); a refusal
+        changes nothing in the database."""
         con = self.con
         con.execute("BEGIN IMMEDIATE")
         try:
@@ -84,6 +89,14 @@ class CampaignDB:
                 elif have[p.name] != d:
                     raise FieldError(f"{self.path}: problem {p.name!r} is defined differently than when the "
                                      f"database was made ({have[p.name]}); rename it or use another database")
+            known = dict(con.execute("SELECT path, sha256 FROM campaign_inputs").fetchall())
+            for name, digest in sorted((inputs or {}).items()):
+                if name not in known:
+                    con.execute("INSERT INTO campaign_inputs VALUES (?, ?)", (name, digest))
+                elif known[name] != digest:
+                    raise FieldError(f"{name} changed since {self.path} was made (SHA-256 {digest[:12]}..., was "
+                                     f"{known[name][:12]}...): resuming would mix runs on two inputs; restore the "
+                                     "file or use another --db")
             con.execute("COMMIT")
         except BaseException:
             con.execute("ROLLBACK")

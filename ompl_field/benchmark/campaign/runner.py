@@ -16,7 +16,7 @@ from typing import Callable, Optional, Union
 import numpy as np
 
 from ...errors import FieldError
-from .config import CampaignConfig, load_config
+from .config import CampaignConfig, input_fingerprints, load_config
 from .database import CampaignDB
 from .worker import execute_task
 
@@ -117,7 +117,7 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
         tasks = [t for t in tasks if t["key"] in set(only)]
     store = CampaignDB(cfg.database)
     try:
-        store.check_config(cfg.seed, cfg.problems)
+        store.check_config(cfg.seed, cfg.problems, input_fingerprints(cfg.inputs))
         done = store.finished(retry_failed)
         pending = [t for t in tasks if t["key"] not in done]
         counts = dict(ran=0, failed=0, lost=0)
