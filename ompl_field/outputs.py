@@ -34,6 +34,7 @@ class _Inflight:
     lock = threading.RLock()
     temps: set = set()           # temporary paths not yet renamed or removed
     children: set = set()        # subprocess.Popen objects writing temporaries
+    dirs: set = set()            # temporary folders (their children's work), removed after them
     hold = 0                     # > 0: creating a temporary or renaming a set into place
     pending: Optional[Callable[[], None]] = None   # run as soon as hold drops to 0
 
@@ -67,12 +68,36 @@ def when_settled(fn: Callable[[], None]) -> bool:
 
 
 def kill_children() -> None:
-    """Kill (and reap) the registered child processes that write temporaries."""
+    """Kill (and reap) the registered child processes that write temporaries, then remove
+    the registered temporary folders (see :func:`registered_directory`)."""
+    import shutil
+
     with _Inflight.lock:
         for proc in list(_Inflight.children):
             with contextlib.suppress(Exception):
                 proc.kill()
                 proc.wait(5)
+        for d in sorted(_Inflight.dirs):
+            shutil.rmtree(d, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def registered_directory(prefix: str, parent: Optional[Dest] = None) -> Iterator[Path]:
+    """A new temporary folder (``tempfile.mkdtemp(prefix=prefix, dir=parent)``), registered
+    while the block runs so that an interrupted command line removes it (after killing the
+    registered children, which may be writing in it), and removed when the block ends."""
+    import shutil
+
+    with _settling():
+        d = tempfile.mkdtemp(prefix=prefix, dir=None if parent is None else os.fspath(parent))
+        with _Inflight.lock:
+            _Inflight.dirs.add(d)
+    try:
+        yield Path(d)
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+        with _Inflight.lock:
+            _Inflight.dirs.discard(d)
 
 
 def inflight_paths() -> list:

@@ -71,3 +71,108 @@ def test_a_resume_whose_dem_changed_is_refused(study):
     p = run_cli("campaign", cfg, "--workers", "0", "--db", db)
     _one_line(p, 2, f"{(study.dir / 'dem.tif').resolve()} changed since")
     assert _digest(db) == before
+
+
+@pytest.mark.parametrize("case", ["database = 5", "database-null", "not-utf8", "db-not-a-database", "db-directory",
+                                  "scheduler-bad", "scheduler-unreachable", "plots-unwritable"])
+def test_bad_campaign_input_is_one_line_exit_2(study, case):
+    """Issue 25, 9: each of these was exit 1 (an internal error), or found only after every
+    task ran (--plots); now one line naming what is wrong, exit 2, before any task runs."""
+    d = study.dir
+    cfg = study(top="database = 5\n" if case == "database = 5" else "")
+    args = ["--workers", "0"]
+    needle = {"database = 5": "database: must be a file path (a string), got 5",
+              "database-null": "database: must be a file path (a string), got None",
+              "not-utf8": "not UTF-8 text", "db-not-a-database": "is not an SQLite database",
+              "db-directory": "is a directory, not a campaign database",
+              "scheduler-bad": "--scheduler tcp://host:port:x: not a scheduler address",
+              "scheduler-unreachable": "no Dask scheduler reached within 5 s",
+              "plots-unwritable": "(--plots): "}[case]
+    if case == "database-null":
+        pytest.importorskip("yaml")
+        text = cfg.read_text()
+        cfg = d / "campaign.yaml"
+        cfg.write_text("database: null\n" + _toml_to_yaml(text))
+    elif case == "not-utf8":
+        cfg.write_bytes(b"# caf\xe9\n" + cfg.read_bytes())
+    elif case == "db-not-a-database":
+        args += ["--db", d / "dem.tif"]
+    elif case == "db-directory":
+        args += ["--db", d]
+    elif case == "scheduler-bad":
+        args = ["--scheduler", "tcp://host:port:x"]
+    elif case == "scheduler-unreachable":
+        import socket
+
+        with socket.socket() as s:  # a port on 127.0.0.1 where nothing listens
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        args = ["--scheduler", f"tcp://127.0.0.1:{port}"]
+    elif case == "plots-unwritable":
+        args += ["--plots", d / "dem.tif" / "plots"]
+    before = _digest(d / "dem.tif")
+    p = run_cli("campaign", cfg, *args, timeout=120)
+    _one_line(p, 2, needle)
+    assert _digest(d / "dem.tif") == before
+    assert not (d / "campaign.db").exists() or case in ("scheduler-bad", "scheduler-unreachable")
+    if case != "plots-unwritable" or not (d / "campaign.db").exists():
+        return
+    con = sqlite3.connect(d / "campaign.db")
+    assert con.execute("SELECT count(*) FROM campaign_tasks").fetchone() == (0,)
+
+
+def _toml_to_yaml(text):
+    import sys
+
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:
+        import tomli as tomllib
+    import yaml
+
+    return yaml.safe_dump(tomllib.loads(text))
+
+
+def test_list_into_a_closed_pipe_is_quiet(study):
+    """Issue 25, 9: ``campaign --list | head -1``: the reader closes the pipe after one
+    line; the campaign ends quietly (exit 0, nothing on stderr), as Unix tools do. 3000
+    tasks: more than the pipe holds, so the write meets the closed pipe."""
+    cfg = study(runs=3000)
+    p = subprocess.Popen([sys.executable, "-m", "ompl_field.cli", "campaign", str(cfg), "--list"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert p.stdout.readline().strip()
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=120) in (0, 141) and err == "", err
+
+
+FULL_DISK = r"""
+import sqlite3, sys
+from ompl_field.benchmark.campaign import database
+
+real = database.CampaignDB._copy
+
+def copy(self, *a, **k):
+    real(self, *a, **k)
+    self.con.execute("ROLLBACK")  # as SQLite does itself on SQLITE_FULL
+    raise sqlite3.OperationalError("database or disk is full")
+
+database.CampaignDB._copy = copy
+from ompl_field.cli import entry
+entry(sys.argv[1:])
+"""
+
+
+def test_a_full_disk_under_the_database_is_one_line(study):
+    """Issue 25, 9: SQLite's "database or disk is full" while a task's rows are copied in
+    (injected: the copy raises it after SQLite ended the transaction, as it does) is one
+    line saying so, exit 2, not "cannot rollback - no transaction is active"; the database
+    holds no part of the task."""
+    cfg = study()
+    db = study.dir / "c.db"
+    p = subprocess.run([sys.executable, "-c", FULL_DISK, "campaign", str(cfg), "--workers", "0", "--db", str(db)],
+                       capture_output=True, text=True, timeout=300)
+    _one_line(p, 2, f"disk full writing the campaign database {db}")
+    con = sqlite3.connect(db)
+    assert con.execute("PRAGMA integrity_check").fetchone() == ("ok",)
+    assert con.execute("SELECT count(*) FROM campaign_tasks").fetchone() == (0,)

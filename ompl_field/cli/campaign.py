@@ -42,12 +42,20 @@ def run(args: argparse.Namespace) -> int:
             done = store.finished()
             store.close()
         rows = [{"key": t["key"], "seed": t["seed"], "finished": t["key"] in done} for t in cfg.tasks()]
-        if args.json:
-            print_json({"tasks": rows, "db": str(cfg.database)})
-        else:
-            for r in rows:
-                print(f"{'done' if r['finished'] else '-':<5} {r['seed']:>10}  {r['key']}")
+        try:
+            if args.json:
+                print_json({"tasks": rows, "db": str(cfg.database)})
+            else:
+                for r in rows:
+                    print(f"{'done' if r['finished'] else '-':<5} {r['seed']:>10}  {r['key']}")
+            sys.stdout.flush()
+        except BrokenPipeError:  # `--list | head`: the reader has what it wanted
+            _stdout_to_devnull()
         return EXIT_OK
+    if args.plots is not None:  # before any task runs, not after them all
+        from ..outputs import check_writable
+
+        check_writable([args.plots / "campaign-ratio.png"], "--plots")
     quiet_ompl()
     res = run_campaign(cfg, scheduler=args.scheduler, workers=args.workers, retry_failed=args.retry_failed,
                        progress=sys.stderr.isatty() and not args.json, only=args.task)
@@ -66,7 +74,17 @@ def run(args: argparse.Namespace) -> int:
         for f in files:
             print(f"wrote {f}")
     if res.lost:
-        print(f"ompl-field: campaign incomplete: {res.lost} tasks not run (workers died or the scheduler was lost); "
+        why = res.why_lost or "workers died or the scheduler was lost"
+        print(f"ompl-field: campaign incomplete: {res.lost} tasks not run ({why}); "
               "run the same command again to resume", file=sys.stderr)
         return EXIT_ERROR
     return EXIT_OK
+
+
+def _stdout_to_devnull() -> None:
+    """After a closed pipe: what is left of stdout goes nowhere (no second error at exit)."""
+    import os
+
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)

@@ -173,6 +173,10 @@ def load_config(path: Union[str, Path], database: Union[str, Path, None] = None)
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise CampaignConfigError(f"cannot read campaign file {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        line = path.read_bytes()[:exc.start].count(b"\n") + 1
+        raise CampaignConfigError(f"{path}, line {line}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x}); "
+                                  "a campaign file is UTF-8 TOML or YAML") from None
     return parse_config(text, path, database=database)
 
 
@@ -266,6 +270,8 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
         raise where.error(("space",), f"must be one of {', '.join(SPACES)}, got {space!r}")
     margin = _num(where, ("timeout_margin",), data.get("timeout_margin", 10.0), "a positive number of seconds")
     setup_timeout = _num(where, ("setup_timeout",), data.get("setup_timeout", 600.0), "a positive number of seconds")
+    if "database" in data and not (isinstance(data["database"], str) and data["database"].strip()):
+        raise where.error(("database",), f"must be a file path (a string), got {data['database']!r}")
     db = Path(database) if database is not None else (
         base / data["database"] if "database" in data else
         (path.with_suffix(".db") if path is not None else Path("campaign.db")))

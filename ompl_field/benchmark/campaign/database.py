@@ -21,10 +21,10 @@ experiment), named ``<problem>/<time limit>s``; the PRM proxy runs (another obje
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import sqlite3
-import tempfile
 import time
 from pathlib import Path
 from typing import Optional, Union
@@ -51,13 +51,41 @@ class CampaignDB:
 
     def __init__(self, path: Union[str, Path]) -> None:
         self.path = Path(path)
-        self.con = sqlite3.connect(self.path, isolation_level=None, timeout=60)
-        self.con.execute("PRAGMA foreign_keys = ON")
-        tables = self._tables()
-        if tables & set(ARENA_TABLES) and "campaign_tasks" not in tables:
+        if self.path.is_dir():
+            raise FieldError(f"{self.path} is a directory, not a campaign database; choose a file for --db")
+        try:
+            self.con = sqlite3.connect(self.path, isolation_level=None, timeout=60)
+        except sqlite3.Error as exc:
+            raise FieldError(f"cannot open the campaign database {self.path}: {exc}") from None
+        try:
+            self.con.execute("PRAGMA foreign_keys = ON")
+            tables = self._tables()
+            if tables & set(ARENA_TABLES) and "campaign_tasks" not in tables:
+                raise FieldError(f"{self.path} is a benchmark database but not a campaign's; choose another --db")
+            self.con.executescript(_SCHEMA)
+        except sqlite3.DatabaseError as exc:
             self.con.close()
-            raise FieldError(f"{self.path} is a benchmark database but not a campaign's; choose another --db")
-        self.con.executescript(_SCHEMA)
+            raise FieldError(_db_error(self.path, exc)) from None
+        except BaseException:
+            self.con.close()
+            raise
+
+    def check_writable(self) -> None:
+        """Refuse (FieldError) a database this process cannot write, before any task runs:
+        its folder must take new files (the rollback journal), the file a write."""
+        from ...outputs import check_writable
+
+        check_writable([self.path.parent / f"{self.path.name}-journal"], "--db")
+        con = self.con
+        try:
+            con.execute("BEGIN IMMEDIATE")
+            try:
+                con.execute("INSERT OR REPLACE INTO campaign_meta VALUES ('probe', '1')")
+            finally:
+                if con.in_transaction:
+                    con.execute("ROLLBACK")
+        except sqlite3.DatabaseError as exc:
+            raise FieldError(_db_error(self.path, exc)) from None
 
     def close(self) -> None:
         self.con.close()
@@ -98,8 +126,11 @@ class CampaignDB:
                                      f"{known[name][:12]}...): resuming would mix runs on two inputs; restore the "
                                      "file or use another --db")
             con.execute("COMMIT")
-        except BaseException:
-            con.execute("ROLLBACK")
+        except BaseException as exc:
+            if con.in_transaction:
+                con.execute("ROLLBACK")
+            if isinstance(exc, sqlite3.DatabaseError):
+                raise FieldError(_db_error(self.path, exc)) from None
             raise
 
     def finished(self, retry_failed: bool = False) -> set:
@@ -110,34 +141,35 @@ class CampaignDB:
     # -- adding a task -----------------------------------------------------------------
     def add(self, spec: dict, result: dict) -> None:
         """Store one task's result (rows of its database, or its failure) in one transaction."""
-        con = self.con
-        src = None
-        if result["status"] == "done":
-            with tempfile.NamedTemporaryFile(suffix=".db", delete=False) as f:
-                f.write(result["db"])
-            src = sqlite3.connect(f.name)
-            src.row_factory = sqlite3.Row
-        try:
-            con.execute("BEGIN IMMEDIATE")
+        with contextlib.ExitStack() as stack:
+            src = None
+            if result["status"] == "done":
+                src = stack.enter_context(contextlib.closing(_task_db(result["db"], stack)))
+                src.row_factory = sqlite3.Row
             try:
-                if "runs" in self._tables() and "campaign_task" in self._columns("runs"):  # a retried task
-                    con.execute("DELETE FROM runs WHERE campaign_task = ?", (spec["key"],))
-                exp_id = run_id = None
-                if src is not None:
-                    exp_id, run_id = self._copy(src, spec, result)
-                con.execute("INSERT OR REPLACE INTO campaign_tasks VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
-                            (spec["key"], spec["problem"], spec["planner"], spec["time_limit"], spec["run"],
-                             spec["seed"], result["status"], result.get("reason") or None, exp_id, run_id,
-                             result.get("host"), result.get("wall_s"), time.strftime("%Y-%m-%d %H:%M:%S"),
-                             json.dumps(spec, sort_keys=True), json.dumps(result.get("timing") or {})))
-                con.execute("COMMIT")
-            except BaseException:
-                con.execute("ROLLBACK")
-                raise
-        finally:
+                self._add(spec, result, src)
+            except sqlite3.DatabaseError as exc:
+                raise FieldError(_db_error(self.path, exc)) from None
+
+    def _add(self, spec: dict, result: dict, src: Optional[sqlite3.Connection]) -> None:
+        con = self.con
+        con.execute("BEGIN IMMEDIATE")
+        try:
+            if "runs" in self._tables() and "campaign_task" in self._columns("runs"):  # a retried task
+                con.execute("DELETE FROM runs WHERE campaign_task = ?", (spec["key"],))
+            exp_id = run_id = None
             if src is not None:
-                src.close()
-                Path(f.name).unlink(missing_ok=True)
+                exp_id, run_id = self._copy(src, spec, result)
+            con.execute("INSERT OR REPLACE INTO campaign_tasks VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
+                        (spec["key"], spec["problem"], spec["planner"], spec["time_limit"], spec["run"],
+                         spec["seed"], result["status"], result.get("reason") or None, exp_id, run_id,
+                         result.get("host"), result.get("wall_s"), time.strftime("%Y-%m-%d %H:%M:%S"),
+                         json.dumps(spec, sort_keys=True), json.dumps(result.get("timing") or {})))
+            con.execute("COMMIT")
+        except BaseException:
+            if con.in_transaction:  # SQLite ends the transaction itself on some errors (a full disk)
+                con.execute("ROLLBACK")
+            raise
 
     def _columns(self, table: str) -> dict:
         return {r[1]: r[2] for r in self.con.execute(f'PRAGMA table_info("{table}")')}
@@ -223,6 +255,34 @@ class CampaignDB:
             if t is not None and c is not None and math.isfinite(c):
                 out.setdefault(rid, []).append((float(t), float(c)))
         return out
+
+
+def _task_db(data: bytes, stack: contextlib.ExitStack) -> sqlite3.Connection:
+    """A connection to the task database ``data`` (its file's bytes): in memory, or
+    (without ``deserialize``, before Python 3.11) a file in a registered temporary folder."""
+    if hasattr(sqlite3.Connection, "deserialize"):
+        con = sqlite3.connect(":memory:")
+        getattr(con, "deserialize")(data)  # (typed for Python 3.10, which has no deserialize)
+        return con
+    from ...outputs import registered_directory
+    from .worker import task_dir_prefix
+
+    d = stack.enter_context(registered_directory(task_dir_prefix()))
+    (d / "task.db").write_bytes(data)
+    return sqlite3.connect(d / "task.db")
+
+
+def _db_error(path: Path, exc: sqlite3.DatabaseError) -> str:
+    """One line for an SQLite error on the campaign database ``path``."""
+    text = str(exc)
+    if "full" in text:
+        return (f"disk full writing the campaign database {path} ({text}); the tasks finished before are kept: "
+                "free space and run the same command again to resume")
+    if "not a database" in text or "malformed" in text:
+        return f"{path} is not an SQLite database ({text}); choose another --db"
+    if "readonly" in text or "read-only" in text:
+        return f"cannot write the campaign database {path} ({text}); choose another --db"
+    return f"campaign database {path}: {text}"
 
 
 def _q(name: str) -> str:

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import re
@@ -11,7 +12,7 @@ import sys
 import uuid
 from dataclasses import dataclass, field as dc_field
 from pathlib import Path
-from typing import Callable, Optional, Union
+from typing import Any, Callable, Optional, Union
 
 import numpy as np
 
@@ -25,6 +26,13 @@ __all__ = ["run_campaign", "CampaignResult", "summarize"]
 _logger = logging.getLogger("ompl_field")
 _TRACKER_QUIET = "ignore:resource_tracker:UserWarning"
 
+#: Seconds to reach a ``--scheduler`` before the campaign is refused as unreachable.
+CONNECT_TIMEOUT_S = 5.0
+#: Seconds a scheduler may have no worker before the campaign stops, its tasks not run
+#: (``$OMPL_FIELD_WORKER_WAIT`` overrides).
+WORKER_WAIT_S = 60.0
+WORKER_WAIT_ENV = "OMPL_FIELD_WORKER_WAIT"
+
 
 @dataclass
 class CampaignResult:
@@ -37,6 +45,7 @@ class CampaignResult:
     failed: int                      # of those, failed (crash, hang)
     lost: int                        # not finished: workers died too often, or the scheduler was lost
     rows: list = dc_field(default_factory=list)   # per task, from the database (CampaignDB.task_rows)
+    why_lost: str = ""               # why tasks were not run ("" : workers died or the scheduler was lost)
 
     def summary(self) -> list:
         return summarize(self.rows)
@@ -115,9 +124,13 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
         if bad:
             raise FieldError(f"no task {bad[0]!r} in this campaign")
         tasks = [t for t in tasks if t["key"] in set(only)]
+    from .worker import sweep_leftovers
+
+    sweep_leftovers()  # task folders of campaigns killed before they could remove them
     store = CampaignDB(cfg.database)
     try:
         store.check_config(cfg.seed, cfg.problems, input_fingerprints(cfg.inputs))
+        store.check_writable()
         done = store.finished(retry_failed)
         pending = [t for t in tasks if t["key"] not in done]
         counts = dict(ran=0, failed=0, lost=0)
@@ -138,25 +151,53 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
                 bar.update(1)
                 bar.set_postfix(failed=counts["failed"], refresh=False)
 
+        why: list = []
         try:
             if pending and scheduler is None and workers == 0:
                 for spec in pending:
                     finished(spec, execute_task(spec))
             elif pending:
-                _run_dask(pending, scheduler, workers, finished, counts)
+                _run_dask(pending, scheduler, workers, finished, counts, why)
         finally:
             if bar is not None:
                 bar.close()
         return CampaignResult(str(cfg.database), len(tasks), len(tasks) - len(pending), counts["ran"],
-                              counts["failed"], counts["lost"], rows=store.task_rows())
+                              counts["failed"], counts["lost"], rows=store.task_rows(), why_lost="".join(why[:1]))
     finally:
         store.close()
 
 
-def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished: Callable[[dict, dict], None],
-              counts: dict) -> None:
+def _worker_wait_s() -> float:
+    import os
+
     try:
-        from distributed import Client, LocalCluster, as_completed
+        v = float(os.environ.get(WORKER_WAIT_ENV, WORKER_WAIT_S))
+    except ValueError:
+        return WORKER_WAIT_S
+    return v if math.isfinite(v) and v > 0 else WORKER_WAIT_S
+
+
+def _connect(scheduler: str) -> Any:
+    """A Client of the scheduler at ``scheduler``, reached within :data:`CONNECT_TIMEOUT_S`,
+    or FieldError naming the address and what is wrong."""
+    import dask
+    from distributed import Client
+
+    try:
+        with dask.config.set({"distributed.comm.timeouts.connect": f"{CONNECT_TIMEOUT_S}s"}):
+            return Client(scheduler, set_as_default=False, timeout=CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError) as exc:
+        raise FieldError(f"--scheduler {scheduler}: no Dask scheduler reached within {CONNECT_TIMEOUT_S:g} s "
+                         f"({type(exc).__name__}); is `dask scheduler` running there?") from None
+    except (ValueError, TypeError, KeyError) as exc:
+        raise FieldError(f"--scheduler {scheduler}: not a scheduler address such as tcp://host:8786 "
+                         f"({type(exc).__name__}: {exc})") from None
+
+
+def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished: Callable[[dict, dict], None],
+              counts: dict, why: list) -> None:
+    try:
+        from distributed import Client, LocalCluster
     except ImportError:
         raise FieldError("campaigns on a cluster need Dask's distributed (pip install 'ompl-field[campaign]'); "
                          "or run them one after another with workers = 0") from None
@@ -167,6 +208,9 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished: C
         for name in ["distributed", *(n for n in logging.root.manager.loggerDict if n.startswith("distributed."))]:
             levels[name] = logging.getLogger(name).level
             logging.getLogger(name).setLevel(logging.CRITICAL)
+    from ...outputs import registered_directory
+    from .worker import task_dir_prefix
+
     cluster = client = None
     try:
         if scheduler is None:
@@ -176,15 +220,52 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished: C
                 sys.warnoptions.append(_TRACKER_QUIET)
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=None, silence_logs=logging.ERROR)
-        client = Client(cluster if cluster is not None else scheduler, set_as_default=False)
-        token = uuid.uuid4().hex[:8]  # two campaigns on one scheduler never share a key
-        futures = {client.submit(execute_task, spec, pure=False, key=f"ompl-field-{token}-{i}-{_slug(spec['key'])}"):
-                   spec for i, spec in enumerate(pending)}
+        if cluster is not None:
+            client = Client(cluster, set_as_default=False)
+        else:
+            assert scheduler is not None
+            client = _connect(scheduler)
+            wait = _worker_wait_s()
+            try:
+                client.wait_for_workers(1, timeout=wait)
+            except (TimeoutError, OSError):
+                counts["lost"] += len(pending)
+                why.append(f"no workers connected to {scheduler} after {wait:g} s; start workers "
+                           "(dask worker ADDRESS) or use --workers")
+                return
+        with contextlib.ExitStack() as stack:
+            # the local workers' task folders in one of this process's, which an interrupt removes
+            root = None if cluster is None else str(stack.enter_context(registered_directory(task_dir_prefix())))
+            _gather(client, pending, root, finished, counts, why, scheduler)
+    finally:
+        if client is not None:
+            with contextlib.suppress(Exception):
+                client.close(timeout=CONNECT_TIMEOUT_S)
+        if cluster is not None:
+            cluster.close()
+        for name, level in levels.items():  # as they were
+            logging.getLogger(name).setLevel(level)
+
+
+def _gather(client: Any, pending: list, root: Optional[str], finished: Callable[[dict, dict], None], counts: dict,
+            why: list, scheduler: Optional[str]) -> None:
+    """Submit the tasks and store each as it finishes; a lost scheduler ends the loop, the
+    tasks not stored counted as lost (the campaign is incomplete, to be run again)."""
+    from distributed import as_completed
+
+    token = uuid.uuid4().hex[:8]  # two campaigns on one scheduler never share a key
+    futures = {client.submit(execute_task, spec, root, pure=False, key=f"ompl-field-{token}-{i}-{_slug(spec['key'])}"):
+               spec for i, spec in enumerate(pending)}
+    stored = 0
+    try:
         for fut in as_completed(list(futures), loop=client.loop):
             spec = futures[fut]
             if fut.status == "finished":
-                finished(spec, fut.result())
+                result = fut.result()
+                finished(spec, result)
+                stored += 1
                 continue
+            stored += 1
             exc = fut.exception()
             if type(exc).__name__ == "KilledWorker":
                 counts["lost"] += 1
@@ -194,13 +275,18 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished: C
             else:
                 finished(spec, dict(key=spec["key"], status="failed", reason=f"task error: {type(exc).__name__}: "
                                     f"{exc}", records=[], host=None, wall_s=None))
-    finally:
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
-        for name, level in levels.items():  # as they were
-            logging.getLogger(name).setLevel(level)
+    except FieldError:
+        raise
+    except Exception as exc:  # the scheduler lost (CommClosedError, a cancelled gather, ...)
+        if client.status == "running" and type(exc).__name__ not in _LOST:
+            raise
+        counts["lost"] += len(futures) - stored
+        why.append(f"the Dask scheduler {scheduler or ''} was lost ({type(exc).__name__})".replace("  ", " "))
+
+
+#: Exceptions that mean the connection to the scheduler is gone
+_LOST = ("CommClosedError", "CancelledError", "FutureCancelledError", "StreamClosedError", "TimeoutError",
+         "OSError", "ConnectionResetError", "ConnectionRefusedError")
 
 
 def _slug(key: str) -> str:

@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 from typing import Any, Optional
 
-__all__ = ["execute_task", "load_field", "main"]
+__all__ = ["execute_task", "load_field", "main", "sweep_leftovers", "task_dir_prefix", "TASK_DIR_PREFIX"]
 
 _POLL_S = 0.02
 
@@ -52,18 +52,61 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child between 
     os.setsid()  # a terminal's Ctrl-C goes to the campaign process, which ends this one
 
 
-def execute_task(spec: dict) -> dict:
-    """Run the task ``spec`` (from :meth:`CampaignConfig.tasks`) in a fresh process.
+#: The prefix of a task's temporary folder; the process that made it follows (its PID), so
+#: that a later campaign can tell the folders of processes that are gone (:func:`sweep_leftovers`).
+TASK_DIR_PREFIX = "ompl-field-task-"
+
+
+def task_dir_prefix() -> str:
+    return f"{TASK_DIR_PREFIX}{os.getpid()}-"
+
+
+def sweep_leftovers(parent: Optional[str] = None) -> int:
+    """Remove the task folders in ``parent`` (default the temporary folder) that this user's
+    processes left when they were killed: only ``ompl-field-task-<pid>-*`` folders of a
+    process that no longer runs. Returns how many were removed."""
+    import re
+    import shutil
+
+    parent = parent or tempfile.gettempdir()
+    pat = re.compile(re.escape(TASK_DIR_PREFIX) + r"(\d+)-")
+    n = 0
+    try:
+        entries = list(os.scandir(parent))
+    except OSError:
+        return 0
+    for e in entries:
+        m = pat.match(e.name)
+        if m is None or not e.is_dir(follow_symlinks=False):
+            continue
+        try:
+            if e.stat(follow_symlinks=False).st_uid != os.getuid():
+                continue
+            os.kill(int(m.group(1)), 0)
+            continue  # its process still runs
+        except ProcessLookupError:
+            pass
+        except (OSError, OverflowError):
+            continue  # another user's process (EPERM), or not a PID
+        shutil.rmtree(e.path, ignore_errors=True)
+        n += 1
+    return n
+
+
+def execute_task(spec: dict, tmp_root: Optional[str] = None) -> dict:
+    """Run the task ``spec`` (from :meth:`CampaignConfig.tasks`) in a fresh process, its
+    files in a temporary folder (in ``tmp_root`` when that folder exists: the campaign's,
+    which an interrupted campaign removes; else in the temporary folder).
 
     Returns ``{"key", "status": "done" | "failed", "reason", "records", "log", "db"
     (bytes of the task's SQLite database), "wall_s", "host", "timing"}``."""
-    from ...outputs import registered_child
+    from ...outputs import registered_child, registered_directory
 
     t0 = time.perf_counter()
     out = dict(key=spec["key"], seed=spec["seed"], status="failed", reason="", records=[], log="", db=b"",
                host=socket.gethostname(), timing={})
-    with tempfile.TemporaryDirectory(prefix="ompl-field-task-") as tmpdir:
-        tmp = Path(tmpdir)
+    parent = tmp_root if tmp_root is not None and os.path.isdir(tmp_root) else None
+    with registered_directory(task_dir_prefix(), parent) as tmp:
         (tmp / "spec.json").write_text(json.dumps(spec))
         with open(tmp / "stderr.txt", "wb") as err, registered_child(
                 [sys.executable, "-m", "ompl_field.benchmark.campaign.worker", str(tmp / "spec.json"), str(tmp)],
