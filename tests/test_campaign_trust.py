@@ -176,3 +176,162 @@ def test_a_full_disk_under_the_database_is_one_line(study):
     con = sqlite3.connect(db)
     assert con.execute("PRAGMA integrity_check").fetchone() == ("ok",)
     assert con.execute("SELECT count(*) FROM campaign_tasks").fetchone() == (0,)
+
+
+HANG_TASK = r"""
+# sitecustomize of the interrupt test (every Python process of the campaign loads it): a
+# task's process is replaced by one that marks its task folder and waits to be killed
+import os, subprocess, sys
+
+_real = subprocess.Popen
+
+
+class _Popen(_real):
+    def __init__(self, args, *a, **k):
+        if isinstance(args, list) and "ompl_field.benchmark.campaign.worker" in args:
+            args = [sys.executable, "-c", "import pathlib, sys, time; d = pathlib.Path(sys.argv[1]); "
+                    "(d / 'part.db').write_text('half'); (d / 'hang.started').touch(); time.sleep(600)", args[-1]]
+        super().__init__(args, *a, **k)
+
+
+subprocess.Popen = _Popen
+"""
+
+
+def _leftovers(tmp):
+    return sorted(p.name for p in tmp.iterdir() if p.name.startswith("ompl-field-task-")
+                  or (p.name.startswith("tmp") and p.name.endswith(".db")))
+
+
+@pytest.mark.parametrize("workers", [0, 1])
+def test_an_interrupted_campaign_leaves_no_temporaries(study, tmp_path_factory, workers):
+    """Issue 25, 7: Ctrl-C while a task runs (serially, or on a LocalCluster worker) leaves
+    no ``ompl-field-task-*`` folder and no ``tmp*.db`` in $TMPDIR. The task's process is
+    replaced (sitecustomize) by one that writes into its task folder, marks it and waits:
+    the interrupt comes while it is there, whatever the machine's speed."""
+    import signal
+    import time
+
+    tmp = tmp_path_factory.mktemp("tmpdir")
+    hook = tmp_path_factory.mktemp("hook")
+    (hook / "sitecustomize.py").write_text(HANG_TASK)
+    env = {**os.environ, "TMPDIR": str(tmp),
+           "PYTHONPATH": os.pathsep.join([str(hook), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    cfg = study(runs=2)
+    p = subprocess.Popen([sys.executable, "-m", "ompl_field.cli", "campaign", str(cfg), "--workers", str(workers),
+                          "--db", str(study.dir / "c.db")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, env=env, start_new_session=True)
+    try:
+        t0 = time.monotonic()
+        while not list(tmp.glob("ompl-field-task-*/**/hang.started")):
+            assert p.poll() is None, p.communicate()
+            assert time.monotonic() - t0 < 300, "no task started"
+            time.sleep(0.05)
+        os.killpg(p.pid, signal.SIGINT)  # as a terminal's Ctrl-C
+        out, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    assert (p.returncode, err) == (130, "ompl-field: interrupted\n"), err
+    assert _leftovers(tmp) == []
+
+
+def test_leftovers_of_dead_campaigns_are_removed(study, tmp_path_factory):
+    """Issue 25, 7: task folders a killed campaign left (``ompl-field-task-<pid>-*`` of a
+    process that no longer runs) are removed by the next campaign; a running process's
+    folder and other files are not touched."""
+    tmp = tmp_path_factory.mktemp("tmpdir")
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    (tmp / f"ompl-field-task-{dead.pid}-abc").mkdir()
+    (tmp / f"ompl-field-task-{dead.pid}-abc" / "task.log").write_text("x")
+    (tmp / f"ompl-field-task-{os.getpid()}-live").mkdir()
+    (tmp / "ompl-field-task-notapid").mkdir()
+    (tmp / "tmpother.db").write_text("not ours")
+    p = run_cli("campaign", study(), "--workers", "0", env={**os.environ, "TMPDIR": str(tmp)})
+    assert p.returncode == 0, p.stderr
+    assert sorted(q.name for q in tmp.iterdir()) == sorted([f"ompl-field-task-{os.getpid()}-live",
+                                                            "ompl-field-task-notapid", "tmpother.db"])
+
+
+@pytest.fixture
+def scheduler(tmp_path):
+    """A ``dask scheduler`` on 127.0.0.1 (a free port, no dashboard): ``(address, process)``;
+    ``scheduler.worker()`` starts one ``dask worker`` of one thread on it."""
+    import time
+
+    sf = tmp_path / "scheduler.json"
+    procs = []
+    p = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port",
+                          "0", "--no-dashboard", "--scheduler-file", str(sf)], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+    procs.append(p)
+    t0 = time.monotonic()
+    while not sf.exists() or not sf.read_text().strip():
+        assert p.poll() is None and time.monotonic() - t0 < 120, "the scheduler did not start"
+        time.sleep(0.05)
+    address = json.loads(sf.read_text())["address"]
+
+    class S:
+        pass
+
+    s = S()
+    s.address, s.proc = address, p
+
+    def worker():
+        w = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "1",
+                              "--nthreads", "1", "--no-dashboard"], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+        procs.append(w)
+        return w
+
+    s.worker = worker
+    yield s
+    for q in procs:
+        if q.poll() is None:
+            q.kill()
+            q.wait()
+
+
+def test_a_scheduler_without_workers_is_reported(study, scheduler):
+    """Issue 25, 8: a scheduler no worker ever joins: after the bounded wait
+    ($OMPL_FIELD_WORKER_WAIT, here 1 s) one line saying so, exit 1 (incomplete), instead
+    of waiting silently forever."""
+    p = run_cli("campaign", study(), "--scheduler", scheduler.address, "--db", study.dir / "c.db",
+                env={**os.environ, "OMPL_FIELD_WORKER_WAIT": "1"}, timeout=120)
+    _one_line(p, 1, f"campaign incomplete: 1 tasks not run (no workers connected to {scheduler.address} after 1 s")
+
+
+KILL_SCHEDULER = r"""
+import os, signal, sys
+from ompl_field.benchmark.campaign import database
+
+real = database.CampaignDB.add
+
+def add(self, *a, **k):
+    real(self, *a, **k)
+    if not getattr(add, "done", False):  # the first task stored: the scheduler dies
+        add.done = True
+        os.kill(int(os.environ["OF_TEST_SCHEDULER_PID"]), signal.SIGKILL)
+
+database.CampaignDB.add = add
+from ompl_field.cli import entry
+entry(sys.argv[1:])
+"""
+
+
+def test_a_killed_scheduler_leaves_an_incomplete_campaign(study, scheduler):
+    """Issue 25, 8: the scheduler killed once the first of two tasks is stored: exit 1 with
+    the documented "campaign incomplete ... run the same command again" line (was
+    ``internal error: CommClosedError``); the stored task is kept."""
+    scheduler.worker()
+    cfg = study(runs=2)
+    db = study.dir / "c.db"
+    p = subprocess.run([sys.executable, "-c", KILL_SCHEDULER, "campaign", str(cfg), "--scheduler",
+                        scheduler.address, "--db", str(db)], capture_output=True, text=True, timeout=300,
+                       env={**os.environ, "OF_TEST_SCHEDULER_PID": str(scheduler.proc.pid)})
+    _one_line(p, 1, "campaign incomplete: 1 tasks not run (")
+    assert "scheduler" in p.stderr and "lost" in p.stderr and "run the same command again to resume" in p.stderr
+    con = sqlite3.connect(db)
+    assert con.execute("SELECT count(*) FROM campaign_tasks WHERE status = 'done'").fetchone() == (1,)
