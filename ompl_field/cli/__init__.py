@@ -69,14 +69,17 @@ def _main(argv: Optional[Sequence[str]], parsed: Optional[Callable[[], None]] = 
                         format="ompl-field: %(message)s", stream=sys.stderr)
     from ..errors import FieldError, NoRouteError
     from ._interrupt import run_interruptibly
+    from ._messages import capture_third_party, folded
+
+    capture_third_party(bool(args.verbose))  # GDAL's, PROJ's, rasterio's, Dask's: in our line
 
     try:
         return int(run_interruptibly(args.func, args) or 0)
     except NoRouteError as exc:
-        print(f"ompl-field: no route: {exc}", file=sys.stderr)
+        print(f"ompl-field: no route: {exc}{folded()}", file=sys.stderr)
         return EXIT_NOROUTE
     except (FieldError, InputError) as exc:
-        print(f"ompl-field: error: {exc}", file=sys.stderr)
+        print(f"ompl-field: error: {exc}{folded()}", file=sys.stderr)
         return EXIT_INPUT
     except TimeoutError as exc:
         print(f"ompl-field: out of time: {exc}", file=sys.stderr)
@@ -87,7 +90,7 @@ def _main(argv: Optional[Sequence[str]], parsed: Optional[Callable[[], None]] = 
     except Exception as exc:  # anything else: one line, exit 1 (with -v after its traceback)
         if args.verbose:
             traceback.print_exc(file=sys.stderr)
-        print(f"ompl-field: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        print(f"ompl-field: internal error: {type(exc).__name__}: {exc}{folded()}", file=sys.stderr)
         return EXIT_ERROR
 
 
