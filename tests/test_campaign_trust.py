@@ -305,17 +305,26 @@ def test_a_scheduler_without_workers_is_reported(study, scheduler):
 
 KILL_SCHEDULER = r"""
 import os, signal, sys
+import distributed
 from ompl_field.benchmark.campaign import database
 
-real = database.CampaignDB.add
+real_add, real_result = database.CampaignDB.add, distributed.Future.result
+stored = []
 
 def add(self, *a, **k):
-    real(self, *a, **k)
-    if not getattr(add, "done", False):  # the first task stored: the scheduler dies
-        add.done = True
-        os.kill(int(os.environ["OF_TEST_SCHEDULER_PID"]), signal.SIGKILL)
+    real_add(self, *a, **k)
+    stored.append(1)
+
+def result(self, *a, **k):  # the second task finished: the scheduler dies before its result is fetched
+    if stored:
+        pid = int(os.environ["OF_TEST_SCHEDULER_PID"])
+        os.kill(pid, signal.SIGKILL)
+        while os.path.exists(f"/proc/{pid}") and open(f"/proc/{pid}/stat").read().split()[2] != "Z":
+            pass
+    return real_result(self, *a, **k)
 
 database.CampaignDB.add = add
+distributed.Future.result = result
 from ompl_field.cli import entry
 entry(sys.argv[1:])
 """
