@@ -223,31 +223,52 @@ def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fri
         right, bottom = left + cols * s, top - rows * s
         if lb[0] >= right or lb[2] <= left or lb[1] >= top or lb[3] <= bottom:
             raise RasterError(f"{landcover}: landcover does not overlap the DEM {dem}")
-        try:
-            lc_src = lsrc.read(1)
-        except Exception as exc:
-            raise RasterError(f"{landcover}: cannot read landcover band 1 ({exc})") from None
-        lnodata = lsrc.nodata
-        no = lc_src == lnodata if lnodata is not None else None
-        if np.issubdtype(lc_src.dtype, np.floating):
-            no = ~np.isfinite(lc_src) if no is None else no | ~np.isfinite(lc_src)
-            frac = ~no & (lc_src != np.round(lc_src))
-            if frac.any():
-                raise RasterError(f"{landcover}: landcover values must be integer class codes, found "
-                                  f"{float(lc_src[frac][0]):g} (is this an elevation raster?)")
-            del frac
-        src_arr = _codes_with_fill(lc_src, no)
-        del lc_src, no
-        lc = np.full((rows, cols), LANDCOVER_FILL, dtype=src_arr.dtype)
-        reproject(src_arr, lc, src_transform=lsrc.transform, src_crs=lsrc.crs, dst_transform=tf,
-                  dst_crs=dst_crs, resampling=Resampling.nearest, src_nodata=LANDCOVER_FILL,
-                  dst_nodata=LANDCOVER_FILL)
-        del src_arr
+        lc = _landcover_on_grid(lsrc, landcover, (rows, cols), tf, dst_crs)
     from affine import Affine
 
     tf = Affine(s, 0.0, tf.c, 0.0, -s, tf.f)
     return cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=LANDCOVER_FILL,
                landcover_name=str(landcover), source_crs=src_crs, copy=False)
+
+
+def _landcover_on_grid(lsrc: DatasetReader, landcover: Path, shape: tuple[int, int], tf: Any,
+                       dst_crs: Any) -> np.ndarray:
+    """The landcover's codes on the DEM's grid (nearest), :data:`LANDCOVER_FILL` where it
+    has no data or does not reach. GDAL's warper reads the source window by window into
+    the grid: memory for the grid's cells only, never the whole raster (a 20000² landcover
+    beside a 100² DEM). The codes land in a type with room for a sentinel no code takes
+    (int32 for 8- and 16-bit rasters, int64 for 32-bit ones, float64 for floating-point
+    ones: NaN), then :func:`_codes_with_fill` narrows them."""
+    from rasterio import band
+    from rasterio.enums import Resampling
+    from rasterio.warp import reproject
+
+    src_dt = np.dtype(lsrc.dtypes[0])
+    if np.issubdtype(src_dt, np.floating):
+        dt, sentinel = np.dtype(np.float64), np.nan
+    elif src_dt.itemsize <= 2:
+        dt, sentinel = np.dtype(np.int32), float(np.iinfo(np.int32).min)
+    else:
+        dt, sentinel = np.dtype(np.int64), float(np.iinfo(np.int64).min)
+    out = np.full(shape, sentinel, dtype=dt)
+    try:
+        reproject(band(lsrc, 1), out, dst_transform=tf, dst_crs=dst_crs, resampling=Resampling.nearest,
+                  src_nodata=lsrc.nodata, dst_nodata=sentinel, warp_mem_limit=WARP_MEM_MB)
+    except Exception as exc:  # rasterio raises several types for corrupt blocks
+        raise RasterError(f"{landcover}: cannot read landcover band 1 ({str(exc).splitlines()[0]})") from None
+    no = np.isnan(out) if dt.kind == "f" else out == int(sentinel)
+    if dt.kind == "f":
+        frac = ~no & (out != np.round(out))
+        if frac.any():
+            raise RasterError(f"{landcover}: landcover values must be integer class codes, found "
+                              f"{float(out[frac][0]):g} (is this an elevation raster?)")
+        del frac
+    return _codes_with_fill(out, no if no.any() else None)
+
+
+#: GDAL's warper's working memory, in MB, while the landcover is read into the DEM's grid
+#: (its source windows and their grid cells; within :data:`ompl_field.memory.ADDRESS_SPACE_RESERVE`).
+WARP_MEM_MB = 32
 
 
 def resample_field(field: G, cell_size: float) -> G:

@@ -24,20 +24,33 @@ full heading search, ``relax=False``):
 Reading rasters adds the source arrays while they are reprojected (measured: 8 B per
 source cell, the DEM band read in float32 and its mask; the landcover is read in its own
 integer type, int16 or narrower for the usual rasters, and nothing is copied to float64 or
-int64). The estimate is the larger of the reading and the planning stage.
+int64). The landcover is read straight into the DEM's grid (GDAL's warper reads the source
+window by window, never the whole raster): per grid cell its codes in a type wide enough
+for a no-data sentinel, 8 B at most, and their narrowed copy, 8 B at most. The estimate is
+the larger of the reading and the planning stage.
+
+The memory a query may use is the least of the memory available (MemAvailable, a cgroup's
+limit) and, under an address-space limit (``RLIMIT_AS``, ``ulimit -v``), that limit less
+the process's current virtual size (``VmSize``: numba, LLVM, OMPL and GDAL reserve several
+hundred MiB of address space when they load) and less :data:`ADDRESS_SPACE_RESERVE`, what
+the process maps beside the grids' arrays while it reads and plans. Under such a limit an
+array's whole size counts, whether or not its pages are ever written.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import re
 from pathlib import Path
 from typing import Optional
 
 from .errors import GridTooLargeError
 
 __all__ = ["FIELD_BYTES_PER_CELL", "LATTICE_BYTES_PER_CELL", "query_memory_bytes", "available_memory_bytes",
-           "full_heading_store_bytes", "fitting_cell_size", "check_grid_memory", "format_bytes"]
+           "full_heading_store_bytes", "fitting_cell_size", "check_grid_memory", "format_bytes",
+           "address_space_limit", "address_space_headroom", "virtual_size_bytes", "memory_limit_text",
+           "ADDRESS_SPACE_RESERVE", "START_ADDRESS_SPACE"]
 
 #: Bytes per cell of a FieldModel: float32 elevation, uint8 class index, float32 z_filled
 #: (a copy only where the DEM has nodata; the elevation itself otherwise).
@@ -64,6 +77,19 @@ LATTICE_BYTES_PER_CELL = 8 * 8
 #: Bytes per source cell while a raster is read and reprojected (the DEM band in float32
 #: and its mask).
 READ_BYTES_PER_SOURCE_CELL = 8
+#: Bytes per grid cell while the landcover is read into the DEM's grid: its codes in a type
+#: with room for a no-data sentinel (int32 for 8- and 16-bit rasters, int64 or float64
+#: otherwise) and their copy in the narrowest type holding them.
+LANDCOVER_READ_BYTES_PER_CELL = 8 + 8
+#: Address space the process maps, beside the grids' arrays, from the memory check on:
+#: the command's worker thread's malloc arena and stack, GDAL's block cache and warp
+#: buffers, the OpenBLAS and numba threads' buffers, the compiled kernels numba loads from
+#: its cache.
+ADDRESS_SPACE_RESERVE = 288 << 20
+#: Address space the command line's modules (numba and LLVM, OMPL, NumPy's OpenBLAS,
+#: rasterio's GDAL) map when they load, at least: under a smaller limit the command does
+#: not start.
+START_ADDRESS_SPACE = 256 << 20
 
 
 def full_heading_store_bytes(cells: int, moves: int = 8) -> int:
@@ -85,7 +111,8 @@ def query_memory_bytes(rows: int, cols: int, source_cells: int = 0, full_heading
     else:
         search = cells * max(RELAXED_BYTES_PER_CELL, HEADING_AFTER_RELAXATION_BYTES_PER_CELL)
     plan = cells * (FIELD_BYTES_PER_CELL + HEAP_BYTES_PER_CELL) + search
-    read = int(source_cells) * READ_BYTES_PER_SOURCE_CELL + cells * FIELD_BYTES_PER_CELL
+    read = int(source_cells) * READ_BYTES_PER_SOURCE_CELL + cells * (FIELD_BYTES_PER_CELL
+                                                                     + LANDCOVER_READ_BYTES_PER_CELL)
     return int(max(plan, read))
 
 
@@ -127,9 +154,58 @@ def _cgroup_headroom() -> Optional[int]:
     return best
 
 
+def address_space_limit() -> Optional[int]:
+    """This process's address-space limit in bytes (the soft ``RLIMIT_AS``, ``ulimit -v``),
+    None without one."""
+    try:
+        import resource
+    except ImportError:  # pragma: no cover - not POSIX
+        return None
+    soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+    return None if soft == resource.RLIM_INFINITY or soft < 0 else int(soft)
+
+
+def virtual_size_bytes() -> int:
+    """This process's virtual size (``VmSize`` of /proc/self/status), 0 where unknown."""
+    try:
+        m = re.search(r"^VmSize:\s*(\d+)\s*kB", Path("/proc/self/status").read_text(), re.MULTILINE)
+    except OSError:
+        return 0
+    return int(m.group(1)) * 1024 if m else 0
+
+
+def address_space_headroom() -> Optional[int]:
+    """Bytes of address space the grids' arrays may still take under ``RLIMIT_AS``: the
+    limit less the current virtual size and :data:`ADDRESS_SPACE_RESERVE` (0 at least);
+    None without a limit."""
+    limit = address_space_limit()
+    if limit is None:
+        return None
+    return max(0, limit - virtual_size_bytes() - ADDRESS_SPACE_RESERVE)
+
+
+def memory_limit_text() -> str:
+    """What bounds the memory a query may use, for messages: ``"the address-space limit
+    (ulimit -v) of 781 MiB"`` when it binds, else ``"the memory available"``."""
+    room = address_space_headroom()
+    limit = address_space_limit()
+    if room is not None and limit is not None and room <= _available_physical():
+        return (f"the address-space limit (ulimit -v) of {format_bytes(limit)}, of which the process maps "
+                f"{format_bytes(virtual_size_bytes())} already")
+    return "the memory available"
+
+
 def available_memory_bytes() -> int:
-    """Memory this process can still use: MemAvailable (Linux), else the free physical
-    pages, else all physical memory; capped by a cgroup (container) limit."""
+    """Memory this process can still use: the least of :func:`_available_physical` and,
+    under an address-space limit, :func:`address_space_headroom`."""
+    avail = _available_physical()
+    room = address_space_headroom()
+    return int(min(avail, room) if room is not None else avail)
+
+
+def _available_physical() -> int:
+    """Memory MemAvailable (Linux) says is left, else the free physical pages, else all
+    physical memory; capped by a cgroup (container) limit."""
     avail = None
     try:
         for line in Path("/proc/meminfo").read_text().splitlines():
@@ -164,8 +240,9 @@ def format_bytes(n: float) -> str:
 
 def fitting_cell_size(rows: int, cols: int, cell_size: float, available: int, source_cells: int = 0) -> float:
     """The smallest round cell size (2 significant digits) whose grid, over the same
-    extent, fits in ``available`` bytes."""
-    if source_cells * READ_BYTES_PER_SOURCE_CELL >= available:
+    extent, fits in ``available`` bytes; inf when none does (the source alone, or a grid
+    of 2 x 2 cells, does not fit)."""
+    if source_cells * READ_BYTES_PER_SOURCE_CELL >= available or query_memory_bytes(2, 2, source_cells) > available:
         return math.inf  # the source alone does not fit, whatever the cell size
     need = query_memory_bytes(rows, cols, source_cells)
     s = cell_size * math.sqrt(need / max(available, 1))
@@ -180,6 +257,32 @@ def fitting_cell_size(rows: int, cols: int, cell_size: float, available: int, so
     return float(f"{s:.2g}")
 
 
+def fitting_ulimit_kib(need: int) -> int:
+    """The address-space limit (``ulimit -v``, KiB, rounded up to 100 MiB's worth of KiB)
+    under which ``need`` bytes would fit: the current virtual size, the reserve and
+    ``need``; 0 without a limit."""
+    if address_space_limit() is None:
+        return 0
+    kib = (virtual_size_bytes() + ADDRESS_SPACE_RESERVE + int(need)) / 1024
+    return int(math.ceil(kib / 102400) * 102400)
+
+
+def too_large_hint(fit: float, source_cells: int, ulimit_kib: int, cell_flag: str = "a cell size of",
+                   alone: str = "") -> str:
+    """What would fit, for a refusal: a coarser cell size (``alone``, default "the N source
+    cells alone do not fit (crop the raster)", where none does because of the source), and
+    under an address-space limit the ``ulimit -v`` that would fit the grid as asked."""
+    if math.isfinite(fit):
+        hint = f"{cell_flag} {fit:g}{'' if cell_flag.startswith('--') else ' m'} or more would fit"
+    elif source_cells:
+        hint = alone or f"the {source_cells} source cells alone do not fit (crop the raster)"
+    else:
+        hint = "no grid of 2x2 cells or more fits"
+    if ulimit_kib:
+        hint += f"; {'so would' if math.isfinite(fit) else 'it would fit under'} ulimit -v {ulimit_kib}"
+    return hint
+
+
 def check_grid_memory(rows: int, cols: int, cell_size: float, name: str, source_cells: int = 0,
                       available: Optional[int] = None) -> int:
     """Raise GridTooLargeError when a query on the grid would not fit in memory; return the
@@ -189,9 +292,11 @@ def check_grid_memory(rows: int, cols: int, cell_size: float, name: str, source_
     if need <= avail:
         return need
     fit = fitting_cell_size(rows, cols, cell_size, avail, source_cells)
-    hint = (f"a cell size of {fit:g} m or more would fit" if math.isfinite(fit) else
-            f"the {source_cells} source cells alone do not fit (crop the raster)")
+    limit = memory_limit_text() if available is None else "the memory available"
+    kib = fitting_ulimit_kib(need) if limit != "the memory available" else 0
+    under = f" under {limit}" if kib else ""
     raise GridTooLargeError(
         f"{name}: a {rows}x{cols} grid of {cell_size:g} m cells needs about {format_bytes(need)} of memory to "
-        f"plan on, but only {format_bytes(avail)} is available; {hint}",
-        name=name, rows=rows, cols=cols, cell_size=cell_size, needed=need, available=avail, fitting_cell_size=fit)
+        f"plan on, but only {format_bytes(avail)} is available{under}; {too_large_hint(fit, source_cells, kib)}",
+        name=name, rows=rows, cols=cols, cell_size=cell_size, needed=need, available=avail, fitting_cell_size=fit,
+        limit=limit, ulimit_kib=kib, source_cells=source_cells)

@@ -61,7 +61,21 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 def _main(argv: Optional[Sequence[str]], parsed: Optional[Callable[[], None]] = None) -> int:
     """:func:`main`, calling ``parsed()`` once the parser is built (the command modules and
     what they import, numba and OMPL, are loaded) and the arguments parsed."""
-    ap = build_parser()
+    from ..memory import START_ADDRESS_SPACE, address_space_limit, format_bytes, virtual_size_bytes
+
+    limit = address_space_limit()
+    if limit is not None and limit - virtual_size_bytes() < START_ADDRESS_SPACE:
+        # (below this, OpenBLAS's threads print their own failure and end the process)
+        print(_too_small_to_start(f"{format_bytes(limit - virtual_size_bytes())} of it is left"), file=sys.stderr)
+        return EXIT_INPUT
+    try:
+        ap = build_parser()
+    except (ImportError, OSError, MemoryError) as exc:
+        line = _too_small_to_start(f"loading the planner's modules failed: {_first_sentence(exc)}")
+        if line is None:
+            raise
+        print(line, file=sys.stderr)
+        return EXIT_INPUT
     args = ap.parse_args(normalise_argv(argv))
     if parsed is not None:
         parsed()
@@ -84,11 +98,63 @@ def _main(argv: Optional[Sequence[str]], parsed: Optional[Callable[[], None]] = 
     except KeyboardInterrupt:
         print("ompl-field: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except (MemoryError, OSError, ImportError) as exc:
+        if not _out_of_memory(exc):
+            raise
+        if args.verbose:
+            traceback.print_exc(file=sys.stderr)
+        loading = isinstance(exc, ImportError) or (isinstance(exc, OSError) and not _out_of_memory_errno(exc))
+        line = _too_small_to_start(f"loading a module failed: {_first_sentence(exc)}") if loading else None
+        print(line or _out_of_memory_line(exc), file=sys.stderr)
+        return EXIT_INPUT
     except Exception as exc:  # anything else: one line, exit 1 (with -v after its traceback)
         if args.verbose:
             traceback.print_exc(file=sys.stderr)
         print(f"ompl-field: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_ERROR
+
+
+def _out_of_memory(exc: BaseException) -> bool:
+    """A MemoryError, an OSError ENOMEM (an anonymous mapping refused), or under an
+    address-space limit a module that failed to load (its library's segments not mapped)."""
+    from ..memory import address_space_limit
+
+    return (isinstance(exc, MemoryError) or _out_of_memory_errno(exc)
+            or (isinstance(exc, (ImportError, OSError)) and address_space_limit() is not None))
+
+
+def _out_of_memory_errno(exc: BaseException) -> bool:
+    import errno
+
+    return isinstance(exc, OSError) and exc.errno == errno.ENOMEM
+
+
+def _out_of_memory_line(exc: BaseException) -> str:
+    """The line of an allocation refused while the command ran (exit 2: the input does not
+    fit, as a grid refused by the memory estimate)."""
+    from ..memory import memory_limit_text
+
+    what = str(exc).splitlines()[0] if str(exc).strip() else type(exc).__name__
+    return (f"ompl-field: error: out of memory ({what}) under {memory_limit_text()}: use a coarser --cell-size, "
+            f"fewer targets or a smaller raster")
+
+
+def _first_sentence(exc: BaseException) -> str:
+    text = (str(exc).strip() or "-").splitlines()[0]
+    return f"{type(exc).__name__}: {text.split('. ')[0][:160]}"
+
+
+def _too_small_to_start(why: str) -> Optional[str]:
+    """The line for the command's modules failing to load under an address-space limit
+    (numba's LLVM and OMPL map several hundred MiB when they load), None without one."""
+    from ..memory import address_space_limit, format_bytes
+
+    limit = address_space_limit()
+    if limit is None:
+        return None
+    return (f"ompl-field: error: the address-space limit (ulimit -v) of {format_bytes(limit)} is too small to start "
+            f"({why}); numba, "
+            f"LLVM, OMPL and GDAL map about 500 MiB when they load")
 
 
 def _imports_done() -> None:

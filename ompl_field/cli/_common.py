@@ -242,13 +242,14 @@ def demo_field(cell_size: Optional[float]) -> FieldModel:
 
 def _too_large(exc: GridTooLargeError, given: bool) -> str:
     """The memory refusal in the flags' terms."""
-    from ..memory import format_bytes
+    from ..memory import format_bytes, too_large_hint
 
-    fit = (f"--cell-size {exc.fitting_cell_size:g} or more would fit" if math.isfinite(exc.fitting_cell_size)
-           else "the source raster alone does not fit (crop it)")
+    fit = too_large_hint(exc.fitting_cell_size, exc.source_cells, exc.ulimit_kib, "--cell-size",
+                         "the source raster alone does not fit (crop it)")
+    under = f" under {exc.limit}" if exc.ulimit_kib else ""
     return (f"{f'--cell-size {exc.cell_size:g}: ' if given else ''}{exc.name}: a {exc.rows}x{exc.cols} grid of "
             f"{exc.cell_size:g} m cells needs about {format_bytes(exc.needed)} of memory to plan on, but only "
-            f"{format_bytes(exc.available)} is available; {fit}")
+            f"{format_bytes(exc.available)} is available{under}; {fit}")
 
 
 def load_field(args: argparse.Namespace) -> FieldModel:
