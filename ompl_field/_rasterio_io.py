@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any, Callable, Optional, Protocol, TypeVar, ca
 
 import numpy as np
 
-from .crs import utm_crs_for  # the working CRS of a geographic DEM
+from .crs import horizontal_crs, utm_crs_for, vertical_units  # a geographic DEM's working CRS; its heights
 from .errors import RasterError
 from .outputs import atomic_write, output_set
 
@@ -165,7 +165,9 @@ def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fri
     with _open(dem, "DEM") as src:
         if src.crs is None:
             raise RasterError(f"{dem}: DEM has no CRS (georeference it, e.g. gdal_edit.py -a_srs)")
-        src_crs, src_tf = src.crs, src.transform
+        # the elevations' unit (the vertical CRS, else the band's units), the grid's CRS its horizontal part
+        z_factor, z_unit = vertical_units(src.crs, (src.units or (None,))[0], f"{dem}: DEM")
+        src_crs, src_tf = horizontal_crs(src.crs), src.transform
         src_h, src_w = src.height, src.width
         if src_h < 2 or src_w < 2:
             raise RasterError(f"{dem}: DEM must have at least 2x2 cells, has {src_h}x{src_w}")
@@ -206,6 +208,9 @@ def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fri
             z = _read_float32(src)
         except Exception as exc:  # rasterio raises several types for corrupt blocks
             raise RasterError(f"{dem}: cannot read DEM band 1 ({exc})") from None
+        if z_factor != 1.0:
+            z *= np.float32(z_factor)
+            log.info("%s: elevations in %s, converted to metres", dem, z_unit)
     if not resample:
         tf, dst = src_tf, z
     else:
@@ -227,8 +232,11 @@ def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fri
     from affine import Affine
 
     tf = Affine(s, 0.0, tf.c, 0.0, -s, tf.f)
-    return cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=LANDCOVER_FILL,
-               landcover_name=str(landcover), source_crs=src_crs, copy=False)
+    field = cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=LANDCOVER_FILL,
+                landcover_name=str(landcover), source_crs=src_crs, copy=False)
+    if z_factor != 1.0:
+        setattr(field, "vertical_units", z_unit)  # (the command line's field summary names the conversion)
+    return field
 
 
 def _landcover_on_grid(lsrc: DatasetReader, landcover: Path, shape: tuple[int, int], tf: Any,

@@ -17,7 +17,20 @@ from .errors import FieldError
 if TYPE_CHECKING:
     from rasterio.crs import CRS
 
-__all__ = ["utm_crs_for", "as_crs", "crs_label", "field_crs_label", "to_working", "from_working", "bounds_in"]
+__all__ = ["utm_crs_for", "as_crs", "crs_label", "field_crs_label", "to_working", "from_working", "bounds_in",
+           "vertical_units", "horizontal_crs", "US_SURVEY_FOOT_M"]
+
+#: Metres in a US survey foot (exactly 1200/3937).
+US_SURVEY_FOOT_M = 1200.0 / 3937.0
+
+#: Band unit texts (GDAL's ``units`` metadata, as tools write it) of the usual vertical
+#: units, as PROJ names them; any other text is looked up in PROJ's linear units.
+_UNIT_ALIASES = {"m": "metre", "meter": "metre", "meters": "metre", "metre": "metre", "metres": "metre",
+                 "ft": "foot", "feet": "foot", "foot": "foot", "international foot": "foot",
+                 "international feet": "foot", "us-ft": "US survey foot", "ftus": "US survey foot",
+                 "us_survey_foot": "US survey foot", "us survey foot": "US survey foot",
+                 "us survey feet": "US survey foot", "survey foot": "US survey foot", "survey feet": "US survey foot",
+                 "km": "kilometre", "cm": "centimetre", "mm": "millimetre", "dm": "decimetre"}
 
 
 def _utm_zone_exception(lon: float, lat: float) -> Optional[int]:
@@ -135,3 +148,67 @@ def bounds_in(field: Any, crs: Any) -> tuple[float, float, float, float]:
 
     left, bottom, right, top = transform_bounds(field.crs, as_crs(crs), *field.bounds, densify_pts=21)
     return float(left), float(bottom), float(right), float(top)
+
+
+def _metres_per(unit: str, what: str) -> tuple[float, str]:
+    """(metres per ``unit``, PROJ's name of it) for a linear unit named as PROJ or a band's
+    ``units`` metadata names it; FieldError when it is not a known length unit."""
+    from pyproj.database import get_units_map
+
+    name = _UNIT_ALIASES.get(unit.strip().lower(), unit.strip())
+    if name == "US survey foot":
+        return US_SURVEY_FOOT_M, name
+    linear = get_units_map(category="linear")
+    found = linear.get(name) or next((u for k, u in linear.items() if k.lower() == name.lower()), None)
+    if found is None:
+        raise FieldError(f"{what}: the vertical unit {unit!r} is not a known length unit (metres, feet, US survey "
+                         f"feet, or a linear unit PROJ names); convert the elevations to metres")
+    return float(found.conv_factor), str(found.name)
+
+
+def _vertical_axis_unit(crs: Any) -> Optional[str]:
+    """The unit of the CRS's vertical axis (a compound CRS's vertical part, a vertical or 3-D
+    CRS's height axis), None when it has none."""
+    from pyproj import CRS as PCRS
+
+    c = PCRS.from_wkt(as_crs(crs).to_wkt())
+    parts = c.sub_crs_list if c.is_compound else [c]
+    for part in parts:
+        axes = part.axis_info
+        if part.is_vertical and axes:
+            return str(axes[0].unit_name)
+        if len(axes) == 3:
+            return str(axes[2].unit_name)
+    return None
+
+
+def vertical_units(crs: Any, band_unit: Optional[str], what: str) -> tuple[float, str]:
+    """How a DEM's elevations convert to metres: ``(metres per unit, the unit's name)``,
+    from the vertical part of its ``crs`` (e.g. EPSG:32616+6360, NAVD88 height in US
+    survey feet), else from its band's ``units`` metadata (``"ft"``, ``"US survey foot"``),
+    else metres. FieldError (naming ``what``) when the unit is not a length unit, or the
+    CRS and the band disagree."""
+    axis = _vertical_axis_unit(crs) if crs is not None else None
+    band = band_unit.strip() if band_unit and band_unit.strip() else None
+    if axis is None and band is None:
+        return 1.0, "metre"
+    factor, name = _metres_per(axis if axis is not None else str(band), what)
+    if axis is not None and band is not None:
+        f2, n2 = _metres_per(band, what)
+        if not math.isclose(f2, factor, rel_tol=1e-6):
+            raise FieldError(f"{what}: the vertical CRS says the elevations are in {name}, the band's units say "
+                             f"{band!r}; fix one of them")
+    return factor, name
+
+
+def horizontal_crs(crs: Any) -> Any:
+    """The horizontal part of a compound CRS (a rasterio CRS); any other CRS as it is."""
+    from pyproj import CRS as PCRS
+    from rasterio.crs import CRS
+
+    c = PCRS.from_wkt(as_crs(crs).to_wkt())
+    if not c.is_compound:
+        return crs
+    h = c.sub_crs_list[0]
+    code = h.to_epsg()
+    return CRS.from_epsg(code) if code else CRS.from_wkt(h.to_wkt())

@@ -154,8 +154,11 @@ def field_line(field: Any, pcrs: Any = None) -> str:
     """The summary's first line: the field, its working CRS and the CRS of the points."""
     i = field_info(field, pcrs)
     src = f", read from {i['source_crs']}" if i["source_crs"] != i["crs"] else ""
+    unit = getattr(field, "vertical_units", None)  # set where the DEM's heights were not in metres
+    units = "" if unit is None else (f"; elevations in {unit.replace('foot', 'feet') if 'foot' in unit else unit + 's'},"
+                                     f" converted to metres")
     return (f"field {i['name']}: {i['shape'][0]}x{i['shape'][1]} cells of {i['cell_size']:g} m, "
-            f"working CRS {i['crs']}{src}; points in {i['points_crs']}")
+            f"working CRS {i['crs']}{src}; points in {i['points_crs']}{units}")
 
 
 def parse_xy(text: str, flag: str, field: Any = None) -> tuple[float, float]:
