@@ -1,0 +1,145 @@
+"""The memory estimate under an address-space limit (``ulimit -v``, RLIMIT_AS), and the
+landcover read into the DEM's grid without its full resolution in memory.
+
+Regression tests of issue 25, item 6: ``ulimit -v 800000`` was ignored (ENOMEM in
+``lazy_zeros``, exit 1), ``ulimit -v 300000`` gave a 48-line llvmlite traceback, and a
+100x100 DEM beside a 20000² landcover peaked at 1.73 GB.
+"""
+
+from __future__ import annotations
+
+import resource
+import sys
+
+import numpy as np
+import pytest
+import rasterio
+from affine import Affine
+
+import ompl_field as of
+from conftest import run_cli
+
+
+def _limited(kib):
+    """A ``preexec_fn`` setting the child's soft address-space limit to ``kib`` KiB."""
+
+    def set_limit():
+        hard = resource.getrlimit(resource.RLIMIT_AS)[1]
+        resource.setrlimit(resource.RLIMIT_AS, (kib * 1024, hard))
+
+    return set_limit
+
+
+def _write(path, n, dtype, fill, cell, rows_per_block=1024):
+    """An n x n tiled, deflate-compressed GeoTIFF (small on disk) of ``fill(r0, r1)`` rows,
+    written block by block (never whole in memory)."""
+    with rasterio.open(path, "w", driver="GTiff", width=n, height=n, count=1, dtype=dtype, crs="EPSG:32616",
+                       transform=Affine(cell, 0, 500000.0, 0, -cell, 4000000.0 + cell * n), compress="deflate",
+                       tiled=True, blockxsize=256, blockysize=256) as dst:
+        for r0 in range(0, n, rows_per_block):
+            r1 = min(n, r0 + rows_per_block)
+            dst.write(fill(r0, r1).astype(dtype), 1, window=((r0, r1), (0, n)))
+    return path
+
+
+@pytest.fixture(scope="module")
+def big_pair(tmp_path_factory):
+    """A 4000² DEM of 10 m cells (a gentle ramp) and its all-soil landcover: a query on it
+    needs about 430 MB, far more than 800000 KiB of address space leaves beside the
+    modules (about 475 MiB)."""
+    d = tmp_path_factory.mktemp("big")
+    n = 4000
+    dem = _write(d / "dem.tif", n, "float32", lambda r0, r1: 100.0 + 0.001 * np.mgrid[r0:r1, 0:n][0], 10.0)
+    lc = _write(d / "lc.tif", n, "uint8", lambda r0, r1: np.full((r1 - r0, n), 2), 10.0)
+    return dem, lc
+
+
+def _plan(dem, lc, *extra, kib=None, code=None):
+    """``ompl-field plan`` on the pair from near one corner to near the other, under a
+    limit of ``kib`` KiB; ``code``: Python run instead of the console script first."""
+    import subprocess
+
+    args = ["plan", "--dem", dem, "--landcover", lc, "--start", "500100,4000100", "--goal", "519000,4019000",
+            *extra]
+    if code is None:
+        return run_cli(*args, preexec_fn=_limited(kib) if kib else None)
+    return subprocess.run([sys.executable, "-c", code + "\nfrom ompl_field.cli import entry\nentry()", *map(str, args)],
+                          capture_output=True, text=True, timeout=300, preexec_fn=_limited(kib) if kib else None)
+
+
+def test_address_space_limit_refuses_up_front_naming_what_would_fit(big_pair):
+    # before: exit 1 with "internal error: MemoryError" or ENOMEM from lazy_zeros
+    r = _plan(*big_pair, kib=800000)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert "a 4000x4000 grid of 10 m cells needs about" in lines[0], lines[0]
+    assert "under the address-space limit (ulimit -v) of 781 MiB" in lines[0], lines[0]
+    assert "would fit" in lines[0] and "ulimit -v " in lines[0], lines[0]
+
+
+@pytest.mark.parametrize("kib", [100000, 300000])  # below what the modules map; numba's LLVM failing to load
+def test_address_space_too_small_to_start_is_one_line(tif_pair, kib):
+    # before (300000): a 48-line llvmlite traceback, exit 1
+    r = _plan(*tif_pair, kib=kib)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert lines[0].startswith("ompl-field: error: the address-space limit (ulimit -v) of "), lines[0]
+    assert "is too small to start" in lines[0], lines[0]
+
+
+def test_memory_error_while_allocating_is_one_line(big_pair):
+    """An allocation refused after the estimate let the grid through (the estimate told
+    to see all the memory in the world) is one line naming the limit, exit 2."""
+    # before: exit 1, "internal error: OSError: [Errno 12] Cannot allocate memory" / MemoryError
+    r = _plan(*big_pair, kib=800000, code="import ompl_field.memory as M\nM.available_memory_bytes = lambda: 2**62")
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert lines[0].startswith("ompl-field: error: out of memory ("), lines[0]
+    assert "the address-space limit (ulimit -v) of 781 MiB" in lines[0], lines[0]
+
+
+@pytest.fixture(scope="module")
+def huge_landcover(tmp_path_factory):
+    """A 100x100 DEM of 200 m cells and a 16000² uint8 landcover of 1.25 m cells over the
+    same 20 km square (256 MB in memory, under 1 MB on disk): class 2 (soil), with the
+    column blocks of 1000 source cells from the eighth on class 3 (sand)."""
+    d = tmp_path_factory.mktemp("lc")
+    dem = _write(d / "dem.tif", 100, "float32", lambda r0, r1: 100.0 + 0.01 * np.mgrid[r0:r1, 0:100][1], 200.0)
+
+    def classes(r0, r1):
+        out = np.full((r1 - r0, 16000), 2)
+        out[:, 8000:] = 3
+        return out
+
+    lc = _write(d / "lc.tif", 16000, "uint8", classes, 1.25)
+    return dem, lc
+
+
+def test_large_landcover_plans_under_a_limit_the_full_read_exceeds(huge_landcover):
+    # before: the landcover read whole (256 MB) and copied to int16 (512 MB) beside the
+    # modules' ~600 MiB: MemoryError under 1000000 KiB; now it is read into the DEM's grid
+    r = _plan(*huge_landcover, kib=1000000)
+    assert r.returncode == 0, r.stderr
+    assert "field " in r.stdout and "energy-astar" in r.stdout
+
+
+def test_large_landcover_is_read_into_the_dem_grid(huge_landcover):
+    """The landcover on the DEM's grid (nearest: each cell the class at its centre), and
+    no array of the source's size made while reading it."""
+    import tracemalloc
+
+    dem, lc = huge_landcover
+    of.FieldModel.from_files(dem, lc)  # imports and kernels out of the way
+    tracemalloc.start()
+    try:
+        f = of.FieldModel.from_files(dem, lc)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 4_000_000, peak  # the source whole would be 256 MB; the grid's arrays are 10,000 cells
+    # cell column c covers source columns 160c .. 160c + 159: class 3 from source column 8000 on
+    expected = np.where(np.arange(100) >= 50, 3, 2)
+    assert (f.landcover == expected[None, :]).all()
