@@ -50,7 +50,8 @@ from .errors import GridTooLargeError
 __all__ = ["FIELD_BYTES_PER_CELL", "LATTICE_BYTES_PER_CELL", "query_memory_bytes", "available_memory_bytes",
            "full_heading_store_bytes", "fitting_cell_size", "check_grid_memory", "format_bytes",
            "address_space_limit", "address_space_headroom", "virtual_size_bytes", "memory_limit_text",
-           "ADDRESS_SPACE_RESERVE", "START_ADDRESS_SPACE"]
+           "ADDRESS_SPACE_RESERVE", "START_ADDRESS_SPACE", "memory_available_for", "tour_memory_bytes",
+           "tour_searches_that_fit"]
 
 #: Bytes per cell of a FieldModel: float32 elevation, uint8 class index, float32 z_filled
 #: (a copy only where the DEM has nodata; the elevation itself otherwise).
@@ -174,20 +175,20 @@ def virtual_size_bytes() -> int:
     return int(m.group(1)) * 1024 if m else 0
 
 
-def address_space_headroom() -> Optional[int]:
+def address_space_headroom(reserve: int = ADDRESS_SPACE_RESERVE) -> Optional[int]:
     """Bytes of address space the grids' arrays may still take under ``RLIMIT_AS``: the
-    limit less the current virtual size and :data:`ADDRESS_SPACE_RESERVE` (0 at least);
-    None without a limit."""
+    limit less the current virtual size and ``reserve`` (0 at least); None without a
+    limit."""
     limit = address_space_limit()
     if limit is None:
         return None
-    return max(0, limit - virtual_size_bytes() - ADDRESS_SPACE_RESERVE)
+    return max(0, limit - virtual_size_bytes() - int(reserve))
 
 
-def memory_limit_text() -> str:
+def memory_limit_text(reserve: int = ADDRESS_SPACE_RESERVE) -> str:
     """What bounds the memory a query may use, for messages: ``"the address-space limit
-    (ulimit -v) of 781 MiB"`` when it binds, else ``"the memory available"``."""
-    room = address_space_headroom()
+    (ulimit -v) of 781 MiB, ..."`` when it binds, else ``"the memory available"``."""
+    room = address_space_headroom(reserve)
     limit = address_space_limit()
     if room is not None and limit is not None and room <= _available_physical():
         return (f"the address-space limit (ulimit -v) of {format_bytes(limit)}, of which the process maps "
@@ -198,8 +199,14 @@ def memory_limit_text() -> str:
 def available_memory_bytes() -> int:
     """Memory this process can still use: the least of :func:`_available_physical` and,
     under an address-space limit, :func:`address_space_headroom`."""
+    return memory_available_for(ADDRESS_SPACE_RESERVE)
+
+
+def memory_available_for(reserve: int) -> int:
+    """:func:`available_memory_bytes` with ``reserve`` bytes of address space set aside
+    (instead of :data:`ADDRESS_SPACE_RESERVE`) for what the work maps beside its arrays."""
     avail = _available_physical()
-    room = address_space_headroom()
+    room = address_space_headroom(reserve)
     return int(min(avail, room) if room is not None else avail)
 
 
@@ -257,13 +264,13 @@ def fitting_cell_size(rows: int, cols: int, cell_size: float, available: int, so
     return float(f"{s:.2g}")
 
 
-def fitting_ulimit_kib(need: int) -> int:
+def fitting_ulimit_kib(need: int, reserve: int = ADDRESS_SPACE_RESERVE) -> int:
     """The address-space limit (``ulimit -v``, KiB, rounded up to 100 MiB's worth of KiB)
     under which ``need`` bytes would fit: the current virtual size, the reserve and
     ``need``; 0 without a limit."""
     if address_space_limit() is None:
         return 0
-    kib = (virtual_size_bytes() + ADDRESS_SPACE_RESERVE + int(need)) / 1024
+    kib = (virtual_size_bytes() + int(reserve) + int(need)) / 1024
     return int(math.ceil(kib / 102400) * 102400)
 
 
@@ -300,3 +307,50 @@ def check_grid_memory(rows: int, cols: int, cell_size: float, name: str, source_
         f"plan on, but only {format_bytes(avail)} is available{under}; {too_large_hint(fit, source_cells, kib)}",
         name=name, rows=rows, cols=cols, cell_size=cell_size, needed=need, available=avail, fitting_cell_size=fit,
         limit=limit, ulimit_kib=kib, source_cells=source_cells)
+
+
+#: Bytes per cell of one tour leg search (the multi-goal relaxation over cells: a float64
+#: cost, an int32 parent with stored move costs, the heap). When a leg's relaxed route
+#: breaks the turn table, a heading search follows whose sparse table grows with the
+#: states it reaches (up to some 280 B per cell with a table of 45-degree turns only,
+#: over the whole grid); the vehicle presets' tables seldom need it, and it is not counted.
+TOUR_SEARCH_BYTES_PER_CELL = 24
+#: Address space a tour maps beside its arrays once its field is read: per search thread
+#: its malloc arena and stack (64 + 8 MiB), and the kernels loaded.
+TOUR_RESERVE_BYTES, TOUR_RESERVE_PER_THREAD_BYTES = 80 << 20, 72 << 20
+
+
+def tour_memory_bytes(rows: int, cols: int, searches: int, lattice: bool) -> int:
+    """Estimated bytes a tour's leg searches add to its field on a ``rows`` x ``cols``
+    grid: the stored move costs when ``lattice`` (64 B per cell, built once and shared)
+    and ``searches`` leg searches at once."""
+    cells = int(rows) * int(cols)
+    return cells * ((LATTICE_BYTES_PER_CELL if lattice else 0) + int(searches) * TOUR_SEARCH_BYTES_PER_CELL)
+
+
+def tour_searches_that_fit(rows: int, cols: int, cell_size: float, name: str, wanted: int, lattice: bool,
+                           cell_flag: str = "a cell size of") -> int:
+    """How many of ``wanted`` leg searches may run at once in the memory left (one at
+    least); GridTooLargeError, naming what would fit, when not even one does."""
+    for n in range(max(1, int(wanted)), 0, -1):
+        reserve = TOUR_RESERVE_BYTES + n * TOUR_RESERVE_PER_THREAD_BYTES
+        if tour_memory_bytes(rows, cols, n, lattice) <= memory_available_for(reserve):
+            return n
+    reserve = TOUR_RESERVE_BYTES + TOUR_RESERVE_PER_THREAD_BYTES
+    need, avail = tour_memory_bytes(rows, cols, 1, lattice), memory_available_for(reserve)
+    per_cell = need / max(1, int(rows) * int(cols))
+    fit = math.inf
+    if avail >= 4 * per_cell:  # a grid of 2 x 2 cells fits: the cell size whose cells do (need ~ 1 / size²)
+        s = cell_size * math.sqrt(need / max(avail, 1))
+        e = 10 ** math.floor(math.log10(s))
+        fit = float(f"{math.ceil(s / e * 10) / 10 * e:.2g}")
+    limit = memory_limit_text(reserve)
+    kib = fitting_ulimit_kib(need, reserve) if limit != "the memory available" else 0
+    under = f" under {limit}" if kib else ""
+    what = "the stored move costs (64 B per cell) and one leg search" if lattice else "one leg search"
+    raise GridTooLargeError(
+        f"{name}: a tour on the {rows}x{cols} grid of {cell_size:g} m cells needs about {format_bytes(need)} of "
+        f"memory beside the field ({what}), but only {format_bytes(avail)} is available{under}; "
+        f"{too_large_hint(fit, 0, kib, cell_flag)}",
+        name=name, rows=rows, cols=cols, cell_size=cell_size, needed=need, available=avail, fitting_cell_size=fit,
+        limit=limit, ulimit_kib=kib)

@@ -23,6 +23,7 @@ from typing import Any, Optional, Union
 import numpy as np
 
 from .errors import NoRouteError, TourError
+from .memory import tour_searches_that_fit
 from .physics import Physics
 from .problem import check_point
 from .progress import TerminalBar, get_reporter, report, reporting
@@ -102,7 +103,8 @@ def leg_matrix(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, e
 
     report("legs", 0, k)
     if executor is None:
-        threads = min(k, os.cpu_count() or 1)
+        threads = tour_searches_that_fit(*field.shape, field.cell_size, field.name, min(k, os.cpu_count() or 1),
+                                         leg_costs(field) == "lattice")
         if leg_costs(field) == "lattice":
             Physics(field, veh).lattice(objective, True)  # built once, before the threads share it
         if threads > 1:

@@ -143,3 +143,62 @@ def test_large_landcover_is_read_into_the_dem_grid(huge_landcover):
     # cell column c covers source columns 160c .. 160c + 159: class 3 from source column 8000 on
     expected = np.where(np.arange(100) >= 50, 3, 2)
     assert (f.landcover == expected[None, :]).all()
+
+
+@pytest.fixture(scope="module")
+def tour_pair(tmp_path_factory):
+    """A 2000² DEM of 10 m cells (a gentle ramp), its all-soil landcover and four targets
+    near its corners: plan's estimate (about 103 MiB) fits under 1000000 KiB beside the
+    modules; a tour's stored move costs and leg searches (about 320 MiB more) do not."""
+    d = tmp_path_factory.mktemp("tour")
+    n = 2000
+    dem = _write(d / "dem.tif", n, "float32", lambda r0, r1: 100.0 + 0.001 * np.mgrid[r0:r1, 0:n][0], 10.0)
+    lc = _write(d / "lc.tif", n, "uint8", lambda r0, r1: np.full((r1 - r0, n), 2), 10.0)
+    targets = d / "t.csv"
+    targets.write_text("name,x,y\nA,500100,4000100\nB,519000,4019000\nC,500100,4019000\nD,519000,4000100\n")
+    return dem, lc, targets
+
+
+def test_tour_is_refused_with_its_estimate_when_it_cannot_fit(tour_pair):
+    # before: the tour's searches ran into the limit (exit 1, MemoryError / ENOMEM)
+    dem, lc, targets = tour_pair
+    r = run_cli("tour", "--dem", dem, "--landcover", lc, "--targets", targets, preexec_fn=_limited(1000000))
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr
+    assert "a tour on the 2000x2000 grid of 10 m cells needs about" in lines[0], lines[0]
+    assert "under the address-space limit (ulimit -v) of 977 MiB" in lines[0], lines[0]
+    assert "--cell-size" in lines[0] and "would fit" in lines[0], lines[0]
+
+
+@pytest.mark.parametrize("costs", ["lattice", "field"])
+def test_tour_memory_estimate_covers_the_leg_searches(monkeypatch, costs):
+    """The estimate of a tour's leg searches (two at once, as on two processors) covers
+    what they allocate (tracemalloc, the stores as np.zeros), and is not far above it."""
+    import tracemalloc
+
+    import ompl_field.search as S
+    import ompl_field.tours as T
+    from ompl_field.memory import tour_memory_bytes
+
+    monkeypatch.setattr(S, "LAZY_ZEROS_MIN_BYTES", 1 << 62)
+    monkeypatch.setattr(T, "leg_costs", lambda field: costs)
+    monkeypatch.setattr(T.os, "cpu_count", lambda: 2)
+    n = 300
+    f = of.datasets.synthetic_field(n, n, cell_size=30.0, seed=5, relief_m=200.0, smooth=10)
+    cells = np.argwhere(f.passable)
+    targets = {f"t{i}": tuple(f.cell_to_world(*cells[j])) for i, j in
+               enumerate(np.linspace(0, len(cells) - 1, 4).astype(int))}
+    small = of.datasets.synthetic_field(40, 40, cell_size=30.0, seed=5, relief_m=200.0, smooth=10)
+    sc = np.argwhere(small.passable)
+    T.leg_matrix(small, "medium", {"a": small.cell_to_world(*sc[0]), "b": small.cell_to_world(*sc[-1])})  # kernels
+    f.z_filled, f.passable  # the field's own arrays, counted with the field
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        T.leg_matrix(f, "medium", targets)  # a new field: its lattice is built here
+        peak = tracemalloc.get_traced_memory()[1] - base
+    finally:
+        tracemalloc.stop()
+    est = tour_memory_bytes(n, n, 2, costs == "lattice")
+    assert peak <= est <= 2.0 * peak, (peak, est)

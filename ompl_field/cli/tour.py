@@ -54,6 +54,12 @@ def run(args: argparse.Namespace) -> int:
         pcrs = tcrs if tcrs is not None else points_crs(args, field)
         targets = {n: tuple(place_point(field, xy, f"{args.targets}: target {n}", pcrs)[:2])
                    for n, xy in targets.items()}
+        from ..memory import tour_searches_that_fit
+        from ..tours import leg_costs
+
+        # one leg search at least must fit beside the field (the tour runs as many at once as fit)
+        tour_searches_that_fit(*field.shape, field.cell_size, field.name, 1, leg_costs(field) == "lattice",
+                               "--cell-size")
         with stage("planning"):  # the tour reports each leg search inside it
             t = plan_tour(field, args.vehicle, targets, start=args.start, end=args.end, closed=args.closed,
                           solver=args.solver, seed=args.seed)
