@@ -252,6 +252,7 @@ def _landcover_on_grid(lsrc: DatasetReader, landcover: Path, shape: tuple[int, i
     from rasterio.warp import reproject
 
     src_dt = np.dtype(lsrc.dtypes[0])
+    dt: np.dtype
     if np.issubdtype(src_dt, np.floating):
         dt, sentinel = np.dtype(np.float64), np.nan
     elif src_dt.itemsize <= 2:
@@ -277,6 +278,28 @@ def _landcover_on_grid(lsrc: DatasetReader, landcover: Path, shape: tuple[int, i
 #: GDAL's warper's working memory, in MB, while the landcover is read into the DEM's grid
 #: (its source windows and their grid cells; within :data:`ompl_field.memory.ADDRESS_SPACE_RESERVE`).
 WARP_MEM_MB = 32
+
+
+def grid_shape(dem: Path, cell_size: Optional[float]) -> tuple[int, int]:
+    """The (rows, cols) of the grid :func:`read_field` makes of ``dem`` at ``cell_size``
+    (None: the DEM's own), from the raster's header only."""
+    from rasterio.warp import calculate_default_transform
+
+    with _open(dem, "DEM") as src:
+        crs, tf, h, w, bounds = horizontal_crs(src.crs), src.transform, src.height, src.width, src.bounds
+    if crs is None:
+        raise RasterError(f"{dem}: DEM has no CRS (georeference it, e.g. gdal_edit.py -a_srs)")
+    dst = crs
+    if crs.is_geographic:
+        from rasterio.warp import transform as wtransform
+
+        xs, ys = wtransform(crs, "EPSG:4326", [(bounds.left + bounds.right) / 2], [(bounds.bottom + bounds.top) / 2])
+        dst = utm_crs_for(xs[0], ys[0])
+    elif cell_size is None:
+        return int(h), int(w)
+    kw = {} if cell_size is None else {"resolution": check_cell_size(cell_size)}
+    _, w1, h1 = calculate_default_transform(crs, dst, w, h, *bounds, **kw)
+    return int(h1), int(w1)
 
 
 def resample_field(field: G, cell_size: float) -> G:

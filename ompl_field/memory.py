@@ -51,7 +51,7 @@ __all__ = ["FIELD_BYTES_PER_CELL", "LATTICE_BYTES_PER_CELL", "query_memory_bytes
            "full_heading_store_bytes", "fitting_cell_size", "check_grid_memory", "format_bytes",
            "address_space_limit", "address_space_headroom", "virtual_size_bytes", "memory_limit_text",
            "ADDRESS_SPACE_RESERVE", "START_ADDRESS_SPACE", "memory_available_for", "tour_memory_bytes",
-           "tour_searches_that_fit"]
+           "tour_searches_that_fit", "check_campaign_memory"]
 
 #: Bytes per cell of a FieldModel: float32 elevation, uint8 class index, float32 z_filled
 #: (a copy only where the DEM has nodata; the elevation itself otherwise).
@@ -354,3 +354,42 @@ def tour_searches_that_fit(rows: int, cols: int, cell_size: float, name: str, wa
         f"{too_large_hint(fit, 0, kib, cell_flag)}",
         name=name, rows=rows, cols=cols, cell_size=cell_size, needed=need, available=avail, fitting_cell_size=fit,
         limit=limit, ulimit_kib=kib)
+
+
+#: Memory of one campaign worker slot beside its query: the Dask worker process (measured
+#: 62 MiB resident once started) and the task's own process with its modules (211-241 MiB
+#: resident at its peak planning on a 100 x 100 grid).
+CAMPAIGN_SLOT_BYTES = 320 << 20
+
+
+def check_campaign_memory(fields: list, workers: int) -> int:
+    """Refuse (GridTooLargeError) a campaign whose ``workers`` task processes at once, each
+    reading its field and planning on it (:func:`query_memory_bytes` of the largest of
+    ``fields``, the problems' field specs, plus :data:`CAMPAIGN_SLOT_BYTES`), would not
+    fit in the memory available; return the estimate otherwise. Each task process checks
+    its own query against its own address-space limit when it reads its field."""
+    from . import datasets
+    from ._rasterio_io import grid_shape
+
+    shapes = {}
+    for f in fields:
+        key = (f.get("demo", False), f.get("dem"), f.get("cell_size"))
+        if key not in shapes:
+            shapes[key] = (datasets.demo_field(90.0 if key[2] is None else float(key[2])).shape if key[0]
+                           else grid_shape(Path(str(f["dem"])), key[2]), str(f.get("name", f.get("dem"))), key[2])
+    if not shapes:
+        return 0
+    (rows, cols), name, _ = max(shapes.values(), key=lambda v: v[0][0] * v[0][1])
+    per = query_memory_bytes(rows, cols) + CAMPAIGN_SLOT_BYTES
+    n = max(1, int(workers))
+    need, avail = n * per, _available_physical()
+    if need <= avail:
+        return need
+    fit = avail // per
+    hint = (f"{fit} worker{'s' if fit > 1 else ''} at once would fit (--workers {fit})" if fit >= 1 else
+            "not even one worker fits: a coarser cell size for that field would")
+    raise GridTooLargeError(
+        f"field {name}: {n} campaign workers at once, each planning on its {rows}x{cols} grid, need about "
+        f"{format_bytes(need)} of memory ({format_bytes(per)} each with its processes), but only "
+        f"{format_bytes(avail)} is available; {hint}",
+        name=name, rows=rows, cols=cols, needed=need, available=avail, fitting_cell_size=math.inf)

@@ -202,3 +202,24 @@ def test_tour_memory_estimate_covers_the_leg_searches(monkeypatch, costs):
         tracemalloc.stop()
     est = tour_memory_bytes(n, n, 2, costs == "lattice")
     assert peak <= est <= 2.0 * peak, (peak, est)
+
+
+def test_campaign_workers_are_refused_when_their_queries_cannot_fit(tmp_path, monkeypatch):
+    """Each of a local campaign's workers at once holds a field and a query beside its
+    processes: refused at the start, naming how many would fit, when they cannot."""
+    import ompl_field.memory as mem
+    from ompl_field.benchmark.campaign import run_campaign
+
+    f = of.datasets.synthetic_field(40, 40, cell_size=30.0, seed=3)
+    f.to_geotiffs(tmp_path / "dem.tif", tmp_path / "lc.tif")
+    cells = np.argwhere(f.passable)
+    (s, g) = (f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1]))
+    cfg = tmp_path / "campaign.toml"
+    cfg.write_text(f'seed = 1\nruns = 1\ntime_limits = [0.5]\nplanners = ["EnergyAStar"]\n'
+                   f'[fields.syn]\ndem = "dem.tif"\nlandcover = "lc.tif"\n'
+                   f'[problems.diag]\nfield = "syn"\nstart = [{s[0]}, {s[1]}]\ngoal = [{g[0]}, {g[1]}]\n')
+    per = mem.query_memory_bytes(40, 40) + mem.CAMPAIGN_SLOT_BYTES
+    monkeypatch.setattr(mem, "_available_physical", lambda: int(1.5 * per))  # room for one worker, not three
+    with pytest.raises(of.FieldError, match=r"3 campaign workers at once, each planning on its 40x40 grid, need about "
+                                            r".* but only .* is available; 1 worker at once would fit \(--workers 1\)"):
+        run_campaign(cfg, workers=3)

@@ -120,6 +120,11 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
         store.check_config(cfg.seed, cfg.problems)
         done = store.finished(retry_failed)
         pending = [t for t in tasks if t["key"] not in done]
+        if pending and scheduler is None:  # the task processes at once here (a scheduler's workers are elsewhere)
+            from ...memory import check_campaign_memory
+
+            check_campaign_memory([p.field for p in cfg.problems if any(t["problem"] == p.name for t in pending)],
+                                  workers)
         counts = dict(ran=0, failed=0, lost=0)
         bar = None
         if progress:
