@@ -98,29 +98,29 @@ def _main(argv: Optional[Sequence[str]], parsed: Optional[Callable[[], None]] = 
     except KeyboardInterrupt:
         print("ompl-field: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except (MemoryError, OSError, ImportError) as exc:
-        if not _out_of_memory(exc):
-            raise
-        if args.verbose:
-            traceback.print_exc(file=sys.stderr)
-        loading = isinstance(exc, ImportError) or (isinstance(exc, OSError) and not _out_of_memory_errno(exc))
-        line = _too_small_to_start(f"loading a module failed: {_first_sentence(exc)}") if loading else None
-        print(line or _out_of_memory_line(exc), file=sys.stderr)
-        return EXIT_INPUT
     except Exception as exc:  # anything else: one line, exit 1 (with -v after its traceback)
         if args.verbose:
             traceback.print_exc(file=sys.stderr)
+        if _out_of_memory(exc):  # an allocation refused, or a module not loaded under ulimit -v: exit 2
+            loading = isinstance(exc, ImportError) or (isinstance(exc, OSError) and not _out_of_memory_errno(exc))
+            line = _too_small_to_start(f"loading a module failed: {_first_sentence(exc)}") if loading else None
+            print(line or _out_of_memory_line(exc), file=sys.stderr)
+            return EXIT_INPUT
         print(f"ompl-field: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_ERROR
 
 
 def _out_of_memory(exc: BaseException) -> bool:
     """A MemoryError, an OSError ENOMEM (an anonymous mapping refused), or under an
-    address-space limit a module that failed to load (its library's segments not mapped)."""
+    address-space limit a module whose library could not be mapped."""
+    import re
+
     from ..memory import address_space_limit
 
-    return (isinstance(exc, MemoryError) or _out_of_memory_errno(exc)
-            or (isinstance(exc, (ImportError, OSError)) and address_space_limit() is not None))
+    if isinstance(exc, MemoryError) or _out_of_memory_errno(exc):
+        return True
+    return (isinstance(exc, (ImportError, OSError)) and address_space_limit() is not None
+            and re.search(r"shared object|map segment|allocate memory", str(exc)) is not None)
 
 
 def _out_of_memory_errno(exc: BaseException) -> bool:
