@@ -362,24 +362,16 @@ def tour_searches_that_fit(rows: int, cols: int, cell_size: float, name: str, wa
 CAMPAIGN_SLOT_BYTES = 320 << 20
 
 
-def check_campaign_memory(fields: list, workers: int) -> int:
+def check_campaign_memory(shapes: list, workers: int) -> int:
     """Refuse (GridTooLargeError) a campaign whose ``workers`` task processes at once, each
     reading its field and planning on it (:func:`query_memory_bytes` of the largest of
-    ``fields``, the problems' field specs, plus :data:`CAMPAIGN_SLOT_BYTES`), would not
-    fit in the memory available; return the estimate otherwise. Each task process checks
-    its own query against its own address-space limit when it reads its field."""
-    from . import datasets
-    from ._rasterio_io import grid_shape
-
-    shapes = {}
-    for f in fields:
-        key = (f.get("demo", False), f.get("dem"), f.get("cell_size"))
-        if key not in shapes:
-            shapes[key] = (datasets.demo_field(90.0 if key[2] is None else float(key[2])).shape if key[0]
-                           else grid_shape(Path(str(f["dem"])), key[2]), str(f.get("name", f.get("dem"))), key[2])
+    ``shapes``, the problems' grids as ``(name, rows, cols)``, plus
+    :data:`CAMPAIGN_SLOT_BYTES`), would not fit in the memory available; return the
+    estimate otherwise. Each task process checks its own query against its own
+    address-space limit when it reads its field."""
     if not shapes:
         return 0
-    (rows, cols), name, _ = max(shapes.values(), key=lambda v: v[0][0] * v[0][1])
+    name, rows, cols = max(shapes, key=lambda v: int(v[1]) * int(v[2]))
     per = query_memory_bytes(rows, cols) + CAMPAIGN_SLOT_BYTES
     n = max(1, int(workers))
     need, avail = n * per, _available_physical()

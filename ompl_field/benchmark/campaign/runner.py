@@ -123,8 +123,7 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
         if pending and scheduler is None:  # the task processes at once here (a scheduler's workers are elsewhere)
             from ...memory import check_campaign_memory
 
-            check_campaign_memory([p.field for p in cfg.problems if any(t["problem"] == p.name for t in pending)],
-                                  workers)
+            check_campaign_memory(_grid_shapes([p.field for p in cfg.problems]), workers)
         counts = dict(ran=0, failed=0, lost=0)
         bar = None
         if progress:
@@ -156,6 +155,23 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
                               counts["failed"], counts["lost"], rows=store.task_rows())
     finally:
         store.close()
+
+
+def _grid_shapes(fields: list) -> list:
+    """``(name, rows, cols)`` of each distinct field spec's grid (the demo's from its cached
+    field, a GeoTIFF's from the DEM's header)."""
+    from ... import datasets
+    from ..._rasterio_io import grid_shape
+
+    out = {}
+    for f in fields:
+        key = (bool(f.get("demo", False)), f.get("dem"), f.get("cell_size"))
+        if key not in out:
+            cs = key[2]
+            rows, cols = (datasets.demo_field(90.0 if cs is None else float(cs)).shape if key[0]
+                          else grid_shape(Path(str(f["dem"])), None if cs is None else float(cs)))
+            out[key] = (str(f.get("name") or f.get("dem")), rows, cols)
+    return list(out.values())
 
 
 def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished: Callable[[dict, dict], None],
