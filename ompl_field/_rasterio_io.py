@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any, Callable, Optional, Protocol, TypeVar, ca
 
 import numpy as np
 
-from .crs import utm_crs_for  # the working CRS of a geographic DEM
+from .crs import horizontal_crs, utm_crs_for, vertical_units  # a geographic DEM's working CRS; its heights
 from .errors import RasterError
 from .outputs import atomic_write, output_set
 
@@ -165,7 +165,9 @@ def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fri
     with _open(dem, "DEM") as src:
         if src.crs is None:
             raise RasterError(f"{dem}: DEM has no CRS (georeference it, e.g. gdal_edit.py -a_srs)")
-        src_crs, src_tf = src.crs, src.transform
+        # the elevations' unit (the vertical CRS, else the band's units), the grid's CRS its horizontal part
+        z_factor, z_unit = vertical_units(src.crs, (src.units or (None,))[0], f"{dem}: DEM")
+        src_crs, src_tf = horizontal_crs(src.crs), src.transform
         src_h, src_w = src.height, src.width
         if src_h < 2 or src_w < 2:
             raise RasterError(f"{dem}: DEM must have at least 2x2 cells, has {src_h}x{src_w}")
@@ -206,6 +208,9 @@ def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fri
             z = _read_float32(src)
         except Exception as exc:  # rasterio raises several types for corrupt blocks
             raise RasterError(f"{dem}: cannot read DEM band 1 ({exc})") from None
+        if z_factor != 1.0:
+            z *= np.float32(z_factor)
+            log.info("%s: elevations in %s, converted to metres", dem, z_unit)
     if not resample:
         tf, dst = src_tf, z
     else:
@@ -223,31 +228,78 @@ def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fri
         right, bottom = left + cols * s, top - rows * s
         if lb[0] >= right or lb[2] <= left or lb[1] >= top or lb[3] <= bottom:
             raise RasterError(f"{landcover}: landcover does not overlap the DEM {dem}")
-        try:
-            lc_src = lsrc.read(1)
-        except Exception as exc:
-            raise RasterError(f"{landcover}: cannot read landcover band 1 ({exc})") from None
-        lnodata = lsrc.nodata
-        no = lc_src == lnodata if lnodata is not None else None
-        if np.issubdtype(lc_src.dtype, np.floating):
-            no = ~np.isfinite(lc_src) if no is None else no | ~np.isfinite(lc_src)
-            frac = ~no & (lc_src != np.round(lc_src))
-            if frac.any():
-                raise RasterError(f"{landcover}: landcover values must be integer class codes, found "
-                                  f"{float(lc_src[frac][0]):g} (is this an elevation raster?)")
-            del frac
-        src_arr = _codes_with_fill(lc_src, no)
-        del lc_src, no
-        lc = np.full((rows, cols), LANDCOVER_FILL, dtype=src_arr.dtype)
-        reproject(src_arr, lc, src_transform=lsrc.transform, src_crs=lsrc.crs, dst_transform=tf,
-                  dst_crs=dst_crs, resampling=Resampling.nearest, src_nodata=LANDCOVER_FILL,
-                  dst_nodata=LANDCOVER_FILL)
-        del src_arr
+        lc = _landcover_on_grid(lsrc, landcover, (rows, cols), tf, dst_crs)
     from affine import Affine
 
     tf = Affine(s, 0.0, tf.c, 0.0, -s, tf.f)
-    return cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=LANDCOVER_FILL,
-               landcover_name=str(landcover), source_crs=src_crs, copy=False)
+    field = cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=LANDCOVER_FILL,
+                landcover_name=str(landcover), source_crs=src_crs, copy=False)
+    if z_factor != 1.0:
+        setattr(field, "vertical_units", z_unit)  # (the command line's field summary names the conversion)
+    return field
+
+
+def _landcover_on_grid(lsrc: DatasetReader, landcover: Path, shape: tuple[int, int], tf: Any,
+                       dst_crs: Any) -> np.ndarray:
+    """The landcover's codes on the DEM's grid (nearest), :data:`LANDCOVER_FILL` where it
+    has no data or does not reach. GDAL's warper reads the source window by window into
+    the grid: memory for the grid's cells only, never the whole raster (a 20000² landcover
+    beside a 100² DEM). The codes land in a type with room for a sentinel no code takes
+    (int32 for 8- and 16-bit rasters, int64 for 32-bit ones, float64 for floating-point
+    ones: NaN), then :func:`_codes_with_fill` narrows them."""
+    from rasterio import band
+    from rasterio.enums import Resampling
+    from rasterio.warp import reproject
+
+    src_dt = np.dtype(lsrc.dtypes[0])
+    dt: np.dtype
+    if np.issubdtype(src_dt, np.floating):
+        dt, sentinel = np.dtype(np.float64), np.nan
+    elif src_dt.itemsize <= 2:
+        dt, sentinel = np.dtype(np.int32), float(np.iinfo(np.int32).min)
+    else:
+        dt, sentinel = np.dtype(np.int64), float(np.iinfo(np.int64).min)
+    out = np.full(shape, sentinel, dtype=dt)
+    try:
+        reproject(band(lsrc, 1), out, dst_transform=tf, dst_crs=dst_crs, resampling=Resampling.nearest,
+                  src_nodata=lsrc.nodata, dst_nodata=sentinel, warp_mem_limit=WARP_MEM_MB)
+    except Exception as exc:  # rasterio raises several types for corrupt blocks
+        raise RasterError(f"{landcover}: cannot read landcover band 1 ({str(exc).splitlines()[0]})") from None
+    no = np.isnan(out) if dt.kind == "f" else out == int(sentinel)
+    if dt.kind == "f":
+        frac = ~no & (out != np.round(out))
+        if frac.any():
+            raise RasterError(f"{landcover}: landcover values must be integer class codes, found "
+                              f"{float(out[frac][0]):g} (is this an elevation raster?)")
+        del frac
+    return _codes_with_fill(out, no if no.any() else None)
+
+
+#: GDAL's warper's working memory, in MB, while the landcover is read into the DEM's grid
+#: (its source windows and their grid cells; within :data:`ompl_field.memory.ADDRESS_SPACE_RESERVE`).
+WARP_MEM_MB = 32
+
+
+def grid_shape(dem: Path, cell_size: Optional[float]) -> tuple[int, int]:
+    """The (rows, cols) of the grid :func:`read_field` makes of ``dem`` at ``cell_size``
+    (None: the DEM's own), from the raster's header only."""
+    from rasterio.warp import calculate_default_transform
+
+    with _open(dem, "DEM") as src:
+        crs, tf, h, w, bounds = horizontal_crs(src.crs), src.transform, src.height, src.width, src.bounds
+    if crs is None:
+        raise RasterError(f"{dem}: DEM has no CRS (georeference it, e.g. gdal_edit.py -a_srs)")
+    dst = crs
+    if crs.is_geographic:
+        from rasterio.warp import transform as wtransform
+
+        xs, ys = wtransform(crs, "EPSG:4326", [(bounds.left + bounds.right) / 2], [(bounds.bottom + bounds.top) / 2])
+        dst = utm_crs_for(xs[0], ys[0])
+    elif cell_size is None:
+        return int(h), int(w)
+    kw = {} if cell_size is None else {"resolution": check_cell_size(cell_size)}
+    _, w1, h1 = calculate_default_transform(crs, dst, w, h, *bounds, **kw)
+    return int(h1), int(w1)
 
 
 def resample_field(field: G, cell_size: float) -> G:

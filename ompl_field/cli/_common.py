@@ -154,8 +154,11 @@ def field_line(field: Any, pcrs: Any = None) -> str:
     """The summary's first line: the field, its working CRS and the CRS of the points."""
     i = field_info(field, pcrs)
     src = f", read from {i['source_crs']}" if i["source_crs"] != i["crs"] else ""
+    unit = getattr(field, "vertical_units", None)  # set where the DEM's heights were not in metres
+    units = "" if unit is None else (f"; elevations in {unit.replace('foot', 'feet') if 'foot' in unit else unit + 's'},"
+                                     f" converted to metres")
     return (f"field {i['name']}: {i['shape'][0]}x{i['shape'][1]} cells of {i['cell_size']:g} m, "
-            f"working CRS {i['crs']}{src}; points in {i['points_crs']}")
+            f"working CRS {i['crs']}{src}; points in {i['points_crs']}{units}")
 
 
 def parse_xy(text: str, flag: str, field: Any = None) -> tuple[float, float]:
@@ -242,13 +245,14 @@ def demo_field(cell_size: Optional[float]) -> FieldModel:
 
 def _too_large(exc: GridTooLargeError, given: bool) -> str:
     """The memory refusal in the flags' terms."""
-    from ..memory import format_bytes
+    from ..memory import format_bytes, too_large_hint
 
-    fit = (f"--cell-size {exc.fitting_cell_size:g} or more would fit" if math.isfinite(exc.fitting_cell_size)
-           else "the source raster alone does not fit (crop it)")
+    fit = too_large_hint(exc.fitting_cell_size, exc.source_cells, exc.ulimit_kib, "--cell-size",
+                         "the source raster alone does not fit (crop it)")
+    under = f" under {exc.limit}" if exc.ulimit_kib else ""
     return (f"{f'--cell-size {exc.cell_size:g}: ' if given else ''}{exc.name}: a {exc.rows}x{exc.cols} grid of "
             f"{exc.cell_size:g} m cells needs about {format_bytes(exc.needed)} of memory to plan on, but only "
-            f"{format_bytes(exc.available)} is available; {fit}")
+            f"{format_bytes(exc.available)} is available{under}; {fit}")
 
 
 def load_field(args: argparse.Namespace) -> FieldModel:

@@ -133,6 +133,10 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
         store.check_writable()
         done = store.finished(retry_failed)
         pending = [t for t in tasks if t["key"] not in done]
+        if pending and scheduler is None:  # the task processes at once here (a scheduler's workers are elsewhere)
+            from ...memory import check_campaign_memory
+
+            check_campaign_memory(_grid_shapes([p.field for p in cfg.problems]), workers)
         counts = dict(ran=0, failed=0, lost=0)
         bar = None
         if progress:
@@ -165,6 +169,23 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
                               counts["failed"], counts["lost"], rows=store.task_rows(), why_lost="".join(why[:1]))
     finally:
         store.close()
+
+
+def _grid_shapes(fields: list) -> list:
+    """``(name, rows, cols)`` of each distinct field spec's grid (the demo's from its cached
+    field, a GeoTIFF's from the DEM's header)."""
+    from ... import datasets
+    from ..._rasterio_io import grid_shape
+
+    out = {}
+    for f in fields:
+        key = (bool(f.get("demo", False)), f.get("dem"), f.get("cell_size"))
+        if key not in out:
+            cs = key[2]
+            rows, cols = (datasets.demo_field(90.0 if cs is None else float(cs)).shape if key[0]
+                          else grid_shape(Path(str(f["dem"])), None if cs is None else float(cs)))
+            out[key] = (str(f.get("name") or f.get("dem")), rows, cols)
+    return list(out.values())
 
 
 def _worker_wait_s() -> float:
