@@ -1,25 +1,34 @@
 """Outputs: every file is written to a temporary beside its destination and renamed into
-place; output sets (all files replaced or none); the registry of temporaries and child
-processes that an interrupted command line (:mod:`ompl_field.cli`) removes before it
-leaves.
+place; output sets (all files replaced or none, committed under a lock with a rollback);
+the registry of temporaries and child processes that an interrupted command line
+(:mod:`ompl_field.cli`) removes before it leaves. What a destination may be, the
+temporaries' names and the locks: :mod:`ompl_field.output_files`.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import secrets
 import tempfile
 import threading
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, Optional, Union
 
 from .errors import FieldError
+from .output_files import backup_name, clean_stale, lock_path, temp_prefix, try_lock, unlock, why_not_replaceable
 
 if TYPE_CHECKING:
     import subprocess
 
 #: A destination file: a path or its string.
 Dest = Union[str, "os.PathLike[str]"]
+
+
+class OutputError(Exception):
+    """An output set could not be renamed into place; every destination was restored to
+    what it was before (the message says so, or names what could not be restored)."""
 
 # -- outputs: temporaries, output sets, what an interrupt must clean up -----------------
 #
@@ -141,7 +150,8 @@ def atomic_path(dest: Path) -> Path:
     dest = Path(dest)
     with _settling():
         dest.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=dest.suffix, dir=dest.parent)
+        clean_stale(dest.parent)  # what earlier killed runs left here
+        fd, tmp = tempfile.mkstemp(prefix=temp_prefix(dest), suffix=dest.suffix, dir=dest.parent)
         with _Inflight.lock:
             _Inflight.temps.add(tmp)
         os.close(fd)
@@ -149,10 +159,12 @@ def atomic_path(dest: Path) -> Path:
 
 
 def _unwritable(dest: Path) -> Optional[str]:
-    """Why ``dest`` cannot be written (None when it can): it is a folder, or the nearest
-    existing folder above it is not a folder or refuses a new file."""
-    if dest.is_dir():
-        return "it is a directory"
+    """Why ``dest`` cannot be written (None when it can): it is an input, not a regular
+    file (:func:`~ompl_field.output_files.why_not_replaceable`), or the nearest existing
+    folder above it is not a folder or refuses a new file."""
+    reason = why_not_replaceable(dest)
+    if reason:
+        return reason
     up = dest.parent
     while not up.exists() and up != up.parent:
         up = up.parent
@@ -167,11 +179,17 @@ def _unwritable(dest: Path) -> Optional[str]:
 
 
 def check_writable(paths: Iterable[Optional[Dest]], what: str = "output") -> None:
-    """Raise FieldError naming the first of ``paths`` that cannot be written; writes nothing
-    but a probe file (removed at once), so it can run before any planning."""
+    """Raise FieldError naming the first of ``paths`` that cannot be written (or that is
+    given twice: one file would overwrite the other); writes nothing but a probe file
+    (removed at once), so it can run before any planning."""
+    seen: dict[str, Dest] = {}
     for p in paths:
         if p is None:
             continue
+        key = str(Path(p).resolve())
+        if key in seen:
+            raise FieldError(f"cannot write {p} ({what}): it is also {seen[key]}, another output of the command")
+        seen[key] = p
         reason = _unwritable(Path(p))
         if reason:
             raise FieldError(f"cannot write {p} ({what}): {reason}")
@@ -207,16 +225,113 @@ class OutputSet:
         self.staged.clear()
 
     def commit(self) -> None:
+        """Rename every staged file into place, all or none: each destination's old file is
+        kept aside (a hard link, else moved) until the last rename is done, and put back if
+        any rename fails (OutputError). The destinations' locks are held meanwhile, so two
+        commands writing the same files commit one after the other (the second waits)."""
         for dest in self.staged:
-            if dest.is_dir():
-                raise FieldError(f"cannot write {dest}: it is a directory")
+            reason = why_not_replaceable(dest)
+            if reason:
+                raise FieldError(f"cannot write {dest}: {reason}")
         mode = 0o666 & ~_umask()  # mkstemp makes 0600; outputs follow the umask
-        with _settling():  # an interrupt waits until every file is in place
-            for dest, tmp in list(self.staged.items()):
-                os.chmod(tmp, mode)
+        locks = _lock_all(list(self.staged))
+        try:
+            with _settling():  # an interrupt waits until every file is in place (or restored)
+                _replace_all(self.staged, mode)
+        finally:
+            for dest, fd in locks:
+                _forget(lock_path(dest))
+                unlock(dest, fd)
+
+
+#: Seconds between two attempts at a lock another command holds.
+LOCK_POLL_S = 0.02
+
+
+def _lock_all(dests: list[Path]) -> list[tuple[Path, int]]:
+    """Take every destination's lock, in one order for every process (no deadlock), each
+    registered as a temporary once taken (an interrupt removes it); waits for a lock that
+    another process holds, where an interrupt may end the command."""
+    held: list[tuple[Path, int]] = []
+    try:
+        for dest in sorted(dests, key=str):
+            while True:
+                with _settling():
+                    fd = try_lock(dest)
+                    if fd is not None:
+                        held.append((dest, fd))
+                        with _Inflight.lock:
+                            _Inflight.temps.add(str(lock_path(dest)))
+                if fd is not None:
+                    break
+                time.sleep(LOCK_POLL_S)
+    except BaseException:
+        for dest, fd in held:
+            _forget(lock_path(dest))
+            unlock(dest, fd)
+        raise
+    return held
+
+
+def _keep_old(dest: Path, token: str) -> Optional[tuple[Path, bool]]:
+    """Keep ``dest``'s current file aside: (its backup, whether it was moved rather than
+    hard-linked), or None when there is none."""
+    if not os.path.lexists(dest):
+        return None
+    backup = backup_name(dest, token)
+    try:
+        os.link(dest, backup, follow_symlinks=False)
+        return backup, False
+    except OSError:  # a file system without hard links: move it aside
+        os.rename(dest, backup)
+        return backup, True
+
+
+def _replace_all(staged: dict[Path, Path], mode: int) -> None:
+    token = secrets.token_hex(4)
+    done: list[tuple[Path, Optional[Path]]] = []
+    try:
+        for dest, tmp in list(staged.items()):
+            os.chmod(tmp, mode)
+            old = _keep_old(dest, token)
+            try:
                 os.replace(tmp, dest)
-                _forget(tmp)
-                del self.staged[dest]
+            except BaseException:
+                if old is not None:
+                    if old[1]:
+                        os.replace(old[0], dest)
+                    else:
+                        os.unlink(old[0])
+                raise
+            _forget(tmp)
+            del staged[dest]
+            done.append((dest, None if old is None else old[0]))
+    except BaseException as exc:
+        lost = _roll_back(done)
+        what = f"{dest}: {exc.strerror or exc}" if isinstance(exc, OSError) else f"{dest}: {exc!r}"
+        if lost:
+            raise OutputError(f"cannot write {what}; could not restore {'; '.join(lost)}") from exc
+        raise OutputError(f"cannot write {what}; no output was replaced (the previous files are as they "
+                          f"were)") from exc
+    for _, backup in done:
+        if backup is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(backup)
+
+
+def _roll_back(done: list[tuple[Path, Optional[Path]]]) -> list[str]:
+    """Put every replaced destination back as it was; returns what could not be."""
+    lost = []
+    for dest, backup in reversed(done):
+        try:
+            if backup is None:
+                os.unlink(dest)  # it did not exist before
+            else:
+                os.replace(backup, dest)
+        except OSError as exc:
+            lost.append(f"{dest} ({exc.strerror or exc}; the previous file is kept as {backup})"
+                        if backup else f"{dest} ({exc.strerror or exc})")
+    return lost
 
 
 def current_output_set() -> Optional[OutputSet]:

@@ -68,6 +68,7 @@ def _main(argv: Optional[Sequence[str]], parsed: Optional[Callable[[], None]] = 
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="ompl-field: %(message)s", stream=sys.stderr)
     from ..errors import FieldError, NoRouteError
+    from ..outputs import OutputError
     from ._interrupt import run_interruptibly
 
     try:
@@ -78,6 +79,9 @@ def _main(argv: Optional[Sequence[str]], parsed: Optional[Callable[[], None]] = 
     except (FieldError, InputError) as exc:
         print(f"ompl-field: error: {exc}", file=sys.stderr)
         return EXIT_INPUT
+    except OutputError as exc:  # the set could not be renamed into place (and was restored)
+        print(f"ompl-field: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
     except TimeoutError as exc:
         print(f"ompl-field: out of time: {exc}", file=sys.stderr)
         return EXIT_ERROR

@@ -19,7 +19,7 @@ __all__ = ["EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE", "EXIT_INTERRUP
            "ArgumentParser", "normalise_argv", "check_positive", "mute_planner_status",
            "parse_xy", "points_crs", "info_points_crs", "read_point", "field_info", "field_line", "add_verbose",
            "planner_arg", "add_field_args", "load_field", "quiet_ompl", "write_route_outputs", "print_json",
-           "progress_bar", "stage", "PROGRESS_DELAY_ENV"]
+           "progress_bar", "stage", "PROGRESS_DELAY_ENV", "check_outputs", "check_route_out", "input_files"]
 
 EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_NOROUTE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -286,14 +286,52 @@ def quiet_ompl() -> None:
     ou.setLogLevel(ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_ERROR)
 
 
-def check_route_out(args: argparse.Namespace) -> None:
-    """``--out`` (a GeoJSON with its CSV and PNG beside it): writable, checked before
-    anything is loaded or planned."""
-    if args.out:
-        from ..export import route_set_paths
-        from ..outputs import check_writable
+#: The flags whose value may name an input file of the command.
+INPUT_FLAGS = ("dem", "landcover", "friction", "vehicle", "targets", "config")
 
-        check_writable(route_set_paths(args.out), "--out")
+
+def input_files(args: argparse.Namespace) -> list[tuple[Path, str]]:
+    """The input files named on the command line (those that exist), as ``(path, flag)``."""
+    import os
+
+    out = []
+    for name in INPUT_FLAGS:
+        v = getattr(args, name, None)
+        if isinstance(v, (str, Path)) and str(v) and os.path.lexists(v):
+            out.append((Path(v), f"--{name}" if name != "config" else "CONFIG"))
+    return out
+
+
+def check_outputs(args: argparse.Namespace, outputs: Sequence[tuple[Sequence[Optional[Path]], str]],
+                  inputs: Sequence[tuple[Path, str]] = ()) -> None:
+    """Every output the command will write (``[(paths, flag)]``, the derived names too:
+    a route's CSV and PNG, bench's proxy log, the plots of a prefix), checked before
+    anything is loaded or planned: none is one of the command's inputs (by path or by
+    file, so links are caught too; :func:`input_files` and ``inputs``), none is named
+    twice, each is nothing yet or a regular file in a folder that takes a new file."""
+    from ..errors import FieldError
+    from ..output_files import protect_inputs
+    from ..outputs import check_writable
+
+    protect_inputs([*input_files(args), *inputs])  # also refused when the set is committed
+    seen: dict[str, str] = {}
+    for paths, flag in outputs:
+        for p in paths:
+            if p is None:
+                continue
+            key = str(Path(p).resolve())
+            if key in seen:
+                raise FieldError(f"cannot write {p} ({flag}): the command writes another of its outputs to the "
+                                 f"same file ({seen[key]})")
+            seen[key] = f"{flag} {p}"
+            check_writable([p], flag)
+
+
+def check_route_out(args: argparse.Namespace) -> None:
+    """``--out`` (a GeoJSON with its CSV and PNG beside it): see :func:`check_outputs`."""
+    from ..export import route_set_paths
+
+    check_outputs(args, [(route_set_paths(args.out) if args.out else [], "--out")])
 
 
 def write_route_outputs(field: FieldModel, routes: Sequence[tuple[Any, ...]], geojson: Path, title: str) -> list[str]:

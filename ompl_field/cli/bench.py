@@ -7,8 +7,8 @@ import sys
 import time
 from pathlib import Path
 
-from ._common import (EXIT_OK, InputError, add_field_args, check_positive, field_info, field_line, load_field,
-                      points_crs, print_json, quiet_ompl, read_point)
+from ._common import (EXIT_OK, InputError, add_field_args, check_outputs, check_positive, field_info, field_line,
+                      load_field, points_crs, print_json, quiet_ompl, read_point)
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -55,7 +55,7 @@ def run_planners(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..outputs import check_writable, output_set
+    from ..outputs import output_set
     from ..benchmark import PROXY_PLANNERS, check_planners, check_run, plot_paths, run_benchmark, seed_ompl
     from ..problem import make_setup
     from ..vehicles import vehicle
@@ -69,11 +69,9 @@ def run(args: argparse.Namespace) -> int:
     log = check_run(args.time, args.runs, args.log)  # before the field is loaded
     vehicle(args.vehicle)
     proxy = [n for n in names if n in PROXY_PLANNERS]
-    check_writable([log] + ([log.with_name(log.stem + ".proxy.log")] if proxy and len(proxy) < len(names) else []),
-                   "--log")  # run_benchmark's second log, when both experiments run
-    check_writable([args.db], "--db")
-    if args.plots:
-        check_writable(plot_paths(args.plots), "--plots")
+    check_outputs(args, [  # run_benchmark's second log, when both experiments run
+        ([log] + ([log.with_name(log.stem + ".proxy.log")] if proxy and len(proxy) < len(names) else []), "--log"),
+        ([args.db], "--db"), (plot_paths(args.plots) if args.plots else [], "--plots")])
     quiet_ompl()
     seed_ompl(args.seed)  # before anything starts OMPL's generator (make_setup does)
     field = load_field(args)

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ._common import EXIT_ERROR, EXIT_OK, InputError, print_json, quiet_ompl
+from ._common import EXIT_ERROR, EXIT_OK, InputError, check_outputs, print_json, quiet_ompl
 
 
 def add_parser(sub: Any) -> None:
@@ -35,6 +35,7 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler is not None and not args.scheduler.strip():
         raise InputError("--scheduler must be an address such as tcp://host:8786")
     cfg = load_config(args.config, database=args.db)
+    _check_campaign_outputs(args, cfg)
     if args.list:
         done = set()
         if cfg.database.exists():
@@ -70,3 +71,18 @@ def run(args: argparse.Namespace) -> int:
               "run the same command again to resume", file=sys.stderr)
         return EXIT_ERROR
     return EXIT_OK
+
+
+def _check_campaign_outputs(args: argparse.Namespace, cfg: Any) -> None:
+    """The database and the plots' folder are none of the campaign's inputs (the campaign
+    file, the rasters and files it names) and neither is a device, a FIFO or a link."""
+    from ..errors import FieldError
+    from ..output_files import why_not_replaceable
+
+    inputs = [(Path(p.field[k]), f"{args.config}: fields {k}") for p in cfg.problems for k in ("dem", "landcover")
+              if k in p.field]
+    check_outputs(args, [([cfg.database], "--db" if args.db is not None else f"{args.config}: database")], inputs)
+    if args.plots is not None:
+        reason = why_not_replaceable(args.plots) if not args.plots.is_dir() else None
+        if reason:
+            raise FieldError(f"cannot write plots into {args.plots} (--plots): {reason}")

@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from ..terrain import FieldModel
 
-from ._common import (EXIT_OK, check_positive, demo_field, field_info, field_line, mute_planner_status, print_json,
-                      quiet_ompl, write_route_outputs)
+from ._common import (EXIT_OK, check_outputs, check_positive, demo_field, field_info, field_line,
+                      mute_planner_status, print_json, quiet_ompl, write_route_outputs)
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -30,7 +30,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 def run(args: argparse.Namespace) -> int:
     from .. import datasets
-    from ..outputs import check_writable, output_set
+    from ..outputs import output_set
     from ..export import route_set_paths, write_json
     from ..planner import plan_configs
     from ..route import route_table
@@ -38,8 +38,8 @@ def run(args: argparse.Namespace) -> int:
 
     outdir = Path(args.out)
     sets = ["route_A_B"] + ([] if args.no_tour else ["tour_medium", "tour_large"])
-    check_writable([*(p for n in sets for p in route_set_paths(outdir / f"{n}.geojson")), outdir / "summary.json"],
-                   "--out")
+    check_outputs(args, [([*(p for n in sets for p in route_set_paths(outdir / f"{n}.geojson")),
+                           outdir / "summary.json"], "--out")])
     quiet_ompl()
     mute_planner_status()
     check_positive(args.time, "--time", "seconds", inf=True)  # inf: no limit
