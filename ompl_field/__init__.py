@@ -8,11 +8,47 @@ needs them.
 
 from __future__ import annotations
 
-import importlib as _importlib
-import logging as _logging
-from typing import TYPE_CHECKING, Any
+import os as _os
+import signal as _signal
+import sys as _sys
+from types import FrameType as _FrameType
+from typing import Optional as _Optional
 
-from .errors import (FieldError, FrictionError, ImpassablePointError, NoRouteError, OutOfBoundsError,
+
+def _cli_process() -> bool:
+    """Whether this process is the ``ompl-field`` command: its console script, or
+    ``python -m ompl_field.cli`` (while ``-m`` locates a module, ``sys.argv[0]`` is "-m")."""
+    script = getattr(_sys.modules.get("__main__"), "__file__", None) or ""
+    if _os.path.basename(script) == "ompl-field":
+        return True
+    argv = list(getattr(_sys, "orig_argv", ()))
+    if _sys.argv[:1] != ["-m"] or "-m" not in argv:
+        return False
+    return argv[argv.index("-m") + 1:argv.index("-m") + 2] == ["ompl_field.cli"]
+
+
+def _leave_on_signal(signum: int, frame: _Optional[_FrameType]) -> None:
+    """Ctrl-C or SIGTERM before the command line's own handler is installed: nothing has
+    been written yet, so the line and the exit code are all there is to do (the same as
+    ``ompl_field.cli._interrupt.SIGNALS``)."""
+    term = signum == _signal.SIGTERM
+    _os.write(2, b"ompl-field: terminated\n" if term else b"ompl-field: interrupted\n")
+    _os._exit(143 if term else 130)
+
+
+# Only in the command's own process (a script importing ompl_field keeps Python's
+# KeyboardInterrupt): from the package's first line, so that a signal while the command
+# line's modules are imported is one line and its exit code, never a traceback; the
+# command line installs its full handler (which also removes temporaries) in entry().
+if _cli_process():
+    for _sig in (_signal.SIGINT, _signal.SIGTERM):
+        _signal.signal(_sig, _leave_on_signal)
+
+import importlib as _importlib  # noqa: E402
+import logging as _logging  # noqa: E402
+from typing import TYPE_CHECKING, Any  # noqa: E402
+
+from .errors import (FieldError, FrictionError, ImpassablePointError, NoRouteError, OutOfBoundsError,  # noqa: E402
                      RasterError, TourError, VehicleError)
 
 _logging.getLogger("ompl_field").addHandler(_logging.NullHandler())

@@ -110,12 +110,15 @@ def entry(argv: Optional[Sequence[str]] = None) -> None:
     collector is held while the command's modules are imported: their objects live until
     the process leaves, and its passes over them took ``plan --demo`` 0.085 s of its 0.8 s
     (0.025 s with them held and then frozen, :func:`_imports_done`)."""
-    from ._interrupt import flush_std_streams, interrupted_exit
+    from ._interrupt import SIGNALS, flush_std_streams, interrupted_exit, signal_exit
 
     if threading.current_thread() is threading.main_thread():
-        # from the start: Ctrl-C while the package's heavy modules (OMPL, numba) are
-        # imported and the arguments parsed is one line and exit 130 too
-        signal.signal(signal.SIGINT, lambda *_: interrupted_exit())
+        # Ctrl-C or SIGTERM while the package's heavy modules (OMPL, numba) are imported
+        # and the arguments parsed is one line and its exit code too (the console script
+        # and ``python -m`` have had the same from the package's first line, see
+        # ompl_field/__init__.py)
+        for sig in SIGNALS:
+            signal.signal(sig, signal_exit)
     held = gc.isenabled()
     if held:
         gc.disable()
@@ -128,6 +131,7 @@ def entry(argv: Optional[Sequence[str]] = None) -> None:
     except KeyboardInterrupt:  # while parsing, before the command's handler is installed
         interrupted_exit()
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the command is over: only leaving remains
+        for sig in SIGNALS:  # the command is over: only leaving remains
+            signal.signal(sig, signal.SIG_IGN)
     flush_std_streams()
     os._exit(code)

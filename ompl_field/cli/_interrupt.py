@@ -1,11 +1,14 @@
 """Ctrl-C on the command line: one line ``ompl-field: interrupted``, exit 130, no temporary
-file left, no output set half replaced.
+file left, no output set half replaced. SIGTERM is handled the same way, with the line
+``ompl-field: terminated`` and exit 143 (128 + 15, as a shell reports a process that
+SIGTERM ended). SIGKILL cannot be handled: the temporaries of such a run carry its PID in
+their names and a later run removes them (``ompl_field.output_files.clean_stale``).
 
 A KeyboardInterrupt raised inside a Python callback that C++ (an OMPL planner) or numba
 called aborts the process or turns into a SystemError, so the command line's SIGINT
 handler never raises. The command runs in a worker thread while the main thread only
 waits (Python runs signal handlers on the main thread, between bytecodes: a C++ call that
-blocked the main thread would delay them). On SIGINT the handler kills the registered
+blocked the main thread would delay them). On SIGINT (or SIGTERM) the handler kills the registered
 child processes and the multiprocessing ones (a campaign's local Dask workers), removes
 every registered temporary output, writes the line and leaves with ``os._exit(130)`` at
 once: wherever the work is (reading rasters, building the lattice, the kernel, an OMPL
@@ -26,10 +29,18 @@ import threading
 from types import FrameType
 from typing import Any, Callable, Optional
 
-__all__ = ["run_interruptibly", "interrupted_exit", "flush_std_streams", "LINE", "PROFILE_ENV"]
+__all__ = ["run_interruptibly", "interrupted_exit", "flush_std_streams", "LINE", "PROFILE_ENV", "SIGNALS",
+           "signal_exit", "TERMINATED_LINE", "EXIT_TERMINATED"]
 
 LINE = "ompl-field: interrupted"
 EXIT_INTERRUPTED = 130
+TERMINATED_LINE = "ompl-field: terminated"
+EXIT_TERMINATED = 143
+
+#: The signals the command line handles: signal -> (its line, its exit code). The same
+#: pairs are installed by ``ompl_field/__init__.py`` from the process's start (see there).
+SIGNALS: dict[int, tuple[str, int]] = {signal.SIGINT: (LINE, EXIT_INTERRUPTED),
+                                      signal.SIGTERM: (TERMINATED_LINE, EXIT_TERMINATED)}
 
 
 def _quiet_unlink(path: bytes) -> None:
@@ -53,9 +64,10 @@ def _gil_holding_calls() -> tuple[Callable[[bytes], Any], Callable[[int], Any],
         return _quiet_unlink, (lambda us: None), os.write, os._exit
 
 
-def interrupted_exit() -> None:
+def interrupted_exit(signum: int = signal.SIGINT) -> None:
     """Kill the registered children and the multiprocessing ones, remove every registered
-    temporary, write the line and end the process (exit 130).
+    temporary, write the signal's line and end the process with its exit code (SIGINT:
+    130, SIGTERM: 143; see :data:`SIGNALS`).
 
     The command's worker thread may still be running. Temporaries cannot be registered
     meanwhile (the registry's lock is held), and the removal, the line and the exit are
@@ -68,7 +80,8 @@ def interrupted_exit() -> None:
     silence = getattr(get_reporter(), "silence", None)
     if silence is not None:
         silence()  # a progress bar draws no more: the line below clears what it drew
-    line = (("\r\x1b[K" if os.isatty(2) else "") + LINE + "\n").encode()  # over a progress bar or ^C
+    text, code = SIGNALS.get(signum, SIGNALS[signal.SIGINT])
+    line = (("\r\x1b[K" if os.isatty(2) else "") + text + "\n").encode()  # over a progress bar or ^C
     unlink, pause, write, leave = _gil_holding_calls()
     with registry_lock():
         try:
@@ -82,7 +95,7 @@ def interrupted_exit() -> None:
                 unlink(p)
             write(2, line)
         finally:
-            leave(EXIT_INTERRUPTED)
+            leave(code)
 
 
 def _kill_process_pools() -> None:
@@ -105,10 +118,16 @@ def _kill_process_pools() -> None:
             pass
 
 
-def _on_sigint(signum: int, frame: Optional[FrameType]) -> None:
+def _on_signal(signum: int, frame: Optional[FrameType]) -> None:
     from ..outputs import when_settled
 
-    when_settled(interrupted_exit)  # never raises into C++ or numba
+    when_settled(lambda: interrupted_exit(signum))  # never raises into C++ or numba
+
+
+def signal_exit(signum: int, frame: Optional[FrameType] = None) -> None:
+    """A handler that ends the process at once (:func:`interrupted_exit`), for the time
+    around a command (imports, parsing) when nothing is being renamed into place."""
+    interrupted_exit(signum)
 
 
 #: A file to write a cProfile of the command to (pstats format; the command runs in a
@@ -132,7 +151,7 @@ def _call(fn: Callable[..., Any], args: tuple) -> Any:
 
 
 def run_interruptibly(fn: Callable[..., Any], *args: Any) -> Any:
-    """``fn(*args)`` with the command line's SIGINT handling; returns its result or raises
+    """``fn(*args)`` with the command line's SIGINT and SIGTERM handling; returns its result or raises
     its exception (with its traceback). Off the main thread (no signal handler can be
     installed there) it simply calls ``fn``."""
     if threading.current_thread() is not threading.main_thread():
@@ -145,14 +164,15 @@ def run_interruptibly(fn: Callable[..., Any], *args: Any) -> Any:
         except BaseException as exc:  # handed to the main thread
             box["error"] = exc
 
-    previous = signal.signal(signal.SIGINT, _on_sigint)
+    previous = {sig: signal.signal(sig, _on_signal) for sig in SIGNALS}
     try:
         worker = threading.Thread(target=work, name="ompl-field-command", daemon=True)
         worker.start()
         while worker.is_alive():
             worker.join(0.5)  # interruptible: the handler runs here
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     if "error" in box:
         raise box.pop("error")
     return box.get("result")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 from ._common import (EXIT_OK, InputError, add_field_args, check_positive, check_route_out, field_info, field_line,
                       info_points_crs, load_field, mute_planner_status, planner_arg, print_json, progress_bar,
@@ -42,7 +43,6 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 def run(args: argparse.Namespace) -> int:
     from ..planner import PAPER_BASELINES, plan_configs
-    from ..route import route_table
     from ..vehicles import vehicle
 
     check_route_out(args)
@@ -74,24 +74,36 @@ def run(args: argparse.Namespace) -> int:
         pcrs = info_points_crs(args, field)  # for the summary's CRS names only
         start = read_point(args, field, args.start, "--start")
         goal = read_point(args, field, args.goal, "--goal")
+        if start == goal:
+            raise InputError(f"--start {args.start} and --goal {args.goal} are the same point "
+                             f"({start[0]:.3f},{start[1]:.3f}): there is no route to plan")
         with stage("planning"):
             routes = plan_configs(field, veh, start, goal, [(name, cfg)], args.time)
         out = {"command": "plan", "field": field_info(field, pcrs), "vehicle": veh.name, "start": start,
                "goal": goal, **routes[0][1].stats(), "seconds": routes[0][2]}
+        text = _summary(args, name, field, pcrs, routes)  # before anything is written: nothing fails after
         if args.out:
             with stage("writing"):  # the map adds the vehicle and energy
                 out["files"] = write_route_outputs(field, routes, args.out, field.name)
     if args.json:
         print_json(out)
     else:
-        print(field_line(field, pcrs))
-        print(route_table(routes))
-        ex = routes[0][1].extra
-        if "lattice_energy_j" in ex and name.startswith("energy-astar"):
-            lat, ref = ex["lattice_energy_j"], ex["refined_energy_j"]
-            what = (f"refined {ref:.6g} J ({100.0 * (ref - lat) / lat:+.2f} %), an upper bound of the continuous "
-                    f"optimum" if args.refine else "not refined (--refine)")
-            print(f"lattice optimum (over the {args.moves}-direction move set) {lat:.6g} J; {what}")
+        print(text)
         for f in out.get("files", []):
             print(f"wrote {f}")
     return EXIT_OK
+
+
+def _summary(args: argparse.Namespace, name: str, field: Any, pcrs: Any, routes: list) -> str:
+    """The result lines of the text output (without the files written)."""
+    from ..route import route_table
+
+    lines = [field_line(field, pcrs), route_table(routes)]
+    ex = routes[0][1].extra
+    if "lattice_energy_j" in ex and name.startswith("energy-astar"):
+        lat, ref = ex["lattice_energy_j"], ex["refined_energy_j"]
+        change = f" ({100.0 * (ref - lat) / lat:+.2f} %)" if lat else ""
+        what = (f"refined {ref:.6g} J{change}, an upper bound of the continuous optimum" if args.refine
+                else "not refined (--refine)")
+        lines.append(f"lattice optimum (over the {args.moves}-direction move set) {lat:.6g} J; {what}")
+    return "\n".join(lines)
