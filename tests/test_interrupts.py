@@ -9,8 +9,10 @@ to the child's process group, as a terminal's Ctrl-C does. No guessed sleeps.
 
 import json
 import os
+import re
 import select
 import signal
+import socket
 import subprocess
 import sys
 import textwrap
@@ -119,9 +121,9 @@ CHILD = textwrap.dedent(r'''
 OLD = {"route.geojson": "old geojson", "route.csv": "old csv", "route.png": "old png"}
 
 
-def interrupt_at(stage, args, cwd, env=None, timeout=180):
-    """Run the CLI with the stage hook, SIGINT its process group once it is in ``stage``;
-    returns (returncode, stdout, stderr)."""
+def interrupt_at(stage, args, cwd, env=None, timeout=180, sig=signal.SIGINT):
+    """Run the CLI with the stage hook, send ``sig`` (SIGINT) to its process group once it
+    is in ``stage``; returns (returncode, stdout, stderr)."""
     r, w = os.pipe()
     full_env = {**os.environ, "OF_TEST_STAGE": stage, "OF_TEST_MARK_FD": str(w), **(env or {})}
     p = subprocess.Popen([sys.executable, "-c", CHILD, *map(str, args)], stdout=subprocess.PIPE,
@@ -134,7 +136,7 @@ def interrupt_at(stage, args, cwd, env=None, timeout=180):
             p.kill()
             out, err = p.communicate()
             pytest.fail(f"the child never reached stage {stage!r} (rc {p.returncode}): {err[-2000:]}")
-        os.killpg(p.pid, signal.SIGINT)
+        os.killpg(p.pid, sig)
         out, err = p.communicate(timeout=timeout)
     finally:
         os.close(r)
@@ -282,3 +284,54 @@ def test_interrupt_while_the_heavy_modules_are_imported():
     ''')
     p = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, timeout=300)
     assert (p.returncode, p.stderr) == (130, "ompl-field: interrupted\n"), p.stderr[-2000:]
+
+
+# -- SIGTERM: as Ctrl-C, with its own line and exit 143 ---------------------------------
+
+def assert_terminated(rc, out, err):
+    assert (rc, err) == (143, "ompl-field: terminated\n"), err[-3000:]
+    assert out == ""
+
+
+def test_sigterm_while_writing_outputs_removes_the_temporaries(old_outputs):
+    # today: killed by the signal (exit -15), the staged .route.geojson.* and .route.csv.* left
+    res = interrupt_at("write", ["plan", "--demo", "--start", "A", "--goal", "B", "--out",
+                                 old_outputs / "route.geojson"], cwd=old_outputs, sig=signal.SIGTERM)
+    assert_terminated(*res)
+    assert_old_outputs_unchanged(old_outputs)
+
+
+def test_sigterm_in_a_tour_and_in_bench(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    old = {"tour.geojson": "old", "tour.csv": "old", "tour.png": "old", "b.log": "old log"}
+    for name, text in old.items():
+        (out / name).write_text(text)
+    res = interrupt_at("kernel", ["tour", "--demo", "--targets", "A,C,E", "--out", out / "tour.geojson"], cwd=out,
+                       sig=signal.SIGTERM)
+    assert_terminated(*res)
+    res = interrupt_at("planner", ["bench", "--demo", "--cell-size", "300", "--start", "A", "--goal", "B",
+                                   "--planners", "EnergyAStar,RRTstar", "--time", "120", "--runs", "1",
+                                   "--log", out / "b.log"], cwd=out, env={"OF_TEST_PLANNER": "RRTstar"},
+                       sig=signal.SIGTERM)  # EnergyAStar's log is staged by then
+    assert_terminated(*res)
+    assert {p.name: p.read_text() for p in out.iterdir()} == old
+
+
+def test_the_temporaries_of_a_killed_run_are_removed_by_the_next(old_outputs):
+    """SIGKILL cannot be handled: the next run writing beside them removes what a dead
+    writer left (its PID is in the names), and nothing else."""
+    args = ["plan", "--demo", "--start", "A", "--goal", "B", "--out", old_outputs / "route.geojson"]
+    rc, _, _ = interrupt_at("write", args, cwd=old_outputs, sig=signal.SIGKILL)
+    assert rc == -signal.SIGKILL
+    left = set(dir_listing(old_outputs)) - set(OLD)
+    assert len(left) == 3 and all(n.startswith((".route.geojson.", ".route.csv.", ".route.png.")) for n in left), left
+    host = re.sub(r"[^A-Za-z0-9-]", "-", socket.gethostname())[:32]
+    live = f".route.csv.ompl-field.{host}.{os.getpid()}.abcdefgh.csv"  # a writer still running
+    mine = [".route.geojson.keep", ".route.geojson.ompl-field.notes", live]  # the user's own files
+    for name in mine:
+        (old_outputs / name).write_text("mine")
+    r = subprocess.run([sys.executable, "-m", "ompl_field.cli", *map(str, args)], capture_output=True, text=True,
+                       timeout=300)
+    assert (r.returncode, r.stderr) == (0, ""), r.stderr[-2000:]
+    assert dir_listing(old_outputs) == sorted([*OLD, *mine])  # today: the two temporaries stay for good
