@@ -180,14 +180,16 @@ HOLD = textwrap.dedent('''
                     time.sleep(0.005)
             return out
         os.replace = replace
-    else:  # says when it finds the outputs locked
+    else:  # says when it finds a lock in the output folder taken
         real_flock = fcntl.flock
 
         def flock(fd, op):
             try:
                 return real_flock(fd, op)
             except BlockingIOError:
-                mark("waiting")
+                num = fd if isinstance(fd, int) else fd.fileno()
+                if os.readlink(f"/proc/self/fd/{num}").startswith(outdir):
+                    mark("waiting")
                 raise
         fcntl.flock = flock
     from ompl_field.cli import entry

@@ -2,8 +2,9 @@
 
 One module per command (``add_parser(sub)`` and ``run(args)``); the library modules know
 nothing of argparse. Exit codes: 0 success, 2 bad input (one line on stderr), 3 no route
-for this vehicle, 130 interrupted, 1 anything else. ``--json`` prints one JSON object on
-stdout.
+for this vehicle, 130 interrupted (SIGINT, Ctrl-C), 143 terminated (SIGTERM), 1 anything
+else (an output set that could not be renamed into place, and was restored, among it).
+``--json`` prints one JSON object on stdout.
 """
 
 from __future__ import annotations
