@@ -310,9 +310,10 @@ def check_outputs(args: argparse.Namespace, outputs: Sequence[tuple[Sequence[Opt
     file, so links are caught too; :func:`input_files` and ``inputs``), none is named
     twice, each is nothing yet or a regular file in a folder that takes a new file."""
     from ..errors import FieldError
-    from ..output_files import protect_inputs
+    from ..output_files import clear_protected, protect_inputs
     from ..outputs import check_writable
 
+    clear_protected()  # this command's inputs only (main() may run several in one process)
     protect_inputs([*input_files(args), *inputs])  # also refused when the set is committed
     seen: dict[str, str] = {}
     for paths, flag in outputs:
