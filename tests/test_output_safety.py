@@ -219,7 +219,7 @@ def test_two_commands_on_one_out_commit_one_after_the_other(tmp_path):
     out, ref = tmp_path / "out", tmp_path / "ref"
     out.mkdir()
     release = tmp_path / "release"
-    plan = ["plan", "--demo", "--start", "A", "--goal"]
+    plan = ["plan", "--demo", "--no-refine", "--start", "A", "--goal"]  # (the refinement stops on the clock)
     second = [*plan, "C", "--out", out / "route.geojson"]
     r = subprocess.run([sys.executable, "-m", "ompl_field.cli", *map(str, [*plan, "C", "--out", ref / "route.geojson"])],
                        capture_output=True, text=True, timeout=300)
