@@ -35,7 +35,6 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler is not None and not args.scheduler.strip():
         raise InputError("--scheduler must be an address such as tcp://host:8786")
     cfg = load_config(args.config, database=args.db)
-    _check_campaign_outputs(args, cfg)
     if args.list:
         done = set()
         if cfg.database.exists():
@@ -49,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
             for r in rows:
                 print(f"{'done' if r['finished'] else '-':<5} {r['seed']:>10}  {r['key']}")
         return EXIT_OK
+    _check_campaign_outputs(args, cfg)  # (--list writes nothing)
     quiet_ompl()
     res = run_campaign(cfg, scheduler=args.scheduler, workers=args.workers, retry_failed=args.retry_failed,
                        progress=sys.stderr.isatty() and not args.json, only=args.task)
