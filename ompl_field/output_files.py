@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Iterable, Optional, Union
 
 __all__ = ["protect_inputs", "clear_protected", "protected_input", "why_not_replaceable", "temp_prefix",
-           "backup_name", "is_our_temporary", "clean_stale", "lock_path", "try_lock", "unlock"]
+           "backup_name", "is_our_temporary", "dead_writer", "clean_stale", "lock_path", "try_lock", "unlock"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -125,10 +125,17 @@ def _dead(pid: int) -> bool:
     return False
 
 
+def dead_writer(name: str) -> bool:
+    """Whether ``name`` is a temporary, backup or journal of a writer on this host whose
+    process no longer runs."""
+    m = _TEMP_RE.match(name)
+    return m is not None and m.group("host") == _HOST and _dead(int(m.group("pid")))
+
+
 def clean_stale(folder: Path) -> list[str]:
     """Remove, once per process, the temporaries and backups in ``folder`` that a writer
-    on this host left when it was killed (its PID no longer runs); only names of the
-    pattern above. Returns the names removed."""
+    on this host left when it was killed (its PID no longer runs), and the lock files no
+    process holds; only names of the patterns above. Returns the temporaries removed."""
     key = str(folder)
     with _lock:
         if key in _cleaned:
@@ -140,8 +147,14 @@ def clean_stale(folder: Path) -> list[str]:
     except OSError:
         return []
     for name in names:
-        m = _TEMP_RE.match(name)
-        if m is None or m.group("host") != _HOST or not _dead(int(m.group("pid"))):
+        if name.startswith(".") and name.endswith(_LOCK_SUFFIX) and len(name) > len(_LOCK_SUFFIX) + 1:
+            dest = folder / name[1:-len(_LOCK_SUFFIX)]  # a lock file its killed holder left: if free, remove it
+            with contextlib.suppress(OSError):
+                fd = try_lock(dest)
+                if fd is not None:
+                    unlock(dest, fd)
+            continue
+        if not dead_writer(name):
             continue
         with contextlib.suppress(OSError):
             if stat.S_ISREG(os.lstat(folder / name).st_mode):
@@ -150,8 +163,11 @@ def clean_stale(folder: Path) -> list[str]:
     return removed
 
 
+_LOCK_SUFFIX = f".{_TAG}.lock"
+
+
 def lock_path(dest: Path) -> Path:
-    return dest.with_name(f".{dest.name}.{_TAG}.lock")
+    return dest.with_name(f".{dest.name}{_LOCK_SUFFIX}")
 
 
 def try_lock(dest: Path) -> Optional[int]:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import secrets
 import tempfile
 import threading
 import time
@@ -17,7 +16,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, Optional, Union
 
 from .errors import FieldError
-from .output_files import backup_name, clean_stale, lock_path, temp_prefix, try_lock, unlock, why_not_replaceable
+from .output_commit import OutputError, recover_commits, replace_all
+from .output_files import clean_stale, lock_path, temp_prefix, try_lock, unlock, why_not_replaceable
 
 if TYPE_CHECKING:
     import subprocess
@@ -26,9 +26,6 @@ if TYPE_CHECKING:
 Dest = Union[str, "os.PathLike[str]"]
 
 
-class OutputError(Exception):
-    """An output set could not be renamed into place; every destination was restored to
-    what it was before (the message says so, or names what could not be restored)."""
 
 # -- outputs: temporaries, output sets, what an interrupt must clean up -----------------
 #
@@ -150,6 +147,7 @@ def atomic_path(dest: Path) -> Path:
     dest = Path(dest)
     with _settling():
         dest.parent.mkdir(parents=True, exist_ok=True)
+        recover_commits(dest.parent)  # a set a killed run was renaming into place: put back
         clean_stale(dest.parent)  # what earlier killed runs left here
         fd, tmp = tempfile.mkstemp(prefix=temp_prefix(dest), suffix=dest.suffix, dir=dest.parent)
         with _Inflight.lock:
@@ -237,7 +235,7 @@ class OutputSet:
         locks = _lock_all(list(self.staged))
         try:
             with _settling():  # an interrupt waits until every file is in place (or restored)
-                _replace_all(self.staged, mode)
+                replace_all(self.staged, mode, _forget)
         finally:
             for dest, fd in locks:
                 _forget(lock_path(dest))
@@ -271,67 +269,6 @@ def _lock_all(dests: list[Path]) -> list[tuple[Path, int]]:
             unlock(dest, fd)
         raise
     return held
-
-
-def _keep_old(dest: Path, token: str) -> Optional[tuple[Path, bool]]:
-    """Keep ``dest``'s current file aside: (its backup, whether it was moved rather than
-    hard-linked), or None when there is none."""
-    if not os.path.lexists(dest):
-        return None
-    backup = backup_name(dest, token)
-    try:
-        os.link(dest, backup, follow_symlinks=False)
-        return backup, False
-    except OSError:  # a file system without hard links: move it aside
-        os.rename(dest, backup)
-        return backup, True
-
-
-def _replace_all(staged: dict[Path, Path], mode: int) -> None:
-    token = secrets.token_hex(4)
-    done: list[tuple[Path, Optional[Path]]] = []
-    try:
-        for dest, tmp in list(staged.items()):
-            os.chmod(tmp, mode)
-            old = _keep_old(dest, token)
-            try:
-                os.replace(tmp, dest)
-            except BaseException:
-                if old is not None:
-                    if old[1]:
-                        os.replace(old[0], dest)
-                    else:
-                        os.unlink(old[0])
-                raise
-            _forget(tmp)
-            del staged[dest]
-            done.append((dest, None if old is None else old[0]))
-    except BaseException as exc:
-        lost = _roll_back(done)
-        what = f"{dest}: {exc.strerror or exc}" if isinstance(exc, OSError) else f"{dest}: {exc!r}"
-        if lost:
-            raise OutputError(f"cannot write {what}; could not restore {'; '.join(lost)}") from exc
-        raise OutputError(f"cannot write {what}; no output was replaced (the previous files are as they "
-                          f"were)") from exc
-    for _, backup in done:
-        if backup is not None:
-            with contextlib.suppress(OSError):
-                os.unlink(backup)
-
-
-def _roll_back(done: list[tuple[Path, Optional[Path]]]) -> list[str]:
-    """Put every replaced destination back as it was; returns what could not be."""
-    lost = []
-    for dest, backup in reversed(done):
-        try:
-            if backup is None:
-                os.unlink(dest)  # it did not exist before
-            else:
-                os.replace(backup, dest)
-        except OSError as exc:
-            lost.append(f"{dest} ({exc.strerror or exc}; the previous file is kept as {backup})"
-                        if backup else f"{dest} ({exc.strerror or exc})")
-    return lost
 
 
 def current_output_set() -> Optional[OutputSet]:

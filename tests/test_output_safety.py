@@ -173,8 +173,8 @@ HOLD = textwrap.dedent('''
 
         def replace(src, dst, **k):
             out = real(src, dst, **k)
-            if str(dst).startswith(outdir) and not marked:
-                mark("renaming")
+            if str(dst).startswith(outdir) and not os.path.basename(dst).startswith(".") and not marked:
+                mark("renaming")  # (an output, not a file of the machinery)
                 t0 = time.monotonic()
                 while not os.path.exists(release) and time.monotonic() - t0 < 120:
                     time.sleep(0.005)
@@ -296,3 +296,27 @@ def test_only_the_command_s_process_installs_the_early_handler():
                         "signal.getsignal(signal.SIGTERM) is signal.SIG_DFL)"],
                        capture_output=True, text=True, timeout=120)
     assert r.stdout.split() == ["True", "True"], r.stderr
+
+
+def test_a_set_cut_by_sigkill_between_two_renames_is_put_back_by_the_next_run(tmp_path):
+    # today: the new GeoJSON stays beside the old CSV and PNG for good
+    out = tmp_path / "out"
+    out.mkdir()
+    for name, text in OLD.items():
+        (out / name).write_text(text)
+    plan = ["plan", "--demo", "--no-refine", "--start", "A", "--goal", "B"]
+    p, m = start_held("first", [*plan, "--out", out / "route.geojson"], out, tmp_path / "never")
+    try:
+        assert read_mark(m) == "renaming", p.communicate()[1][-2000:]
+        p.kill()  # SIGKILL: nothing of the process runs again
+        p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+        os.close(m)
+    assert (out / "route.geojson").read_text() != OLD["route.geojson"]  # the set is half renamed
+    r = subprocess.run([sys.executable, "-m", "ompl_field.cli", *map(str, plan), "--out", out / "other.geojson"],
+                       capture_output=True, text=True, timeout=300)
+    assert (r.returncode, r.stderr) == (0, ""), r.stderr[-2000:]
+    assert {n: (out / n).read_text() for n in OLD} == OLD  # the killed run's set undone
+    assert sorted(p.name for p in out.iterdir()) == sorted([*OLD, "other.csv", "other.geojson", "other.png"])
