@@ -1,7 +1,8 @@
 """Outputs: every file is written to a temporary beside its destination and renamed into
-place; output sets (all files replaced or none); the registry of temporaries and child
-processes that an interrupted command line (:mod:`ompl_field.cli`) removes before it
-leaves.
+place; output sets (all files replaced or none, committed under a lock with a rollback);
+the registry of temporaries and child processes that an interrupted command line
+(:mod:`ompl_field.cli`) removes before it leaves. What a destination may be, the
+temporaries' names and the locks: :mod:`ompl_field.output_files`.
 """
 
 from __future__ import annotations
@@ -10,16 +11,21 @@ import contextlib
 import os
 import tempfile
 import threading
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, Optional, Union
 
 from .errors import FieldError
+from .output_commit import OutputError, recover_commits, replace_all
+from .output_files import clean_stale, lock_path, temp_prefix, try_lock, unlock, why_not_replaceable
 
 if TYPE_CHECKING:
     import subprocess
 
 #: A destination file: a path or its string.
 Dest = Union[str, "os.PathLike[str]"]
+
+
 
 # -- outputs: temporaries, output sets, what an interrupt must clean up -----------------
 #
@@ -166,7 +172,9 @@ def atomic_path(dest: Path) -> Path:
     dest = Path(dest)
     with _settling():
         dest.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=dest.suffix, dir=dest.parent)
+        recover_commits(dest.parent)  # a set a killed run was renaming into place: put back
+        clean_stale(dest.parent)  # what earlier killed runs left here
+        fd, tmp = tempfile.mkstemp(prefix=temp_prefix(dest), suffix=dest.suffix, dir=dest.parent)
         with _Inflight.lock:
             _Inflight.temps.add(tmp)
         os.close(fd)
@@ -174,10 +182,12 @@ def atomic_path(dest: Path) -> Path:
 
 
 def _unwritable(dest: Path) -> Optional[str]:
-    """Why ``dest`` cannot be written (None when it can): it is a folder, or the nearest
-    existing folder above it is not a folder or refuses a new file."""
-    if dest.is_dir():
-        return "it is a directory"
+    """Why ``dest`` cannot be written (None when it can): it is an input, not a regular
+    file (:func:`~ompl_field.output_files.why_not_replaceable`), or the nearest existing
+    folder above it is not a folder or refuses a new file."""
+    reason = why_not_replaceable(dest)
+    if reason:
+        return reason
     up = dest.parent
     while not up.exists() and up != up.parent:
         up = up.parent
@@ -192,11 +202,17 @@ def _unwritable(dest: Path) -> Optional[str]:
 
 
 def check_writable(paths: Iterable[Optional[Dest]], what: str = "output") -> None:
-    """Raise FieldError naming the first of ``paths`` that cannot be written; writes nothing
-    but a probe file (removed at once), so it can run before any planning."""
+    """Raise FieldError naming the first of ``paths`` that cannot be written (or that is
+    given twice: one file would overwrite the other); writes nothing but a probe file
+    (removed at once), so it can run before any planning."""
+    seen: dict[str, Dest] = {}
     for p in paths:
         if p is None:
             continue
+        key = str(Path(p).resolve())
+        if key in seen:
+            raise FieldError(f"cannot write {p} ({what}): it is also {seen[key]}, another output of the command")
+        seen[key] = p
         reason = _unwritable(Path(p))
         if reason:
             raise FieldError(f"cannot write {p} ({what}): {reason}")
@@ -232,16 +248,52 @@ class OutputSet:
         self.staged.clear()
 
     def commit(self) -> None:
+        """Rename every staged file into place, all or none: each destination's old file is
+        kept aside (a hard link, else moved) until the last rename is done, and put back if
+        any rename fails (OutputError). The destinations' locks are held meanwhile, so two
+        commands writing the same files commit one after the other (the second waits)."""
         for dest in self.staged:
-            if dest.is_dir():
-                raise FieldError(f"cannot write {dest}: it is a directory")
+            reason = why_not_replaceable(dest)
+            if reason:
+                raise FieldError(f"cannot write {dest}: {reason}")
         mode = 0o666 & ~_umask()  # mkstemp makes 0600; outputs follow the umask
-        with _settling():  # an interrupt waits until every file is in place
-            for dest, tmp in list(self.staged.items()):
-                os.chmod(tmp, mode)
-                os.replace(tmp, dest)
-                _forget(tmp)
-                del self.staged[dest]
+        locks = _lock_all(list(self.staged))
+        try:
+            with _settling():  # an interrupt waits until every file is in place (or restored)
+                replace_all(self.staged, mode, _forget)
+        finally:
+            for dest, fd in locks:
+                _forget(lock_path(dest))
+                unlock(dest, fd)
+
+
+#: Seconds between two attempts at a lock another command holds.
+LOCK_POLL_S = 0.02
+
+
+def _lock_all(dests: list[Path]) -> list[tuple[Path, int]]:
+    """Take every destination's lock, in one order for every process (no deadlock), each
+    registered as a temporary once taken (an interrupt removes it); waits for a lock that
+    another process holds, where an interrupt may end the command."""
+    held: list[tuple[Path, int]] = []
+    try:
+        for dest in sorted(dests, key=str):
+            while True:
+                with _settling():
+                    fd = try_lock(dest)
+                    if fd is not None:
+                        held.append((dest, fd))
+                        with _Inflight.lock:
+                            _Inflight.temps.add(str(lock_path(dest)))
+                if fd is not None:
+                    break
+                time.sleep(LOCK_POLL_S)
+    except BaseException:
+        for dest, fd in held:
+            _forget(lock_path(dest))
+            unlock(dest, fd)
+        raise
+    return held
 
 
 def current_output_set() -> Optional[OutputSet]:

@@ -2,8 +2,9 @@
 
 One module per command (``add_parser(sub)`` and ``run(args)``); the library modules know
 nothing of argparse. Exit codes: 0 success, 2 bad input (one line on stderr), 3 no route
-for this vehicle, 130 interrupted, 1 anything else. ``--json`` prints one JSON object on
-stdout.
+for this vehicle, 130 interrupted (SIGINT, Ctrl-C), 143 terminated (SIGTERM), 1 anything
+else (an output set that could not be renamed into place, and was restored, among it).
+``--json`` prints one JSON object on stdout.
 """
 
 from __future__ import annotations
@@ -82,6 +83,7 @@ def _main(argv: Optional[Sequence[str]], parsed: Optional[Callable[[], None]] = 
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="ompl-field: %(message)s", stream=sys.stderr)
     from ..errors import FieldError, NoRouteError
+    from ..outputs import OutputError
     from ._interrupt import run_interruptibly
     from ._messages import capture_third_party, folded
 
@@ -95,6 +97,9 @@ def _main(argv: Optional[Sequence[str]], parsed: Optional[Callable[[], None]] = 
     except (FieldError, InputError) as exc:
         print(f"ompl-field: error: {exc}{folded()}", file=sys.stderr)
         return EXIT_INPUT
+    except OutputError as exc:  # the set could not be renamed into place (and was restored)
+        print(f"ompl-field: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
     except TimeoutError as exc:
         print(f"ompl-field: out of time: {exc}", file=sys.stderr)
         return EXIT_ERROR
@@ -175,12 +180,15 @@ def entry(argv: Optional[Sequence[str]] = None) -> None:
     collector is held while the command's modules are imported: their objects live until
     the process leaves, and its passes over them took ``plan --demo`` 0.085 s of its 0.8 s
     (0.025 s with them held and then frozen, :func:`_imports_done`)."""
-    from ._interrupt import flush_std_streams, interrupted_exit
+    from ._interrupt import SIGNALS, flush_std_streams, interrupted_exit, signal_exit
 
     if threading.current_thread() is threading.main_thread():
-        # from the start: Ctrl-C while the package's heavy modules (OMPL, numba) are
-        # imported and the arguments parsed is one line and exit 130 too
-        signal.signal(signal.SIGINT, lambda *_: interrupted_exit())
+        # Ctrl-C or SIGTERM while the package's heavy modules (OMPL, numba) are imported
+        # and the arguments parsed is one line and its exit code too (the console script
+        # and ``python -m`` have had the same from the package's first line, see
+        # ompl_field/__init__.py)
+        for sig in SIGNALS:
+            signal.signal(sig, signal_exit)
     held = gc.isenabled()
     if held:
         gc.disable()
@@ -193,6 +201,7 @@ def entry(argv: Optional[Sequence[str]] = None) -> None:
     except KeyboardInterrupt:  # while parsing, before the command's handler is installed
         interrupted_exit()
     if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the command is over: only leaving remains
+        for sig in SIGNALS:  # the command is over: only leaving remains
+            signal.signal(sig, signal.SIG_IGN)
     flush_std_streams()
     os._exit(code)

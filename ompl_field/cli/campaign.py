@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ._common import EXIT_ERROR, EXIT_OK, InputError, print_json, quiet_ompl
+from ._common import EXIT_ERROR, EXIT_OK, InputError, check_outputs, print_json, quiet_ompl
 
 
 def add_parser(sub: Any) -> None:
@@ -52,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
         except BrokenPipeError:  # `--list | head`: the reader has what it wanted
             _stdout_to_devnull()
         return EXIT_OK
+    _check_campaign_outputs(args, cfg)  # (--list writes nothing)
     if args.plots is not None:  # before any task runs, not after them all
         from ..outputs import check_writable
 
@@ -88,3 +89,18 @@ def _stdout_to_devnull() -> None:
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, sys.stdout.fileno())
     os.close(devnull)
+
+
+def _check_campaign_outputs(args: argparse.Namespace, cfg: Any) -> None:
+    """The database and the plots' folder are none of the campaign's inputs (the campaign
+    file, the rasters and files it names) and neither is a device, a FIFO or a link."""
+    from ..errors import FieldError
+    from ..output_files import why_not_replaceable
+
+    inputs = [(Path(p.field[k]), f"{args.config}: fields {k}") for p in cfg.problems for k in ("dem", "landcover")
+              if k in p.field]
+    check_outputs(args, [([cfg.database], "--db" if args.db is not None else f"{args.config}: database")], inputs)
+    if args.plots is not None:
+        reason = why_not_replaceable(args.plots) if not args.plots.is_dir() else None
+        if reason:
+            raise FieldError(f"cannot write plots into {args.plots} (--plots): {reason}")
