@@ -10,7 +10,8 @@ from typing import TYPE_CHECKING, Any, Callable, Optional, Protocol, TypeVar, ca
 import numpy as np
 
 from .crs import utm_crs_for  # the working CRS of a geographic DEM
-from .errors import RasterError
+from .errors import FrictionError, RasterError
+from .inputs import as_real, check_regular_file
 from .outputs import atomic_write, output_set
 
 if TYPE_CHECKING:
@@ -56,6 +57,11 @@ def _open(path: Path, what: str) -> DatasetReader:
 
     if not path.exists():
         raise RasterError(f"{path}: {what} file does not exist")
+    # GDAL would block on a FIFO and read a device without end: regular files only
+    try:
+        check_regular_file(path, f"{what} raster", RasterError)
+    except OSError as exc:
+        raise RasterError(f"{path}: cannot read {what} raster ({exc.strerror})") from None
     try:
         return rasterio.open(path)
     except RasterioIOError as exc:
@@ -63,12 +69,12 @@ def _open(path: Path, what: str) -> DatasetReader:
 
 
 def check_cell_size(cell_size: Any, name: str = "cell_size") -> float:
-    """A cell size in metres: a finite positive number (RasterError otherwise)."""
-    try:
-        s = float(cell_size)
-    except (TypeError, ValueError):
-        raise RasterError(f"{name} must be a positive number of metres, got {cell_size!r}") from None
-    if isinstance(cell_size, bool) or not (math.isfinite(s) and s > 0):
+    """A cell size in metres: a finite positive real number, any of Python's or NumPy's
+    types, not a bool (RasterError otherwise)."""
+    s = as_real(cell_size)
+    if s is None:
+        raise RasterError(f"{name} must be a positive number of metres, got {cell_size!r}")
+    if not (math.isfinite(s) and s > 0):
         raise RasterError(f"{name} must be a positive finite number of metres, got {cell_size!r}")
     return s
 
@@ -108,8 +114,30 @@ def _read_float32(src: DatasetReader) -> np.ndarray:
     return z
 
 
-def _code_dtype(lo: int, hi: int) -> np.dtype:
-    """The smallest of int16, int32 and int64 holding ``lo``..``hi`` and :data:`LANDCOVER_FILL`."""
+def free_code(table: Any, preferred: int, lo: int = -(1 << 63), hi: int = (1 << 63) - 1) -> int:
+    """A landcover code in ``lo``..``hi`` that is no class of the friction table ``table``,
+    to mark cells without landcover: ``preferred`` when the table has no such class, else
+    the nearest free code below the table's classes (or above them)."""
+    if preferred not in table:
+        return preferred
+    below = min(table) - 1
+    if below >= lo:
+        return below
+    above = max(table) + 1
+    if above <= hi:
+        return above
+    return next(c for c in range(lo, hi + 1) if c not in table)  # pragma: no cover - a table of every code
+
+
+def landcover_fill(friction: Any) -> int:
+    """The code of cells without landcover in a field read with the friction table
+    ``friction``: :data:`LANDCOVER_FILL`, unless the table names that code as a class."""
+    return free_code(friction, LANDCOVER_FILL)
+
+
+def _code_dtype(lo: int, hi: int, fill: int = LANDCOVER_FILL) -> np.dtype:
+    """The smallest of int16, int32 and int64 holding ``lo``..``hi`` and ``fill``."""
+    lo, hi = min(lo, fill), max(hi, fill)
     for t in (np.int16, np.int32):
         info = np.iinfo(t)
         if info.min <= lo and hi <= info.max:
@@ -117,12 +145,12 @@ def _code_dtype(lo: int, hi: int) -> np.dtype:
     return np.dtype(np.int64)
 
 
-def _codes_with_fill(lc_src: np.ndarray, no: Optional[np.ndarray]) -> np.ndarray:
+def _codes_with_fill(lc_src: np.ndarray, no: Optional[np.ndarray], fill: int = LANDCOVER_FILL) -> np.ndarray:
     """The landcover codes in the smallest signed integer type that holds them and
-    :data:`LANDCOVER_FILL` (int16 for uint8/int8/int16 rasters), with :data:`LANDCOVER_FILL`
-    where ``no`` (nodata) is set; the raster's own array when its type already is that."""
+    ``fill`` (int16 for uint8/int8/int16 rasters and the usual fill), with ``fill`` where
+    ``no`` (nodata) is set; the raster's own array when its type already is that."""
     if no is not None and no.all():
-        return np.full(lc_src.shape, LANDCOVER_FILL, dtype=np.int16)
+        return np.full(lc_src.shape, fill, dtype=_code_dtype(fill, fill, fill))
     if no is None:
         lo, hi = int(lc_src.min()), int(lc_src.max())
     else:
@@ -131,15 +159,32 @@ def _codes_with_fill(lc_src: np.ndarray, no: Optional[np.ndarray]) -> np.ndarray
         ok = ~no
         lo, hi = int(np.min(lc_src, where=ok, initial=big)), int(np.max(lc_src, where=ok, initial=small))
         del ok
-    dtype = _code_dtype(lo, hi)
+    dtype = _code_dtype(lo, hi, fill)
     if np.issubdtype(lc_src.dtype, np.floating):
         out = np.zeros(lc_src.shape, dtype=dtype)
         np.copyto(out, lc_src, casting="unsafe", where=~no if no is not None else True)
     else:
         out = lc_src.astype(dtype, copy=False)
     if no is not None:
-        out[no] = LANDCOVER_FILL
+        out[no] = fill
     return out
+
+
+def _refuse_fill_codes(lc_src: np.ndarray, no: Optional[np.ndarray], fill: int, landcover: Path,
+                      friction: Any) -> None:
+    """FrictionError when a landcover cell with data holds the code ``fill`` (which marks
+    cells without landcover, and so is no class of the friction table): that code is
+    missing from the table, and would otherwise be read as nodata."""
+    kind = lc_src.dtype
+    info = np.finfo(kind) if np.issubdtype(kind, np.floating) else np.iinfo(kind)
+    if not info.min <= fill <= info.max:
+        return
+    hit = lc_src == fill
+    if no is not None:
+        hit &= ~no
+    if hit.any():
+        raise FrictionError(f"{landcover}: landcover class code(s) {fill} missing from the friction table "
+                            f"(it has {', '.join(map(str, sorted(friction)))})")
 
 
 #: GDAL's block cache while a field is read, in MB: each band is read whole, once, so a
@@ -228,6 +273,12 @@ def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fri
         except Exception as exc:
             raise RasterError(f"{landcover}: cannot read landcover band 1 ({exc})") from None
         lnodata = lsrc.nodata
+        fill = landcover_fill(friction)
+        if lnodata is not None and float(lnodata).is_integer() and int(lnodata) in friction:
+            # the friction table names the file's nodata value as a class: the table wins
+            log.info("%s: the landcover's nodata value %d is a class of the friction table: its cells are "
+                     "read as that class, not as nodata", landcover, int(lnodata))
+            lnodata = None
         no = lc_src == lnodata if lnodata is not None else None
         if np.issubdtype(lc_src.dtype, np.floating):
             no = ~np.isfinite(lc_src) if no is None else no | ~np.isfinite(lc_src)
@@ -236,17 +287,17 @@ def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fri
                 raise RasterError(f"{landcover}: landcover values must be integer class codes, found "
                                   f"{float(lc_src[frac][0]):g} (is this an elevation raster?)")
             del frac
-        src_arr = _codes_with_fill(lc_src, no)
+        _refuse_fill_codes(lc_src, no, fill, landcover, friction)
+        src_arr = _codes_with_fill(lc_src, no, fill)
         del lc_src, no
-        lc = np.full((rows, cols), LANDCOVER_FILL, dtype=src_arr.dtype)
+        lc = np.full((rows, cols), fill, dtype=src_arr.dtype)
         reproject(src_arr, lc, src_transform=lsrc.transform, src_crs=lsrc.crs, dst_transform=tf,
-                  dst_crs=dst_crs, resampling=Resampling.nearest, src_nodata=LANDCOVER_FILL,
-                  dst_nodata=LANDCOVER_FILL)
+                  dst_crs=dst_crs, resampling=Resampling.nearest, src_nodata=fill, dst_nodata=fill)
         del src_arr
     from affine import Affine
 
     tf = Affine(s, 0.0, tf.c, 0.0, -s, tf.f)
-    return cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=LANDCOVER_FILL,
+    return cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=fill,
                landcover_name=str(landcover), source_crs=src_crs, copy=False)
 
 
@@ -268,18 +319,18 @@ def resample_field(field: G, cell_size: float) -> G:
     # the class index resampled (nearest), then each index's code: no copy of the codes of the
     # whole source grid; ``fill_index`` (a value no class uses) marks cells the source does not cover
     index, codes = field.class_index, field.class_codes.copy()
+    fill = landcover_fill(field.friction_table)
     if field.landcover_nodata is not None:
-        codes[codes == field.landcover_nodata] = LANDCOVER_FILL
+        codes[codes == field.landcover_nodata] = fill
     fill_index = codes.shape[0]
     wide = np.dtype(np.uint16) if fill_index > np.iinfo(index.dtype).max else index.dtype
     idx = np.full((rows, cols), fill_index, dtype=wide)
     reproject(index if index.dtype == wide else index.astype(wide), idx, src_transform=field.transform,
               src_crs=crs, dst_transform=tf, dst_crs=crs, resampling=Resampling.nearest, src_nodata=fill_index,
               dst_nodata=fill_index)
-    lut = np.append(codes, LANDCOVER_FILL)
-    lc = lut.astype(_code_dtype(int(lut.min()), int(lut.max())))[idx]
+    lut = np.append(codes, fill)
+    lc = lut.astype(_code_dtype(int(lut.min()), int(lut.max()), fill))[idx]
     del idx
-    fill = LANDCOVER_FILL
     make = cast(Callable[..., G], type(field))  # the field's own class (FieldModel)
     out = make(z, lc, field.friction_table, float(cell_size), tf, field.crs,
                class_names=field.class_names, name=f"{field.name}@{cell_size:g}m", landcover_nodata=fill,
@@ -292,15 +343,16 @@ def write_field(field: Grid, dem_path: Path, lc_path: Path) -> None:
 
     z = np.where(np.isfinite(field.elevation), field.elevation, np.float32(-9999.0)).astype(np.float32, copy=False)
     codes = field.class_codes.copy()
+    lc_nodata = free_code(field.friction_table, -1, -32768, 32767)  # -1 unless the table names it
     if field.landcover_nodata is not None:
-        codes[codes == field.landcover_nodata] = -1
+        codes[codes == field.landcover_nodata] = lc_nodata
     lc = codes.astype(np.int16)[field.class_index]  # int16 as written (codes out of its range wrap, as before)
     crs = field.crs
     if crs is None:
         raise RasterError(f"{field.name}: cannot write GeoTIFFs of a field without a CRS")
     with output_set():  # the DEM and the landcover: both replaced or neither
         for path, arr, dtype, nodata in ((dem_path, z, "float32", -9999.0),
-                                         (lc_path, lc, "int16", -1)):
+                                         (lc_path, lc, "int16", lc_nodata)):
             with atomic_write(path) as tmp, rasterio.open(
                     tmp, "w", driver="GTiff", width=arr.shape[1], height=arr.shape[0], count=1, dtype=dtype,
                     crs=crs, transform=field.transform, nodata=nodata, compress="deflate") as dst:

@@ -13,6 +13,7 @@ import math
 from typing import TYPE_CHECKING, Any, Optional, Sequence
 
 from .errors import FieldError
+from .inputs import is_path_like, read_bounded
 
 if TYPE_CHECKING:
     from rasterio.crs import CRS
@@ -67,6 +68,11 @@ def as_crs(crs: Any, what: str = "crs") -> Any:
 
     if isinstance(crs, CRS):
         return crs
+    if is_path_like(crs):  # GDAL reads a CRS from a file it names: a small regular file only
+        try:
+            read_bounded(crs, f"{what} file", FieldError)
+        except OSError as exc:
+            raise FieldError(f"{crs}: cannot read the {what} file ({exc.strerror})") from None
     try:
         if hasattr(crs, "to_wkt"):  # a pyproj CRS
             return CRS.from_wkt(crs.to_wkt())

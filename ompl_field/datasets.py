@@ -20,6 +20,7 @@ import numpy as np
 
 from .errors import RasterError
 from .friction import PAPER_FRICTION
+from .inputs import as_real
 from .terrain import FieldModel
 
 __all__ = ["demo_field", "demo_points", "demo_turning_window", "synthetic_field", "landcover_from_terrain",
@@ -297,9 +298,10 @@ def demo_field(cell_size: float = 90.0) -> FieldModel:
 
     Each call returns its own FieldModel; they share the (read-only) arrays of one cached
     field, so nothing done to one result reaches another."""
-    if not (isinstance(cell_size, (int, float)) and math.isfinite(cell_size) and cell_size > 0):
-        raise RasterError(f"cell_size must be a positive number of metres, got {cell_size}")
-    f = copy.copy(_demo_cached(float(cell_size)))
+    s = as_real(cell_size)  # any real number type; not a bool
+    if s is None or not (math.isfinite(s) and s > 0):
+        raise RasterError(f"cell_size must be a positive finite number of metres, got {cell_size!r}")
+    f = copy.copy(_demo_cached(s))
     f.friction_table = dict(f.friction_table)
     f.class_names = dict(f.class_names)
     return f

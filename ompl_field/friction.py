@@ -19,19 +19,13 @@ User tables are JSON or TOML files mapping codes to a number or to ``null`` /
 
 from __future__ import annotations
 
-import json
 import math
-import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Optional, Union
 
 from .errors import FrictionError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on 3.10 only
-    import tomli as tomllib
+from .inputs import parse_json, parse_toml, read_bounded
 
 __all__ = ["PAPER_CLASSES", "PAPER_FRICTION", "WORLDCOVER_FRICTION", "FrictionTable", "load_friction"]
 
@@ -95,11 +89,11 @@ def load_friction(friction: Union[str, Path, Mapping, None] = "paper") -> Fricti
         raise FrictionError(
             f"friction must be one of {sorted(_PRESETS)} or a .json/.toml file, got {text!r}")
     try:
-        raw = path.read_bytes()
+        raw = read_bounded(path, "friction table", FrictionError)
     except OSError as exc:
         raise FrictionError(f"{path}: cannot read friction table ({exc.strerror})") from None
     try:
-        data = json.loads(raw) if path.suffix.lower() == ".json" else tomllib.loads(raw.decode())
+        data = parse_json(raw) if path.suffix.lower() == ".json" else parse_toml(raw.decode())
     except (ValueError, UnicodeDecodeError) as exc:
         raise FrictionError(f"{path}: not a valid {path.suffix[1:].upper()} friction table ({exc})") from None
     if isinstance(data, dict) and "friction" in data and isinstance(data["friction"], dict):

@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Optional, Sequence, Union
 
+import numpy as np
 import ompl.base as ob
 import ompl.geometric as og
 
@@ -69,23 +70,37 @@ def problem_of(si: ob.SpaceInformation) -> FieldProblem:
     return prob
 
 
-def check_point(field: FieldModel, xy: Sequence[float], what: str, crs: Any = None) -> tuple[int, int]:
+def check_point(field: FieldModel, xy: Sequence[float], what: str, crs: Any = None,
+                yaw: bool = False) -> tuple[int, int]:
     """Cell of a start/goal/target given in ``crs`` (default the field's working CRS);
-    raises OutOfBoundsError (with the bounds in ``crs``) or ImpassablePointError."""
-    x, y = place_point(field, xy, what, crs)[:2]
+    raises OutOfBoundsError (with the bounds in ``crs``) or ImpassablePointError; ``yaw``
+    as for :func:`place_point`."""
+    x, y = place_point(field, xy, what, crs, yaw=yaw)[:2]
     return field.world_to_cell(x, y, what)
 
 
-def place_point(field: FieldModel, xy: Sequence[float], what: str, crs: Any = None) -> tuple[float, ...]:
-    """``xy`` (x, y[, yaw]) given in ``crs`` as working-CRS coordinates of ``field``, on a
-    passable cell; errors name ``what`` and show the point and the bounds in ``crs``."""
+def place_point(field: FieldModel, xy: Sequence[float], what: str, crs: Any = None,
+                yaw: bool = False) -> tuple[float, ...]:
+    """``xy``, ``(x, y)`` (or with ``yaw=True`` also ``(x, y, yaw)``, a start's heading)
+    given in ``crs``, as working-CRS coordinates of ``field`` on a passable cell; errors
+    name ``what`` and show the point and the bounds in ``crs``. FieldError for a point of
+    another length, or whose coordinates are not numbers (a bool is not one)."""
     from .crs import as_crs, bounds_in, crs_label, to_working
     from .errors import OutOfBoundsError
 
+    shape = "(x, y) or (x, y, yaw)" if yaw else "(x, y)"
+    try:
+        n = len(xy)
+    except TypeError:
+        n = -1
+    if n not in ((2, 3) if yaw else (2,)) or any(isinstance(v, (bool, np.bool_)) for v in tuple(xy)):
+        raise FieldError(f"{what} must be map coordinates {shape}, got {xy!r}")
     try:
         x, y = float(xy[0]), float(xy[1])
+        if n == 3:
+            float(xy[2])
     except (TypeError, ValueError, IndexError):
-        raise FieldError(f"{what} must be a pair of map coordinates (x, y), got {xy!r}") from None
+        raise FieldError(f"{what} must be map coordinates {shape} (numbers), got {xy!r}") from None
     crs = as_crs(crs, "crs")
     if crs is not None and crs == field.crs:
         crs = None
@@ -179,8 +194,8 @@ def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[
     if not (isinstance(path_width, (int, float)) and math.isfinite(path_width) and path_width > 0):
         raise FieldError(f"path_width must be a positive number of metres, got {path_width}")
     if crs is not None:
-        start, goal = place_point(field, start, "start", crs), place_point(field, goal, "goal", crs)
-    sr, sc = check_point(field, start, "start")
+        start, goal = place_point(field, start, "start", crs, yaw=True), place_point(field, goal, "goal", crs)
+    sr, sc = check_point(field, start, "start", yaw=True)
     gr, gc = check_point(field, goal, "goal")
     physics = Physics(field, veh, uniform_mu=uniform_mu)
     sx, sy = (float(v) for v in field.cell_to_world(sr, sc))

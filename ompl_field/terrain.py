@@ -30,6 +30,7 @@ import numpy as np
 
 from .errors import FrictionError, OutOfBoundsError, RasterError
 from .friction import PAPER_CLASSES, WORLDCOVER_CLASSES, FrictionTable, load_friction
+from .inputs import as_real
 
 __all__ = ["FieldModel"]
 
@@ -156,6 +157,32 @@ def _nearest_fill(z: np.ndarray) -> np.ndarray:
     return out
 
 
+def _metric_crs(crs: Any, name: str) -> Any:
+    """``crs`` as a rasterio CRS whose units are metres, as the cell size is: RasterError
+    for a geographic CRS (degrees) or one in feet."""
+    from .crs import as_crs, crs_label
+
+    out = as_crs(crs, "crs")
+    if out.is_geographic:
+        raise RasterError(f"{name}: crs {crs_label(out)} is geographic (degrees), but the cells are cell_size "
+                          "metres on a side: give the grid's projected CRS (e.g. its UTM zone, "
+                          "ompl_field.crs.utm_crs_for(lon, lat)), or read a lon/lat DEM with "
+                          "FieldModel.from_files, which reprojects it")
+    factor = out.linear_units_factor[1] if out.is_projected and out.linear_units_factor else 1.0
+    if abs(factor - 1.0) > 1e-9:
+        raise RasterError(f"{name}: crs {crs_label(out)} is in {out.linear_units}, but the cells are cell_size "
+                          "metres on a side: give a CRS in metres")
+    return out
+
+
+def _check_numeric(a: Any, what: str, name: str, need: str = "numbers") -> None:
+    """RasterError unless ``a`` is an array (or array-like) of real numbers, integers or
+    floats: not bools, strings, objects or complex numbers."""
+    dtype = (a if isinstance(a, np.ndarray) else np.asarray(a)).dtype
+    if dtype.kind not in "iuf":
+        raise RasterError(f"{name}: {what} must be an array of {need}, got dtype {dtype}")
+
+
 class FieldModel:
     """Elevation, landcover and friction on one north-up grid of square metric cells.
 
@@ -194,22 +221,25 @@ class FieldModel:
                  landcover_nodata: Optional[int] = None, landcover_name: Optional[str] = None,
                  source_crs: Any = None, copy: bool = True) -> None:
         # float32, rounded once; a copy unless the caller hands the array over
+        _check_numeric(elevation, "elevation", name, "numbers (metres)")
         z = (np.array(elevation, dtype=np.float32, order="C") if copy
              else np.ascontiguousarray(elevation, dtype=np.float32))
         lc = np.asarray(landcover)
+        _check_numeric(lc, "landcover", name, "integer class codes")
         if z.ndim != 2 or z.shape[0] < 2 or z.shape[1] < 2:
             raise RasterError(f"{name}: elevation must be a 2-D array of at least 2x2 cells, got shape {z.shape}")
         if lc.shape != z.shape:
             raise RasterError(f"{name}: landcover shape {lc.shape} differs from elevation shape {z.shape}")
-        if not (isinstance(cell_size, (int, float)) and math.isfinite(cell_size) and cell_size > 0):
-            raise RasterError(f"{name}: cell_size must be a positive number of metres, got {cell_size}")
+        s = as_real(cell_size)
+        if s is None or not (math.isfinite(s) and s > 0):
+            raise RasterError(f"{name}: cell_size must be a positive finite number of metres, got {cell_size!r}")
         if not np.issubdtype(lc.dtype, np.integer):
             if not np.all(np.isfinite(lc) & (lc == np.round(lc))):
                 raise RasterError(f"{name}: landcover classes must be integer codes")
             lc = lc.astype(np.int64)
         lc = np.ascontiguousarray(lc)
         self.name = name
-        self.cell_size = float(cell_size)
+        self.cell_size = s
         self.transform = transform if transform is not None else _affine(self.cell_size, z.shape[0])
         self._crs = _kept(crs)
         # the same kept object as crs by default, so that source_crs is crs, also unpickled
@@ -432,13 +462,12 @@ class FieldModel:
         >>> [float(v) for v in field.cell_to_world(2, 1)], field.world_to_cell(45.0, 80.0)
         ([45.0, 15.0], (0, 1))
         """
+        _check_numeric(elevation, "elevation", name, "numbers (metres)")
         z = np.array(elevation, dtype=np.float32, order="C")  # rounded once; the caller's stays as it was
         if nodata is not None:
             z[np.asarray(elevation) == nodata] = np.nan
         if crs is not None:
-            from rasterio.crs import CRS
-
-            crs = CRS.from_user_input(crs)
+            crs = _metric_crs(crs, name)
         return cls(z, landcover, load_friction(friction), cell_size, transform, crs, name=name, copy=False)
 
     @classmethod
@@ -588,7 +617,8 @@ class FieldModel:
         return resample_field(self, cell_size)
 
     def to_geotiffs(self, dem_path: Union[str, Path], landcover_path: Union[str, Path]) -> None:
-        """Write the DEM (float32, nodata -9999) and landcover (int16, nodata -1) as GeoTIFFs."""
+        """Write the DEM (float32, nodata -9999) and landcover (int16, nodata -1, or another code
+        when the friction table names -1) as GeoTIFFs."""
         from ._rasterio_io import write_field
 
         write_field(self, Path(dem_path), Path(landcover_path))

@@ -23,6 +23,7 @@ from typing import Any, Optional, Union
 import numpy as np
 
 from .errors import NoRouteError, TourError
+from .inputs import parse_json, read_bounded
 from .physics import Physics
 from .problem import check_point
 from .progress import TerminalBar, get_reporter, report, reporting
@@ -32,9 +33,22 @@ from .terrain import FieldModel
 from .tsp import EXACT_MAX, SOLVERS, held_karp, order_cost, pso
 from .vehicles import Vehicle, vehicle as get_vehicle
 
-__all__ = ["LegMatrix", "Tour", "leg_matrix", "plan_tour", "read_targets", "read_targets_crs", "GEOJSON_CRS", "SOLVERS", "EXACT_MAX"]
+__all__ = ["LegMatrix", "Tour", "leg_matrix", "plan_tour", "check_target_count", "MAX_TOUR_TARGETS", "read_targets", "read_targets_crs", "GEOJSON_CRS", "SOLVERS", "EXACT_MAX"]
 
 log = logging.getLogger("ompl_field")
+
+
+#: Most targets a tour takes: ``n`` targets cost ``n`` leg searches over the field, keep
+#: ``n * (n - 1)`` leg paths, and an order by the swarm is searched from every free start.
+MAX_TOUR_TARGETS = 50
+
+
+def check_target_count(n: int, where: str = "") -> None:
+    """TourError (its message led by ``where``) for more than :data:`MAX_TOUR_TARGETS`
+    targets, with the work they would take."""
+    if n > MAX_TOUR_TARGETS:
+        raise TourError(f"{where + ': ' if where else ''}{n} targets would take {n} leg searches over the field and {n * (n - 1)} legs; "
+                        f"a tour takes at most {MAX_TOUR_TARGETS} targets (split it into smaller tours)")
 
 
 def _legs_from(field: FieldModel, veh: Vehicle, cells: list[tuple[int, int]], src: int, objective: str,
@@ -79,6 +93,7 @@ def leg_matrix(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, e
     stderr when no reporter is installed."""
     veh = get_vehicle(vehicle)
     names = list(targets)
+    check_target_count(len(names))
     cells = [check_point(field, targets[n], f"target {n}") for n in names]
     k = len(names)
     C = np.full((k, k), np.inf)
@@ -209,6 +224,7 @@ def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, st
         raise TourError("targets must be a mapping of name to (x, y)")
     if len(targets) < 2:
         raise TourError(f"a tour needs at least two targets, got {len(targets)}")
+    check_target_count(len(targets))
     names = list(targets)
     for role, n in (("start", start), ("end", end)):
         if n is not None and n not in targets:
@@ -333,7 +349,7 @@ def read_targets_crs(path: Union[str, Path]) -> tuple[dict, Optional[str]]:
     read too, as spreadsheets in many locales write it)."""
     p = Path(path)
     try:
-        raw = p.read_bytes()
+        raw = read_bounded(p, "targets file", TourError)
     except OSError as exc:
         raise TourError(f"{p}: cannot read targets ({exc.strerror})") from None
     text = _decode_targets(p, raw)
@@ -364,7 +380,7 @@ def read_targets_crs(path: Union[str, Path]) -> tuple[dict, Optional[str]]:
 
     if p.suffix.lower() in (".geojson", ".json"):
         try:
-            data = json.loads(text)
+            data = parse_json(text)
         except ValueError as exc:
             raise TourError(f"{p}: not valid JSON ({exc})") from None
         feats = data.get("features") if isinstance(data, dict) else None

@@ -12,9 +12,7 @@ scale every energy by the same factor, so they never change an optimal route.
 
 from __future__ import annotations
 
-import json
 import math
-import sys
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Optional, Union
@@ -22,12 +20,8 @@ from typing import Optional, Union
 import numpy as np
 
 from .errors import VehicleError
+from .inputs import parse_json, parse_toml, read_bounded
 from .lattice import MOVE_SET_SIZES, allowed_turn_table, move_turn_table, path_rings, turn_allowed
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = ["Vehicle", "vehicle", "VEHICLES", "turn_allowed", "path_rings", "rings_from_production",
            "load_vehicle"]
@@ -197,8 +191,8 @@ def load_vehicle(path: Union[str, Path]) -> Vehicle:
     """
     p = Path(path)
     try:
-        raw = p.read_bytes()
-        data = json.loads(raw) if p.suffix.lower() == ".json" else tomllib.loads(raw.decode())
+        raw = read_bounded(p, "vehicle profile", VehicleError)
+        data = parse_json(raw) if p.suffix.lower() == ".json" else parse_toml(raw.decode())
     except OSError as exc:
         raise VehicleError(f"{p}: cannot read vehicle profile ({exc.strerror})") from None
     except (ValueError, UnicodeDecodeError) as exc:

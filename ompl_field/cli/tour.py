@@ -28,7 +28,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..tours import plan_tour
+    from ..tours import check_target_count, plan_tour
     from ..vehicles import vehicle
 
     check_route_out(args)
@@ -37,6 +37,7 @@ def run(args: argparse.Namespace) -> int:
     targets, tcrs = _targets(args)
     if len(targets) < 2:
         raise InputError(f"{args.targets}: a tour needs at least two targets, got {len(targets)}")
+    check_target_count(len(targets), str(args.targets))  # before the rasters are read or any leg searched
     for flag, n in (("--start", args.start), ("--end", args.end)):
         if n is not None and n not in targets:
             raise InputError(f"{flag} {n!r} is not a target in {args.targets} (targets: {', '.join(targets)})")

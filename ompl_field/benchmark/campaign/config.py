@@ -11,26 +11,31 @@ from __future__ import annotations
 
 import csv
 import hashlib
-import itertools
 import math
 import re
 import sys
 from dataclasses import dataclass, field as dc_field
 from pathlib import Path
-from typing import Any, Optional, Union
+from typing import Any, Callable, Optional, Union
 
 import numpy as np
 
 from ...errors import FieldError
+from ...inputs import InputLimitError, load_yaml, parse_toml, read_bounded
 
 __all__ = ["CampaignConfigError", "CampaignConfig", "Problem", "load_config", "parse_config", "task_seed",
-           "task_key"]
+           "task_key", "MAX_RUNS", "MAX_TASKS"]
 
 _TOP_KEYS = {"seed", "runs", "time_limits", "planners", "vehicles", "objective", "space", "database",
              "timeout_margin", "setup_timeout", "fields", "problems"}
 _FIELD_KEYS = {"demo", "dem", "landcover", "friction", "cell_sizes"}
 _PROBLEM_KEYS = {"field", "start", "goal", "points", "pairs", "vehicles"}
 _NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
+
+#: Most runs of each planner on each problem and time limit.
+MAX_RUNS = 10_000
+#: Most tasks (problems x time limits x planners x runs) a campaign expands to.
+MAX_TASKS = 100_000
 
 
 class CampaignConfigError(FieldError):
@@ -141,35 +146,17 @@ class _Where:
         return CampaignConfigError(f"{where}: {dotted}: {message}")
 
 
-def _yaml_lines(text: str) -> dict:
-    import yaml
-
-    out: dict = {}
-
-    def walk(node: Any, keys: tuple) -> None:
-        if isinstance(node, yaml.MappingNode):
-            for k, v in node.value:
-                kk = keys + (k.value,)
-                out[kk] = k.start_mark.line + 1
-                walk(v, kk)
-        elif isinstance(node, yaml.SequenceNode):
-            for i, v in enumerate(node.value):
-                out[keys + (i,)] = v.start_mark.line + 1
-                walk(v, keys + (i,))
-
-    root = yaml.compose(text)
-    if root is not None:
-        walk(root, ())
-    return out
-
-
 def load_config(path: Union[str, Path], database: Union[str, Path, None] = None) -> CampaignConfig:
     """Read and check a campaign file (``.toml``; ``.yaml``/``.yml`` with PyYAML)."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = read_bounded(path, "campaign file", CampaignConfigError)
     except OSError as exc:
         raise CampaignConfigError(f"cannot read campaign file {path}: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise CampaignConfigError(f"{path}: not UTF-8 text (byte {exc.start})") from None
     return parse_config(text, path, database=database)
 
 
@@ -183,12 +170,14 @@ def parse_config(text: str, path: Optional[Path] = None, database: Union[str, Pa
             raise CampaignConfigError(f"{path}: YAML campaign files need PyYAML (pip install pyyaml); "
                                       "or write the campaign as TOML") from None
         try:
-            data = yaml.safe_load(text)
-            where = _Where(path, text, _yaml_lines(text))
+            data, lines = load_yaml(text)
+            where = _Where(path, text, lines)
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
             line = f", line {mark.line + 1}" if mark is not None else ""
             raise CampaignConfigError(f"{path}{line}: invalid YAML: {getattr(exc, 'problem', exc)}") from None
+        except InputLimitError as exc:
+            raise CampaignConfigError(f"{path}: {exc}") from None
         if not isinstance(data, dict):
             raise CampaignConfigError(f"{path}: a campaign file is a mapping of keys, got {type(data).__name__}")
     else:
@@ -197,7 +186,9 @@ def parse_config(text: str, path: Optional[Path] = None, database: Union[str, Pa
         else:  # Python 3.10
             import tomli as tomllib
         try:
-            data = tomllib.loads(text)
+            data = parse_toml(text)
+        except InputLimitError as exc:
+            raise CampaignConfigError(f"{path or '<config>'}: {exc}") from None
         except tomllib.TOMLDecodeError as exc:
             m = re.search(r"\s*\(at line (\d+), column (\d+)\)\s*$", str(exc))
             at = f", line {m.group(1)}" if m else ""
@@ -239,6 +230,8 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
     if seed >= 2 ** 32:
         raise where.error(("seed",), f"must be an integer from 0 to 4294967295, got {seed}")
     runs = _num(where, ("runs",), data.get("runs", 1), "a positive integer", True, True)
+    if runs > MAX_RUNS:
+        raise where.error(("runs",), f"must be a positive integer up to {MAX_RUNS}, got {runs}")
     tl = _list(where, ("time_limits",), data.get("time_limits"), [5.0])
     for i, t in enumerate(tl):
         _num(where, ("time_limits", i), t, "a positive number of seconds")
@@ -305,8 +298,10 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
     problems_in = data.get("problems")
     if not isinstance(problems_in, dict) or not problems_in:
         raise where.error(("problems",), "must be a table of named problems, e.g. [problems.A-B] field = ...")
-    problems = []
-    loaded: dict = {}
+    # first the count of tasks the tables expand to, refused past MAX_TASKS before any
+    # pair, point or field is expanded or read
+    tables = []
+    n_problems = 0
     for pname, p in problems_in.items():
         keys = ("problems", pname)
         if not isinstance(p, dict):
@@ -319,9 +314,16 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
         fname = p.get("field")
         if fname not in fspecs:
             raise where.error(keys + ("field",), f"must name one of the fields ({', '.join(fspecs)}), got {fname!r}")
-        src, cells = fspecs[fname]
         pv = _list(where, keys + ("vehicles",), p.get("vehicles"), vehicles)
-        pairs = _pairs(where, keys, p, base, src, seed, pname)
+        n_pairs, pairs = _pairs(where, keys, p, base, seed, pname)
+        n_problems += n_pairs * len(fspecs[fname][1]) * len(pv)
+        tables.append((keys, fname, pv, pairs))
+    _check_task_count(where, n_problems, tl, planners, runs)
+    problems = []
+    loaded: dict = {}
+    for keys, fname, pv, make_pairs in tables:
+        src, cells = fspecs[fname]
+        pairs = make_pairs()
         for cs in cells:
             fld = _load(loaded, src, cs, where, ("fields", fname))
             resolved = []
@@ -337,16 +339,18 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
                     label = f"{fld.cell_size:g}m"
                     vspec = str(base / veh) if str(veh).lower().endswith((".json", ".toml")) else str(veh)
                     problems.append(Problem(f"{pair}/{fname}@{label}/{vname}", fs, vspec, s, g))
-    names = [p.name for p in problems]
-    dup = next((n for n in names if names.count(n) > 1), None)
-    if dup:
+    dup = _first_repeat(p.name for p in problems)
+    if dup is not None:
         raise where.error(("problems",), f"two problems expand to the same name {dup!r}")
     return CampaignConfig(path, int(seed), int(runs), [float(t) for t in tl], planners, objective, space, db,
                           float(margin), float(setup_timeout), problems)
 
 
-def _pairs(where: _Where, keys: tuple, p: dict, base: Path, src: dict, seed: int, pname: str) -> list:
-    """``[(pair name, start, goal, (start key, goal key))]`` of one problem table."""
+def _pairs(where: _Where, keys: tuple, p: dict, base: Path, seed: int,
+           pname: str) -> tuple[int, Callable[[], list]]:
+    """The number of start/goal pairs of one problem table, and a function making them,
+    ``[(pair name, start, goal, (start key, goal key))]``: the count is known before any
+    pair is made (``pairs = "all"`` on n points is n * (n - 1) of them)."""
     if "points" in p:
         for k in ("start", "goal"):
             if k in p:
@@ -355,30 +359,57 @@ def _pairs(where: _Where, keys: tuple, p: dict, base: Path, src: dict, seed: int
         pts = _read_points(where, keys + ("points",), pts_path)
         if len(pts) < 2:
             raise where.error(keys + ("points",), f"{pts_path} must list at least two points, has {len(pts)}")
-        allp = list(itertools.permutations(range(len(pts)), 2))
+        m = len(pts) - 1
+        total = len(pts) * m  # the ordered pairs, as itertools.permutations(range(len(pts)), 2)
         n = p.get("pairs", "all")
         if n != "all":
-            _num(where, keys + ("pairs",), n, f'"all" or a positive integer up to {len(allp)}', True, True)
-            if n > len(allp):
-                raise where.error(keys + ("pairs",), f"asks for {n} pairs but {len(pts)} points make {len(allp)}")
-            rng = np.random.default_rng(task_seed(seed, f"pairs/{pname}"))
-            allp = [allp[i] for i in sorted(rng.choice(len(allp), size=n, replace=False))]
-        return [(f"{pname}:{pts[a][0]}-{pts[b][0]}", pts[a][1], pts[b][1],
-                 (keys + ("points",), keys + ("points",))) for a, b in allp]
+            _num(where, keys + ("pairs",), n, f'"all" or a positive integer up to {total}', True, True)
+            if n > total:
+                raise where.error(keys + ("pairs",), f"asks for {n} pairs but {len(pts)} points make {total}")
+
+        def make() -> list:
+            if n == "all":
+                idx: Any = range(total)
+            else:
+                rng = np.random.default_rng(task_seed(seed, f"pairs/{pname}"))
+                idx = sorted(rng.choice(total, size=n, replace=False))
+            out = []
+            for i in idx:  # the i-th ordered pair (a, b), a != b, in the order of permutations
+                a, r = divmod(int(i), m)
+                b = r + (r >= a)
+                out.append((f"{pname}:{pts[a][0]}-{pts[b][0]}", pts[a][1], pts[b][1],
+                            (keys + ("points",), keys + ("points",))))
+            return out
+
+        return (total if n == "all" else int(n)), make
     if "pairs" in p:
         raise where.error(keys + ("pairs",), "applies with points = <file>")
     for k in ("start", "goal"):
         if k not in p:
             raise where.error(keys, f"needs '{k}' (X, Y in map units, or a demo point name), or points = <file>")
-    return [(pname, p["start"], p["goal"], ("start", "goal"))]
+    return 1, lambda: [(pname, p["start"], p["goal"], ("start", "goal"))]
+
+
+def _check_task_count(where: _Where, n_problems: int, tl: list, planners: list, runs: int) -> None:
+    """Refuse a campaign of more than :data:`MAX_TASKS` tasks, naming the count, its factors
+    and the planning time they would take at the time limits."""
+    n = n_problems * len(tl) * len(planners) * runs
+    if n > MAX_TASKS:
+        hours = n_problems * sum(float(t) for t in tl) * len(planners) * runs / 3600
+        raise where.error(("problems",), f"the campaign expands to {n} tasks ({n_problems} problems x {len(tl)} "
+                                         f"time limits x {len(planners)} planners x {runs} runs, up to "
+                                         f"{hours:.3g} h of planning at the time limits); a campaign takes at "
+                                         f"most {MAX_TASKS} tasks")
 
 
 def _read_points(where: _Where, keys: tuple, path: Path) -> list:
     try:
-        rows = [r for r in csv.reader(path.read_text(encoding="utf-8").splitlines()) if r and r[0].strip()
-                and not r[0].lstrip().startswith("#")]
+        text = read_bounded(path, "points file", lambda m: where.error(keys, m)).decode("utf-8")
+        rows = [r for r in csv.reader(text.splitlines()) if r and r[0].strip() and not r[0].lstrip().startswith("#")]
     except OSError as exc:
         raise where.error(keys, f"cannot read {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise where.error(keys, f"{path}: not UTF-8 text (byte {exc.start})") from None
     if rows and [c.strip().lower() for c in rows[0]][:3] == ["name", "x", "y"]:
         rows = rows[1:]
     out = []
@@ -391,11 +422,20 @@ def _read_points(where: _Where, keys: tuple, path: Path) -> list:
             raise where.error(keys, f"{path}: row {i + 1} must be name,x,y (a simple name, finite numbers), "
                                     f"got {','.join(r)!r}") from None
         out.append((name, (x, y)))
-    names = [n for n, _ in out]
-    dup = next((n for n in names if names.count(n) > 1), None)
-    if dup:
+    dup = _first_repeat(n for n, _ in out)
+    if dup is not None:
         raise where.error(keys, f"{path}: point name {dup!r} appears twice")
     return out
+
+
+def _first_repeat(names: Any) -> Optional[str]:
+    """The first name that repeats an earlier one (one pass, a set), or None."""
+    seen: set = set()
+    for n in names:
+        if n in seen:
+            return n
+        seen.add(n)
+    return None
 
 
 def _load(cache: dict, src: dict, cs: Optional[float], where: _Where, keys: tuple) -> Any:
