@@ -192,9 +192,10 @@ def load_vehicle(path: Union[str, Path]) -> Vehicle:
     p = Path(path)
     try:
         raw = read_bounded(p, "vehicle profile", VehicleError)
-        data = parse_json(raw) if p.suffix.lower() == ".json" else parse_toml(raw.decode())
     except OSError as exc:
         raise VehicleError(f"{p}: cannot read vehicle profile ({exc.strerror})") from None
+    try:
+        data = parse_json(raw) if p.suffix.lower() == ".json" else parse_toml(raw.decode())
     except (ValueError, UnicodeDecodeError) as exc:
         raise VehicleError(f"{p}: not a valid vehicle profile ({exc})") from None
     if not isinstance(data, dict):

@@ -339,7 +339,7 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
                     label = f"{fld.cell_size:g}m"
                     vspec = str(base / veh) if str(veh).lower().endswith((".json", ".toml")) else str(veh)
                     problems.append(Problem(f"{pair}/{fname}@{label}/{vname}", fs, vspec, s, g))
-    dup = _first_repeat(p.name for p in problems)
+    dup = first_repeat(p.name for p in problems)
     if dup is not None:
         raise where.error(("problems",), f"two problems expand to the same name {dup!r}")
     return CampaignConfig(path, int(seed), int(runs), [float(t) for t in tl], planners, objective, space, db,
@@ -422,13 +422,13 @@ def _read_points(where: _Where, keys: tuple, path: Path) -> list:
             raise where.error(keys, f"{path}: row {i + 1} must be name,x,y (a simple name, finite numbers), "
                                     f"got {','.join(r)!r}") from None
         out.append((name, (x, y)))
-    dup = _first_repeat(n for n, _ in out)
+    dup = first_repeat(n for n, _ in out)
     if dup is not None:
         raise where.error(keys, f"{path}: point name {dup!r} appears twice")
     return out
 
 
-def _first_repeat(names: Any) -> Optional[str]:
+def first_repeat(names: Any) -> Optional[str]:
     """The first name that repeats an earlier one (one pass, a set), or None."""
     seen: set = set()
     for n in names:
