@@ -442,7 +442,9 @@ class FieldModel:
         Without a ``transform``, cell ``(row, col)`` has its centre at
         ``x = (col + 0.5) * cell_size``, ``y = (rows - row - 0.5) * cell_size`` (origin at
         the lower-left corner); ``crs`` is anything ``rasterio.crs.CRS.from_user_input``
-        takes (None: no CRS, so no lon/lat outputs).
+        takes (None: no CRS, so no lon/lat outputs), in metres as ``cell_size`` is: a
+        geographic CRS (degrees) or one in feet is a RasterError. ``cell_size`` may be any
+        real number type (NumPy scalars too), not a bool; both arrays must hold numbers.
 
         The field keeps copies: later changes to the caller's arrays do not reach it.
         Elevation is kept in float32, as GeoTIFF DEMs are: float64 input is rounded once

@@ -315,9 +315,9 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
         if fname not in fspecs:
             raise where.error(keys + ("field",), f"must name one of the fields ({', '.join(fspecs)}), got {fname!r}")
         pv = _list(where, keys + ("vehicles",), p.get("vehicles"), vehicles)
-        n_pairs, pairs = _pairs(where, keys, p, base, seed, pname)
+        n_pairs, make_pairs = _pairs(where, keys, p, base, seed, pname)
         n_problems += n_pairs * len(fspecs[fname][1]) * len(pv)
-        tables.append((keys, fname, pv, pairs))
+        tables.append((keys, fname, pv, make_pairs))
     _check_task_count(where, n_problems, tl, planners, runs)
     problems = []
     loaded: dict = {}
