@@ -135,7 +135,7 @@ CASES = {
     "friction unknown": (["plan", *F, *AB, "--friction", "bogus"], 2,
                          "friction must be one of ['paper', 'worldcover'] or a .json/.toml file, got 'bogus'"),
     "dem is a directory": (["plan", "--dem", "{d}", "--landcover", "{d}/lc.tif", *AB], 2,
-                           "{d}: cannot read DEM raster ("),
+                           "{d}: the DEM raster is a directory, not a regular file"),
     "landcover not a raster": (["plan", "--dem", "{d}/dem.tif", "--landcover", "{d}/notraster.tif", *AB], 2,
                                "{d}/notraster.tif: cannot read landcover raster ("),
     # before: "usage: ..." (5 lines) then "ompl-field plan: error: argument --cell-size: invalid float ..."
