@@ -244,7 +244,7 @@ def test_yaml_bomb_in_a_campaign_is_a_config_error(tmp_path):
 
 
 def test_repeated_names_are_found_in_one_pass():
-    from ompl_field.benchmark.campaign.config import first_repeat
+    from ompl_field.benchmark.campaign.pairs import first_repeat
 
     class Name(str):
         eq = 0

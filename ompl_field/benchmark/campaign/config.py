@@ -9,19 +9,17 @@ the line and the key (:class:`CampaignConfigError`).
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import math
 import re
 import sys
 from dataclasses import dataclass, field as dc_field
 from pathlib import Path
-from typing import Any, Callable, Optional, Union
-
-import numpy as np
+from typing import Any, Optional, Union
 
 from ...errors import FieldError
 from ...inputs import InputLimitError, load_yaml, parse_toml, read_bounded
+from .pairs import MAX_TASKS, SIMPLE_NAME, check_task_count, first_repeat, problem_pairs
 
 __all__ = ["CampaignConfigError", "CampaignConfig", "Problem", "load_config", "parse_config", "task_seed",
            "task_key", "MAX_RUNS", "MAX_TASKS"]
@@ -30,12 +28,10 @@ _TOP_KEYS = {"seed", "runs", "time_limits", "planners", "vehicles", "objective",
              "timeout_margin", "setup_timeout", "fields", "problems"}
 _FIELD_KEYS = {"demo", "dem", "landcover", "friction", "cell_sizes"}
 _PROBLEM_KEYS = {"field", "start", "goal", "points", "pairs", "vehicles"}
-_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
+_NAME = SIMPLE_NAME
 
 #: Most runs of each planner on each problem and time limit.
 MAX_RUNS = 10_000
-#: Most tasks (problems x time limits x planners x runs) a campaign expands to.
-MAX_TASKS = 100_000
 
 
 class CampaignConfigError(FieldError):
@@ -315,10 +311,10 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
         if fname not in fspecs:
             raise where.error(keys + ("field",), f"must name one of the fields ({', '.join(fspecs)}), got {fname!r}")
         pv = _list(where, keys + ("vehicles",), p.get("vehicles"), vehicles)
-        n_pairs, make_pairs = _pairs(where, keys, p, base, seed, pname)
+        n_pairs, make_pairs = problem_pairs(where, keys, p, base, seed, pname, _num)
         n_problems += n_pairs * len(fspecs[fname][1]) * len(pv)
         tables.append((keys, fname, pv, make_pairs))
-    _check_task_count(where, n_problems, tl, planners, runs)
+    check_task_count(where, n_problems, tl, planners, runs)
     problems = []
     loaded: dict = {}
     for keys, fname, pv, make_pairs in tables:
@@ -344,98 +340,6 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
         raise where.error(("problems",), f"two problems expand to the same name {dup!r}")
     return CampaignConfig(path, int(seed), int(runs), [float(t) for t in tl], planners, objective, space, db,
                           float(margin), float(setup_timeout), problems)
-
-
-def _pairs(where: _Where, keys: tuple, p: dict, base: Path, seed: int,
-           pname: str) -> tuple[int, Callable[[], list]]:
-    """The number of start/goal pairs of one problem table, and a function making them,
-    ``[(pair name, start, goal, (start key, goal key))]``: the count is known before any
-    pair is made (``pairs = "all"`` on n points is n * (n - 1) of them)."""
-    if "points" in p:
-        for k in ("start", "goal"):
-            if k in p:
-                raise where.error(keys + (k,), "give either start and goal, or points (with pairs)")
-        pts_path = base / str(p["points"])
-        pts = _read_points(where, keys + ("points",), pts_path)
-        if len(pts) < 2:
-            raise where.error(keys + ("points",), f"{pts_path} must list at least two points, has {len(pts)}")
-        m = len(pts) - 1
-        total = len(pts) * m  # the ordered pairs, as itertools.permutations(range(len(pts)), 2)
-        n = p.get("pairs", "all")
-        if n != "all":
-            _num(where, keys + ("pairs",), n, f'"all" or a positive integer up to {total}', True, True)
-            if n > total:
-                raise where.error(keys + ("pairs",), f"asks for {n} pairs but {len(pts)} points make {total}")
-
-        def make() -> list:
-            if n == "all":
-                idx: Any = range(total)
-            else:
-                rng = np.random.default_rng(task_seed(seed, f"pairs/{pname}"))
-                idx = sorted(rng.choice(total, size=n, replace=False))
-            out = []
-            for i in idx:  # the i-th ordered pair (a, b), a != b, in the order of permutations
-                a, r = divmod(int(i), m)
-                b = r + (r >= a)
-                out.append((f"{pname}:{pts[a][0]}-{pts[b][0]}", pts[a][1], pts[b][1],
-                            (keys + ("points",), keys + ("points",))))
-            return out
-
-        return (total if n == "all" else int(n)), make
-    if "pairs" in p:
-        raise where.error(keys + ("pairs",), "applies with points = <file>")
-    for k in ("start", "goal"):
-        if k not in p:
-            raise where.error(keys, f"needs '{k}' (X, Y in map units, or a demo point name), or points = <file>")
-    return 1, lambda: [(pname, p["start"], p["goal"], ("start", "goal"))]
-
-
-def _check_task_count(where: _Where, n_problems: int, tl: list, planners: list, runs: int) -> None:
-    """Refuse a campaign of more than :data:`MAX_TASKS` tasks, naming the count, its factors
-    and the planning time they would take at the time limits."""
-    n = n_problems * len(tl) * len(planners) * runs
-    if n > MAX_TASKS:
-        hours = n_problems * sum(float(t) for t in tl) * len(planners) * runs / 3600
-        raise where.error(("problems",), f"the campaign expands to {n} tasks ({n_problems} problems x {len(tl)} "
-                                         f"time limits x {len(planners)} planners x {runs} runs, up to "
-                                         f"{hours:.3g} h of planning at the time limits); a campaign takes at "
-                                         f"most {MAX_TASKS} tasks")
-
-
-def _read_points(where: _Where, keys: tuple, path: Path) -> list:
-    try:
-        text = read_bounded(path, "points file", lambda m: where.error(keys, m)).decode("utf-8")
-        rows = [r for r in csv.reader(text.splitlines()) if r and r[0].strip() and not r[0].lstrip().startswith("#")]
-    except OSError as exc:
-        raise where.error(keys, f"cannot read {path}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError as exc:
-        raise where.error(keys, f"{path}: not UTF-8 text (byte {exc.start})") from None
-    if rows and [c.strip().lower() for c in rows[0]][:3] == ["name", "x", "y"]:
-        rows = rows[1:]
-    out = []
-    for i, r in enumerate(rows):
-        try:
-            name, x, y = r[0].strip(), float(r[1]), float(r[2])
-            if not (_NAME.match(name) and math.isfinite(x) and math.isfinite(y)):
-                raise ValueError
-        except (ValueError, IndexError):
-            raise where.error(keys, f"{path}: row {i + 1} must be name,x,y (a simple name, finite numbers), "
-                                    f"got {','.join(r)!r}") from None
-        out.append((name, (x, y)))
-    dup = first_repeat(n for n, _ in out)
-    if dup is not None:
-        raise where.error(keys, f"{path}: point name {dup!r} appears twice")
-    return out
-
-
-def first_repeat(names: Any) -> Optional[str]:
-    """The first name that repeats an earlier one (one pass, a set), or None."""
-    seen: set = set()
-    for n in names:
-        if n in seen:
-            return n
-        seen.add(n)
-    return None
 
 
 def _load(cache: dict, src: dict, cs: Optional[float], where: _Where, keys: tuple) -> Any:

@@ -1,0 +1,118 @@
+"""A campaign's start/goal pairs: points files, the pairs of a problem table counted
+before they are made, and the bound on the tasks a campaign expands to."""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from pathlib import Path
+from typing import Any, Callable, Optional
+
+import numpy as np
+
+from ...inputs import read_bounded
+
+__all__ = ["MAX_TASKS", "SIMPLE_NAME", "problem_pairs", "read_points", "check_task_count", "first_repeat"]
+
+#: Names of fields, problems and points: letters, digits, '_', '-' and '.'.
+SIMPLE_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
+
+#: Most tasks (problems x time limits x planners x runs) a campaign expands to.
+MAX_TASKS = 100_000
+
+
+def problem_pairs(where: Any, keys: tuple, p: dict, base: Path, seed: int, pname: str,
+                  number: Callable[..., Any]) -> tuple[int, Callable[[], list]]:
+    """The number of start/goal pairs of one problem table, and a function making them,
+    ``[(pair name, start, goal, (start key, goal key))]``: the count is known before any
+    pair is made (``pairs = "all"`` on n points is n * (n - 1) of them). ``where`` makes
+    the config's errors (``where.error(keys, message)``), ``number`` checks a number as the
+    config's other keys are checked."""
+    if "points" in p:
+        for k in ("start", "goal"):
+            if k in p:
+                raise where.error(keys + (k,), "give either start and goal, or points (with pairs)")
+        pts_path = base / str(p["points"])
+        pts = read_points(where, keys + ("points",), pts_path)
+        if len(pts) < 2:
+            raise where.error(keys + ("points",), f"{pts_path} must list at least two points, has {len(pts)}")
+        m = len(pts) - 1
+        total = len(pts) * m  # the ordered pairs, as itertools.permutations(range(len(pts)), 2)
+        n = p.get("pairs", "all")
+        if n != "all":
+            number(where, keys + ("pairs",), n, f'"all" or a positive integer up to {total}', True, True)
+            if n > total:
+                raise where.error(keys + ("pairs",), f"asks for {n} pairs but {len(pts)} points make {total}")
+
+        def make() -> list:
+            if n == "all":
+                idx: Any = range(total)
+            else:
+                from .config import task_seed
+
+                rng = np.random.default_rng(task_seed(seed, f"pairs/{pname}"))
+                idx = sorted(rng.choice(total, size=n, replace=False))
+            out = []
+            for i in idx:  # the i-th ordered pair (a, b), a != b, in the order of permutations
+                a, r = divmod(int(i), m)
+                b = r + (r >= a)
+                out.append((f"{pname}:{pts[a][0]}-{pts[b][0]}", pts[a][1], pts[b][1],
+                            (keys + ("points",), keys + ("points",))))
+            return out
+
+        return (total if n == "all" else int(n)), make
+    if "pairs" in p:
+        raise where.error(keys + ("pairs",), "applies with points = <file>")
+    for k in ("start", "goal"):
+        if k not in p:
+            raise where.error(keys, f"needs '{k}' (X, Y in map units, or a demo point name), or points = <file>")
+    return 1, lambda: [(pname, p["start"], p["goal"], ("start", "goal"))]
+
+
+def check_task_count(where: Any, n_problems: int, tl: list, planners: list, runs: int) -> None:
+    """Refuse a campaign of more than :data:`MAX_TASKS` tasks, naming the count, its factors
+    and the planning time they would take at the time limits."""
+    n = n_problems * len(tl) * len(planners) * runs
+    if n > MAX_TASKS:
+        hours = n_problems * sum(float(t) for t in tl) * len(planners) * runs / 3600
+        raise where.error(("problems",), f"the campaign expands to {n} tasks ({n_problems} problems x {len(tl)} "
+                                         f"time limits x {len(planners)} planners x {runs} runs, up to "
+                                         f"{hours:.3g} h of planning at the time limits); a campaign takes at "
+                                         f"most {MAX_TASKS} tasks")
+
+
+def read_points(where: Any, keys: tuple, path: Path) -> list:
+    try:
+        text = read_bounded(path, "points file", lambda m: where.error(keys, m)).decode("utf-8")
+        rows = [r for r in csv.reader(text.splitlines()) if r and r[0].strip() and not r[0].lstrip().startswith("#")]
+    except OSError as exc:
+        raise where.error(keys, f"cannot read {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise where.error(keys, f"{path}: not UTF-8 text (byte {exc.start})") from None
+    if rows and [c.strip().lower() for c in rows[0]][:3] == ["name", "x", "y"]:
+        rows = rows[1:]
+    out = []
+    for i, r in enumerate(rows):
+        try:
+            name, x, y = r[0].strip(), float(r[1]), float(r[2])
+            if not (SIMPLE_NAME.match(name) and math.isfinite(x) and math.isfinite(y)):
+                raise ValueError
+        except (ValueError, IndexError):
+            raise where.error(keys, f"{path}: row {i + 1} must be name,x,y (a simple name, finite numbers), "
+                                    f"got {','.join(r)!r}") from None
+        out.append((name, (x, y)))
+    dup = first_repeat(n for n, _ in out)
+    if dup is not None:
+        raise where.error(keys, f"{path}: point name {dup!r} appears twice")
+    return out
+
+
+def first_repeat(names: Any) -> Optional[str]:
+    """The first name that repeats an earlier one (one pass, a set), or None."""
+    seen: set = set()
+    for n in names:
+        if n in seen:
+            return n
+        seen.add(n)
+    return None
