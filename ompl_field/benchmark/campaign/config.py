@@ -323,10 +323,15 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
         for cs in cells:
             fld = _load(loaded, src, cs, where, ("fields", fname))
             resolved = []
+            placed: dict = {}  # each point placed once, not once per pair it is in
             for pair, s, g, skeys in pairs:
                 xy = []
                 for pt, k in ((s, skeys[0]), (g, skeys[1])):
-                    xy.append(_point(where, keys + (k,) if isinstance(k, str) else k, pt, fld))
+                    kk = keys + (k,) if isinstance(k, str) else k
+                    memo = (repr(pt), kk)
+                    if memo not in placed:
+                        placed[memo] = _point(where, kk, pt, fld)
+                    xy.append(placed[memo])
                 resolved.append((pair, xy[0], xy[1]))
             for veh in pv:
                 for pair, s, g in resolved:
