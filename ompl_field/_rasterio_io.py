@@ -170,14 +170,17 @@ def _codes_with_fill(lc_src: np.ndarray, no: Optional[np.ndarray], fill: int = L
     return out
 
 
-def _refuse_fill_codes(lc_src: np.ndarray, no: Optional[np.ndarray], fill: int, landcover: Path,
+def _refuse_fill_codes(lc_src: np.ndarray, no: Optional[np.ndarray], nodata: Any, fill: int, landcover: Path,
                       friction: Any) -> None:
     """FrictionError when a landcover cell with data holds the code ``fill`` (which marks
     cells without landcover, and so is no class of the friction table): that code is
-    missing from the table, and would otherwise be read as nodata."""
+    missing from the table, and would otherwise be read as nodata. No whole-grid
+    temporary unless the raster's codes span ``fill`` and its nodata value is another."""
     kind = lc_src.dtype
     info = np.finfo(kind) if np.issubdtype(kind, np.floating) else np.iinfo(kind)
-    if not info.min <= fill <= info.max:
+    if not info.min <= fill <= info.max or nodata == fill:  # (every cell holding the nodata value is nodata)
+        return
+    if np.issubdtype(kind, np.integer) and not lc_src.min() <= fill <= lc_src.max():
         return
     hit = lc_src == fill
     if no is not None:
@@ -287,7 +290,7 @@ def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fri
                 raise RasterError(f"{landcover}: landcover values must be integer class codes, found "
                                   f"{float(lc_src[frac][0]):g} (is this an elevation raster?)")
             del frac
-        _refuse_fill_codes(lc_src, no, fill, landcover, friction)
+        _refuse_fill_codes(lc_src, no, lnodata, fill, landcover, friction)
         src_arr = _codes_with_fill(lc_src, no, fill)
         del lc_src, no
         lc = np.full((rows, cols), fill, dtype=src_arr.dtype)

@@ -33,7 +33,8 @@ from .terrain import FieldModel
 from .tsp import EXACT_MAX, SOLVERS, held_karp, order_cost, pso
 from .vehicles import Vehicle, vehicle as get_vehicle
 
-__all__ = ["LegMatrix", "Tour", "leg_matrix", "plan_tour", "check_target_count", "MAX_TOUR_TARGETS", "read_targets", "read_targets_crs", "GEOJSON_CRS", "SOLVERS", "EXACT_MAX"]
+__all__ = ["LegMatrix", "Tour", "leg_matrix", "plan_tour", "check_target_count", "MAX_TOUR_TARGETS", "read_targets",
+           "read_targets_crs", "GEOJSON_CRS", "SOLVERS", "EXACT_MAX"]
 
 log = logging.getLogger("ompl_field")
 
@@ -47,8 +48,9 @@ def check_target_count(n: int, where: str = "") -> None:
     """TourError (its message led by ``where``) for more than :data:`MAX_TOUR_TARGETS`
     targets, with the work they would take."""
     if n > MAX_TOUR_TARGETS:
-        raise TourError(f"{where + ': ' if where else ''}{n} targets would take {n} leg searches over the field and {n * (n - 1)} legs; "
-                        f"a tour takes at most {MAX_TOUR_TARGETS} targets (split it into smaller tours)")
+        raise TourError(f"{where + ': ' if where else ''}{n} targets would take {n} leg searches over the field "
+                        f"and {n * (n - 1)} legs; a tour takes at most {MAX_TOUR_TARGETS} targets (split it into "
+                        "smaller tours)")
 
 
 def _legs_from(field: FieldModel, veh: Vehicle, cells: list[tuple[int, int]], src: int, objective: str,
