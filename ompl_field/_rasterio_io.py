@@ -10,7 +10,8 @@ from typing import TYPE_CHECKING, Any, Callable, Optional, Protocol, TypeVar, ca
 import numpy as np
 
 from .crs import horizontal_crs, utm_crs_for, vertical_units  # a geographic DEM's working CRS; its heights
-from .errors import RasterError
+from .errors import FrictionError, RasterError
+from .inputs import as_real, check_regular_file
 from .outputs import atomic_write, output_set
 
 if TYPE_CHECKING:
@@ -56,6 +57,11 @@ def _open(path: Path, what: str) -> DatasetReader:
 
     if not path.exists():
         raise RasterError(f"{path}: {what} file does not exist")
+    # GDAL would block on a FIFO and read a device without end: regular files only
+    try:
+        check_regular_file(path, f"{what} raster", RasterError)
+    except OSError as exc:
+        raise RasterError(f"{path}: cannot read {what} raster ({exc.strerror})") from None
     try:
         return rasterio.open(path)
     except RasterioIOError as exc:
@@ -63,12 +69,12 @@ def _open(path: Path, what: str) -> DatasetReader:
 
 
 def check_cell_size(cell_size: Any, name: str = "cell_size") -> float:
-    """A cell size in metres: a finite positive number (RasterError otherwise)."""
-    try:
-        s = float(cell_size)
-    except (TypeError, ValueError):
-        raise RasterError(f"{name} must be a positive number of metres, got {cell_size!r}") from None
-    if isinstance(cell_size, bool) or not (math.isfinite(s) and s > 0):
+    """A cell size in metres: a finite positive real number, any of Python's or NumPy's
+    types, not a bool (RasterError otherwise)."""
+    s = as_real(cell_size)
+    if s is None:
+        raise RasterError(f"{name} must be a positive number of metres, got {cell_size!r}")
+    if not (math.isfinite(s) and s > 0):
         raise RasterError(f"{name} must be a positive finite number of metres, got {cell_size!r}")
     return s
 
@@ -108,8 +114,30 @@ def _read_float32(src: DatasetReader) -> np.ndarray:
     return z
 
 
-def _code_dtype(lo: int, hi: int) -> np.dtype:
-    """The smallest of int16, int32 and int64 holding ``lo``..``hi`` and :data:`LANDCOVER_FILL`."""
+def free_code(table: Any, preferred: int, lo: int = -(1 << 63), hi: int = (1 << 63) - 1) -> int:
+    """A landcover code in ``lo``..``hi`` that is no class of the friction table ``table``,
+    to mark cells without landcover: ``preferred`` when the table has no such class, else
+    the nearest free code below the table's classes (or above them)."""
+    if preferred not in table:
+        return preferred
+    below = min(table) - 1
+    if below >= lo:
+        return below
+    above = max(table) + 1
+    if above <= hi:
+        return above
+    return next(c for c in range(lo, hi + 1) if c not in table)  # pragma: no cover - a table of every code
+
+
+def landcover_fill(friction: Any) -> int:
+    """The code of cells without landcover in a field read with the friction table
+    ``friction``: :data:`LANDCOVER_FILL`, unless the table names that code as a class."""
+    return free_code(friction, LANDCOVER_FILL)
+
+
+def _code_dtype(lo: int, hi: int, fill: int = LANDCOVER_FILL) -> np.dtype:
+    """The smallest of int16, int32 and int64 holding ``lo``..``hi`` and ``fill``."""
+    lo, hi = min(lo, fill), max(hi, fill)
     for t in (np.int16, np.int32):
         info = np.iinfo(t)
         if info.min <= lo and hi <= info.max:
@@ -117,12 +145,12 @@ def _code_dtype(lo: int, hi: int) -> np.dtype:
     return np.dtype(np.int64)
 
 
-def _codes_with_fill(lc_src: np.ndarray, no: Optional[np.ndarray]) -> np.ndarray:
+def _codes_with_fill(lc_src: np.ndarray, no: Optional[np.ndarray], fill: int = LANDCOVER_FILL) -> np.ndarray:
     """The landcover codes in the smallest signed integer type that holds them and
-    :data:`LANDCOVER_FILL` (int16 for uint8/int8/int16 rasters), with :data:`LANDCOVER_FILL`
-    where ``no`` (nodata) is set; the raster's own array when its type already is that."""
+    ``fill`` (int16 for uint8/int8/int16 rasters and the usual fill), with ``fill`` where
+    ``no`` (nodata) is set; the raster's own array when its type already is that."""
     if no is not None and no.all():
-        return np.full(lc_src.shape, LANDCOVER_FILL, dtype=np.int16)
+        return np.full(lc_src.shape, fill, dtype=_code_dtype(fill, fill, fill))
     if no is None:
         lo, hi = int(lc_src.min()), int(lc_src.max())
     else:
@@ -131,15 +159,35 @@ def _codes_with_fill(lc_src: np.ndarray, no: Optional[np.ndarray]) -> np.ndarray
         ok = ~no
         lo, hi = int(np.min(lc_src, where=ok, initial=big)), int(np.max(lc_src, where=ok, initial=small))
         del ok
-    dtype = _code_dtype(lo, hi)
+    dtype = _code_dtype(lo, hi, fill)
     if np.issubdtype(lc_src.dtype, np.floating):
         out = np.zeros(lc_src.shape, dtype=dtype)
         np.copyto(out, lc_src, casting="unsafe", where=~no if no is not None else True)
     else:
         out = lc_src.astype(dtype, copy=False)
     if no is not None:
-        out[no] = LANDCOVER_FILL
+        out[no] = fill
     return out
+
+
+def _refuse_fill_codes(lc_src: np.ndarray, no: Optional[np.ndarray], nodata: Any, fill: int, landcover: Path,
+                      friction: Any) -> None:
+    """FrictionError when a landcover cell with data holds the code ``fill`` (which marks
+    cells without landcover, and so is no class of the friction table): that code is
+    missing from the table, and would otherwise be read as nodata. No whole-grid
+    temporary unless the raster's codes span ``fill`` and its nodata value is another."""
+    kind = lc_src.dtype
+    info = np.finfo(kind) if np.issubdtype(kind, np.floating) else np.iinfo(kind)
+    if not info.min <= fill <= info.max or nodata == fill:  # (every cell holding the nodata value is nodata)
+        return
+    if np.issubdtype(kind, np.integer) and not lc_src.min() <= fill <= lc_src.max():
+        return
+    hit = lc_src == fill
+    if no is not None:
+        hit &= ~no
+    if hit.any():
+        raise FrictionError(f"{landcover}: landcover class code(s) {fill} missing from the friction table "
+                            f"(it has {', '.join(map(str, sorted(friction)))})")
 
 
 #: GDAL's block cache while a field is read, in MB: each band is read whole, once, so a
@@ -228,11 +276,11 @@ def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fri
         right, bottom = left + cols * s, top - rows * s
         if lb[0] >= right or lb[2] <= left or lb[1] >= top or lb[3] <= bottom:
             raise RasterError(f"{landcover}: landcover does not overlap the DEM {dem}")
-        lc = _landcover_on_grid(lsrc, landcover, (rows, cols), tf, dst_crs)
+        lc, fill = _landcover_on_grid(lsrc, landcover, (rows, cols), tf, dst_crs, friction)
     from affine import Affine
 
     tf = Affine(s, 0.0, tf.c, 0.0, -s, tf.f)
-    field = cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=LANDCOVER_FILL,
+    field = cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=fill,
                 landcover_name=str(landcover), source_crs=src_crs, copy=False)
     if z_factor != 1.0:
         setattr(field, "vertical_units", z_unit)  # (the command line's field summary names the conversion)
@@ -240,17 +288,26 @@ def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fri
 
 
 def _landcover_on_grid(lsrc: DatasetReader, landcover: Path, shape: tuple[int, int], tf: Any,
-                       dst_crs: Any) -> np.ndarray:
-    """The landcover's codes on the DEM's grid (nearest), :data:`LANDCOVER_FILL` where it
-    has no data or does not reach. GDAL's warper reads the source window by window into
-    the grid: memory for the grid's cells only, never the whole raster (a 20000² landcover
-    beside a 100² DEM). The codes land in a type with room for a sentinel no code takes
-    (int32 for 8- and 16-bit rasters, int64 for 32-bit ones, float64 for floating-point
-    ones: NaN), then :func:`_codes_with_fill` narrows them."""
+                       dst_crs: Any, friction: Any) -> tuple[np.ndarray, int]:
+    """The landcover's codes on the DEM's grid (nearest) and the code that marks cells
+    without landcover (:func:`landcover_fill`: :data:`LANDCOVER_FILL` unless the friction
+    table names it). GDAL's warper reads the source window by window into the grid: memory
+    for the grid's cells only, never the whole raster (a 20000² landcover beside a 100²
+    DEM). The one exception: when the friction table names the file's nodata value as a
+    class, the table wins and the band is read whole, since GDAL's warper cannot be told to
+    ignore a band's nodata value. The codes land in a type with room for a sentinel no code
+    takes (int32 for 8- and 16-bit rasters, int64 for 32-bit ones, float64 for
+    floating-point ones: NaN), then :func:`_codes_with_fill` narrows them."""
     from rasterio import band
     from rasterio.enums import Resampling
     from rasterio.warp import reproject
 
+    fill = landcover_fill(friction)
+    lnodata = lsrc.nodata
+    named = lnodata is not None and float(lnodata).is_integer() and int(lnodata) in friction
+    if named:
+        log.info("%s: the landcover's nodata value %d is a class of the friction table: its cells are "
+                 "read as that class, not as nodata", landcover, int(lnodata))
     src_dt = np.dtype(lsrc.dtypes[0])
     dt: np.dtype
     if np.issubdtype(src_dt, np.floating):
@@ -261,8 +318,12 @@ def _landcover_on_grid(lsrc: DatasetReader, landcover: Path, shape: tuple[int, i
         dt, sentinel = np.dtype(np.int64), float(np.iinfo(np.int64).min)
     out = np.full(shape, sentinel, dtype=dt)
     try:
-        reproject(band(lsrc, 1), out, dst_transform=tf, dst_crs=dst_crs, resampling=Resampling.nearest,
-                  src_nodata=lsrc.nodata, dst_nodata=sentinel, warp_mem_limit=WARP_MEM_MB)
+        if named:  # an array source has no nodata value of its own
+            reproject(lsrc.read(1), out, src_transform=lsrc.transform, src_crs=lsrc.crs, dst_transform=tf,
+                      dst_crs=dst_crs, resampling=Resampling.nearest, src_nodata=None, dst_nodata=sentinel)
+        else:
+            reproject(band(lsrc, 1), out, dst_transform=tf, dst_crs=dst_crs, resampling=Resampling.nearest,
+                      src_nodata=lnodata, dst_nodata=sentinel, warp_mem_limit=WARP_MEM_MB)
     except Exception as exc:  # rasterio raises several types for corrupt blocks
         raise RasterError(f"{landcover}: cannot read landcover band 1 ({str(exc).splitlines()[0]})") from None
     no = np.isnan(out) if dt.kind == "f" else out == int(sentinel)
@@ -272,7 +333,8 @@ def _landcover_on_grid(lsrc: DatasetReader, landcover: Path, shape: tuple[int, i
             raise RasterError(f"{landcover}: landcover values must be integer class codes, found "
                               f"{float(out[frac][0]):g} (is this an elevation raster?)")
         del frac
-    return _codes_with_fill(out, no if no.any() else None)
+    _refuse_fill_codes(out, no, None, fill, landcover, friction)
+    return _codes_with_fill(out, no if no.any() else None, fill), fill
 
 
 #: GDAL's warper's working memory, in MB, while the landcover is read into the DEM's grid
@@ -320,18 +382,18 @@ def resample_field(field: G, cell_size: float) -> G:
     # the class index resampled (nearest), then each index's code: no copy of the codes of the
     # whole source grid; ``fill_index`` (a value no class uses) marks cells the source does not cover
     index, codes = field.class_index, field.class_codes.copy()
+    fill = landcover_fill(field.friction_table)
     if field.landcover_nodata is not None:
-        codes[codes == field.landcover_nodata] = LANDCOVER_FILL
+        codes[codes == field.landcover_nodata] = fill
     fill_index = codes.shape[0]
     wide = np.dtype(np.uint16) if fill_index > np.iinfo(index.dtype).max else index.dtype
     idx = np.full((rows, cols), fill_index, dtype=wide)
     reproject(index if index.dtype == wide else index.astype(wide), idx, src_transform=field.transform,
               src_crs=crs, dst_transform=tf, dst_crs=crs, resampling=Resampling.nearest, src_nodata=fill_index,
               dst_nodata=fill_index)
-    lut = np.append(codes, LANDCOVER_FILL)
-    lc = lut.astype(_code_dtype(int(lut.min()), int(lut.max())))[idx]
+    lut = np.append(codes, fill)
+    lc = lut.astype(_code_dtype(int(lut.min()), int(lut.max()), fill))[idx]
     del idx
-    fill = LANDCOVER_FILL
     make = cast(Callable[..., G], type(field))  # the field's own class (FieldModel)
     out = make(z, lc, field.friction_table, float(cell_size), tf, field.crs,
                class_names=field.class_names, name=f"{field.name}@{cell_size:g}m", landcover_nodata=fill,
@@ -344,15 +406,16 @@ def write_field(field: Grid, dem_path: Path, lc_path: Path) -> None:
 
     z = np.where(np.isfinite(field.elevation), field.elevation, np.float32(-9999.0)).astype(np.float32, copy=False)
     codes = field.class_codes.copy()
+    lc_nodata = free_code(field.friction_table, -1, -32768, 32767)  # -1 unless the table names it
     if field.landcover_nodata is not None:
-        codes[codes == field.landcover_nodata] = -1
+        codes[codes == field.landcover_nodata] = lc_nodata
     lc = codes.astype(np.int16)[field.class_index]  # int16 as written (codes out of its range wrap, as before)
     crs = field.crs
     if crs is None:
         raise RasterError(f"{field.name}: cannot write GeoTIFFs of a field without a CRS")
     with output_set():  # the DEM and the landcover: both replaced or neither
         for path, arr, dtype, nodata in ((dem_path, z, "float32", -9999.0),
-                                         (lc_path, lc, "int16", -1)):
+                                         (lc_path, lc, "int16", lc_nodata)):
             with atomic_write(path) as tmp, rasterio.open(
                     tmp, "w", driver="GTiff", width=arr.shape[1], height=arr.shape[0], count=1, dtype=dtype,
                     crs=crs, transform=field.transform, nodata=nodata, compress="deflate") as dst:
