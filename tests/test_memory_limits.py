@@ -189,9 +189,12 @@ def test_tour_memory_estimate_covers_the_leg_searches(monkeypatch, costs):
     cells = np.argwhere(f.passable)
     targets = {f"t{i}": tuple(f.cell_to_world(*cells[j])) for i, j in
                enumerate(np.linspace(0, len(cells) - 1, 4).astype(int))}
-    small = of.datasets.synthetic_field(40, 40, cell_size=30.0, seed=5, relief_m=200.0, smooth=10)
-    sc = np.argwhere(small.passable)
-    T.leg_matrix(small, "medium", {"a": small.cell_to_world(*sc[0]), "b": small.cell_to_world(*sc[-1])})  # kernels
+    # the kernels compiled (or read from numba's cache, which allocates too) on a twin of the
+    # field, so that the same variants run: a first run's compilation is not the searches' memory
+    twin = of.datasets.synthetic_field(n, n, cell_size=30.0, seed=6, relief_m=200.0, smooth=10)
+    tc = np.argwhere(twin.passable)
+    T.leg_matrix(twin, "medium", {f"t{i}": tuple(twin.cell_to_world(*tc[j])) for i, j in
+                                  enumerate(np.linspace(0, len(tc) - 1, 4).astype(int))})
     f.z_filled, f.passable  # the field's own arrays, counted with the field
     tracemalloc.start()
     try:
