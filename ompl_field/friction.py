@@ -11,10 +11,19 @@ Presets
     40 cropland 0.4 (as soil), 50 built-up 0.1 (as road), 60 bare/sparse 0.8 (as
     stone), 100 moss and lichen 0.5; 70 snow/ice, 80 water, 90 herbaceous wetland and
     95 mangroves impassable.
+``"nlcd"``
+    USGS NLCD 2019 (CONUS) class codes, mapped onto Table 1 by analogy (our choice):
+    21 developed open space 0.5 (mostly lawn, as grass), 22-24 developed low / medium /
+    high intensity 0.1 (paved, as road), 31 barren land 0.8 (as stone), 41-43 deciduous /
+    evergreen / mixed forest 0.9, 51 dwarf scrub and 52 shrub/scrub 0.9 (as bush), 71
+    grassland/herbaceous, 72 sedge/herbaceous, 73 lichens, 74 moss and 81 pasture/hay 0.5
+    (as grass), 82 cultivated crops 0.4 (as soil); 11 open water, 12 perennial ice/snow,
+    90 woody wetlands and 95 emergent herbaceous wetlands impassable.
 
 User tables are JSON or TOML files mapping codes to a number or to ``null`` /
 ``"impassable"``, e.g. TOML ``1 = 0.1`` / ``6 = "impassable"`` (optionally under a
-``[friction]`` table).
+``[friction]`` table), or to a table with ``mu`` and a ``name`` for maps and messages,
+e.g. TOML ``11 = {mu = "impassable", name = "open water"}``.
 """
 
 from __future__ import annotations
@@ -33,9 +42,20 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on 3.10 only
     import tomli as tomllib
 
-__all__ = ["PAPER_CLASSES", "PAPER_FRICTION", "WORLDCOVER_FRICTION", "FrictionTable", "load_friction"]
+__all__ = ["PAPER_CLASSES", "PAPER_FRICTION", "WORLDCOVER_FRICTION", "WORLDCOVER_CLASSES", "NLCD_FRICTION",
+           "NLCD_CLASSES", "FrictionTable", "NamedFriction", "load_friction", "PRESETS"]
 
 FrictionTable = dict[int, Optional[float]]
+
+
+class NamedFriction(dict[int, Optional[float]]):
+    """A friction table (code -> mu, None = impassable) that also carries its classes'
+    names (``names``: code -> name), as a preset or a table file gives them;
+    :class:`ompl_field.FieldModel` takes the names from it when it is given none."""
+
+    def __init__(self, table: Mapping[int, Optional[float]], names: Optional[Mapping[int, str]] = None) -> None:
+        super().__init__(table)
+        self.names: dict[int, str] = dict(names or {})
 
 #: Class code -> name of the paper's six landcover classes (Table 1).
 PAPER_CLASSES: dict[int, str] = {1: "road", 2: "soil", 3: "grass", 4: "stone", 5: "bush", 6: "water"}
@@ -52,16 +72,44 @@ WORLDCOVER_CLASSES: dict[int, str] = {
     70: "snow", 80: "water", 90: "wetland", 95: "mangrove", 100: "moss",
 }
 
-_PRESETS = {"paper": PAPER_FRICTION, "worldcover": WORLDCOVER_FRICTION}
+NLCD_FRICTION: FrictionTable = {
+    11: None, 12: None, 21: 0.5, 22: 0.1, 23: 0.1, 24: 0.1, 31: 0.8, 41: 0.9, 42: 0.9, 43: 0.9,
+    51: 0.9, 52: 0.9, 71: 0.5, 72: 0.5, 73: 0.5, 74: 0.5, 81: 0.5, 82: 0.4, 90: None, 95: None,
+}
+
+NLCD_CLASSES: dict[int, str] = {
+    11: "open water", 12: "ice/snow", 21: "developed open", 22: "developed low", 23: "developed medium",
+    24: "developed high", 31: "barren", 41: "deciduous forest", 42: "evergreen forest", 43: "mixed forest",
+    51: "dwarf scrub", 52: "shrub/scrub", 71: "grassland", 72: "sedge", 73: "lichens", 74: "moss",
+    81: "pasture/hay", 82: "crops", 90: "woody wetland", 95: "herbaceous wetland",
+}
+
+#: The preset tables by name, with their classes' names.
+PRESETS: dict[str, tuple[FrictionTable, dict[int, str]]] = {
+    "paper": (PAPER_FRICTION, PAPER_CLASSES), "worldcover": (WORLDCOVER_FRICTION, WORLDCOVER_CLASSES),
+    "nlcd": (NLCD_FRICTION, NLCD_CLASSES)}
 
 
-def _check_table(table: Mapping, source: str) -> FrictionTable:
+def _check_table(table: Mapping, source: str) -> NamedFriction:
     out: FrictionTable = {}
+    names: dict[int, str] = {}
     for key, mu in table.items():
         try:
             code = int(key)
         except (TypeError, ValueError):
             raise FrictionError(f"{source}: class code {key!r} is not an integer") from None
+        if isinstance(mu, Mapping):  # {mu = ..., name = "..."}
+            unknown = sorted(set(map(str, mu)) - {"mu", "name"})
+            if unknown or "mu" not in mu:
+                raise FrictionError(f"{source}: class {code} must be a number, 'impassable' or a table with 'mu' "
+                                    f"and optionally 'name'" + (f" (unknown key {unknown[0]!r})" if unknown else ""))
+            name = mu.get("name")
+            if name is not None:
+                if not isinstance(name, str) or not name.strip():
+                    raise FrictionError(f"{source}: the name of class {code} must be a non-empty string, "
+                                        f"got {name!r}")
+                names[code] = name.strip()
+            mu = mu["mu"]
         if mu is None or (isinstance(mu, str) and mu.strip().lower() == "impassable"):
             out[code] = None
             continue
@@ -72,11 +120,12 @@ def _check_table(table: Mapping, source: str) -> FrictionTable:
         out[code] = float(mu)
     if not any(v is not None for v in out.values()):
         raise FrictionError(f"{source}: no passable class in the friction table")
-    return out
+    return NamedFriction(out, names)
 
 
-def load_friction(friction: Union[str, Path, Mapping, None] = "paper") -> FrictionTable:
-    """Return a checked friction table from a preset name, a mapping or a file path.
+def load_friction(friction: Union[str, Path, Mapping, None] = "paper") -> NamedFriction:
+    """Return a checked friction table from a preset name, a mapping or a file path, with
+    the names of its classes (a preset's, or those the table gives: ``names``).
 
     Raises
     ------
@@ -85,15 +134,18 @@ def load_friction(friction: Union[str, Path, Mapping, None] = "paper") -> Fricti
     """
     if friction is None:
         friction = "paper"
+    if isinstance(friction, NamedFriction):
+        return NamedFriction(_check_table(friction, "friction table"), friction.names)
     if isinstance(friction, Mapping):
         return _check_table(friction, "friction table")
     text = str(friction)
-    if text in _PRESETS:
-        return dict(_PRESETS[text])
+    if text in PRESETS:
+        table, names = PRESETS[text]
+        return NamedFriction(table, names)
     path = Path(text)
     if path.suffix.lower() not in (".json", ".toml"):
         raise FrictionError(
-            f"friction must be one of {sorted(_PRESETS)} or a .json/.toml file, got {text!r}")
+            f"friction must be one of {sorted(PRESETS)} or a .json/.toml file, got {text!r}")
     try:
         raw = path.read_bytes()
     except OSError as exc:

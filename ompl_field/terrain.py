@@ -29,7 +29,7 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 
 from .errors import FrictionError, OutOfBoundsError, RasterError
-from .friction import PAPER_CLASSES, WORLDCOVER_CLASSES, FrictionTable, load_friction
+from .friction import PRESETS, FrictionTable, load_friction
 
 __all__ = ["FieldModel"]
 
@@ -238,10 +238,11 @@ class FieldModel:
         self._has_nodata = not bool(has.all())
         if not self._pass_lut.any():
             raise RasterError(f"{name}: no passable cell (all nodata or impassable landcover)")
-        if class_names is None:
+        if class_names is None:  # the table's own names (a preset's, a table file's), else a preset's by its codes
             table_codes = set(self.friction_table)
-            class_names = PAPER_CLASSES if table_codes <= set(PAPER_CLASSES) else (
-                WORLDCOVER_CLASSES if table_codes <= set(WORLDCOVER_CLASSES) else {})
+            class_names = dict(getattr(friction, "names", None) or {})
+            if not class_names:
+                class_names = next((names for _, names in PRESETS.values() if table_codes <= set(names)), {})
         self.class_names = {int(c): class_names.get(int(c), f"class{int(c)}") for c in self.friction_table}
         self.landcover_nodata = landcover_nodata
         #: whole-grid arrays computed on first use (z_filled, gradient, friction, passable,

@@ -141,8 +141,15 @@ class Tour:
     def gap_text(self) -> str:
         return "unknown" if self.gap is None else f"{100 * self.gap:.2f}%"
 
+    @property
+    def stops(self) -> list:
+        """The targets in the order the legs visit them: :attr:`order`, and for a closed
+        tour its start again at the end (the return leg)."""
+        return [leg["from"] for leg in self.legs] + [self.legs[-1]["to"]] if self.legs else list(self.order)
+
     def summary(self) -> dict:
-        return {"vehicle": self.vehicle, "order": self.order, "energy_j": self.energy_j, "solver": self.solver,
+        """The tour's figures; ``order`` is :attr:`stops` (a closed tour's return included)."""
+        return {"vehicle": self.vehicle, "order": self.stops, "energy_j": self.energy_j, "solver": self.solver,
                 "optimum_j": self.optimum_j, "gap": self.gap,
                 "legs": [{k: v for k, v in leg.items() if k != "route"} | {
                     "length_m": leg["route"].length_m, "elevation_gain_m": leg["route"].elevation_gain_m,
@@ -151,8 +158,9 @@ class Tour:
                          for leg in self.legs]}
 
     def write(self, geojson: Union[str, Path]) -> list:
-        """GeoJSON (one feature per leg), CSV and PNG beside it, all replaced or none;
-        returns the paths."""
+        """GeoJSON (one LineString per leg, one Point per target with its visit order),
+        CSV, GPX, map and elevation profile beside it, all replaced or none; returns the
+        paths."""
         from .export import write_route_set
 
         named = [(f"{leg['from']}->{leg['to']}", leg["route"]) for leg in self.legs]
@@ -161,8 +169,8 @@ class Tour:
             r = leg["route"]
             points.setdefault(leg["from"], (float(r.xs[0]), float(r.ys[0])))
             points.setdefault(leg["to"], (float(r.xs[-1]), float(r.ys[-1])))
-        return write_route_set(self.field, named, geojson, title=f"tour {' -> '.join(self.order)}", points=points,
-                               total_energy=True)
+        return write_route_set(self.field, named, geojson, title=f"tour {' -> '.join(self.stops)}", points=points,
+                               total_energy=True, stops=self.stops)
 
 
 def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, start: Optional[str] = None,

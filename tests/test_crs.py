@@ -323,15 +323,13 @@ def test_maps_have_a_scale_bar_north_arrow_and_one_colour_per_leg(tmp_path, monk
     import matplotlib
 
     matplotlib.use("Agg")
-    from matplotlib.offsetbox import AnchoredOffsetbox
-
-    from ompl_field import export
-    from ompl_field.export import _nice_length, _route_colours
+    from ompl_field import export, maps
+    from ompl_field.maps import nice_length as _nice_length, route_colours as _route_colours
 
     assert [_nice_length(v) for v in (3400.0, 29000.0, 260.0)] == [500.0, 5000.0, 50.0]
     assert len(set(_route_colours(12))) == 12 and len(set(_route_colours(30))) == 30
     seen = {}
-    monkeypatch.setattr(export, "save_figure", lambda fig, dest, **kw: seen.setdefault("fig", fig) and str(dest))
+    monkeypatch.setattr(maps, "save_figure", lambda fig, dest, **kw: seen.setdefault("fig", fig) and str(dest))
     f = of.datasets.demo_field(300.0)
     pts = of.datasets.demo_points(f)
     t = of.plan_tour(f, "medium", {k: pts[k] for k in "ACE"}, start="C")
@@ -340,8 +338,9 @@ def test_maps_have_a_scale_bar_north_arrow_and_one_colour_per_leg(tmp_path, monk
     ax = seen["fig"].axes[0]
     labels = [h.get_label() for h in ax.get_legend().legend_handles]
     assert labels[0].startswith("C->") and "target (name)" in labels and "road (1)" in labels
-    assert len({tuple(ln.get_color()) for ln in ax.get_lines()[:2]}) == 2  # one colour per leg
-    assert any(isinstance(a, AnchoredOffsetbox) for a in ax.artists)  # the scale bar
+    legs = [ln for ln in ax.get_lines() if "->" in ln.get_label()]
+    assert len({str(ln.get_color()) for ln in legs}) == len(legs) == 2  # one colour per leg
+    assert {"0", "km"} & {t.get_text().split(" ")[-1] for t in ax.texts}  # the scale bar's labels
     assert "N" in [t.get_text() for t in ax.texts] and {"A", "C", "E"} <= {t.get_text() for t in ax.texts}
     assert "vehicle medium, energy" in ax.get_title() and "e6" not in ax.yaxis.get_offset_text().get_text()
     ticks = [t.get_text() for t in ax.get_yticklabels()]

@@ -182,7 +182,7 @@ def add_field_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--dem", type=Path, help="DEM GeoTIFF (any CRS; a geographic one is planned on in its UTM zone)")
     p.add_argument("--landcover", type=Path, help="landcover GeoTIFF of class codes (with --dem; aligned to the DEM)")
     p.add_argument("--friction", default=None, metavar="TABLE",
-                   help="landcover code -> friction: paper | worldcover | a .json/.toml table (default paper; "
+                   help="landcover code -> friction: paper | worldcover | nlcd | a .json/.toml table (default paper; "
                         "see the README's class tables)")
     p.add_argument("--cell-size", type=float, default=None,
                    help="resample to this cell size in metres (demo default 90)")
@@ -287,7 +287,7 @@ def quiet_ompl() -> None:
 
 
 def check_route_out(args: argparse.Namespace) -> None:
-    """``--out`` (a GeoJSON with its CSV and PNG beside it): writable, checked before
+    """``--out`` (a GeoJSON with its CSV, GPX and PNGs beside it): writable, checked before
     anything is loaded or planned."""
     if args.out:
         from ..export import route_set_paths
@@ -296,11 +296,13 @@ def check_route_out(args: argparse.Namespace) -> None:
         check_writable(route_set_paths(args.out), "--out")
 
 
-def write_route_outputs(field: FieldModel, routes: Sequence[tuple[Any, ...]], geojson: Path, title: str) -> list[str]:
-    """``geojson`` and the CSV and PNG beside it, for ``[(name, Route, ...)]``; all or none."""
+def write_route_outputs(field: FieldModel, routes: Sequence[tuple[Any, ...]], geojson: Path, title: str,
+                        ends: tuple[str, str] = ("start", "goal")) -> list[str]:
+    """``geojson`` and the CSV, GPX, map and profile beside it, for ``[(name, Route, ...)]``;
+    all or none. ``ends`` names the start and goal on the map and as GPX waypoints."""
     from ..export import write_route_set
 
-    return write_route_set(field, [(n, r) for n, r, *_ in routes], geojson, title=title)
+    return write_route_set(field, [(n, r) for n, r, *_ in routes], geojson, title=title, ends=ends)
 
 
 def print_json(obj: Any, out: Optional[Any] = None) -> None:

@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         for vname in ("medium", "large"):
             tours[vname] = plan_tour(field, vname, targets=pts, start="C", end="E", solver="auto", seed=args.seed)
         result["tours"] = {v: t.summary() for v, t in tours.items()}
-        tour_text = "\n".join(f"tour {v:<7}: {' -> '.join(t.order)}  energy {t.energy_j:.4g} J  gap {t.gap_text}"
+        tour_text = "\n".join(f"tour {v:<7}: {' -> '.join(t.stops)}  energy {t.energy_j:.4g} J  gap {t.gap_text}"
                               for v, t in tours.items())
     turning_text = None
     if not args.no_turning:  # the rule forbids only U-turns at 90 m: show it where it binds
@@ -72,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
             f"turns 45/90/135: {r['turn_counts']['45']}/{r['turn_counts']['90']}/{r['turn_counts']['135']}"
             for v, r in case.items())
     with output_set():  # the folder's files are replaced together or not at all
-        files = write_route_outputs(field, routes, outdir / "route_A_B.geojson", "Jacksboro demo A->B (synthetic landcover)")
+        files = write_route_outputs(field, routes, outdir / "route_A_B.geojson", "Jacksboro demo A->B (synthetic landcover)",
+                                    ends=("A", "B"))
         for v, t in tours.items():
             files += t.write(outdir / f"tour_{v}.geojson")
         write_json(result, outdir / "summary.json")

@@ -35,7 +35,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--refine-time", type=float, default=0.25,
                    help="seconds the refinement may spend at most (default 0.25: on the demo at 30 and 90 m "
                         "it converges within it)")
-    p.add_argument("--out", type=Path, default=None, help="route.geojson (CSV and PNG are written beside it)")
+    p.add_argument("--out", type=Path, default=None, help="route.geojson (CSV, GPX, map and elevation profile PNGs are written beside it)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
 
@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
                "goal": goal, **routes[0][1].stats(), "seconds": routes[0][2]}
         if args.out:
             with stage("writing"):  # the map adds the vehicle and energy
-                out["files"] = write_route_outputs(field, routes, args.out, field.name)
+                out["files"] = write_route_outputs(field, routes, args.out, field.name, ends=_end_names(args))
     if args.json:
         print_json(out)
     else:
@@ -95,3 +95,15 @@ def run(args: argparse.Namespace) -> int:
         for f in out.get("files", []):
             print(f"wrote {f}")
     return EXIT_OK
+
+
+def _end_names(args: argparse.Namespace) -> tuple[str, str]:
+    """The start's and goal's names on the map and as GPX waypoints: a demo point's name
+    (``--start A``), else ``start`` and ``goal``."""
+    from ..datasets import DEMO_POINTS
+
+    def name(v: str, default: str) -> str:
+        v = v.strip().upper()
+        return v if args.demo and v in DEMO_POINTS else default
+
+    return name(args.start, "start"), name(args.goal, "goal")

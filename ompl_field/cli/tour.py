@@ -22,7 +22,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--closed", action="store_true", help="return to the start")
     p.add_argument("--solver", default="auto", choices=SOLVERS, help="auto (exact up to 12 targets) | pso | exact")
     p.add_argument("--seed", type=int, default=0, help="seed of the swarm (default 0)")
-    p.add_argument("--out", type=Path, default=None, help="tour.geojson (CSV and PNG beside it)")
+    p.add_argument("--out", type=Path, default=None, help="tour.geojson (CSV, GPX, map and elevation profile PNGs beside it)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
 
@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(out)
     else:
         print(field_line(field, pcrs))
-        print(f"order  : {' -> '.join(t.order)}")
+        print(f"order  : {' -> '.join(t.stops)}")
         print(f"energy : {t.energy_j:.6g} J ({t.solver}; gap to optimum {t.gap_text})")
         for leg in t.legs:
             r = leg["route"]
