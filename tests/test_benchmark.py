@@ -203,3 +203,42 @@ def test_bench_cli_rejects_bad_run_arguments_before_loading(tmp_path):
         p = cli("bench", "--dem", str(tmp_path / "missing.tif"), "--landcover", str(tmp_path / "missing.tif"),
                 "--start", "1,2", "--goal", "3,4", *flags)
         assert p.returncode == 2 and msg in p.stderr and "missing.tif" not in p.stderr, p.stderr
+
+
+def _figures(monkeypatch):
+    """The figures the plots would save, kept instead (their texts are what a reader sees)."""
+    from ompl_field import export
+    from ompl_field.benchmark import plots
+
+    figs = []
+
+    def keep(fig, dest, **kw):
+        figs.append((str(dest), fig))
+        return str(dest)
+
+    monkeypatch.setattr(plots, "save_figure", keep)
+    monkeypatch.setattr(export, "save_figure", keep)
+    return figs
+
+
+def _texts(fig):
+    return [t.get_text() for t in fig.texts] + [t.get_text() for ax in fig.axes for t in
+                                                 (ax.title, *ax.texts, *(ax.get_legend().get_texts()
+                                                                         if ax.get_legend() else []))]
+
+
+def test_the_progress_plot_names_the_planners_it_leaves_out_and_why(monkeypatch, tmp_path):
+    from ompl_field.benchmark import BenchResult
+
+    runs = [dict(planner=p, exact=True, energy_j=5e6, violations=0, time_s=0.5, objective="energy")
+            for p in ("EnergyAStar", "RRTstar", "BITstar", "PRMstar")]
+    res = BenchResult(runs, {"RRTstar": [[(0.2, 6e6), (0.8, 5e6)]]}, [], None,
+                      dict(field="f", vehicle="medium", objective="energy", space="lattice", time_limit_s=1.0, runs=1),
+                      planners=["EnergyAStar", "RRTstar", "BITstar", "PRMstar"])
+    figs = _figures(monkeypatch)
+    res.plot(tmp_path / "b")
+    progress = dict(figs)[str(tmp_path / "b-progress.png")]
+    note = " ".join(t for t in _texts(progress) if t.startswith("not shown"))
+    assert "BITstar (OMPL records no best-cost progress" in note and "PRMstar (planned with the path-length proxy" in note
+    assert "RRTstar" not in note and "EnergyAStar" not in note
+

@@ -282,3 +282,21 @@ def test_cli_json_and_bad_config(campaign_dir, capsys):
     assert main(["campaign", str(cfg)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "campaign.toml, line 2: runs: must be a positive integer, got -1" in err[0]
+
+
+def test_campaign_plots_have_no_placeholders_and_the_ratio_plot_names_each_problem(campaign_dir, monkeypatch):
+    from test_benchmark import _figures, _texts
+
+    (x0, y0), (x1, y1), (x2, y2) = campaign_dir.points[:3]
+    cfg = campaign_dir(runs=1, extra="")
+    cfg.write_text(cfg.read_text() + f"\n[problems.other]\nfield = \"syn\"\nstart = [{x2}, {y2}]\n"
+                                     f"goal = [{x1}, {y1}]\n")
+    res = run_campaign(cfg, workers=0, db=campaign_dir.dir / "c.db")
+    figs = _figures(monkeypatch)
+    res.plot(campaign_dir.dir / "plots")
+    for dest, fig in figs:
+        assert not any("?" in t for t in _texts(fig)), (dest, _texts(fig))
+    ratio = dict(figs)[str(campaign_dir.dir / "plots" / "campaign-ratio.png")]
+    labels = ratio.axes[0].get_legend().get_texts()
+    names = {p["problem"] for p in res.summary()}
+    assert len(names) == 2 and all(any(t.get_text().startswith(n) for t in labels) for n in names)

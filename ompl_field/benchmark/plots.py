@@ -12,7 +12,7 @@ from ..export import save_figure
 from ..objective_kinds import ENERGY_KINDS
 from .registry import FIELD_PLANNERS, PROXY_PLANNERS
 
-__all__ = ["BenchPlots", "plot_paths"]
+__all__ = ["BenchPlots", "plot_paths", "study_about"]
 
 
 class BenchPlots:
@@ -39,8 +39,7 @@ class BenchPlots:
         out = []
         cfg = self.config
         runs = cfg.get("runs")
-        about = (f"{cfg.get('field', '')}, vehicle {cfg.get('vehicle', '?')}, {cfg.get('objective', '?')} objective, "
-                 f"{cfg.get('space', '?')} space; {cfg.get('time_limit_s')} s x {runs} run{'s' if runs != 1 else ''}")
+        about = study_about(cfg)
         fig, ax = plt.subplots(figsize=(max(6.5, 1.1 * len(self.planners)), 4.8), dpi=110)
         labels = []
         for i, name in enumerate(self.planners):
@@ -103,9 +102,47 @@ class BenchPlots:
                      + f"\n{about}", fontsize=9)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
-        fig.tight_layout()
+        missing = self._not_over_time(energy)
+        if missing:  # say which planners the plot leaves out, and why
+            fig.text(0.01, 0.01, "not shown: " + "; ".join(f"{n} ({why})" for n, why in missing.items()),
+                     fontsize=7, ha="left", va="bottom", wrap=True)
+        fig.tight_layout(rect=(0, 0.06 if missing else 0, 1, 1))
         out.append(save_figure(fig, progress_png))
         return out
+
+
+    def _not_over_time(self, energy: bool) -> dict:
+        """``{planner: reason}`` for the study's planners the progress plot does not draw."""
+        out = {}
+        for name in self.planners:
+            if name in FIELD_PLANNERS:
+                if not energy:
+                    out[name] = "a lattice search: its cost is drawn only for an energy objective"
+                elif not any(r["planner"] == name and r["exact"] for r in self.runs):
+                    out[name] = "no solution"
+            elif name in PROXY_PLANNERS:
+                out[name] = "planned with the path-length proxy: its cost over time is not energy"
+            elif not self.progress.get(name):
+                out[name] = "OMPL records no best-cost progress for it"
+        return out
+
+
+def study_about(cfg: dict) -> str:
+    """The plots' subtitle: field, vehicle, objective, space, time limit and runs, each
+    only when the study's configuration has it."""
+    runs = cfg.get("runs")
+    parts = [str(cfg["field"])] if cfg.get("field") else []
+    if cfg.get("vehicle"):
+        parts.append(f"vehicle {cfg['vehicle']}")
+    if cfg.get("objective"):
+        parts.append(f"{cfg['objective']} objective")
+    if cfg.get("space"):
+        parts.append(f"{cfg['space']} space")
+    head = ", ".join(parts)
+    tail = f"{cfg.get('time_limit_s')} s" if cfg.get("time_limit_s") is not None else ""
+    if runs is not None:
+        tail += f" x {runs} run{'s' if runs != 1 else ''}"
+    return "; ".join(x for x in (head, tail.strip()) if x)
 
 
 def plot_paths(prefix: Union[str, Path]) -> list:

@@ -242,23 +242,30 @@ def plot_campaign(res: CampaignResult, directory: Path) -> list:
                     r = ids.get(key)
                     if r is not None and rid in traces and r.get("field_objective") != "path-length (proxy)":
                         progress.setdefault(r["planner"], []).append(traces[rid])
-                br = BenchResult(runs, progress, [], res.db, dict(time_limit_s=t, runs=max(
+                br = BenchResult(runs, progress, [], res.db, dict(field=prob, time_limit_s=t, runs=max(
                     sum(r["planner"] == p for r in rs) for p in planners), objective="energy"), planners=planners)
                 files += br.plot(directory / f"{_slug(prob)}_{t:g}s")
-            ratios: dict = {}
+            ratios: dict = {}  # planner -> [(experiment, ratio)]
             for r in res.summary():
                 if r["planner"] != "EnergyAStar" and math.isfinite(r["ratio_to_energy_astar"]):
-                    ratios.setdefault(r["planner"], []).append(r["ratio_to_energy_astar"])
+                    ratios.setdefault(r["planner"], []).append((f"{r['problem']} {r['time_limit']:g}s",
+                                                                r["ratio_to_energy_astar"]))
+            experiments = sorted({e for vals in ratios.values() for e, _ in vals})
+            style = {e: (("o", "s", "^", "D", "v", "P", "X", "*")[i % 8], f"C{i % 10}") for i, e in enumerate(experiments)}
             fig, ax = plt.subplots(figsize=(max(6, 1.1 * len(ratios)), 4.5), dpi=110)
             for i, (name, vals) in enumerate(sorted(ratios.items())):
-                ax.plot(i + np.linspace(-0.15, 0.15, len(vals)), vals, "o", color="#1f77b4", ms=5)
-                ax.plot([i - 0.25, i + 0.25], [np.median(vals)] * 2, "-", color="k")
+                xs = i + np.linspace(-0.15, 0.15, len(vals))
+                for x, (e, v) in zip(xs, vals):  # one marker and colour per experiment, named in the legend
+                    ax.plot([x], [v], style[e][0], color=style[e][1], ms=6)
+                ax.plot([i - 0.25, i + 0.25], [np.median([v for _, v in vals])] * 2, "-", color="k")
             ax.axhline(1.0, color="#2ca02c", lw=1, label="EnergyAStar")
+            for e in experiments:
+                ax.plot([], [], style[e][0], color=style[e][1], ms=6, ls="", label=e)
             ax.set_xticks(range(len(ratios)))
             ax.set_xticklabels(sorted(ratios), rotation=30, ha="right")
             ax.set_ylabel("median energy / EnergyAStar's")
-            ax.set_title("per experiment (problem, time limit); bar: median over experiments", fontsize=9)
-            ax.legend(fontsize=8)
+            ax.set_title("one point per experiment (problem, time limit); bar: median over experiments", fontsize=9)
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
             fig.tight_layout()
             files.append(save_figure(fig, directory / "campaign-ratio.png"))
     finally:
