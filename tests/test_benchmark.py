@@ -242,3 +242,12 @@ def test_the_progress_plot_names_the_planners_it_leaves_out_and_why(monkeypatch,
     assert "BITstar (OMPL records no best-cost progress" in note and "PRMstar (planned with the path-length proxy" in note
     assert "RRTstar" not in note and "EnergyAStar" not in note
 
+
+
+def test_bit_star_progress_is_recorded_though_it_logs_its_best_cost_as_double(small, tmp_path):
+    """BIT* names the property "best cost DOUBLE" (the RRT* family: "best cost REAL")."""
+    f, a, b = small
+    res = run_benchmark(of.make_setup(f, "medium", a, b), ["BITstar"], time_limit=0.3, runs=1,
+                        log=tmp_path / "p.log", db=tmp_path / "p.db")
+    assert "best cost DOUBLE" in (tmp_path / "p.log").read_text()
+    assert len(res.progress.get("BITstar", [])) == 1 and res.progress["BITstar"][0]

@@ -92,8 +92,10 @@ def _experiment(ss: og.SimpleSetup, exp_name: str, names: list[str], req: ot.Req
     timed = {}
     for pe, name in zip(data.planners, names):  # in the order they were added
         timed[name] = [float(r.to_dict().get("time REAL", "nan")) for r in pe.runs]
-        if objective != PROXY_OBJECTIVE and "best cost REAL" in pe.progressPropertyNames:
-            progress[name] = [[(float(p["time REAL"]), float(p["best cost REAL"])) for p in run]
+        # the best cost's type differs by planner (BIT*: DOUBLE, the RRT* family: REAL)
+        cost = next((k for k in ("best cost REAL", "best cost DOUBLE") if k in pe.progressPropertyNames), None)
+        if objective != PROXY_OBJECTIVE and cost is not None:
+            progress[name] = [[(float(p["time REAL"]), float(p[cost])) for p in run]
                               for run in pe.runsProgressData]
     return bm, planners, timed
 
