@@ -191,16 +191,21 @@ def route_table(routes: Sequence[tuple[str, Route, float]], reference: Optional[
     ref = next((r for n, r, *_ in routes if n == reference), None)
     classes = sorted({c for _, r, *_ in routes for c in r.length_by_class_m}) if by_class else []
     w = max([26] + [len(n) + 2 for n, *_ in routes])
-    hdr = (f"{'method':<{w}}{'length m':>10}" + "".join(f"{c + ' m':>10}" for c in classes)
+    cw = {c: max(10, len(c) + 4) for c in classes}  # "<class> m" and a gap
+    hdr = (f"{'method':<{w}}{'length m':>10}" + "".join(f"{c + ' m':>{cw[c]}}" for c in classes)
            + f"{'uphill m':>10}{'downhill m':>11}{'flat m':>10}{'gain m':>9}{'loss m':>9}"
            + f"{'energy J':>12}{'saved':>8}{'viol':>6}{'time s':>8}")
     lines = [hdr, "-" * len(hdr)]
     for n, r, dt in routes:
         saved = f"{r.saving_vs(ref):.1f}%" if ref is not None and n != reference else "/"
-        lines.append(f"{n:<{w}}{r.length_m:>10.1f}" + "".join(f"{r.length_by_class_m.get(c, 0.0):>10.1f}" for c in classes)
+        lines.append(f"{n:<{w}}{r.length_m:>10.1f}"
+                     + "".join(f"{r.length_by_class_m.get(c, 0.0):>{cw[c]}.1f}" for c in classes)
                      + f"{r.uphill_distance_m:>10.1f}{r.downhill_distance_m:>11.1f}{r.flat_distance_m:>10.1f}"
                      f"{r.elevation_gain_m:>9.1f}{r.elevation_loss_m:>9.1f}{r.energy_j:>12.4g}{saved:>8}"
                      f"{r.slope_violations + r.turn_violations:>6}{dt:>8.3f}")
     lines.append(f"uphill/downhill/flat: horizontal distance driven on slopes of {FLAT_DEG:g} deg or more up, "
                  f"down, and under {FLAT_DEG:g} deg; gain/loss: elevation climbed and descended")
+    lines.append((f"saved: energy saved against {reference} ('/': {reference} itself)" if ref is not None
+                  else "saved: '/' (no reference route)")
+                 + "; viol: moves breaking the vehicle's slope limits or turning rule; time s: planning time")
     return "\n".join(lines)

@@ -160,3 +160,20 @@ def test_the_console_script_holds_the_collector_only_while_importing():
     before = gc.get_freeze_count()
     assert main(["vehicles", "--json"]) == 0
     assert gc.isenabled() and gc.get_freeze_count() == before
+
+
+def test_plan_names_the_vehicle_and_writes_gpx_and_profile_labelled_with_the_demo_points(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    out = tmp_path / "r.geojson"
+    r = run("plan", "--demo", "--cell-size", "300", "--start", "A", "--goal", "B", "--vehicle", "large",
+            "--out", out)
+    assert r.returncode == 0, r.stderr
+    assert "A -> B, vehicle large (EnergyAStar)" in r.stdout
+    for name in ("r.geojson", "r.csv", "r.gpx", "r.png", "r.profile.png"):
+        assert f"wrote {tmp_path / name}" in r.stdout
+    assert (tmp_path / "r.profile.png").read_bytes()[:4] == b"\x89PNG"
+    ns = "{http://www.topografix.com/GPX/1/1}"
+    root = ET.parse(tmp_path / "r.gpx").getroot()
+    assert [w.findtext(f"{ns}name") for w in root.findall(f"{ns}wpt")] == ["A", "B"]
+    assert [t.findtext(f"{ns}name") for t in root.findall(f"{ns}trk")] == ["energy-astar+refine"]

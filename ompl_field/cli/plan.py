@@ -85,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(out)
     else:
         print(field_line(field, pcrs))
+        print(f"{args.start} -> {args.goal}, vehicle {veh.name} ({args.planner})")
         print(route_table(routes))
         ex = routes[0][1].extra
         if "lattice_energy_j" in ex and name.startswith("energy-astar"):

@@ -42,15 +42,18 @@ class CampaignResult:
         return summarize(self.rows)
 
     def table(self) -> str:
-        head = (f"{'problem':<40} {'time':>6} {'planner':<20} {'runs':>5} {'failed':>6} {'solved':>7} "
+        rows = self.summary()
+        pw = max([40] + [len(r["problem"]) for r in rows])  # whole names, the columns aligned
+        nw = max([20] + [len(r["planner"]) for r in rows])
+        head = (f"{'problem':<{pw}} {'time':>6} {'planner':<{nw}} {'runs':>5} {'failed':>6} {'solved':>7} "
                 f"{'median MJ':>10} {'best MJ':>9} {'/EnergyA*':>9}")
         lines = [head, "-" * len(head)]
 
         def f(v: Optional[float], scale: float = 1e6, fmt: str = ".2f") -> str:
             return format(v / scale, fmt) if v is not None and math.isfinite(v) else "-"
 
-        for r in self.summary():
-            lines.append(f"{r['problem'][:40]:<40} {r['time_limit']:>5g}s {r['planner'][:20]:<20} {r['runs']:>5} "
+        for r in rows:
+            lines.append(f"{r['problem']:<{pw}} {r['time_limit']:>5g}s {r['planner']:<{nw}} {r['runs']:>5} "
                          f"{r['failed']:>6} {r['solved_pct']:>6.0f}% {f(r['median_energy_j']):>10} "
                          f"{f(r['best_energy_j']):>9} {f(r['ratio_to_energy_astar'], 1, '.3f'):>9}")
         lines.append("solved: exact solutions among all runs (failed ones count as unsolved); energies of the exact "
