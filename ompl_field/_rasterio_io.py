@@ -33,6 +33,7 @@ class Grid(Protocol):
     class_names: dict
     friction_table: dict
     landcover_nodata: Optional[int]
+    source_bounds: Optional[tuple]
 
     @property
     def elevation(self) -> np.ndarray: ...
@@ -246,8 +247,10 @@ def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fri
     from affine import Affine
 
     tf = Affine(s, 0.0, tf.c, 0.0, -s, tf.f)
-    return cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=LANDCOVER_FILL,
-               landcover_name=str(landcover), source_crs=src_crs, copy=False)
+    out = cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=LANDCOVER_FILL,
+              landcover_name=str(landcover), source_crs=src_crs, copy=False)
+    out.source_bounds = tuple(map(float, src_bounds))  # the file's own extent, in its CRS (messages)
+    return out
 
 
 def resample_field(field: G, cell_size: float) -> G:
@@ -284,6 +287,7 @@ def resample_field(field: G, cell_size: float) -> G:
     out = make(z, lc, field.friction_table, float(cell_size), tf, field.crs,
                class_names=field.class_names, name=f"{field.name}@{cell_size:g}m", landcover_nodata=fill,
                source_crs=field.source_crs)
+    out.source_bounds = getattr(field, "source_bounds", None)
     return out
 
 

@@ -17,7 +17,8 @@ from .errors import FieldError
 if TYPE_CHECKING:
     from rasterio.crs import CRS
 
-__all__ = ["utm_crs_for", "as_crs", "crs_label", "field_crs_label", "to_working", "from_working", "bounds_in"]
+__all__ = ["utm_crs_for", "as_crs", "crs_label", "field_crs_label", "to_working", "from_working", "bounds_in",
+           "format_xy", "format_bounds"]
 
 
 def _utm_zone_exception(lon: float, lat: float) -> Optional[int]:
@@ -135,3 +136,21 @@ def bounds_in(field: Any, crs: Any) -> tuple[float, float, float, float]:
 
     left, bottom, right, top = transform_bounds(field.crs, as_crs(crs), *field.bounds, densify_pts=21)
     return float(left), float(bottom), float(right), float(top)
+
+
+def format_xy(x: float, y: float, crs: Any = None) -> str:
+    """``"x, y"`` in full for messages: 6 decimals in a geographic CRS (about 0.1 m), 1 in
+    metres (``crs`` None: map units, metres)."""
+    geographic = crs is not None and bool(getattr(as_crs(crs), "is_geographic", False))
+    d = 6 if geographic else 1
+    return f"{x:.{d}f}, {y:.{d}f}"
+
+
+def format_bounds(bounds: Sequence[float], crs: Any = None) -> str:
+    """``"x [left, right], y [bottom, top]"`` of ``(left, bottom, right, top)`` (``lon``,
+    ``lat`` in a geographic CRS), with the decimals of :func:`format_xy`."""
+    left, bottom, right, top = bounds
+    geographic = crs is not None and bool(getattr(as_crs(crs), "is_geographic", False))
+    d, a, b = (6, "lon", "lat") if geographic else (1, "x", "y")
+    return f"{a} [{left:.{d}f}, {right:.{d}f}], {b} [{bottom:.{d}f}, {top:.{d}f}]"
+

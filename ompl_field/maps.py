@@ -221,8 +221,8 @@ def write_png(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Dest
         ax.plot(r0.xs[-1:], r0.ys[-1:], marker="s", color="white", ms=9, zorder=6, **mark)
         _label(ax, float(r0.xs[0]), float(r0.ys[0]), ends[0])
         _label(ax, float(r0.xs[-1]), float(r0.ys[-1]), ends[1])
-        handles += [Line2D([], [], marker="o", color="white", ms=8, label=f"start ({ends[0]})", **mark),
-                    Line2D([], [], marker="s", color="white", ms=8, label=f"goal ({ends[1]})", **mark)]
+        handles += [Line2D([], [], marker=m, color="white", ms=8, label=role if n == role else f"{role} ({n})", **mark)
+                    for m, role, n in (("o", "start", ends[0]), ("s", "goal", ends[1]))]
     for code, c in zip(codes, cols):
         if (lc == code).any():
             blocked = field.friction_table.get(code) is None

@@ -208,8 +208,16 @@ class Physics:
         ys = np.asarray(ys, dtype=np.float64)
         mr, mc, _ = f.cells_of(0.5 * (xs[:-1] + xs[1:]), 0.5 * (ys[:-1] + ys[1:]))
         mu_mean = np.where(fig.passable, fig.mu, np.nan)
-        return Pieces(d, dz, fig.alpha_deg, fig.theta_deg, mu_mean, fig.energy, fig.passable, fig.slope_ok,
-                      f.landcover_at(mr, mc))
+        codes = np.asarray(f.landcover_at(mr, mc))
+        # a diagonal piece's midpoint is a cell corner, whose cell may be neither end's (and
+        # nodata): such a piece takes the class of the cell it starts in, else ends in
+        for ends in ((xs[:-1], ys[:-1]), (xs[1:], ys[1:])):
+            no_class = ~np.isin(codes, list(f.friction_table)) | (codes == f.landcover_nodata)
+            if not no_class.any():
+                break
+            er, ec, _ = f.cells_of(*ends)
+            codes = np.where(no_class, np.asarray(f.landcover_at(er, ec)), codes)
+        return Pieces(d, dz, fig.alpha_deg, fig.theta_deg, mu_mean, fig.energy, fig.passable, fig.slope_ok, codes)
 
     def _polyline(self, xs: np.ndarray, ys: np.ndarray, kind: str) -> tuple[PieceFigures, np.ndarray, np.ndarray]:
         """The core figures of a polyline's consecutive pieces, their lengths ``d`` and rises ``dz``."""

@@ -78,8 +78,12 @@ def check_point(field: FieldModel, xy: Sequence[float], what: str, crs: Any = No
 
 def place_point(field: FieldModel, xy: Sequence[float], what: str, crs: Any = None) -> tuple[float, ...]:
     """``xy`` (x, y[, yaw]) given in ``crs`` as working-CRS coordinates of ``field``, on a
-    passable cell; errors name ``what`` and show the point and the bounds in ``crs``."""
-    from .crs import as_crs, bounds_in, crs_label, to_working
+    passable cell; errors name ``what`` and show the point and the bounds in ``crs``: a
+    DEM file's own bounds when ``crs`` is its CRS (a geographic DEM's lon/lat, not those of
+    the grid it was reprojected to). A point beyond the file's edge is outside the raster
+    even where the reprojected grid reaches; when the point is outside but its swapped
+    coordinates are not, the error says so."""
+    from .crs import as_crs, format_xy
     from .errors import OutOfBoundsError
 
     try:
@@ -89,20 +93,60 @@ def place_point(field: FieldModel, xy: Sequence[float], what: str, crs: Any = No
     crs = as_crs(crs, "crs")
     if crs is not None and crs == field.crs:
         crs = None
-    wx, wy, *rest = to_working(field, (x, y, *tuple(xy)[2:]), crs)
-    try:
-        r, c = field.world_to_cell(wx, wy, what)
-    except OutOfBoundsError:
-        if crs is None:
-            raise
-        left, bottom, right, top = bounds_in(field, crs)
-        raise OutOfBoundsError(
-            f"{what} ({x:.6g}, {y:.6g}) in {crs_label(crs)} is outside the raster bounds "
-            f"x [{left:.6g}, {right:.6g}], y [{bottom:.6g}, {top:.6g}] (in {crs_label(crs)})") from None
+    wx, wy, *rest = to_working_point(field, (x, y, *tuple(xy)[2:]), crs)
+    if not _inside(field, wx, wy, x, y, crs):
+        raise OutOfBoundsError(_outside_text(field, what, x, y, crs)) from None
+    r, c = field.world_to_cell(wx, wy, what)
     if not field.passable_at(r, c):
-        where = f" in {crs_label(crs)}" if crs is not None else ""
-        raise ImpassablePointError(f"{what} ({x:.6g}, {y:.6g}){where} lies on {field.describe_cell(r, c)}, impassable")
+        where = f" in {_label(crs)}" if crs is not None else ""
+        raise ImpassablePointError(f"{what} ({format_xy(x, y, crs)}){where} lies on {field.describe_cell(r, c)}, "
+                                   f"impassable")
     return (wx, wy, *rest)
+
+
+def to_working_point(field: FieldModel, xy: Sequence[float], crs: Any) -> tuple:
+    """:func:`ompl_field.crs.to_working`, with non-finite results (a point the projection
+    cannot take) as NaN rather than an error."""
+    from .crs import to_working
+
+    try:
+        return to_working(field, xy, crs)
+    except Exception:  # pyproj raises ProjError for points beyond the projection's domain
+        return (math.nan, math.nan, *tuple(xy)[2:])
+
+
+def _label(crs: Any) -> str:
+    from .crs import crs_label
+
+    return str(crs_label(crs))
+
+
+def _file_bounds(field: FieldModel, crs: Any) -> Optional[tuple]:
+    """The DEM file's own (left, bottom, right, top) when the points are in its CRS."""
+    sb = getattr(field, "source_bounds", None)
+    if sb is None or crs is None or field.source_crs is None or crs != field.source_crs:
+        return None
+    return tuple(sb)
+
+
+def _inside(field: FieldModel, wx: float, wy: float, x: float, y: float, crs: Any) -> bool:
+    if not (math.isfinite(wx) and math.isfinite(wy) and field.contains(wx, wy)):
+        return False
+    fb = _file_bounds(field, crs)
+    return fb is None or (fb[0] <= x <= fb[2] and fb[1] <= y <= fb[3])
+
+
+def _outside_text(field: FieldModel, what: str, x: float, y: float, crs: Any) -> str:
+    from .crs import bounds_in, format_bounds, format_xy
+
+    bounds = _file_bounds(field, crs) or bounds_in(field, crs)
+    where = f" in {_label(crs)}" if crs is not None else ""
+    text = f"{what} ({format_xy(x, y, crs)}){where} is outside the raster bounds {format_bounds(bounds, crs)}"
+    swx, swy, *_ = to_working_point(field, (y, x), crs)
+    if _inside(field, swx, swy, y, x, crs):
+        order = "lon, lat" if crs is not None and getattr(crs, "is_geographic", False) else "x, y"
+        text += f"; swapped, ({format_xy(y, x, crs)}) is inside: give {order}, in that order"
+    return text
 
 
 def _bounds(field: FieldModel) -> ob.RealVectorBounds:

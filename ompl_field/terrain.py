@@ -29,6 +29,7 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 
 from .errors import FrictionError, OutOfBoundsError, RasterError
+from .crs import format_bounds, format_xy
 from .friction import PRESETS, FrictionTable, load_friction
 
 __all__ = ["FieldModel"]
@@ -245,6 +246,9 @@ class FieldModel:
                 class_names = next((names for _, names in PRESETS.values() if table_codes <= set(names)), {})
         self.class_names = {int(c): class_names.get(int(c), f"class{int(c)}") for c in self.friction_table}
         self.landcover_nodata = landcover_nodata
+        #: (left, bottom, right, top) of the DEM file in its own CRS (``source_crs``), for
+        #: messages; None for a field made from arrays
+        self.source_bounds: Optional[tuple] = None
         #: whole-grid arrays computed on first use (z_filled, gradient, friction, passable,
         #: landcover) and the fingerprint; one dict shared by the copies of a field
         #: (``copy.copy``), as their content is the same
@@ -481,9 +485,8 @@ class FieldModel:
         """(row, col) of the cell containing ``(x, y)``; raises OutOfBoundsError outside."""
         if not (math.isfinite(x) and math.isfinite(y)) or not self.contains(x, y):
             left, bottom, right, top = self.bounds
-            raise OutOfBoundsError(
-                f"{what} ({x:.6g}, {y:.6g}) is outside the raster bounds "
-                f"x [{left:.6g}, {right:.6g}], y [{bottom:.6g}, {top:.6g}]")
+            raise OutOfBoundsError(f"{what} ({format_xy(x, y)}) is outside the raster bounds "
+                                   f"{format_bounds((left, bottom, right, top))}")
         left, _, _, top = self.bounds
         col = min(int((x - left) // self.cell_size), self.shape[1] - 1)
         row = min(int((top - y) // self.cell_size), self.shape[0] - 1)

@@ -87,11 +87,11 @@ CASES = {
     # before: the same exit 2, the line said "start (...)" / "goal (...)", not the flag; nan,1 was
     # "start (nan, 1) is outside the raster bounds"
     "start outside": (["plan", *F, "--start", "1e6,1e6", f"--goal={B}"], 2,
-                      "--start (1e+06, 1e+06) is outside the raster bounds x [-100, 100], y [-100, 100]"),
+                      "--start (1000000.0, 1000000.0) is outside the raster bounds x [-100.0, 100.0], y [-100.0, 100.0]"),
     "goal outside": (["plan", *F, f"--start={A}", "--goal=-1000,-2"], 2,
-                     "--goal (-1000, -2) is outside the raster bounds"),
+                     "--goal (-1000.0, -2.0) is outside the raster bounds"),
     "goal on water": (["plan", *F, f"--start={A}", "--goal", "5,5"], 2,
-                      "--goal (5, 5) lies on a water cell (class 6), impassable"),
+                      "--goal (5.0, 5.0) lies on a water cell (class 6), impassable"),
     "start nan": (["plan", *F, "--start", "nan,1", f"--goal={B}"], 2,
                   "--start must be finite X,Y, got 'nan,1'"),
     # before: "<dem.tif>: landcover class code(s) 9 missing from the friction table (it has 1, 2, 3, 4, 5, 6)"
@@ -119,7 +119,7 @@ CASES = {
                    "{d}/inf.geojson: feature 0: coordinates of 'A' must be finite, got -95, inf"),
     # before: the line named the target but not the file
     "target outside": (["tour", *F, "--targets", "{d}/outside.csv"], 2,
-                       "{d}/outside.csv: target B (5000, 0) is outside the raster bounds"),
+                       "{d}/outside.csv: target B (5000.0, 0.0) is outside the raster bounds"),
     # before the DEM is read. Before: "missing-dem.tif: DEM file does not exist" (after reading the
     # DEM, had it existed); --start Z was checked after the leg matrix's rasters were read
     "targets missing": (["tour", *NOFILES, "--targets", "{d}/nope.csv"], 2,
@@ -133,7 +133,7 @@ CASES = {
     "friction file missing": (["plan", *F, *AB, "--friction", "{d}/nope.json"], 2,
                               "{d}/nope.json: cannot read friction table (No such file or directory)"),
     "friction unknown": (["plan", *F, *AB, "--friction", "bogus"], 2,
-                         "friction must be one of ['paper', 'worldcover'] or a .json/.toml file, got 'bogus'"),
+                         "friction must be one of ['nlcd', 'paper', 'worldcover'] or a .json/.toml file, got 'bogus'"),
     "dem is a directory": (["plan", "--dem", "{d}", "--landcover", "{d}/lc.tif", *AB], 2,
                            "{d}: cannot read DEM raster ("),
     "landcover not a raster": (["plan", "--dem", "{d}/dem.tif", "--landcover", "{d}/notraster.tif", *AB], 2,

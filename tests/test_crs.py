@@ -158,7 +158,7 @@ def test_make_setup_and_plan_tour_take_points_in_another_crs(lonlat):
     t_ref = of.plan_tour(f, "medium", {"a": to_utm(*a), "b": to_utm(*b),
                                        "m": to_utm((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)}, start="a")
     assert t.order == t_ref.order and t.energy_j == pytest.approx(t_ref.energy_j)
-    with pytest.raises(of.OutOfBoundsError, match=r"in EPSG:4326 is outside the raster bounds x \[-84\.3"):
+    with pytest.raises(of.OutOfBoundsError, match=r"in EPSG:4326 is outside the raster bounds lon \[-84\.3"):
         of.make_setup(f, "medium", (-80.0, 36.5), b, crs="EPSG:4326")
 
 
@@ -188,7 +188,7 @@ def test_out_of_bounds_shows_the_bounds_in_the_users_crs(lonlat):
     F = ["--dem", str(d / "dem.tif"), "--landcover", str(d / "lc.tif")]
     r = run("plan", *F, "--start", "-80,36.5", "--goal", f"{b[0]},{b[1]}")
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert "--start (-80, 36.5) in EPSG:4326 is outside the raster bounds x [-84.3" in r.stderr
+    assert "--start (-80.000000, 36.500000) in EPSG:4326 is outside the raster bounds lon [-84.3" in r.stderr
     r = run("plan", *F, "--crs", "EPSG:nope", "--start", "1,1", "--goal", "2,2")
     assert r.returncode == 2 and "--crs must name a coordinate reference system" in r.stderr
 
@@ -345,3 +345,31 @@ def test_maps_have_a_scale_bar_north_arrow_and_one_colour_per_leg(tmp_path, monk
     assert "vehicle medium, energy" in ax.get_title() and "e6" not in ax.yaxis.get_offset_text().get_text()
     ticks = [t.get_text() for t in ax.get_yticklabels()]
     assert len(set(ticks)) == len(ticks)  # no repeated km labels
+
+
+def test_errors_show_a_lonlat_dems_own_bounds_and_hint_at_swapped_coordinates(lonlat):
+    """The working grid (UTM) reaches beyond the lon/lat file's edges: a point there is
+    outside the raster (it was "a nodata DEM cell"), and the bounds shown are the file's."""
+    from ompl_field.problem import check_point
+
+    d, a, b = lonlat
+    F = ["--dem", str(d / "dem.tif"), "--landcover", str(d / "lc.tif")]
+    left, right, bottom, top = LON0, LON0 + N * STEP, LAT0 - N * STEP, LAT0
+    f = of.FieldModel.from_files(d / "dem.tif", d / "lc.tif")
+    wl, wb, wr, wt = f.bounds
+    # a point just beyond the file's west edge, inside the reprojected grid's box
+    lon, lat = left - 0.1 * STEP, (bottom + top) / 2
+    assert f.contains(*to_utm(lon, lat)) and not np.isfinite(f.elevation[f.world_to_cell(*to_utm(lon, lat))])
+    want = f"lon [{left:.6f}, {right:.6f}], lat [{bottom:.6f}, {top:.6f}]"
+    r = run("plan", *F, "--start", f"{lon},{lat}", "--goal", f"{b[0]},{b[1]}")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert f"--start ({lon:.6f}, {lat:.6f}) in EPSG:4326 is outside the raster bounds {want}" in r.stderr
+    r = run("plan", *F, "--start", f"{a[1]},{a[0]}", "--goal", f"{b[0]},{b[1]}")  # lat, lon
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert (f"--start ({a[1]:.6f}, {a[0]:.6f}) in EPSG:4326 is outside the raster bounds {want}; swapped, "
+            f"({a[0]:.6f}, {a[1]:.6f}) is inside: give lon, lat, in that order") in r.stderr
+    # metres in full (they were %g: "4.04137e+06")
+    ux, uy = to_utm(*a)
+    with pytest.raises(of.OutOfBoundsError, match=rf"^goal \({ux + 1e5:.1f}, {uy:.1f}\) is outside the raster "
+                                                  rf"bounds x \[{wl:.1f}, {wr:.1f}\], y \[{wb:.1f}, {wt:.1f}\]$"):
+        check_point(f, (ux + 1e5, uy), "goal")

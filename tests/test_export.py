@@ -211,6 +211,7 @@ def test_the_tour_geojson_and_gpx_hold_the_targets_with_their_visit_order(tmp_pa
 
 def test_a_friction_table_file_names_its_classes_for_legend_and_errors(tmp_path, monkeypatch):
     from ompl_field.errors import ImpassablePointError
+    from ompl_field.problem import check_point
 
     p = tmp_path / "f.toml"
     p.write_text('11 = {mu = "impassable", name = "open water"}\n42 = {mu = 0.9, name = "evergreen forest"}\n'
@@ -225,7 +226,7 @@ def test_a_friction_table_file_names_its_classes_for_legend_and_errors(tmp_path,
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "open water (11), impassable" in labels and "evergreen forest (42)" in labels
     with pytest.raises(ImpassablePointError, match="open water"):
-        of.problem.check_point(f, (15.0, 150.0), "--start")
+        check_point(f, (15.0, 150.0), "--start")
     p.write_text('11 = {mu = 0.2, label = "x"}\n')
     with pytest.raises(of.FrictionError, match="label"):
         of.friction.load_friction(p)

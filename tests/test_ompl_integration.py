@@ -78,7 +78,7 @@ def test_bad_start_goal_and_options():
     field = of.datasets.synthetic_field(12, 12, seed=1)
     left, bottom, right, top = field.bounds
     good = field.cell_to_world(*np.argwhere(field.passable)[0])
-    with pytest.raises(of.OutOfBoundsError, match=r"^goal \(1e\+09, 0\) is outside the raster bounds"):
+    with pytest.raises(of.OutOfBoundsError, match=r"^goal \(1000000000\.0, 0\.0\) is outside the raster bounds"):
         of.make_setup(field, "medium", good, (1e9, 0))
     lc = field.landcover.copy()
     lc[5, 5] = 6

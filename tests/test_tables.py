@@ -50,3 +50,14 @@ def test_bench_table_columns_stay_aligned_with_long_planner_names():
     res = BenchResult(runs, {}, [], None, {}, planners=["EnergyAStar", "a-planner-with-a-very-long-name-indeed"])
     lines = res.table().splitlines()
     assert _columns_end_alike([lines[0]] + lines[2:4]), "\n".join(lines)
+
+
+def test_a_diagonal_past_a_nodata_cells_corner_counts_its_length_in_a_class():
+    """(2, 1) -> (1, 2): the piece's midpoint is the corner of cell (2, 2), landcover nodata."""
+    z = np.zeros((4, 4))
+    lc = np.full((4, 4), 2)
+    lc[2, 2] = -32768
+    f = of.FieldModel(z, lc, {2: 0.4}, 30.0, landcover_nodata=-32768)
+    (x0, x1), (y0, y1) = f.cell_to_world(np.array([2, 1]), np.array([1, 2]))
+    r = Route.from_points(Physics(f, of.vehicle("medium")), np.array([x0, x1]), np.array([y0, y1]))
+    assert r.length_by_class_m == {"soil": np.hypot(30.0, 30.0)}

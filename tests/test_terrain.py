@@ -100,7 +100,7 @@ def test_from_arrays_default_transform():
     assert f.bounds == (0.0, 0.0, 120.0, 90.0)
     x, y = f.cell_to_world(0, 0)
     assert (x, y) == (15.0, 75.0)  # x = (col + 0.5) s, y = (rows - row - 0.5) s
-    with pytest.raises(of.OutOfBoundsError, match=r"start \(500, 5\) is outside the raster bounds"):
+    with pytest.raises(of.OutOfBoundsError, match=r"start \(500\.0, 5\.0\) is outside the raster bounds"):
         f.world_to_cell(500.0, 5.0, "start")
 
 

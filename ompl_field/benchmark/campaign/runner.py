@@ -267,10 +267,10 @@ def plot_campaign(res: CampaignResult, directory: Path) -> list:
             ax.set_xticks(range(len(ratios)))
             ax.set_xticklabels(sorted(ratios), rotation=30, ha="right")
             ax.set_ylabel("median energy / EnergyAStar's")
-            ax.set_title("one point per experiment (problem, time limit); bar: median over experiments", fontsize=9)
+            ax.set_title("one point per experiment (problem, time limit)\nbar: median over experiments", fontsize=9)
             ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
             fig.tight_layout()
-            files.append(save_figure(fig, directory / "campaign-ratio.png"))
+            files.append(save_figure(fig, directory / "campaign-ratio.png", bbox_inches="tight"))  # legend beside
     finally:
         store.close()
     return files
