@@ -195,7 +195,7 @@ def write_png(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: Dest
               extent=extent, origin="upper", interpolation="nearest")
     _draw_routes(ax, routes, tour=bool(points))
     handles, _ = ax.get_legend_handles_labels()
-    mark = {"mec": "black", "mew": 1.3, "ls": ""}
+    mark: dict[str, Any] = {"mec": "black", "mew": 1.3, "ls": ""}
     if points:
         names = _stop_labels(stops) if stops else {n: n for n in points}
         first, last = (stops[0], stops[-1]) if stops else (None, None)

@@ -75,7 +75,7 @@ def write_profile(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: 
         ax.fill_between(km, z, np.nanmin(z) if len(z) else 0.0, color="0.92", zorder=1)
         segs = np.stack([np.column_stack([km[:-1], z[:-1]]), np.column_stack([km[1:], z[1:]])], axis=1)
         ax.plot(km, z, color="0.25", lw=3.4, zorder=2)  # an outline: the near-flat pieces are near white
-        lc = LineCollection(segs, cmap="RdBu_r", norm=norm, linewidths=2.2, zorder=3)
+        lc = LineCollection(list(segs), cmap="RdBu_r", norm=norm, linewidths=2.2, zorder=3)
         lc.set_array(s)
         mappable = ax.add_collection(lc)
         ax.set_xlim(0.0, km[-1] if len(km) and km[-1] > 0 else 1.0)
