@@ -583,7 +583,8 @@ class FieldModel:
         code = int(self.landcover_at(row, col))
         if self.landcover_nodata is not None and code == self.landcover_nodata:
             return "a nodata landcover cell"
-        return f"a {self.class_name_at(row, col)} cell (class {code})"
+        name = self.class_name_at(row, col)
+        return f"{'an' if name[:1].lower() in 'aeiou' else 'a'} {name} cell (class {code})"
 
     def resampled(self, cell_size: float) -> "FieldModel":
         """The same field on a coarser or finer square grid (bilinear DEM, nearest landcover)."""

@@ -177,3 +177,12 @@ def test_plan_names_the_vehicle_and_writes_gpx_and_profile_labelled_with_the_dem
     root = ET.parse(tmp_path / "r.gpx").getroot()
     assert [w.findtext(f"{ns}name") for w in root.findall(f"{ns}wpt")] == ["A", "B"]
     assert [t.findtext(f"{ns}name") for t in root.findall(f"{ns}trk")] == ["energy-astar+refine"]
+
+
+def test_out_in_a_missing_folder_is_refused_and_the_folder_not_made(tmp_path):
+    for cmd in (["plan", "--demo", "--start", "A", "--goal", "B"], ["tour", "--demo", "--targets", "A,C"]):
+        out = tmp_path / "no-such-folder" / "r.geojson"
+        r = run(*cmd, "--out", out)
+        assert r.returncode == 2 and r.stdout == "", r.stderr
+        assert r.stderr == (f"ompl-field: error: --out {out}: the folder {out.parent} does not exist\n")
+        assert not out.parent.exists()

@@ -293,6 +293,8 @@ def check_route_out(args: argparse.Namespace) -> None:
         from ..export import route_set_paths
         from ..outputs import check_writable
 
+        if not Path(args.out).parent.is_dir():  # a typo in a folder name must not make that folder
+            raise InputError(f"--out {args.out}: the folder {Path(args.out).parent} does not exist")
         check_writable(route_set_paths(args.out), "--out")
 
 
