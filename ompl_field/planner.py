@@ -374,9 +374,12 @@ def plan_configs(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequenc
                  time_limit: float = 60.0) -> list[tuple[str, Route, float]]:
     """Solve one query with several EnergyAStar configurations, each on its own setup with
     the configuration's objective. ``configs``: names of :data:`PAPER_BASELINES` or
-    ``(name, dict)`` pairs of EnergyAStar arguments. Returns ``[(name, Route, seconds)]``;
+    ``(name, dict)`` pairs of EnergyAStar arguments. Returns ``[(name, Route, seconds)]``
+    (seconds of planning: numba's compilation of the kernels on a first run is left out,
+    and given as ``Route.extra["compile_seconds"]``);
     raises NoRouteError when a configuration finds no route, TimeoutError when it runs
     out of time."""
+    from .compiling import compile_clock
     from .errors import NoRouteError
     from .problem import make_setup
     from .route import Route
@@ -393,9 +396,10 @@ def plan_configs(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequenc
         planner = EnergyAStar(ss.getSpaceInformation(), name=name, **cfg)
         ss.setPlanner(planner)
         t0 = time.perf_counter()
-        # OMPL's timed condition overflows on inf (it stops at once): no limit is no condition
-        status = ss.solve(time_limit if math.isfinite(time_limit) else ob.plannerNonTerminatingCondition())
-        dt = time.perf_counter() - t0
+        with compile_clock() as compiling:  # a first run's compilation is not planning time
+            # OMPL's timed condition overflows on inf (it stops at once): no limit is no condition
+            status = ss.solve(time_limit if math.isfinite(time_limit) else ob.plannerNonTerminatingCondition())
+        dt = time.perf_counter() - t0 - compiling.seconds
         if not ss.haveExactSolutionPath():
             if planner.last_result is not None and planner.last_result.status == "timeout":
                 raise TimeoutError(f"{name}: no route within the time limit of {time_limit:g} s")
@@ -409,6 +413,7 @@ def plan_configs(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequenc
             r.extra["refined_energy_j"] = r.energy_j
             r.extra["refined"] = planner.last_refine is not None and planner.refined_cost != planner.lattice_cost
         r.extra["seconds"] = dt
+        r.extra["compile_seconds"] = compiling.seconds
         r.extra["expansions"] = planner.last_result.expansions if planner.last_result is not None else 0
         out.append((name, r, dt))
     return out

@@ -15,6 +15,7 @@ import ompl.geometric as og
 import ompl.tools as ot
 import ompl.util as ou
 
+from ..compiling import compile_clock
 from ..errors import FieldError
 from .proxy import PROXY_OBJECTIVE, proxy_problem
 from .registry import DEFAULT_PLANNERS, PROXY_PLANNERS, check_planners, make_planner
@@ -75,23 +76,31 @@ def _experiment(ss: og.SimpleSetup, exp_name: str, names: list[str], req: ot.Req
     def current() -> str:
         return names[min(done[0] // req.runCount, len(names) - 1)]
 
+    compiled: list[float] = []  # per run, in run order: numba's compilation (a first run's), not planning
+    mark = [0.0]
+
     def post(_planner: ob.Planner, _run: Any) -> None:
+        compiled.append(clock.seconds - mark[0])
         records.append(score_solution(ss, current(), objective))
         done[0] += 1
         if bar is not None:
             bar.update(1)
 
     def pre(_planner: ob.Planner) -> None:
+        mark[0] = clock.seconds
         if bar is not None:
             bar.set_postfix_str(current())
 
     bm.setPostRunEvent(post)
     bm.setPreRunEvent(pre)
-    bm.benchmark(req)
+    with compile_clock() as clock:
+        bm.benchmark(req)
     data = bm.getRecordedExperimentData()
     timed = {}
-    for pe, name in zip(data.planners, names):  # in the order they were added
-        timed[name] = [float(r.to_dict().get("time REAL", "nan")) for r in pe.runs]
+    for k, (pe, name) in enumerate(zip(data.planners, names)):  # in the order they were added
+        own = compiled[k * req.runCount:(k + 1) * req.runCount]
+        timed[name] = [float(r.to_dict().get("time REAL", "nan")) - (own[i] if i < len(own) else 0.0)
+                       for i, r in enumerate(pe.runs)]
         # the best cost's type differs by planner (BIT*: DOUBLE, the RRT* family: REAL)
         cost = next((k for k in ("best cost REAL", "best cost DOUBLE") if k in pe.progressPropertyNames), None)
         if objective != PROXY_OBJECTIVE and cost is not None:

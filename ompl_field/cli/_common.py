@@ -19,7 +19,7 @@ __all__ = ["EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE", "EXIT_INTERRUP
            "ArgumentParser", "normalise_argv", "check_positive", "mute_planner_status",
            "parse_xy", "points_crs", "info_points_crs", "read_point", "field_info", "field_line", "add_verbose",
            "planner_arg", "add_field_args", "load_field", "quiet_ompl", "write_route_outputs", "print_json",
-           "progress_bar", "stage", "PROGRESS_DELAY_ENV"]
+           "progress_bar", "stage", "PROGRESS_DELAY_ENV", "announce_compiling", "COMPILING_NOTICE"]
 
 EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_NOROUTE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -284,6 +284,19 @@ def quiet_ompl() -> None:
         _OMPL_STDERR.append(ou.OutputHandlerFile("/dev/stderr"))
         ou.useOutputHandler(_OMPL_STDERR[0])
     ou.setLogLevel(ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_ERROR)
+
+
+#: The line printed before the first compilation of the kernels (a cold numba cache).
+COMPILING_NOTICE = ("compiling the planning kernels for this machine: once after an install or upgrade, about "
+                    "1-3 minutes in all (later runs load them from numba's cache in under a second)")
+
+
+def announce_compiling() -> None:
+    """Print :data:`COMPILING_NOTICE` on stderr before numba's first compilation in this
+    process, if one happens (a command that finds every kernel cached prints nothing)."""
+    from ..compiling import on_first_compile
+
+    on_first_compile(lambda: print(COMPILING_NOTICE, file=sys.stderr, flush=True))
 
 
 def check_route_out(args: argparse.Namespace) -> None:

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from ._common import (EXIT_OK, InputError, add_field_args, check_positive, field_info, field_line, load_field,
+from ._common import (EXIT_OK, InputError, add_field_args, announce_compiling, check_positive, field_info, field_line, load_field,
                       points_crs, print_json, quiet_ompl, read_point)
 
 
@@ -76,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
         check_writable(plot_paths(args.plots), "--plots")
     quiet_ompl()
     seed_ompl(args.seed)  # before anything starts OMPL's generator (make_setup does)
+    announce_compiling()
     field = load_field(args)
     pcrs = points_crs(args, field)
     start = read_point(args, field, args.start, "--start")

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from ..terrain import FieldModel
 
-from ._common import (EXIT_OK, check_positive, demo_field, field_info, field_line, mute_planner_status, print_json,
+from ._common import (EXIT_OK, announce_compiling, check_positive, demo_field, field_info, field_line, mute_planner_status, print_json,
                       quiet_ompl, write_route_outputs)
 
 
@@ -44,6 +44,7 @@ def run(args: argparse.Namespace) -> int:
     mute_planner_status()
     check_positive(args.time, "--time", "seconds", inf=True)  # inf: no limit
     veh = vehicle(args.vehicle)
+    announce_compiling()
     field = demo_field(args.cell_size)
     pts = datasets.demo_points(field)
     configs = ["traditional-astar", "paper-astar-no-landcover", "paper-astar", "energy-astar"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import (EXIT_OK, InputError, add_field_args, check_positive, check_route_out, field_info, field_line,
+from ._common import (EXIT_OK, InputError, add_field_args, announce_compiling, check_positive, check_route_out, field_info, field_line,
                       info_points_crs, load_field, mute_planner_status, planner_arg, print_json, progress_bar,
                       quiet_ompl, read_point, stage, write_route_outputs)
 
@@ -68,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
         cfg.update(refine=True, refine_time=args.refine_time)
         name = f"{name}+refine"
     veh = vehicle(args.vehicle)
+    announce_compiling()
     with progress_bar(args):  # cleared before the result lines
         with stage("reading rasters"):
             field = load_field(args)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import (EXIT_OK, InputError, add_field_args, check_route_out, field_info, field_line, load_field,
+from ._common import (EXIT_OK, InputError, add_field_args, announce_compiling, check_route_out, field_info, field_line, load_field,
                       points_crs, print_json, progress_bar, quiet_ompl, stage)
 
 
@@ -41,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
         if n is not None and n not in targets:
             raise InputError(f"{flag} {n!r} is not a target in {args.targets} (targets: {', '.join(targets)})")
     vehicle(args.vehicle)
+    announce_compiling()
     with progress_bar(args):  # cleared before the result lines
         with stage("reading rasters"):
             field = load_field(args)
