@@ -130,10 +130,20 @@ def _file_bounds(field: FieldModel, crs: Any) -> Optional[tuple]:
 
 
 def _inside(field: FieldModel, wx: float, wy: float, x: float, y: float, crs: Any) -> bool:
+    """Inside the working grid and, for a field read from a file in another CRS, inside
+    the file's own extent (the reprojected grid's box reaches beyond it)."""
     if not (math.isfinite(wx) and math.isfinite(wy) and field.contains(wx, wy)):
         return False
     fb = _file_bounds(field, crs)
-    return fb is None or (fb[0] <= x <= fb[2] and fb[1] <= y <= fb[3])
+    if fb is not None:
+        return fb[0] <= x <= fb[2] and fb[1] <= y <= fb[3]
+    sb = getattr(field, "source_bounds", None)
+    if sb is not None and field.source_crs is not None and field.source_crs != field.crs:
+        from .crs import from_working
+
+        sx, sy = from_working(field, (wx, wy), field.source_crs)
+        return sb[0] <= sx <= sb[2] and sb[1] <= sy <= sb[3]
+    return True
 
 
 def _outside_text(field: FieldModel, what: str, x: float, y: float, crs: Any) -> str:

@@ -368,6 +368,9 @@ def test_errors_show_a_lonlat_dems_own_bounds_and_hint_at_swapped_coordinates(lo
     assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
     assert (f"--start ({a[1]:.6f}, {a[0]:.6f}) in EPSG:4326 is outside the raster bounds {want}; swapped, "
             f"({a[0]:.6f}, {a[1]:.6f}) is inside: give lon, lat, in that order") in r.stderr
+    # the same point in the working CRS: outside too
+    with pytest.raises(of.OutOfBoundsError, match="is outside the raster bounds"):
+        check_point(f, to_utm(lon, lat), "goal")
     # metres in full (they were %g: "4.04137e+06")
     ux, uy = to_utm(*a)
     with pytest.raises(of.OutOfBoundsError, match=rf"^goal \({ux + 1e5:.1f}, {uy:.1f}\) is outside the raster "
