@@ -88,7 +88,8 @@ def write_profile(field: FieldModel, routes: Sequence[tuple[str, Route]], dest: 
                 ax.text(m / 1000.0, 1.01, n, transform=ax.get_xaxis_transform(), ha="center", va="bottom",
                         fontsize=8, fontweight="bold")
         ax.set_ylabel("elevation (m)")
-        ax.set_title(name, fontsize=9, loc="left", pad=12 if stops else 4)
+        if not stops:  # a tour's one panel: the figure's title names it, the stops sit above the frame
+            ax.set_title(name, fontsize=9, loc="left")
     axes[-1, 0].set_xlabel("distance (km, horizontal)")
     fig.suptitle((title or field.name) + ": elevation profile", fontsize=10)
     if mappable is not None:
