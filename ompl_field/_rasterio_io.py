@@ -34,6 +34,7 @@ class Grid(Protocol):
     class_names: dict
     friction_table: dict
     landcover_nodata: Optional[int]
+    source_bounds: Optional[tuple]
 
     @property
     def elevation(self) -> np.ndarray: ...
@@ -282,6 +283,7 @@ def _read_field(cls: Callable[..., G], dem: Path, landcover: Path, friction: Fri
     tf = Affine(s, 0.0, tf.c, 0.0, -s, tf.f)
     field = cls(dst, lc, friction, s, tf, dst_crs, name=str(dem), landcover_nodata=fill,
                 landcover_name=str(landcover), source_crs=src_crs, copy=False)
+    field.source_bounds = tuple(map(float, src_bounds))  # the file's own extent, in its CRS (messages)
     if z_factor != 1.0:
         setattr(field, "vertical_units", z_unit)  # (the command line's field summary names the conversion)
     return field
@@ -398,6 +400,7 @@ def resample_field(field: G, cell_size: float) -> G:
     out = make(z, lc, field.friction_table, float(cell_size), tf, field.crs,
                class_names=field.class_names, name=f"{field.name}@{cell_size:g}m", landcover_nodata=fill,
                source_crs=field.source_crs)
+    out.source_bounds = getattr(field, "source_bounds", None)
     return out
 
 

@@ -19,7 +19,8 @@ if TYPE_CHECKING:
     from rasterio.crs import CRS
 
 __all__ = ["utm_crs_for", "as_crs", "crs_label", "field_crs_label", "to_working", "from_working", "bounds_in",
-           "vertical_units", "horizontal_crs", "US_SURVEY_FOOT_M"]
+           "vertical_units", "horizontal_crs", "US_SURVEY_FOOT_M",
+           "format_xy", "format_bounds"]
 
 #: Metres in a US survey foot (exactly 1200/3937).
 US_SURVEY_FOOT_M = 1200.0 / 3937.0
@@ -218,3 +219,21 @@ def horizontal_crs(crs: Any) -> Any:
     h = c.sub_crs_list[0]
     code = h.to_epsg()
     return CRS.from_epsg(code) if code else CRS.from_wkt(h.to_wkt())
+
+
+def format_xy(x: float, y: float, crs: Any = None) -> str:
+    """``"x, y"`` in full for messages: 6 decimals in a geographic CRS (about 0.1 m), 1 in
+    metres (``crs`` None: map units, metres)."""
+    geographic = crs is not None and bool(getattr(as_crs(crs), "is_geographic", False))
+    d = 6 if geographic else 1
+    return f"{x:.{d}f}, {y:.{d}f}"
+
+
+def format_bounds(bounds: Sequence[float], crs: Any = None) -> str:
+    """``"x [left, right], y [bottom, top]"`` of ``(left, bottom, right, top)`` (``lon``,
+    ``lat`` in a geographic CRS), with the decimals of :func:`format_xy`."""
+    left, bottom, right, top = bounds
+    geographic = crs is not None and bool(getattr(as_crs(crs), "is_geographic", False))
+    d, a, b = (6, "lon", "lat") if geographic else (1, "x", "y")
+    return f"{a} [{left:.{d}f}, {right:.{d}f}], {b} [{bottom:.{d}f}, {top:.{d}f}]"
+

@@ -29,7 +29,8 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 
 from .errors import FrictionError, OutOfBoundsError, RasterError
-from .friction import PAPER_CLASSES, WORLDCOVER_CLASSES, FrictionTable, load_friction
+from .crs import format_bounds, format_xy
+from .friction import PRESETS, FrictionTable, load_friction
 from .inputs import as_real
 
 __all__ = ["FieldModel"]
@@ -281,12 +282,16 @@ class FieldModel:
         self._has_nodata = not bool(has.all())
         if not self._pass_lut.any():
             raise RasterError(f"{name}: no passable cell (all nodata or impassable landcover)")
-        if class_names is None:
+        if class_names is None:  # the table's own names (a preset's, a table file's), else a preset's by its codes
             table_codes = set(self.friction_table)
-            class_names = PAPER_CLASSES if table_codes <= set(PAPER_CLASSES) else (
-                WORLDCOVER_CLASSES if table_codes <= set(WORLDCOVER_CLASSES) else {})
+            class_names = dict(getattr(friction, "names", None) or {})
+            if not class_names:
+                class_names = next((names for _, names in PRESETS.values() if table_codes <= set(names)), {})
         self.class_names = {int(c): class_names.get(int(c), f"class{int(c)}") for c in self.friction_table}
         self.landcover_nodata = landcover_nodata
+        #: (left, bottom, right, top) of the DEM file in its own CRS (``source_crs``), for
+        #: messages; None for a field made from arrays
+        self.source_bounds: Optional[tuple] = None
         #: whole-grid arrays computed on first use (z_filled, gradient, friction, passable,
         #: landcover) and the fingerprint; one dict shared by the copies of a field
         #: (``copy.copy``), as their content is the same
@@ -524,9 +529,8 @@ class FieldModel:
         """(row, col) of the cell containing ``(x, y)``; raises OutOfBoundsError outside."""
         if not (math.isfinite(x) and math.isfinite(y)) or not self.contains(x, y):
             left, bottom, right, top = self.bounds
-            raise OutOfBoundsError(
-                f"{what} ({x:.6g}, {y:.6g}) is outside the raster bounds "
-                f"x [{left:.6g}, {right:.6g}], y [{bottom:.6g}, {top:.6g}]")
+            raise OutOfBoundsError(f"{what} ({format_xy(x, y)}) is outside the raster bounds "
+                                   f"{format_bounds((left, bottom, right, top))}")
         left, _, _, top = self.bounds
         col = min(int((x - left) // self.cell_size), self.shape[1] - 1)
         row = min(int((top - y) // self.cell_size), self.shape[0] - 1)
@@ -623,7 +627,8 @@ class FieldModel:
         code = int(self.landcover_at(row, col))
         if self.landcover_nodata is not None and code == self.landcover_nodata:
             return "a nodata landcover cell"
-        return f"a {self.class_name_at(row, col)} cell (class {code})"
+        name = self.class_name_at(row, col)
+        return f"{'an' if name[:1].lower() in 'aeiou' else 'a'} {name} cell (class {code})"
 
     def resampled(self, cell_size: float) -> "FieldModel":
         """The same field on a coarser or finer square grid (bilinear DEM, nearest landcover)."""

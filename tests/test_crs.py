@@ -158,7 +158,7 @@ def test_make_setup_and_plan_tour_take_points_in_another_crs(lonlat):
     t_ref = of.plan_tour(f, "medium", {"a": to_utm(*a), "b": to_utm(*b),
                                        "m": to_utm((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)}, start="a")
     assert t.order == t_ref.order and t.energy_j == pytest.approx(t_ref.energy_j)
-    with pytest.raises(of.OutOfBoundsError, match=r"in EPSG:4326 is outside the raster bounds x \[-84\.3"):
+    with pytest.raises(of.OutOfBoundsError, match=r"in EPSG:4326 is outside the raster bounds lon \[-84\.3"):
         of.make_setup(f, "medium", (-80.0, 36.5), b, crs="EPSG:4326")
 
 
@@ -188,7 +188,7 @@ def test_out_of_bounds_shows_the_bounds_in_the_users_crs(lonlat):
     F = ["--dem", str(d / "dem.tif"), "--landcover", str(d / "lc.tif")]
     r = run("plan", *F, "--start", "-80,36.5", "--goal", f"{b[0]},{b[1]}")
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert "--start (-80, 36.5) in EPSG:4326 is outside the raster bounds x [-84.3" in r.stderr
+    assert "--start (-80.000000, 36.500000) in EPSG:4326 is outside the raster bounds lon [-84.3" in r.stderr
     r = run("plan", *F, "--crs", "EPSG:nope", "--start", "1,1", "--goal", "2,2")
     assert r.returncode == 2 and "--crs must name a coordinate reference system" in r.stderr
 
@@ -323,15 +323,13 @@ def test_maps_have_a_scale_bar_north_arrow_and_one_colour_per_leg(tmp_path, monk
     import matplotlib
 
     matplotlib.use("Agg")
-    from matplotlib.offsetbox import AnchoredOffsetbox
-
-    from ompl_field import export
-    from ompl_field.export import _nice_length, _route_colours
+    from ompl_field import export, maps
+    from ompl_field.maps import nice_length as _nice_length, route_colours as _route_colours
 
     assert [_nice_length(v) for v in (3400.0, 29000.0, 260.0)] == [500.0, 5000.0, 50.0]
     assert len(set(_route_colours(12))) == 12 and len(set(_route_colours(30))) == 30
     seen = {}
-    monkeypatch.setattr(export, "save_figure", lambda fig, dest, **kw: seen.setdefault("fig", fig) and str(dest))
+    monkeypatch.setattr(maps, "save_figure", lambda fig, dest, **kw: seen.setdefault("fig", fig) and str(dest))
     f = of.datasets.demo_field(300.0)
     pts = of.datasets.demo_points(f)
     t = of.plan_tour(f, "medium", {k: pts[k] for k in "ACE"}, start="C")
@@ -340,9 +338,41 @@ def test_maps_have_a_scale_bar_north_arrow_and_one_colour_per_leg(tmp_path, monk
     ax = seen["fig"].axes[0]
     labels = [h.get_label() for h in ax.get_legend().legend_handles]
     assert labels[0].startswith("C->") and "target (name)" in labels and "road (1)" in labels
-    assert len({tuple(ln.get_color()) for ln in ax.get_lines()[:2]}) == 2  # one colour per leg
-    assert any(isinstance(a, AnchoredOffsetbox) for a in ax.artists)  # the scale bar
+    legs = [ln for ln in ax.get_lines() if "->" in ln.get_label()]
+    assert len({str(ln.get_color()) for ln in legs}) == len(legs) == 2  # one colour per leg
+    assert {"0", "km"} & {t.get_text().split(" ")[-1] for t in ax.texts}  # the scale bar's labels
     assert "N" in [t.get_text() for t in ax.texts] and {"A", "C", "E"} <= {t.get_text() for t in ax.texts}
     assert "vehicle medium, energy" in ax.get_title() and "e6" not in ax.yaxis.get_offset_text().get_text()
     ticks = [t.get_text() for t in ax.get_yticklabels()]
     assert len(set(ticks)) == len(ticks)  # no repeated km labels
+
+
+def test_errors_show_a_lonlat_dems_own_bounds_and_hint_at_swapped_coordinates(lonlat):
+    """The working grid (UTM) reaches beyond the lon/lat file's edges: a point there is
+    outside the raster (it was "a nodata DEM cell"), and the bounds shown are the file's."""
+    from ompl_field.problem import check_point
+
+    d, a, b = lonlat
+    F = ["--dem", str(d / "dem.tif"), "--landcover", str(d / "lc.tif")]
+    left, right, bottom, top = LON0, LON0 + N * STEP, LAT0 - N * STEP, LAT0
+    f = of.FieldModel.from_files(d / "dem.tif", d / "lc.tif")
+    wl, wb, wr, wt = f.bounds
+    # a point just beyond the file's west edge, inside the reprojected grid's box
+    lon, lat = left - 0.1 * STEP, (bottom + top) / 2
+    assert f.contains(*to_utm(lon, lat)) and not np.isfinite(f.elevation[f.world_to_cell(*to_utm(lon, lat))])
+    want = f"lon [{left:.6f}, {right:.6f}], lat [{bottom:.6f}, {top:.6f}]"
+    r = run("plan", *F, "--start", f"{lon},{lat}", "--goal", f"{b[0]},{b[1]}")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert f"--start ({lon:.6f}, {lat:.6f}) in EPSG:4326 is outside the raster bounds {want}" in r.stderr
+    r = run("plan", *F, "--start", f"{a[1]},{a[0]}", "--goal", f"{b[0]},{b[1]}")  # lat, lon
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert (f"--start ({a[1]:.6f}, {a[0]:.6f}) in EPSG:4326 is outside the raster bounds {want}; swapped, "
+            f"({a[0]:.6f}, {a[1]:.6f}) is inside: give lon, lat, in that order") in r.stderr
+    # the same point in the working CRS: outside too
+    with pytest.raises(of.OutOfBoundsError, match="is outside the raster bounds"):
+        check_point(f, to_utm(lon, lat), "goal")
+    # metres in full (they were %g: "4.04137e+06")
+    ux, uy = to_utm(*a)
+    with pytest.raises(of.OutOfBoundsError, match=rf"^goal \({ux + 1e5:.1f}, {uy:.1f}\) is outside the raster "
+                                                  rf"bounds x \[{wl:.1f}, {wr:.1f}\], y \[{wb:.1f}, {wt:.1f}\]$"):
+        check_point(f, (ux + 1e5, uy), "goal")

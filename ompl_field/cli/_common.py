@@ -19,7 +19,8 @@ __all__ = ["EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE", "EXIT_INTERRUP
            "ArgumentParser", "normalise_argv", "check_positive", "mute_planner_status",
            "parse_xy", "points_crs", "info_points_crs", "read_point", "field_info", "field_line", "add_verbose",
            "planner_arg", "add_field_args", "load_field", "quiet_ompl", "write_route_outputs", "print_json",
-           "progress_bar", "stage", "PROGRESS_DELAY_ENV", "check_outputs", "check_route_out", "input_files"]
+           "progress_bar", "stage", "PROGRESS_DELAY_ENV", "check_outputs", "check_route_out", "input_files",
+           "announce_compiling", "COMPILING_NOTICE"]
 
 EXIT_OK, EXIT_ERROR, EXIT_INPUT, EXIT_NOROUTE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -185,7 +186,7 @@ def add_field_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--dem", type=Path, help="DEM GeoTIFF (any CRS; a geographic one is planned on in its UTM zone)")
     p.add_argument("--landcover", type=Path, help="landcover GeoTIFF of class codes (with --dem; aligned to the DEM)")
     p.add_argument("--friction", default=None, metavar="TABLE",
-                   help="landcover code -> friction: paper | worldcover | a .json/.toml table (default paper; "
+                   help="landcover code -> friction: paper | worldcover | nlcd | a .json/.toml table (default paper; "
                         "see the README's class tables)")
     p.add_argument("--cell-size", type=float, default=None,
                    help="resample to this cell size in metres (demo default 90)")
@@ -290,6 +291,19 @@ def quiet_ompl() -> None:
     ou.setLogLevel(ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_ERROR)
 
 
+#: The line printed before the first compilation of the kernels (a cold numba cache).
+COMPILING_NOTICE = ("compiling the planning kernels for this machine: once after an install or upgrade, about "
+                    "1-3 minutes in all (later runs load them from numba's cache in under a second)")
+
+
+def announce_compiling() -> None:
+    """Print :data:`COMPILING_NOTICE` on stderr before numba's first compilation in this
+    process, if one happens (a command that finds every kernel cached prints nothing)."""
+    from ..compiling import on_first_compile
+
+    on_first_compile(lambda: print(COMPILING_NOTICE, file=sys.stderr, flush=True))
+
+
 #: The flags whose value may name an input file of the command.
 INPUT_FLAGS = ("dem", "landcover", "friction", "vehicle", "targets", "config")
 
@@ -333,17 +347,21 @@ def check_outputs(args: argparse.Namespace, outputs: Sequence[tuple[Sequence[Opt
 
 
 def check_route_out(args: argparse.Namespace) -> None:
-    """``--out`` (a GeoJSON with its CSV and PNG beside it): see :func:`check_outputs`."""
+    """``--out`` (a GeoJSON with its CSV, GPX and PNGs beside it), in a folder that exists: see :func:`check_outputs`."""
     from ..export import route_set_paths
 
+    if args.out and not Path(args.out).parent.is_dir():  # a typo in a folder name must not make that folder
+        raise InputError(f"--out {args.out}: the folder {Path(args.out).parent} does not exist")
     check_outputs(args, [(route_set_paths(args.out) if args.out else [], "--out")])
 
 
-def write_route_outputs(field: FieldModel, routes: Sequence[tuple[Any, ...]], geojson: Path, title: str) -> list[str]:
-    """``geojson`` and the CSV and PNG beside it, for ``[(name, Route, ...)]``; all or none."""
+def write_route_outputs(field: FieldModel, routes: Sequence[tuple[Any, ...]], geojson: Path, title: str,
+                        ends: tuple[str, str] = ("start", "goal")) -> list[str]:
+    """``geojson`` and the CSV, GPX, map and profile beside it, for ``[(name, Route, ...)]``;
+    all or none. ``ends`` names the start and goal on the map and as GPX waypoints."""
     from ..export import write_route_set
 
-    return write_route_set(field, [(n, r) for n, r, *_ in routes], geojson, title=title)
+    return write_route_set(field, [(n, r) for n, r, *_ in routes], geojson, title=title, ends=ends)
 
 
 def print_json(obj: Any, out: Optional[Any] = None) -> None:

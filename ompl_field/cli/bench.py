@@ -7,8 +7,8 @@ import sys
 import time
 from pathlib import Path
 
-from ._common import (EXIT_OK, InputError, add_field_args, check_outputs, check_positive, field_info, field_line,
-                      load_field, points_crs, print_json, quiet_ompl, read_point)
+from ._common import (EXIT_OK, InputError, add_field_args, announce_compiling, check_outputs, check_positive,
+                      field_info, field_line, load_field, points_crs, print_json, quiet_ompl, read_point)
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -74,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
         ([args.db], "--db"), (plot_paths(args.plots) if args.plots else [], "--plots")])
     quiet_ompl()
     seed_ompl(args.seed)  # before anything starts OMPL's generator (make_setup does)
+    announce_compiling()
     field = load_field(args)
     pcrs = points_crs(args, field)
     start = read_point(args, field, args.start, "--start")

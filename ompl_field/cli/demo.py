@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from ..terrain import FieldModel
 
-from ._common import (EXIT_OK, check_outputs, check_positive, demo_field, field_info, field_line,
-                      mute_planner_status, print_json, quiet_ompl, write_route_outputs)
+from ._common import (EXIT_OK, announce_compiling, check_outputs, check_positive, demo_field, field_info,
+                      field_line, mute_planner_status, print_json, quiet_ompl, write_route_outputs)
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -44,6 +44,7 @@ def run(args: argparse.Namespace) -> int:
     mute_planner_status()
     check_positive(args.time, "--time", "seconds", inf=True)  # inf: no limit
     veh = vehicle(args.vehicle)
+    announce_compiling()
     field = demo_field(args.cell_size)
     pts = datasets.demo_points(field)
     configs = ["traditional-astar", "paper-astar-no-landcover", "paper-astar", "energy-astar"]
@@ -59,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         for vname in ("medium", "large"):
             tours[vname] = plan_tour(field, vname, targets=pts, start="C", end="E", solver="auto", seed=args.seed)
         result["tours"] = {v: t.summary() for v, t in tours.items()}
-        tour_text = "\n".join(f"tour {v:<7}: {' -> '.join(t.order)}  energy {t.energy_j:.4g} J  gap {t.gap_text}"
+        tour_text = "\n".join(f"tour {v:<7}: {' -> '.join(t.stops)}  energy {t.energy_j:.4g} J  gap {t.gap_text}"
                               for v, t in tours.items())
     turning_text = None
     if not args.no_turning:  # the rule forbids only U-turns at 90 m: show it where it binds
@@ -72,7 +73,8 @@ def run(args: argparse.Namespace) -> int:
             f"turns 45/90/135: {r['turn_counts']['45']}/{r['turn_counts']['90']}/{r['turn_counts']['135']}"
             for v, r in case.items())
     with output_set():  # the folder's files are replaced together or not at all
-        files = write_route_outputs(field, routes, outdir / "route_A_B.geojson", "Jacksboro demo A->B (synthetic landcover)")
+        files = write_route_outputs(field, routes, outdir / "route_A_B.geojson", "Jacksboro demo A->B (synthetic landcover)",
+                                    ends=("A", "B"))
         for v, t in tours.items():
             files += t.write(outdir / f"tour_{v}.geojson")
         write_json(result, outdir / "summary.json")

@@ -6,8 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ._common import (EXIT_OK, InputError, add_field_args, check_positive, check_route_out, field_info, field_line,
-                      info_points_crs, load_field, mute_planner_status, planner_arg, print_json, progress_bar,
+from ._common import (EXIT_OK, InputError, add_field_args, announce_compiling, check_positive, check_route_out,
+                      field_info, field_line, info_points_crs, load_field, mute_planner_status, planner_arg, print_json, progress_bar,
                       quiet_ompl, read_point, stage, write_route_outputs)
 
 
@@ -36,7 +36,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--refine-time", type=float, default=0.25,
                    help="seconds the refinement may spend at most (default 0.25: on the demo at 30 and 90 m "
                         "it converges within it)")
-    p.add_argument("--out", type=Path, default=None, help="route.geojson (CSV and PNG are written beside it)")
+    p.add_argument("--out", type=Path, default=None, help="route.geojson (CSV, GPX, map and elevation profile PNGs are written beside it)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
 
@@ -68,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
         cfg.update(refine=True, refine_time=args.refine_time)
         name = f"{name}+refine"
     veh = vehicle(args.vehicle)
+    announce_compiling()
     with progress_bar(args):  # cleared before the result lines
         with stage("reading rasters"):
             field = load_field(args)
@@ -81,10 +82,10 @@ def run(args: argparse.Namespace) -> int:
             routes = plan_configs(field, veh, start, goal, [(name, cfg)], args.time)
         out = {"command": "plan", "field": field_info(field, pcrs), "vehicle": veh.name, "start": start,
                "goal": goal, **routes[0][1].stats(), "seconds": routes[0][2]}
-        text = _summary(args, name, field, pcrs, routes)  # before anything is written: nothing fails after
+        text = _summary(args, name, veh.name, field, pcrs, routes)  # before anything is written: nothing fails after
         if args.out:
             with stage("writing"):  # the map adds the vehicle and energy
-                out["files"] = write_route_outputs(field, routes, args.out, field.name)
+                out["files"] = write_route_outputs(field, routes, args.out, field.name, ends=_end_names(args))
     if args.json:
         print_json(out)
     else:
@@ -94,11 +95,12 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _summary(args: argparse.Namespace, name: str, field: Any, pcrs: Any, routes: list) -> str:
+def _summary(args: argparse.Namespace, name: str, vehicle_name: str, field: Any, pcrs: Any, routes: list) -> str:
     """The result lines of the text output (without the files written)."""
     from ..route import route_table
 
-    lines = [field_line(field, pcrs), route_table(routes)]
+    lines = [field_line(field, pcrs), f"{args.start} -> {args.goal}, vehicle {vehicle_name} ({args.planner})",
+             route_table(routes)]
     ex = routes[0][1].extra
     if "lattice_energy_j" in ex and name.startswith("energy-astar"):
         lat, ref = ex["lattice_energy_j"], ex["refined_energy_j"]
@@ -107,3 +109,15 @@ def _summary(args: argparse.Namespace, name: str, field: Any, pcrs: Any, routes:
                 else "not refined (--refine)")
         lines.append(f"lattice optimum (over the {args.moves}-direction move set) {lat:.6g} J; {what}")
     return "\n".join(lines)
+
+
+def _end_names(args: argparse.Namespace) -> tuple[str, str]:
+    """The start's and goal's names on the map and as GPX waypoints: a demo point's name
+    (``--start A``), else ``start`` and ``goal``."""
+    from ..datasets import DEMO_POINTS
+
+    def name(v: str, default: str) -> str:
+        v = v.strip().upper()
+        return v if args.demo and v in DEMO_POINTS else default
+
+    return name(args.start, "start"), name(args.goal, "goal")

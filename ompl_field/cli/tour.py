@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import (EXIT_OK, InputError, add_field_args, check_route_out, field_info, field_line, load_field,
+from ._common import (EXIT_OK, InputError, add_field_args, announce_compiling, check_route_out, field_info, field_line, load_field,
                       points_crs, print_json, progress_bar, quiet_ompl, stage)
 
 
@@ -22,7 +22,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--closed", action="store_true", help="return to the start")
     p.add_argument("--solver", default="auto", choices=SOLVERS, help="auto (exact up to 12 targets) | pso | exact")
     p.add_argument("--seed", type=int, default=0, help="seed of the swarm (default 0)")
-    p.add_argument("--out", type=Path, default=None, help="tour.geojson (CSV and PNG beside it)")
+    p.add_argument("--out", type=Path, default=None, help="tour.geojson (CSV, GPX, map and elevation profile PNGs beside it)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
 
@@ -42,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
         if n is not None and n not in targets:
             raise InputError(f"{flag} {n!r} is not a target in {args.targets} (targets: {', '.join(targets)})")
     vehicle(args.vehicle)
+    announce_compiling()
     with progress_bar(args):  # cleared before the result lines
         with stage("reading rasters"):
             field = load_field(args)
@@ -72,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(out)
     else:
         print(field_line(field, pcrs))
-        print(f"order  : {' -> '.join(t.order)}")
+        print(f"order  : {' -> '.join(t.stops)}")
         print(f"energy : {t.energy_j:.6g} J ({t.solver}; gap to optimum {t.gap_text})")
         for leg in t.legs:
             r = leg["route"]
