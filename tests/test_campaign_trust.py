@@ -344,3 +344,27 @@ def test_a_killed_scheduler_leaves_an_incomplete_campaign(study, scheduler):
     assert "scheduler" in p.stderr and "lost" in p.stderr and "run the same command again to resume" in p.stderr
     con = sqlite3.connect(db)
     assert con.execute("SELECT count(*) FROM campaign_tasks WHERE status = 'done'").fetchone() == (1,)
+
+
+def test_a_second_campaign_on_the_dashboard_port_warns_of_nothing(study):
+    """Issue 25, 9: with port 8787 taken (another campaign's scheduler; here a socket on
+    127.0.0.1) a campaign on a local cluster says nothing of it: Dask's scheduler serves HTTP
+    there even without a dashboard and warned 'Port 8787 is already in use' (an error under
+    a script's stderr, a stray line on the command line's stderr)."""
+    import socket
+    import warnings
+
+    from ompl_field.benchmark.campaign import run_campaign
+
+    cfg = study(runs=1)
+    with socket.socket() as held:
+        try:
+            held.bind(("127.0.0.1", 8787))
+            held.listen(1)
+        except OSError:
+            pass  # taken already: the case under test all the same
+        with warnings.catch_warnings(record=True) as seen:  # (pyproject ignores distributed's UserWarnings)
+            warnings.simplefilter("always")
+            res = run_campaign(cfg, workers=1, db=study.dir / "c.db")
+    assert (res.ran, res.failed, res.lost) == (1, 0, 0)
+    assert not [w for w in seen if "already in use" in str(w.message)], [str(w.message) for w in seen]

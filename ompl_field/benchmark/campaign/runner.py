@@ -10,6 +10,7 @@ import math
 import re
 import sys
 import uuid
+import warnings
 from dataclasses import dataclass, field as dc_field
 from pathlib import Path
 from typing import Any, Callable, Optional, Union
@@ -242,8 +243,12 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished: C
             # would then warn about the cluster's semaphores on stderr (after the one line)
             if _TRACKER_QUIET not in sys.warnoptions:
                 sys.warnoptions.append(_TRACKER_QUIET)
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.ERROR)
+            with warnings.catch_warnings():
+                # without a dashboard the scheduler still serves HTTP (health, metrics) on port
+                # 8787, or another when a second campaign holds it, and warns of the move
+                warnings.filterwarnings("ignore", message=r"Port \d+ is already in use")
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, silence_logs=logging.ERROR)
         if cluster is not None:
             client = Client(cluster, set_as_default=False)
         else:
