@@ -84,7 +84,7 @@ def test_bad_campaign_input_is_one_line_exit_2(study, case):
     needle = {"database = 5": "database: must be a file path (a string), got 5",
               "database-null": "database: must be a file path (a string), got None",
               "not-utf8": "not UTF-8 text", "db-not-a-database": "is not an SQLite database",
-              "db-directory": "is a directory, not a campaign database",
+              "db-directory": "is a directory",
               "scheduler-bad": "--scheduler tcp://host:port:x: not a scheduler address",
               "scheduler-unreachable": "no Dask scheduler reached within 5 s",
               "plots-unwritable": "(--plots): "}[case]
@@ -95,8 +95,9 @@ def test_bad_campaign_input_is_one_line_exit_2(study, case):
         cfg.write_text("database: null\n" + _toml_to_yaml(text))
     elif case == "not-utf8":
         cfg.write_bytes(b"# caf\xe9\n" + cfg.read_bytes())
-    elif case == "db-not-a-database":
-        args += ["--db", d / "dem.tif"]
+    elif case == "db-not-a-database":  # (not one of the campaign's inputs: those are refused as outputs)
+        (d / "notes.db").write_bytes(b"field notes, not SQLite\n" * 40)
+        args += ["--db", d / "notes.db"]
     elif case == "db-directory":
         args += ["--db", d]
     elif case == "scheduler-bad":

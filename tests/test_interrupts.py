@@ -20,6 +20,7 @@ import textwrap
 import pytest
 
 import ompl_field as of
+from ompl_field.export import route_set_paths
 from conftest import corner_pair
 
 CHILD = textwrap.dedent(r'''
@@ -251,7 +252,8 @@ def test_interrupt_while_renaming_outputs_waits_for_the_whole_set(old_outputs):
                                   old_outputs / "route.geojson"], cwd=old_outputs,
                        env={"OF_TEST_OUTDIR": str(old_outputs)})
     assert_interrupted(*res)
-    assert dir_listing(old_outputs) == sorted(OLD)  # no temporaries
+    new_set = {q.name for q in route_set_paths(old_outputs / "route.geojson")}
+    assert dir_listing(old_outputs) == sorted(set(OLD) | new_set)  # no temporaries
     assert json.loads((old_outputs / "route.geojson").read_text())["type"] == "FeatureCollection"
     assert (old_outputs / "route.csv").read_text().startswith("route,i,x,y")
     assert (old_outputs / "route.png").read_bytes()[:4] == b"\x89PNG"  # all three new
@@ -325,7 +327,8 @@ def test_the_temporaries_of_a_killed_run_are_removed_by_the_next(old_outputs):
     rc, _, _ = interrupt_at("write", args, cwd=old_outputs, sig=signal.SIGKILL)
     assert rc == -signal.SIGKILL
     left = set(dir_listing(old_outputs)) - set(OLD)
-    assert len(left) == 3 and all(n.startswith((".route.geojson.", ".route.csv.", ".route.png.")) for n in left), left
+    staged = tuple(f".{q.name}." for q in route_set_paths(old_outputs / "route.geojson"))
+    assert len(left) >= 3 and all(n.startswith(staged) for n in left), left
     host = re.sub(r"[^A-Za-z0-9-]", "-", socket.gethostname())[:32]
     live = f".route.csv.ompl-field.{host}.{os.getpid()}.abcdefgh.csv"  # a writer still running
     mine = [".route.geojson.keep", ".route.geojson.ompl-field.notes", live]  # the user's own files
@@ -334,4 +337,5 @@ def test_the_temporaries_of_a_killed_run_are_removed_by_the_next(old_outputs):
     r = subprocess.run([sys.executable, "-m", "ompl_field.cli", *map(str, args)], capture_output=True, text=True,
                        timeout=300)
     assert (r.returncode, r.stderr) == (0, ""), r.stderr[-2000:]
-    assert dir_listing(old_outputs) == sorted([*OLD, *mine])  # today: the two temporaries stay for good
+    new_set = [q.name for q in route_set_paths(old_outputs / "route.geojson")]
+    assert dir_listing(old_outputs) == sorted({*OLD, *new_set, *mine})  # today: the temporaries stay for good

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from conftest import corner_pair
+from ompl_field.export import route_set_paths
 from test_outputs import NO_LOAD, one_line
 
 
@@ -218,6 +219,7 @@ def test_two_commands_on_one_out_commit_one_after_the_other(tmp_path):
     # folder ends with the second's GeoJSON beside the first's CSV and PNG
     out, ref = tmp_path / "out", tmp_path / "ref"
     out.mkdir()
+    ref.mkdir()
     release = tmp_path / "release"
     plan = ["plan", "--demo", "--no-refine", "--start", "A", "--goal"]  # (the refinement stops on the clock)
     second = [*plan, "C", "--out", out / "route.geojson"]
@@ -249,7 +251,7 @@ def test_two_commands_on_one_out_commit_one_after_the_other(tmp_path):
     assert route_of(out) == route_of(ref)
     for name in ("route.csv", "route.png"):
         assert (out / name).read_bytes() == (ref / name).read_bytes(), name
-    assert sorted(p.name for p in out.iterdir()) == ["route.csv", "route.geojson", "route.png"]
+    assert sorted(p.name for p in out.iterdir()) == sorted(q.name for q in route_set_paths(out / "route.geojson"))
 
 
 # -- a signal at any moment from the process's start ------------------------------------------
@@ -319,4 +321,4 @@ def test_a_set_cut_by_sigkill_between_two_renames_is_put_back_by_the_next_run(tm
                        capture_output=True, text=True, timeout=300)
     assert (r.returncode, r.stderr) == (0, ""), r.stderr[-2000:]
     assert {n: (out / n).read_text() for n in OLD} == OLD  # the killed run's set undone
-    assert sorted(p.name for p in out.iterdir()) == sorted([*OLD, "other.csv", "other.geojson", "other.png"])
+    assert sorted(p.name for p in out.iterdir()) == sorted({*OLD, *(q.name for q in route_set_paths(out / "other.geojson"))})

@@ -14,6 +14,7 @@ import pytest
 
 import ompl_field as of
 from conftest import corner_pair
+from ompl_field.export import route_set_paths
 
 
 def cli(*args, umask=None, timeout=300, script=False, **kw):
@@ -148,7 +149,7 @@ def test_a_failing_png_replaces_neither_geojson_nor_csv(route, tmp_path, monkeyp
     assert {p.name: p.read_text() for p in tmp_path.iterdir()} == old  # today: new .geojson and .csv
     monkeypatch.undo()
     files = write_route_outputs(f, [("energy-astar", r, 0.0)], tmp_path / "route.geojson", "t")
-    assert [Path(p).name for p in files] == ["route.geojson", "route.csv", "route.png"]
+    assert [Path(p).name for p in files] == [q.name for q in route_set_paths(tmp_path / "route.geojson")]
     assert (tmp_path / "route.png").read_bytes()[:4] == b"\x89PNG"
 
 
@@ -191,7 +192,7 @@ def test_outputs_follow_the_umask(pair, tmp_path):
             "--out", tmp_path / "route.geojson", umask=0o027)
     assert r.returncode == 0, r.stderr
     modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in tmp_path.iterdir()}
-    assert modes == dict.fromkeys(["route.geojson", "route.csv", "route.png"], 0o640)  # today 0600
+    assert modes == dict.fromkeys([q.name for q in route_set_paths(tmp_path / "route.geojson")], 0o640)  # today 0600
 
 
 @pytest.mark.parametrize("umask", [0o022, 0o002, 0o077], ids=oct)

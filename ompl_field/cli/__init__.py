@@ -71,7 +71,7 @@ def _main(argv: Optional[Sequence[str]], parsed: Optional[Callable[[], None]] = 
         return EXIT_INPUT
     try:
         ap = build_parser()
-    except (ImportError, OSError, MemoryError) as exc:
+    except (ImportError, OSError, MemoryError, SystemError) as exc:  # (SystemError: a C import that ran out)
         line = _too_small_to_start(f"loading the planner's modules failed: {_first_sentence(exc)}")
         if line is None:
             raise

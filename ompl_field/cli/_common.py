@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import os
 import re
 import sys
 from pathlib import Path
@@ -350,7 +351,7 @@ def check_route_out(args: argparse.Namespace) -> None:
     """``--out`` (a GeoJSON with its CSV, GPX and PNGs beside it), in a folder that exists: see :func:`check_outputs`."""
     from ..export import route_set_paths
 
-    if args.out and not Path(args.out).parent.is_dir():  # a typo in a folder name must not make that folder
+    if args.out and not os.path.lexists(Path(args.out).parent):  # a typo in a folder name must not make it
         raise InputError(f"--out {args.out}: the folder {Path(args.out).parent} does not exist")
     check_outputs(args, [(route_set_paths(args.out) if args.out else [], "--out")])
 

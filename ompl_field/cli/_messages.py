@@ -45,12 +45,22 @@ def _show_warning(message: Any, category: Any, filename: str, lineno: int, file:
     _keep(f"{getattr(category, '__name__', 'Warning')}: {message}")
 
 
+#: Set beside ``CPL_LOG`` when the command line set it (not the user): ``-v`` then unsets it,
+#: also in a later command of the same process or a child that inherited the environment.
+_OURS = "OMPL_FIELD_CPL_LOG_SET"
+
+
 def capture_third_party(verbose: bool) -> None:
     """Keep third-party messages (see the module docstring); with ``verbose`` they are shown."""
     if verbose:
+        if os.environ.get(_OURS) == "1":  # an earlier command of this process (main() in a script) set it
+            os.environ.pop("CPL_LOG", None)
+            os.environ.pop(_OURS, None)
         logging.captureWarnings(True)  # as log lines, "py.warnings: ..."
         return
-    os.environ.setdefault("CPL_LOG", os.devnull)
+    if "CPL_LOG" not in os.environ:
+        os.environ["CPL_LOG"] = os.devnull
+        os.environ[_OURS] = "1"
     warnings.showwarning = _show_warning
     for h in logging.getLogger().handlers:
         if not any(isinstance(f, _Keep) for f in h.filters):
