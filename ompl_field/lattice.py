@@ -187,6 +187,9 @@ class RingVehicle(Protocol):
     @property
     def outer_ring_m(self) -> float: ...
 
+    @property
+    def min_turning_radius_m(self) -> float: ...
+
 
 class TurnRule:
     """Allowed turns of a vehicle for a cell size and path width.
@@ -198,13 +201,30 @@ class TurnRule:
     """
 
     def __init__(self, vehicle: RingVehicle, cell_size: float, path_width: float = 6.0) -> None:
+        from .turning import uses_primitives
+
         self.vehicle = vehicle
         self.cell_size = float(cell_size)
         self.path_width = float(path_width)
         self.table = allowed_turn_table(vehicle.inner_ring_m, vehicle.outer_ring_m, cell_size, path_width)
+        #: whether the bend primitives of :mod:`ompl_field.turning` apply at this cell size
+        #: (else the ring rule of ``table``)
+        self.primitives = uses_primitives(vehicle.min_turning_radius_m, self.cell_size)
 
     def lattice_ok(self, arrival: int, nxt: int) -> bool:
+        """Whether a lattice move in heading ``nxt`` may follow one in ``arrival``: the ring
+        table, or with bend primitives a bend of at most 45 degrees (the run a bend needs
+        behind it is a property of the whole route, :meth:`violations`)."""
+        if self.primitives:
+            return turn_angle_deg(arrival, nxt) <= 45.0
         return bool(self.table[arrival, nxt])
+
+    def tightest_turn_m(self, xs: np.ndarray, ys: np.ndarray) -> float:
+        """The polyline's tightest turn in metres (:func:`ompl_field.turning.tightest_turn_m`,
+        the fillet radius; ``inf`` with at most one corner)."""
+        from .turning import tightest_turn_m
+
+        return tightest_turn_m(xs, ys)
 
     def turn_angles(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         """Turn angle (degrees, 0..180) at each interior vertex of a polyline; zero-length
@@ -219,8 +239,16 @@ class TurnRule:
         return d
 
     def violations(self, xs: np.ndarray, ys: np.ndarray) -> int:
-        """Number of vertices of a polyline whose turn the vehicle cannot make."""
+        """Number of vertices of a polyline whose turn the vehicle cannot make: with bend
+        primitives, the corners whose fillet radius (:func:`ompl_field.turning.fillet_radii`)
+        is less than the vehicle's minimum turning radius; else the vertices that break the
+        ring rule."""
         xs, ys = np.asarray(xs, float), np.asarray(ys, float)
+        if self.primitives:
+            from .turning import fillet_radii
+
+            r_min = float(self.vehicle.min_turning_radius_m)
+            return int(np.sum(fillet_radii(xs, ys) < r_min * (1.0 - 1e-9)))
         dx, dy = np.diff(xs), np.diff(ys)
         lens = np.hypot(dx, dy)
         keep = lens > 1e-9

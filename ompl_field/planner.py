@@ -29,6 +29,7 @@ import ompl.geometric as og
 from .errors import FieldError
 from ._paper_search import BENDS, field_cell_search
 from .lattice import lattice_yaw, move_set, wrap_yaw
+from .turning import BEND_RUN_FACTOR
 from .objective_kinds import OBJECTIVES, objective_kind
 from .problem import problem_of
 from .search import MOVE_SETS, SearchResult, field_search
@@ -318,6 +319,8 @@ class EnergyAStar(ob.Planner):
         else:
             table = prob.turn_rule.table if self.moves == 8 else prob.vehicle.allowed_turns(
                 prob.turn_rule.cell_size, prob.turn_rule.path_width, moves=self.moves)
+            if self.moves == 8 and prob.turn_rule.primitives:
+                table = None  # the bend primitives of ompl_field.turning (field_search's default)
             res = field_search(prob.physics, start_cell, [goal_cell], objective=self.objective,
                                constraints=self.constraints, turning=self.turning, table=table,
                                heuristic=self.heuristic, should_stop=stop, chunk=self.chunk,
@@ -330,7 +333,10 @@ class EnergyAStar(ob.Planner):
             why = ""
             if self.turning and res.extra.get("heading_goals", 0) > 0 and self.search != "cell":
                 # the relaxation reached the goal: the turning rule alone blocks it
-                why = "; " + turning_blocks(table, self.moves, prob.turn_rule.cell_size)
+                why = "; " + (turning_blocks(table, self.moves, prob.turn_rule.cell_size) if table is not None else
+                              "a route exists without the turning rule, but none whose bends each have the "
+                              f"straight run of {BEND_RUN_FACTOR * prob.vehicle.min_turning_radius_m:.3g} m "
+                              "between them that the vehicle's minimum turning radius needs")
             return self._status(
                 ob.PlannerStatus.INFEASIBLE,
                 f"no route for vehicle {prob.vehicle.name} from start ({sx:.6g}, {sy:.6g}) "

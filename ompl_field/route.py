@@ -32,8 +32,10 @@ class Route:
     """A route's vertices and figures, computed with the full energy model whatever the
     route was planned with: ``energy_j`` in joules, lengths, ascent, descent and flat in
     metres (horizontal, ``surface_length_m`` along the terrain), ``slope_violations`` and
-    ``turn_violations`` counted on the route's pieces and vertices, ``zs`` the vertices'
-    elevations in metres. :meth:`stats` gives them as a JSON-ready dict."""
+    ``turn_violations`` counted on the route's pieces and vertices (a turn the vehicle
+    cannot make: :meth:`TurnRule.violations`), ``tightest_turn_m`` the least fillet radius
+    of its corners in metres (:meth:`TurnRule.tightest_turn_m`; ``inf``, None in
+    :meth:`stats`, with at most one corner), ``zs`` the vertices' elevations in metres. :meth:`stats` gives them as a JSON-ready dict."""
 
     xs: np.ndarray
     ys: np.ndarray
@@ -55,6 +57,7 @@ class Route:
     vehicle: str = ""
     zs: Optional[np.ndarray] = None
     extra: dict = dc_field(default_factory=dict)
+    tightest_turn_m: float = float("inf")  # the least fillet radius of the route's corners (TurnRule.tightest_turn_m)
 
     @classmethod
     def from_points(cls, physics: Physics, xs: ArrayLike, ys: ArrayLike, turn_rule: Optional[TurnRule] = None,
@@ -88,7 +91,8 @@ class Route:
             elevation_loss_m=float(-np.clip(p.dz, None, 0.0).sum()),
             slope_violations=int((~p.valid).sum()), turn_violations=int(tr.violations(vx, vy)),
             slope_histogram={f"{lo:g}..{lo + 5:g}": float(w) for lo, w in zip(SLOPE_BINS[:-1], hist)},
-            turn_counts=counts, planner=planner, objective=objective, vehicle=physics.vehicle.name)
+            turn_counts=counts, planner=planner, objective=objective, vehicle=physics.vehicle.name,
+            tightest_turn_m=tr.tightest_turn_m(vx, vy))
 
     @classmethod
     def from_setup(cls, setup: og.SimpleSetup, path: Optional[og.PathGeometric] = None) -> "Route":
@@ -177,6 +181,7 @@ class Route:
             "elevation_gain_m": self.elevation_gain_m, "elevation_loss_m": self.elevation_loss_m,
             "slope_violations": self.slope_violations,
             "turn_violations": self.turn_violations, "passable": self.passable,
+            "tightest_turn_m": self.tightest_turn_m if np.isfinite(self.tightest_turn_m) else None,
             "slope_histogram_m": self.slope_histogram, "turn_counts": self.turn_counts,
             "n_vertices": int(len(self.xs)), **self.extra,
         }

@@ -25,6 +25,8 @@ from . import _queue_kernel as Q
 from . import memory as M
 from .progress import report
 from .lattice import DC, DR, STEP, UX, UY, move_set, move_table
+from .turning import (PRIMITIVE_MOVES, bend_runs, expand_primitive_path, primitive_set, primitive_start_allowed,
+                      primitive_turn_table, uses_primitives)
 
 if TYPE_CHECKING:
     from .physics import Physics
@@ -68,6 +70,7 @@ class _Source(NamedTuple):
     moves: int = 8
     geo: np.ndarray = np.zeros(2)  # the raster's left and top edges (long moves' midpoints)
     parents: bool = False  # keep parents even where routes are read back from the costs
+    runs: tuple = ()  # the bend primitives' runs (n_s, n_d) when the moves are theirs (ompl_field.turning)
 
     @property
     def lean(self) -> bool:
@@ -102,6 +105,22 @@ def _moves(n: int) -> tuple:
     tab = move_table(n)
     return tuple(np.ascontiguousarray(a) for a in arrs) + (n.bit_length() - 1,) + (
         np.ascontiguousarray(tab.pieces), np.ascontiguousarray(tab.cross), np.ascontiguousarray(tab.n_cross))
+
+
+def _source_moves(source: _Source) -> tuple:
+    """:func:`_moves` of the source's move set: its n-move set, or the bend primitives'."""
+    if not source.runs:
+        return _source_moves(source)
+    return _primitive_moves(*source.runs)
+
+
+@functools.lru_cache(maxsize=None)
+def _primitive_moves(n_s: int, n_d: int) -> tuple:
+    """:func:`_moves`'s tuple for the bend primitives of :func:`ompl_field.turning.primitive_set`."""
+    p = primitive_set(n_s, n_d)
+    arrs = tuple(np.ascontiguousarray(a) for a in (p.dr, p.dc, p.ux, p.uy, p.step))
+    return arrs + (PRIMITIVE_MOVES.bit_length() - 1,) + tuple(
+        np.ascontiguousarray(a) for a in (p.pieces, p.cross, p.n_cross))
 
 
 #: The cost-to-go search of the relaxation stops at this multiple of the relaxed route's
@@ -219,6 +238,11 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
         h_a, h_b = physics.heuristic_params(objective)
     info: dict[str, Any] = dict(lattice_built=bool(built), lattice_s=time.perf_counter() - t0, costs=costs)
     allowed = None
+    r_min = physics.vehicle.min_turning_radius_m
+    if turning and table is None and uses_primitives(r_min, f.cell_size, moves):
+        return _primitive_search(source, start, goals, bend_runs(r_min, f.cell_size), heuristic=heuristic, h_a=h_a,
+                                 h_b=h_b, start_headings=physics.start_headings(start, 8) if constraints else None,
+                                 should_stop=should_stop, chunk=chunk, relax=relax, info=info)
     if turning:
         allowed = table if table is not None else physics.vehicle.allowed_turns(f.cell_size, path_width,
                                                                                 moves=moves)
@@ -227,6 +251,48 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
                           should_stop=should_stop, chunk=chunk, relax=relax, t0=time.perf_counter())
     res.extra.update(info)
     return res
+
+
+def _primitive_search(source: _Source, start: Cell, goals: Sequence[Cell], runs: tuple[int, int], *, heuristic: str,
+                      h_a: float, h_b: float, start_headings: Optional[np.ndarray], should_stop: StopFn, chunk: int,
+                      relax: bool, info: dict) -> SearchResult:
+    """:func:`field_search` on the bend primitives (:mod:`ompl_field.turning`) of an 8-move
+    source: the search over (cell, arrival primitive) with their turn table, the routes
+    given back cell by cell with 8-move headings (``extra["primitives"]`` the runs)."""
+    if source.src == K.SRC_CUBE:  # a run costs its single moves' stored costs, summed
+        source = _cube_source(_primitive_cube(source.cube, runs), None if source.z is _NO_Z else source.z,
+                              source.cell_size)
+    source = source._replace(moves=PRIMITIVE_MOVES, runs=tuple(runs))
+    ones = np.ones(8, dtype=np.bool_)
+    res = _lattice_search(source, start, goals, allowed=primitive_turn_table(), heuristic=heuristic, h_a=h_a,
+                          h_b=h_b, start_allowed=primitive_start_allowed(ones if start_headings is None
+                                                                         else start_headings),
+                          should_stop=should_stop, chunk=chunk, relax=relax, t0=time.perf_counter())
+    res.paths = [None if p is None else expand_primitive_path(p[0], p[1], p[2], runs) for p in res.paths]
+    res.extra.update(info, primitives=tuple(runs))
+    return res
+
+
+def _primitive_cube(cube: np.ndarray, runs: tuple[int, int]) -> np.ndarray:
+    """The cell-major (rows, cols, 16) costs of the bend primitives from an 8-move one:
+    move ``2 h`` the single step's, ``2 h + 1`` the sum of the run's single steps (``inf``
+    where it leaves the raster or a step is not allowed)."""
+    rows, cols, _ = cube.shape
+    out = np.full((rows, cols, PRIMITIVE_MOVES), np.inf)
+    for h in range(8):
+        out[:, :, 2 * h] = cube[:, :, h]
+        n = runs[h % 2]
+        acc = np.zeros((rows, cols))
+        for i in range(n):
+            shifted = np.full((rows, cols), np.inf)
+            dr, dc = i * int(DR[h]), i * int(DC[h])
+            r0, r1 = max(0, -dr), min(rows, rows - dr)
+            c0, c1 = max(0, -dc), min(cols, cols - dc)
+            if r0 < r1 and c0 < c1:
+                shifted[r0:r1, c0:c1] = cube[r0 + dr:r1 + dr, c0 + dc:c1 + dc, h]
+            acc += shifted
+        out[:, :, 2 * h + 1] = acc
+    return out
 
 
 def lattice_search(cost: np.ndarray, start: Cell, goals: Sequence[Cell], *,
@@ -419,7 +485,7 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
     if cells is None:  # (flat zero-cost ground can defeat reading it back) keep parents instead
         keep = source._replace(parents=True)
         return _backward_first(keep, start, goals, allowed, args, should_stop, chunk, t0)
-    heads = _headings_of(cells, cols, source.moves)
+    heads = _headings_of(cells, cols, source.moves, source.runs)
     if (len(heads) < 2 or start_allowed[heads[1]]) and (len(heads) <= 2 or allowed[heads[1:-1], heads[2:]].all()):
         extra.update(relaxed_expansions=int(st.counters[2]), heading_goals=0)
         return SearchResult("done", np.full(len(goals), c_rel), [(cells // cols, cells % cols, heads)] * len(goals),
@@ -610,7 +676,7 @@ def _descend(source: _Source, g: np.ndarray, start_cell: int, start_allowed: np.
              backward: bool) -> Optional[np.ndarray]:
     """:func:`K.descend` on a field or weight-grid source: the route's cells, or None when
     the walk failed."""
-    mdr, mdc, mux, muy, mstep, _, mpieces, mcross, mncross = _moves(source.moves)
+    mdr, mdc, mux, muy, mstep, _, mpieces, mcross, mncross = _source_moves(source)
     w = source.w if source.src == K.SRC_WEIGHTS else None
     cells = K.descend(None, w, source.z, source.ci, source.mu_lut, source.pass_lut, source.prm, source.flg,
                       source.rows, source.cols, mdr, mdc, mux, muy, mstep, mpieces, mcross, mncross, source.geo, g,
@@ -646,7 +712,7 @@ def _route_headings(source: _Source, st: _Store, allowed: np.ndarray, start_cell
         return np.zeros(0, dtype=np.int64)
     if st.parent is not None:
         return K.trace(st.keys, st.parent, state, True, n_cells, nd)[1:]  # (the start slot dropped)
-    mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross = _moves(nd)
+    mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross = _source_moves(source)
     w = source.w if source.src == K.SRC_WEIGHTS else None
     states = K.descend_headings(None, w, source.z, source.ci, source.mu_lut, source.pass_lut, source.prm, source.flg,
                                 source.rows, source.cols, mdr, mdc, mux, muy, mstep, mpieces, mcross, mncross,
@@ -685,7 +751,7 @@ def _runner(source: _Source, st: _Store, *, allowed: Optional[np.ndarray], goal_
     table as the kernel asks (``g_other``, ``meet``, ``seen``: one side of a bidirectional
     search, :func:`K.search_chunk`; ``done()``: the expansions to report, default this
     search's)."""
-    mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross = _moves(source.moves)
+    mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross = _source_moves(source)
     nd = 1 << sh
     cube = source.cube if source.src == K.SRC_CUBE else None
     w = source.w if source.src == K.SRC_WEIGHTS else None
@@ -820,7 +886,7 @@ def _bidirectional(source: _Source, start: Cell, goal: Cell, hmode: int, h_a: fl
     if cells is None:  # (flat zero-cost ground can defeat K.descend) search again, keeping parents
         keep = source._replace(parents=True)
         return _bidirectional(keep, start, goal, hmode, h_a, h_b, should_stop, chunk)
-    heads = _headings_of(cells, cols, source.moves)
+    heads = _headings_of(cells, cols, source.moves, source.runs)
     return "done", np.array([cost]), [(cells // cols, cells % cols, heads)], both()
 
 
@@ -1019,7 +1085,7 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
                 heads = (states % nd).astype(np.int64)
                 heads = np.concatenate([[heads[0] if len(heads) else 0], heads])
             else:
-                heads = _headings_of(cells, cols, nd)
+                heads = _headings_of(cells, cols, nd, source.runs)
             for j, gj in enumerate(goals):
                 if gj == gg:
                     costs[j] = st.value(s_)
@@ -1034,13 +1100,14 @@ def _search(source: _Source, start: Cell, hmode: int, h_a: float, h_b: float, st
     return status, costs, paths, expansions
 
 
-def _headings_of(cells: np.ndarray, cols: int, nd: int = 8) -> np.ndarray:
-    """Arrival heading of each cell of a path (the first takes the first move's heading)."""
+def _headings_of(cells: np.ndarray, cols: int, nd: int = 8, runs: tuple = ()) -> np.ndarray:
+    """Arrival heading of each cell of a path (the first takes the first move's heading;
+    ``runs``: the moves are the bend primitives')."""
     if len(cells) < 2:
         return np.zeros(len(cells), dtype=np.int64)
     r, c = cells // cols, cells % cols
     dr, dc = np.diff(r), np.diff(c)
-    reach, table = _offset_moves(nd)
+    reach, table = _offset_moves(nd, runs)
     side = 2 * reach + 1
     ok = (np.abs(dr) <= reach) & (np.abs(dc) <= reach)
     h = np.full(len(dr), -1, dtype=np.int64)
@@ -1052,13 +1119,15 @@ def _headings_of(cells: np.ndarray, cols: int, nd: int = 8) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=None)
-def _offset_moves(nd: int) -> tuple[int, np.ndarray]:
+def _offset_moves(nd: int, runs: tuple = ()) -> tuple[int, np.ndarray]:
     """``(reach, table)``: the move index of each offset (dr, dc) within ``reach`` cells at
-    ``table[(dr + reach) * (2 reach + 1) + dc + reach]``, -1 for none."""
-    mdr, mdc = move_set(nd)[:2]
+    ``table[(dr + reach) * (2 reach + 1) + dc + reach]``, -1 for none (where a primitive's
+    run is one cell, its offset is the single step's: the single step's index)."""
+    mdr, mdc = move_set(nd)[:2] if not runs else primitive_set(*runs)[:2]
     reach = int(max(np.abs(mdr).max(), np.abs(mdc).max()))
     side = 2 * reach + 1
     table = np.full(side * side, -1, dtype=np.int64)
-    table[(np.asarray(mdr) + reach) * side + np.asarray(mdc) + reach] = np.arange(nd)
+    idx = (np.asarray(mdr) + reach) * side + np.asarray(mdc) + reach
+    table[idx[::-1]] = np.arange(nd)[::-1]  # (the last write wins: the lowest index)
     table.flags.writeable = False  # (shared by every call)
     return reach, table

@@ -1,0 +1,220 @@
+"""The turning model at every cell size: bend primitives, the regime rule, fillet radii.
+
+A vehicle of minimum turning radius ``r`` can drive a polyline whose corners turn by
+``phi_i`` iff arcs of radius ``r`` tangent to both segments of every corner (fillets) fit:
+the fillet of corner i takes ``r * tan(phi_i / 2)`` of each of its two segments, so a
+segment between corners i and j must be at least ``r * (tan(phi_i / 2) + tan(phi_j / 2))``
+long. The start and the goal are free ends: the vehicle orients itself where it stands
+and may arrive in any heading, so the first and the last segment bound nothing (a vehicle
+leaving the start on an arc through it, tangent to the second segment, touches that
+segment no further from the corner than the fillet would; the goal is the same curve
+driven the other way). :func:`fillet_radii` gives, per corner, the largest radius with
+which the polyline can be driven so; :func:`tightest_turn_m` their least. 180 degree
+corners have radius 0.
+
+On the 8-heading lattice a bend is 45 degrees, and two bends need a straight run of
+``BEND_RUN_FACTOR * r = 2 r tan(22.5 deg) ~ 0.83 r`` between them (:func:`bend_runs`: that
+many cells, ``n_s`` straight and ``n_d`` diagonal). Where a run is longer than one cell,
+bends on successive cells would compound into turns the vehicle cannot make, and the
+search runs on *bend primitives* (:func:`uses_primitives`): from a state (cell, heading
+h), a single step straight on in h, or a bend to ``h' = h +- 45 deg`` followed by a run of
+``n(h')`` cells in h', arriving in (cell + n(h') d(h'), h'). Every state then has at least
+a run behind it (or is on the first segment, which is free), so every route the search
+returns has a fillet radius of at least ``r`` at every corner. A primitive's cost is its
+single moves' summed (the segment physics of the straight run, cut at the cell centres),
+and it is valid only where each of its single moves is (every cell it sweeps passable,
+every stance within the slope limits).
+
+The primitives are move indices ``2 h + t`` of a 16-move set (``t = 0`` the single step,
+``t = 1`` the bend and run; move ``k`` reversed is ``(k + 8) % 16``, as the search kernel
+wants) with the turn table :func:`primitive_turn_table` over them. Elsewhere (a run of one
+cell, at the paper's cell sizes) the paper's single-bend ring rule of
+:mod:`ompl_field.lattice` applies unchanged.
+
+>>> bend_runs(5.28, 1.0)           # medium vehicle at 1 m: 5 straight or 4 diagonal cells
+(5, 4)
+>>> uses_primitives(5.28, 6.0), uses_primitives(5.28, 2.0)
+(False, True)
+>>> round(tightest_turn_m([0, 10, 20, 30], [0, 0, 10, 10]), 3)   # 45 deg bends 14.1 m apart
+17.071
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from .lattice import DC, DR, N_HEADINGS, STEP, UX, UY
+
+__all__ = ["BEND_RUN_FACTOR", "PRIMITIVE_MOVES", "bend_runs", "uses_primitives", "PrimitiveSet", "primitive_set",
+           "primitive_turn_table", "primitive_start_allowed", "expand_primitive_path", "fillet_radii",
+           "tightest_turn_m"]
+
+#: The straight run two 45 degree bends need between them, per metre of turning radius.
+BEND_RUN_FACTOR = 2.0 * math.tan(math.pi / 8.0)
+#: Moves of the bend-primitive set: 8 single steps and 8 bends with their runs.
+PRIMITIVE_MOVES = 16
+
+
+def bend_runs(min_radius_m: float, cell_size: float) -> tuple[int, int]:
+    """``(n_s, n_d)``: the cells of the straight run a 45 degree bend into a straight
+    (resp. diagonal) heading needs after it, ``ceil(BEND_RUN_FACTOR * r / step)``, at
+    least 1."""
+    need = BEND_RUN_FACTOR * float(min_radius_m)
+    out = []
+    for step in (1.0, math.sqrt(2.0)):
+        out.append(max(1, math.ceil(need / (step * float(cell_size)) - 1e-9)))
+    return out[0], out[1]
+
+
+def uses_primitives(min_radius_m: float, cell_size: float, moves: int = 8) -> bool:
+    """Whether the search runs on bend primitives (8 moves, and a bend needs a run longer
+    than one straight cell, ``BEND_RUN_FACTOR * r > cell_size``); else the paper's ring
+    rule (every cell size where two bends on successive cells fillet at radius ``r`` or
+    more, and the 16- and 32-move sets, which keep the ring rule)."""
+    return int(moves) == 8 and bend_runs(min_radius_m, cell_size)[0] > 1
+
+
+class PrimitiveSet(NamedTuple):
+    """The bend-primitive set's per-move arrays (the layout of
+    :class:`ompl_field.lattice.MoveTable`; index ``2 h + t``)."""
+
+    dr: np.ndarray
+    dc: np.ndarray
+    ux: np.ndarray
+    uy: np.ndarray
+    step: np.ndarray     # length in cells
+    pieces: np.ndarray   # one piece per cell of the move: a run is priced cell by cell
+    cross: np.ndarray    # (16, n + 1, 2): the cells swept, in driving order
+    n_cross: np.ndarray
+    runs: tuple[int, int]
+
+
+@lru_cache(maxsize=None)
+def primitive_set(n_s: int, n_d: int) -> PrimitiveSet:
+    """The 16 primitives for runs of ``n_s`` straight and ``n_d`` diagonal cells (read-only).
+    Move ``2 h`` is the single step in heading h; move ``2 h + 1`` the run of ``n(h)``
+    cells in h that follows a bend into h."""
+    kmax = max(n_s, n_d) + 1
+    dr = np.zeros(PRIMITIVE_MOVES, dtype=np.int64)
+    dc = np.zeros(PRIMITIVE_MOVES, dtype=np.int64)
+    ux = np.zeros(PRIMITIVE_MOVES)
+    uy = np.zeros(PRIMITIVE_MOVES)
+    step = np.zeros(PRIMITIVE_MOVES)
+    pieces = np.zeros(PRIMITIVE_MOVES, dtype=np.int64)
+    cross = np.zeros((PRIMITIVE_MOVES, kmax, 2), dtype=np.int64)
+    n_cross = np.zeros(PRIMITIVE_MOVES, dtype=np.int64)
+    for h in range(N_HEADINGS):
+        for t in (0, 1):
+            k = 2 * h + t
+            n = 1 if t == 0 else (n_s if h % 2 == 0 else n_d)
+            dr[k], dc[k] = n * DR[h], n * DC[h]
+            ux[k], uy[k] = UX[h], UY[h]
+            step[k] = STEP[h] if n == 1 else n * STEP[h]
+            pieces[k] = n
+            for i in range(n + 1):
+                cross[k, i] = (i * DR[h], i * DC[h])
+            n_cross[k] = n + 1
+    arrs = (dr, dc, ux, uy, step, pieces, cross, n_cross)
+    for a in arrs:
+        a.flags.writeable = False
+    return PrimitiveSet(*arrs, runs=(int(n_s), int(n_d)))
+
+
+@lru_cache(maxsize=None)
+def _turn_table() -> np.ndarray:
+    t = np.zeros((PRIMITIVE_MOVES, PRIMITIVE_MOVES), dtype=bool)
+    for j in range(PRIMITIVE_MOVES):
+        for k in range(PRIMITIVE_MOVES):
+            d = ((k >> 1) - (j >> 1)) % N_HEADINGS
+            t[j, k] = d == 0 if k % 2 == 0 else d in (1, N_HEADINGS - 1)
+    t.flags.writeable = False
+    return t
+
+
+def primitive_turn_table() -> np.ndarray:
+    """(16, 16) ``[arrival move, next move]``: a single step goes on in the arrival
+    heading; a bend and run turns it by 45 degrees either way."""
+    return _turn_table()
+
+
+def primitive_start_allowed(start_headings: Sequence[bool]) -> np.ndarray:
+    """The start's moves: a single step in each heading the vehicle may stand in to leave
+    (``start_headings``, 8 entries); the first segment is free, so the bend may follow."""
+    out = np.zeros(PRIMITIVE_MOVES, dtype=bool)
+    out[0::2] = np.asarray(start_headings, dtype=bool)
+    return out
+
+
+def expand_primitive_path(rows: np.ndarray, cols: np.ndarray, moves: np.ndarray,
+                          runs: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A route over primitives (its cells and arrival moves, the first entry the start) as
+    every cell it drives through with each cell's arrival heading (0..7; the start's is
+    the first move's)."""
+    pset = primitive_set(*runs)
+    rr, cc, hh = [int(rows[0])], [int(cols[0])], []
+    for i in range(1, len(rows)):
+        k = int(moves[i])
+        h = k >> 1
+        n = int(pset.n_cross[k]) - 1
+        for j in range(1, n + 1):
+            rr.append(int(rows[i - 1]) + j * int(DR[h]))
+            cc.append(int(cols[i - 1]) + j * int(DC[h]))
+            hh.append(h)
+        if (rr[-1], cc[-1]) != (int(rows[i]), int(cols[i])):
+            raise ValueError(f"move {k} does not lead from ({rows[i - 1]}, {cols[i - 1]}) to ({rows[i]}, {cols[i]})")
+    heads = [hh[0] if hh else 0] + hh
+    return np.array(rr, dtype=np.int64), np.array(cc, dtype=np.int64), np.array(heads, dtype=np.int64)
+
+
+def _corners(xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The corners' turn angles (radians, > 0) and the lengths of the straight segments
+    between them (one more than corners): zero-length pieces dropped, collinear ones merged."""
+    dx, dy = np.diff(xs), np.diff(ys)
+    lens = np.hypot(dx, dy)
+    keep = lens > 1e-9 * max(1.0, float(np.max(lens, initial=0.0)))
+    dx, dy, lens = dx[keep], dy[keep], lens[keep]
+    if len(lens) == 0:
+        return np.zeros(0), np.zeros(0)
+    ang = np.arctan2(dy, dx)
+    phi = np.abs(np.angle(np.exp(1j * np.diff(ang))))
+    seg = [float(lens[0])]
+    turns = []
+    for i, p in enumerate(phi):
+        if p > 1e-9:
+            turns.append(float(p))
+            seg.append(0.0)
+        seg[-1] += float(lens[i + 1])
+    return np.array(turns), np.array(seg)
+
+
+def fillet_radii(xs: Sequence[float], ys: Sequence[float]) -> np.ndarray:
+    """The largest radius at which each corner of the polyline can be driven (metres;
+    see the module docstring): for corner i, ``min`` over its two segments of the
+    segment's length over the ``tan(phi / 2)`` of its corners, the first and last
+    segments free; 0 for a reversal (180 degrees). One entry per corner (a vertex where
+    the direction changes), in order."""
+    phi, seg = _corners(np.asarray(xs, dtype=np.float64), np.asarray(ys, dtype=np.float64))
+    m = len(phi)
+    out = np.full(m, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tan = np.where(phi >= math.pi - 1e-9, np.inf, np.tan(phi / 2.0))
+        for i in range(m):
+            if not np.isfinite(tan[i]):
+                out[i] = 0.0
+                continue
+            if i > 0:  # the segment to the previous corner
+                out[i] = min(out[i], seg[i] / (tan[i - 1] + tan[i]))
+            if i < m - 1:  # the segment to the next corner
+                out[i] = min(out[i], seg[i + 1] / (tan[i] + tan[i + 1]))
+    return out
+
+
+def tightest_turn_m(xs: Sequence[float], ys: Sequence[float]) -> float:
+    """The polyline's tightest turn: the least of :func:`fillet_radii` (``inf`` when it
+    has at most one corner)."""
+    r = fillet_radii(xs, ys)
+    return float(r.min()) if len(r) else math.inf
