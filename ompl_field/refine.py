@@ -32,6 +32,11 @@ holds, judged by the same code the OMPL components use:
   :class:`ompl_field.Route` counts), and, where the motion validator applies the lattice
   table (the outgoing segment is one lattice step and both directions are lattice
   headings), that table (:meth:`FieldMotionValidator.checkMotion`);
+- with bend primitives (:attr:`TurnRule.primitives`, fine cells), instead of the ring
+  rule: every corner of the whole route has a fillet radius of at least the vehicle's
+  minimum turning radius (:meth:`TurnRule.violations`), judged on the result (a local
+  change is not judged alone: a fillet depends on the neighbouring corners), so a
+  refinement that would break it returns the input route;
 - no new segment crosses an impassable cell (sampled every :data:`CROSS_SAMPLE_CELLS`
   of a cell; stricter than the validators, which see the pieces' end cells);
 - the cost is the objective's piece cost, the same pieces as :meth:`Physics.cost` and
@@ -210,6 +215,8 @@ class _Checker:
         l2 = math.hypot(bx - px, by - py)
         if l1 < self.min_len or l2 < self.min_len:
             return False
+        if self.turn_rule.primitives:  # a fillet depends on the neighbouring corners: judged on the whole route
+            return True
         a1 = math.atan2(py - ay, px - ax)
         a2 = math.atan2(by - py, bx - px)
         phi = abs(math.degrees(float(np.angle(np.exp(1j * (a2 - a1))))))
@@ -226,6 +233,8 @@ class _Checker:
         return True
 
     def turns_ok(self, xs: np.ndarray, ys: np.ndarray) -> bool:
+        if self.turn_rule is not None and self.turn_rule.primitives and self.turn_rule.violations(xs, ys) > 0:
+            return False
         return all(self.turn_ok(xs[i - 1], ys[i - 1], xs[i], ys[i], xs[i + 1], ys[i + 1])
                    for i in range(1, len(xs) - 1))
 

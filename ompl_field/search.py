@@ -110,7 +110,7 @@ def _moves(n: int) -> tuple:
 def _source_moves(source: _Source) -> tuple:
     """:func:`_moves` of the source's move set: its n-move set, or the bend primitives'."""
     if not source.runs:
-        return _source_moves(source)
+        return _moves(source.moves)
     return _primitive_moves(*source.runs)
 
 

@@ -1,0 +1,284 @@
+"""The turning model at every cell size (ompl_field.turning): bend primitives on fine
+cells, the paper's ring rule at its cell sizes, one turn measure for every component."""
+
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+
+import ompl_field as of
+from ompl_field import lattice as L
+from ompl_field.lattice import DC, DR
+from ompl_field.physics import Physics
+from ompl_field.search import field_search
+from ompl_field.turning import (BEND_RUN_FACTOR, bend_runs, fillet_radii, tightest_turn_m, uses_primitives)
+
+VEHICLES = list(of.VEHICLES)
+
+
+# ------------------------------------------------------------------ the measure
+
+def _fillet_fits(xs, ys, r):
+    """Independent check: arcs of radius r tangent to both segments of every corner fit,
+    each taking r tan(phi/2) of its segments, the first and last segments free."""
+    pts = np.column_stack([xs, ys]).astype(float)
+    keep = [0]
+    for i in range(1, len(pts) - 1):  # drop collinear vertices
+        a, b = pts[keep[-1]], pts[i]
+        c = pts[i + 1]
+        if abs((b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])) > 1e-9:
+            keep.append(i)
+    keep.append(len(pts) - 1)
+    p = pts[keep]
+    need = np.zeros(len(p) - 1)  # per segment: what the fillets at its ends take
+    for i in range(1, len(p) - 1):
+        u, v = p[i] - p[i - 1], p[i + 1] - p[i]
+        phi = math.acos(np.clip(u @ v / np.linalg.norm(u) / np.linalg.norm(v), -1, 1))
+        t = r * math.tan(phi / 2)
+        need[i - 1] += t if i - 1 > 0 else 0.0
+        need[i] += t if i < len(p) - 2 else 0.0
+    lens = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    return bool(np.all(need <= lens * (1 + 1e-9)))
+
+
+def test_fillet_radius_is_the_largest_radius_whose_fillets_fit():
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        n = int(rng.integers(4, 9))
+        xs, ys = np.cumsum(rng.normal(0, 5, n)), np.cumsum(rng.normal(0, 5, n))
+        r = tightest_turn_m(xs, ys)
+        assert _fillet_fits(xs, ys, r * (1 - 1e-7))
+        assert not _fillet_fits(xs, ys, r * (1 + 1e-6))
+
+
+def test_fillet_radii_of_lattice_bends():
+    # E, NE for 2 diagonal cells, E: two 45 deg bends 2 sqrt(2) s apart -> s sqrt(2) / tan(22.5)/2
+    s = 2.0
+    xs = np.array([0, 1, 2, 3, 4, 5]) * s
+    ys = np.array([0, 0, 1, 2, 2, 2]) * s
+    want = 2 * math.sqrt(2) * s / (2 * math.tan(math.pi / 8))
+    assert fillet_radii(xs, ys) == pytest.approx([want, want])
+    # E, N, W on successive cells: a U-turn in one cell, radius s / 2
+    assert tightest_turn_m([0, s, s, 0], [0, 0, s, s]) == pytest.approx(s / 2)
+    assert tightest_turn_m([0, s, 0], [0, 0, 0]) == 0.0  # a reversal
+    assert tightest_turn_m([0, s, 2 * s], [0, 0, s]) == math.inf  # one corner: both ends free
+
+
+def test_regimes_and_runs():
+    assert bend_runs(5.28, 1.0) == (5, 4) and bend_runs(5.28, 2.0) == (3, 2)
+    for name, v in of.VEHICLES.items():
+        r = v.min_turning_radius_m
+        for cs in (1.0, 2.0, 3.0):
+            assert uses_primitives(r, cs), name
+        for cs in (6.0, 30.0, 90.0):
+            assert not uses_primitives(r, cs), name
+        # the boundary: the primitives exactly where two 45 deg bends on successive
+        # straight cells would fillet tighter than r
+        for cs in np.linspace(0.5, 8.0, 61):
+            assert uses_primitives(r, cs) == (BEND_RUN_FACTOR * r > cs * (1 + 1e-12)), (name, cs)
+            if not uses_primitives(r, cs):
+                assert tightest_turn_m([0, cs, 2 * cs, 3 * cs], [0, 0, cs, cs]) >= r * (1 - 1e-9)
+    assert not uses_primitives(5.28, 1.0, moves=16)
+
+
+@pytest.mark.parametrize("cell", [6.0, 30.0, 90.0])
+def test_paper_cell_sizes_keep_todays_tables(cell):
+    for name, v in of.VEHICLES.items():
+        rule = L.TurnRule(v, cell, 6.0)
+        assert not rule.primitives, name
+        assert np.array_equal(rule.table, L.allowed_turn_table(v.inner_ring_m, v.outer_ring_m, cell, 6.0)), name
+        assert np.array_equal(v.allowed_turns(cell, 6.0), rule.table), name
+        for a in range(8):
+            for b in range(8):
+                assert rule.lattice_ok(a, b) == bool(rule.table[a, b])
+
+
+# ------------------------------------------------------------------ crafted fields
+
+def _wall_field(n, cell, gap_col, gap=3):
+    z = np.zeros((n, n))
+    lc = np.full((n, n), 2)
+    lc[n // 2, :] = 6
+    lc[n // 2, gap_col:gap_col + gap] = 2
+    return of.FieldModel.from_arrays(z, lc, cell)
+
+
+def _hairpin_field(n, cell):
+    """Two long water walls: the route goes up one side and back down the other."""
+    z = np.zeros((n, n))
+    lc = np.full((n, n), 2)
+    lc[n // 3, : n - n // 4] = 6
+    lc[2 * n // 3, n // 4:] = 6
+    return of.FieldModel.from_arrays(z, lc, cell)
+
+
+def _crafted(cell):
+    n = 60
+    yield "wall-gap", _wall_field(n, cell, n - 12), (8, 8), (n - 8, 8)
+    yield "hairpin", _hairpin_field(n, cell), (5, 5), (n - 5, n - 5)
+    yield "two-gaps", _two_gaps(n, cell), (5, n // 2), (n - 5, n // 2)
+
+
+def _two_gaps(n, cell):
+    z = np.zeros((n, n))
+    lc = np.full((n, n), 2)
+    lc[n // 3, :] = 6
+    lc[n // 3, 6:10] = 2
+    lc[2 * n // 3, :] = 6
+    lc[2 * n // 3, n - 10:n - 6] = 2
+    return of.FieldModel.from_arrays(z, lc, cell)
+
+
+def _route_xy(f, res):
+    rows, cols, _ = res.paths[0]
+    return f.cell_to_world(rows, cols)
+
+
+@pytest.mark.parametrize("cell", [1.0, 2.0, 3.0, 4.0, 6.0])
+def test_every_route_drivable_on_crafted_fields(cell):
+    found = 0
+    for name in VEHICLES:
+        v = of.vehicle(name)
+        for what, f, s, g in _crafted(cell):
+            phys = Physics(f, v)
+            res = field_search(phys, s, [g])
+            rule = L.TurnRule(v, cell, 6.0)
+            if not np.isfinite(res.costs[0]):
+                assert rule.primitives, (name, what)  # (the ring rule finds these at 4-6 m)
+                continue
+            found += 1
+            xs, ys = _route_xy(f, res)
+            assert rule.violations(xs, ys) == 0, (name, what)
+            if rule.primitives:
+                assert tightest_turn_m(xs, ys) >= v.min_turning_radius_m * (1 - 1e-9), (name, what)
+                rr, cc, _ = res.paths[0]  # the route is given cell by cell
+                assert (np.maximum(np.abs(np.diff(rr)), np.abs(np.diff(cc))) == 1).all()
+    assert found >= 2 * len(VEHICLES)
+
+
+@pytest.mark.parametrize("cell", [1.0, 2.0])
+def test_corridor_that_needs_turns_is_found(cell):
+    # the issue's field: 80x80, a water wall with a 3-cell gap off the straight line
+    f = _wall_field(80, cell, 60)
+    for name in ("medium", "large"):
+        v = of.vehicle(name)
+        ss = of.make_setup(f, v, start=f.cell_to_world(10, 10), goal=f.cell_to_world(70, 10))
+        ss.setPlanner(of.EnergyAStar(ss.getSpaceInformation()))
+        assert ss.solve(60.0).asString() == "Exact solution", name
+        route = of.Route.from_setup(ss)
+        assert route.turn_violations == 0 and route.tightest_turn_m >= v.min_turning_radius_m * (1 - 1e-9)
+        assert route.stats()["tightest_turn_m"] == pytest.approx(route.tightest_turn_m)
+
+
+def test_turn_violations_count_compounded_bends():
+    # E, N, W on successive 2 m cells: each bend is allowed by the single-bend rule, the
+    # U-turn they make (radius 1 m) is not drivable by any preset vehicle
+    f = of.FieldModel.from_arrays(np.zeros((10, 10)), np.full((10, 10), 2), 2.0)
+    phys = Physics(f, of.vehicle("medium"))
+    xs, ys = f.cell_to_world(np.array([5, 5, 5, 4, 4, 4]), np.array([2, 3, 4, 4, 3, 2]))
+    route = of.Route.from_points(phys, xs, ys)
+    assert route.tightest_turn_m == pytest.approx(1.0)
+    assert route.turn_violations == 2 and not route.passable
+
+
+# ------------------------------------------------------------------ optimality
+
+def primitive_graph(phys, start, runs):
+    """The (cell, heading) bend-primitive lattice as an explicit networkx graph: a single
+    step on in the heading, or a 45 degree bend followed by the run of n(h') cells; the
+    start's first move a single step in any heading the vehicle may stand in there."""
+    rows, cols = phys.field.shape
+    lat = phys.lattice("energy").cost
+    G = nx.DiGraph()
+    ok0 = phys.start_headings(start)
+    r0, c0 = start
+    for k in range(8):
+        if ok0[k] and np.isfinite(lat[k, r0, c0]):
+            G.add_edge("S", (r0 + DR[k], c0 + DC[k], k), weight=lat[k, r0, c0])
+
+    def run_cost(r, c, h, n):
+        tot = 0.0
+        for i in range(n):
+            rr, cc = r + i * DR[h], c + i * DC[h]
+            if not (0 <= rr < rows and 0 <= cc < cols):
+                return math.inf
+            tot += lat[h, rr, cc]
+        return tot
+
+    for r in range(rows):
+        for c in range(cols):
+            for h in range(8):
+                if np.isfinite(lat[h, r, c]):
+                    G.add_edge((r, c, h), (r + DR[h], c + DC[h], h), weight=lat[h, r, c])
+                for h2 in ((h + 1) % 8, (h - 1) % 8):
+                    n = runs[h2 % 2]
+                    w = run_cost(r, c, h2, n)
+                    if np.isfinite(w):
+                        G.add_edge((r, c, h), (r + n * DR[h2], c + n * DC[h2], h2), weight=w)
+    return G
+
+
+def _seeded_field(seed, n, cell):
+    rng = np.random.default_rng(seed)
+    z = np.cumsum(rng.normal(0, 0.04 * cell, (n, n)), axis=0) + np.cumsum(rng.normal(0, 0.04 * cell, (n, n)), axis=1)
+    lc = rng.choice([1, 2, 3, 4, 5], size=(n, n))
+    lc[rng.random((n, n)) < 0.12] = 6
+    lc[n // 2, 2:n - 2] = 6  # a wall to turn around
+    return of.FieldModel.from_arrays(z, lc, cell)
+
+
+@pytest.mark.parametrize("cell", [1.0, 2.0, 3.0, 6.0, 30.0])
+def test_optimal_vs_networkx_primitive_graph(cell):
+    from conftest import heading_graph
+
+    veh = of.vehicle("medium")
+    compared = 0
+    for seed in range(8):
+        f = _seeded_field(seed, 16, cell)
+        phys = Physics(f, veh)
+        cells = np.argwhere(f.passable)
+        rng = np.random.default_rng(seed)
+        s, g = (tuple(int(v) for v in x) for x in cells[rng.choice(len(cells), 2, replace=False)])
+        if uses_primitives(veh.min_turning_radius_m, cell):
+            G = primitive_graph(phys, s, bend_runs(veh.min_turning_radius_m, cell))
+        else:
+            G = heading_graph(phys, veh.allowed_turns(cell, 6.0), s)
+        for h in range(8):
+            G.add_edge((g[0], g[1], h), "T", weight=0.0)
+        try:
+            want = nx.dijkstra_path_length(G, "S", "T")
+        except (nx.NetworkXNoPath, nx.NodeNotFound):
+            want = math.inf
+        for kw in (dict(), dict(relax=False), dict(costs="lattice")):
+            res = field_search(phys, s, [g], **kw)
+            if math.isinf(want):
+                assert math.isinf(res.costs[0]), (seed, kw)
+                continue
+            assert res.costs[0] == pytest.approx(want, rel=1e-9), (seed, kw)
+            xs, ys = f.cell_to_world(*res.paths[0][:2])
+            assert phys.cost(xs, ys) == pytest.approx(want, rel=1e-9)
+        compared += not math.isinf(want)
+    assert compared >= 3
+
+
+# ------------------------------------------------------------------ the other components
+
+def test_refinement_keeps_fillets():
+    f = _wall_field(40, 2.0, 28)
+    v = of.vehicle("medium")
+    phys = Physics(f, v)
+    res = field_search(phys, (6, 6), [(34, 6)])
+    xs, ys = _route_xy(f, res)
+    from ompl_field.refine import refine_route
+
+    rule = L.TurnRule(v, 2.0)
+    ref = refine_route(phys, xs, ys, rule, time_limit=2.0)
+    assert rule.violations(ref.xs, ref.ys) == 0
+    assert tightest_turn_m(ref.xs, ref.ys) >= v.min_turning_radius_m * (1 - 1e-9)
+
+
+def test_motion_validator_allows_45_degree_lattice_bends_on_fine_cells():
+    rule = L.TurnRule(of.vehicle("medium"), 1.0)
+    assert rule.lattice_ok(0, 1) and rule.lattice_ok(0, 7) and rule.lattice_ok(0, 0)
+    assert not rule.lattice_ok(0, 2)
