@@ -238,17 +238,18 @@ class TurnRule:
         d = np.abs(np.degrees(np.angle(np.exp(1j * np.diff(ang)))))
         return d
 
-    def violations(self, xs: np.ndarray, ys: np.ndarray) -> int:
+    def violations(self, xs: np.ndarray, ys: np.ndarray, tolerance: float = 0.0) -> int:
         """Number of vertices of a polyline whose turn the vehicle cannot make: with bend
         primitives, the corners whose fillet radius (:func:`ompl_field.turning.fillet_radii`)
-        is less than the vehicle's minimum turning radius; else the vertices that break the
-        ring rule."""
+        is less than ``(1 - tolerance)`` times the vehicle's minimum turning radius
+        (``tolerance`` > 0 for the samples of a curve: points every ``d`` metres on an arc of
+        radius r fillet at ``r cos(d / 2r)``); else the vertices that break the ring rule."""
         xs, ys = np.asarray(xs, float), np.asarray(ys, float)
         if self.primitives:
             from .turning import fillet_radii
 
             r_min = float(self.vehicle.min_turning_radius_m)
-            return int(np.sum(fillet_radii(xs, ys) < r_min * (1.0 - 1e-9)))
+            return int(np.sum(fillet_radii(xs, ys) < r_min * (1.0 - max(float(tolerance), 1e-9))))
         dx, dy = np.diff(xs), np.diff(ys)
         lens = np.hypot(dx, dy)
         keep = lens > 1e-9

@@ -6,13 +6,14 @@ whatever objective the route was planned with, so routes can be compared.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field as dc_field
 from typing import TYPE_CHECKING, Any, Optional, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .lattice import TurnRule
+from .lattice import DUBINS_SAMPLE_CELLS, TurnRule
 from .physics import Physics
 from .validators.motion import motion_points
 
@@ -62,9 +63,11 @@ class Route:
     @classmethod
     def from_points(cls, physics: Physics, xs: ArrayLike, ys: ArrayLike, turn_rule: Optional[TurnRule] = None,
                     planner: str = "", objective: str = "",
-                    vertices: Optional[tuple[np.ndarray, np.ndarray]] = None) -> "Route":
+                    vertices: Optional[tuple[np.ndarray, np.ndarray]] = None,
+                    turn_tolerance: float = 0.0) -> "Route":
         """Figures of the polyline through ``(xs, ys)``; ``vertices`` (xs, ys) are the
-        planner's own states, where turns are counted (default: the points)."""
+        planner's own states, where turns are counted (default: the points);
+        ``turn_tolerance``: of :meth:`TurnRule.violations` (the samples of a curve)."""
         xs = np.asarray(xs, float)
         ys = np.asarray(ys, float)
         fx, fy = physics.subdivide(xs, ys)
@@ -89,7 +92,7 @@ class Route:
             flat_distance_m=float(p.d[flat].sum()),
             elevation_gain_m=float(np.clip(p.dz, 0.0, None).sum()),
             elevation_loss_m=float(-np.clip(p.dz, None, 0.0).sum()),
-            slope_violations=int((~p.valid).sum()), turn_violations=int(tr.violations(vx, vy)),
+            slope_violations=int((~p.valid).sum()), turn_violations=int(tr.violations(vx, vy, turn_tolerance)),
             slope_histogram={f"{lo:g}..{lo + 5:g}": float(w) for lo, w in zip(SLOPE_BINS[:-1], hist)},
             turn_counts=counts, planner=planner, objective=objective, vehicle=physics.vehicle.name,
             tightest_turn_m=tr.tightest_turn_m(vx, vy))
@@ -123,7 +126,12 @@ class Route:
         si = setup.getSpaceInformation()
         vx = np.array([s.getX() for s in states])
         vy = np.array([s.getY() for s in states])
+        tol = 0.0
         if prob.space == "dubins" and len(states) > 1:
+            # sampled every DUBINS_SAMPLE_CELLS of a cell along curves of radius r_min: the
+            # samples of such an arc fillet at r_min cos(d / 2 r_min)
+            d = prob.physics.field.cell_size * DUBINS_SAMPLE_CELLS
+            tol = 1.0 - math.cos(min(d / (2.0 * max(prob.vehicle.min_turning_radius_m, 1e-3)), math.pi / 2))
             parts_x, parts_y = [vx[:1]], [vy[:1]]
             for a, b in zip(states[:-1], states[1:]):
                 px, py, _ = motion_points(si, a, b, prob.physics, True)
@@ -138,7 +146,7 @@ class Route:
         except Exception:
             name = ""
         return cls.from_points(prob.physics, xs, ys, prob.turn_rule, planner=name,
-                               objective=prob.objective, vertices=verts)
+                               objective=prob.objective, vertices=verts, turn_tolerance=tol)
 
     def saving_vs(self, other: "Route") -> float:
         """Energy saved against ``other`` in percent (positive: this route is cheaper)."""

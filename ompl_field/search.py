@@ -25,8 +25,8 @@ from . import _queue_kernel as Q
 from . import memory as M
 from .progress import report
 from .lattice import DC, DR, STEP, UX, UY, move_set, move_table
-from .turning import (PRIMITIVE_MOVES, bend_runs, expand_primitive_path, primitive_set, primitive_start_allowed,
-                      primitive_turn_table, uses_primitives)
+from .turning import (PRIMITIVE_MOVES, bend_runs, expand_primitive_path, primitive_route, primitive_set,
+                      primitive_start_allowed, primitive_turn_table, uses_primitives)
 
 if TYPE_CHECKING:
     from .physics import Physics
@@ -259,15 +259,19 @@ def _primitive_search(source: _Source, start: Cell, goals: Sequence[Cell], runs:
     """:func:`field_search` on the bend primitives (:mod:`ompl_field.turning`) of an 8-move
     source: the search over (cell, arrival primitive) with their turn table, the routes
     given back cell by cell with 8-move headings (``extra["primitives"]`` the runs)."""
+    single = source
     if source.src == K.SRC_CUBE:  # a run costs its single moves' stored costs, summed
         source = _cube_source(_primitive_cube(source.cube, runs), None if source.z is _NO_Z else source.z,
                               source.cell_size)
     source = source._replace(moves=PRIMITIVE_MOVES, runs=tuple(runs))
     ones = np.ones(8, dtype=np.bool_)
+    # the relaxation runs on the single steps alone (a run costs its steps), its route kept
+    # where its bends have their runs (primitive_route)
     res = _lattice_search(source, start, goals, allowed=primitive_turn_table(), heuristic=heuristic, h_a=h_a,
                           h_b=h_b, start_allowed=primitive_start_allowed(ones if start_headings is None
                                                                          else start_headings),
-                          should_stop=should_stop, chunk=chunk, relax=relax, t0=time.perf_counter())
+                          should_stop=should_stop, chunk=chunk, relax=relax, t0=time.perf_counter(),
+                          relaxed=(single, lambda p: primitive_route(p, runs)))
     res.paths = [None if p is None else expand_primitive_path(p[0], p[1], p[2], runs) for p in res.paths]
     res.extra.update(info, primitives=tuple(runs))
     return res
@@ -371,7 +375,12 @@ def grid_search(weights: np.ndarray, start: Cell, goals: Sequence[Cell], *, cell
 
 def _lattice_search(source: _Source, start: Cell, goals: Sequence[Cell], *, allowed: Optional[np.ndarray],
                     heuristic: str, h_a: float, h_b: float, start_allowed: Optional[np.ndarray],
-                    should_stop: StopFn, chunk: int, relax: bool, t0: float) -> SearchResult:
+                    should_stop: StopFn, chunk: int, relax: bool, t0: float,
+                    relaxed: Optional[tuple[_Source, Callable[[tuple], Optional[tuple]]]] = None) -> SearchResult:
+    """:func:`lattice_search` on a source. ``relaxed``: the relaxation's own source (8 moves
+    whose routes cost no more than the heading lattice's: the bend primitives' single
+    steps) and what makes one of its routes a route of the heading lattice (None when it
+    is none); default the source itself and the turn table's check."""
     rows, cols = source.rows, source.cols
     nd = source.moves
     if heuristic not in HEURISTICS:
@@ -405,14 +414,26 @@ def _lattice_search(source: _Source, start: Cell, goals: Sequence[Cell], *, allo
     if len(set(goals)) == 1 and goals[0] != start and nd == 8 and not _gentle_turns_allowed(allowed):
         return _backward_first(source, start, goals, allowed, args, should_stop, int(chunk), t0)
     # relaxation first: no headings, same moves and costs
-    status, costs, paths, expansions = _search(*args, None, goals)
+    rsource = source if relaxed is None else relaxed[0]
+    if relaxed is None:
+        rargs = args
+    else:  # its own moves: their start headings, the octile bound for 8
+        rhmode = K.H_LINEAR if (hmode == K.H_EUCLID and rsource.moves == 8) else hmode
+        rargs = (rsource, start, rhmode, float(h_a), float(h_b), start_allowed[::nd // rsource.moves].copy(),
+                 should_stop, int(chunk))
+    status, costs, paths, expansions = _search(*rargs, None, goals)
     extra["relaxed_expansions"] = expansions
     if status == "timeout":
         return SearchResult(status, np.full(len(goals), np.inf), [None] * len(goals), expansions,
                             time.perf_counter() - t0, extra)
     todo = []
     for j, p in enumerate(paths):
-        if p is not None and len(p[2]) > 2 and not allowed[p[2][1:-1], p[2][2:]].all():
+        if relaxed is not None:
+            if p is not None:
+                paths[j] = relaxed[1](p)
+                if paths[j] is None:
+                    todo.append(j)
+        elif p is not None and len(p[2]) > 2 and not allowed[p[2][1:-1], p[2][2:]].all():
             todo.append(j)
     extra["heading_goals"] = len(todo)
     if todo:
@@ -420,7 +441,7 @@ def _lattice_search(source: _Source, start: Cell, goals: Sequence[Cell], *, allo
         # consistent heuristic for the heading lattice: its edges are a subset
         sub = [goals[j] for j in todo]
         stop_key = COST_TO_GO_SLACK * float(max(costs[j] for j in todo))
-        ht, eb = _cost_to_go(source, sub, should_stop, int(chunk), stop_key)
+        ht, eb = _cost_to_go(rsource, sub, should_stop, int(chunk), stop_key)
         expansions += eb
         extra["cost_to_go_expansions"] = eb
         if ht is None:

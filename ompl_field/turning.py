@@ -43,14 +43,14 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
-from typing import NamedTuple, Sequence
+from typing import NamedTuple, Optional, Sequence
 
 import numpy as np
 
 from .lattice import DC, DR, N_HEADINGS, STEP, UX, UY
 
 __all__ = ["BEND_RUN_FACTOR", "PRIMITIVE_MOVES", "bend_runs", "uses_primitives", "PrimitiveSet", "primitive_set",
-           "primitive_turn_table", "primitive_start_allowed", "expand_primitive_path", "fillet_radii",
+           "primitive_turn_table", "primitive_start_allowed", "primitive_route", "expand_primitive_path", "fillet_radii",
            "tightest_turn_m"]
 
 #: The straight run two 45 degree bends need between them, per metre of turning radius.
@@ -168,6 +168,37 @@ def expand_primitive_path(rows: np.ndarray, cols: np.ndarray, moves: np.ndarray,
             raise ValueError(f"move {k} does not lead from ({rows[i - 1]}, {cols[i - 1]}) to ({rows[i]}, {cols[i]})")
     heads = [hh[0] if hh else 0] + hh
     return np.array(rr, dtype=np.int64), np.array(cc, dtype=np.int64), np.array(heads, dtype=np.int64)
+
+
+def primitive_route(path: tuple, runs: tuple[int, int]) -> Optional[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """An 8-move route ``(rows, cols, headings)`` (every cell, its arrival heading; the
+    first entry the start) as a route over the primitives (the cells where each primitive
+    ends and its move index), or None when it is not one: a heading change other than 45
+    degrees, or a bend not followed by its run in the new heading."""
+    rows, cols, heads = (np.asarray(a) for a in path)
+    m = len(rows) - 1
+    keep, moves = [0], [0]
+    i = 1
+    while i <= m:
+        h = int(heads[i])
+        if i == 1 or h == int(heads[i - 1]):
+            keep.append(i)
+            moves.append(2 * h)
+            i += 1
+            continue
+        if ((h - int(heads[i - 1])) % N_HEADINGS) not in (1, N_HEADINGS - 1):
+            return None
+        n = runs[h % 2]
+        if i + n - 1 > m or not all(int(heads[j]) == h for j in range(i, i + n)):
+            return None
+        keep.append(i + n - 1)
+        moves.append(2 * h + 1)
+        i += n
+    k = np.array(keep, dtype=np.int64)
+    mv = np.array(moves, dtype=np.int64)
+    if len(mv) > 1:
+        mv[0] = mv[1]
+    return np.asarray(rows)[k], np.asarray(cols)[k], mv
 
 
 def _corners(xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,136 @@
+"""The turning model at every cell size: drivable routes, against OMPL on Dubins curves,
+and the search's time on fine cells. JSON lines on stdout.
+
+(a) ``turns``: the tightest turn (fillet radius, ``ompl_field.turning.tightest_turn_m``)
+    of EnergyAStar's route for every preset vehicle at 1, 2, 3, 4 and 6 m on crafted
+    fields (a wall with a gap, a hairpin between two walls, two offset gaps), against the
+    vehicle's minimum turning radius; and the same query under the paper's single-bend
+    rule alone (``table=Vehicle.allowed_turns``), what the search did before the bend
+    primitives.
+(b) ``dubins``: energy and time of EnergyAStar against OMPL's RRT*, InformedRRT* and
+    BIT* on ``DubinsStateSpace(r_min)`` (``make_setup(..., space="dubins")``), three
+    queries on the demo's 900 m turning window at 1 m and 2 m; every route scored by the
+    same validators (``ompl_field.benchmark.scoring``).
+(c) ``window``: EnergyAStar's warm solve time on that window at 1 m (810,000 cells).
+
+    python examples/benchmark_turning.py [--parts turns dubins window] [--time 10] [--vehicle medium]
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import ompl.geometric as og
+
+from _common import emit, parser
+import ompl_field as of
+from ompl_field.benchmark.scoring import score_solution
+from ompl_field.physics import Physics
+from ompl_field.search import field_search
+from ompl_field.turning import tightest_turn_m, uses_primitives
+
+QUERIES = {"ST": ((0.963, 0.963), (0.037, 0.037)), "NS": ((0.5, 0.95), (0.45, 0.05)),
+           "WE": ((0.05, 0.4), (0.95, 0.6))}
+
+
+def crafted(cell: float, n: int = 60):
+    """(name, field, start cell, goal cell) of the crafted fields."""
+    z = np.zeros((n, n))
+
+    def field(lc):
+        return of.FieldModel.from_arrays(z, lc, cell)
+
+    lc = np.full((n, n), 2)
+    lc[n // 2, :] = 6
+    lc[n // 2, n - 12:n - 9] = 2
+    yield "wall-gap", field(lc), (8, 8), (n - 8, 8)
+    lc = np.full((n, n), 2)
+    lc[n // 3, : n - n // 4] = 6
+    lc[2 * n // 3, n // 4:] = 6
+    yield "hairpin", field(lc), (5, 5), (n - 5, n - 5)
+    lc = np.full((n, n), 2)
+    lc[n // 3, :] = 6
+    lc[n // 3, 6:10] = 2
+    lc[2 * n // 3, :] = 6
+    lc[2 * n // 3, n - 10:n - 6] = 2
+    yield "two-gaps", field(lc), (5, n // 2), (n - 5, n // 2)
+
+
+def part_turns() -> None:
+    for cell in (1.0, 2.0, 3.0, 4.0, 6.0):
+        for name, veh in of.VEHICLES.items():
+            for what, f, s, g in crafted(cell):
+                phys = Physics(f, veh)
+                rec = dict(bench="turns", cell_m=cell, vehicle=name, field=what, r_min_m=veh.min_turning_radius_m,
+                           model="primitives" if uses_primitives(veh.min_turning_radius_m, cell) else "rings")
+                for label, kw in (("now", {}), ("single_bend_rule", dict(table=veh.allowed_turns(cell, 6.0)))):
+                    res = field_search(phys, s, [g], **kw)
+                    if np.isfinite(res.costs[0]):
+                        xs, ys = f.cell_to_world(*res.paths[0][:2])
+                        t = tightest_turn_m(xs, ys)
+                        rec[label] = dict(energy_j=float(res.costs[0]), tightest_turn_m=t if np.isfinite(t) else None,
+                                          drivable=bool(t >= veh.min_turning_radius_m * (1 - 1e-9)))
+                    else:
+                        rec[label] = None
+                emit(rec)
+
+
+def part_dubins(vehicle: str, limit: float) -> None:
+    for cell in (1.0, 2.0):
+        field, _ = of.datasets.demo_turning_window(cell)
+        left, bottom, right, top = field.bounds
+        for q, ((sx, sy), (gx, gy)) in QUERIES.items():
+            a = field.cell_to_world(*field.world_to_cell(left + sx * (right - left), bottom + sy * (top - bottom)))
+            b = field.cell_to_world(*field.world_to_cell(left + gx * (right - left), bottom + gy * (top - bottom)))
+            for planner in ("EnergyAStar", "RRTstar", "InformedRRTstar", "BITstar"):
+                ss = of.make_setup(field, vehicle, start=a, goal=b, space="dubins" if planner != "EnergyAStar"
+                                   else "lattice")
+                si = ss.getSpaceInformation()
+                p = of.EnergyAStar(si) if planner == "EnergyAStar" else getattr(og, planner)(si)
+                ss.setPlanner(p)
+                t0 = time.perf_counter()
+                st = ss.solve(limit)
+                dt = time.perf_counter() - t0
+                rec = score_solution(ss, planner, "energy")
+                route = of.Route.from_setup(ss) if ss.haveSolutionPath() else None
+                emit(dict(bench="dubins", cell_m=cell, query=q, planner=planner, status=str(st), seconds=dt,
+                          time_limit_s=limit, energy_j=rec["energy_j"], length_m=rec["length_m"],
+                          violations=rec["violations"], exact=rec["exact"],
+                          tightest_turn_m=None if route is None or not np.isfinite(route.tightest_turn_m)
+                          else route.tightest_turn_m))
+
+
+def part_window(vehicle: str) -> None:
+    field, pts = of.datasets.demo_turning_window(1.0)
+    times = []
+    for i in range(4):
+        ss = of.make_setup(field, vehicle, start=pts["S"], goal=pts["T"])
+        p = of.EnergyAStar(ss.getSpaceInformation())
+        ss.setPlanner(p)
+        t0 = time.perf_counter()
+        ss.solve(120.0)
+        times.append(time.perf_counter() - t0)
+    route = of.Route.from_setup(ss)
+    emit(dict(bench="window", cell_m=1.0, cells=field.shape[0] * field.shape[1], vehicle=vehicle,
+              cold_s=times[0], warm_s=sorted(times[1:]), warm_best_s=min(times[1:]), energy_j=route.energy_j,
+              length_m=route.length_m, tightest_turn_m=route.tightest_turn_m, turn_violations=route.turn_violations,
+              expansions=p.last_result.expansions, extra={k: v for k, v in p.last_result.extra.items()
+                                                         if isinstance(v, (int, float, str, tuple))}))
+
+
+def main() -> None:
+    ap = parser(__doc__, "turning")
+    ap.add_argument("--parts", nargs="+", default=["turns", "dubins", "window"], choices=("turns", "dubins", "window"))
+    ap.add_argument("--time", type=float, default=10.0, help="OMPL planners' time limit per query, s")
+    args = ap.parse_args()
+    if "turns" in args.parts:
+        part_turns()
+    if "window" in args.parts:
+        part_window(args.vehicle)
+    if "dubins" in args.parts:
+        part_dubins(args.vehicle, args.time)
+
+
+if __name__ == "__main__":
+    main()
