@@ -411,8 +411,9 @@ def _lattice_search(source: _Source, start: Cell, goals: Sequence[Cell], *, allo
         status, costs, paths, expansions = _search(*args, allowed, goals)
         return SearchResult(status, costs, paths, expansions, time.perf_counter() - t0, extra)
     assert allowed is not None
-    if len(set(goals)) == 1 and goals[0] != start and nd == 8 and not _gentle_turns_allowed(allowed):
-        return _backward_first(source, start, goals, allowed, args, should_stop, int(chunk), t0)
+    if len(set(goals)) == 1 and goals[0] != start and (relaxed is not None or (nd == 8 and
+                                                                                not _gentle_turns_allowed(allowed))):
+        return _backward_first(source, start, goals, allowed, args, should_stop, int(chunk), t0, relaxed)
     # relaxation first: no headings, same moves and costs
     rsource = source if relaxed is None else relaxed[0]
     if relaxed is None:
@@ -469,14 +470,17 @@ def _gentle_turns_allowed(allowed: np.ndarray) -> bool:
 
 
 def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarray, args: tuple[Any, ...],
-                    should_stop: StopFn, chunk: int, t0: float) -> SearchResult:
+                    should_stop: StopFn, chunk: int, t0: float,
+                    relaxed: Optional[tuple[_Source, Callable[[tuple], Optional[tuple]]]] = None) -> SearchResult:
     """The relaxation of one goal for a turn table that binds: one backward search over
     cells from the goal, until the start is settled and then on to
     :data:`COST_TO_GO_SLACK` times its cost. It gives the relaxed route (its parents lead
     from the start to the goal) and, clipped there, the consistent cost-to-go table of
     the heading search, which runs only when the relaxed route breaks the turn table
     (or the start's headings): one pass over the grid fewer than a forward relaxation
-    followed by a backward one."""
+    followed by a backward one. ``relaxed``: as for :func:`_lattice_search` (the relaxation
+    on its own source, its route made the heading lattice's)."""
+    full_source, source = source, (source if relaxed is None else relaxed[0])
     rows, cols = source.rows, source.cols
     n_cells = rows * cols
     extra: dict = {"relaxation": "backward"}
@@ -502,12 +506,24 @@ def _backward_first(source: _Source, start: Cell, goals: list, allowed: np.ndarr
         return SearchResult("exhausted", np.full(len(goals), np.inf), [None] * len(goals), int(st.counters[2]),
                             time.perf_counter() - t0, extra)
     start_allowed = args[5]
+    if relaxed is not None:  # the relaxation's own moves at the start
+        start_allowed = start_allowed[::full_source.moves // source.moves].copy()
     cells = _route_from(source, st, start_cell, gr * cols + gc, start_allowed)
     if cells is None:  # (flat zero-cost ground can defeat reading it back) keep parents instead
+        if relaxed is not None:
+            return _backward_first(full_source, start, goals, allowed, args, should_stop, chunk, t0,
+                                   (source._replace(parents=True), relaxed[1]))
         keep = source._replace(parents=True)
         return _backward_first(keep, start, goals, allowed, args, should_stop, chunk, t0)
     heads = _headings_of(cells, cols, source.moves, source.runs)
-    if (len(heads) < 2 or start_allowed[heads[1]]) and (len(heads) <= 2 or allowed[heads[1:-1], heads[2:]].all()):
+    if relaxed is not None:
+        route = relaxed[1]((cells // cols, cells % cols, heads))
+        if route is not None and (len(heads) < 2 or start_allowed[heads[1]]):
+            extra.update(relaxed_expansions=int(st.counters[2]), heading_goals=0)
+            return SearchResult("done", np.full(len(goals), c_rel), [route] * len(goals), int(st.counters[2]),
+                                time.perf_counter() - t0, extra)
+    elif (len(heads) < 2 or start_allowed[heads[1]]) and (len(heads) <= 2 or
+                                                          allowed[heads[1:-1], heads[2:]].all()):
         extra.update(relaxed_expansions=int(st.counters[2]), heading_goals=0)
         return SearchResult("done", np.full(len(goals), c_rel), [(cells // cols, cells % cols, heads)] * len(goals),
                             int(st.counters[2]), time.perf_counter() - t0, extra)

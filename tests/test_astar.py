@@ -349,24 +349,28 @@ def test_no_route_status_and_message():
 
 
 def test_no_route_names_the_turning_rule_when_it_alone_blocks_the_route():
-    # at 1 m cells the 8-move rule allows no turn for the medium vehicle (6 m path): an
-    # off-axis goal is reached only by the 16-move set, whose knight moves allow turns
+    # at 1 m cells the paper's 8-move rule allows no turn for the medium vehicle (6 m path);
+    # the turning model's bend primitives do: an off-axis goal is reached by a drivable route
     z = np.zeros((40, 40))
     f = of.FieldModel.from_arrays(z, np.full(z.shape, 2), 1.0)
     a, b = f.cell_to_world(5, 5), f.cell_to_world(30, 12)
     assert not of.vehicle("medium").allowed_turns(1.0, 6.0)[~np.eye(8, dtype=bool)].any()
+    ss, p, st = _solve(f, "medium", a, b)
+    assert st.getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+    route = of.Route.from_setup(ss)
+    assert route.turn_violations == 0 and route.tightest_turn_m >= 5.28
+    # a goal one knight move away in an 8 m square: every bend needs a run of 4.37 m after it
+    f = of.FieldModel.from_arrays(np.zeros((8, 8)), np.full((8, 8), 2), 1.0)
+    a, b = f.cell_to_world(3, 1), f.cell_to_world(4, 3)
     _, p, st = _solve(f, "medium", a, b)
     assert st.getStatus() == ob.PlannerStatus.INFEASIBLE
-    assert p.last_message == ("no route for vehicle medium from start (5.5, 34.5) to goal (12.5, 9.5); a route exists "
-                              "without the turning rule, but at 1 m cells the turning rule allows no turn at all "
-                              "between 8-direction moves; 16 or 32 move directions, or coarser cells, allow more")
-    _, p16, st16 = _solve(f, "medium", a, b, moves=16)
-    assert st16.getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+    assert p.last_message == ("no route for vehicle medium from start (1.5, 4.5) to goal (3.5, 3.5); a route exists "
+                              "without the turning rule, but none whose bends each have the straight run of 4.37 m "
+                              "between them that the vehicle's minimum turning radius needs")
     _, pr, str_ = _solve(f, "medium", a, b, turning=False)  # and the relaxation's route exists indeed
     assert str_.getStatus() == ob.PlannerStatus.EXACT_SOLUTION
     _, pf, stf = _solve(f, "medium", a, b, relax=False)  # the full search knows no relaxed route: the plain line
-    assert p.last_message.startswith(pf.last_message) and pf.last_message.endswith("(12.5, 9.5)")
-
+    assert p.last_message.startswith(pf.last_message) and pf.last_message.endswith("(3.5, 3.5)")
 
 def test_invalid_start_goal_and_timeout_statuses():
     f = of.datasets.synthetic_field(30, 30, seed=3, relief_m=30)

@@ -13,7 +13,8 @@ from ompl_field.errors import NoRouteError
 from ompl_field.lattice import DC, DR
 from ompl_field.physics import Physics
 from ompl_field.planner import PAPER_BASELINES, plan_configs
-from ompl_field.search import lattice_search
+from ompl_field.search import field_search, lattice_search
+from ompl_field.turning import tightest_turn_m
 
 # --------------------------------------------------------------------------- a junction
 # 2 m cells, flat, large vehicle: only 0 and 45 degree turns are allowed (90 and 135 degree
@@ -49,11 +50,17 @@ def test_junction_fixture_is_what_it_says():
 def test_cheap_arrival_at_a_junction_forbids_the_only_exit():
     f = junction_field()
     a, b = f.cell_to_world(*START), f.cell_to_world(*GOAL)
-    _, ours, _ = plan_configs(f, "large", a, b, ["energy-astar"])[0]
-    rows, cols, _ = f.cells_of(ours.xs, ours.ys)
+    # the heading search under the paper's single-bend table finds the loop
+    phys = Physics(f, of.vehicle("large"))
+    res = field_search(phys, START, [GOAL], table=of.vehicle("large").allowed_turns(2.0, 6.0))
+    rows, cols, _ = res.paths[0]
     cells = list(zip(rows.tolist(), cols.tolist()))
     assert (7, 9) in cells and (12, 14) in cells and not set(ROAD) & set(cells)  # the loop, not the road
-    assert ours.turn_violations == 0
+    xs, ys = f.cell_to_world(rows, cols)
+    assert tightest_turn_m(xs, ys) < of.vehicle("large").min_turning_radius_m
+    # (its bends on successive 2 m cells compound: the turning model at 2 m refuses the loop)
+    with pytest.raises(NoRouteError, match="straight run of 5.76 m"):
+        plan_configs(f, "large", a, b, ["energy-astar"])
     for name in ("paper-astar", "paper-astar-no-landcover", "paper-astar-no-terrain"):
         with pytest.raises(NoRouteError, match="no route for vehicle large"):
             plan_configs(f, "large", a, b, [name])
