@@ -317,7 +317,7 @@ class EnergyAStar(ob.Planner):
                                     heuristic=self.heuristic, bend=self.bend, should_stop=stop, chunk=self.chunk,
                                     reuse_lattice=self.reuse_lattice)
         else:
-            table = prob.turn_rule.table if self.moves == 8 else prob.vehicle.allowed_turns(
+            table: Optional[np.ndarray] = prob.turn_rule.table if self.moves == 8 else prob.vehicle.allowed_turns(
                 prob.turn_rule.cell_size, prob.turn_rule.path_width, moves=self.moves)
             if self.moves == 8 and prob.turn_rule.primitives:
                 table = None  # the bend primitives of ompl_field.turning (field_search's default)

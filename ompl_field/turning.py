@@ -43,9 +43,10 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
-from typing import NamedTuple, Optional, Sequence
+from typing import NamedTuple, Optional
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .lattice import DC, DR, N_HEADINGS, STEP, UX, UY
 
@@ -141,7 +142,7 @@ def primitive_turn_table() -> np.ndarray:
     return _turn_table()
 
 
-def primitive_start_allowed(start_headings: Sequence[bool]) -> np.ndarray:
+def primitive_start_allowed(start_headings: ArrayLike) -> np.ndarray:
     """The start's moves: a single step in each heading the vehicle may stand in to leave
     (``start_headings``, 8 entries); the first segment is free, so the bend may follow."""
     out = np.zeros(PRIMITIVE_MOVES, dtype=bool)
@@ -222,7 +223,7 @@ def _corners(xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array(turns), np.array(seg)
 
 
-def fillet_radii(xs: Sequence[float], ys: Sequence[float]) -> np.ndarray:
+def fillet_radii(xs: ArrayLike, ys: ArrayLike) -> np.ndarray:
     """The largest radius at which each corner of the polyline can be driven (metres;
     see the module docstring): for corner i, ``min`` over its two segments of the
     segment's length over the ``tan(phi / 2)`` of its corners, the first and last
@@ -244,7 +245,7 @@ def fillet_radii(xs: Sequence[float], ys: Sequence[float]) -> np.ndarray:
     return out
 
 
-def tightest_turn_m(xs: Sequence[float], ys: Sequence[float]) -> float:
+def tightest_turn_m(xs: ArrayLike, ys: ArrayLike) -> float:
     """The polyline's tightest turn: the least of :func:`fillet_radii` (``inf`` when it
     has at most one corner)."""
     r = fillet_radii(xs, ys)
