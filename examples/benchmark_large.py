@@ -20,11 +20,11 @@ on-disk cache, the page cache) unless ``--no-warmup``.
     python examples/benchmark_large.py [--size 10000] [--keep DIR] [--vehicle medium]
                                        [--runs 1] [--no-warmup] [--seed 0]
 
-The turning rule is the vehicle's turn table at 1 m (``Vehicle.allowed_turns(1.0)``, path
-width 6 m; ``turns_allowed_deg`` in the output): it allows no turn at all between two 1 m
-moves for the medium vehicle, so a route is a straight line from the start (the seeded
-query's diagonal is one), and a query no straight line joins ends in ``no route``, whose
-message names the turning rule as the cause.
+The turning rule at 1 m is the turning model's bend primitives (``ompl_field.turning``:
+every 45 degree bend followed by a straight run of 0.83 times the minimum turning radius;
+README, "The turning model at every cell size"). ``turns_allowed_deg`` in the output is
+the paper's single-bend table at 1 m (``Vehicle.allowed_turns(1.0)``, path width 6 m),
+which allows no turn at all for the medium vehicle and is no longer what the search uses.
 
 Prints one JSON line per run: ``size``, ``wall_s``, ``peak_rss_gb``, ``cpu_s``,
 ``energy_j``, ``status`` (``ok``, ``refused``: the command's memory estimate refused the
