@@ -14,9 +14,10 @@ corners have radius 0.
 
 On the 8-heading lattice a bend is 45 degrees, and two bends need a straight run of
 ``BEND_RUN_FACTOR * r = 2 r tan(22.5 deg) ~ 0.83 r`` between them (:func:`bend_runs`: that
-many cells, ``n_s`` straight and ``n_d`` diagonal). Where a run is longer than one cell,
-bends on successive cells would compound into turns the vehicle cannot make, and the
-search runs on *bend primitives* (:func:`uses_primitives`): from a state (cell, heading
+many cells, ``n_s`` straight and ``n_d`` diagonal). On cells finer than the paper's (under
+:data:`RING_RULE_MIN_CELL_M`), or where a run is longer than one cell, bends on successive
+cells would compound into turns the vehicle cannot make, and the search runs on *bend
+primitives* (:func:`uses_primitives`): from a state (cell, heading
 h), a single step straight on in h, or a bend to ``h' = h +- 45 deg`` followed by a run of
 ``n(h')`` cells in h', arriving in (cell + n(h') d(h'), h'). Every state then has at least
 a run behind it (or is on the first segment, which is free), so every route the search
@@ -27,9 +28,9 @@ every stance within the slope limits).
 
 The primitives are move indices ``2 h + t`` of a 16-move set (``t = 0`` the single step,
 ``t = 1`` the bend and run; move ``k`` reversed is ``(k + 8) % 16``, as the search kernel
-wants) with the turn table :func:`primitive_turn_table` over them. Elsewhere (a run of one
-cell, at the paper's cell sizes) the paper's single-bend ring rule of
-:mod:`ompl_field.lattice` applies unchanged.
+wants) with the turn table :func:`primitive_turn_table` over them. Elsewhere (cells of 6 m
+and more with a run of one cell: the paper's resolutions) the paper's single-bend ring
+rule of :mod:`ompl_field.lattice` applies unchanged.
 
 >>> bend_runs(5.28, 1.0)           # medium vehicle at 1 m: 5 straight or 4 diagonal cells
 (5, 4)
@@ -50,7 +51,7 @@ from numpy.typing import ArrayLike
 
 from .lattice import DC, DR, N_HEADINGS, STEP, UX, UY
 
-__all__ = ["BEND_RUN_FACTOR", "PRIMITIVE_MOVES", "bend_runs", "uses_primitives", "PrimitiveSet", "primitive_set",
+__all__ = ["BEND_RUN_FACTOR", "RING_RULE_MIN_CELL_M", "PRIMITIVE_MOVES", "bend_runs", "uses_primitives", "PrimitiveSet", "primitive_set",
            "primitive_turn_table", "primitive_start_allowed", "primitive_route", "expand_primitive_path", "fillet_radii",
            "tightest_turn_m"]
 
@@ -71,12 +72,22 @@ def bend_runs(min_radius_m: float, cell_size: float) -> tuple[int, int]:
     return out[0], out[1]
 
 
+#: The paper's ring rule applies from this cell size on (its resolutions), where a bend's
+#: run is one cell.
+RING_RULE_MIN_CELL_M = 6.0
+
+
 def uses_primitives(min_radius_m: float, cell_size: float, moves: int = 8) -> bool:
-    """Whether the search runs on bend primitives (8 moves, and a bend needs a run longer
-    than one straight cell, ``BEND_RUN_FACTOR * r > cell_size``); else the paper's ring
-    rule (every cell size where two bends on successive cells fillet at radius ``r`` or
-    more, and the 16- and 32-move sets, which keep the ring rule)."""
-    return int(moves) == 8 and bend_runs(min_radius_m, cell_size)[0] > 1
+    """Whether the search runs on bend primitives: 8 moves, and cells finer than
+    :data:`RING_RULE_MIN_CELL_M` or a bend that needs a run longer than one straight cell
+    (``BEND_RUN_FACTOR * r > cell_size``). Else the paper's ring rule: on cells of 6 m
+    and more where two 45 degree bends on successive cells fillet at radius ``r`` or more
+    (the ring rule checks each bend on its own; on finer cells its 90 degree turns would
+    compound with their neighbours even where its 45 degree bends do not), and on the 16-
+    and 32-move sets, which keep the ring rule."""
+    if int(moves) != 8:
+        return False
+    return float(cell_size) < RING_RULE_MIN_CELL_M or bend_runs(min_radius_m, cell_size)[0] > 1
 
 
 class PrimitiveSet(NamedTuple):

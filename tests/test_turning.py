@@ -73,13 +73,15 @@ def test_regimes_and_runs():
             assert uses_primitives(r, cs), name
         for cs in (6.0, 30.0, 90.0):
             assert not uses_primitives(r, cs), name
-        # the boundary: the primitives exactly where two 45 deg bends on successive
-        # straight cells would fillet tighter than r
-        for cs in np.linspace(0.5, 8.0, 61):
-            assert uses_primitives(r, cs) == (BEND_RUN_FACTOR * r > cs * (1 + 1e-12)), (name, cs)
+        # the boundary: the primitives below 6 m and wherever two 45 deg bends on
+        # successive straight cells would fillet tighter than r
+        for cs in np.linspace(0.5, 12.0, 93):
+            assert uses_primitives(r, cs) == (cs < 6.0 or BEND_RUN_FACTOR * r > cs * (1 + 1e-12)), (name, cs)
             if not uses_primitives(r, cs):
                 assert tightest_turn_m([0, cs, 2 * cs, 3 * cs], [0, 0, cs, cs]) >= r * (1 - 1e-9)
     assert not uses_primitives(5.28, 1.0, moves=16)
+    assert uses_primitives(4.76, 4.0) and bend_runs(4.76, 4.0) == (1, 1)  # Rover Evoque at 4 m: 45 deg a cell
+    assert uses_primitives(9.0, 6.0) and bend_runs(9.0, 6.0) == (2, 1)  # a user's wide vehicle at 6 m
 
 
 @pytest.mark.parametrize("cell", [6.0, 30.0, 90.0])
