@@ -1,7 +1,8 @@
 """Lattice conventions, defined once: headings, moves, yaw, motion sampling, turning rule.
 
 Every other module takes these from here (the compiled kernel imports the arrays as
-globals), so this module imports numpy and nothing else of the package.
+globals), so this module imports numpy and nothing else of the package but
+:mod:`ompl_field.fillet` (numpy alone).
 
 - Headings ``k = 0..7`` are E, NE, N, NW, W, SW, S, SE: counter-clockwise, 45 degrees
   apart, heading ``k`` is the yaw ``k * pi / 4`` (0 = east, the driving direction).
@@ -201,7 +202,7 @@ class TurnRule:
     """
 
     def __init__(self, vehicle: RingVehicle, cell_size: float, path_width: float = 6.0) -> None:
-        from .turning import uses_primitives
+        from .fillet import uses_primitives
 
         self.vehicle = vehicle
         self.cell_size = float(cell_size)
@@ -220,9 +221,9 @@ class TurnRule:
         return bool(self.table[arrival, nxt])
 
     def tightest_turn_m(self, xs: np.ndarray, ys: np.ndarray) -> float:
-        """The polyline's tightest turn in metres (:func:`ompl_field.turning.tightest_turn_m`,
+        """The polyline's tightest turn in metres (:func:`ompl_field.fillet.tightest_turn_m`,
         the fillet radius; ``inf`` with at most one corner)."""
-        from .turning import tightest_turn_m
+        from .fillet import tightest_turn_m
 
         return tightest_turn_m(xs, ys)
 
@@ -240,13 +241,13 @@ class TurnRule:
 
     def violations(self, xs: np.ndarray, ys: np.ndarray, tolerance: float = 0.0) -> int:
         """Number of vertices of a polyline whose turn the vehicle cannot make: with bend
-        primitives, the corners whose fillet radius (:func:`ompl_field.turning.fillet_radii`)
+        primitives, the corners whose fillet radius (:func:`ompl_field.fillet.fillet_radii`)
         is less than ``(1 - tolerance)`` times the vehicle's minimum turning radius
         (``tolerance`` > 0 for the samples of a curve: points every ``d`` metres on an arc of
         radius r fillet at ``r cos(d / 2r)``); else the vertices that break the ring rule."""
         xs, ys = np.asarray(xs, float), np.asarray(ys, float)
         if self.primitives:
-            from .turning import fillet_radii
+            from .fillet import fillet_radii
 
             r_min = float(self.vehicle.min_turning_radius_m)
             return int(np.sum(fillet_radii(xs, ys) < r_min * (1.0 - max(float(tolerance), 1e-9))))

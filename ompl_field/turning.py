@@ -42,52 +42,23 @@ rule of :mod:`ompl_field.lattice` applies unchanged.
 
 from __future__ import annotations
 
-import math
 from functools import lru_cache
 from typing import NamedTuple, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .fillet import (BEND_RUN_FACTOR, RING_RULE_MIN_CELL_M, bend_runs, fillet_radii, tightest_turn_m,
+                     uses_primitives)
 from .lattice import DC, DR, N_HEADINGS, STEP, UX, UY
 
-__all__ = ["BEND_RUN_FACTOR", "RING_RULE_MIN_CELL_M", "PRIMITIVE_MOVES", "bend_runs", "uses_primitives", "PrimitiveSet", "primitive_set",
-           "primitive_turn_table", "primitive_start_allowed", "primitive_route", "expand_primitive_path", "fillet_radii",
-           "tightest_turn_m"]
+# (the measure and the regime rule live in ompl_field.fillet, which ompl_field.lattice uses)
+__all__ = ["BEND_RUN_FACTOR", "RING_RULE_MIN_CELL_M", "PRIMITIVE_MOVES", "bend_runs", "uses_primitives",
+           "PrimitiveSet", "primitive_set", "primitive_turn_table", "primitive_start_allowed", "primitive_route",
+           "expand_primitive_path", "fillet_radii", "tightest_turn_m"]
 
-#: The straight run two 45 degree bends need between them, per metre of turning radius.
-BEND_RUN_FACTOR = 2.0 * math.tan(math.pi / 8.0)
 #: Moves of the bend-primitive set: 8 single steps and 8 bends with their runs.
 PRIMITIVE_MOVES = 16
-
-
-def bend_runs(min_radius_m: float, cell_size: float) -> tuple[int, int]:
-    """``(n_s, n_d)``: the cells of the straight run a 45 degree bend into a straight
-    (resp. diagonal) heading needs after it, ``ceil(BEND_RUN_FACTOR * r / step)``, at
-    least 1."""
-    need = BEND_RUN_FACTOR * float(min_radius_m)
-    out = []
-    for step in (1.0, math.sqrt(2.0)):
-        out.append(max(1, math.ceil(need / (step * float(cell_size)) - 1e-9)))
-    return out[0], out[1]
-
-
-#: The paper's ring rule applies from this cell size on (its resolutions), where a bend's
-#: run is one cell.
-RING_RULE_MIN_CELL_M = 6.0
-
-
-def uses_primitives(min_radius_m: float, cell_size: float, moves: int = 8) -> bool:
-    """Whether the search runs on bend primitives: 8 moves, and cells finer than
-    :data:`RING_RULE_MIN_CELL_M` or a bend that needs a run longer than one straight cell
-    (``BEND_RUN_FACTOR * r > cell_size``). Else the paper's ring rule: on cells of 6 m
-    and more where two 45 degree bends on successive cells fillet at radius ``r`` or more
-    (the ring rule checks each bend on its own; on finer cells its 90 degree turns would
-    compound with their neighbours even where its 45 degree bends do not), and on the 16-
-    and 32-move sets, which keep the ring rule."""
-    if int(moves) != 8:
-        return False
-    return float(cell_size) < RING_RULE_MIN_CELL_M or bend_runs(min_radius_m, cell_size)[0] > 1
 
 
 class PrimitiveSet(NamedTuple):
@@ -211,53 +182,3 @@ def primitive_route(path: tuple, runs: tuple[int, int]) -> Optional[tuple[np.nda
     if len(mv) > 1:
         mv[0] = mv[1]
     return np.asarray(rows)[k], np.asarray(cols)[k], mv
-
-
-def _corners(xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The corners' turn angles (radians, > 0) and the lengths of the straight segments
-    between them (one more than corners): zero-length pieces dropped, collinear ones merged."""
-    dx, dy = np.diff(xs), np.diff(ys)
-    lens = np.hypot(dx, dy)
-    keep = lens > 1e-9 * max(1.0, float(np.max(lens, initial=0.0)))
-    dx, dy, lens = dx[keep], dy[keep], lens[keep]
-    if len(lens) == 0:
-        return np.zeros(0), np.zeros(0)
-    ang = np.arctan2(dy, dx)
-    phi = np.abs(np.angle(np.exp(1j * np.diff(ang))))
-    seg = [float(lens[0])]
-    turns = []
-    for i, p in enumerate(phi):
-        if p > 1e-9:
-            turns.append(float(p))
-            seg.append(0.0)
-        seg[-1] += float(lens[i + 1])
-    return np.array(turns), np.array(seg)
-
-
-def fillet_radii(xs: ArrayLike, ys: ArrayLike) -> np.ndarray:
-    """The largest radius at which each corner of the polyline can be driven (metres;
-    see the module docstring): for corner i, ``min`` over its two segments of the
-    segment's length over the ``tan(phi / 2)`` of its corners, the first and last
-    segments free; 0 for a reversal (180 degrees). One entry per corner (a vertex where
-    the direction changes), in order."""
-    phi, seg = _corners(np.asarray(xs, dtype=np.float64), np.asarray(ys, dtype=np.float64))
-    m = len(phi)
-    out = np.full(m, np.inf)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tan = np.where(phi >= math.pi - 1e-9, np.inf, np.tan(phi / 2.0))
-        for i in range(m):
-            if not np.isfinite(tan[i]):
-                out[i] = 0.0
-                continue
-            if i > 0:  # the segment to the previous corner
-                out[i] = min(out[i], seg[i] / (tan[i - 1] + tan[i]))
-            if i < m - 1:  # the segment to the next corner
-                out[i] = min(out[i], seg[i + 1] / (tan[i] + tan[i + 1]))
-    return out
-
-
-def tightest_turn_m(xs: ArrayLike, ys: ArrayLike) -> float:
-    """The polyline's tightest turn: the least of :func:`fillet_radii` (``inf`` when it
-    has at most one corner)."""
-    r = fillet_radii(xs, ys)
-    return float(r.min()) if len(r) else math.inf
