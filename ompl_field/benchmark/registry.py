@@ -11,9 +11,10 @@ import ompl.geometric as og
 
 from ..errors import FieldError
 from ..planner import PAPER_BASELINES, EnergyAStar
+from .configs import REFINED, energy_astar_options, parse_config, set_ompl_params, split_configs
 
 __all__ = ["OMPL_PLANNERS", "FIELD_PLANNERS", "PROXY_PLANNERS", "DEFAULT_PLANNERS", "PLAN_PLANNERS", "ALIASES",
-           "planner_names", "canonical_planner", "planner_rows", "check_planners", "make_planner"]
+           "planner_names", "canonical_planner", "planner_rows", "check_planners", "make_planner", "base_planner"]
 
 #: Every geometric planner the ompl wheel binds, by class name.
 OMPL_PLANNERS = {n: getattr(og, n) for n in sorted(dir(og))
@@ -24,7 +25,10 @@ FIELD_PLANNERS = ("EnergyAStar",) + tuple(n for n in PAPER_BASELINES if n != "en
 PROXY_PLANNERS = {n: "PRM's solution thread deadlocks with Python objectives on the ompl 2.0.1 wheel; "
                      "planned with OMPL's path-length objective and scored for energy afterwards"
                   for n in ("PRM", "PRMstar") if n in OMPL_PLANNERS}
-DEFAULT_PLANNERS = ("EnergyAStar", "RRTstar", "InformedRRTstar", "BITstar", "FMT", "PRMstar")
+#: What ``bench`` runs by default: EnergyAStar as the pure lattice planner and refined as
+#: ``plan`` refines it (:data:`ompl_field.benchmark.configs.REFINED`), each under its own
+#: name, beside OMPL's asymptotically optimal planners.
+DEFAULT_PLANNERS = ("EnergyAStar", REFINED, "RRTstar", "InformedRRTstar", "BITstar", "FMT", "PRMstar")
 
 
 #: The planners ``plan`` (and ``demo``) run: the lattice planners, which return the optimum
@@ -65,30 +69,47 @@ def planner_rows() -> list:
 
 
 def check_planners(names: Union[str, Sequence[str]]) -> list:
-    """Validated, de-duplicated planner names (a comma-separated string or a list)."""
+    """Validated, de-duplicated planner configurations (``NAME`` or ``NAME[param=value,...]``,
+    see :mod:`ompl_field.benchmark.configs`; a comma-separated string or a list), as
+    their canonical names."""
     if isinstance(names, str):
-        names = [n.strip() for n in names.split(",") if n.strip()]
-    names = list(dict.fromkeys(names))
+        names = split_configs(names)
+    names = list(dict.fromkeys(str(n).strip() for n in names if str(n).strip()))
     if not names:
         raise FieldError("no planners given; choose from " + ", ".join(planner_names()))
-    canon: list[Optional[str]] = []
-    for n in names:
-        try:
-            canon.append(canonical_planner(n))
-        except FieldError:
-            canon.append(None)
-    bad = [n for n, c in zip(names, canon) if c is None]
+    bad = [n for n in names if parse_config_planner(n) is None]
     if bad:
         raise FieldError(f"unknown planner{'s' if len(bad) > 1 else ''} {', '.join(map(repr, bad))}; "
                          f"valid: {', '.join(planner_names())}")
-    return list(dict.fromkeys(canon))
+    # a known planner with a bad parameter or value: parse_config's message names it
+    return list(dict.fromkeys(parse_config(n).name for n in names))
+
+
+def parse_config_planner(text: str) -> Optional[str]:
+    """The canonical planner name of configuration ``text``, None when it names none."""
+    try:
+        return canonical_planner(str(text).split("[", 1)[0].strip())
+    except FieldError:
+        return None
+
+
+def base_planner(config: str) -> str:
+    """The planner a configuration name runs (``RRTstar`` of ``RRTstar[range=2000]``)."""
+    return parse_config(config).planner
 
 
 def make_planner(name: str, si: ob.SpaceInformation) -> ob.Planner:
+    """The planner of configuration ``name``, its parameters set, named ``name``."""
+    cfg = parse_config(name)
     # ompl-field's planners build their lattice inside every timed run (no caches), as
     # OMPL's planners build their roadmaps and trees
-    if name == "EnergyAStar":
-        return EnergyAStar(si, reuse_lattice=False)
-    if name in PAPER_BASELINES:
-        return EnergyAStar.baseline(si, name, reuse_lattice=False)
-    return OMPL_PLANNERS[name](si)
+    if cfg.planner == "EnergyAStar":
+        return EnergyAStar(si, reuse_lattice=False, name=cfg.name, **energy_astar_options(cfg))
+    if cfg.planner in PAPER_BASELINES:
+        opts = {**PAPER_BASELINES[cfg.planner], **energy_astar_options(cfg)}
+        return EnergyAStar(si, name=cfg.name, reuse_lattice=False, **opts)
+    p = OMPL_PLANNERS[cfg.planner](si)
+    set_ompl_params(p, cfg)
+    if cfg.params:
+        p.setName(cfg.name)
+    return p

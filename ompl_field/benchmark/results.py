@@ -52,16 +52,18 @@ class BenchResult(BenchPlots):
         return rows
 
     def table(self) -> str:
-        head = (f"{'planner':<26} {'objective':<20} {'solved':>7} {'time s':>8} {'best MJ':>9} "
+        rows = self.summary()
+        w = max([26] + [len(r["planner"]) for r in rows])  # configuration names may be long
+        head = (f"{'planner':<{w}} {'objective':<20} {'solved':>7} {'time s':>8} {'best MJ':>9} "
                 f"{'median MJ':>10} {'valid MJ':>9} {'length m':>9} {'slope':>6} {'turn':>5} {'motion':>6}")
         lines = [head, "-" * len(head)]
 
         def mj(v: float) -> str:
             return f"{v / 1e6:.2f}" if np.isfinite(v) else "-"
 
-        for r in self.summary():
+        for r in rows:
             lines.append(
-                f"{r['planner']:<26} {r['objective']:<20} {r['solved_pct']:>6.0f}% {r['time_s']:>8.3f} "
+                f"{r['planner']:<{w}} {r['objective']:<20} {r['solved_pct']:>6.0f}% {r['time_s']:>8.3f} "
                 f"{mj(r['best_energy_j']):>9} {mj(r['median_energy_j']):>10} {mj(r['best_valid_energy_j']):>9} "
                 f"{r['length_m']:>9.0f} {r['slope_violations']:>6} {r['turn_violations']:>5} "
                 f"{r['invalid_motions']:>6}")

@@ -17,6 +17,7 @@ import ompl.util as ou
 
 from ..errors import FieldError
 from .proxy import PROXY_OBJECTIVE, proxy_problem
+from .configs import parse_config
 from .registry import DEFAULT_PLANNERS, PROXY_PLANNERS, check_planners, make_planner
 from .results import BenchResult
 from .scoring import score_solution
@@ -147,8 +148,8 @@ def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = D
     req.displayProgress = False
     req.saveConsoleOutput = False  # else OMPL writes ompl_<host>_<date>.console files into the cwd
     req.simplify = bool(simplify)
-    main = [n for n in names if n not in PROXY_PLANNERS]
-    proxy = [n for n in names if n in PROXY_PLANNERS]
+    main = [n for n in names if parse_config(n).planner not in PROXY_PLANNERS]
+    proxy = [n for n in names if parse_config(n).planner in PROXY_PLANNERS]
     # OMPL's log keeps the experiment name up to its first blank
     exp = (name or f"ompl-field_{prob.field.name}_{prob.vehicle.name}_{prob.space}").replace(" ", "_")
     bar = None
@@ -166,14 +167,14 @@ def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = D
             bm, ps, t = _experiment(setup, exp, main, req, prob.objective, records, prog, bar)
             keep.append((bm, ps))
             timed.update(t)
-            logs.append(save_log(bm, log))
+            logs.append(save_log(bm, log, main))
         if proxy:
             with proxy_problem(setup) as plen:
                 bm, ps, t = _experiment(setup, exp + "_prm-path-length-proxy", proxy, req, PROXY_OBJECTIVE,
                                         records, prog, bar)
                 keep.append((bm, ps, plen))
                 timed.update(t)
-                logs.append(save_log(bm, log.with_name(log.stem + ".proxy.log") if main else log))
+                logs.append(save_log(bm, log.with_name(log.stem + ".proxy.log") if main else log, proxy))
     finally:
         if bar is not None:
             bar.close()

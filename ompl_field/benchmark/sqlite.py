@@ -19,11 +19,49 @@ from ..errors import FieldError
 __all__ = ["DB_COLUMNS", "save_log", "to_sqlite", "add_field_columns"]
 
 
-def save_log(bm: ot.Benchmark, dest: Path) -> str:
+def save_log(bm: ot.Benchmark, dest: Path, configs: Optional[Sequence[str]] = None) -> str:
+    """Write ``bm``'s log to ``dest``; with ``configs`` (the configuration names of the
+    planners, in the order added) each planner is named by its configuration, and the
+    parameters of ompl-field's planners are recorded as OMPL records a planner's
+    (``N common properties``, one ``name = value`` line each), where ompl-field's Python
+    planners cannot declare them (the wheel does not bind OMPL's ParamSet)."""
     with atomic_write(dest) as tmp:
         if not bm.saveResultsToFile(str(tmp)):
             raise FieldError(f"OMPL could not write the benchmark log {dest}")
+        if configs is not None:
+            tmp.write_text(name_planners(tmp.read_text(), list(configs)))
     return str(dest)
+
+
+def name_planners(text: str, configs: list[str]) -> str:
+    """The log ``text`` with its planners named by ``configs`` (in order) and the settings
+    of ompl-field's planners added to their common properties."""
+    from .configs import parse_config
+    from .registry import FIELD_PLANNERS
+
+    lines = text.split("\n")
+    i = next((k for k, ln in enumerate(lines) if ln.endswith(" planners") and ln.split()[0].isdigit()), None)
+    if i is None or int(lines[i].split()[0]) != len(configs):
+        raise FieldError(f"the benchmark log has not the {len(configs)} planners run")
+    out, k = lines[:i + 1], i + 1
+    for name in configs:
+        cfg = parse_config(name)
+        prefix = lines[k].split("_", 1)[0] + "_" if "_" in lines[k] else ""
+        out.append(prefix + cfg.name)
+        n = int(lines[k + 1].split()[0])
+        common = lines[k + 2:k + 2 + n]
+        if cfg.planner in FIELD_PLANNERS:
+            common = sorted(common + [f"{p} = {v}" for p, v in cfg.settings().items()])
+        out.append(f"{len(common)} common properties")
+        out += common
+        k += 2 + n
+        # the runs and progress sections, up to the planner's closing "."
+        while lines[k] != ".":
+            out.append(lines[k])
+            k += 1
+        out.append(lines[k])
+        k += 1
+    return "\n".join(out + lines[k:])
 
 
 #: ompl-field's per-run columns added to the database's ``runs`` table.

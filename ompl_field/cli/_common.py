@@ -195,17 +195,19 @@ def add_field_args(p: argparse.ArgumentParser) -> None:
 
 
 def planner_arg(valid: Sequence[str], flag: str) -> Callable[[str], str]:
-    """An argparse ``type`` giving the canonical name of a planner (any letter case, or an
-    alias, see ``ompl-field planners``), so that ``choices=valid`` then holds."""
+    """An argparse ``type`` giving the canonical name of a planner configuration
+    (``NAME`` or ``NAME[param=value,...]``, the name in any letter case or an alias, see
+    ``ompl-field planners``) of one of the planners ``valid``."""
 
     def convert(text: str) -> str:
-        from ..benchmark.registry import canonical_planner
+        from ..benchmark.configs import parse_config
         from ..errors import FieldError
 
         try:
-            return canonical_planner(text, valid, flag)
-        except FieldError as exc:
-            raise argparse.ArgumentTypeError(str(exc)) from None
+            return parse_config(text, valid, flag).name
+        except FieldError as exc:  # argparse names the flag first
+            msg = str(exc)
+            raise argparse.ArgumentTypeError(msg[len(flag) + 2:] if msg.startswith(f"{flag}: ") else msg) from None
 
     convert.__name__ = "planner"
     return convert

@@ -21,9 +21,10 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--objective", default=None, choices=OBJECTIVES,
                    help="what the route minimises (default: the planner's; EnergyAStar: energy)")
     p.add_argument("--planner", default="EnergyAStar", type=planner_arg(PLAN_PLANNERS, "--planner"),
-                   choices=PLAN_PLANNERS, metavar="NAME",
+                   metavar="NAME",
                    help=f"{' | '.join(PLAN_PLANNERS)} (default EnergyAStar, alias energy-astar; "
-                        "'ompl-field planners' lists them)")
+                        "'ompl-field planners' lists them), optionally configured: NAME[param=value,...], "
+                        "e.g. EnergyAStar[moves=16,refine=0.5]")
     p.add_argument("--time", type=float, default=60.0, help="time limit, s (default 60; inf: none)")
     p.add_argument("--moves", type=int, default=8, choices=(8, 16, 32),
                    help="EnergyAStar's move set: 8 (the paper's, default), 16 (with knight moves) or 32 (7x7)")
@@ -41,6 +42,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..benchmark.configs import energy_astar_options, parse_config
+    from ..benchmark.registry import PLAN_PLANNERS
     from ..planner import PAPER_BASELINES, plan_configs
     from ..route import route_table
     from ..vehicles import vehicle
@@ -51,8 +54,10 @@ def run(args: argparse.Namespace) -> int:
     check_positive(args.time, "--time", "seconds", inf=True)  # inf: no limit
     check_positive(args.refine_time, "--refine-time", "seconds", inf=True)
     # every flag that needs no raster is checked before the rasters are read
-    name = "energy-astar" if args.planner == "EnergyAStar" else args.planner  # its PAPER_BASELINES entry
-    cfg = dict(PAPER_BASELINES[name])
+    pc = parse_config(args.planner, PLAN_PLANNERS, "--planner")
+    args.planner = pc.planner
+    key = name = "energy-astar" if args.planner == "EnergyAStar" else args.planner  # its PAPER_BASELINES entry
+    cfg = dict(PAPER_BASELINES[key])
     if args.objective and args.objective != cfg["objective"]:
         cfg["objective"] = args.objective
         name = f"{name}[{args.objective}]"
@@ -67,6 +72,12 @@ def run(args: argparse.Namespace) -> int:
     if args.refine:
         cfg.update(refine=True, refine_time=args.refine_time)
         name = f"{name}+refine"
+    if pc.params:  # the configuration's parameters, over the flags'
+        opts = energy_astar_options(pc)
+        cfg.update(opts)
+        args.refine = bool(cfg.get("refine"))
+        args.moves = int(cfg.get("moves", 8))
+        name = pc.name if cfg["objective"] == PAPER_BASELINES[key]["objective"] else f"{pc.name}[{cfg['objective']}]"
     veh = vehicle(args.vehicle)
     with progress_bar(args):  # cleared before the result lines
         with stage("reading rasters"):
@@ -87,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         print(field_line(field, pcrs))
         print(route_table(routes))
         ex = routes[0][1].extra
-        if "lattice_energy_j" in ex and name.startswith("energy-astar"):
+        if "lattice_energy_j" in ex and key == "energy-astar":
             lat, ref = ex["lattice_energy_j"], ex["refined_energy_j"]
             what = (f"refined {ref:.6g} J ({100.0 * (ref - lat) / lat:+.2f} %), an upper bound of the continuous "
                     f"optimum" if args.refine else "not refined (--refine)")

@@ -1,0 +1,157 @@
+"""Regenerates ompl_field/benchmark/ompl_params.py: every geometric planner of the ompl
+wheel, the parameters its ParamSet declares (as ``ompl.tools.Benchmark`` logs them), and
+the bound setter that changes each one, found by setting it and reading the log back.
+
+The wheel does not bind ``ompl.base.ParamSet`` (``planner.params()`` raises TypeError),
+so the log is the only place the parameter set can be read from Python.
+Run: python tools/ompl_params.py > ompl_field/benchmark/ompl_params.py
+"""
+
+import os
+import sys
+import tempfile
+
+import ompl.base as ob
+import ompl.geometric as og
+import ompl.tools as ot
+import ompl.util as ou
+
+SPACE_PARAMS = {"longest_valid_segment_fraction", "valid_segment_count_factor", "projection.cellsize_factor"}
+
+
+def setup():
+    sp = ob.SE2StateSpace()
+    b = ob.RealVectorBounds(2)
+    b.setLow(0.0)
+    b.setHigh(100.0)
+    sp.setBounds(b)
+    ss = og.SimpleSetup(sp)
+    ss.setStateValidityChecker(ob.AllValidStateValidityChecker(ss.getSpaceInformation()))
+    s, g = sp.allocState(), sp.allocState()
+    s.setX(1.0); s.setY(1.0); s.setYaw(0.0)
+    g.setX(90.0); g.setY(90.0); g.setYaw(0.0)
+    ss.setStartAndGoalStates(s, g)
+    ss.setup()
+    return ss
+
+
+def logged(ss, planner):
+    """{param: value text} of ``planner`` as a Benchmark logs them."""
+    bm = ot.Benchmark(ss, "p")
+    bm.addPlanner(planner)
+    r = ot.Request()
+    r.maxTime, r.runCount, r.displayProgress, r.saveConsoleOutput = 0.01, 1, False, False
+    bm.benchmark(r)
+    fd, path = tempfile.mkstemp(suffix=".log")
+    os.close(fd)
+    bm.saveResultsToFile(path)
+    lines = open(path).read().splitlines()
+    os.unlink(path)
+    i = next(k for k, ln in enumerate(lines) if ln.endswith(" common properties"))
+    n = int(lines[i].split()[0])
+    out = {}
+    for ln in lines[i + 1:i + 1 + n]:
+        k, _, v = ln.partition(" = ")
+        if k not in SPACE_PARAMS and not k.startswith("projection.cellsize"):
+            out[k] = v
+    return out
+
+
+def changed(v):
+    if isinstance(v, bool):
+        return not v
+    if isinstance(v, int):
+        return v + 3
+    if isinstance(v, float):
+        return v * 0.5 + 0.0123 if v else 0.0123
+    return None
+
+
+def one(name, skip=()):
+    """The table entry of planner ``name`` as JSON on stdout (run in its own process: a
+    setter may crash the process)."""
+    import json
+
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    ss = setup()
+    si = ss.getSpaceInformation()
+    cls = getattr(og, name)
+    base = logged(ss, cls(si))
+    if True:
+        params = {}
+        probe = cls(si)
+        for m in sorted(dir(probe)):
+            if not m.startswith("set") or not hasattr(probe, "get" + m[3:]) or m in skip:
+                continue
+            print("trying", m, file=sys.stderr, flush=True)
+            try:
+                v = getattr(probe, "get" + m[3:])()
+            except Exception:  # noqa: BLE001
+                continue
+            nv = changed(v)
+            if nv is None:
+                continue
+            p = cls(si)
+            try:
+                getattr(p, m)(nv)
+                after = logged(ss, p)
+            except Exception:  # noqa: BLE001
+                continue
+            diff = [k for k in base if after.get(k) != base[k]]
+            if len(diff) == 1 and diff[0] not in params:
+                params[diff[0]] = (m, type(v).__name__, base[diff[0]])
+        print(json.dumps({k: params.get(k, (None, None, v)) for k, v in sorted(base.items())}))
+    sys.stdout.flush()
+    os._exit(0)
+
+
+def main():
+    import json
+    import subprocess
+
+    table = {}
+    for name in sorted(dir(og)):
+        cls = getattr(og, name)
+        if not (isinstance(cls, type) and issubclass(cls, ob.Planner)):
+            continue
+        skip = []
+        for _ in range(20):  # a setter that crashes the process is skipped (left unbound)
+            try:
+                out = subprocess.run([sys.executable, __file__, name, ",".join(skip)], capture_output=True,
+                                     text=True, timeout=300)
+            except subprocess.TimeoutExpired:
+                break
+            if out.returncode == 0:
+                table[name] = json.loads(out.stdout.strip().splitlines()[-1])
+                break
+            tried = [ln.split()[1] for ln in out.stderr.splitlines() if ln.startswith("trying ")]
+            if not tried:
+                break
+            skip.append(tried[-1])
+        if name not in table:
+            print(f"# {name}: no parameters read", file=sys.stderr)
+            continue
+        print(f"# {name}: {len(table[name])} params", file=sys.stderr)
+    print('"""The parameters of the ompl wheel\'s geometric planners: for each planner, every name its')
+    print("ParamSet declares (as ``ompl.tools.Benchmark`` logs them) -> (the bound setter that changes")
+    print("it, its type, OMPL's default as logged); the setter is None where the wheel binds none.")
+    print('Generated by tools/ompl_params.py against the ompl 2.0.1 wheel (its ParamSet is not bound)."""')
+    print()
+    print("from typing import Optional")
+    print()
+    print("__all__ = [\"OMPL_PARAMS\"]")
+    print()
+    print("#: planner -> {parameter: (setter or None, type or None, default as logged)}")
+    print("OMPL_PARAMS: dict[str, dict[str, tuple[Optional[str], Optional[str], str]]] = {")
+    for name, ps in table.items():
+        print(f"    {name!r}: {{")
+        for k, v in ps.items():
+            print(f"        {k!r}: {tuple(v)!r},")
+        print("    },")
+    print("}")
+    sys.stdout.flush()
+    os._exit(0)
+
+
+if __name__ == "__main__":
+    one(sys.argv[1], sys.argv[2].split(",")) if len(sys.argv) > 1 else main()
