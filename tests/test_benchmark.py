@@ -175,7 +175,7 @@ def test_bench_cli_json_and_errors(small, tmp_path):
     assert p.returncode == 0
     listed = json.loads(p.stdout)
     assert {r["name"] for r in listed["planners"]} == set(check_planners(",".join(r["name"] for r in listed["planners"])))
-    assert set(DEFAULT_PLANNERS) <= {r["name"] for r in listed["planners"]} and "PRMstar" in p.stdout
+    assert {n.split("[")[0] for n in DEFAULT_PLANNERS} <= {r["name"] for r in listed["planners"]} and "PRMstar" in p.stdout
 
 
 def test_dubins_benchmark_and_plots_without_energy_objective(small, tmp_path):

@@ -10,7 +10,7 @@ import numpy as np
 from ..outputs import output_set
 from ..export import save_figure
 from ..objective_kinds import ENERGY_KINDS
-from .registry import FIELD_PLANNERS, PROXY_PLANNERS
+from .registry import FIELD_PLANNERS, PROXY_PLANNERS, parse_config_planner
 
 __all__ = ["BenchPlots", "plot_paths"]
 
@@ -52,7 +52,7 @@ class BenchPlots:
             ax.plot(i + jit[:len(good)], good, "o", color="#1f77b4", ms=5)
             ax.plot(i + jit[len(good):len(good) + len(bad)], bad, "x", color="#d62728", ms=6)
             # a planner without a solution would otherwise be an empty column
-            labels.append(f"{name}{'*' if name in PROXY_PLANNERS else ''}\nsolved {len(rs)}/{len(mine)}")
+            labels.append(f"{name}{'*' if parse_config_planner(name) in PROXY_PLANNERS else ''}\nsolved {len(rs)}/{len(mine)}")
         ax.plot([], [], "o", color="#1f77b4", label="valid solution")
         ax.plot([], [], "x", color="#d62728", label="solution with violations")
         ax.set_xticks(range(len(self.planners)))
@@ -60,7 +60,7 @@ class BenchPlots:
         ax.set_xlim(-0.6, len(self.planners) - 0.4)
         ax.set_ylabel("energy (MJ), re-scored with the full energy model")
         ax.set_title(f"energy per planner\n{about}"
-                     + ("\n* planned with a path-length proxy" if set(self.planners) & set(PROXY_PLANNERS) else ""),
+                     + ("\n* planned with a path-length proxy" if {parse_config_planner(n) for n in self.planners} & set(PROXY_PLANNERS) else ""),
                      fontsize=9)
         ax.legend(fontsize=8)
         fig.tight_layout()
@@ -92,7 +92,7 @@ class BenchPlots:
             if len(first):  # where the median first has a solution: visible even when it is one point
                 ax.plot(grid[first[0]], shown[first[0]], "o", color=line.get_color(), ms=4)
         for name in self.planners if energy else []:  # field figures are energies
-            if name in FIELD_PLANNERS:
+            if parse_config_planner(name) in FIELD_PLANNERS:
                 rs = [r for r in self.runs if r["planner"] == name and r["exact"]]
                 if rs:
                     ax.plot([r["time_s"] for r in rs], [r["energy_j"] / 1e6 for r in rs], "D", label=name)

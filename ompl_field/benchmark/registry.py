@@ -77,7 +77,7 @@ def check_planners(names: Union[str, Sequence[str]]) -> list:
     names = list(dict.fromkeys(str(n).strip() for n in names if str(n).strip()))
     if not names:
         raise FieldError("no planners given; choose from " + ", ".join(planner_names()))
-    bad = [n for n in names if parse_config_planner(n) is None]
+    bad = [n.split("[", 1)[0].strip() for n in names if parse_config_planner(n) is None]
     if bad:
         raise FieldError(f"unknown planner{'s' if len(bad) > 1 else ''} {', '.join(map(repr, bad))}; "
                          f"valid: {', '.join(planner_names())}")

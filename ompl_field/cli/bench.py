@@ -20,7 +20,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--start", required=True, help="X,Y in the DEM's CRS or --crs (with --demo also A..I)")
     p.add_argument("--goal", required=True, help="X,Y in the DEM's CRS or --crs (with --demo also A..I)")
     p.add_argument("--planners", default=",".join(DEFAULT_PLANNERS),
-                   help=f"comma-separated names or aliases, any letter case (default {','.join(DEFAULT_PLANNERS)}); "
+                   help=f"comma-separated planner configurations NAME or NAME[param=value,...] (names or aliases, "
+                        f"any letter case; e.g. RRTstar[range=2000,goal_bias=0.1]; default {','.join(DEFAULT_PLANNERS)}); "
                         "'list' shows all, as 'ompl-field planners' does")
     p.add_argument("--space", default="lattice", choices=("lattice", "dubins"), help="state space (default lattice)")
     p.add_argument("--objective", default="energy", choices=OBJECTIVES,
@@ -57,6 +58,7 @@ def run_planners(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     from ..outputs import check_writable, output_set
     from ..benchmark import PROXY_PLANNERS, check_planners, check_run, plot_paths, run_benchmark, seed_ompl
+    from ..benchmark.registry import parse_config_planner
     from ..problem import make_setup
     from ..vehicles import vehicle
 
@@ -68,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--runs must be a positive integer, got {args.runs}")
     log = check_run(args.time, args.runs, args.log)  # before the field is loaded
     vehicle(args.vehicle)
-    proxy = [n for n in names if n in PROXY_PLANNERS]
+    proxy = [n for n in names if parse_config_planner(n) in PROXY_PLANNERS]
     check_writable([log] + ([log.with_name(log.stem + ".proxy.log")] if proxy and len(proxy) < len(names) else []),
                    "--log")  # run_benchmark's second log, when both experiments run
     check_writable([args.db], "--db")

@@ -234,6 +234,7 @@ def _list(where: _Where, keys: tuple, v: Any, default: Optional[list] = None) ->
 
 def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str, Path, None]) -> CampaignConfig:
     from .. import check_planners
+    from ..configs import REFINED
     from ...objective_kinds import OBJECTIVES
     from ...problem import SPACES
     from ...vehicles import vehicle
@@ -251,7 +252,7 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
         _num(where, ("time_limits", i), t, "a positive number of seconds")
     if len(set(float(t) for t in tl)) != len(tl):
         raise where.error(("time_limits",), f"has duplicates: {tl}")
-    planners = _list(where, ("planners",), data.get("planners"), ["EnergyAStar"])
+    planners = _list(where, ("planners",), data.get("planners"), ["EnergyAStar", REFINED])
     try:
         planners = check_planners([str(p) for p in planners])
     except FieldError as exc:
