@@ -129,20 +129,25 @@ class Tour:
     matrix: LegMatrix
     vehicle: str
     field: Any = dc_field(repr=False, default=None)
+    #: the order's cost over the lattice legs (what the order is optimised on; the gap compares it)
+    lattice_energy_j: Optional[float] = None
 
     @property
     def gap(self) -> Optional[float]:
-        """Relative gap to the optimum (0 = optimal), None when the optimum is unknown."""
+        """Relative gap of the order's lattice cost to the optimum over the lattice legs (0 =
+        optimal), None when the optimum is unknown."""
         if self.optimum_j is None:
             return None
-        return (self.energy_j - self.optimum_j) / self.optimum_j if self.optimum_j > 0 else 0.0
+        e = self.energy_j if self.lattice_energy_j is None else self.lattice_energy_j
+        return (e - self.optimum_j) / self.optimum_j if self.optimum_j > 0 else 0.0
 
     @property
     def gap_text(self) -> str:
         return "unknown" if self.gap is None else f"{100 * self.gap:.2f}%"
 
     def summary(self) -> dict:
-        return {"vehicle": self.vehicle, "order": self.order, "energy_j": self.energy_j, "solver": self.solver,
+        return {"vehicle": self.vehicle, "order": self.order, "energy_j": self.energy_j,
+                "lattice_energy_j": self.lattice_energy_j, "solver": self.solver,
                 "optimum_j": self.optimum_j, "gap": self.gap,
                 "legs": [{k: v for k, v in leg.items() if k != "route"} | {
                     "length_m": leg["route"].length_m, "elevation_gain_m": leg["route"].elevation_gain_m,
@@ -167,7 +172,8 @@ class Tour:
 
 def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, start: Optional[str] = None,
               end: Optional[str] = None, closed: bool = False, solver: str = "auto", seed: int = 0,
-              executor: Any = None, progress: bool = False, crs: Any = None) -> Tour:
+              executor: Any = None, progress: bool = False, crs: Any = None, refine: bool = True,
+              refine_time: Optional[float] = None) -> Tour:
     """Least-energy visiting order of ``targets`` (name -> (x, y)) and its legs.
 
     Targets are map coordinates of the field's CRS; each snaps to the centre of its cell
@@ -188,10 +194,17 @@ def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, st
     (e.g. ``"EPSG:4326"``, or the second value :func:`read_targets_crs` returns); default
     the field's working CRS ``field.crs``.
 
+    ``refine`` (default): each leg of the order is then planned as ``plan`` plans a route
+    between its two targets (EnergyAStar, refined in continuous space for ``refine_time``
+    seconds, default ``plan``'s :data:`ompl_field.benchmark.configs.PLAN_REFINE_TIME`), so
+    a leg costs what ``plan`` gives between the same points; the legs join at the targets'
+    cell centres. The order is chosen on the lattice legs' costs.
+
     Returns a :class:`Tour`: ``order`` (target names), ``energy_j`` (joules, the sum of
-    the legs' lattice costs), ``legs`` (``from``, ``to``, ``energy_j``, ``route``: a
-    :class:`ompl_field.Route`), ``solver`` and ``gap`` to the optimum (0 = optimal; None
-    when the optimum is unknown).
+    the legs' energies), ``lattice_energy_j`` (the sum of their lattice optima), ``legs``
+    (``from``, ``to``, ``energy_j``, ``lattice_energy_j``, ``route``: a
+    :class:`ompl_field.Route`), ``solver`` and ``gap`` of the order's lattice cost to the
+    optimum over the lattice legs (0 = optimal; None when the optimum is unknown).
 
     >>> import ompl_field as of
     >>> field = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=3)
@@ -199,8 +212,10 @@ def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, st
     >>> tour = of.plan_tour(field, "medium", targets, start="A")
     >>> tour.order, tour.solver, tour.gap_text
     (['A', 'B', 'C', 'D'], 'exact', '0.00%')
-    >>> [f"{leg['from']}->{leg['to']} {leg['energy_j'] / 1e6:.2f} MJ" for leg in tour.legs]
-    ['A->B 5.90 MJ', 'B->C 6.82 MJ', 'C->D 0.70 MJ']
+    >>> [f"{leg['from']}->{leg['to']} {leg['energy_j'] / 1e6:.2f} MJ" for leg in tour.legs]     # refined
+    ['A->B 5.13 MJ', 'B->C 5.59 MJ', 'C->D 0.41 MJ']
+    >>> [f"{leg['lattice_energy_j'] / 1e6:.2f} MJ" for leg in tour.legs]   # their lattice optima
+    ['5.90 MJ', '6.82 MJ', '0.70 MJ']
     >>> float(tour.legs[0]["route"].xs[0]), float(tour.legs[0]["route"].ys[0])   # A's cell centre
     (45.0, 45.0)
     """
@@ -260,12 +275,30 @@ def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, st
     phys = Physics(field, veh)
     legs = []
     for a, b in zip(seq[:-1], seq[1:]):
-        rows, cols, _ = M.paths[(a, b)]
-        xs, ys = field.cell_to_world(rows, cols)
-        r = Route.from_points(phys, xs, ys, planner="EnergyAStar-multigoal", objective="energy")
-        legs.append({"from": names[a], "to": names[b], "energy_j": float(M.costs[a, b]), "route": r})
-    return Tour([names[i] for i in order], float(order_cost(M.costs, order, closed)), legs, used, optimum, M,
-                veh.name, field)
+        if refine:
+            r = _refined_leg(field, veh, M.points[names[a]], M.points[names[b]], refine_time)
+        else:
+            rows, cols, _ = M.paths[(a, b)]
+            xs, ys = field.cell_to_world(rows, cols)
+            r = Route.from_points(phys, xs, ys, planner="EnergyAStar-multigoal", objective="energy")
+        legs.append({"from": names[a], "to": names[b], "energy_j": float(r.energy_j) if refine else
+                     float(M.costs[a, b]), "lattice_energy_j": float(M.costs[a, b]), "route": r})
+    lattice = float(order_cost(M.costs, order, closed))
+    return Tour([names[i] for i in order], float(sum(leg["energy_j"] for leg in legs)), legs, used, optimum, M,
+                veh.name, field, lattice)
+
+
+def _refined_leg(field: FieldModel, veh: Vehicle, a: Any, b: Any, refine_time: Optional[float]) -> Route:
+    """The leg from ``a`` to ``b`` as ``plan`` plans it (EnergyAStar, refined)."""
+    from .benchmark.configs import PLAN_REFINE_TIME
+    from .planner import PAPER_BASELINES, plan_configs
+
+    cfg = dict(PAPER_BASELINES["energy-astar"], refine=True,
+               refine_time=PLAN_REFINE_TIME if refine_time is None else float(refine_time))
+    try:
+        return plan_configs(field, veh, tuple(a)[:2], tuple(b)[:2], [("EnergyAStar+refine", cfg)])[0][1]
+    except TimeoutError as exc:
+        raise NoRouteError(str(exc)) from None
 
 
 def _decode_targets(p: Path, raw: bytes) -> str:

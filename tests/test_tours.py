@@ -198,3 +198,24 @@ def test_unreachable_target_named(tmp_path):
     t = {"A": tuple(f.cell_to_world(1, 1)), "B": tuple(f.cell_to_world(8, 2)), "X": tuple(f.cell_to_world(5, 8))}
     with pytest.raises(of.NoRouteError, match="target X cannot be reached from any other target by vehicle large"):
         plan_tour(f, "large", t)
+
+
+def test_tour_legs_cost_what_plan_gives_between_the_same_points():
+    # on the demo: each leg of the order is planned as plan plans a route (refined), the
+    # lattice optimum still reported; a refinement time that does not bind (both converge)
+    import json
+
+    from conftest import run_cli
+
+    p = run_cli("tour", "--demo", "--targets", "A,B,C", "--start", "A", "--refine-time", "30", "--json")
+    assert p.returncode == 0, p.stderr
+    t = json.loads(p.stdout)
+    assert len(t["legs"]) == 2 and t["lattice_energy_j"] == pytest.approx(sum(leg["lattice_energy_j"]
+                                                                              for leg in t["legs"]), rel=1e-12)
+    assert t["energy_j"] < t["lattice_energy_j"] and t["gap"] == 0.0
+    for leg in t["legs"]:
+        q = run_cli("plan", "--demo", "--start", leg["from"], "--goal", leg["to"], "--refine-time", "30", "--json")
+        assert q.returncode == 0, q.stderr
+        r = json.loads(q.stdout)
+        assert leg["energy_j"] == pytest.approx(r["energy_j"], rel=1e-9)
+        assert leg["lattice_energy_j"] == pytest.approx(r["lattice_energy_j"], rel=1e-9)

@@ -46,7 +46,12 @@ def run(args: argparse.Namespace) -> int:
     veh = vehicle(args.vehicle)
     field = demo_field(args.cell_size)
     pts = datasets.demo_points(field)
-    configs = ["traditional-astar", "paper-astar-no-landcover", "paper-astar", "energy-astar"]
+    from ..benchmark.configs import PLAN_REFINE_TIME
+    from ..planner import PAPER_BASELINES
+
+    # ours refined as plan refines it (its lattice optimum in the route's stats), the paper's as written
+    configs = ["traditional-astar", "paper-astar-no-landcover", "paper-astar",
+               ("energy-astar+refine", dict(PAPER_BASELINES["energy-astar"], refine=True, refine_time=PLAN_REFINE_TIME))]
     print(f"ompl-field demo: {field!r}; landcover is synthetic (derived from the terrain)", file=sys.stderr)
     routes = plan_configs(field, veh, pts["A"], pts["B"], configs, args.time)
     result = {"command": "demo", "field": field_info(field), "vehicle": veh.name, "A": pts["A"], "B": pts["B"],

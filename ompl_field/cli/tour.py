@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import (EXIT_OK, InputError, add_field_args, check_route_out, field_info, field_line, load_field,
+from ._common import (EXIT_OK, InputError, add_field_args, check_positive, check_route_out, field_info, field_line, load_field,
+                      mute_planner_status,
                       points_crs, print_json, progress_bar, quiet_ompl, stage)
 
 
@@ -22,6 +23,11 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--closed", action="store_true", help="return to the start")
     p.add_argument("--solver", default="auto", choices=SOLVERS, help="auto (exact up to 12 targets) | pso | exact")
     p.add_argument("--seed", type=int, default=0, help="seed of the swarm (default 0)")
+    p.add_argument("--refine", action=argparse.BooleanOptionalAction, default=True,
+                   help="plan each leg of the order as plan does (EnergyAStar, refined in continuous space; "
+                        "default on; --no-refine: the lattice legs)")
+    p.add_argument("--refine-time", type=float, default=0.25,
+                   help="seconds each leg's refinement may spend at most (default 0.25, as plan's)")
     p.add_argument("--out", type=Path, default=None, help="tour.geojson (CSV and PNG beside it)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
@@ -33,6 +39,8 @@ def run(args: argparse.Namespace) -> int:
 
     check_route_out(args)
     quiet_ompl()
+    mute_planner_status()
+    check_positive(args.refine_time, "--refine-time", "seconds", inf=True)
     # the targets file and the names that refer to it are checked before the rasters are read
     targets, tcrs = _targets(args)
     if len(targets) < 2:
@@ -56,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
                    for n, xy in targets.items()}
         with stage("planning"):  # the tour reports each leg search inside it
             t = plan_tour(field, args.vehicle, targets, start=args.start, end=args.end, closed=args.closed,
-                          solver=args.solver, seed=args.seed)
+                          solver=args.solver, seed=args.seed, refine=args.refine, refine_time=args.refine_time)
         out = {"command": "tour", "field": field_info(field, pcrs), **t.summary()}
         if args.out:
             with stage("writing"):
@@ -66,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(field_line(field, pcrs))
         print(f"order  : {' -> '.join(t.order)}")
-        print(f"energy : {t.energy_j:.6g} J ({t.solver}; gap to optimum {t.gap_text})")
+        print(f"energy : {t.energy_j:.6g} J ({'legs refined; ' if args.refine else ''}lattice legs "
+              f"{t.lattice_energy_j:.6g} J, {t.solver}; gap to the lattice optimum {t.gap_text})")
         for leg in t.legs:
             r = leg["route"]
             print(f"  {leg['from']} -> {leg['to']}: {leg['energy_j']:.6g} J, {r.length_m:.0f} m, "
