@@ -179,18 +179,24 @@ def test_a_full_disk_under_the_database_is_one_line(study):
 
 
 HANG_TASK = r"""
-# sitecustomize of the interrupt test (every Python process of the campaign loads it): a
-# task's process is replaced by one that marks its task folder and waits to be killed
+# sitecustomize of the interrupt test (every Python process of the campaign loads it): the
+# campaign's fork server is replaced by one that answers the first task by marking its
+# task folder, as a task's process would, and waits to be killed
 import os, subprocess, sys
 
 _real = subprocess.Popen
 
+SERVER = (
+    "import json, pathlib, sys, time\n"
+    "job = json.loads(sys.stdin.readline()); d = pathlib.Path(job['out'])\n"
+    "(d / 'part.db').write_text('half'); print(json.dumps({'pid': __import__('os').getpid()}), flush=True)\n"
+    "(d / 'hang.started').touch(); time.sleep(600)\n")
+
 
 class _Popen(_real):
     def __init__(self, args, *a, **k):
-        if isinstance(args, list) and "ompl_field.benchmark.campaign.worker" in args:
-            args = [sys.executable, "-c", "import pathlib, sys, time; d = pathlib.Path(sys.argv[1]); "
-                    "(d / 'part.db').write_text('half'); (d / 'hang.started').touch(); time.sleep(600)", args[-1]]
+        if isinstance(args, list) and "ompl_field.benchmark.campaign.worker" in args and "--serve" in args:
+            args = [sys.executable, "-c", SERVER]
         super().__init__(args, *a, **k)
 
 

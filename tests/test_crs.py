@@ -346,3 +346,35 @@ def test_maps_have_a_scale_bar_north_arrow_and_one_colour_per_leg(tmp_path, monk
     assert "vehicle medium, energy" in ax.get_title() and "e6" not in ax.yaxis.get_offset_text().get_text()
     ticks = [t.get_text() for t in ax.get_yticklabels()]
     assert len(set(ticks)) == len(ticks)  # no repeated km labels
+
+
+def test_campaign_points_are_in_the_dems_crs_unless_a_crs_key_or_points_file_names_another(lonlat, tmp_path):
+    # a lon/lat DEM: [X, Y] in lon/lat by default (as plan, tour and bench read them), in
+    # a problem's or field's crs, or in the CRS a GeoJSON points file names (lon/lat unless
+    # its crs member names another); every way gives the same cells
+    import json
+
+    from ompl_field.benchmark.campaign import load_config
+
+    d, a, b = lonlat
+    ua, ub = to_utm(*a), to_utm(*b)
+    fc = {"type": "FeatureCollection", "crs": {"type": "name", "properties": {"name": "EPSG:32616"}},
+          "features": [{"type": "Feature", "properties": {"name": n}, "geometry": {"type": "Point",
+                                                                                  "coordinates": list(xy)}}
+                       for n, xy in (("a", ua), ("b", ub))]}
+    (tmp_path / "pts.geojson").write_text(json.dumps(fc))
+    text = (f'planners = ["EnergyAStar"]\n[fields.ll]\ndem = "{d / "dem.tif"}"\nlandcover = "{d / "lc.tif"}"\n'
+            f'[fields.utm]\ndem = "{d / "dem.tif"}"\nlandcover = "{d / "lc.tif"}"\ncrs = "EPSG:32616"\n'
+            f'[problems.lonlat]\nfield = "ll"\nstart = [{a[0]}, {a[1]}]\ngoal = [{b[0]}, {b[1]}]\n'
+            f'[problems.keyed]\nfield = "ll"\ncrs = "EPSG:32616"\nstart = [{ua[0]}, {ua[1]}]\ngoal = [{ub[0]}, {ub[1]}]\n'
+            f'[problems.fieldkey]\nfield = "utm"\nstart = [{ua[0]}, {ua[1]}]\ngoal = [{ub[0]}, {ub[1]}]\n'
+            f'[problems.file]\nfield = "ll"\npoints = "pts.geojson"\npairs = "all"\n')
+    (tmp_path / "c.toml").write_text(text)
+    cfg = load_config(tmp_path / "c.toml")
+    f = of.FieldModel.from_files(d / "dem.tif", d / "lc.tif")
+    cell = {p.name.split("/")[0]: (f.world_to_cell(*p.start), f.world_to_cell(*p.goal)) for p in cfg.problems}
+    want = (f.world_to_cell(*ua), f.world_to_cell(*ub))
+    assert cell["lonlat"] == cell["keyed"] == cell["fieldkey"] == cell["file:a-b"] == want
+    (tmp_path / "bad.toml").write_text(text.replace('crs = "EPSG:32616"\nstart', 'crs = "EPSG:99999"\nstart', 1))
+    p = run("campaign", tmp_path / "bad.toml", "--list")
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "problems.keyed.crs" in p.stderr, p.stderr

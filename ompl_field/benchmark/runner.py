@@ -102,7 +102,8 @@ def _experiment(ss: og.SimpleSetup, exp_name: str, names: list[str], req: ot.Req
 def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
                   time_limit: float = 5.0, runs: int = 3, seed: Optional[int] = None, log: Union[str, Path] = "bench.log",
                   db: Union[str, Path, None] = None, simplify: bool = False, max_mem_mb: float = 4096.0,
-                  progress: bool = False, name: Optional[str] = None) -> BenchResult:
+                  progress: bool = False, name: Optional[str] = None,
+                  convert_in_process: bool = False) -> BenchResult:
     """Benchmark ``planners`` on ``setup`` (from :func:`ompl_field.make_setup`).
 
     Writes the OMPL log to ``log`` (and, when PRM/PRM* are chosen, their proxy
@@ -113,7 +114,9 @@ def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = D
     and ``make_setup`` makes one, so for reproducible runs call ``seed_ompl(seed)`` first,
     before building the setup: ``run_benchmark`` then finds the seed in place. A seed set
     too late is logged as a warning and ``config["seed_applied"]`` is False. EnergyAStar
-    is deterministic anyway. ``simplify=False`` keeps each planner's raw solution, which
+    is deterministic anyway. ``convert_in_process``: convert the logs with
+    ``ompl.tools.readBenchmarkLog`` in this process (a campaign task does) instead of the
+    ``ompl_benchmark_statistics`` script in a child process. ``simplify=False`` keeps each planner's raw solution, which
     is what gets scored. EnergyAStar and the paper configurations build their lattice
     inside every timed run (``reuse_lattice=False``), as OMPL's planners build theirs.
 
@@ -193,7 +196,7 @@ def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = D
                   proxy_reason=next(iter(PROXY_PLANNERS.values())) if proxy else None)
     res = BenchResult(records, prog, logs, None, config, planners=names)
     if db is not None:
-        res.db = to_sqlite(logs, db, records)
+        res.db = to_sqlite(logs, db, records, in_process=convert_in_process)
     return res
 
 

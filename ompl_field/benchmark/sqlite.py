@@ -71,13 +71,26 @@ DB_COLUMNS = {"field_energy": ("energy_j", "REAL"), "field_length": ("length_m",
               "field_objective": ("objective", "TEXT")}
 
 
-def to_sqlite(logs: Sequence[Union[str, Path]], db: Union[str, Path], records: Optional[list] = None) -> str:
+def to_sqlite(logs: Sequence[Union[str, Path]], db: Union[str, Path], records: Optional[list] = None,
+              in_process: bool = False) -> str:
     """Convert OMPL logs to SQLite with the wheel's ``ompl_benchmark_statistics`` (a new
     database, written atomically); with ``records`` (from :func:`run_benchmark`) add
-    ompl-field's per-run figures as columns of ``runs``."""
+    ompl-field's per-run figures as columns of ``runs``. ``in_process``: with the same
+    code in this process (``ompl.tools.readBenchmarkLog`` and ``computeViews``), its
+    messages dropped, instead of the script in a child process."""
     db = Path(db)
     with atomic_write(db) as tmp:
         tmp.unlink()  # the statistics script creates the file
+        if in_process:
+            import contextlib
+            import io
+
+            with contextlib.redirect_stdout(io.StringIO()):
+                ot.readBenchmarkLog(str(tmp), [str(staged_path(p)) for p in logs], False)
+                ot.computeViews(str(tmp), False)
+            if records:
+                add_field_columns(tmp, records)
+            return str(db)
         # inside an output set the logs may still be temporaries (staged_path)
         # an interrupted CLI kills it before removing tmp
         with registered_child([sys.executable, "-m", "ompl.ompl_benchmark_statistics", "-d", str(tmp),

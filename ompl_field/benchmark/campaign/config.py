@@ -28,8 +28,8 @@ __all__ = ["CampaignConfigError", "CampaignConfig", "Problem", "load_config", "p
 
 _TOP_KEYS = {"seed", "runs", "time_limits", "planners", "vehicles", "objective", "space", "database",
              "timeout_margin", "setup_timeout", "fields", "problems"}
-_FIELD_KEYS = {"demo", "dem", "landcover", "friction", "cell_sizes"}
-_PROBLEM_KEYS = {"field", "start", "goal", "points", "pairs", "vehicles"}
+_FIELD_KEYS = {"demo", "dem", "landcover", "friction", "cell_sizes", "crs"}
+_PROBLEM_KEYS = {"field", "start", "goal", "points", "pairs", "vehicles", "crs"}
 _NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 
 
@@ -310,7 +310,7 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
                     raise where.error(("fields", name, k), f"no such file: {base / f[k]}")
             src = {"dem": str((base / f["dem"]).resolve()), "landcover": str((base / f["landcover"]).resolve()),
                    "friction": f.get("friction", "paper")}
-        fspecs[name] = (src, cs)
+        fspecs[name] = (src, cs, _crs(where, ("fields", name, "crs"), f.get("crs")))
 
     problems_in = data.get("problems")
     if not isinstance(problems_in, dict) or not problems_in:
@@ -329,16 +329,21 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
         fname = p.get("field")
         if fname not in fspecs:
             raise where.error(keys + ("field",), f"must name one of the fields ({', '.join(fspecs)}), got {fname!r}")
-        src, cells = fspecs[fname]
+        src, cells, fcrs = fspecs[fname]
         pv = _list(where, keys + ("vehicles",), p.get("vehicles"), vehicles)
-        pairs = _pairs(where, keys, p, base, src, seed, pname)
+        pcrs = _crs(where, keys + ("crs",), p["crs"]) if "crs" in p else fcrs
+        pairs, file_crs = _pairs(where, keys, p, base, src, seed, pname)
         for cs in cells:
             fld = _load(loaded, src, cs, where, ("fields", fname))
+            # the points' CRS: a points file's own, else the problem's or field's crs key,
+            # else the DEM file's own CRS (as on the command line)
+            crs = file_crs if file_crs is not None else pcrs if pcrs is not None else (
+                fld.source_crs if fld.source_crs is not None else fld.crs)
             resolved = []
             for pair, s, g, skeys in pairs:
                 xy = []
                 for pt, k in ((s, skeys[0]), (g, skeys[1])):
-                    xy.append(_point(where, keys + (k,) if isinstance(k, str) else k, pt, fld))
+                    xy.append(_point(where, keys + (k,) if isinstance(k, str) else k, pt, fld, crs))
                 resolved.append((pair, xy[0], xy[1]))
             for veh in pv:
                 for pair, s, g in resolved:
@@ -391,14 +396,30 @@ def input_fingerprints(files: list, chunk: int = 1 << 20) -> dict:
     return out
 
 
-def _pairs(where: _Where, keys: tuple, p: dict, base: Path, src: dict, seed: int, pname: str) -> list:
-    """``[(pair name, start, goal, (start key, goal key))]`` of one problem table."""
+def _crs(where: _Where, keys: tuple, v: Any) -> Any:
+    """A ``crs`` key's CRS (e.g. "EPSG:4326"), None when not given."""
+    from ...crs import as_crs
+
+    if v is None:
+        return None
+    if not isinstance(v, str) or not v.strip():
+        raise where.error(keys, f"must be a CRS such as \"EPSG:4326\", got {v!r}")
+    try:
+        return as_crs(v, "crs")
+    except FieldError as exc:
+        raise where.error(keys, str(exc)) from None
+
+
+def _pairs(where: _Where, keys: tuple, p: dict, base: Path, src: dict, seed: int,
+           pname: str) -> tuple[list, Any]:
+    """``[(pair name, start, goal, (start key, goal key))]`` of one problem table, and the
+    CRS its points file names (None: none named)."""
     if "points" in p:
         for k in ("start", "goal"):
             if k in p:
                 raise where.error(keys + (k,), "give either start and goal, or points (with pairs)")
         pts_path = base / str(p["points"])
-        pts = _read_points(where, keys + ("points",), pts_path)
+        pts, file_crs = _read_points(where, keys + ("points",), pts_path)
         if len(pts) < 2:
             raise where.error(keys + ("points",), f"{pts_path} must list at least two points, has {len(pts)}")
         allp = list(itertools.permutations(range(len(pts)), 2))
@@ -410,16 +431,30 @@ def _pairs(where: _Where, keys: tuple, p: dict, base: Path, src: dict, seed: int
             rng = np.random.default_rng(task_seed(seed, f"pairs/{pname}"))
             allp = [allp[i] for i in sorted(rng.choice(len(allp), size=n, replace=False))]
         return [(f"{pname}:{pts[a][0]}-{pts[b][0]}", pts[a][1], pts[b][1],
-                 (keys + ("points",), keys + ("points",))) for a, b in allp]
+                 (keys + ("points",), keys + ("points",))) for a, b in allp], file_crs
     if "pairs" in p:
         raise where.error(keys + ("pairs",), "applies with points = <file>")
     for k in ("start", "goal"):
         if k not in p:
             raise where.error(keys, f"needs '{k}' (X, Y in map units, or a demo point name), or points = <file>")
-    return [(pname, p["start"], p["goal"], ("start", "goal"))]
+    return [(pname, p["start"], p["goal"], ("start", "goal"))], None
 
 
-def _read_points(where: _Where, keys: tuple, path: Path) -> list:
+def _read_points(where: _Where, keys: tuple, path: Path) -> tuple[list, Any]:
+    """The points of a points file and the CRS it names: a GeoJSON file as the command
+    line reads it (:func:`ompl_field.tours.read_targets_crs`: RFC 7946 lon/lat unless a
+    ``crs`` member names another), a CSV ``name,x,y`` (no CRS of its own)."""
+    if path.suffix.lower() in (".geojson", ".json"):
+        from ...tours import read_targets_crs
+
+        try:
+            targets, crs = read_targets_crs(path)
+        except FieldError as exc:
+            raise where.error(keys, str(exc)) from None
+        bad = next((n for n in targets if not _NAME.match(str(n))), None)
+        if bad is not None:
+            raise where.error(keys, f"{path}: point name {bad!r} may use letters, digits, '_', '-' and '.' only")
+        return [(str(n), (float(xy[0]), float(xy[1]))) for n, xy in targets.items()], crs
     try:
         rows = [r for r in csv.reader(path.read_text(encoding="utf-8").splitlines()) if r and r[0].strip()
                 and not r[0].lstrip().startswith("#")]
@@ -441,7 +476,7 @@ def _read_points(where: _Where, keys: tuple, path: Path) -> list:
     dup = next((n for n in names if names.count(n) > 1), None)
     if dup:
         raise where.error(keys, f"{path}: point name {dup!r} appears twice")
-    return out
+    return out, None
 
 
 def _load(cache: dict, src: dict, cs: Optional[float], where: _Where, keys: tuple) -> Any:
@@ -456,20 +491,25 @@ def _load(cache: dict, src: dict, cs: Optional[float], where: _Where, keys: tupl
     return cache[k]
 
 
-def _point(where: _Where, keys: tuple, pt: Any, fld: Any) -> tuple:
+def _point(where: _Where, keys: tuple, pt: Any, fld: Any, crs: Any = None) -> tuple:
+    """A start or goal (``[X, Y]`` in ``crs``, or a demo point name) in the working CRS."""
     from ... import datasets
-    from ...problem import check_point
+    from ...problem import check_point, place_point
 
     if isinstance(pt, str) and fld.name.startswith("jacksboro-demo") and pt.strip().upper() in datasets.DEMO_POINTS:
-        xy = datasets.demo_points(fld)[pt.strip().upper()]
+        xy = datasets.demo_points(fld)[pt.strip().upper()]  # working coordinates
+        crs = None
     elif (isinstance(pt, (list, tuple)) and len(pt) == 2
           and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in pt)):
         xy = (float(pt[0]), float(pt[1]))
     else:
         names = " or a demo point name A..I" if fld.name.startswith("jacksboro-demo") else ""
-        raise where.error(keys, f"must be [X, Y] in map units{names}, got {pt!r}")
+        raise where.error(keys, f"must be [X, Y] in the points' CRS{names}, got {pt!r}")
     try:
-        check_point(fld, xy, f"{keys[-1]} ({fld.name})")
+        if crs is None or crs == fld.crs:
+            check_point(fld, xy, f"{keys[-1]} ({fld.name})")
+            return xy
+        wx, wy = place_point(fld, xy, f"{keys[-1]} ({fld.name})", crs)[:2]
+        return (float(wx), float(wy))
     except FieldError as exc:
         raise where.error(keys, str(exc)) from None
-    return xy

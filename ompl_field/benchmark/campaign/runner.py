@@ -154,8 +154,13 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
         why: list = []
         try:
             if pending and scheduler is None and workers == 0:
-                for spec in pending:
-                    finished(spec, execute_task(spec))
+                from .worker import close_server
+
+                try:
+                    for spec in pending:
+                        finished(spec, execute_task(spec))
+                finally:
+                    close_server()
             elif pending:
                 _run_dask(pending, scheduler, workers, finished, counts, why)
         finally:

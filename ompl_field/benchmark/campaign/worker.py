@@ -1,31 +1,39 @@
-"""One campaign task in a fresh process.
+"""One campaign task in a process of its own.
 
-:func:`execute_task` (what a Dask worker, or the serial loop, calls) starts
-``python -m ompl_field.benchmark.campaign.worker SPEC OUTDIR``, a new interpreter that seeds OMPL's
-generator before anything creates it (:func:`ompl_field.benchmark.seed_ompl`), builds the
-problem, runs one :func:`ompl_field.benchmark.run_benchmark` (``runs=1``) into a
-temporary log and database (the wheel's ``ompl_benchmark_statistics``) and writes its
-records. A crashed process, or one still running ``time_limit + timeout_margin`` seconds
-after planning began (or ``setup_timeout`` seconds before it began), is killed and the
-task is returned as failed with the reason; nothing of it reaches the next task. On
-Linux the child dies with its parent (``PR_SET_PDEATHSIG``): a killed Dask worker takes
-its runs in flight with it.
+:func:`execute_task` (what a Dask worker, or the serial loop, calls) hands the task to
+this process's fork server (:mod:`~ompl_field.benchmark.campaign.forkserver`, started on
+the first task: ``python -m ompl_field.benchmark.campaign.worker --serve``), which forks
+a process for it from an interpreter that has imported everything and loaded the field
+already. That process seeds OMPL's generator before anything creates it
+(:func:`ompl_field.benchmark.seed_ompl`), builds the problem, runs one
+:func:`ompl_field.benchmark.run_benchmark` (``runs=1``) into a temporary log and database
+(the wheel's ``ompl.tools.readBenchmarkLog``, in process) and writes its records. A
+crashed process, or one still running ``time_limit + timeout_margin`` seconds after
+planning began (or ``setup_timeout`` seconds before it began), is killed and the task is
+returned as failed with the reason; nothing of it reaches the next task. On Linux the
+server dies with its parent and the task's process with the server
+(``PR_SET_PDEATHSIG``): a killed Dask worker takes its runs in flight with it.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import select
 import signal
 import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Any, Optional
 
-__all__ = ["execute_task", "load_field", "main", "sweep_leftovers", "task_dir_prefix", "TASK_DIR_PREFIX"]
+from .forkserver import SERVE_FLAG
+
+__all__ = ["execute_task", "load_field", "main", "run_task", "sweep_leftovers", "task_dir_prefix", "TASK_DIR_PREFIX",
+           "close_server"]
 
 _POLL_S = 0.02
 
@@ -93,49 +101,84 @@ def sweep_leftovers(parent: Optional[str] = None) -> int:
     return n
 
 
+class _Server:
+    """This process's fork server (one per process; tasks run one at a time through it)."""
+
+    lock = threading.Lock()
+    proc: Optional[subprocess.Popen[str]] = None
+    stack: Any = None
+
+
+def _server() -> subprocess.Popen[str]:
+    import contextlib
+
+    from ...outputs import registered_child
+
+    proc = _Server.proc
+    if proc is not None and proc.poll() is None:
+        return proc
+    close_server()
+    stack = contextlib.ExitStack()
+    # registered for the interrupt cleanup as long as it runs (its task processes die with it)
+    proc = stack.enter_context(registered_child(
+        [sys.executable, "-m", "ompl_field.benchmark.campaign.worker", SERVE_FLAG], stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+        preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
+        start_new_session=not sys.platform.startswith("linux")))
+    _Server.proc, _Server.stack = proc, stack
+    return proc
+
+
+def close_server() -> None:
+    """End this process's fork server (the next task starts a new one)."""
+    proc, stack = _Server.proc, _Server.stack
+    _Server.proc = _Server.stack = None
+    if proc is not None:
+        for f in (proc.stdin, proc.stdout):
+            try:
+                if f is not None:
+                    f.close()
+            except OSError:
+                pass
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    if stack is not None:
+        stack.close()
+
+
+def _read(proc: subprocess.Popen[str], timeout: float) -> Optional[dict]:
+    """The server's next reply within ``timeout`` s, None when there is none yet; EOFError
+    when the server is gone."""
+    assert proc.stdout is not None
+    ready, _, _ = select.select([proc.stdout], [], [], timeout)
+    if not ready:
+        return None
+    line = proc.stdout.readline()
+    if not line:
+        raise EOFError
+    return dict(json.loads(line))
+
+
 def execute_task(spec: dict, tmp_root: Optional[str] = None) -> dict:
-    """Run the task ``spec`` (from :meth:`CampaignConfig.tasks`) in a fresh process, its
-    files in a temporary folder (in ``tmp_root`` when that folder exists: the campaign's,
-    which an interrupted campaign removes; else in the temporary folder).
+    """Run the task ``spec`` (from :meth:`CampaignConfig.tasks`) in a process of its own,
+    forked by this process's fork server, its files in a temporary folder (in ``tmp_root``
+    when that folder exists: the campaign's, which an interrupted campaign removes; else
+    in the temporary folder).
 
     Returns ``{"key", "status": "done" | "failed", "reason", "records", "log", "db"
     (bytes of the task's SQLite database), "wall_s", "host", "timing"}``."""
-    from ...outputs import registered_child, registered_directory
+    from ...outputs import registered_directory
 
     t0 = time.perf_counter()
     out = dict(key=spec["key"], seed=spec["seed"], status="failed", reason="", records=[], log="", db=b"",
                host=socket.gethostname(), timing={})
     parent = tmp_root if tmp_root is not None and os.path.isdir(tmp_root) else None
-    with registered_directory(task_dir_prefix(), parent) as tmp:
+    with _Server.lock, registered_directory(task_dir_prefix(), parent) as tmp:
         (tmp / "spec.json").write_text(json.dumps(spec))
-        with open(tmp / "stderr.txt", "wb") as err, registered_child(
-                [sys.executable, "-m", "ompl_field.benchmark.campaign.worker", str(tmp / "spec.json"), str(tmp)],
-                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err,
-                preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
-                start_new_session=not sys.platform.startswith("linux")) as proc:
-            started = time.perf_counter()
-            planning = None
-            reason = ""
-            try:
-                while proc.poll() is None:
-                    now = time.perf_counter()
-                    if planning is None and (tmp / "planning").exists():
-                        planning = now
-                    if planning is not None and now - planning > spec["time_limit"] + spec["timeout_margin"]:
-                        reason = (f"hung: still running {now - planning:.1f} s after planning began "
-                                  f"(time limit {spec['time_limit']:g} s + margin {spec['timeout_margin']:g} s); "
-                                  "killed")
-                    elif planning is None and now - started > spec["setup_timeout"]:
-                        reason = f"hung: no planning after {now - started:.0f} s of setup; killed"
-                    if reason:
-                        proc.kill()
-                        break
-                    time.sleep(_POLL_S)
-            finally:
-                if proc.poll() is None:
-                    proc.kill()
-                proc.wait()
-        code = proc.returncode
+        code, reason = _run_in_server(spec, tmp)
         res_path = tmp / "result.json"
         if not reason and code == 0 and res_path.exists():
             res = json.loads(res_path.read_text())
@@ -143,7 +186,8 @@ def execute_task(spec: dict, tmp_root: Optional[str] = None) -> dict:
                        log=(tmp / "task.log").read_text() if (tmp / "task.log").exists() else "",
                        db=(tmp / "task.db").read_bytes())
         elif not reason:
-            tail = [ln for ln in (tmp / "stderr.txt").read_text(errors="replace").splitlines()
+            err = tmp / "stderr.txt"
+            tail = [ln for ln in (err.read_text(errors="replace").splitlines() if err.exists() else [])
                     if ln.strip() and "leaked" not in ln and not ln.startswith((" - ", "nanobind", "See https"))]
             if code is not None and code < 0:
                 try:
@@ -160,12 +204,65 @@ def execute_task(spec: dict, tmp_root: Optional[str] = None) -> dict:
     return out
 
 
+def _run_in_server(spec: dict, tmp: Path) -> tuple[Optional[int], str]:
+    """Run the task through the fork server and watch it; (exit code, reason it was killed)."""
+    proc = _server()
+    started = time.perf_counter()
+    pid: Optional[int] = None
+    planning = None
+    reason = ""
+    try:
+        assert proc.stdin is not None
+        proc.stdin.write(json.dumps({"spec": str(tmp / "spec.json"), "out": str(tmp),
+                                     "err": str(tmp / "stderr.txt")}) + "\n")
+        proc.stdin.flush()
+        while True:
+            msg = _read(proc, _POLL_S)
+            if msg is not None and "pid" in msg:
+                pid = int(msg["pid"])
+            elif msg is not None and "exit" in msg:
+                return (None if reason else int(msg["exit"])), reason
+            now = time.perf_counter()
+            if reason:
+                continue  # killed: wait for the server to reap it
+            if planning is None and (tmp / "planning").exists():
+                planning = now
+            if planning is not None and now - planning > spec["time_limit"] + spec["timeout_margin"]:
+                reason = (f"hung: still running {now - planning:.1f} s after planning began "
+                          f"(time limit {spec['time_limit']:g} s + margin {spec['timeout_margin']:g} s); killed")
+            elif planning is None and now - started > spec["setup_timeout"]:
+                reason = f"hung: no planning after {now - started:.0f} s of setup; killed"
+            if reason:
+                if pid is None:  # the server itself does not answer
+                    proc.kill()
+                else:
+                    try:
+                        os.kill(pid, signal.SIGKILL)
+                    except ProcessLookupError:
+                        pass
+    except (EOFError, BrokenPipeError, OSError, ValueError):
+        # the server is gone (killed with its task, or it crashed): the task crashed with it
+        proc.wait()
+        close_server()
+        return (None if reason else proc.returncode), reason
+
+
 def main(argv: Optional[list] = None) -> None:
-    """The child: ``python -m ompl_field.benchmark.campaign.worker SPEC.json OUTDIR``."""
+    """``python -m ompl_field.benchmark.campaign.worker --serve``: the fork server;
+    ``... worker SPEC.json OUTDIR``: one task in this process."""
     argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == SERVE_FLAG:
+        from .forkserver import serve
+
+        serve()
+        return
+    run_task(json.loads(Path(argv[0]).read_text()), Path(argv[1]))
+
+
+def run_task(spec: dict, out: Path, field: Any = None) -> None:
+    """Run task ``spec`` in this process (``field``: its field, already loaded), write its
+    records, log and database into ``out``, and end the process (``os._exit(0)``)."""
     t0 = time.perf_counter()
-    spec = json.loads(Path(argv[0]).read_text())
-    out = Path(argv[1])
     from .. import run_benchmark, seed_ompl
 
     seed_ompl(int(spec["seed"]))  # first: before anything creates OMPL's generator
@@ -174,13 +271,15 @@ def main(argv: Optional[list] = None) -> None:
     ou.setLogLevel(ou.LogLevel.LOG_ERROR)
     from ...problem import make_setup
 
-    field = load_field(spec["field"])
+    if field is None:
+        field = load_field(spec["field"])
     ss = make_setup(field, spec["vehicle"], spec["start"], spec["goal"], objective=spec["objective"],
                     space=spec["space"])
     t1 = time.perf_counter()
     (out / "planning").touch()
     res = run_benchmark(ss, [spec["planner"]], time_limit=spec["time_limit"], runs=1, seed=int(spec["seed"]),
-                        log=out / "task.log", db=out / "task.db", name=spec["key"].replace(" ", "_"))
+                        log=out / "task.log", db=out / "task.db", name=spec["key"].replace(" ", "_"),
+                        convert_in_process=True)
     t2 = time.perf_counter()
     # run_benchmark may write the PRM proxy log beside the main one: the task has one planner, one log
     if res.logs and Path(res.logs[0]) != out / "task.log":

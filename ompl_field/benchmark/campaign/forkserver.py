@@ -1,0 +1,99 @@
+"""The campaign's fork server: one process per campaign worker (a Dask worker, or the
+campaign process itself with ``workers = 0``) that imports OMPL, numba and ompl-field
+once, compiles the search kernels once, keeps each field it has loaded, and forks one
+process per task. A task's process is as separate as a fresh interpreter (its own
+memory, OMPL generator and file descriptors; a crash or hang kills only it), without
+paying the interpreter start, the imports and the field load again.
+
+Protocol (JSON lines): the client writes ``{"spec": SPEC.json, "out": DIR}``; the server
+answers ``{"pid": PID}`` once the task's process runs, then ``{"exit": CODE}`` when it
+ended (``-N``: killed by signal N). The client kills a hung task by its PID.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import traceback
+from pathlib import Path
+from typing import Any
+
+__all__ = ["serve", "SERVE_FLAG"]
+
+#: The argument that makes ``python -m ompl_field.benchmark.campaign.worker`` a fork server.
+SERVE_FLAG = "--serve"
+
+
+def _die_with_parent() -> None:
+    """On Linux, be killed when the parent process ends (``PR_SET_PDEATHSIG``)."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)
+        except Exception:
+            pass
+
+
+def _warm() -> None:
+    """Import what every task needs and compile the search kernels, without starting
+    OMPL's random generator (each task seeds it first, after the fork)."""
+    import numpy as np
+
+    import ompl.geometric  # noqa: F401
+    import ompl.tools  # noqa: F401
+
+    from ... import datasets
+    from ...physics import Physics
+    from ...search import field_search
+    from ...vehicles import vehicle
+    from .. import run_benchmark  # noqa: F401  (the runner, scoring, registry)
+
+    f = datasets.synthetic_field(6, 6, cell_size=30.0, seed=1)
+    cells = [tuple(map(int, c)) for c in np.argwhere(f.passable)]
+    if len(cells) >= 2:
+        field_search(Physics(f, vehicle("medium")), cells[0], [cells[-1]], objective="energy")
+
+
+def serve() -> None:  # pragma: no cover - runs in the server process (tested through execute_task)
+    """The server loop on stdin/stdout; ends when stdin closes."""
+    from .worker import load_field, run_task
+
+    _die_with_parent()
+    reply = os.fdopen(os.dup(1), "w")
+    devnull = os.open(os.devnull, os.O_RDWR)
+    os.dup2(devnull, 1)  # nothing but the protocol on the reply pipe
+    _warm()
+    fields: dict[str, Any] = {}
+    for line in sys.stdin:
+        job = json.loads(line)
+        spec = json.loads(Path(job["spec"]).read_text())
+        key = json.dumps(spec["field"], sort_keys=True)
+        if key not in fields:
+            try:
+                fields[key] = load_field(spec["field"])
+            except Exception:  # the task's process loads it again and reports why it cannot
+                fields[key] = None
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:
+            try:
+                _die_with_parent()
+                os.dup2(devnull, 0)
+                os.dup2(os.open(job["err"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600), 2)
+                reply.close()
+                run_task(spec, Path(job["out"]), fields[key])  # leaves with os._exit(0)
+            except BaseException:
+                traceback.print_exc()
+                sys.stderr.flush()
+            os._exit(1)
+        reply.write(json.dumps({"pid": pid}) + "\n")
+        reply.flush()
+        _, status = os.waitpid(pid, 0)
+        reply.write(json.dumps({"exit": os.waitstatus_to_exitcode(status)}) + "\n")
+        reply.flush()
+    sys.stdout.flush()
+    os._exit(0)
