@@ -23,6 +23,8 @@ def add_parser(sub: Any) -> None:
                    help="run only this task (repeatable), e.g. to reproduce one run")
     p.add_argument("--list", action="store_true", help="list the tasks (key, seed, done or not) and exit")
     p.add_argument("--plots", type=Path, default=None, help="directory for PNG plots")
+    p.add_argument("--report", type=Path, default=None, metavar="HTML",
+                   help="write the study's report page (as ompl-field report DB --out HTML)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
 
@@ -56,10 +58,18 @@ def run(args: argparse.Namespace) -> int:
         from ..outputs import check_writable
 
         check_writable([args.plots / "campaign-ratio.png"], "--plots")
+    if args.report is not None:
+        from ..outputs import check_writable
+
+        check_writable([args.report], "--report")
     quiet_ompl()
     res = run_campaign(cfg, scheduler=args.scheduler, workers=args.workers, retry_failed=args.retry_failed,
                        progress=sys.stderr.isatty() and not args.json, only=args.task)
     files = res.plot(args.plots) if args.plots else []
+    if args.report is not None and res.rows:
+        from ..benchmark.report import write_report
+
+        files.append(write_report(res.db, args.report))
     failures = [{"key": r["key"], "reason": r["reason"]} for r in res.rows if r["status"] == "failed"]
     out = {"db": res.db, "tasks": res.total, "resumed": res.skipped, "ran": res.ran, "failed": res.failed,
            "lost": res.lost, "summary": res.summary(), "files": files,
