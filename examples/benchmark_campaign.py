@@ -1,10 +1,13 @@
-"""Campaign throughput: a 2-worker LocalCluster campaign against one process running the
-same runs (``run_benchmark`` per problem, as OMPL's own Benchmark does), and the overhead
-per task (a fresh process, the field loaded again, the log converted and merged).
+"""Campaign throughput: campaigns in one process (``workers = 0``) and on 1- and 2-worker
+LocalClusters against one process running the same runs (``run_benchmark`` per problem,
+as OMPL's own Benchmark does), and the overhead per task (its forked process, setup, log
+conversion and merge).
 
-Prints one JSON object per measurement, then a summary. The machine is shared and noisy:
-compare the ratios. Every task runs a fixed time limit (RRT*) or ends on a solution
-(EnergyAStar, RRTConnect), so the work is the same in every measurement.
+Prints one JSON object per measurement, then a summary: ``overhead_per_task_s`` is the
+one-process campaign's wall time per task minus the time limit (the default planners,
+RRT* and Informed RRT*, plan for the whole limit), ``..._over_benchmark_s`` the same
+against the plain Benchmark's wall time per run. The machine is shared and noisy:
+compare the ratios.
 """
 
 from __future__ import annotations
@@ -51,7 +54,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     ap.add_argument("--cell-size", type=float, default=300.0, help="demo terrain cell size, m (default 300)")
     ap.add_argument("--problems", default="A-B,D-F", help="demo point pairs (default A-B,D-F)")
-    ap.add_argument("--planners", default="EnergyAStar,RRTConnect,RRTstar")
+    ap.add_argument("--planners", default="RRTstar,InformedRRTstar")
     ap.add_argument("--time", type=float, default=0.5, help="time limit per run, s (default 0.5)")
     ap.add_argument("--runs", type=int, default=3, help="runs per planner and problem (default 3)")
     args = ap.parse_args()
@@ -74,7 +77,7 @@ def main() -> None:
         assert json.loads(peer.stdout.strip().splitlines()[-1])["runs"] == n
         rows = {"one_process": {"tasks": n, "wall_s": one, "tasks_per_s": n / one}}
         print(json.dumps({"measurement": "one_process", **rows["one_process"]}), flush=True)
-        for workers in (1, 2):
+        for workers in (0, 1, 2):
             t0 = time.perf_counter()
             res = run_campaign(cfg_path, workers=workers, db=d / f"w{workers}.db")
             wall = time.perf_counter() - t0
@@ -92,13 +95,15 @@ def main() -> None:
                 child_bench_median_s=statistics.median(t["bench_s"] for t in tim))
             print(json.dumps({"measurement": f"campaign_{workers}_workers", **rows[f"campaign_{workers}w"]}),
                   flush=True)
-        c1, c2 = rows["campaign_1w"], rows["campaign_2w"]
+        c0, c1, c2 = rows["campaign_0w"], rows["campaign_1w"], rows["campaign_2w"]
         print(json.dumps({
             "summary": True, "tasks": n, "cell_size_m": args.cell_size, "time_limit_s": args.time,
             "throughput_2w_over_one_process": c2["tasks_per_s"] / rows["one_process"]["tasks_per_s"],
             "throughput_2w_over_1w": c2["tasks_per_s"] / c1["tasks_per_s"],
-            # the campaign's cost per task beyond the same runs in one process (one worker: no parallelism)
-            "overhead_per_task_s": (c1["wall_s"] - one) / n,
+            # a task's cost beyond its run: the one-process campaign's wall per task minus the limit
+            "overhead_per_task_s": c0["wall_s"] / n - args.time,
+            "overhead_per_task_over_benchmark_s": (c0["wall_s"] - one) / n,
+            "overhead_per_task_1w_over_benchmark_s": (c1["wall_s"] - one) / n,
             # of a task's own wall time, what is not the planning (fresh process, imports, field, setup)
             "task_overhead_median_s": c1["task_wall_median_s"] - c1["child_bench_median_s"],
         }), flush=True)
