@@ -113,6 +113,8 @@ def to_sqlite(logs: Sequence[Union[str, Path]], db: Union[str, Path], records: O
 def add_field_columns(db: Path, records: list) -> None:
     con = sqlite3.connect(db)
     try:
+        # a temporary file, renamed into place once complete: no syncs of its own needed
+        con.execute("PRAGMA synchronous = OFF")
         cur = con.cursor()
         for col, (_, typ) in DB_COLUMNS.items():
             cur.execute(f'ALTER TABLE runs ADD COLUMN "{col}" {typ}')
