@@ -168,7 +168,9 @@ def parse_config(text: Union[str, PlannerConfig], valid: Sequence[str] = (), whe
 
 def split_configs(text: str) -> list[str]:
     """A comma-separated list of configurations, split at the commas outside brackets."""
-    out, depth, cur = [], 0, []
+    out: list[str] = []
+    cur: list[str] = []
+    depth = 0
     for ch in text:
         if ch == "[":
             depth += 1

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Union
 
 if TYPE_CHECKING:
     from ..terrain import FieldModel
@@ -50,8 +50,9 @@ def run(args: argparse.Namespace) -> int:
     from ..planner import PAPER_BASELINES
 
     # ours refined as plan refines it (its lattice optimum in the route's stats), the paper's as written
-    configs = ["traditional-astar", "paper-astar-no-landcover", "paper-astar",
-               ("energy-astar+refine", dict(PAPER_BASELINES["energy-astar"], refine=True, refine_time=PLAN_REFINE_TIME))]
+    refined: dict[str, Any] = dict(PAPER_BASELINES["energy-astar"], refine=True, refine_time=PLAN_REFINE_TIME)
+    configs: list[Union[str, tuple[str, dict[str, Any]]]] = [
+        "traditional-astar", "paper-astar-no-landcover", "paper-astar", ("energy-astar+refine", refined)]
     print(f"ompl-field demo: {field!r}; landcover is synthetic (derived from the terrain)", file=sys.stderr)
     routes = plan_configs(field, veh, pts["A"], pts["B"], configs, args.time)
     result = {"command": "demo", "field": field_info(field), "vehicle": veh.name, "A": pts["A"], "B": pts["B"],

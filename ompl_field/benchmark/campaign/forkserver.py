@@ -52,7 +52,7 @@ def _warm() -> None:
     from .. import run_benchmark  # noqa: F401  (the runner, scoring, registry)
 
     f = datasets.synthetic_field(6, 6, cell_size=30.0, seed=1)
-    cells = [tuple(map(int, c)) for c in np.argwhere(f.passable)]
+    cells = [(int(r), int(c)) for r, c in np.argwhere(f.passable)]
     if len(cells) >= 2:
         field_search(Physics(f, vehicle("medium")), cells[0], [cells[-1]], objective="energy")
 
