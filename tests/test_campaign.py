@@ -223,21 +223,35 @@ def _wait_for(pred, proc, what, limit=300.0):
 def test_killed_worker_and_interrupt_lose_no_finished_run(campaign_dir):
     """A LocalCluster worker killed mid-campaign (Dask runs its task elsewhere), then the
     campaign interrupted (Ctrl-C: exit 130, one line): the re-run keeps every finished run
-    as it was and completes the rest. 8 tasks: the interrupt comes after at least 4 have
-    finished, with 2 still in flight and 2 not started."""
+    as it was and completes the rest. 24 tasks: the interrupt comes after at least 4 have
+    finished, with 2 still in flight and more not started."""
     psutil = pytest.importorskip("psutil")
-    cfg = campaign_dir(runs=4)
+    cfg = campaign_dir(runs=12)
     db = campaign_dir.dir / "c.db"
     proc = subprocess.Popen([sys.executable, "-m", "ompl_field.cli", "campaign", str(cfg), "--workers", "2",
                              "--db", str(db)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
+
+    def workers():
+        return [p for p in psutil.Process(proc.pid).children() if "spawn_main" in " ".join(p.cmdline())]
+
+    def serving(w):  # the worker has started its fork server: it is up and has taken a task
+        try:
+            return any("--serve" in c.cmdline() for c in w.children())
+        except psutil.NoSuchProcess:
+            return False
+
     try:
         _wait_for(lambda: _count(db) >= 2, proc, "two finished tasks")
-        workers = [p for p in psutil.Process(proc.pid).children() if "spawn_main" in " ".join(p.cmdline())]
-        assert workers
-        workers[0].kill()
+        old = workers()
+        assert old
+        old[0].kill()
         n = _count(db)
-        _wait_for(lambda: _count(db) >= n + 2 or proc.poll() == 0, proc, "two more finished tasks after the worker died")
+        # the interrupt comes once the worker Dask started instead runs tasks too (not while
+        # it is still importing: a process being spawned is not the campaign's to report)
+        _wait_for(lambda: proc.poll() == 0 or (_count(db) >= n + 2 and any(
+            serving(w) for w in workers() if w.pid not in {o.pid for o in old})), proc,
+                  "two more finished tasks and the new worker running tasks")
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C
         out, err = proc.communicate(timeout=60)
@@ -257,10 +271,10 @@ def test_killed_worker_and_interrupt_lose_no_finished_run(campaign_dir):
         "SELECT count(*) FROM campaign_tasks").fetchone()
     con.close()
     before = _rows(db)
-    assert 4 <= len(before) <= 8  # all 8 when the interrupt came after the last task, before the exit
+    assert 4 <= len(before) <= 24  # all 24 when the interrupt came after the last task, before the exit
     res = run_campaign(cfg, workers=0, db=db)
     after = _rows(db)
-    assert (res.skipped, res.ran, len(after)) == (len(before), 8 - len(before), 8)
+    assert (res.skipped, res.ran, len(after)) == (len(before), 24 - len(before), 24)
     assert {k: after[k] for k in before} == before
     assert all(st == "done" for _, st, _, _, _ in after.values())
     # and the whole campaign is the serial one: the tasks the cluster finished, run serially

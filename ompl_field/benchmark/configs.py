@@ -124,7 +124,7 @@ def _value(planner: str, key: str, text: str, where: str) -> str:
             f = math.nan
         if not (math.isfinite(f) and f >= 0):
             raise FieldError(bad + f"a non-negative finite number, got {t!r}")
-        return format(f, "g") if f != int(f) or abs(f) >= 1e16 else str(int(f))
+        return str(int(f)) if f == int(f) and abs(f) < 1e16 else repr(f)  # exact, as short as possible
     assert choices is not None
     if t not in choices:
         raise FieldError(bad + f"one of {', '.join(choices)}, got {t!r}")
