@@ -88,3 +88,17 @@ def test_bench_cli_bad_configuration_is_one_line(small, tmp_path):
         assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
         assert p.stderr.startswith("ompl-field: error: ") and all(w in p.stderr for w in words), p.stderr
         assert not (tmp_path / "d.log").exists()
+
+
+def test_planners_lists_each_planners_parameters():
+    import json
+
+    p = run_cli("planners", "--json")
+    assert p.returncode == 0, p.stderr
+    rows = {r["name"]: r["params"] for r in json.loads(p.stdout)["planners"]}
+    assert {"range", "goal_bias", "rewire_factor"} <= set(rows["RRTstar"]) <= set(OMPL_PARAMS["RRTstar"])
+    assert rows["EnergyAStar"][:2] == ["moves", "refine"] and "samples_per_batch" in rows["BITstar"]
+    for name, params in rows.items():  # every listed numeric or boolean parameter takes 1
+        for k in params:
+            if k not in ("refine_method", "heuristic", "costs", "moves"):
+                assert parse_config(f"{name}[{k}=1]").params == ((k, "1"),)

@@ -11,7 +11,7 @@ import ompl.geometric as og
 
 from ..errors import FieldError
 from ..planner import PAPER_BASELINES, EnergyAStar
-from .configs import REFINED, energy_astar_options, parse_config, set_ompl_params, split_configs
+from .configs import REFINED, accepted_params, energy_astar_options, parse_config, set_ompl_params, split_configs
 
 __all__ = ["OMPL_PLANNERS", "FIELD_PLANNERS", "PROXY_PLANNERS", "DEFAULT_PLANNERS", "PLAN_PLANNERS", "ALIASES",
            "planner_names", "canonical_planner", "planner_rows", "check_planners", "make_planner", "base_planner"]
@@ -58,13 +58,14 @@ def canonical_planner(name: str, valid: Sequence[str] = (), what: str = "planner
 
 
 def planner_rows() -> list:
-    """What ``ompl-field planners`` lists: name, aliases, source, the commands that run it, note."""
+    """What ``ompl-field planners`` lists: name, aliases, source, the commands that run it,
+    the parameters a configuration ``NAME[param=value,...]`` may set, note."""
     rows = []
     for n in planner_names():
         rows.append({"name": n, "aliases": [a for a, c in ALIASES.items() if c == n],
                      "source": "ompl-field" if n in FIELD_PLANNERS else "ompl",
                      "commands": ["plan", "bench"] if n in PLAN_PLANNERS else ["bench"],
-                     "note": PROXY_PLANNERS.get(n, "")})
+                     "params": accepted_params(n), "note": PROXY_PLANNERS.get(n, "")})
     return rows
 
 

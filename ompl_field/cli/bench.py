@@ -52,6 +52,8 @@ def run_planners(args: argparse.Namespace) -> int:
             print(f"{r['name']:<26} {','.join(r['aliases']) or '-':<14} {r['source']:<11} {','.join(r['commands']):<12} "
                   f"{r['note']}")
         print("names are accepted in any letter case; bench's default: " + ",".join(DEFAULT_PLANNERS))
+        print("a planner takes parameters as NAME[param=value,...], e.g. RRTstar[range=2000,goal_bias=0.1]; "
+              "--json lists each planner's")
     return EXIT_OK
 
 
