@@ -39,7 +39,7 @@ if TYPE_CHECKING:
     from .terrain import FieldModel
     from .vehicles import Vehicle
 
-__all__ = ["EnergyAStar", "PAPER_BASELINES", "SEARCHES", "COSTS", "plan_configs"]
+__all__ = ["EnergyAStar", "PAPER_BASELINES", "PLAN_REFINE_TIME", "SEARCHES", "COSTS", "plan_configs"]
 
 log = logging.getLogger("ompl_field")
 
@@ -69,6 +69,10 @@ PAPER_BASELINES: dict[str, dict[str, Any]] = {
     "paper-astar-heading": dict(objective="energy", heuristic="paper", turning=True, search="heading"),
     "energy-astar": dict(objective="energy", heuristic="admissible", turning=True),
 }
+
+#: Seconds the refinement of ``plan`` (and of ``tour`` legs, ``demo`` routes, bench's
+#: ``EnergyAStar[refine=...]`` default) may spend: on the demo at 30 and 90 m it converges within them.
+PLAN_REFINE_TIME = 0.25
 
 #: Searches EnergyAStar can run: ``heading`` (ours, :func:`ompl_field.search.lattice_search`
 #: over (cell, arrival heading)) and ``cell`` (the paper's, :func:`ompl_field._paper_search.paper_search`).

@@ -196,7 +196,7 @@ def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, st
 
     ``refine`` (default): each leg of the order is then planned as ``plan`` plans a route
     between its two targets (EnergyAStar, refined in continuous space for ``refine_time``
-    seconds, default ``plan``'s :data:`ompl_field.benchmark.configs.PLAN_REFINE_TIME`), so
+    seconds, default ``plan``'s :data:`ompl_field.planner.PLAN_REFINE_TIME`), so
     a leg costs what ``plan`` gives between the same points; the legs join at the targets'
     cell centres. The order is chosen on the lattice legs' costs.
 
@@ -290,8 +290,7 @@ def plan_tour(field: FieldModel, vehicle: Union[str, Vehicle], targets: dict, st
 
 def _refined_leg(field: FieldModel, veh: Vehicle, a: Any, b: Any, refine_time: Optional[float]) -> Route:
     """The leg from ``a`` to ``b`` as ``plan`` plans it (EnergyAStar, refined)."""
-    from .benchmark.configs import PLAN_REFINE_TIME
-    from .planner import PAPER_BASELINES, plan_configs
+    from .planner import PAPER_BASELINES, PLAN_REFINE_TIME, plan_configs
 
     cfg = dict(PAPER_BASELINES["energy-astar"], refine=True,
                refine_time=PLAN_REFINE_TIME if refine_time is None else float(refine_time))

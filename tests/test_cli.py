@@ -81,7 +81,8 @@ def test_demo_runs_and_energy_astar_is_cheapest(tmp_path):
     assert r.returncode == 0, r.stderr
     res = json.loads(r.stdout)
     e = {n: v["energy_j"] for n, v in res["routes"].items()}
-    assert e["energy-astar"] == min(e.values())
+    assert e["energy-astar+refine"] == min(e.values())  # refined as plan's, never dearer than its lattice optimum
+    assert e["energy-astar+refine"] <= res["routes"]["energy-astar+refine"]["lattice_energy_j"]
     # the 6 m window where the turning rule binds: the medium turns 90 degrees, the large never
     tc = res["turning_case"]
     assert tc["medium"]["turn_counts"]["90"] > 0 and tc["large"]["turn_counts"]["90"] == 0

@@ -19,14 +19,12 @@ from dataclasses import dataclass
 from typing import Any, Optional, Sequence, Union
 
 from ..errors import FieldError
+from ..planner import PLAN_REFINE_TIME
 from .ompl_params import OMPL_PARAMS
 
 __all__ = ["PlannerConfig", "FIELD_PARAMS", "REFINED", "PLAN_REFINE_TIME", "parse_config", "split_configs",
            "accepted_params", "energy_astar_options", "set_ompl_params"]
 
-#: Seconds the refinement of ``plan`` (and of ``tour`` legs, ``demo`` routes) may spend:
-#: on the demo at 30 and 90 m it converges within them.
-PLAN_REFINE_TIME = 0.25
 
 #: EnergyAStar refined as ``plan`` refines it: the second EnergyAStar configuration of
 #: ``bench`` and campaigns by default, beside the pure lattice planner.

@@ -46,8 +46,7 @@ def run(args: argparse.Namespace) -> int:
     veh = vehicle(args.vehicle)
     field = demo_field(args.cell_size)
     pts = datasets.demo_points(field)
-    from ..benchmark.configs import PLAN_REFINE_TIME
-    from ..planner import PAPER_BASELINES
+    from ..planner import PAPER_BASELINES, PLAN_REFINE_TIME
 
     # ours refined as plan refines it (its lattice optimum in the route's stats), the paper's as written
     refined: dict[str, Any] = dict(PAPER_BASELINES["energy-astar"], refine=True, refine_time=PLAN_REFINE_TIME)
