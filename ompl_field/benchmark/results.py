@@ -53,7 +53,7 @@ class BenchResult(BenchPlots):
 
     def table(self) -> str:
         rows = self.summary()
-        pw = max([26] + [len(r["planner"]) for r in rows])  # the columns stay aligned whatever the names
+        pw = max([26] + [len(r["planner"]) for r in rows])  # configuration names may be long: the columns stay aligned
         ow = max([20] + [len(r["objective"]) for r in rows])
         head = (f"{'planner':<{pw}} {'objective':<{ow}} {'solved':>7} {'time s':>8} {'best MJ':>9} "
                 f"{'median MJ':>10} {'valid MJ':>9} {'length m':>9} {'slope':>6} {'turn':>5} {'motion':>6}")

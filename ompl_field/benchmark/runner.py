@@ -18,6 +18,7 @@ import ompl.util as ou
 from ..compiling import compile_clock
 from ..errors import FieldError
 from .proxy import PROXY_OBJECTIVE, proxy_problem
+from .configs import parse_config
 from .registry import DEFAULT_PLANNERS, PROXY_PLANNERS, check_planners, make_planner
 from .results import BenchResult
 from .scoring import score_solution
@@ -112,7 +113,8 @@ def _experiment(ss: og.SimpleSetup, exp_name: str, names: list[str], req: ot.Req
 def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = DEFAULT_PLANNERS,
                   time_limit: float = 5.0, runs: int = 3, seed: Optional[int] = None, log: Union[str, Path] = "bench.log",
                   db: Union[str, Path, None] = None, simplify: bool = False, max_mem_mb: float = 4096.0,
-                  progress: bool = False, name: Optional[str] = None) -> BenchResult:
+                  progress: bool = False, name: Optional[str] = None,
+                  convert_in_process: bool = False) -> BenchResult:
     """Benchmark ``planners`` on ``setup`` (from :func:`ompl_field.make_setup`).
 
     Writes the OMPL log to ``log`` (and, when PRM/PRM* are chosen, their proxy
@@ -123,7 +125,9 @@ def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = D
     and ``make_setup`` makes one, so for reproducible runs call ``seed_ompl(seed)`` first,
     before building the setup: ``run_benchmark`` then finds the seed in place. A seed set
     too late is logged as a warning and ``config["seed_applied"]`` is False. EnergyAStar
-    is deterministic anyway. ``simplify=False`` keeps each planner's raw solution, which
+    is deterministic anyway. ``convert_in_process``: convert the logs with
+    ``ompl.tools.readBenchmarkLog`` in this process (a campaign task does) instead of the
+    ``ompl_benchmark_statistics`` script in a child process. ``simplify=False`` keeps each planner's raw solution, which
     is what gets scored. EnergyAStar and the paper configurations build their lattice
     inside every timed run (``reuse_lattice=False``), as OMPL's planners build theirs.
 
@@ -158,8 +162,8 @@ def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = D
     req.displayProgress = False
     req.saveConsoleOutput = False  # else OMPL writes ompl_<host>_<date>.console files into the cwd
     req.simplify = bool(simplify)
-    main = [n for n in names if n not in PROXY_PLANNERS]
-    proxy = [n for n in names if n in PROXY_PLANNERS]
+    main = [n for n in names if parse_config(n).planner not in PROXY_PLANNERS]
+    proxy = [n for n in names if parse_config(n).planner in PROXY_PLANNERS]
     # OMPL's log keeps the experiment name up to its first blank
     exp = (name or f"ompl-field_{prob.field.name}_{prob.vehicle.name}_{prob.space}").replace(" ", "_")
     bar = None
@@ -177,14 +181,14 @@ def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = D
             bm, ps, t = _experiment(setup, exp, main, req, prob.objective, records, prog, bar)
             keep.append((bm, ps))
             timed.update(t)
-            logs.append(save_log(bm, log))
+            logs.append(save_log(bm, log, main))
         if proxy:
             with proxy_problem(setup) as plen:
                 bm, ps, t = _experiment(setup, exp + "_prm-path-length-proxy", proxy, req, PROXY_OBJECTIVE,
                                         records, prog, bar)
                 keep.append((bm, ps, plen))
                 timed.update(t)
-                logs.append(save_log(bm, log.with_name(log.stem + ".proxy.log") if main else log))
+                logs.append(save_log(bm, log.with_name(log.stem + ".proxy.log") if main else log, proxy))
     finally:
         if bar is not None:
             bar.close()
@@ -203,7 +207,7 @@ def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = D
                   proxy_reason=next(iter(PROXY_PLANNERS.values())) if proxy else None)
     res = BenchResult(records, prog, logs, None, config, planners=names)
     if db is not None:
-        res.db = to_sqlite(logs, db, records)
+        res.db = to_sqlite(logs, db, records, in_process=convert_in_process)
     return res
 
 

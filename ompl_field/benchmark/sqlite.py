@@ -19,11 +19,49 @@ from ..errors import FieldError
 __all__ = ["DB_COLUMNS", "save_log", "to_sqlite", "add_field_columns"]
 
 
-def save_log(bm: ot.Benchmark, dest: Path) -> str:
+def save_log(bm: ot.Benchmark, dest: Path, configs: Optional[Sequence[str]] = None) -> str:
+    """Write ``bm``'s log to ``dest``; with ``configs`` (the configuration names of the
+    planners, in the order added) each planner is named by its configuration, and the
+    parameters of ompl-field's planners are recorded as OMPL records a planner's
+    (``N common properties``, one ``name = value`` line each), where ompl-field's Python
+    planners cannot declare them (the wheel does not bind OMPL's ParamSet)."""
     with atomic_write(dest) as tmp:
         if not bm.saveResultsToFile(str(tmp)):
             raise FieldError(f"OMPL could not write the benchmark log {dest}")
+        if configs is not None:
+            tmp.write_text(name_planners(tmp.read_text(), list(configs)))
     return str(dest)
+
+
+def name_planners(text: str, configs: list[str]) -> str:
+    """The log ``text`` with its planners named by ``configs`` (in order) and the settings
+    of ompl-field's planners added to their common properties."""
+    from .configs import parse_config
+    from .registry import FIELD_PLANNERS
+
+    lines = text.split("\n")
+    i = next((k for k, ln in enumerate(lines) if ln.endswith(" planners") and ln.split()[0].isdigit()), None)
+    if i is None or int(lines[i].split()[0]) != len(configs):
+        raise FieldError(f"the benchmark log has not the {len(configs)} planners run")
+    out, k = lines[:i + 1], i + 1
+    for name in configs:
+        cfg = parse_config(name)
+        prefix = lines[k].split("_", 1)[0] + "_" if "_" in lines[k] else ""
+        out.append(prefix + cfg.name)
+        n = int(lines[k + 1].split()[0])
+        common = lines[k + 2:k + 2 + n]
+        if cfg.planner in FIELD_PLANNERS:
+            common = sorted(common + [f"{p} = {v}" for p, v in cfg.settings().items()])
+        out.append(f"{len(common)} common properties")
+        out += common
+        k += 2 + n
+        # the runs and progress sections, up to the planner's closing "."
+        while lines[k] != ".":
+            out.append(lines[k])
+            k += 1
+        out.append(lines[k])
+        k += 1
+    return "\n".join(out + lines[k:])
 
 
 #: ompl-field's per-run columns added to the database's ``runs`` table.
@@ -33,13 +71,26 @@ DB_COLUMNS = {"field_energy": ("energy_j", "REAL"), "field_length": ("length_m",
               "field_objective": ("objective", "TEXT")}
 
 
-def to_sqlite(logs: Sequence[Union[str, Path]], db: Union[str, Path], records: Optional[list] = None) -> str:
+def to_sqlite(logs: Sequence[Union[str, Path]], db: Union[str, Path], records: Optional[list] = None,
+              in_process: bool = False) -> str:
     """Convert OMPL logs to SQLite with the wheel's ``ompl_benchmark_statistics`` (a new
     database, written atomically); with ``records`` (from :func:`run_benchmark`) add
-    ompl-field's per-run figures as columns of ``runs``."""
+    ompl-field's per-run figures as columns of ``runs``. ``in_process``: with the same
+    code in this process (``ompl.tools.readBenchmarkLog`` and ``computeViews``), its
+    messages dropped, instead of the script in a child process."""
     db = Path(db)
     with atomic_write(db) as tmp:
         tmp.unlink()  # the statistics script creates the file
+        if in_process:
+            import contextlib
+            import io
+
+            with contextlib.redirect_stdout(io.StringIO()):
+                ot.readBenchmarkLog(str(tmp), [str(staged_path(p)) for p in logs], False)
+                ot.computeViews(str(tmp), False)
+            if records:
+                add_field_columns(tmp, records)
+            return str(db)
         # inside an output set the logs may still be temporaries (staged_path)
         # an interrupted CLI kills it before removing tmp
         with registered_child([sys.executable, "-m", "ompl.ompl_benchmark_statistics", "-d", str(tmp),
@@ -62,6 +113,8 @@ def to_sqlite(logs: Sequence[Union[str, Path]], db: Union[str, Path], records: O
 def add_field_columns(db: Path, records: list) -> None:
     con = sqlite3.connect(db)
     try:
+        # a temporary file, renamed into place once complete: no syncs of its own needed
+        con.execute("PRAGMA synchronous = OFF")
         cur = con.cursor()
         for col, (_, typ) in DB_COLUMNS.items():
             cur.execute(f'ALTER TABLE runs ADD COLUMN "{col}" {typ}')

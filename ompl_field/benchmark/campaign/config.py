@@ -26,8 +26,8 @@ __all__ = ["CampaignConfigError", "CampaignConfig", "Problem", "load_config", "p
 
 _TOP_KEYS = {"seed", "runs", "time_limits", "planners", "vehicles", "objective", "space", "database",
              "timeout_margin", "setup_timeout", "fields", "problems"}
-_FIELD_KEYS = {"demo", "dem", "landcover", "friction", "cell_sizes"}
-_PROBLEM_KEYS = {"field", "start", "goal", "points", "pairs", "vehicles"}
+_FIELD_KEYS = {"demo", "dem", "landcover", "friction", "cell_sizes", "crs"}
+_PROBLEM_KEYS = {"field", "start", "goal", "points", "pairs", "vehicles", "crs"}
 _NAME = SIMPLE_NAME
 
 #: Most runs of each planner on each problem and time limit.
@@ -219,6 +219,7 @@ def _list(where: _Where, keys: tuple, v: Any, default: Optional[list] = None) ->
 
 def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str, Path, None]) -> CampaignConfig:
     from .. import check_planners
+    from ..configs import REFINED
     from ...objective_kinds import OBJECTIVES
     from ...problem import SPACES
     from ...vehicles import vehicle
@@ -238,7 +239,7 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
         _num(where, ("time_limits", i), t, "a positive number of seconds")
     if len(set(float(t) for t in tl)) != len(tl):
         raise where.error(("time_limits",), f"has duplicates: {tl}")
-    planners = _list(where, ("planners",), data.get("planners"), ["EnergyAStar"])
+    planners = _list(where, ("planners",), data.get("planners"), ["EnergyAStar", REFINED])
     try:
         planners = check_planners([str(p) for p in planners])
     except FieldError as exc:
@@ -296,7 +297,7 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
                     raise where.error(("fields", name, k), f"no such file: {base / f[k]}")
             src = {"dem": str((base / f["dem"]).resolve()), "landcover": str((base / f["landcover"]).resolve()),
                    "friction": f.get("friction", "paper")}
-        fspecs[name] = (src, cs)
+        fspecs[name] = (src, cs, _crs(where, ("fields", name, "crs"), f.get("crs")))
 
     problems_in = data.get("problems")
     if not isinstance(problems_in, dict) or not problems_in:
@@ -318,17 +319,22 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
         if fname not in fspecs:
             raise where.error(keys + ("field",), f"must name one of the fields ({', '.join(fspecs)}), got {fname!r}")
         pv = _list(where, keys + ("vehicles",), p.get("vehicles"), vehicles)
-        n_pairs, make_pairs = problem_pairs(where, keys, p, base, seed, pname, _num)
+        pcrs = _crs(where, keys + ("crs",), p["crs"]) if "crs" in p else fspecs[fname][2]
+        n_pairs, make_pairs, file_crs = problem_pairs(where, keys, p, base, seed, pname, _num)
         n_problems += n_pairs * len(fspecs[fname][1]) * len(pv)
-        tables.append((keys, fname, pv, make_pairs))
+        tables.append((keys, fname, pv, make_pairs, pcrs, file_crs))
     check_task_count(where, n_problems, tl, planners, runs)
     problems = []
     loaded: dict = {}
-    for keys, fname, pv, make_pairs in tables:
-        src, cells = fspecs[fname]
+    for keys, fname, pv, make_pairs, pcrs, file_crs in tables:
+        src, cells, _ = fspecs[fname]
         pairs = make_pairs()
         for cs in cells:
             fld = _load(loaded, src, cs, where, ("fields", fname))
+            # the points' CRS: a points file's own, else the problem's or field's crs key,
+            # else the DEM file's own CRS (as on the command line)
+            crs = file_crs if file_crs is not None else pcrs if pcrs is not None else (
+                fld.source_crs if fld.source_crs is not None else fld.crs)
             resolved = []
             placed: dict = {}  # each point placed once, not once per pair it is in
             for pair, s, g, skeys in pairs:
@@ -337,7 +343,7 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
                     kk = keys + (k,) if isinstance(k, str) else k
                     memo = (repr(pt), kk)
                     if memo not in placed:
-                        placed[memo] = _point(where, kk, pt, fld)
+                        placed[memo] = _point(where, kk, pt, fld, crs)
                     xy.append(placed[memo])
                 resolved.append((pair, xy[0], xy[1]))
             for veh in pv:
@@ -390,6 +396,20 @@ def input_fingerprints(files: list, chunk: int = 1 << 20) -> dict:
     return out
 
 
+def _crs(where: _Where, keys: tuple, v: Any) -> Any:
+    """A ``crs`` key's CRS (e.g. "EPSG:4326"), None when not given."""
+    from ...crs import as_crs
+
+    if v is None:
+        return None
+    if not isinstance(v, str) or not v.strip():
+        raise where.error(keys, f"must be a CRS such as \"EPSG:4326\", got {v!r}")
+    try:
+        return as_crs(v, "crs")
+    except FieldError as exc:
+        raise where.error(keys, str(exc)) from None
+
+
 def _load(cache: dict, src: dict, cs: Optional[float], where: _Where, keys: tuple) -> Any:
     from .worker import load_field
 
@@ -402,20 +422,25 @@ def _load(cache: dict, src: dict, cs: Optional[float], where: _Where, keys: tupl
     return cache[k]
 
 
-def _point(where: _Where, keys: tuple, pt: Any, fld: Any) -> tuple:
+def _point(where: _Where, keys: tuple, pt: Any, fld: Any, crs: Any = None) -> tuple:
+    """A start or goal (``[X, Y]`` in ``crs``, or a demo point name) in the working CRS."""
     from ... import datasets
-    from ...problem import check_point
+    from ...problem import check_point, place_point
 
     if isinstance(pt, str) and fld.name.startswith("jacksboro-demo") and pt.strip().upper() in datasets.DEMO_POINTS:
-        xy = datasets.demo_points(fld)[pt.strip().upper()]
+        xy = datasets.demo_points(fld)[pt.strip().upper()]  # working coordinates
+        crs = None
     elif (isinstance(pt, (list, tuple)) and len(pt) == 2
           and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in pt)):
         xy = (float(pt[0]), float(pt[1]))
     else:
         names = " or a demo point name A..I" if fld.name.startswith("jacksboro-demo") else ""
-        raise where.error(keys, f"must be [X, Y] in map units{names}, got {pt!r}")
+        raise where.error(keys, f"must be [X, Y] in the points' CRS{names}, got {pt!r}")
     try:
-        check_point(fld, xy, f"{keys[-1]} ({fld.name})")
+        if crs is None or crs == fld.crs:
+            check_point(fld, xy, f"{keys[-1]} ({fld.name})")
+            return xy
+        wx, wy = place_point(fld, xy, f"{keys[-1]} ({fld.name})", crs)[:2]
+        return (float(wx), float(wy))
     except FieldError as exc:
         raise where.error(keys, str(exc)) from None
-    return xy

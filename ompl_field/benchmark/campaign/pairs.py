@@ -23,10 +23,11 @@ MAX_TASKS = 100_000
 
 
 def problem_pairs(where: Any, keys: tuple, p: dict, base: Path, seed: int, pname: str,
-                  number: Callable[..., Any]) -> tuple[int, Callable[[], list]]:
-    """The number of start/goal pairs of one problem table, and a function making them,
-    ``[(pair name, start, goal, (start key, goal key))]``: the count is known before any
-    pair is made (``pairs = "all"`` on n points is n * (n - 1) of them). ``where`` makes
+                  number: Callable[..., Any]) -> tuple[int, Callable[[], list], Any]:
+    """The number of start/goal pairs of one problem table, a function making them,
+    ``[(pair name, start, goal, (start key, goal key))]``, and the CRS its points file
+    names (None: none named): the count is known before any pair is made (``pairs =
+    "all"`` on n points is n * (n - 1) of them). ``where`` makes
     the config's errors (``where.error(keys, message)``), ``number`` checks a number as the
     config's other keys are checked."""
     if "points" in p:
@@ -34,7 +35,7 @@ def problem_pairs(where: Any, keys: tuple, p: dict, base: Path, seed: int, pname
             if k in p:
                 raise where.error(keys + (k,), "give either start and goal, or points (with pairs)")
         pts_path = base / str(p["points"])
-        pts = read_points(where, keys + ("points",), pts_path)
+        pts, file_crs = read_points(where, keys + ("points",), pts_path)
         if len(pts) < 2:
             raise where.error(keys + ("points",), f"{pts_path} must list at least two points, has {len(pts)}")
         m = len(pts) - 1
@@ -61,13 +62,13 @@ def problem_pairs(where: Any, keys: tuple, p: dict, base: Path, seed: int, pname
                             (keys + ("points",), keys + ("points",))))
             return out
 
-        return (total if n == "all" else int(n)), make
+        return (total if n == "all" else int(n)), make, file_crs
     if "pairs" in p:
         raise where.error(keys + ("pairs",), "applies with points = <file>")
     for k in ("start", "goal"):
         if k not in p:
             raise where.error(keys, f"needs '{k}' (X, Y in map units, or a demo point name), or points = <file>")
-    return 1, lambda: [(pname, p["start"], p["goal"], ("start", "goal"))]
+    return 1, (lambda: [(pname, p["start"], p["goal"], ("start", "goal"))]), None
 
 
 def check_task_count(where: Any, n_problems: int, tl: list, planners: list, runs: int) -> None:
@@ -82,7 +83,23 @@ def check_task_count(where: Any, n_problems: int, tl: list, planners: list, runs
                                          f"most {MAX_TASKS} tasks")
 
 
-def read_points(where: Any, keys: tuple, path: Path) -> list:
+def read_points(where: Any, keys: tuple, path: Path) -> tuple[list, Any]:
+    """The points of a points file, ``[(name, (x, y))]``, and the CRS it names: a GeoJSON
+    file as the command line reads it (:func:`ompl_field.tours.read_targets_crs`: RFC 7946
+    lon/lat unless a ``crs`` member names another), a CSV ``name,x,y`` (None: no CRS of its
+    own)."""
+    if path.suffix.lower() in (".geojson", ".json"):
+        from ...errors import FieldError
+        from ...tours import read_targets_crs
+
+        try:
+            targets, crs = read_targets_crs(path)
+        except FieldError as exc:
+            raise where.error(keys, str(exc)) from None
+        bad = next((n for n in targets if not SIMPLE_NAME.match(str(n))), None)
+        if bad is not None:
+            raise where.error(keys, f"{path}: point name {bad!r} may use letters, digits, '_', '-' and '.' only")
+        return [(str(n), (float(xy[0]), float(xy[1]))) for n, xy in targets.items()], crs
     try:
         text = read_bounded(path, "points file", lambda m: where.error(keys, m)).decode("utf-8")
         rows = [r for r in csv.reader(text.splitlines()) if r and r[0].strip() and not r[0].lstrip().startswith("#")]
@@ -105,7 +122,7 @@ def read_points(where: Any, keys: tuple, path: Path) -> list:
     dup = first_repeat(n for n, _ in out)
     if dup is not None:
         raise where.error(keys, f"{path}: point name {dup!r} appears twice")
-    return out
+    return out, None
 
 
 def first_repeat(names: Any) -> Optional[str]:
