@@ -72,7 +72,7 @@ class PlannerConfig:
 
 
 def _field() -> tuple[str, ...]:
-    from .registry import FIELD_PLANNERS
+    from .names import FIELD_PLANNERS
 
     return FIELD_PLANNERS
 
@@ -138,7 +138,7 @@ def parse_config(text: Union[str, PlannerConfig], valid: Sequence[str] = (), whe
     letter case or an alias), checked: an unknown planner, parameter or value is one
     FieldError naming it and the accepted ones. ``valid``: the planners allowed (default
     every one); ``where``: what the message names (a flag, a config key)."""
-    from .registry import canonical_planner
+    from .names import canonical_planner
 
     if isinstance(text, PlannerConfig):
         text = text.name

@@ -7,20 +7,15 @@ from __future__ import annotations
 from typing import Optional, Sequence, Union
 
 import ompl.base as ob
-import ompl.geometric as og
 
 from ..errors import FieldError
 from ..planner import PAPER_BASELINES, EnergyAStar
 from .configs import REFINED, accepted_params, energy_astar_options, parse_config, set_ompl_params, split_configs
+from .names import ALIASES, FIELD_PLANNERS, OMPL_PLANNERS, canonical_planner, planner_names
 
 __all__ = ["OMPL_PLANNERS", "FIELD_PLANNERS", "PROXY_PLANNERS", "DEFAULT_PLANNERS", "PLAN_PLANNERS", "ALIASES",
            "planner_names", "canonical_planner", "planner_rows", "check_planners", "make_planner", "base_planner"]
 
-#: Every geometric planner the ompl wheel binds, by class name.
-OMPL_PLANNERS = {n: getattr(og, n) for n in sorted(dir(og))
-                 if isinstance(getattr(og, n), type) and issubclass(getattr(og, n), ob.Planner)}
-#: ompl-field's planners: EnergyAStar and the paper's configurations (PAPER_BASELINES, Fig. 9, Table 4).
-FIELD_PLANNERS = ("EnergyAStar",) + tuple(n for n in PAPER_BASELINES if n != "energy-astar")
 #: Planners that run in the proxy experiment (see :mod:`ompl_field.benchmark.proxy`), with the reason.
 PROXY_PLANNERS = {n: "PRM's solution thread deadlocks with Python objectives on the ompl 2.0.1 wheel; "
                      "planned with OMPL's path-length objective and scored for energy afterwards"
@@ -34,27 +29,6 @@ DEFAULT_PLANNERS = ("EnergyAStar", REFINED, "RRTstar", "InformedRRTstar", "BITst
 #: The planners ``plan`` (and ``demo``) run: the lattice planners, which return the optimum
 #: of their objective on the lattice; ``bench`` runs every planner of :func:`planner_names`.
 PLAN_PLANNERS = FIELD_PLANNERS
-#: Other names of a planner, accepted by every command: ``energy-astar`` (the name of
-#: EnergyAStar's configuration in PAPER_BASELINES); any name in any letter case is accepted too.
-ALIASES = {"energy-astar": "EnergyAStar"}
-
-
-def planner_names() -> list:
-    """Every planner's canonical name: ompl-field's, then the ompl wheel's."""
-    return list(FIELD_PLANNERS) + list(OMPL_PLANNERS)
-
-
-def canonical_planner(name: str, valid: Sequence[str] = (), what: str = "planner") -> str:
-    """The canonical name of planner ``name`` (an alias, any letter case); FieldError listing
-    the valid names when it is none of ``valid`` (default: every planner)."""
-    valid = list(valid) or planner_names()
-    by_key = {n.lower(): n for n in planner_names()}
-    by_key.update({a.lower(): n for a, n in ALIASES.items()})
-    n = by_key.get(str(name).strip().lower())
-    if n is None or n not in valid:
-        raise FieldError(f"{what} must be one of {', '.join(valid)} (or an alias: "
-                         f"{', '.join(f'{a}={n}' for a, n in ALIASES.items())}), got {name!r}")
-    return n
 
 
 def planner_rows() -> list:

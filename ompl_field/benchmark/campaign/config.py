@@ -19,7 +19,7 @@ from typing import Any, Optional, Union
 
 from ...errors import FieldError
 from ...inputs import InputLimitError, load_yaml, parse_toml, read_bounded
-from .pairs import MAX_TASKS, SIMPLE_NAME, check_task_count, first_repeat, problem_pairs
+from .pairs import MAX_TASKS, SIMPLE_NAME, check_task_count, first_repeat, problem_pairs, task_seed
 
 __all__ = ["CampaignConfigError", "CampaignConfig", "Problem", "load_config", "parse_config", "task_seed",
            "task_key", "input_fingerprints", "MAX_RUNS", "MAX_TASKS"]
@@ -40,12 +40,6 @@ class CampaignConfigError(FieldError):
 
 def task_key(problem: str, time_limit: float, planner: str, run: int) -> str:
     return f"{problem}/{time_limit:g}s/{planner}/run{run}"
-
-
-def task_seed(base_seed: int, key: str) -> int:
-    """OMPL's seed for the task ``key``: 1 .. 2**32 - 1, from SHA-256 of base seed and key."""
-    h = int.from_bytes(hashlib.sha256(f"{int(base_seed)}|{key}".encode()).digest()[:4], "big")
-    return h or 1
 
 
 @dataclass

@@ -59,7 +59,7 @@ def _warm() -> None:
 
 def serve() -> None:  # pragma: no cover - runs in the server process (tested through execute_task)
     """The server loop on stdin/stdout; ends when stdin closes."""
-    from .worker import load_field, run_task
+    from .task import load_field, run_task
 
     _die_with_parent()
     reply = os.fdopen(os.dup(1), "w")

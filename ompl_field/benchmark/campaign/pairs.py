@@ -4,6 +4,7 @@ before they are made, and the bound on the tasks a campaign expands to."""
 from __future__ import annotations
 
 import csv
+import hashlib
 import math
 import re
 from pathlib import Path
@@ -13,13 +14,19 @@ import numpy as np
 
 from ...inputs import read_bounded
 
-__all__ = ["MAX_TASKS", "SIMPLE_NAME", "problem_pairs", "read_points", "check_task_count", "first_repeat"]
+__all__ = ["MAX_TASKS", "SIMPLE_NAME", "problem_pairs", "read_points", "check_task_count", "first_repeat", "task_seed"]
 
 #: Names of fields, problems and points: letters, digits, '_', '-' and '.'.
 SIMPLE_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 
 #: Most tasks (problems x time limits x planners x runs) a campaign expands to.
 MAX_TASKS = 100_000
+
+
+def task_seed(base_seed: int, key: str) -> int:
+    """OMPL's seed for the task ``key``: 1 .. 2**32 - 1, from SHA-256 of base seed and key."""
+    h = int.from_bytes(hashlib.sha256(f"{int(base_seed)}|{key}".encode()).digest()[:4], "big")
+    return h or 1
 
 
 def problem_pairs(where: Any, keys: tuple, p: dict, base: Path, seed: int, pname: str,
@@ -50,8 +57,6 @@ def problem_pairs(where: Any, keys: tuple, p: dict, base: Path, seed: int, pname
             if n == "all":
                 idx: Any = range(total)
             else:
-                from .config import task_seed
-
                 rng = np.random.default_rng(task_seed(seed, f"pairs/{pname}"))
                 idx = sorted(rng.choice(total, size=n, replace=False))
             out = []
