@@ -18,7 +18,11 @@ seconds, peak resident set size, CPU seconds. One untimed warm-up run first (num
 on-disk cache, the page cache) unless ``--no-warmup``.
 
     python examples/benchmark_large.py [--size 10000] [--keep DIR] [--vehicle medium]
-                                       [--runs 1] [--no-warmup] [--seed 0]
+                                       [--runs 1] [--no-warmup] [--seed 0] [--obstacle lake]
+
+``--obstacle lake`` makes the route turn: it adds ``lc-lake.tif`` beside ``lc.tif``, the same
+landcover with an elongated lake (water, impassable) across the diagonal at the centre,
+and plans on it (the end points are picked on that landcover).
 
 The turning rule at 1 m is the turning model's bend primitives (``ompl_field.turning``:
 every 45 degree bend followed by a straight run of 0.83 times the minimum turning radius;
@@ -158,6 +162,42 @@ def make(size: int, d: Path, seed: int) -> None:
     tmp_lc.replace(d / "lc.tif")
 
 
+def lake_mask(r0: int, r1: int, size: int):
+    """Rows r0..r1 of the lake of ``--obstacle lake``: an ellipse at the raster's centre whose
+    long axis (semi-axis 30 % of the side) lies along the anti-diagonal and whose short one
+    (2.5 % of the side) along the diagonal, so that it cuts the corner-to-corner line and
+    the route must go round one of its ends."""
+    import numpy as np
+
+    h = size / 2.0
+    r = (np.arange(r0, r1) + 0.5 - h)[:, None]
+    c = (np.arange(size) + 0.5 - h)[None, :]
+    along = (r + c) / math.sqrt(2.0)   # along the diagonal
+    across = (c - r) / math.sqrt(2.0)  # along the anti-diagonal
+    return (along / (0.025 * size)) ** 2 + (across / (0.30 * size)) ** 2 <= 1.0
+
+
+def make_lake(d: Path, size: int) -> Path:
+    """``lc-lake.tif`` in ``d``: ``lc.tif`` with the cells of :func:`lake_mask` water (6,
+    impassable), strip by strip (reused when already there)."""
+    import rasterio
+
+    out = d / "lc-lake.tif"
+    if out.exists():
+        return out
+    tmp = d / "lc-lake.tif.part"
+    with rasterio.open(d / "lc.tif") as src:
+        prof = src.profile
+        with rasterio.open(tmp, "w", **prof) as dst:
+            for r0 in range(0, size, STRIP):
+                r1 = min(size, r0 + STRIP)
+                lc = src.read(1, window=((r0, r1), (0, size)))
+                lc[lake_mask(r0, r1, size)] = 6
+                dst.write(lc, 1, window=((r0, r1), (0, size)))
+    tmp.replace(out)
+    return out
+
+
 def tile_size(dem: Path) -> int:
     import rasterio
 
@@ -187,6 +227,7 @@ def outcome(rec: dict, out: Path, err: Path) -> dict:
         o = json.loads(out.read_text())
         res.update(status="ok", energy_j=o.get("energy_j"), planner_seconds=o.get("seconds"),
                    length_m=o.get("length_m"), turn_violations=o.get("turn_violations"),
+                   tightest_turn_m=o.get("tightest_turn_m"),
                    slope_violations=o.get("slope_violations"))
     elif rec["rc"] == 2 and last and "of memory to plan on" in last:
         res.update(status="refused", refusal=last)
@@ -206,6 +247,9 @@ def main() -> int:
     ap.add_argument("--vehicle", default="medium", help="vehicle preset (default medium)")
     ap.add_argument("--runs", type=int, default=1, help="timed runs (default 1)")
     ap.add_argument("--no-warmup", action="store_true", help="skip the untimed warm-up run")
+    ap.add_argument("--obstacle", choices=("none", "lake"), default="none",
+                    help="lake: water (impassable) across the diagonal, an ellipse of 60 %% x 5 %% of the side "
+                         "at the centre, so that the route must turn round one end of it (default none)")
     ap.add_argument("--time", default="inf", help="the plan's --time limit (default inf: the search's own time)")
     args = ap.parse_args()
     if args.size < 16 or args.runs < 1:
@@ -223,6 +267,8 @@ def main() -> int:
             make(args.size, d, args.seed)
             emit({"bench": "large-lidar-make", "size": args.size, "seconds": round(time.perf_counter() - t, 2),
                   "dem_mb": round(dem.stat().st_size / 2**20, 1), "lc_mb": round(lc.stat().st_size / 2**20, 1)})
+        if args.obstacle == "lake":
+            lc = make_lake(d, args.size)
         a, b = pick_points(dem, lc, load_friction("paper"), near=0.05)
         import ompl_field as of
 
@@ -239,13 +285,14 @@ def main() -> int:
             res = outcome(rec, out, err)
             peak_gb = rec["peak_rss_mb"] / 1024.0
             emit({"bench": "large-lidar", "size": args.size, "cells": args.size ** 2, "cell_size_m": CELL,
-                  "run": i + 1, "vehicle": args.vehicle, "start": list(a), "goal": list(b),
+                  "run": i + 1, "obstacle": args.obstacle, "vehicle": args.vehicle,
+                  "min_turning_radius_m": of.vehicle(args.vehicle).min_turning_radius_m, "start": list(a), "goal": list(b),
                   "turns_allowed_deg": turns,
                   "wall_s": round(rec["wall_s"], 3), "peak_rss_gb": round(peak_gb, 3),
                   "cpu_s": round(rec["user_s"] + rec["sys_s"], 2), **res, "target": TARGET,
                   "meets_target": res["status"] == "ok" and rec["wall_s"] <= TARGET["wall_s"]
                   and peak_gb <= TARGET["peak_rss_gb"],
-                  "command": "ompl-field plan --dem dem.tif --landcover lc.tif --start X,Y --goal X,Y "
+                  "command": f"ompl-field plan --dem dem.tif --landcover {lc.name} --start X,Y --goal X,Y "
                              f"--vehicle {args.vehicle} --time {args.time} --json"})
     return 0
 

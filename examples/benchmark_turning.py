@@ -11,7 +11,8 @@ and the search's time on fine cells. JSON lines on stdout.
     BIT* on ``DubinsStateSpace(r_min)`` (``make_setup(..., space="dubins")``), three
     queries on the demo's 900 m turning window at 1 m and 2 m; every route scored by the
     same validators (``ompl_field.benchmark.scoring``).
-(c) ``window``: EnergyAStar's warm solve time on that window at 1 m (810,000 cells).
+(c) ``window``: EnergyAStar's warm solve time on that window at 1 m (810,000 cells), and
+    the search without headings (``turning=False``) in turn with it, in the same process.
 
     python examples/benchmark_turning.py [--parts turns dubins window] [--time 10] [--vehicle medium]
 """
@@ -101,20 +102,35 @@ def part_dubins(vehicle: str, limit: float) -> None:
                           else route.tightest_turn_m))
 
 
-def part_window(vehicle: str) -> None:
+def part_window(vehicle: str, rounds: int = 6) -> None:
+    """EnergyAStar on the window at 1 m with the turning model and without headings
+    (``turning=False``), in turn, ``rounds`` times each; the first round of each is cold
+    (numba's compile or its on-disk cache), the rest are warm. The ratio is taken round by
+    round, so that a drift of the machine's speed does not move it."""
     field, pts = of.datasets.demo_turning_window(1.0)
-    times = []
-    for i in range(4):
-        ss = of.make_setup(field, vehicle, start=pts["S"], goal=pts["T"])
-        p = of.EnergyAStar(ss.getSpaceInformation())
-        ss.setPlanner(p)
-        t0 = time.perf_counter()
-        ss.solve(120.0)
-        times.append(time.perf_counter() - t0)
+    times: dict[bool, list[float]] = {True: [], False: []}
+    last = {}
+    for i in range(rounds):
+        for turning in (True, False):
+            ss = of.make_setup(field, vehicle, start=pts["S"], goal=pts["T"])
+            p = of.EnergyAStar(ss.getSpaceInformation(), turning=turning)
+            ss.setPlanner(p)
+            t0 = time.perf_counter()
+            ss.solve(120.0)
+            times[turning].append(time.perf_counter() - t0)
+            last[turning] = (ss, p)
+    ss, p = last[True]
     route = of.Route.from_setup(ss)
+    flat = of.Route.from_setup(last[False][0])
+    warm, warm_flat = times[True][1:], times[False][1:]
+    ratios = sorted(a / b for a, b in zip(warm, warm_flat))
     emit(dict(bench="window", cell_m=1.0, cells=field.shape[0] * field.shape[1], vehicle=vehicle,
-              cold_s=times[0], warm_s=sorted(times[1:]), warm_best_s=min(times[1:]), energy_j=route.energy_j,
+              cold_s=times[True][0], warm_s=sorted(warm), warm_median_s=float(np.median(warm)),
+              warm_best_s=min(warm), no_headings_warm_s=sorted(warm_flat),
+              no_headings_warm_median_s=float(np.median(warm_flat)), ratio_median=float(np.median(ratios)),
+              target_s=1.0, energy_j=route.energy_j, no_headings_energy_j=flat.energy_j,
               length_m=route.length_m, tightest_turn_m=route.tightest_turn_m, turn_violations=route.turn_violations,
+              min_turning_radius_m=of.vehicle(vehicle).min_turning_radius_m,
               expansions=p.last_result.expansions, extra={k: v for k, v in p.last_result.extra.items()
                                                          if isinstance(v, (int, float, str, tuple))}))
 
