@@ -606,6 +606,31 @@ CACHE_LINE = 64
 LAZY_ZEROS_MIN_BYTES = 1 << 20
 
 
+#: Stores smaller than this are not checked against the memory available (the check reads
+#: /proc/meminfo; small stores always fit once the grid itself was admitted).
+STORE_CHECK_MIN_BYTES = 64 << 20
+
+
+def _check_store_fits(n_slots: int, parent_bytes: int, cover_cells: int) -> None:
+    """MemoryError, before anything is allocated, when a dense store of ``n_slots`` states
+    (a cost and a parent each, and the per-cell cover mask) could not fit in the memory
+    available if the search reached every state (its pages are mapped lazily)."""
+    _check_alloc(int(n_slots) * (8 + int(parent_bytes)) + int(cover_cells) * 4, f"{n_slots} (cell, heading) states")
+
+
+def _check_alloc(need: int, what: str) -> None:
+    """MemoryError when ``need`` more bytes for a search's store (``what``) exceed the memory
+    available: a search over (cell, heading) on a large fine grid (the turning model's 16
+    primitives a cell at 1 m) would otherwise grow until the kernel's OOM killer ends the
+    process, instead of a one-line refusal."""
+    if need < STORE_CHECK_MIN_BYTES:
+        return
+    avail = M.available_memory_bytes()
+    if need > avail:
+        raise MemoryError(f"the search's store of {what} needs {M.format_bytes(need)} more, "
+                          f"{M.format_bytes(avail)} is available")
+
+
 class _Store:
     """The kernel's per-state arrays: dense (indexed by state) or a sparse open-addressing
     table (memory for the states reached only), ``g`` (float64 costs in the kernel's stored
@@ -628,9 +653,11 @@ class _Store:
         else:
             self.keys = None
             n_slots = n_states
+        ptype = np.int64 if (sparse or n_states >= 2**31 - 1) else np.int32
+        if not sparse:
+            _check_store_fits(n_slots, np.dtype(ptype).itemsize if track else 0, cover_cells)
         # costs in the kernel's stored form (K.INF_BITS): zeros = not reached
         self.g = lazy_zeros(n_slots, np.int64, small_pages)
-        ptype = np.int64 if (sparse or n_states >= 2**31 - 1) else np.int32
         # parents + 1 (0: none)
         self.parent: Optional[np.ndarray] = lazy_zeros(n_slots, ptype, small_pages) if track else None
         self.cal: Optional[np.ndarray] = None
@@ -682,6 +709,7 @@ class _Store:
 
     def grow_heap(self) -> None:
         """Double the heap keeping its first ``counters[0]`` entries."""
+        _check_alloc(2 * self.heap.nbytes, f"a heap of {2 * self.heap.shape[0] // self.entry_floats} entries")
         a = np.empty(2 * self.heap.shape[0])
         m = self.entry_floats * int(self.counters[0])
         a[:m] = self.heap[:m]
@@ -690,6 +718,7 @@ class _Store:
     def grow_pool(self) -> None:
         """Double the calendar queue's pool."""
         assert self.pool is not None
+        _check_alloc(2 * self.pool.nbytes, "the calendar queue's pool")
         a = np.zeros(2 * self.pool.shape[0])
         a[:self.pool.shape[0]] = self.pool
         self.pool = a
@@ -698,6 +727,7 @@ class _Store:
         """Double the sparse table."""
         assert self.keys is not None
         cap = 2 * self.keys.shape[0]
+        _check_alloc(cap * (24 if self.parent is not None else 16), f"{cap} (cell, heading) states")
         keys, g = np.full(cap, -1, dtype=np.int64), np.zeros(cap, dtype=np.int64)
         parent = np.zeros(cap, dtype=np.int64) if self.parent is not None else None
         K.rehash(self.keys, self.g, self.parent, keys, g, parent)

@@ -9,6 +9,7 @@ Regression tests of issue 25, item 6: ``ulimit -v 800000`` was ignored (ENOMEM i
 from __future__ import annotations
 
 import resource
+import subprocess
 import sys
 
 import numpy as np
@@ -226,3 +227,30 @@ def test_campaign_workers_are_refused_when_their_queries_cannot_fit(tmp_path, mo
     with pytest.raises(of.FieldError, match=r"3 campaign workers at once, each planning on its 40x40 grid, need about "
                                             r".* but only .* is available; 1 worker at once would fit \(--workers 1\)"):
         run_campaign(cfg, workers=3)
+
+
+STORE_GUARD = ("import sys, ompl_field.memory as M, ompl_field.search as S; S.STORE_CHECK_MIN_BYTES = 0; "
+               "M.available_memory_bytes = lambda: 200 << 10; from ompl_field.cli import entry; "
+               "sys.argv[0] = 'ompl-field'; entry(sys.argv[1:])")
+
+
+def test_a_heading_search_that_outgrows_the_memory_is_one_line(tmp_path):
+    """The search over (cell, heading) maps its stores lazily and doubles its sparse table as
+    it goes: with the turning model's 16 primitives a cell at 1 m, a 10000² query that must
+    turn grew to 22.6 GB and was ended by the kernel's OOM killer (examples/benchmark_large.py
+    --obstacle lake). Each growth is now checked against the memory available first; here
+    the memory available is made 200 KiB (the grid itself fits in it), and a 2 m hairpin
+    that needs the heading search is one line, exit 2 (before: planned, exit 0)."""
+    n = 60
+    z, lc = np.zeros((n, n)), np.full((n, n), 2)
+    lc[n // 3, : n - n // 4] = 6
+    lc[2 * n // 3, n // 4:] = 6
+    f = of.FieldModel.from_arrays(z, lc, 2.0, crs="EPSG:32616")
+    f.to_geotiffs(tmp_path / "d.tif", tmp_path / "l.tif")
+    a, b = f.cell_to_world(5, 5), f.cell_to_world(n - 5, n - 5)
+    p = subprocess.run([sys.executable, "-c", STORE_GUARD, "plan", "--dem", str(tmp_path / "d.tif"), "--landcover",
+                        str(tmp_path / "l.tif"), "--start", f"{a[0]},{a[1]}", "--goal", f"{b[0]},{b[1]}"],
+                       capture_output=True, text=True, timeout=300)
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1, p.stderr
+    assert lines[0].startswith("ompl-field: error: out of memory") and "(cell, heading) states" in lines[0]
