@@ -27,6 +27,7 @@ from typing import Any, Optional
 
 import numpy as np
 
+from .outputs import current_umask
 from .terrain import FieldModel, deferred_value
 
 __all__ = ["FORMAT", "usable_dir", "save_field", "load_field"]
@@ -68,19 +69,6 @@ def usable_dir(d: Path) -> bool:
                         stat.S_IMODE(st.st_mode))
         return False
     return True
-
-
-def _umask() -> int:
-    try:  # Linux: read it without changing it (os.umask would, for every thread)
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError, IndexError):
-        pass
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
 
 
 def _kept_json(value: Any) -> Any:
@@ -130,7 +118,7 @@ def save_field(path: Path, field: FieldModel, points: dict) -> None:
     try:
         with os.fdopen(fd, "wb") as fh:
             np.savez(fh, **arrays)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600: the file follows the umask
+        os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp makes 0600: the file follows the umask
         os.replace(tmp, path)
     except BaseException:
         try:

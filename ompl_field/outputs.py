@@ -152,7 +152,8 @@ def _remove(tmp: Path) -> None:
     _forget(tmp)
 
 
-def _umask() -> int:
+def current_umask() -> int:
+    """The process's umask, read without changing it where Linux allows."""
     try:  # Linux: read it without changing it (os.umask would, for every thread)
         with open("/proc/self/status") as fh:
             for line in fh:
@@ -256,7 +257,7 @@ class OutputSet:
             reason = why_not_replaceable(dest)
             if reason:
                 raise FieldError(f"cannot write {dest}: {reason}")
-        mode = 0o666 & ~_umask()  # mkstemp makes 0600; outputs follow the umask
+        mode = 0o666 & ~current_umask()  # mkstemp makes 0600; outputs follow the umask
         locks = _lock_all(list(self.staged))
         try:
             with _settling():  # an interrupt waits until every file is in place (or restored)
