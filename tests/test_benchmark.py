@@ -251,3 +251,34 @@ def test_bit_star_progress_is_recorded_though_it_logs_its_best_cost_as_double(sm
                         log=tmp_path / "p.log", db=tmp_path / "p.db")
     assert "best cost DOUBLE" in (tmp_path / "p.log").read_text()
     assert len(res.progress.get("BITstar", [])) == 1 and res.progress["BITstar"][0]
+
+
+def test_in_process_conversion_equals_the_statistics_script_and_restores_its_sqlite(small, tmp_path):
+    # the campaign's tasks convert their log in process, without disk syncs (a temporary
+    # renamed into place): the same tables and rows as the wheel's script makes
+    import ompl._benchmark_statistics as stats
+
+    from ompl_field.benchmark.sqlite import to_sqlite
+
+    f, a, b = small
+    res = run_benchmark(of.make_setup(f, "medium", a, b), ["RRTstar"], time_limit=0.1, runs=2, seed=3,
+                        log=tmp_path / "s.log", db=tmp_path / "s.db")
+    to_sqlite(res.logs, tmp_path / "p.db", records=res.runs, in_process=True)
+    assert stats.sqlite3 is sqlite3  # the module's own sqlite3 again
+
+    def dump(p):
+        con = sqlite3.connect(p)
+        try:
+            assert con.execute("PRAGMA journal_mode").fetchone()[0] == "delete"  # nothing persisted
+            names = [n for (n,) in con.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'view') "
+                                               "ORDER BY name")]
+            return {n: con.execute(f'SELECT * FROM "{n}"').fetchall() for n in names}
+        finally:
+            con.close()
+
+    script, inproc = dump(res.db), dump(tmp_path / "p.db")
+    assert set(script) == set(inproc) and len(script["runs"]) == 2
+    assert script == inproc
+    with pytest.raises(Exception):
+        to_sqlite([tmp_path / "missing.log"], tmp_path / "q.db", in_process=True)
+    assert stats.sqlite3 is sqlite3 and not (tmp_path / "q.db").exists()

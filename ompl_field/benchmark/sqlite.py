@@ -4,12 +4,15 @@ figures added to its ``runs`` table."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 import sqlite3
 import subprocess
 import sys
+import types
 from pathlib import Path
-from typing import Optional, Sequence, Union
+from typing import Any, Iterator, Optional, Sequence, Union
 
 import ompl.tools as ot
 
@@ -82,10 +85,7 @@ def to_sqlite(logs: Sequence[Union[str, Path]], db: Union[str, Path], records: O
     with atomic_write(db) as tmp:
         tmp.unlink()  # the statistics script creates the file
         if in_process:
-            import contextlib
-            import io
-
-            with contextlib.redirect_stdout(io.StringIO()):
+            with contextlib.redirect_stdout(io.StringIO()), _unsynced(ot.readBenchmarkLog, ot.computeViews):
                 ot.readBenchmarkLog(str(tmp), [str(staged_path(p)) for p in logs], False)
                 ot.computeViews(str(tmp), False)
             if records:
@@ -108,6 +108,32 @@ def to_sqlite(logs: Sequence[Union[str, Path]], db: Union[str, Path], records: O
         if records:
             add_field_columns(tmp, records)
     return str(db)
+
+
+def _unsynced_connect(*args: Any, **kwargs: Any) -> sqlite3.Connection:
+    con = sqlite3.connect(*args, **kwargs)
+    con.execute("PRAGMA synchronous = OFF")
+    con.execute("PRAGMA journal_mode = MEMORY")
+    return con
+
+
+@contextlib.contextmanager
+def _unsynced(*functions: Any) -> Iterator[None]:
+    """While the block runs, the ``sqlite3`` that ``functions`` (OMPL's statistics code, one
+    module) open databases with opens them without syncs or a journal file: they write a
+    temporary that is renamed into place once complete, so a crash loses nothing of the
+    user's, and each of the schema's statements would otherwise wait for its own disk sync
+    (the bulk of a short campaign task's time)."""
+    module_globals = functions[0].__globals__
+    assert all(f.__globals__ is module_globals for f in functions)
+    original = module_globals["sqlite3"]
+    shim = types.SimpleNamespace(**{k: getattr(sqlite3, k) for k in dir(sqlite3) if not k.startswith("__")})
+    shim.connect = _unsynced_connect
+    module_globals["sqlite3"] = shim
+    try:
+        yield
+    finally:
+        module_globals["sqlite3"] = original
 
 
 def add_field_columns(db: Path, records: list) -> None:
