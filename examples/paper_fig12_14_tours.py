@@ -57,9 +57,9 @@ def turning_case(cell_size, out):
     routes = []
     for v in VEHICLES:
         cfgs = [("energy-astar", PAPER_BASELINES["energy-astar"]),
-                ("energy-astar, no turning rule", dict(PAPER_BASELINES["energy-astar"], turning=False)),
+                ("energy-astar, no turning rule", PAPER_BASELINES["energy-astar"].replace(turning=False)),
                 ("paper-astar", PAPER_BASELINES["paper-astar"]),
-                ("paper-astar, bend=move", dict(PAPER_BASELINES["paper-astar"], bend="move"))]
+                ("paper-astar, bend=move", PAPER_BASELINES["paper-astar"].replace(bend="move"))]
         rows = {}
         for name, cfg in cfgs:
             try:

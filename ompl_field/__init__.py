@@ -57,7 +57,7 @@ _logging.getLogger("ompl_field").addHandler(_logging.NullHandler())
 _LAZY = {
     "datasets": "", "progress": "",
     "OBJECTIVES": ".physics", "Physics": ".physics",
-    "EnergyAStar": ".planner", "PAPER_BASELINES": ".planner",
+    "EnergyAStar": ".planner", "PAPER_BASELINES": ".planner", "PlannerSettings": ".planner",
     "FieldProblem": ".problem", "make_setup": ".problem", "problem_of": ".problem",
     "Route": ".route",
     "FieldModel": ".terrain",
@@ -67,7 +67,7 @@ _LAZY = {
 
 __all__ = [
     "FieldModel", "Vehicle", "vehicle", "VEHICLES", "Physics", "OBJECTIVES", "make_setup", "FieldProblem",
-    "problem_of", "EnergyAStar", "PAPER_BASELINES", "Route", "datasets", "progress",
+    "problem_of", "EnergyAStar", "PlannerSettings", "PAPER_BASELINES", "Route", "datasets", "progress",
     "FieldError", "RasterError", "FrictionError", "OutOfBoundsError", "ImpassablePointError", "VehicleError",
     "NoRouteError", "TourError", "plan_tour", "Tour", "leg_matrix", "LegMatrix", "__version__",
 ]
@@ -104,7 +104,7 @@ if TYPE_CHECKING:  # what the lazy names are, for type checkers and IDEs
     __version__: str
     from . import datasets, progress
     from .physics import OBJECTIVES, Physics
-    from .planner import PAPER_BASELINES, EnergyAStar
+    from .planner import PAPER_BASELINES, EnergyAStar, PlannerSettings
     from .problem import FieldProblem, make_setup, problem_of
     from .route import Route
     from .terrain import FieldModel

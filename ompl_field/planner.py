@@ -20,19 +20,20 @@ from __future__ import annotations
 import logging
 import math
 import time
-from typing import TYPE_CHECKING, Any, Optional, Sequence, Union
+from typing import TYPE_CHECKING, Any, Mapping, Optional, Sequence, Union
 
 import numpy as np
 import ompl.base as ob
 import ompl.geometric as og
 
 from .errors import FieldError
-from ._paper_search import BENDS, field_cell_search
+from ._paper_search import field_cell_search
 from .lattice import lattice_yaw, move_set, wrap_yaw
+from .params import ParamSet
+from .planner_settings import COSTS, PAPER_BASELINES, SEARCHES, PlannerSettings, as_settings, declare_params
 from .turning import BEND_RUN_FACTOR
-from .objective_kinds import OBJECTIVES, objective_kind
 from .problem import problem_of
-from .search import MOVE_SETS, SearchResult, field_search
+from .search import SearchResult, field_search
 
 if TYPE_CHECKING:
     from .refine import RefineResult
@@ -40,45 +41,14 @@ if TYPE_CHECKING:
     from .terrain import FieldModel
     from .vehicles import Vehicle
 
-__all__ = ["EnergyAStar", "PAPER_BASELINES", "PLAN_REFINE_TIME", "SEARCHES", "COSTS", "plan_configs"]
+__all__ = ["EnergyAStar", "PlannerSettings", "PAPER_BASELINES", "PLAN_REFINE_TIME", "SEARCHES", "COSTS",
+           "plan_configs"]
 
 log = logging.getLogger("ompl_field")
 
-#: Where the heading search takes its move costs (:func:`ompl_field.search.field_search`):
-#: computed in the kernel from the field (``field``) or a stored lattice (``lattice``).
-COSTS = ("field", "lattice")
-
-#: The paper's experiments as named configurations of EnergyAStar, and ours: traditional
-#: A* in the plane (eq. 1-3, Fig. 9a) and in the 3-D model (Fig. 10a, Table 4a), the
-#: improved A* without terrain (Fig. 9b), without landcover (Fig. 10b, Table 4b) and
-#: complete (Fig. 9c, 10c, Table 4c). These are the paper's cell search as written
-#: (``search="cell"``, :mod:`ompl_field._paper_search`: one G and one parent per cell, the
-#: bend checked against the parent, eq. 5's heuristic ``H = Cost * D``; traditional A*:
-#: ``H = D``, eq. 3, no turning rule). ``paper-astar-heading`` is eq. 5 on our (cell,
-#: heading) lattice, a stronger cousin of the paper's search; ``energy-astar`` is ours
-#: (admissible heuristic, optimal). ``constraints=False`` avoids only impassable cells (no
-#: slope limits).
-PAPER_BASELINES: dict[str, dict[str, Any]] = {
-    "traditional-astar": dict(objective="planar", heuristic="distance", turning=False, constraints=False,
-                              search="cell"),
-    "traditional-astar-3d": dict(objective="surface", heuristic="distance", turning=False, constraints=False,
-                                 search="cell"),
-    "paper-astar-no-terrain": dict(objective="energy-no-terrain", heuristic="paper", turning=True, search="cell"),
-    "paper-astar-no-landcover": dict(objective="energy-no-landcover", heuristic="paper", turning=True,
-                                     search="cell"),
-    "paper-astar": dict(objective="energy", heuristic="paper", turning=True, search="cell"),
-    "paper-astar-heading": dict(objective="energy", heuristic="paper", turning=True, search="heading"),
-    "energy-astar": dict(objective="energy", heuristic="admissible", turning=True),
-}
-
 #: Seconds the refinement of ``plan`` (and of ``tour`` legs, ``demo`` routes, bench's
-#: ``EnergyAStar[refine=...]`` default) may spend: on the demo at 30 and 90 m it converges within them.
+#: ``EnergyAStar[refine=...]`` default) may spend at most.
 PLAN_REFINE_TIME = 0.25
-
-#: Searches EnergyAStar can run: ``heading`` (ours, :func:`ompl_field.search.lattice_search`
-#: over (cell, arrival heading)) and ``cell`` (the paper's, :func:`ompl_field._paper_search.paper_search`).
-SEARCHES = ("heading", "cell")
-
 
 def turning_blocks(table: np.ndarray, moves: int, cell_size: float) -> str:
     """Why a route exists without the turning rule but not with it, in one clause: the
@@ -108,6 +78,10 @@ class EnergyAStar(ob.Planner):
     Parameters
     ----------
     si : the SpaceInformation of a setup from ``make_setup``.
+    settings : a :class:`PlannerSettings` (default: its defaults); each of its fields below
+        may also be given as a keyword argument, over ``settings``. They are validated
+        together when the planner is made (FieldError naming the parameter and the value).
+    name : the planner's name (default ``EnergyAStar``).
     objective : one of ``energy``, ``energy-no-landcover``, ``planar``, ``surface``;
         default: the setup's objective.
     heuristic : ``admissible`` (optimal) or ``paper`` (eq. 5, a baseline); with
@@ -149,6 +123,13 @@ class EnergyAStar(ob.Planner):
     refine_time : seconds the refinement may spend at most (it also stops when the
         termination condition says so); ``refine_method``: ``numpy`` (default) or
         ``ompl`` (``og.PathSimplifier``, checked the same way; slower for less).
+
+    The settings are the planner's OMPL parameters too: ``params()`` lists them
+    (``getParamNames()``, ``getParams()``: name -> value text) and sets them
+    (``params().setParam("moves", "16")``), as OMPL's planners declare theirs; ``refine``
+    there is the seconds of refinement (0: none). A benchmark log written by
+    :func:`ompl_field.benchmark.run_benchmark` records them among the planner's common
+    properties.
 
     What is optimal: the search's route is optimal over the move set (the lattice of
     8-direction cell-to-cell moves under the turn table); the refined route is no longer
@@ -197,66 +178,45 @@ class EnergyAStar(ob.Planner):
     True
     """
 
-    def __init__(self, si: ob.SpaceInformation, objective: Optional[str] = None,
-                 heuristic: str = "admissible", turning: bool = True, constraints: bool = True,
-                 chunk: int = 100_000, name: Optional[str] = None, relax: bool = True,
-                 reuse_lattice: bool = True, search: str = "heading", bend: str = "cell",
-                 costs: str = "field", refine: bool = False, refine_time: float = 1.0,
-                 refine_method: str = "numpy", moves: int = 8) -> None:
-        if moves not in MOVE_SETS:
-            raise FieldError(f"moves must be one of {', '.join(map(str, MOVE_SETS))}, got {moves!r}")
-        if moves != 8 and search == "cell":
-            raise FieldError("the paper's cell search (search='cell') runs on the 8 paper moves only")
-        if search not in SEARCHES:
-            raise FieldError(f"search must be one of {', '.join(SEARCHES)}, got {search!r}")
-        if costs not in COSTS:
-            raise FieldError(f"costs must be one of {', '.join(COSTS)}, got {costs!r}")
-        if bend not in BENDS:
-            raise FieldError(f"bend must be one of {', '.join(BENDS)}, got {bend!r}")
-        heuristics = ("admissible", "paper", "distance") if search == "cell" else ("admissible", "paper")
-        if heuristic not in heuristics:
-            raise FieldError(f"heuristic must be one of {', '.join(map(repr, heuristics))} with search={search!r}, "
-                             f"got {heuristic!r}")
-        if objective is not None and objective not in OBJECTIVES:
-            raise FieldError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
-        if not (isinstance(chunk, int) and chunk > 0):
-            raise FieldError(f"chunk must be a positive integer, got {chunk!r}")
-        from .refine import METHODS as _REFINE_METHODS
-
-        if refine_method not in _REFINE_METHODS:
-            raise FieldError(f"refine_method must be one of {', '.join(_REFINE_METHODS)}, got {refine_method!r}")
-        if not (isinstance(refine_time, (int, float)) and refine_time >= 0 and not math.isnan(refine_time)):
-            raise FieldError(f"refine_time must be a non-negative number of seconds, got {refine_time!r}")
+    def __init__(self, si: ob.SpaceInformation, settings: Optional[PlannerSettings] = None,
+                 name: Optional[str] = None, **options: Any) -> None:
+        """``settings`` (default :class:`PlannerSettings`'s) with ``options``, any of its
+        fields as keyword arguments (``EnergyAStar(si, moves=16, refine=True)``)."""
+        config = as_settings(settings, **options)
         problem = problem_of(si)
         super().__init__(si, name or "EnergyAStar")
         self.problem = problem
         self.si_ = si
-        self.objective = objective or self.problem.objective
-        if heuristic == "distance" and objective_kind(self.objective).unit != "m":
-            raise FieldError(f"heuristic 'distance' (eq. 3, metres) needs the planar or surface objective, "
-                             f"got {self.objective!r}")
-        self.heuristic = heuristic
-        self.search = search
-        self.bend = bend
-        self.turning = bool(turning)
-        self.constraints = bool(constraints)
-        self.chunk = chunk
-        self.relax = bool(relax)
-        self.reuse_lattice = bool(reuse_lattice)
-        self.costs = costs
-        self.moves = int(moves)
-        self.refine = bool(refine)
-        self.refine_time = float(refine_time)
-        self.refine_method = refine_method
+        self._settings = config.replace(objective=config.objective or problem.objective)
+        self._params = declare_params(self.getName(), lambda: self._settings, self._set_settings)
         self._reset()
+
+    @property
+    def settings(self) -> PlannerSettings:
+        """The planner's settings; assign new ones (or set them through :meth:`params`)
+        between solves."""
+        return self._settings
+
+    @settings.setter
+    def settings(self, value: PlannerSettings) -> None:
+        self._set_settings(as_settings(value))
+
+    def _set_settings(self, value: PlannerSettings) -> None:
+        self._settings = value.replace(objective=value.objective or self.problem.objective)
+
+    def params(self) -> ParamSet:
+        """The planner's parameters as OMPL's planners declare theirs: every setting by name
+        (``refine`` in seconds, 0: none), its value as text; ``params().setParam("moves",
+        "16")`` changes the setting (see :mod:`ompl_field.params`)."""
+        return self._params
 
     @classmethod
     def baseline(cls, si: ob.SpaceInformation, name: str, **options: Any) -> "EnergyAStar":
         """One of :data:`PAPER_BASELINES` by name; ``options``: further EnergyAStar
-        arguments (e.g. ``reuse_lattice``)."""
+        settings (e.g. ``reuse_lattice``)."""
         if name not in PAPER_BASELINES:
             raise FieldError(f"unknown baseline {name!r}; choose one of {', '.join(PAPER_BASELINES)}")
-        return cls(si, name=name, **PAPER_BASELINES[name], **options)
+        return cls(si, PAPER_BASELINES[name], name=name, **options)
 
     def _reset(self) -> None:
         """Forget everything about the last problem solved (not the options)."""
@@ -291,7 +251,9 @@ class EnergyAStar(ob.Planner):
 
     def solve(self, ptc: ob.PlannerTerminationCondition) -> ob.PlannerStatus:
         self._reset()
+        cfg = self._settings
         prob = self.problem
+        objective = cfg.objective or prob.objective
         field = prob.field
         pdef = self.getProblemDefinition()
         pis = self.getPlannerInputStates()
@@ -315,29 +277,29 @@ class EnergyAStar(ob.Planner):
             return self._status(ob.PlannerStatus.INVALID_GOAL, f"goal ({gx:.6g}, {gy:.6g}) is not passable")
         goal_cell = (int(row[0]), int(col[0]))
         stop = lambda: bool(ptc())  # noqa: E731
-        if self.search == "cell":  # the paper's search as written
-            res = field_cell_search(prob.physics, start_cell, goal_cell, objective=self.objective,
-                                    constraints=self.constraints, turning=self.turning, table=prob.turn_rule.table,
-                                    heuristic=self.heuristic, bend=self.bend, should_stop=stop, chunk=self.chunk,
-                                    reuse_lattice=self.reuse_lattice)
+        if cfg.search == "cell":  # the paper's search as written
+            res = field_cell_search(prob.physics, start_cell, goal_cell, objective=objective,
+                                    constraints=cfg.constraints, turning=cfg.turning, table=prob.turn_rule.table,
+                                    heuristic=cfg.heuristic, bend=cfg.bend, should_stop=stop, chunk=cfg.chunk,
+                                    reuse_lattice=cfg.reuse_lattice)
         else:
-            table: Optional[np.ndarray] = prob.turn_rule.table if self.moves == 8 else prob.vehicle.allowed_turns(
-                prob.turn_rule.cell_size, prob.turn_rule.path_width, moves=self.moves)
-            if self.moves == 8 and prob.turn_rule.primitives:
+            table: Optional[np.ndarray] = prob.turn_rule.table if cfg.moves == 8 else prob.vehicle.allowed_turns(
+                prob.turn_rule.cell_size, prob.turn_rule.path_width, moves=cfg.moves)
+            if cfg.moves == 8 and prob.turn_rule.primitives:
                 table = None  # the bend primitives of ompl_field.turning (field_search's default)
-            res = field_search(prob.physics, start_cell, [goal_cell], objective=self.objective,
-                               constraints=self.constraints, turning=self.turning, table=table,
-                               heuristic=self.heuristic, should_stop=stop, chunk=self.chunk,
-                               relax=self.relax, reuse_lattice=self.reuse_lattice, costs=self.costs,
-                               moves=self.moves)
+            res = field_search(prob.physics, start_cell, [goal_cell], objective=objective,
+                               constraints=cfg.constraints, turning=cfg.turning, table=table,
+                               heuristic=cfg.heuristic, should_stop=stop, chunk=cfg.chunk,
+                               relax=cfg.relax, reuse_lattice=cfg.reuse_lattice, costs=cfg.costs,
+                               moves=cfg.moves)
         self.last_result = res
         if res.status == "timeout":
             return self._status(ob.PlannerStatus.TIMEOUT)
         if not np.isfinite(res.costs[0]):
             why = ""
-            if self.turning and res.extra.get("heading_goals", 0) > 0 and self.search != "cell":
+            if cfg.turning and res.extra.get("heading_goals", 0) > 0 and cfg.search != "cell":
                 # the relaxation reached the goal: the turning rule alone blocks it
-                why = "; " + (turning_blocks(table, self.moves, prob.turn_rule.cell_size) if table is not None else
+                why = "; " + (turning_blocks(table, cfg.moves, prob.turn_rule.cell_size) if table is not None else
                               "a route exists without the turning rule, but none whose bends each have the "
                               f"straight run of {BEND_RUN_FACTOR * prob.vehicle.min_turning_radius_m:.3g} m "
                               "between them that the vehicle's minimum turning radius needs")
@@ -347,19 +309,19 @@ class EnergyAStar(ob.Planner):
                 f"to goal ({gx:.6g}, {gy:.6g}){why}")
         rows, cols, heads = res.paths[0]
         xs, ys = field.cell_to_world(rows, cols)
-        if self.moves == 8:
+        if cfg.moves == 8:
             yaws = [lattice_yaw(int(h)) for h in heads]
         else:
-            mux, muy = move_set(self.moves)[2:4]
+            mux, muy = move_set(cfg.moves)[2:4]
             yaws = [wrap_yaw(math.atan2(float(muy[h]), float(mux[h]))) for h in heads]
         self.lattice_path = (np.asarray(xs, float), np.asarray(ys, float))
         self.lattice_cost = float(res.costs[0])
         self.refined_cost = self.lattice_cost
-        if self.refine and prob.space == "lattice" and len(xs) > 2:
+        if cfg.refine and prob.space == "lattice" and len(xs) > 2:
             from .refine import refine_route
 
-            ref = refine_route(prob.physics, xs, ys, prob.turn_rule if self.turning else None, kind=self.objective,
-                               constraints=self.constraints, time_limit=self.refine_time, method=self.refine_method,
+            ref = refine_route(prob.physics, xs, ys, prob.turn_rule if cfg.turning else None, kind=objective,
+                               constraints=cfg.constraints, time_limit=cfg.refine_time, method=cfg.refine_method,
                                si=self.si_, start_xy=prob.start_xy, should_stop=stop)
             self.last_refine = ref
             if ref.refined_energy < ref.lattice_energy:
@@ -380,11 +342,12 @@ class EnergyAStar(ob.Planner):
 
 
 def plan_configs(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[float], goal: Sequence[float],
-                 configs: Sequence[Union[str, tuple[str, dict[str, Any]]]],
+                 configs: Sequence[Union[str, tuple[str, Union[PlannerSettings, Mapping[str, Any]]]]],
                  time_limit: float = 60.0) -> list[tuple[str, Route, float]]:
     """Solve one query with several EnergyAStar configurations, each on its own setup with
-    the configuration's objective. ``configs``: names of :data:`PAPER_BASELINES` or
-    ``(name, dict)`` pairs of EnergyAStar arguments. Returns ``[(name, Route, seconds)]``
+    the configuration's objective (default ``energy``). ``configs``: names of
+    :data:`PAPER_BASELINES` or ``(name, settings)`` pairs, the settings a
+    :class:`PlannerSettings` or a mapping of EnergyAStar keyword arguments. Returns ``[(name, Route, seconds)]``
     (seconds of planning: numba's compilation of the kernels on a first run is left out,
     and given as ``Route.extra["compile_seconds"]``);
     raises NoRouteError when a configuration finds no route, TimeoutError when it runs
@@ -401,9 +364,9 @@ def plan_configs(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequenc
                 raise FieldError(f"unknown configuration {item!r}; choose one of {', '.join(PAPER_BASELINES)}")
             name, cfg = item, PAPER_BASELINES[item]
         else:
-            name, cfg = item
-        ss = make_setup(field, vehicle, start, goal, objective=cfg["objective"])
-        planner = EnergyAStar(ss.getSpaceInformation(), name=name, **cfg)
+            name, cfg = item[0], as_settings(item[1])
+        ss = make_setup(field, vehicle, start, goal, objective=cfg.objective or "energy")
+        planner = EnergyAStar(ss.getSpaceInformation(), cfg, name=name)
         ss.setPlanner(planner)
         t0 = time.perf_counter()
         with compile_clock() as compiling:  # a first run's compilation is not planning time

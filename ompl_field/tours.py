@@ -320,8 +320,8 @@ def _refined_leg(field: FieldModel, veh: Vehicle, a: Any, b: Any, refine_time: O
     """The leg from ``a`` to ``b`` as ``plan`` plans it (EnergyAStar, refined)."""
     from .planner import PAPER_BASELINES, PLAN_REFINE_TIME, plan_configs
 
-    cfg = dict(PAPER_BASELINES["energy-astar"], refine=True,
-               refine_time=PLAN_REFINE_TIME if refine_time is None else float(refine_time))
+    cfg = PAPER_BASELINES["energy-astar"].replace(
+        refine=True, refine_time=PLAN_REFINE_TIME if refine_time is None else float(refine_time))
     try:
         return plan_configs(field, veh, tuple(a)[:2], tuple(b)[:2], [("EnergyAStar+refine", cfg)])[0][1]
     except TimeoutError as exc:

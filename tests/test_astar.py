@@ -411,7 +411,7 @@ def test_baselines_ordering_on_demo(demo300):
     pts = of.datasets.demo_points(demo300)
     energies = {}
     for name, cfg in of.PAPER_BASELINES.items():
-        ss = of.make_setup(demo300, "medium", pts["A"], pts["B"], objective=cfg["objective"])
+        ss = of.make_setup(demo300, "medium", pts["A"], pts["B"], objective=cfg.objective)
         ss.setPlanner(of.EnergyAStar.baseline(ss.getSpaceInformation(), name))
         ss.solve(PATIENCE_S)
         energies[name] = of.Route.from_setup(ss).energy_j

@@ -66,7 +66,7 @@ def test_cheap_arrival_at_a_junction_forbids_the_only_exit():
             plan_configs(f, "large", a, b, [name])
     # both readings of "added to the list of impassable nodes" miss it
     with pytest.raises(NoRouteError):
-        plan_configs(f, "large", a, b, [("cell-move", dict(PAPER_BASELINES["paper-astar"], bend="move"))])
+        plan_configs(f, "large", a, b, [("cell-move", PAPER_BASELINES["paper-astar"].replace(bend="move"))])
     # and so does the cell search with the admissible heuristic: J closes with the road's arrival
     lat = Physics(f, of.vehicle("large")).lattice("energy")
     table = of.vehicle("large").allowed_turns(2.0, 6.0)
@@ -245,7 +245,7 @@ def test_paper_configurations_run_the_cell_search_and_today_s_under_its_own_name
     rs = {n: r for n, r, _ in plan_configs(demo300, "medium", pts["D"], pts["F"],
                                            ["traditional-astar", "traditional-astar-3d", "paper-astar",
                                             "paper-astar-heading", "energy-astar"])}
-    assert {n for n, c in PAPER_BASELINES.items() if c.get("search") == "cell"} == {
+    assert {n for n, c in PAPER_BASELINES.items() if c.search == "cell"} == {
         "traditional-astar", "traditional-astar-3d", "paper-astar-no-terrain", "paper-astar-no-landcover",
         "paper-astar"}
     assert rs["energy-astar"].energy_j <= min(r.energy_j for r in rs.values()) * (1 + 1e-12)
@@ -256,7 +256,7 @@ def test_demo_window_where_medium_and_large_differ_because_of_turning():
     # datasets.TURNING_WINDOW at 6 m (README, "Where the turning rule binds")
     f, pts = of.datasets.demo_turning_window(6.0)
     assert f.shape == (150, 150) and np.isfinite(f.elevation).all()
-    free = dict(PAPER_BASELINES["energy-astar"], turning=False)
+    free = PAPER_BASELINES["energy-astar"].replace(turning=False)
     per_weight = {}
     for v in ("medium", "large"):
         (_, ours, _), (_, relaxed, _) = plan_configs(f, v, pts["S"], pts["T"], ["energy-astar", ("free", free)])

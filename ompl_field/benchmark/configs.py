@@ -6,8 +6,8 @@ OMPL's planners take the parameters their ParamSet declares (the names
 ``ompl.tools.Benchmark`` logs, e.g. RRTstar's ``range``, ``goal_bias``; listed in
 :data:`ompl_field.benchmark.ompl_params.OMPL_PARAMS`), set through the planner's bound
 setters. ompl-field's planners take :data:`FIELD_PARAMS` (EnergyAStar's ``moves``,
-``refine``, ...). A configuration's name is the canonical planner name followed by its
-parameters as given, values normalised (``RRTstar[range=2000,goal_bias=0.1]``); that name
+``refine``, ...), set through the planner's ParamSet (:meth:`ompl_field.EnergyAStar.params`).
+A configuration's name is the canonical planner name followed by its parameters as given, values normalised (``RRTstar[range=2000,goal_bias=0.1]``); that name
 is its name in every log, table, plot and database.
 """
 
@@ -20,26 +20,37 @@ from typing import Any, Optional, Sequence, Union
 
 from ..errors import FieldError
 from ..planner import PLAN_REFINE_TIME
+from ..planner_settings import HEURISTICS, PlannerSettings, declare_params
 from .ompl_params import OMPL_PARAMS
 
-__all__ = ["PlannerConfig", "FIELD_PARAMS", "REFINED", "PLAN_REFINE_TIME", "parse_config", "split_configs",
-           "accepted_params", "energy_astar_options", "set_ompl_params"]
+__all__ = ["PlannerConfig", "FIELD_PARAMS", "CONFIG_PARAMS", "REFINED", "PLAN_REFINE_TIME", "parse_config", "split_configs",
+           "accepted_params", "field_settings", "set_field_params", "set_ompl_params"]
 
 
 #: EnergyAStar refined as ``plan`` refines it: the second EnergyAStar configuration of
 #: ``bench`` and campaigns by default, beside the pure lattice planner.
 REFINED = f"EnergyAStar[refine={PLAN_REFINE_TIME:g}]"
 
-#: ompl-field's planner parameters: name -> (type, accepted values or None, default, what it is).
-#: ``refine`` is seconds of refinement after the search (0: none).
-FIELD_PARAMS: dict[str, tuple[str, Optional[tuple[str, ...]], str, str]] = {
-    "moves": ("int", ("8", "16", "32"), "8", "move set of the heading search"),
-    "refine": ("float", None, "0", "seconds of continuous refinement after the search (0: none)"),
-    "refine_method": ("str", ("numpy", "ompl"), "numpy", "the refinement's method"),
-    "heuristic": ("str", ("admissible", "paper"), "admissible", "the search's heuristic"),
-    "relax": ("bool", None, "1", "solve the relaxation without headings first"),
-    "costs": ("str", ("field", "lattice"), "field", "where move costs come from"),
-}
+#: The parameters a configuration of an ompl-field planner may set.
+CONFIG_PARAMS = ("moves", "refine", "refine_method", "heuristic", "relax", "costs")
+
+
+def _field_params() -> dict[str, tuple[str, Optional[tuple[str, ...]], str, str]]:
+    """:data:`CONFIG_PARAMS` as EnergyAStar's ParamSet declares them
+    (:func:`ompl_field.planner_settings.declare_params`): name -> (type, accepted values
+    or None, default, what it is); the heading search's heuristics for ``heuristic``."""
+    declared = declare_params("EnergyAStar", PlannerSettings, lambda _settings: None)
+    out: dict[str, tuple[str, Optional[tuple[str, ...]], str, str]] = {}
+    for name in CONFIG_PARAMS:
+        p = declared[name]
+        choices = tuple(p.range_suggestion.split(",")) if p.kind in ("int", "str") else None
+        out[name] = (p.kind, HEURISTICS["heading"] if name == "heuristic" else choices, p.getValue(), p.doc)
+    return out
+
+
+#: :data:`CONFIG_PARAMS` with their type, accepted values (or None), default and meaning.
+#: ``refine`` is seconds of continuous refinement after the search (0: none).
+FIELD_PARAMS = _field_params()
 #: the parameters of the paper's cell searches (whose search runs on 8 moves with its own heuristic)
 _CELL_PARAMS = ("refine", "refine_method")
 
@@ -63,13 +74,6 @@ class PlannerConfig:
     def __str__(self) -> str:
         return self.name
 
-    def settings(self) -> dict[str, str]:
-        """Every parameter of an ompl-field planner with its value in this configuration
-        (the defaults where not given), as the OMPL log records a planner's parameters."""
-        given = dict(self.params)
-        names = accepted_params(self.planner)
-        return {k: given.get(k, FIELD_PARAMS[k][2]) for k in sorted(names)} if self.planner in _field() else given
-
 
 def _field() -> tuple[str, ...]:
     from .names import FIELD_PLANNERS
@@ -82,7 +86,7 @@ def accepted_params(planner: str) -> list[str]:
     if planner in _field():
         from ..planner import PAPER_BASELINES
 
-        if planner != "EnergyAStar" and PAPER_BASELINES[planner].get("search") == "cell":
+        if planner != "EnergyAStar" and PAPER_BASELINES[planner].search == "cell":
             return list(_CELL_PARAMS)
         if planner != "EnergyAStar":
             return [k for k in FIELD_PARAMS if k != "heuristic"]
@@ -183,20 +187,20 @@ def split_configs(text: str) -> list[str]:
     return [s.strip() for s in out if s.strip()]
 
 
-def energy_astar_options(cfg: PlannerConfig) -> dict[str, Any]:
-    """The EnergyAStar keyword arguments of an ompl-field configuration's parameters."""
-    opts: dict[str, Any] = {}
+def field_settings(cfg: PlannerConfig, base: PlannerSettings) -> PlannerSettings:
+    """``base`` with an ompl-field configuration's parameters set as the planner's ParamSet
+    sets them (``refine=0.5``: refine for 0.5 s); FieldError naming a bad one."""
+    held = [base]
+    declared = declare_params(cfg.planner, lambda: held[0], lambda s: held.__setitem__(0, s))
     for k, v in cfg.params:
-        if k == "moves":
-            opts["moves"] = int(v)
-        elif k == "refine":
-            opts["refine"] = float(v) > 0
-            opts["refine_time"] = float(v)
-        elif k == "relax":
-            opts["relax"] = v == "1"
-        else:
-            opts[k] = v
-    return opts
+        declared.set(k, v)
+    return held[0]
+
+
+def set_field_params(planner: Any, cfg: PlannerConfig) -> None:
+    """Set an ompl-field planner's parameters through its ParamSet (FieldError naming a bad one)."""
+    for k, v in cfg.params:
+        planner.params().set(k, v)
 
 
 def set_ompl_params(planner: Any, cfg: PlannerConfig) -> None:

@@ -10,7 +10,7 @@ import ompl.base as ob
 
 from ..errors import FieldError
 from ..planner import PAPER_BASELINES, EnergyAStar
-from .configs import REFINED, accepted_params, energy_astar_options, parse_config, set_ompl_params, split_configs
+from .configs import REFINED, accepted_params, parse_config, set_field_params, set_ompl_params, split_configs
 from .names import ALIASES, FIELD_PLANNERS, OMPL_PLANNERS, canonical_planner, planner_names
 
 __all__ = ["OMPL_PLANNERS", "FIELD_PLANNERS", "PROXY_PLANNERS", "DEFAULT_PLANNERS", "PLAN_PLANNERS", "ALIASES",
@@ -78,11 +78,10 @@ def make_planner(name: str, si: ob.SpaceInformation) -> ob.Planner:
     cfg = parse_config(name)
     # ompl-field's planners build their lattice inside every timed run (no caches), as
     # OMPL's planners build their roadmaps and trees
-    if cfg.planner == "EnergyAStar":
-        return EnergyAStar(si, reuse_lattice=False, name=cfg.name, **energy_astar_options(cfg))
-    if cfg.planner in PAPER_BASELINES:
-        opts = {**PAPER_BASELINES[cfg.planner], **energy_astar_options(cfg)}
-        return EnergyAStar(si, name=cfg.name, reuse_lattice=False, **opts)
+    if cfg.planner == "EnergyAStar" or cfg.planner in PAPER_BASELINES:
+        planner = EnergyAStar(si, PAPER_BASELINES.get(cfg.planner), name=cfg.name, reuse_lattice=False)
+        set_field_params(planner, cfg)
+        return planner
     p = OMPL_PLANNERS[cfg.planner](si)
     set_ompl_params(p, cfg)
     if cfg.params:

@@ -181,14 +181,14 @@ def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = D
             bm, ps, t = _experiment(setup, exp, main, req, prob.objective, records, prog, bar)
             keep.append((bm, ps))
             timed.update(t)
-            logs.append(save_log(bm, log, main))
+            logs.append(save_log(bm, log, main, ps))
         if proxy:
             with proxy_problem(setup) as plen:
                 bm, ps, t = _experiment(setup, exp + "_prm-path-length-proxy", proxy, req, PROXY_OBJECTIVE,
                                         records, prog, bar)
                 keep.append((bm, ps, plen))
                 timed.update(t)
-                logs.append(save_log(bm, log.with_name(log.stem + ".proxy.log") if main else log, proxy))
+                logs.append(save_log(bm, log.with_name(log.stem + ".proxy.log") if main else log, proxy, ps))
     finally:
         if bar is not None:
             bar.close()

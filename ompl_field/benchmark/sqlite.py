@@ -9,49 +9,65 @@ import sqlite3
 import subprocess
 import sys
 from pathlib import Path
-from typing import Optional, Sequence, Union
+from typing import Mapping, Optional, Sequence, Union
 
+import ompl.base as ob
 import ompl.tools as ot
 
 from ..outputs import atomic_write, registered_child, staged_path
 from ..errors import FieldError
+from ..planner import EnergyAStar
 
 __all__ = ["DB_COLUMNS", "save_log", "to_sqlite", "add_field_columns"]
 
 
-def save_log(bm: ot.Benchmark, dest: Path, configs: Optional[Sequence[str]] = None) -> str:
+def save_log(bm: ot.Benchmark, dest: Path, configs: Optional[Sequence[str]] = None,
+             planners: Sequence[ob.Planner] = ()) -> str:
     """Write ``bm``'s log to ``dest``; with ``configs`` (the configuration names of the
-    planners, in the order added) each planner is named by its configuration, and the
-    parameters of ompl-field's planners are recorded as OMPL records a planner's
-    (``N common properties``, one ``name = value`` line each), where ompl-field's Python
-    planners cannot declare them (the wheel does not bind OMPL's ParamSet)."""
+    planners, in the order added) each planner is named by its configuration; the
+    parameters of ompl-field's planners among ``planners`` (in the same order) are recorded
+    as OMPL records a C++ planner's: ``N common properties``, one ``name = value`` line
+    each, and their names in the header's ``Aware of the following parameters:`` line.
+    OMPL's Benchmark cannot read them itself: it reads the C++ ``Planner::params()``,
+    which a Python planner cannot fill on the ompl 2.0.1 wheel (see :mod:`ompl_field.params`)."""
+    declared = [p.params().getParams() if isinstance(p, EnergyAStar) else None for p in planners]
     with atomic_write(dest) as tmp:
         if not bm.saveResultsToFile(str(tmp)):
             raise FieldError(f"OMPL could not write the benchmark log {dest}")
         if configs is not None:
-            tmp.write_text(name_planners(tmp.read_text(), list(configs)))
+            tmp.write_text(name_planners(tmp.read_text(), list(configs), declared))
     return str(dest)
 
 
-def name_planners(text: str, configs: list[str]) -> str:
-    """The log ``text`` with its planners named by ``configs`` (in order) and the settings
-    of ompl-field's planners added to their common properties."""
+def name_planners(text: str, configs: list[str], declared: Sequence[Optional[Mapping[str, str]]] = ()) -> str:
+    """The log ``text`` with its planners named by ``configs`` (in order) and the declared
+    parameters ``declared[i]`` (name -> value; None for OMPL's planners, whose the log has)
+    of each added to its common properties and to its header's parameter names."""
     from .configs import parse_config
-    from .registry import FIELD_PLANNERS
 
     lines = text.split("\n")
     i = next((k for k, ln in enumerate(lines) if ln.endswith(" planners") and ln.split()[0].isdigit()), None)
     if i is None or int(lines[i].split()[0]) != len(configs):
         raise FieldError(f"the benchmark log has not the {len(configs)} planners run")
-    out, k = lines[:i + 1], i + 1
-    for name in configs:
+    params = list(declared) + [None] * (len(configs) - len(declared))
+    header = lines[:i]
+    for name, own in zip(configs, params):
+        if own:  # the header names a planner by getName(), the configuration's name for ompl-field's
+            at = next((k for k, ln in enumerate(header) if ln == f"Planner {name} specs:"), None)
+            aware = next((k for k in range(at, len(header)) if header[k].startswith("Aware of the following "
+                                                                                     "parameters:")), None) \
+                if at is not None else None
+            if aware is not None:
+                header[aware] = "Aware of the following parameters: " + " ".join(sorted(own))
+    out, k = header + [lines[i]], i + 1
+    for name, own in zip(configs, params):
         cfg = parse_config(name)
         prefix = lines[k].split("_", 1)[0] + "_" if "_" in lines[k] else ""
         out.append(prefix + cfg.name)
         n = int(lines[k + 1].split()[0])
         common = lines[k + 2:k + 2 + n]
-        if cfg.planner in FIELD_PLANNERS:
-            common = sorted(common + [f"{p} = {v}" for p, v in cfg.settings().items()])
+        if own:
+            common = sorted(common + [f"{p} = {v}" for p, v in own.items()])
         out.append(f"{len(common)} common properties")
         out += common
         k += 2 + n

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Union
+from typing import TYPE_CHECKING, Union
 
 if TYPE_CHECKING:
     from ..terrain import FieldModel
@@ -47,11 +47,11 @@ def run(args: argparse.Namespace) -> int:
     announce_compiling()
     field = demo_field(args.cell_size)
     pts = datasets.demo_points(field)
-    from ..planner import PAPER_BASELINES, PLAN_REFINE_TIME
+    from ..planner import PAPER_BASELINES, PLAN_REFINE_TIME, PlannerSettings
 
     # ours refined as plan refines it (its lattice optimum in the route's stats), the paper's as written
-    refined: dict[str, Any] = dict(PAPER_BASELINES["energy-astar"], refine=True, refine_time=PLAN_REFINE_TIME)
-    configs: list[Union[str, tuple[str, dict[str, Any]]]] = [
+    refined = PAPER_BASELINES["energy-astar"].replace(refine=True, refine_time=PLAN_REFINE_TIME)
+    configs: list[Union[str, tuple[str, PlannerSettings]]] = [
         "traditional-astar", "paper-astar-no-landcover", "paper-astar", ("energy-astar+refine", refined)]
     print(f"ompl-field demo: {field!r}; landcover is synthetic (derived from the terrain)", file=sys.stderr)
     routes = plan_configs(field, veh, pts["A"], pts["B"], configs, args.time)

@@ -31,19 +31,18 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help="EnergyAStar's move set: 8 (the paper's, default), 16 (with knight moves) or 32 (7x7)")
     p.add_argument("--refine", action=argparse.BooleanOptionalAction, default=None,
                    help="after the lattice search, refine the route in continuous space (shortcuts, vertex "
-                        "sliding; never dearer, every rule kept); default on for EnergyAStar (measured on the demo: "
-                        "13.4 %% less energy in 0.09 s at 90 m, 5.4 %% in 0.19 s at 30 m), off for the paper's "
-                        "searches (as written)")
+                        "sliding; never dearer, every rule kept); default on for EnergyAStar, off for the "
+                        "paper's searches (as written)")
     p.add_argument("--refine-time", type=float, default=0.25,
-                   help="seconds the refinement may spend at most (default 0.25: on the demo at 30 and 90 m "
-                        "it converges within it)")
+                   help="seconds the refinement may spend at most (default 0.25; it stops sooner once its passes "
+                        "no longer lower the cost)")
     p.add_argument("--out", type=Path, default=None, help="route.geojson (CSV, GPX, map and elevation profile PNGs are written beside it)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..benchmark.configs import energy_astar_options, parse_config
+    from ..benchmark.configs import field_settings, parse_config
     from ..benchmark.registry import PLAN_PLANNERS
     from ..planner import PAPER_BASELINES, plan_configs
     from ..vehicles import vehicle
@@ -57,27 +56,26 @@ def run(args: argparse.Namespace) -> int:
     pc = parse_config(args.planner, PLAN_PLANNERS, "--planner")
     args.planner = pc.planner
     key = name = "energy-astar" if args.planner == "EnergyAStar" else args.planner  # its PAPER_BASELINES entry
-    cfg = dict(PAPER_BASELINES[key])
-    if args.objective and args.objective != cfg["objective"]:
-        cfg["objective"] = args.objective
+    cfg = PAPER_BASELINES[key]
+    if args.objective and args.objective != cfg.objective:
+        cfg = cfg.replace(objective=args.objective)
         name = f"{name}[{args.objective}]"
     if args.moves != 8:
-        if cfg.get("search") == "cell":
+        if cfg.search == "cell":
             raise InputError(f"--moves {args.moves}: the paper's cell search ({args.planner}) runs on the 8 paper "
                              f"moves only")
-        cfg["moves"] = args.moves
+        cfg = cfg.replace(moves=args.moves)
         name = f"{name}[{args.moves} moves]"
     if args.refine is None:  # the default: ours refined, the paper's searches as written
-        args.refine = cfg.get("search", "heading") == "heading" and name.startswith("energy-astar")
+        args.refine = cfg.search == "heading" and name.startswith("energy-astar")
     if args.refine:
-        cfg.update(refine=True, refine_time=args.refine_time)
+        cfg = cfg.replace(refine=True, refine_time=args.refine_time)
         name = f"{name}+refine"
     if pc.params:  # the configuration's parameters, over the flags'
-        opts = energy_astar_options(pc)
-        cfg.update(opts)
-        args.refine = bool(cfg.get("refine"))
-        args.moves = int(cfg.get("moves", 8))
-        name = pc.name if cfg["objective"] == PAPER_BASELINES[key]["objective"] else f"{pc.name}[{cfg['objective']}]"
+        cfg = field_settings(pc, cfg)
+        args.refine = cfg.refine
+        args.moves = cfg.moves
+        name = pc.name if cfg.objective == PAPER_BASELINES[key].objective else f"{pc.name}[{cfg.objective}]"
     veh = vehicle(args.vehicle)
     announce_compiling()
     with progress_bar(args):  # cleared before the result lines
