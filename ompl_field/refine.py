@@ -83,6 +83,7 @@ import numpy as np
 from . import _segment_kernel as _sk
 from .lattice import PIECE_CELLS, TurnRule, heading_index, is_lattice_step, turn_allowed, wrap_yaw
 from .physics import Physics
+from .turning import leaves_start
 
 __all__ = ["RefineResult", "refine_route", "route_checks", "METHODS"]
 
@@ -222,8 +223,7 @@ class _Checker:
         phi = abs(math.degrees(float(np.angle(np.exp(1j * (a2 - a1))))))
         if not turn_allowed(round(phi, 6), max(l1, l2), self.width, self.inner, self.outer):
             return False
-        if self.start_xy is not None and abs(px - self.start_xy[0]) <= 1e-9 * self.s \
-                and abs(py - self.start_xy[1]) <= 1e-9 * self.s:
+        if leaves_start(px, py, self.start_xy, self.s):
             return True  # the motion validator does not turn-check motions leaving the start
         if is_lattice_step(l2, self.s):
             h1 = heading_index(wrap_yaw(a1))

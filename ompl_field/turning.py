@@ -55,7 +55,7 @@ from .lattice import DC, DR, N_HEADINGS, STEP, UX, UY
 # (the measure and the regime rule live in ompl_field.fillet, which ompl_field.lattice uses)
 __all__ = ["BEND_RUN_FACTOR", "RING_RULE_MIN_CELL_M", "PRIMITIVE_MOVES", "bend_runs", "uses_primitives",
            "PrimitiveSet", "primitive_set", "primitive_turn_table", "primitive_start_allowed", "primitive_route",
-           "expand_primitive_path", "fillet_radii", "tightest_turn_m"]
+           "expand_primitive_path", "fillet_radii", "tightest_turn_m", "leaves_start"]
 
 #: Moves of the bend-primitive set: 8 single steps and 8 bends with their runs.
 PRIMITIVE_MOVES = 16
@@ -182,3 +182,13 @@ def primitive_route(path: tuple, runs: tuple[int, int]) -> Optional[tuple[np.nda
     if len(mv) > 1:
         mv[0] = mv[1]
     return np.asarray(rows)[k], np.asarray(cols)[k], mv
+
+
+def leaves_start(x: float, y: float, start_xy: Optional[tuple[float, float]], cell_size: float) -> bool:
+    """Whether a move from ``(x, y)`` leaves the start position ``start_xy`` (the same point
+    within 1e-9 of a cell; None: no start known): such a move is not turn-checked, since
+    the start has no arrival heading and the vehicle may orient itself where it stands
+    (docs/architecture.md, "The turning model"). The motion validator and the refinement
+    both ask this; its stances are checked as any move's."""
+    return (start_xy is not None and abs(x - start_xy[0]) <= 1e-9 * cell_size
+            and abs(y - start_xy[1]) <= 1e-9 * cell_size)

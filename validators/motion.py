@@ -10,6 +10,7 @@ import ompl.base as ob
 
 from ompl_field.lattice import DUBINS_SAMPLE_CELLS, TurnRule, heading_index, is_lattice_step
 from ompl_field.physics import Physics
+from ompl_field.turning import leaves_start
 
 __all__ = ["FieldMotionValidator", "motion_points"]
 
@@ -48,10 +49,11 @@ class FieldMotionValidator(ob.MotionValidator):
     turn rule applies when both the first state's yaw and the motion are lattice
     headings and the motion is one lattice step (sampling planners on SE2 are not turn
     constrained; use the Dubins space for that). A motion leaving ``start_xy`` (the
-    setup's start position) is not turn-checked: the start has no arrival heading, the
-    vehicle may orient itself where it stands (DESIGN section 4), whatever yaw the start
-    state carries; its stances are checked as for every motion. (A path that comes back
-    to the start position leaves it unchecked again.) Thread-safe: no mutable state.
+    setup's start position) is not turn-checked
+    (:func:`ompl_field.turning.leaves_start`): the start has no arrival heading, the
+    vehicle may orient itself where it stands, whatever yaw the start state carries; its
+    stances are checked as for every motion. (A path that comes back to the start
+    position leaves it unchecked again.) Thread-safe: no mutable state.
     """
 
     def __init__(self, si: ob.SpaceInformation, physics: Physics, turn_rule: TurnRule | None,
@@ -67,8 +69,7 @@ class FieldMotionValidator(ob.MotionValidator):
         if self.turn_rule is None or self.dubins:
             return True
         step = self.physics.field.cell_size
-        if self.start_xy is not None and abs(s1.getX() - self.start_xy[0]) <= 1e-9 * step \
-                and abs(s1.getY() - self.start_xy[1]) <= 1e-9 * step:
+        if leaves_start(s1.getX(), s1.getY(), self.start_xy, step):
             return True  # the start has no arrival heading
         dx, dy = s2.getX() - s1.getX(), s2.getY() - s1.getY()
         if not is_lattice_step(math.hypot(dx, dy), step):

@@ -3,16 +3,13 @@ before they are made, and the bound on the tasks a campaign expands to."""
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import math
 import re
 from pathlib import Path
 from typing import Any, Callable, Optional
 
 import numpy as np
 
-from ...inputs import read_bounded
 
 __all__ = ["MAX_TASKS", "SIMPLE_NAME", "problem_pairs", "read_points", "check_task_count", "first_repeat", "task_seed"]
 
@@ -89,45 +86,22 @@ def check_task_count(where: Any, n_problems: int, tl: list, planners: list, runs
 
 
 def read_points(where: Any, keys: tuple, path: Path) -> tuple[list, Any]:
-    """The points of a points file, ``[(name, (x, y))]``, and the CRS it names: a GeoJSON
-    file as the command line reads it (:func:`ompl_field.tours.read_targets_crs`: RFC 7946
-    lon/lat unless a ``crs`` member names another), a CSV ``name,x,y`` (None: no CRS of its
-    own)."""
-    if path.suffix.lower() in (".geojson", ".json"):
-        from ...errors import FieldError
-        from ...tours import read_targets_crs
+    """The points of a points file, ``[(name, (x, y))]``, and the CRS it names, as the
+    command line reads a tour's targets (:func:`ompl_field.points_files.read_points_crs`:
+    a CSV ``name,x,y``, its header optional here, or GeoJSON points, RFC 7946 lon/lat unless
+    a ``crs`` member names another; a CSV has no CRS of its own: None); each name a simple
+    one (it names the campaign's problems)."""
+    from ...errors import FieldError
+    from ...points_files import read_points_crs
 
-        try:
-            targets, crs = read_targets_crs(path)
-        except FieldError as exc:
-            raise where.error(keys, str(exc)) from None
-        bad = next((n for n in targets if not SIMPLE_NAME.match(str(n))), None)
-        if bad is not None:
-            raise where.error(keys, f"{path}: point name {bad!r} may use letters, digits, '_', '-' and '.' only")
-        return [(str(n), (float(xy[0]), float(xy[1]))) for n, xy in targets.items()], crs
     try:
-        text = read_bounded(path, "points file", lambda m: where.error(keys, m)).decode("utf-8")
-        rows = [r for r in csv.reader(text.splitlines()) if r and r[0].strip() and not r[0].lstrip().startswith("#")]
-    except OSError as exc:
-        raise where.error(keys, f"cannot read {path}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError as exc:
-        raise where.error(keys, f"{path}: not UTF-8 text (byte {exc.start})") from None
-    if rows and [c.strip().lower() for c in rows[0]][:3] == ["name", "x", "y"]:
-        rows = rows[1:]
-    out = []
-    for i, r in enumerate(rows):
-        try:
-            name, x, y = r[0].strip(), float(r[1]), float(r[2])
-            if not (SIMPLE_NAME.match(name) and math.isfinite(x) and math.isfinite(y)):
-                raise ValueError
-        except (ValueError, IndexError):
-            raise where.error(keys, f"{path}: row {i + 1} must be name,x,y (a simple name, finite numbers), "
-                                    f"got {','.join(r)!r}") from None
-        out.append((name, (x, y)))
-    dup = first_repeat(n for n, _ in out)
-    if dup is not None:
-        raise where.error(keys, f"{path}: point name {dup!r} appears twice")
-    return out, None
+        points, crs = read_points_crs(path, header=False, what="point")
+    except FieldError as exc:
+        raise where.error(keys, str(exc)) from None
+    bad = next((n for n in points if not SIMPLE_NAME.match(str(n))), None)
+    if bad is not None:
+        raise where.error(keys, f"{path}: point name {bad!r} may use letters, digits, '_', '-' and '.' only")
+    return [(str(n), (float(xy[0]), float(xy[1]))) for n, xy in points.items()], crs
 
 
 def first_repeat(names: Any) -> Optional[str]:
