@@ -1,6 +1,6 @@
 """Compiled segment physics (private; see :mod:`ompl_field.physics`).
 
-The one definition of a piece's cost, energy and validity (DESIGN section 3) as numba
+The one definition of a piece's cost, energy and validity (docs/architecture.md, "The physics") as numba
 scalar functions: :func:`piece` and :func:`stance_ok`. :class:`ompl_field.physics.Physics`
 calls them through the array loops :func:`pieces_array` and :func:`stances_array` (the
 validators, objectives and Route), and the lattice build :func:`lattice_block` calls the

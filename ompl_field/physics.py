@@ -272,7 +272,7 @@ class Physics:
     def start_headings(self, cell: tuple[int, int], moves: int = 8) -> np.ndarray:
         """(moves,) bool: the lattice headings the vehicle may stand in on ``cell`` (row,
         col), that is the first moves it may take from there (the start has no arrival
-        heading, DESIGN section 4): the cell is passable and the slope along heading k and
+        heading, docs/architecture.md, "The turning model"): the cell is passable and the slope along heading k and
         across it are within the vehicle's limits. Headings as in :mod:`ompl_field.lattice`
         (``moves`` 16 or 32: the moves of :func:`ompl_field.lattice.move_set`)."""
         r, c = int(cell[0]), int(cell[1])

@@ -71,7 +71,7 @@ class EnergyAStar(ob.Planner):
     over the 8-connected lattice of cell centres, and reaches the goal cell in any
     heading. The start has no arrival heading: the first move may leave in any lattice
     heading the vehicle may stand in on the start cell (with ``constraints``), whatever
-    the start state's yaw, and is not turn-checked (DESIGN section 4); every later move
+    the start state's yaw, and is not turn-checked (docs/architecture.md, "The turning model"); every later move
     obeys the turn table. The solution path added to the problem definition is the cell
     centres the route visits, each with a lattice heading as yaw.
 

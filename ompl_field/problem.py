@@ -207,7 +207,7 @@ def make_setup(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequence[
         goal if the vehicle may stand so on the start cell, else it takes the first
         lattice heading it may stand in (E, NE, N, NW, W, SW, S, SE, in that order);
         ImpassablePointError when it may stand in none. The start has no arrival
-        heading: no planner's first move is turn-checked (DESIGN section 4); the yaw only
+        heading: no planner's first move is turn-checked (docs/architecture.md, "The turning model"); the yaw only
         decides whether the start state itself is valid (the stance's slopes).
     goal : ``(x, y)``.
     objective : ``energy``, ``energy-no-landcover``, ``energy-no-terrain`` (costs in

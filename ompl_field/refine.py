@@ -27,7 +27,7 @@ holds, judged by the same code the OMPL components use:
   able to stand at every piece's end facing the segment (:meth:`Physics.states_ok`);
 - the start stance: the vehicle may stand on the start facing the first segment (the
   lattice's own start rule, :meth:`Physics.start_headings`);
-- the turning rule at every interior vertex: the ring rule of DESIGN section 4 with the
+- the turning rule at every interior vertex: the ring rule (docs/architecture.md, "The turning model") with the
   tangent length the longer adjacent segment (:meth:`TurnRule.violations`, what
   :class:`ompl_field.Route` counts), and, where the motion validator applies the lattice
   table (the outgoing segment is one lattice step and both directions are lattice

@@ -1,7 +1,7 @@
 """Vehicle profiles: slope limits (Table 2), turning rings (Table 3, eq. 10-13), mass.
 
-A vehicle's rings decide which lattice turns it may make: the turning rule (DESIGN
-section 4) and the headings 0..7 = E, NE, N, NW, W, SW, S, SE are defined in
+A vehicle's rings decide which lattice turns it may make: the turning rule
+(docs/architecture.md, "The turning model") and the headings 0..7 = E, NE, N, NW, W, SW, S, SE are defined in
 :mod:`ompl_field.lattice` (``path_rings`` and ``turn_allowed`` are importable from here
 too).
 

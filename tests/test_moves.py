@@ -67,7 +67,7 @@ def test_restriction_to_the_paper_headings_is_design_section_4(name, s):
 
 @pytest.mark.parametrize("n", SETS)
 def test_paper_figures_at_six_metres(n):
-    # DESIGN section 4, s = w = 6: 135 deg forbidden for all six vehicles; 90 deg short
+    # the ring rule (docs/architecture.md), s = w = 6: 135 deg forbidden for all six vehicles; 90 deg short
     # (between straight moves) forbidden only for the foam fire truck and the large class
     p = L.paper_indices(n)
     for name, v in VEHICLES.items():

@@ -1,5 +1,5 @@
 """OMPL integration: SimpleSetup from GeoTIFF paths, OMPL planners, validators, and the
-ompl 2.0.1 wheel quirks the code relies on (DESIGN section 5)."""
+ompl 2.0.1 wheel quirks the code relies on (docs/architecture.md, "The OMPL integration")."""
 
 import math
 import os

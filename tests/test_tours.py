@@ -12,7 +12,7 @@ import ompl_field as of
 from conftest import PATIENCE_S
 from ompl_field.tours import leg_matrix, read_targets
 
-plan_tour = of.plan_tour  # the public name (DESIGN §9)
+plan_tour = of.plan_tour  # the public name
 from ompl_field.tsp import held_karp, inertia_weight, order_cost, polish, pso
 
 DATA = Path(__file__).parent / "data"

@@ -1,4 +1,4 @@
-"""Vehicles: Tables 2-3 and the turning rule's consequences (DESIGN section 4)."""
+"""Vehicles: Tables 2-3 and the turning rule's consequences (docs/architecture.md, "The turning model")."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""The turning rule (DESIGN section 4) for lattice turns and for arbitrary polylines.
+"""The turning rule (docs/architecture.md, "The turning model") for lattice turns and for arbitrary polylines.
 
 Defined in :mod:`ompl_field.lattice` with the other lattice conventions; importable from
 here as ``ompl_field.validators.turning.TurnRule`` and ``heading_index``."""
