@@ -22,6 +22,10 @@ from numba import njit
 
 from .lattice import DC, DR, STEP, UX, UY  # numpy arrays, compiled in as constants
 
+#: Annotations are for readers and mypy: numba compiles from the argument types of each
+#: call, not from them (scalars arrive as float64 / int64 / bool, arrays as given).
+Arr = np.ndarray
+
 MC_ENERGY, MC_PLANAR, MC_SURFACE = 0, 1, 2
 #: Indices into the float parameters ``prm`` of :func:`field_move` ...
 P_CELL, P_WEIGHT, P_UMU, P_TASC, P_TDESC, P_TCROSS, P_MAXCROSS = 0, 1, 2, 3, 4, 5, 6
@@ -35,12 +39,12 @@ _MARGIN = 1e-9
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _deg(x):
+def _deg(x: float) -> float:
     return x * _DEG
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _max_nan(a, b):
+def _max_nan(a: float, b: float) -> float:
     # np.maximum: NaN if either is NaN
     if a != a or b != b:
         return math.nan
@@ -48,7 +52,7 @@ def _max_nan(a, b):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def v_theta_scalar(theta_deg):
+def v_theta_scalar(theta_deg: float) -> float:
     """Cross-slope factor of eq. 9: 1 below 15 deg, 2 below 30 deg, 3 from 30 deg on."""
     if theta_deg < 15.0:
         return 1.0
@@ -58,7 +62,7 @@ def v_theta_scalar(theta_deg):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _below(t, t_thr, thr_deg):
+def _below(t: float, t_thr: float, thr_deg: float) -> bool:
     """``degrees(atan(t)) < thr_deg`` for ``t >= 0`` (or NaN), ``t_thr = tan(thr_deg)``:
     decided on the tangents away from the threshold, on the angle within a relative
     :data:`_MARGIN` of it (atan is monotonic and accurate to far better), so the answer is
@@ -71,7 +75,7 @@ def _below(t, t_thr, thr_deg):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def v_theta_tan(t):
+def v_theta_tan(t: float) -> float:
     """:func:`v_theta_scalar` of the angle whose tangent is ``t``."""
     if _below(t, _T15, 15.0):
         return 1.0
@@ -81,14 +85,15 @@ def v_theta_tan(t):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def cross_tan(gx, gy, ux, uy):
+def cross_tan(gx: float, gy: float, ux: float, uy: float) -> float:
     """Tangent of the cross slope at a cell of gradient (gx, gy) for direction (ux, uy)."""
     return abs(-gx * uy + gy * ux)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def piece_cost(d, dz, mu_p, mu_q, t, weight, uniform_mu, tan_asc, tan_desc, tan_cross, max_cross, uniform,
-               terrain, move_cost):
+def piece_cost(d: float, dz: float, mu_p: float, mu_q: float, t: float, weight: float, uniform_mu: float,
+               tan_asc: float, tan_desc: float, tan_cross: float, max_cross: float, uniform: bool, terrain: bool,
+               move_cost: int) -> tuple[float, float, bool]:
     """``(cost, energy, slope_ok)`` of one piece with cross-slope tangent ``t`` (the larger
     of the end cells'); passability of the end cells is the caller's."""
     mu_used = uniform_mu if uniform else 0.5 * (mu_p + mu_q)
@@ -111,8 +116,9 @@ def piece_cost(d, dz, mu_p, mu_q, t, weight, uniform_mu, tan_asc, tan_desc, tan_
 
 
 @njit(cache=True, nogil=True)
-def piece(d, dz, mu_p, mu_q, tp, tq, weight, uniform_mu, tan_asc, tan_desc, tan_cross, max_cross, uniform,
-          terrain, move_cost):
+def piece(d: float, dz: float, mu_p: float, mu_q: float, tp: float, tq: float, weight: float, uniform_mu: float,
+          tan_asc: float, tan_desc: float, tan_cross: float, max_cross: float, uniform: bool, terrain: bool,
+          move_cost: int) -> tuple[float, float, bool, float, float, float]:
     """``(cost, energy, slope_ok, alpha_deg, theta_deg, mu)`` of one piece: :func:`piece_cost`
     and the angles and mean friction it implies."""
     t = _max_nan(tp, tq)
@@ -122,16 +128,18 @@ def piece(d, dz, mu_p, mu_q, tp, tq, weight, uniform_mu, tan_asc, tan_desc, tan_
 
 
 @njit(cache=True, nogil=True)
-def stance_ok(gx, gy, ux, uy, tan_asc, tan_desc, tan_cross, max_cross):
+def stance_ok(gx: float, gy: float, ux: float, uy: float, tan_asc: float, tan_desc: float, tan_cross: float,
+              max_cross: float) -> bool:
     """Slopes along (ux, uy) and across within limits at a cell of gradient (gx, gy)."""
     along = gx * ux + gy * uy
     return (along <= tan_asc) and (-along <= tan_desc) and _below(cross_tan(gx, gy, ux, uy), tan_cross, max_cross)
 
 
 @njit(cache=True, nogil=True)
-def pieces_array(d, dz, mu_p, mu_q, tp, tq, pass_p, pass_q, weight, uniform_mu, tan_asc, tan_desc, tan_cross,
-                 max_cross, uniform, terrain, move_cost, constraints, cost, energy, passable, slope_ok, ok, alpha, theta,
-                 mu):
+def pieces_array(d: Arr, dz: Arr, mu_p: Arr, mu_q: Arr, tp: Arr, tq: Arr, pass_p: Arr, pass_q: Arr, weight: float,
+                 uniform_mu: float, tan_asc: float, tan_desc: float, tan_cross: float, max_cross: float, uniform: bool,
+                 terrain: bool, move_cost: int, constraints: bool, cost: Arr, energy: Arr, passable: Arr,
+                 slope_ok: Arr, ok: Arr, alpha: Arr, theta: Arr, mu: Arr) -> None:
     """:func:`piece` over 1-D arrays of equal length, into the output arrays."""
     for i in range(d.shape[0]):
         c, e, s_ok, a, t, m = piece(d[i], dz[i], mu_p[i], mu_q[i], tp[i], tq[i], weight, uniform_mu, tan_asc,
@@ -148,14 +156,16 @@ def pieces_array(d, dz, mu_p, mu_q, tp, tq, pass_p, pass_q, weight, uniform_mu, 
 
 
 @njit(cache=True, nogil=True)
-def stances_array(gx, gy, ux, uy, tan_asc, tan_desc, tan_cross, max_cross, out):
+def stances_array(gx: Arr, gy: Arr, ux: Arr, uy: Arr, tan_asc: float, tan_desc: float, tan_cross: float,
+                  max_cross: float, out: Arr) -> None:
     """:func:`stance_ok` over 1-D arrays of equal length, into ``out``."""
     for i in range(gx.shape[0]):
         out[i] = stance_ok(gx[i], gy[i], ux[i], uy[i], tan_asc, tan_desc, tan_cross, max_cross)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, d, ux, uy, gxp, gyp, gxq, gyq):
+def field_move(z: Arr, ci: Arr, mu_lut: Arr, prm: Arr, flg: Arr, r: int, c: int, rq: int, cq: int, d: float,
+               ux: float, uy: float, gxp: float, gyp: float, gxq: float, gyq: float) -> float:
     """Cost of the move from cell (r, c) to (rq, cq) (both passable) of length ``d``
     metres in direction (ux, uy) on a field given as its planning arrays (elevation
     ``z``, class index ``ci`` and friction lookup ``mu_lut``), the end cells' Horn
@@ -178,7 +188,8 @@ def field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, d, ux, uy, gxp, gyp, gxq, 
 # (no reference counting, as the search kernel: see ompl_field._astar_kernel.search_chunk;
 # measured: the demo's 30 m lattice in 0.176 s instead of 0.254 s)
 @njit(cache=True, nogil=True, _nrt=False)  # type: ignore[call-overload]
-def lattice_block(cost, k, r_lo, r_hi, z, ci, mu_lut, pass_lut, prm, flg):
+def lattice_block(cost: Arr, k: int, r_lo: int, r_hi: int, z: Arr, ci: Arr, mu_lut: Arr, pass_lut: Arr, prm: Arr,
+                  flg: Arr) -> None:
     """Move costs in heading ``k`` from the cells of rows ``r_lo:r_hi`` into the cell-major
     ``cost[r, c, k]`` (``inf``: not allowed; moves off the raster or from or to an
     impassable cell are not allowed): :func:`field_move` per move, the function the search
@@ -206,7 +217,7 @@ def lattice_block(cost, k, r_lo, r_hi, z, ci, mu_lut, pass_lut, prm, flg):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def horn(z, r, c, cell_size):
+def horn(z: Arr, r: int, c: int, cell_size: float) -> tuple[float, float]:
     """Horn's gradient ``(dz/dx east, dz/dy north)`` at cell (r, c) of the planning
     elevation ``z`` (row 0 north; neighbours outside the raster replicate the edge): the
     one definition, used by the search kernel per cell and by :attr:`FieldModel.gradient`
@@ -231,7 +242,7 @@ def horn(z, r, c, cell_size):
 
 
 @njit(cache=True, nogil=True)
-def horn_cells(z, rows_idx, cols_idx, cell_size, gx_out, gy_out):
+def horn_cells(z: Arr, rows_idx: Arr, cols_idx: Arr, cell_size: float, gx_out: Arr, gy_out: Arr) -> None:
     """:func:`horn` at the cells ``(rows_idx[i], cols_idx[i])`` (1-D int arrays) into the outputs."""
     for i in range(rows_idx.shape[0]):
         gx, gy = horn(z, rows_idx[i], cols_idx[i], cell_size)
@@ -240,7 +251,7 @@ def horn_cells(z, rows_idx, cols_idx, cell_size, gx_out, gy_out):
 
 
 @njit(cache=True, nogil=True)
-def horn_grid(z, cell_size, gx_out, gy_out):
+def horn_grid(z: Arr, cell_size: float, gx_out: Arr, gy_out: Arr) -> None:
     """:func:`horn` at every cell of ``z`` into the (rows, cols) outputs."""
     rows, cols = z.shape
     for r in range(rows):
@@ -252,5 +263,6 @@ def horn_grid(z, cell_size, gx_out, gy_out):
 
 # numba's cache of this module's functions keyed to every source compiled into them
 # (ompl_field._kernel_cache: numba's own key is this file alone)
-from . import _kernel_cache, lattice  # noqa: E402
-_kernel_cache.key_to_sources(globals(), [__file__, lattice.__file__])
+from . import lattice  # noqa: E402
+from ._kernel_cache import key_to_sources  # noqa: E402
+key_to_sources(globals(), [__file__, lattice.__file__])

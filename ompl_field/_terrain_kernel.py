@@ -11,13 +11,15 @@ DEM has data there). Codes are found either by their offset from the smallest co
 from __future__ import annotations
 
 import math
+from typing import Optional
 
 import numpy as np
 from numba import njit
 
 
 @njit(cache=True, nogil=True)
-def class_pairs(lc, z, lo, codes, table, out):
+def class_pairs(lc: np.ndarray, z: np.ndarray, lo: int, codes: Optional[np.ndarray], table: np.ndarray,
+                out: Optional[np.ndarray]) -> None:
     """One pass over the cells. A cell's pair is (its code's row of ``table``: ``code - lo``,
     or with ``codes`` not None the code's place in the sorted distinct ``codes``; 1 if the
     DEM has data there, else 0). ``out`` None: mark the pairs present, ``table[pair] =

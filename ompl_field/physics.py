@@ -35,7 +35,7 @@ from typing import Any, Callable, NamedTuple, Optional, Union
 
 import numpy as np
 
-from . import _physics_kernel as _pk
+from ._physics_kernel import MC_ENERGY, MC_PLANAR, MC_SURFACE, lattice_block, pieces_array, stances_array
 from .lattice import DC, DR, STEP, UX, UY, move_set, move_table, subdivide
 from .objective_kinds import ENERGY_KINDS, OBJECTIVES, objective_kind
 from .terrain import FieldModel
@@ -157,7 +157,7 @@ class Physics:
     def _objective_codes(self, kind: str) -> tuple[bool, bool, int]:
         """``(uniform, terrain, move_cost)`` of objective ``kind`` for the compiled physics."""
         spec = objective_kind(kind)
-        mc = {"energy": _pk.MC_ENERGY, "planar": _pk.MC_PLANAR}.get(spec.move_cost, _pk.MC_SURFACE)
+        mc = {"energy": MC_ENERGY, "planar": MC_PLANAR}.get(spec.move_cost, MC_SURFACE)
         return spec.friction == "uniform", bool(spec.terrain), mc
 
     def kernel_params(self, kind: str = "energy", constraints: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -188,7 +188,7 @@ class Physics:
         out_a = [np.empty(n) for _ in range(3)]
         d_, dz_, mp, mq, tp, tq = fl
         pp, pq = pb
-        _pk.pieces_array(d_, dz_, mp, mq, tp, tq, pp, pq, self.weight, self.uniform_mu, self.tan_asc, self.tan_desc,
+        pieces_array(d_, dz_, mp, mq, tp, tq, pp, pq, self.weight, self.uniform_mu, self.tan_asc, self.tan_desc,
                          self.tan_cross, float(self.max_cross), uniform, terrain, mc, bool(constraints),
                          out_f[0], out_f[1], out_b[0], out_b[1], out_b[2], out_a[0], out_a[1], out_a[2])
         cost, energy, passable, slope_ok, ok, alpha, theta, mu = (a.reshape(shape) for a in out_f + out_b + out_a)
@@ -260,12 +260,12 @@ class Physics:
         cross slope (from the cell's gradient) within the vehicle's limits."""
         return bool(self.states_ok(np.array([x]), np.array([y]), np.array([yaw]))[0])
 
-    def states_ok(self, xs, ys, yaws) -> np.ndarray:
+    def states_ok(self, xs: ArrayLike, ys: ArrayLike, yaws: ArrayLike) -> np.ndarray:
         """Vectorised :meth:`state_ok` over arrays of points and yaws (the one definition:
         state validity and the motion validator's stances both use it)."""
         f = self.field
         yaws = np.asarray(yaws, dtype=np.float64)
-        row, col, inside = f.cells_of(xs, ys)
+        row, col, inside = f.cells_of(np.asarray(xs, dtype=np.float64), np.asarray(ys, dtype=np.float64))
         ok = inside & f.passable_at(row, col)
         return ok & self._state_ok_cells(row, col, np.cos(yaws), np.sin(yaws))
 
@@ -304,7 +304,7 @@ class Physics:
         shape = arrs[0].shape
         fl = [np.ascontiguousarray(a, dtype=np.float64).reshape(-1) for a in arrs]
         out = np.empty(fl[0].shape[0], dtype=np.bool_)
-        _pk.stances_array(fl[0], fl[1], fl[2], fl[3], self.tan_asc, self.tan_desc, self.tan_cross,
+        stances_array(fl[0], fl[1], fl[2], fl[3], self.tan_asc, self.tan_desc, self.tan_cross,
                           float(self.max_cross), out)
         return out.reshape(shape)
 
@@ -380,7 +380,7 @@ class Physics:
             for b0 in range(0, rows, block):
                 if should_stop is not None and should_stop():
                     return None
-                _pk.lattice_block(cm, k, b0, min(rows, b0 + block), *args)
+                lattice_block(cm, k, b0, min(rows, b0 + block), *args)
         h_a, h_b = self.heuristic_params(kind)
         cost.flags.writeable = False  # shared: nobody may edit it
         return LatticeArrays(cost, h_a, h_b, kind, constraints)

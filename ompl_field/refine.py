@@ -80,7 +80,7 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
-from . import _segment_kernel as _sk
+from ._segment_kernel import segments_figures, segments_passable
 from .lattice import PIECE_CELLS, TurnRule, heading_index, is_lattice_step, turn_allowed, wrap_yaw
 from .physics import Physics
 from .turning import leaves_start
@@ -170,7 +170,7 @@ class _Checker:
         cost = np.empty(k)
         bad = np.empty(k, dtype=np.int64)
         ph = self.physics
-        _sk.segments_figures(self.z, self.ci, self.mu_lut, self.pass_lut, self.bounds, self.s, px, py, qx, qy,
+        segments_figures(self.z, self.ci, self.mu_lut, self.pass_lut, self.bounds, self.s, px, py, qx, qy,
                              self.step, ph.weight, ph.uniform_mu, ph.tan_asc, ph.tan_desc, ph.tan_cross,
                              float(ph.max_cross), self.uniform, self.terrain, self.cost_code, bool(self.constraints),
                              cost, bad)
@@ -195,7 +195,7 @@ class _Checker:
         :data:`CROSS_SAMPLE_CELLS` cells apart."""
         px, py, qx, qy = (np.ascontiguousarray(a, dtype=np.float64) for a in (px, py, qx, qy))
         out = np.empty(len(px), dtype=np.bool_)
-        _sk.segments_passable(self.physics.field.passable, self.bounds, self.s, px, py, qx, qy,
+        segments_passable(self.physics.field.passable, self.bounds, self.s, px, py, qx, qy,
                               CROSS_SAMPLE_CELLS * self.s, out)
         return out
 

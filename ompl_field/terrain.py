@@ -24,14 +24,18 @@ import math
 import pickle
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Callable, Optional, Union
+from typing import TYPE_CHECKING, Any, Callable, Optional, Union, overload
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import FrictionError, OutOfBoundsError, RasterError
 from .crs import format_bounds, format_xy
 from .friction import PRESETS, FrictionTable, load_friction
 from .inputs import as_real
+
+if TYPE_CHECKING:
+    from affine import Affine
 
 __all__ = ["FieldModel"]
 
@@ -44,7 +48,7 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def _affine(cell_size: float, rows: int, left: float = 0.0, bottom: float = 0.0):
+def _affine(cell_size: float, rows: int, left: float = 0.0, bottom: float = 0.0) -> Affine:
     from affine import Affine
 
     return Affine(cell_size, 0.0, left, 0.0, -cell_size, bottom + rows * cell_size)
@@ -124,14 +128,14 @@ def _class_pairs(z: np.ndarray, lc: np.ndarray, name: str) -> tuple[np.ndarray, 
     classes) of the pairs (landcover code, the DEM has data) present, sorted by code then
     data, and each index's code (int64) and DEM data flag (bool). No whole-grid
     temporaries (a sorted copy of the landcover for code ranges over ``_CODE_TABLE_MAX``)."""
-    from . import _terrain_kernel as tk
+    from ._terrain_kernel import class_pairs
 
     lo, hi = int(lc.min()), int(lc.max())
     # codes by their offset from the smallest (a table over the code range), or by binary
     # search in the sorted distinct codes (wide code ranges)
     distinct = None if hi - lo < _CODE_TABLE_MAX else np.unique(lc)
     seen = np.zeros((hi - lo + 1 if distinct is None else distinct.shape[0], 2), dtype=np.bool_)
-    tk.class_pairs(lc, z, np.int64(lo), distinct, seen, None)
+    class_pairs(lc, z, np.int64(lo), distinct, seen, None)
     pos, has = np.nonzero(seen)
     codes = pos.astype(np.int64) + lo if distinct is None else distinct[pos].astype(np.int64)
     k = codes.shape[0]
@@ -142,7 +146,7 @@ def _class_pairs(z: np.ndarray, lc: np.ndarray, name: str) -> tuple[np.ndarray, 
     slot = np.zeros(seen.shape, dtype=dtype)
     slot[pos, has] = np.arange(k, dtype=dtype)
     out = np.empty(z.shape, dtype=dtype)
-    tk.class_pairs(lc, z, np.int64(lo), distinct, slot, out)
+    class_pairs(lc, z, np.int64(lo), distinct, slot, out)
     return out, codes, has.astype(np.bool_)
 
 
@@ -536,8 +540,15 @@ class FieldModel:
         row = min(int((top - y) // self.cell_size), self.shape[0] - 1)
         return row, col
 
-    def cell_to_world(self, row, col):
-        """Map coordinates of cell centres (works on scalars and arrays)."""
+    @overload
+    def cell_to_world(self, row: Union[int, np.integer], col: Union[int, np.integer]) -> tuple[float, float]: ...
+
+    @overload
+    def cell_to_world(self, row: ArrayLike, col: ArrayLike) -> tuple[Any, Any]: ...
+
+    def cell_to_world(self, row: ArrayLike, col: ArrayLike) -> tuple[Any, Any]:
+        """Map coordinates of cell centres: floats for a cell's row and column, arrays for
+        arrays of them."""
         left, _, _, top = self.bounds
         return left + (np.asarray(col) + 0.5) * self.cell_size, top - (np.asarray(row) + 0.5) * self.cell_size
 
@@ -564,7 +575,7 @@ class FieldModel:
 
         return self._cached("z_filled", make)
 
-    def elevation_at(self, x, y) -> np.ndarray:
+    def elevation_at(self, x: ArrayLike, y: ArrayLike) -> np.ndarray:
         """Bilinear elevation between cell centres (exact at centres), metres."""
         zf = self.z_filled
         left, _, _, top = self.bounds

@@ -9,6 +9,7 @@ import math
 from typing import Optional, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 from numba import njit
 
 __all__ = ["order_cost", "held_karp", "pso", "polish", "inertia_weight", "SOLVERS", "EXACT_MAX"]
@@ -45,7 +46,7 @@ def inertia_weight(k: int, iterations: int, w_initial: float = 0.9, w_final: flo
     return w_initial - (w_initial - w_final) * frac ** 2
 
 
-def _check(C, start, end, closed):
+def _check(C: ArrayLike, start: Optional[int], end: Optional[int], closed: bool) -> tuple[np.ndarray, int]:
     C = np.asarray(C, dtype=float)
     n = C.shape[0]
     if C.ndim != 2 or C.shape != (n, n) or n < 2:
@@ -115,12 +116,12 @@ def held_karp(C: np.ndarray, start: Optional[int] = 0, end: Optional[int] = None
     return best[1], float(best[0])
 
 
-def _decode(keys, free, start, end):
+def _decode(keys: np.ndarray, free: list[int], start: Optional[int], end: Optional[int]) -> list[int]:
     mid = [free[i] for i in np.argsort(keys, kind="stable")]
     return ([start] if start is not None else []) + mid + ([end] if end is not None else [])
 
 
-def _encode(keys, order, slot):
+def _encode(keys: np.ndarray, order: list[int], slot: dict[int, int]) -> np.ndarray:
     """Keys whose argsort gives ``order``'s free nodes: the same key values, re-ranked
     (``slot[node]`` is the node's key index). Used to write a polished order back into a
     particle (Lamarckian learning)."""
@@ -162,10 +163,10 @@ def pso(C: np.ndarray, start: Optional[int] = 0, end: Optional[int] = None, clos
     V = rng.uniform(-0.5, 0.5, (particles, d))
     fs, fe = start is not None, end is not None
 
-    def fit(x):
+    def fit(x: np.ndarray) -> float:
         return order_cost(C, _decode(x, free, start, end), closed)
 
-    def learn(x):
+    def learn(x: np.ndarray) -> tuple[np.ndarray, float]:
         o, c = polish(C, _decode(x, free, start, end), fs, fe, closed)
         return _encode(x, o, slot), c
 
@@ -223,7 +224,7 @@ def polish(C: np.ndarray, order: Sequence[int], fixed_start: bool = True, fixed_
 
 
 @njit(cache=True)
-def _path_cost(C, o, closed):
+def _path_cost(C: np.ndarray, o: np.ndarray, closed: bool) -> float:
     c = 0.0
     for i in range(len(o) - 1):
         c += C[o[i], o[i + 1]]
@@ -233,7 +234,8 @@ def _path_cost(C, o, closed):
 
 
 @njit(cache=True)
-def _first_improvement(C, o, lo, hi, closed, best, cand):
+def _first_improvement(C: np.ndarray, o: np.ndarray, lo: int, hi: int, closed: bool, best: float,
+                       cand: np.ndarray) -> float:
     """Scan the neighbourhood of ``o`` in a fixed order; on the first candidate cheaper
     than ``best`` copy it into ``o`` and return its cost, else return ``best``."""
     n = len(o)
@@ -277,7 +279,7 @@ def _first_improvement(C, o, lo, hi, closed, best, cand):
 
 
 @njit(cache=True)
-def _polish_kernel(C, o, lo, hi, closed):
+def _polish_kernel(C: np.ndarray, o: np.ndarray, lo: int, hi: int, closed: bool) -> float:
     best = _path_cost(C, o, closed)
     cand = np.empty_like(o)
     while True:
