@@ -176,6 +176,8 @@ class EnergyAStar(ob.Planner):
     '12.97 MJ'
     >>> planner.last_cost == planner.lattice_cost    # the lattice space, one objective
     True
+    >>> planner.params().setParam("moves", "16"), planner.settings.moves
+    (True, 16)
     """
 
     def __init__(self, si: ob.SpaceInformation, settings: Optional[PlannerSettings] = None,

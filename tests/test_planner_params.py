@@ -13,7 +13,7 @@ import ompl.tools as ot
 import pytest
 
 import ompl_field as of
-from ompl_field.benchmark import run_benchmark
+from ompl_field.benchmark import run_benchmark, save_log
 from ompl_field.planner_settings import PlannerSettings
 
 
@@ -104,3 +104,28 @@ def test_benchmark_log_records_the_declared_params_as_ompl_reads_them(setup, tmp
     paper = settings["paper-astar"]
     assert (paper["search"], paper["heuristic"], paper["moves"]) == ("cell", "paper", "8")
     assert settings["RRT"]["goal_bias"] == "0.05" and "moves" not in settings["RRT"]
+
+
+def _arena_settings(log, db):
+    """``{planner: {parameter: value}}`` as OMPL's own log parser stores them (plannerConfigs)."""
+    ot.readBenchmarkLog(str(db), [str(log)], False)
+    con = sqlite3.connect(db)
+    rows = dict(con.execute("SELECT name, settings FROM plannerConfigs"))
+    con.close()
+    return {n.split("_", 1)[1]: dict(ln.split(" = ", 1) for ln in s.split("\n;") if ln) for n, s in rows.items()}
+
+
+def test_an_ompl_scripts_own_benchmark_logs_the_params_set_through_them(setup, tmp_path):
+    p = of.EnergyAStar(setup.getSpaceInformation(), name="ours")
+    assert p.params().setParam("moves", "32") and p.params().setParam("turning", "false")
+    rrt = og.RRT(setup.getSpaceInformation())
+    bm = ot.Benchmark(setup, "own")
+    bm.addPlanner(p)
+    bm.addPlanner(rrt)
+    req = ot.Request()
+    req.maxTime, req.runCount, req.displayProgress, req.saveConsoleOutput = 0.5, 1, False, False
+    bm.benchmark(req)
+    save_log(bm, tmp_path / "own.log", planners=[p, rrt])
+    settings = _arena_settings(tmp_path / "own.log", tmp_path / "own.db")
+    assert (settings["ours"]["moves"], settings["ours"]["turning"]) == ("32", "0")
+    assert "moves" not in settings["RRT"] and settings["RRT"]["range"]

@@ -41,14 +41,15 @@ _LAZY = {
     "OMPL_PLANNERS": ".registry", "PLAN_PLANNERS": ".registry", "PROXY_PLANNERS": ".registry",
     "canonical_planner": ".registry", "check_planners": ".registry", "planner_names": ".registry",
     "planner_rows": ".registry", "BenchResult": ".results", "check_run": ".runner", "run_benchmark": ".runner",
-    "seed_ompl": ".runner", "DB_COLUMNS": ".sqlite", "to_sqlite": ".sqlite", "run_campaign": ".campaign",
+    "seed_ompl": ".runner", "DB_COLUMNS": ".sqlite", "save_log": ".sqlite", "to_sqlite": ".sqlite",
+    "run_campaign": ".campaign",
 }
 _SUBMODULES = ("campaign", "plots", "proxy", "registry", "results", "runner", "scoring", "sqlite")
 
 __all__ = ["OMPL_PLANNERS", "FIELD_PLANNERS", "PROXY_PLANNERS", "DEFAULT_PLANNERS", "PLAN_PLANNERS", "ALIASES",
            "canonical_planner", "planner_rows", "planner_names",
            "check_planners", "check_run", "run_benchmark", "BenchResult", "seed_ompl",
-           "plot_paths", "to_sqlite", "DB_COLUMNS", "PROXY_OBJECTIVE", "run_campaign"]
+           "plot_paths", "save_log", "to_sqlite", "DB_COLUMNS", "PROXY_OBJECTIVE", "run_campaign"]
 
 
 def __getattr__(name: str) -> Any:
@@ -74,4 +75,4 @@ if TYPE_CHECKING:  # what the lazy names are, for type checkers and IDEs
                            PROXY_PLANNERS, canonical_planner, check_planners, planner_names, planner_rows)
     from .results import BenchResult
     from .runner import check_run, run_benchmark, seed_ompl
-    from .sqlite import DB_COLUMNS, to_sqlite
+    from .sqlite import DB_COLUMNS, save_log, to_sqlite

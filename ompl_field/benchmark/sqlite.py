@@ -18,66 +18,69 @@ from ..outputs import atomic_write, registered_child, staged_path
 from ..errors import FieldError
 from ..planner import EnergyAStar
 
-__all__ = ["DB_COLUMNS", "save_log", "to_sqlite", "add_field_columns"]
+__all__ = ["DB_COLUMNS", "save_log", "name_planners", "to_sqlite", "add_field_columns"]
 
 
-def save_log(bm: ot.Benchmark, dest: Path, configs: Optional[Sequence[str]] = None,
+def save_log(bm: ot.Benchmark, dest: Union[str, Path], configs: Optional[Sequence[str]] = None,
              planners: Sequence[ob.Planner] = ()) -> str:
-    """Write ``bm``'s log to ``dest``; with ``configs`` (the configuration names of the
-    planners, in the order added) each planner is named by its configuration; the
-    parameters of ompl-field's planners among ``planners`` (in the same order) are recorded
-    as OMPL records a C++ planner's: ``N common properties``, one ``name = value`` line
-    each, and their names in the header's ``Aware of the following parameters:`` line.
-    OMPL's Benchmark cannot read them itself: it reads the C++ ``Planner::params()``,
-    which a Python planner cannot fill on the ompl 2.0.1 wheel (see :mod:`ompl_field.params`)."""
+    """Write ``bm``'s log to ``dest`` (atomically). With ``configs`` (the configuration
+    names of the planners, in the order added) each planner is named by its
+    configuration. The parameters of ompl-field's planners among ``planners`` (the
+    planners added, in the same order) are recorded as OMPL records a C++ planner's:
+    among its ``N common properties``, one ``name = value`` line each, and their names in
+    the header's ``Aware of the following parameters:`` line. OMPL's Benchmark cannot
+    record them itself: it reads the C++ ``Planner::params()``, which a Python planner
+    cannot fill on the ompl 2.0.1 wheel (see :mod:`ompl_field.params`); an OMPL script
+    running its own ``ompl.tools.Benchmark`` writes its log with this function to have them."""
+    dest = Path(dest)
     declared = [p.params().getParams() if isinstance(p, EnergyAStar) else None for p in planners]
     with atomic_write(dest) as tmp:
         if not bm.saveResultsToFile(str(tmp)):
             raise FieldError(f"OMPL could not write the benchmark log {dest}")
-        if configs is not None:
-            tmp.write_text(name_planners(tmp.read_text(), list(configs), declared))
+        if configs is not None or any(declared):
+            tmp.write_text(name_planners(tmp.read_text(), None if configs is None else list(configs), declared))
     return str(dest)
 
 
-def name_planners(text: str, configs: list[str], declared: Sequence[Optional[Mapping[str, str]]] = ()) -> str:
-    """The log ``text`` with its planners named by ``configs`` (in order) and the declared
-    parameters ``declared[i]`` (name -> value; None for OMPL's planners, whose the log has)
-    of each added to its common properties and to its header's parameter names."""
+def name_planners(text: str, configs: Optional[list[str]], declared: Sequence[Optional[Mapping[str, str]]] = ()
+                  ) -> str:
+    """The log ``text`` with its planners named by ``configs`` (in order; None: as the log
+    names them) and the declared parameters ``declared[i]`` (name -> value; None for
+    OMPL's planners, whose parameters the log has) added to the planner's common
+    properties and to its header's parameter names."""
     from .configs import parse_config
 
     lines = text.split("\n")
     i = next((k for k, ln in enumerate(lines) if ln.endswith(" planners") and ln.split()[0].isdigit()), None)
-    if i is None or int(lines[i].split()[0]) != len(configs):
-        raise FieldError(f"the benchmark log has not the {len(configs)} planners run")
-    params = list(declared) + [None] * (len(configs) - len(declared))
-    header = lines[:i]
-    for name, own in zip(configs, params):
+    count = int(lines[i].split()[0]) if i is not None else -1
+    if i is None or (configs is not None and count != len(configs)):
+        raise FieldError(f"the benchmark log has not the {len(configs or [])} planners run")
+    params = (list(declared) + [None] * count)[:count]
+    header, out, k = lines[:i], [], i + 1
+    for n, own in enumerate(params):
+        prefix, _, logged = lines[k].partition("_") if "_" in lines[k] else ("", "", lines[k])
+        name = parse_config(configs[n]).name if configs is not None else logged
+        out.append((prefix + "_" if prefix else "") + name)
         if own:  # the header names a planner by getName(), the configuration's name for ompl-field's
-            at = next((k for k, ln in enumerate(header) if ln == f"Planner {name} specs:"), None)
-            aware = next((k for k in range(at, len(header)) if header[k].startswith("Aware of the following "
-                                                                                     "parameters:")), None) \
-                if at is not None else None
+            at = next((h for h, ln in enumerate(header) if ln == f"Planner {name} specs:"), None)
+            aware = None if at is None else next(
+                (h for h in range(at, len(header)) if header[h].startswith("Aware of the following parameters:")), None)
             if aware is not None:
                 header[aware] = "Aware of the following parameters: " + " ".join(sorted(own))
-    out, k = header + [lines[i]], i + 1
-    for name, own in zip(configs, params):
-        cfg = parse_config(name)
-        prefix = lines[k].split("_", 1)[0] + "_" if "_" in lines[k] else ""
-        out.append(prefix + cfg.name)
-        n = int(lines[k + 1].split()[0])
-        common = lines[k + 2:k + 2 + n]
+        m = int(lines[k + 1].split()[0])
+        common = lines[k + 2:k + 2 + m]
         if own:
             common = sorted(common + [f"{p} = {v}" for p, v in own.items()])
         out.append(f"{len(common)} common properties")
         out += common
-        k += 2 + n
+        k += 2 + m
         # the runs and progress sections, up to the planner's closing "."
         while lines[k] != ".":
             out.append(lines[k])
             k += 1
         out.append(lines[k])
         k += 1
-    return "\n".join(out + lines[k:])
+    return "\n".join(header + [lines[i]] + out + lines[k:])
 
 
 #: ompl-field's per-run columns added to the database's ``runs`` table.
