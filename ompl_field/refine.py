@@ -27,7 +27,7 @@ holds, judged by the same code the OMPL components use:
   able to stand at every piece's end facing the segment (:meth:`Physics.states_ok`);
 - the start stance: the vehicle may stand on the start facing the first segment (the
   lattice's own start rule, :meth:`Physics.start_headings`);
-- the turning rule at every interior vertex: the ring rule of DESIGN section 4 with the
+- the turning rule at every interior vertex: the ring rule (docs/architecture.md, "The turning model") with the
   tangent length the longer adjacent segment (:meth:`TurnRule.violations`, what
   :class:`ompl_field.Route` counts), and, where the motion validator applies the lattice
   table (the outgoing segment is one lattice step and both directions are lattice
@@ -80,9 +80,10 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
-from . import _segment_kernel as _sk
+from ._segment_kernel import segments_figures, segments_passable
 from .lattice import PIECE_CELLS, TurnRule, heading_index, is_lattice_step, turn_allowed, wrap_yaw
 from .physics import Physics
+from .turning import leaves_start
 
 __all__ = ["RefineResult", "refine_route", "route_checks", "METHODS"]
 
@@ -169,7 +170,7 @@ class _Checker:
         cost = np.empty(k)
         bad = np.empty(k, dtype=np.int64)
         ph = self.physics
-        _sk.segments_figures(self.z, self.ci, self.mu_lut, self.pass_lut, self.bounds, self.s, px, py, qx, qy,
+        segments_figures(self.z, self.ci, self.mu_lut, self.pass_lut, self.bounds, self.s, px, py, qx, qy,
                              self.step, ph.weight, ph.uniform_mu, ph.tan_asc, ph.tan_desc, ph.tan_cross,
                              float(ph.max_cross), self.uniform, self.terrain, self.cost_code, bool(self.constraints),
                              cost, bad)
@@ -194,7 +195,7 @@ class _Checker:
         :data:`CROSS_SAMPLE_CELLS` cells apart."""
         px, py, qx, qy = (np.ascontiguousarray(a, dtype=np.float64) for a in (px, py, qx, qy))
         out = np.empty(len(px), dtype=np.bool_)
-        _sk.segments_passable(self.physics.field.passable, self.bounds, self.s, px, py, qx, qy,
+        segments_passable(self.physics.field.passable, self.bounds, self.s, px, py, qx, qy,
                               CROSS_SAMPLE_CELLS * self.s, out)
         return out
 
@@ -222,8 +223,7 @@ class _Checker:
         phi = abs(math.degrees(float(np.angle(np.exp(1j * (a2 - a1))))))
         if not turn_allowed(round(phi, 6), max(l1, l2), self.width, self.inner, self.outer):
             return False
-        if self.start_xy is not None and abs(px - self.start_xy[0]) <= 1e-9 * self.s \
-                and abs(py - self.start_xy[1]) <= 1e-9 * self.s:
+        if leaves_start(px, py, self.start_xy, self.s):
             return True  # the motion validator does not turn-check motions leaving the start
         if is_lattice_step(l2, self.s):
             h1 = heading_index(wrap_yaw(a1))
