@@ -1,0 +1,225 @@
+"""The route service's HTTP application (Starlette, ASGI): the JSON API, the web page and
+its files, the OpenAPI description.
+
+Concurrency: each /route runs on a pool of ``workers`` threads (the compiled search
+releases the GIL), /tour and /matrix on a pool of their own (one thread: their
+searches cannot be stopped part way, so they never hold up the routes). A request
+waits for a worker and plans within its time limit: one that has not started by then
+is answered 503 (busy), one that runs out of it 504 (the route's planner stops at the
+limit itself; a tour's or matrix's search finishes in the background and its result
+is dropped). At most ``queue`` requests wait at once; past that 503 at once.
+
+Limits: GET only (and HEAD), a query of at most :data:`MAX_QUERY_BYTES`, no request
+body; every error is a JSON body naming the parameter (:class:`RequestError`), and an
+unexpected one is a 500 with the exception's type, logged with its traceback.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import functools
+import logging
+import threading
+from concurrent.futures import Future, ThreadPoolExecutor
+from importlib import resources
+from typing import Any, AsyncIterator, Callable, Optional
+from urllib.parse import parse_qsl
+
+from starlette.applications import Starlette
+from starlette.requests import Request
+from starlette.responses import JSONResponse, Response
+from starlette.routing import Mount, Route
+from starlette.staticfiles import StaticFiles
+
+from ..export import to_jsonable
+from .openapi import openapi
+from .params import RequestError
+from .service import RouteService
+from .terrain_image import class_legend, terrain_png
+
+__all__ = ["create_app", "MAX_QUERY_BYTES", "MAX_BODY_BYTES"]
+
+log = logging.getLogger("ompl_field")
+
+#: Longest query string taken (12 points of LON,LAT with 15 digits each fit in 500 bytes).
+MAX_QUERY_BYTES = 4096
+#: Largest request body taken: the API is GET only.
+MAX_BODY_BYTES = 0
+
+
+def _json(obj: Any, status: int = 200) -> JSONResponse:
+    return JSONResponse(to_jsonable(obj), status_code=status)
+
+
+def _error(exc: RequestError) -> JSONResponse:
+    return JSONResponse(exc.body(), status_code=exc.status)
+
+
+class _Pool:
+    """A thread pool with a bounded queue and the request's time limit."""
+
+    def __init__(self, workers: int, queue: int, name: str) -> None:
+        self.executor = ThreadPoolExecutor(workers, thread_name_prefix=f"ompl-field-{name}")
+        self.workers, self.queue, self.name = workers, queue, name
+        self.pending = 0
+        self.lock = threading.Lock()
+
+    async def run(self, fn: Callable[[], Any], timeout: float) -> Any:
+        with self.lock:
+            if self.pending >= self.workers + self.queue:
+                raise RequestError(503, None, f"the server is busy: {self.pending} {self.name} requests are "
+                                              f"running or waiting; try again shortly", "busy")
+            self.pending += 1
+        started = threading.Event()
+
+        def work() -> Any:
+            started.set()
+            return fn()
+
+        fut: Future = self.executor.submit(work)
+        fut.add_done_callback(self._done)
+        try:
+            return await asyncio.wait_for(asyncio.wrap_future(fut), timeout)
+        except asyncio.TimeoutError:
+            if not started.is_set() and fut.cancel():
+                raise RequestError(503, None, f"the server is busy: no worker was free within the request's time "
+                                              f"limit of {timeout:g} s", "busy") from None
+            raise RequestError(504, None, f"the request ran out of its time limit of {timeout:g} s",
+                               "timeout") from None
+
+    def _done(self, fut: Future) -> None:
+        with self.lock:
+            self.pending -= 1
+
+    def shutdown(self) -> None:
+        self.executor.shutdown(wait=False, cancel_futures=True)
+
+
+def create_app(service: RouteService, workers: int = 2, queue: int = 64) -> Starlette:
+    """The ASGI application serving ``service``: ``workers`` threads plan routes at once,
+    ``queue`` more requests may wait for them."""
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
+    routes_pool = _Pool(workers, queue, "route")
+    batch_pool = _Pool(1, max(1, queue // 8), "tour and matrix")
+    image: dict[str, Any] = {}
+    image_lock = threading.Lock()
+
+    def terrain() -> tuple[bytes, list]:
+        with image_lock:  # drawn once, on first use
+            if "png" not in image:
+                image["png"], image["bounds"] = terrain_png(service.field)
+            return image["png"], image["bounds"]
+
+    def query_of(request: Request) -> dict[str, str]:
+        raw = request.scope.get("query_string", b"")
+        if len(raw) > MAX_QUERY_BYTES:
+            raise RequestError(414, None, f"the query is {len(raw)} bytes; at most {MAX_QUERY_BYTES} are taken",
+                               "too_large")
+        pairs = parse_qsl(raw.decode("latin-1"), keep_blank_values=True)
+        out: dict[str, str] = {}
+        for k, v in pairs:
+            if k in out:
+                raise RequestError(400, k, f"{k} is given twice", "bad_parameter")
+            out[k] = v
+        return out
+
+    def endpoint(method: Callable[[dict[str, str]], Any], pool: Optional[_Pool]) -> Callable[..., Any]:
+        async def handle(request: Request) -> Response:
+            try:
+                q = query_of(request)
+                if pool is None:
+                    return _json(method(q))
+                limit = service.time_limit
+                if "timeout" in q:  # the route's own (shorter) limit; checked again by the service
+                    from .params import read_timeout
+
+                    limit = read_timeout(q["timeout"], "timeout", service.time_limit)
+                return _json(await pool.run(functools.partial(method, q), limit))
+            except RequestError as exc:
+                return _error(exc)
+            except Exception as exc:  # never the server's end: one JSON 500, the traceback logged
+                log.exception("%s %s failed", request.method, request.url.path)
+                return _json({"error": {"status": 500, "kind": "internal", "parameter": None,
+                                        "message": f"internal error: {type(exc).__name__}: {exc}"}}, 500)
+        return handle
+
+    async def terrain_png_endpoint(request: Request) -> Response:
+        png, _ = await asyncio.get_running_loop().run_in_executor(batch_pool.executor, terrain)
+        return Response(png, media_type="image/png", headers={"Cache-Control": "max-age=3600"})
+
+    def field_json(_q: dict[str, str]) -> dict[str, Any]:
+        _, bounds = terrain()
+        return {**service.field_info(), "image_bounds": bounds, "classes": class_legend(service.field),
+                "default_vehicle": service.default_vehicle, "vehicles": list(service.vehicles)}
+
+    def health(_q: dict[str, str]) -> dict[str, Any]:
+        return {"status": "ok", "field": service.field.name, "workers": workers,
+                "running_or_waiting": {"route": routes_pool.pending, "tour_matrix": batch_pool.pending}}
+
+    def reach(_q: dict[str, str]) -> dict[str, Any]:
+        raise RequestError(501, None, "/reach (isochrones at energy budgets) is not served yet: it needs the "
+                                      "library's cost surfaces", "not_implemented")
+
+    async def page(request: Request) -> Response:
+        html = resources.files("ompl_field.serve").joinpath("static/index.html").read_bytes()
+        return Response(html, media_type="text/html; charset=utf-8")
+
+    async def openapi_endpoint(request: Request) -> Response:
+        return _json(openapi())
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: Starlette) -> AsyncIterator[None]:
+        yield
+        routes_pool.shutdown()
+        batch_pool.shutdown()
+
+    static = StaticFiles(packages=[("ompl_field.serve", "static")])
+    app = Starlette(routes=[
+        Route("/", page, methods=["GET"]),
+        Route("/route", endpoint(service.route, routes_pool), methods=["GET"]),
+        Route("/tour", endpoint(service.tour, batch_pool), methods=["GET"]),
+        Route("/matrix", endpoint(service.matrix, batch_pool), methods=["GET"]),
+        Route("/reach", endpoint(reach, None), methods=["GET"]),
+        Route("/vehicles", endpoint(lambda q: service.vehicles_info(), None), methods=["GET"]),
+        Route("/planners", endpoint(lambda q: service.planners_info(), None), methods=["GET"]),
+        Route("/health", endpoint(health, None), methods=["GET"]),
+        Route("/field", endpoint(field_json, None), methods=["GET"]),
+        Route("/terrain.png", terrain_png_endpoint, methods=["GET"]),
+        Route("/openapi.json", openapi_endpoint, methods=["GET"]),
+        Mount("/static", app=static, name="static"),
+    ], exception_handlers={404: _not_found, 405: _not_allowed}, lifespan=lifespan)
+    app.state.service = service
+    return _Limits(app)  # type: ignore[return-value]
+
+
+async def _not_found(request: Request, exc: Exception) -> Response:
+    return JSONResponse(RequestError(404, None, f"no such endpoint {request.url.path!r}; see /openapi.json",
+                                     "not_found").body(), status_code=404)
+
+
+async def _not_allowed(request: Request, exc: Exception) -> Response:
+    return JSONResponse(RequestError(405, None, f"{request.method} is not allowed on {request.url.path}: "
+                                                "the API is GET only", "method").body(), status_code=405)
+
+
+class _Limits:
+    """ASGI middleware: a request with a body (a ``Content-Length`` over
+    :data:`MAX_BODY_BYTES`, or chunked) is answered 413 before it reaches the app."""
+
+    def __init__(self, app: Starlette) -> None:
+        self.app = app
+        self.state = app.state
+
+    async def __call__(self, scope: dict, receive: Callable[..., Any], send: Callable[..., Any]) -> None:
+        if scope["type"] == "http":
+            headers = dict(scope.get("headers") or [])
+            length = headers.get(b"content-length", b"0")
+            chunked = b"chunked" in headers.get(b"transfer-encoding", b"")
+            if chunked or not length.isdigit() or int(length) > MAX_BODY_BYTES:
+                body = RequestError(413, None, f"a request body is not taken (at most {MAX_BODY_BYTES} bytes): the "
+                                               "API is GET only", "too_large").body()
+                await JSONResponse(body, status_code=413)(scope, receive, send)
+                return
+        await self.app(scope, receive, send)
