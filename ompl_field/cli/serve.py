@@ -78,6 +78,7 @@ def _bind(config: object, args: argparse.Namespace) -> socket.socket:
         sock = socket.socket(socket.AF_INET6 if ":" in args.host else socket.AF_INET, socket.SOCK_STREAM)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         sock.bind((args.host, args.port))
+        sock.listen(2048)  # connections made once the line is printed wait for the server to start
     except OSError as exc:
         raise InputError(f"--host {args.host} --port {args.port}: cannot listen there ({exc.strerror})") from None
     sock.set_inheritable(True)
