@@ -31,6 +31,11 @@ from ompl_field.export import to_lonlat  # noqa: E402
 from ompl_field.serve import RouteService  # noqa: E402
 from ompl_field.serve.app import create_app  # noqa: E402
 
+#: EnergyAStar refined until it converges (the default's 0.25 s may stop it part way on a
+#: busy machine, measured 3e-6 apart in energy): the comparisons at 1e-9 then hold
+#: whatever the load
+EXACT = "EnergyAStar[refine=30]"
+
 CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
 CHROMEDRIVER = shutil.which("chromedriver") or ("/usr/bin/chromedriver" if Path("/usr/bin/chromedriver").exists()
                                                 else None)
@@ -122,10 +127,11 @@ def test_route_is_plan_s_route(server, field, pts):
     """The same query through the API and ``ompl-field plan --json``: the same route and
     figures, energy to 1e-9."""
     base, _, _ = server
-    status, f = get(base, f"/route?start={pts['G']}&goal={pts['F']}&vehicle=medium")
+    status, f = get(base, f"/route?start={pts['G']}&goal={pts['F']}&vehicle=medium&planner={EXACT}")
     assert status == 200, f
     assert f["type"] == "Feature" and f["geometry"]["type"] == "LineString"
-    p = run_cli("plan", "--demo", "--start", pts["G"], "--goal", pts["F"], "--crs", "EPSG:4326", "--json")
+    p = run_cli("plan", "--demo", "--start", pts["G"], "--goal", pts["F"], "--crs", "EPSG:4326", "--json",
+                "--planner", EXACT)
     assert p.returncode == 0, p.stderr
     plan = json.loads(p.stdout)
     props = f["properties"]
@@ -144,13 +150,13 @@ def test_route_is_plan_s_route(server, field, pts):
 
 def test_via_points_make_legs_that_add_up(server, pts):
     base, _, _ = server
-    status, f = get(base, f"/route?start={pts['G']}&goal={pts['F']}&via={pts['I']}")
+    status, f = get(base, f"/route?start={pts['G']}&goal={pts['F']}&via={pts['I']}&planner={EXACT}")
     assert status == 200, f
     legs = f["properties"]["legs"]
     assert [(leg["from"], leg["to"]) for leg in legs] == [("start", "via[0]"), ("via[0]", "goal")]
     # each leg is the route between its ends; the whole route's energy their sum
     for leg, (a, b) in zip(legs, ((pts["G"], pts["I"]), (pts["I"], pts["F"]))):
-        s, one = get(base, f"/route?start={a}&goal={b}")
+        s, one = get(base, f"/route?start={a}&goal={b}&planner={EXACT}")
         assert s == 200 and one["properties"]["energy_j"] == pytest.approx(leg["energy_j"], rel=1e-9)
     assert f["properties"]["energy_j"] == pytest.approx(sum(leg["energy_j"] for leg in legs), rel=1e-9)
 
@@ -291,7 +297,7 @@ def test_load_concurrent_requests_all_answered_with_the_same_routes(server, fiel
 
     def one(i):
         a, b = pairs[i % len(pairs)]
-        s, f = get(base, f"/route?start={a}&goal={b}")
+        s, f = get(base, f"/route?start={a}&goal={b}&planner={EXACT}")
         return i % len(pairs), s, (f["properties"]["energy_j"] if s == 200 else f)
 
     with ThreadPoolExecutor(8) as pool:
@@ -331,13 +337,17 @@ def test_the_core_does_not_import_the_service():
     assert p.returncode == 0, p.stderr
 
 
-def test_serve_command_listens_on_localhost_and_refuses_bad_flags(tmp_path):
+def test_serve_command_listens_on_localhost_plans_in_processes_and_refuses_bad_flags(server, pts, water, tmp_path):
+    """``serve --processes``: the same answers as the threads' server (the refusals too,
+    handed back from the worker processes); bad flags and a port in use are one line,
+    exit 2; Ctrl-C ends it with 130."""
     p = run_cli("serve", "--demo", "--port", "70000")
     assert p.returncode == 2 and p.stderr.strip().splitlines() == [
         "ompl-field: error: --port must be in 0..65535, got 70000"]
     p = run_cli("serve", "--demo", "--vehicle", str(tmp_path / "v.toml"))
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and "preset" in p.stderr
-    proc = subprocess.Popen([sys.executable, "-m", "ompl_field.cli", "serve", "--demo", "--port", "0"],
+    proc = subprocess.Popen([sys.executable, "-m", "ompl_field.cli", "serve", "--demo", "--port", "0", "--processes",
+                             "--workers", "2"],
                             stderr=subprocess.PIPE, text=True)
     try:
         line = proc.stderr.readline()
@@ -345,7 +355,15 @@ def test_serve_command_listens_on_localhost_and_refuses_bad_flags(tmp_path):
             line = proc.stderr.readline()
         assert "on http://127.0.0.1:" in line, line
         base = line.split(" on ", 1)[1].split("/ ", 1)[0]
-        assert get(base, "/health")[1]["status"] == "ok"
+        assert get(base, "/health")[1]["status"] == "ok" and get(base, "/health")[1]["processes"] is True
+        route = f"/route?start={pts['G']}&goal={pts['F']}&planner={EXACT}"
+        with ThreadPoolExecutor(2) as pool:  # both workers at once
+            answers = list(pool.map(lambda b: get(b, route), [base, base, server[0]]))
+        assert [s for s, _ in answers] == [200] * 3
+        e = answers[2][1]["properties"]["energy_j"]
+        assert [a[1]["properties"]["energy_j"] for a in answers[:2]] == [pytest.approx(e, rel=1e-9)] * 2
+        s, body = get(base, f"/route?start={water}&goal={pts['F']}")
+        assert s == 422 and body["error"]["kind"] == "impassable" and body["error"]["parameter"] == "start"
         # the port is taken now: a second server on it is one line, exit 2
         port = base.rsplit(":", 1)[1]
         p = run_cli("serve", "--demo", "--port", port)
@@ -382,6 +400,9 @@ def test_page_in_chromium_click_two_points_and_see_the_route_and_its_energy(serv
         WebDriverWait(drv, 120).until(lambda d: d.execute_script(
             "var i = document.querySelector('.leaflet-image-layer'); return i && i.complete && i.naturalWidth > 0;"))
         p = of.datasets.demo_points(field)
+        planner = drv.find_element(By.ID, "planner")
+        planner.clear()
+        planner.send_keys(EXACT)
         m = drv.find_element(By.ID, "map")
         for name in ("G", "F"):
             lon, lat = to_lonlat(field, [p[name][0]], [p[name][1]])
@@ -396,7 +417,7 @@ def test_page_in_chromium_click_two_points_and_see_the_route_and_its_energy(serv
         assert drv.find_element(By.ID, "length-A").text.endswith(" km")
         clicked = drv.execute_script("return window.omplState.points.map(function (p) {"
                                      "return p.lng.toFixed(6) + ',' + p.lat.toFixed(6); });")
-        s, f = get(base, f"/route?start={clicked[0]}&goal={clicked[1]}")
+        s, f = get(base, f"/route?start={clicked[0]}&goal={clicked[1]}&planner={EXACT}")
         assert s == 200 and f["properties"]["energy_j"] == pytest.approx(shown, rel=1e-9)
         assert drv.find_elements(By.CSS_SELECTOR, "path.leaflet-interactive")  # the route drawn
         shot = tmp_path / "serve-page.png"

@@ -22,6 +22,9 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p.add_argument("--port", type=int, default=8000, help="port (default 8000; 0: any free port)")
     p.add_argument("--workers", type=int, default=None,
                    help="routes planned at once, one thread each (default: the cores, at most 8)")
+    p.add_argument("--processes", action="store_true",
+                   help="plan routes in --workers forked processes instead of threads (each shares the field; "
+                        "the Python parts of a route run in parallel too)")
     p.add_argument("--time-limit", type=float, default=10.0,
                    help="seconds a request may wait and plan at most (default 10); past it 503 or 504")
     p.add_argument("--queue", type=int, default=64,
@@ -60,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         service = RouteService(field, time_limit=args.time_limit, default_vehicle=args.vehicle)
     except FieldError as exc:
         raise InputError(str(exc)) from None
-    app = create_app(service, workers=workers, queue=args.queue)
+    app = create_app(service, workers=workers, queue=args.queue, processes=args.processes)
     config = uvicorn.Config(app, host=args.host, port=args.port, log_level="warning", access_log=False,
                             limit_concurrency=workers + args.queue + 64, h11_max_incomplete_event_size=16384,
                             timeout_keep_alive=5)

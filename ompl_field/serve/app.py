@@ -21,7 +21,7 @@ import contextlib
 import functools
 import logging
 import threading
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from importlib import resources
 from typing import Any, AsyncIterator, Callable, Optional
 from urllib.parse import parse_qsl
@@ -57,10 +57,11 @@ def _error(exc: RequestError) -> JSONResponse:
 
 
 class _Pool:
-    """A thread pool with a bounded queue and the request's time limit."""
+    """A pool of workers (threads, or ``executor``'s processes) with a bounded queue and
+    the request's time limit."""
 
-    def __init__(self, workers: int, queue: int, name: str) -> None:
-        self.executor = ThreadPoolExecutor(workers, thread_name_prefix=f"ompl-field-{name}")
+    def __init__(self, workers: int, queue: int, name: str, executor: Optional[Executor] = None) -> None:
+        self.executor = executor or ThreadPoolExecutor(workers, thread_name_prefix=f"ompl-field-{name}")
         self.workers, self.queue, self.name = workers, queue, name
         self.pending = 0
         self.lock = threading.Lock()
@@ -71,24 +72,22 @@ class _Pool:
                 raise RequestError(503, None, f"the server is busy: {self.pending} {self.name} requests are "
                                               f"running or waiting; try again shortly", "busy")
             self.pending += 1
-        started = threading.Event()
-
-        def work() -> Any:
-            started.set()
-            return fn()
-
-        fut: Future = self.executor.submit(work)
+        try:
+            fut: Future = self.executor.submit(fn)
+        except BaseException:
+            self._done(None)
+            raise
         fut.add_done_callback(self._done)
         try:
-            return await asyncio.wait_for(asyncio.wrap_future(fut), timeout)
+            return await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(fut)), timeout)
         except asyncio.TimeoutError:
-            if not started.is_set() and fut.cancel():
+            if fut.cancel():  # it had not started: no worker was free in time
                 raise RequestError(503, None, f"the server is busy: no worker was free within the request's time "
                                               f"limit of {timeout:g} s", "busy") from None
             raise RequestError(504, None, f"the request ran out of its time limit of {timeout:g} s",
                                "timeout") from None
 
-    def _done(self, fut: Future) -> None:
+    def _done(self, fut: Optional[Future]) -> None:
         with self.lock:
             self.pending -= 1
 
@@ -96,12 +95,20 @@ class _Pool:
         self.executor.shutdown(wait=False, cancel_futures=True)
 
 
-def create_app(service: RouteService, workers: int = 2, queue: int = 64) -> Starlette:
-    """The ASGI application serving ``service``: ``workers`` threads plan routes at once,
+def create_app(service: RouteService, workers: int = 2, queue: int = 64, processes: bool = False) -> Starlette:
+    """The ASGI application serving ``service``: ``workers`` threads (with ``processes``,
+    worker processes forked now: :mod:`ompl_field.serve.workers`) plan routes at once,
     ``queue`` more requests may wait for them."""
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
-    routes_pool = _Pool(workers, queue, "route")
+    route_fn: Callable[[dict[str, str]], Any] = service.route
+    if processes:
+        from .workers import process_pool, route_in_worker
+
+        routes_pool = _Pool(workers, queue, "route", process_pool(service, workers))
+        route_fn = route_in_worker
+    else:
+        routes_pool = _Pool(workers, queue, "route")
     batch_pool = _Pool(1, max(1, queue // 8), "tour and matrix")
     image: dict[str, Any] = {}
     image_lock = threading.Lock()
@@ -156,7 +163,7 @@ def create_app(service: RouteService, workers: int = 2, queue: int = 64) -> Star
 
     def health(_q: dict[str, str]) -> dict[str, Any]:
         return {"status": "ok", "field": service.field.name, "workers": workers,
-                "running_or_waiting": {"route": routes_pool.pending, "tour_matrix": batch_pool.pending}}
+                "processes": processes, "running_or_waiting": {"route": routes_pool.pending, "tour_matrix": batch_pool.pending}}
 
     def reach(_q: dict[str, str]) -> dict[str, Any]:
         raise RequestError(501, None, "/reach (isochrones at energy budgets) is not served yet: it needs the "
@@ -178,7 +185,7 @@ def create_app(service: RouteService, workers: int = 2, queue: int = 64) -> Star
     static = StaticFiles(packages=[("ompl_field.serve", "static")])
     app = Starlette(routes=[
         Route("/", page, methods=["GET"]),
-        Route("/route", endpoint(service.route, routes_pool), methods=["GET"]),
+        Route("/route", endpoint(route_fn, routes_pool), methods=["GET"]),
         Route("/tour", endpoint(service.tour, batch_pool), methods=["GET"]),
         Route("/matrix", endpoint(service.matrix, batch_pool), methods=["GET"]),
         Route("/reach", endpoint(reach, None), methods=["GET"]),

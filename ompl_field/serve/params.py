@@ -36,6 +36,9 @@ class RequestError(Exception):
     def __str__(self) -> str:
         return self.message
 
+    def __reduce__(self) -> tuple[Any, ...]:  # handed back from a worker process
+        return (RequestError, (self.status, self.parameter, self.message, self.kind))
+
     def body(self) -> dict[str, Any]:
         """The JSON body of the error response."""
         return {"error": {"status": self.status, "kind": self.kind, "parameter": self.parameter,

@@ -95,6 +95,8 @@
     var pts = state.points;
     var q = "start=" + lonlat(pts[0]) + "&goal=" + lonlat(pts[1]);
     if (pts.length > 2) q += "&via=" + pts.slice(2).map(lonlat).join(";");
+    var planner = $("planner").value.trim();
+    if (planner) q += "&planner=" + encodeURIComponent(planner);
     var jobs = vehicles();
     status("planning " + jobs.map(function (j) { return j[1]; }).join(" and ") + " ...");
     Promise.all(jobs.map(function (j) {
@@ -204,7 +206,7 @@
   });
   $("clear").addEventListener("click", clearAll);
   $("plan-tour").addEventListener("click", planTour);
-  ["vehicle-a", "vehicle-b"].forEach(function (id) {
+  ["vehicle-a", "vehicle-b", "planner"].forEach(function (id) {
     $(id).addEventListener("change", function () { if (mode() === "route") planRoute(); });
   });
 

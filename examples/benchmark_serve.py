@@ -1,0 +1,167 @@
+"""The route service under load: ``ompl-field serve --demo`` (30 m by default) in a
+subprocess, warm, ``--clients`` concurrent clients sending /route requests between seeded
+random passable points. Prints one JSON object per measurement:
+
+- ``load``: errors, client latency (median, p90), the server's own time per route
+  (``properties.seconds``), requests per second, the server's peak memory (VmHWM) after
+  the first ``--early`` requests and after all of them;
+- ``in_process``: the same queries solved in this process one at a time
+  (:class:`ompl_field.serve.RouteService`, i.e. ``plan``'s EnergyAStar, refined), median,
+  and the ratio of the service's medians to it;
+- ``throughput``: ``--throughput-requests`` requests with 1 worker and with 2 workers,
+  requests per second and their ratio.
+
+Needs the serve extra. ``--requests 1000`` (the default) takes about as many seconds as
+routes between random points of the demo take at 30 m; the machine's load counts: run it
+alone for figures worth comparing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+
+def start_server(cell_size: float, workers: int) -> tuple[subprocess.Popen, str]:
+    proc = subprocess.Popen([sys.executable, "-m", "ompl_field.cli", "serve", "--demo", "--cell-size", f"{cell_size:g}",
+                             "--port", "0", "--workers", str(workers), "--time-limit", "120", "--queue", "256"],
+                            stderr=subprocess.PIPE, text=True)
+    assert proc.stderr is not None
+    for line in proc.stderr:
+        if " on http://" in line:
+            return proc, line.split(" on ", 1)[1].split("/ ", 1)[0]
+    raise SystemExit(f"the server did not start (exit {proc.wait()})")
+
+
+def vm(pid: int) -> dict[str, int]:
+    with open(f"/proc/{pid}/status") as fh:
+        return {ln.split(":")[0]: int(ln.split()[1]) for ln in fh if ln.startswith(("VmRSS", "VmHWM"))}
+
+
+def get(url: str) -> tuple[int, dict, float]:
+    t0 = time.perf_counter()
+    try:
+        with urllib.request.urlopen(url, timeout=300) as r:
+            status, body = r.status, json.loads(r.read())
+    except urllib.error.HTTPError as e:
+        status, body = e.code, json.loads(e.read())
+    return status, body, time.perf_counter() - t0
+
+
+def queries(field, n: int, seed: int) -> list[str]:
+    from ompl_field.export import to_lonlat
+
+    rng = np.random.default_rng(seed)
+    cells = np.argwhere(field.passable)
+    out = []
+    while len(out) < n:
+        a, b = cells[rng.integers(len(cells), size=2)]
+        if (a == b).all():
+            continue
+        xs, ys = field.cell_to_world(np.array([a[0], b[0]]), np.array([a[1], b[1]]))
+        lon, lat = to_lonlat(field, xs, ys)
+        out.append(f"start={float(lon[0])!r},{float(lat[0])!r}&goal={float(lon[1])!r},{float(lat[1])!r}")
+    return out
+
+
+def run_load(base: str, qs: list[str], clients: int) -> tuple[list[tuple[int, dict, float]], float]:
+    t0 = time.perf_counter()
+    with ThreadPoolExecutor(clients) as pool:
+        got = list(pool.map(lambda q: get(f"{base}/route?{q}"), qs))
+    return got, time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cell-size", type=float, default=30.0)
+    ap.add_argument("--requests", type=int, default=1000)
+    ap.add_argument("--early", type=int, default=100, help="requests after which the peak memory is read first")
+    ap.add_argument("--clients", type=int, default=8)
+    ap.add_argument("--in-process", type=int, default=50, help="queries solved in process for the comparison")
+    ap.add_argument("--throughput-requests", type=int, default=200)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+
+    import ompl_field as of
+    from ompl_field.serve import RequestError, RouteService
+
+    field = of.datasets.demo_field(args.cell_size)
+    qs = queries(field, args.requests + args.clients, args.seed)
+    warm, qs = qs[:args.clients], qs[args.clients:]
+    common = {"field": field.name, "clients": args.clients, "seed": args.seed}
+
+    proc, base = start_server(args.cell_size, 2)
+    try:
+        run_load(base, warm, args.clients)  # compiled kernels loaded, lattice built
+        first, t_first = run_load(base, qs[:args.early], args.clients)
+        early = vm(proc.pid)
+        rest, t_rest = run_load(base, qs[args.early:], args.clients)
+        late = vm(proc.pid)
+    finally:
+        proc.terminate()
+        proc.wait(60)
+    got = first + rest
+    ok = [g for g in got if g[0] == 200]
+    errors: dict[str, int] = {}
+    for s, body, _ in got:
+        if s != 200:
+            kind = f"{s} {body.get('error', {}).get('kind', '')}"
+            errors[kind] = errors.get(kind, 0) + 1
+    lat = [dt for *_, dt in ok]
+    served = [b["properties"]["seconds"] for _, b, _ in ok]
+    print(json.dumps({"measurement": "load", **common, "workers": 2, "requests": len(got), "answered": len(ok),
+                      "errors": errors, "latency_median_s": statistics.median(lat),
+                      "latency_p90_s": float(np.percentile(lat, 90)), "server_seconds_median": statistics.median(served),
+                      "requests_per_s": len(got) / (t_first + t_rest),
+                      "peak_rss_kib_after_early": early["VmHWM"], "peak_rss_kib_after_all": late["VmHWM"],
+                      "rss_kib_after_early": early["VmRSS"], "rss_kib_after_all": late["VmRSS"],
+                      "early": args.early, "peak_ratio": late["VmHWM"] / early["VmHWM"]}), flush=True)
+
+    service = RouteService(field, time_limit=120.0)
+    sample = [i for i, g in enumerate(got) if g[0] == 200][:args.in_process]
+    inproc, lat_s, srv_s = [], [], []
+    for i in sample:
+        q = dict(kv.split("=", 1) for kv in qs[i].split("&"))
+        t0 = time.perf_counter()
+        try:
+            service.route(q)
+        except RequestError:
+            continue
+        inproc.append(time.perf_counter() - t0)
+        lat_s.append(got[i][2])
+        srv_s.append(got[i][1]["properties"]["seconds"])
+    med = statistics.median(inproc)
+    print(json.dumps({"measurement": "in_process", **common, "queries": len(inproc), "median_s": med,
+                      "service_latency_median_s": statistics.median(lat_s),
+                      "service_server_seconds_median_s": statistics.median(srv_s),
+                      "latency_ratio": statistics.median(lat_s) / med,
+                      "server_seconds_ratio": statistics.median(srv_s) / med}), flush=True)
+
+    rates = {}
+    tq = qs[:args.throughput_requests]
+    for workers in (1, 2):
+        proc, base = start_server(args.cell_size, workers)
+        try:
+            run_load(base, warm, args.clients)
+            got_t, dt = run_load(base, tq, args.clients)
+        finally:
+            proc.terminate()
+            proc.wait(60)
+        rates[workers] = len(tq) / dt
+        print(json.dumps({"measurement": "throughput", **common, "workers": workers, "requests": len(tq),
+                          "errors": sum(1 for g in got_t if g[0] != 200), "seconds": dt,
+                          "requests_per_s": rates[workers]}), flush=True)
+    print(json.dumps({"measurement": "throughput_ratio", **common, "two_over_one": rates[2] / rates[1]}), flush=True)
+
+
+if __name__ == "__main__":
+    main()
