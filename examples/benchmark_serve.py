@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -31,9 +32,10 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 
-def start_server(cell_size: float, workers: int) -> tuple[subprocess.Popen, str]:
+def start_server(cell_size: float, workers: int, processes: bool) -> tuple[subprocess.Popen, str]:
     proc = subprocess.Popen([sys.executable, "-m", "ompl_field.cli", "serve", "--demo", "--cell-size", f"{cell_size:g}",
-                             "--port", "0", "--workers", str(workers), "--time-limit", "120", "--queue", "256"],
+                             "--port", "0", "--workers", str(workers), "--time-limit", "120", "--queue", "256",
+                             *(["--processes"] if processes else [])],
                             stderr=subprocess.PIPE, text=True)
     assert proc.stderr is not None
     for line in proc.stderr:
@@ -45,6 +47,25 @@ def start_server(cell_size: float, workers: int) -> tuple[subprocess.Popen, str]
 def vm(pid: int) -> dict[str, int]:
     with open(f"/proc/{pid}/status") as fh:
         return {ln.split(":")[0]: int(ln.split()[1]) for ln in fh if ln.startswith(("VmRSS", "VmHWM"))}
+
+
+def memory(pid: int) -> dict[str, int]:
+    """VmHWM and VmRSS (KiB) of the server and its worker processes (the children of any
+    of its threads), summed: pages the forked workers share with the server count in each."""
+    import glob
+
+    pids = [pid]
+    for f in glob.glob(f"/proc/{pid}/task/*/children"):
+        try:
+            with open(f) as fh:
+                pids += [int(p) for p in fh.read().split()]
+        except OSError:
+            pass
+    out = {"VmHWM": 0, "VmRSS": 0}
+    for p in pids:
+        for k, v in vm(p).items():
+            out[k] += v
+    return out
 
 
 def get(url: str) -> tuple[int, dict, float]:
@@ -89,6 +110,8 @@ def main() -> None:
     ap.add_argument("--in-process", type=int, default=50, help="queries solved in process for the comparison")
     ap.add_argument("--throughput-requests", type=int, default=200)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--mode", choices=("processes", "threads"), default="processes",
+                    help="how the load run's server plans (serve --processes or threads; default processes)")
     args = ap.parse_args()
 
     import ompl_field as of
@@ -99,13 +122,13 @@ def main() -> None:
     warm, qs = qs[:args.clients], qs[args.clients:]
     common = {"field": field.name, "clients": args.clients, "seed": args.seed}
 
-    proc, base = start_server(args.cell_size, 2)
+    proc, base = start_server(args.cell_size, 2, args.mode == "processes")
     try:
         run_load(base, warm, args.clients)  # compiled kernels loaded, lattice built
         first, t_first = run_load(base, qs[:args.early], args.clients)
-        early = vm(proc.pid)
+        early = memory(proc.pid)
         rest, t_rest = run_load(base, qs[args.early:], args.clients)
-        late = vm(proc.pid)
+        late = memory(proc.pid)
     finally:
         proc.terminate()
         proc.wait(60)
@@ -118,7 +141,7 @@ def main() -> None:
             errors[kind] = errors.get(kind, 0) + 1
     lat = [dt for *_, dt in ok]
     served = [b["properties"]["seconds"] for _, b, _ in ok]
-    print(json.dumps({"measurement": "load", **common, "workers": 2, "requests": len(got), "answered": len(ok),
+    print(json.dumps({"measurement": "load", **common, "mode": args.mode, "workers": 2, "requests": len(got), "answered": len(ok),
                       "errors": errors, "latency_median_s": statistics.median(lat),
                       "latency_p90_s": float(np.percentile(lat, 90)), "server_seconds_median": statistics.median(served),
                       "requests_per_s": len(got) / (t_first + t_rest),
@@ -140,27 +163,29 @@ def main() -> None:
         lat_s.append(got[i][2])
         srv_s.append(got[i][1]["properties"]["seconds"])
     med = statistics.median(inproc)
-    print(json.dumps({"measurement": "in_process", **common, "queries": len(inproc), "median_s": med,
+    print(json.dumps({"measurement": "in_process", **common, "load_average": os.getloadavg(), "queries": len(inproc), "median_s": med,
                       "service_latency_median_s": statistics.median(lat_s),
                       "service_server_seconds_median_s": statistics.median(srv_s),
                       "latency_ratio": statistics.median(lat_s) / med,
                       "server_seconds_ratio": statistics.median(srv_s) / med}), flush=True)
 
-    rates = {}
     tq = qs[:args.throughput_requests]
-    for workers in (1, 2):
-        proc, base = start_server(args.cell_size, workers)
-        try:
-            run_load(base, warm, args.clients)
-            got_t, dt = run_load(base, tq, args.clients)
-        finally:
-            proc.terminate()
-            proc.wait(60)
-        rates[workers] = len(tq) / dt
-        print(json.dumps({"measurement": "throughput", **common, "workers": workers, "requests": len(tq),
-                          "errors": sum(1 for g in got_t if g[0] != 200), "seconds": dt,
-                          "requests_per_s": rates[workers]}), flush=True)
-    print(json.dumps({"measurement": "throughput_ratio", **common, "two_over_one": rates[2] / rates[1]}), flush=True)
+    for mode in ("processes", "threads"):
+        rates = {}
+        for workers in (1, 2):
+            proc, base = start_server(args.cell_size, workers, mode == "processes")
+            try:
+                run_load(base, warm, args.clients)
+                got_t, dt = run_load(base, tq, args.clients)
+            finally:
+                proc.terminate()
+                proc.wait(60)
+            rates[workers] = len(tq) / dt
+            print(json.dumps({"measurement": "throughput", **common, "mode": mode, "workers": workers,
+                              "requests": len(tq), "errors": sum(1 for g in got_t if g[0] != 200), "seconds": dt,
+                              "requests_per_s": rates[workers]}), flush=True)
+        print(json.dumps({"measurement": "throughput_ratio", **common, "mode": mode,
+                          "two_over_one": rates[2] / rates[1], "load_average": os.getloadavg()}), flush=True)
 
 
 if __name__ == "__main__":

@@ -120,11 +120,14 @@ def test_find_cycle_finds_one():
     assert find_cycle({"a": {"b"}, "b": {"c"}, "d": {"a", "c"}}) == []
 
 
-@pytest.mark.parametrize("upper", ["ompl_field.cli", "ompl_field.benchmark"])
+@pytest.mark.parametrize("upper", ["ompl_field.cli", "ompl_field.benchmark", "ompl_field.serve"])
 def test_no_upward_import(upper):
-    # the command line sits on top of everything, the benchmark package on top of the library
+    # the command line sits on top of everything, the benchmark package on top of the library;
+    # the route service (the serve extra) beside the command line, on top of both (it serves
+    # plan's planner configurations): only the command line imports it
     allowed = {"ompl_field.cli": ("ompl_field.cli",),
-               "ompl_field.benchmark": ("ompl_field.cli", "ompl_field.benchmark")}[upper]
+               "ompl_field.benchmark": ("ompl_field.cli", "ompl_field.benchmark", "ompl_field.serve"),
+               "ompl_field.serve": ("ompl_field.cli", "ompl_field.serve")}[upper]
     bad = sorted(f"{m} imports {d}" for m, deps in import_graph().items() if unit(m) not in allowed
                  for d in deps if unit(d) == upper)
     assert bad == []

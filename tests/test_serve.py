@@ -427,3 +427,20 @@ def test_page_in_chromium_click_two_points_and_see_the_route_and_its_energy(serv
         assert errors == [], errors
     finally:
         drv.quit()
+
+
+def test_every_file_of_the_page_is_package_data():
+    """pyproject's package-data globs take every file under serve/static (an install
+    without them would serve a page with no script)."""
+    import fnmatch
+
+    try:
+        import tomllib
+    except ImportError:  # Python 3.10
+        import tomli as tomllib
+    root = Path(__file__).resolve().parents[1]
+    globs = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["ompl_field.serve"]
+    pkg = root / "ompl_field" / "serve"
+    files = [p.relative_to(pkg).as_posix() for p in (pkg / "static").rglob("*") if p.is_file()]
+    assert {"static/index.html", "static/app.js", "static/leaflet/leaflet.js", "static/leaflet/LICENSE"} <= set(files)
+    assert [f for f in files if not any(fnmatch.fnmatch(f, g) and f.count("/") == g.count("/") for g in globs)] == []
