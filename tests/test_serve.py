@@ -170,12 +170,17 @@ def test_matrix_and_tour_are_the_library_s(server, field):
     assert status == 200, m
     M = of.leg_matrix(field, "medium", {f"P{i}": p[n] for i, n in enumerate(names)})
     assert np.allclose(np.array(m["energy_j"], dtype=float), M.costs, rtol=1e-9)
-    status, t = get(base, f"/tour?points={q}&vehicle=medium")
+    targets = {f"P{i}": p[n] for i, n in enumerate(names)}
+    # the lattice legs repeat exactly; refined legs (0.25 s each) as far as a bounded refinement does
+    status, t = get(base, f"/tour?points={q}&vehicle=medium&refine=false")
     assert status == 200, t
-    tour = of.plan_tour(field, "medium", {f"P{i}": p[n] for i, n in enumerate(names)}, start="P0")
+    tour = of.plan_tour(field, "medium", targets, start="P0", refine=False)
     assert t["properties"]["order"] == tour.stops
     assert t["properties"]["energy_j"] == pytest.approx(tour.energy_j, rel=1e-9)
     assert len(t["features"]) == len(tour.legs)
+    status, t = get(base, f"/tour?points={q}&vehicle=medium")
+    assert status == 200 and t["properties"]["order"] == tour.stops, t  # the order is chosen on the lattice legs
+    assert t["properties"]["energy_j"] <= tour.energy_j * (1 + 1e-6)   # refined legs are never dearer
 
 
 @pytest.fixture(scope="module")
