@@ -372,7 +372,7 @@ def test_cancel_stops_the_run(processing_records, alg):
     records, tmp = processing_records
     ran, cancelled = records[f"{alg}-False"], records[f"{alg}-True"]
     assert "result" in ran, ran
-    assert "result" not in cancelled and cancelled["errors"] == ["cancelled"], cancelled
+    assert "result" not in cancelled and cancelled["exception"] == "cancelled", cancelled
     # the search stopped at its next check: not the reports of a whole run (which has several)
     assert ran["calls"] >= 3 and cancelled["calls"] < ran["calls"], (ran, cancelled)
     assert cancelled["after_cancel"] <= 2, cancelled
