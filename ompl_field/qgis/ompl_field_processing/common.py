@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -140,25 +141,32 @@ class Cancelled(Exception):
 @contextmanager
 def feedback_reporting(feedback: QgsProcessingFeedback, raise_on_cancel: bool) -> Iterator[Callable[[], bool]]:
     """Within the block the library's progress (``ompl_field.progress``) goes to
-    ``feedback`` (the open stages as its progress text, the innermost stage's count as its
-    percentage) and its log (logger ``ompl_field``, INFO and up) to the Processing log.
-    Yields ``stopped()``, true once the user cancelled. With ``raise_on_cancel`` the
-    reporter raises :class:`Cancelled` at the library's next report after a cancel (the
-    tour: its leg searches report between chunks); a planner is stopped through its
-    termination condition instead."""
+    ``feedback`` (the open stages as its progress text, the outermost counted stage's
+    count as its percentage: a tour's legs, a route's search) and its log (logger
+    ``ompl_field``, INFO and up) to the Processing log. Yields ``stopped()``, true once
+    the user cancelled. With ``raise_on_cancel`` the reporter raises :class:`Cancelled` at
+    the library's next report after a cancel (the tour: its leg searches report between
+    chunks); a planner is stopped through its termination condition instead."""
     of = library()
-    open_stages: list[str] = []
+    stages: list[list[Any]] = []  # the open stages, outermost first: [name, done, total]
+    lock = threading.Lock()       # a tour's leg searches report from a pool's threads
 
     def reporter(stage: str, done: int, total: int) -> None:
-        if stage in open_stages:
-            del open_stages[open_stages.index(stage) + 1:]
-        else:
-            open_stages.append(stage)
-        if total > 0 and done >= total and open_stages and open_stages[-1] == stage:
-            open_stages.pop()
-        feedback.setProgressText(" · ".join(open_stages) or stage)
-        if total > 1:
-            feedback.setProgress(100.0 * min(done, total) / total)
+        with lock:
+            names = [s[0] for s in stages]
+            if stage in names:
+                del stages[names.index(stage) + 1:]
+                stages[-1][1:] = [done, total]
+            else:
+                stages.append([stage, done, total])
+            text = " · ".join(s[0] for s in stages)
+            # the outermost stage with a count
+            counted = next(((s[1], s[2]) for s in stages if s[2] > 1), None)
+            if total > 0 and done >= total:
+                stages.pop()
+        feedback.setProgressText(text)
+        if counted is not None:
+            feedback.setProgress(100.0 * min(counted[0], counted[1]) / counted[1])
         if raise_on_cancel and feedback.isCanceled():
             raise Cancelled()
 
