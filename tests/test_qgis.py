@@ -343,7 +343,11 @@ def processing_records(qgis, data, tmp_path_factory):
                  "params": dict(tour, LEGS="TEMPORARY_OUTPUT", STOPS="TEMPORARY_OUTPUT")})
     jobs.append({"id": "styled-route", "alg": "omplfield:energyroute", "load": True,
                  "params": dict(jobs[0]["params"], OUTPUT="TEMPORARY_OUTPUT")})
-    return processing_run(qgis, jobs, tmp), tmp
+    bad = bad_input_jobs(data, tmp)
+    jobs += [dict(job, id=key) for key, (job, _) in bad.items()]
+    records = processing_run(qgis, jobs, tmp)
+    records["expected"] = {key: line for key, (_, line) in bad.items()}
+    return records, tmp
 
 
 @needs_qgis
@@ -422,29 +426,41 @@ def test_bad_inputs_are_one_line(qgis, data, tmp_path):
     # a landcover raster that does not overlap the DEM (the lon/lat one lies elsewhere)
     line = one_error_line(qgis_process(qgis, "energyroute", dict(base, LANDCOVER=d / "lc-lonlat.tif")))
     assert "lc-lonlat.tif" in line, line
-    # a points layer of three points
-    three = tmp_path / "three.geojson"
+    assert not (tmp_path / "r.geojson").exists()
+
+
+def bad_input_jobs(data, tmp):
+    """(job, the one line expected) of bad layers and names, for processing.run."""
+    d = data["dir"]
+    three, twice = tmp / "three.geojson", tmp / "twice.geojson"
     three.write_text(json.dumps({"type": "FeatureCollection", "features": [
         {"type": "Feature", "properties": {}, "geometry": {"type": "Point", "coordinates": [-98.3, 33.2 + i / 100]}}
         for i in range(3)]}))
-    no_points = {k: v for k, v in base.items() if k not in ("START", "GOAL")}
-    line = one_error_line(qgis_process(qgis, "energyroute", dict(no_points, ENDS=three)))
-    assert line == "points layer: a route needs exactly two points (start, goal), the layer has 3", line
-    line = one_error_line(qgis_process(qgis, "energyroute", no_points))
-    assert line == "give the Start and the Goal points, or a points layer of the two", line
-    # a tour's targets: two named alike; a start that is not a target
-    twice = tmp_path / "twice.geojson"
     twice.write_text(json.dumps({"type": "FeatureCollection", "features": [
         {"type": "Feature", "properties": {"name": "X"}, "geometry": {"type": "Point", "coordinates": [-98.3, y]}}
         for y in (33.2, 33.3)]}))
-    tour = {"DEM": d / "dem.tif", "LANDCOVER": d / "lc.tif", "LEGS": tmp_path / "l.geojson",
-            "STOPS": tmp_path / "s.geojson"}
-    line = one_error_line(qgis_process(qgis, "tour", dict(tour, TARGETS=twice)))
-    assert line == "targets layer: two targets are named 'X' (name)", line
-    line = one_error_line(qgis_process(qgis, "tour", dict(tour, TARGETS=d / "targets.geojson", START="Z")))
-    assert line == "start 'Z' is not a target (targets: A, B, C, D)", line
-    for out in ("r.geojson", "l.geojson", "s.geojson"):
-        assert not (tmp_path / out).exists()
+    route = {"DEM": d / "dem.tif", "LANDCOVER": d / "lc.tif", "OUTPUT": tmp / "bad-route.geojson"}
+    tour = {"DEM": d / "dem.tif", "LANDCOVER": d / "lc.tif", "LEGS": tmp / "bad-legs.geojson",
+            "STOPS": tmp / "bad-stops.geojson"}
+    return {
+        "bad-three": ({"alg": "omplfield:energyroute", "params": dict(route, ENDS=three)},
+                      "points layer: a route needs exactly two points (start, goal), the layer has 3"),
+        "bad-no-points": ({"alg": "omplfield:energyroute", "params": route},
+                          "give the Start and the Goal points, or a points layer of the two"),
+        "bad-names": ({"alg": "omplfield:tour", "params": dict(tour, TARGETS=twice)},
+                      "targets layer: two targets are named 'X' (name)"),
+        "bad-start": ({"alg": "omplfield:tour", "params": dict(tour, TARGETS=d / "targets.geojson", START="Z")},
+                      "start 'Z' is not a target (targets: A, B, C, D)"),
+    }
+
+
+@needs_qgis
+@pytest.mark.slow
+def test_bad_layers_through_processing_run_are_one_line(processing_records):
+    records, tmp = processing_records
+    for key, expected in records["expected"].items():
+        assert records[key].get("exception") == expected, records[key]
+    assert not list(tmp.glob("bad-*.geojson"))
 
 
 @needs_qgis

@@ -195,7 +195,10 @@ class EnergyRouteAlgorithm(QgsProcessingAlgorithm):
             if stopped():
                 raise common.Cancelled()
             feedback.setProgressText("planning")
-            ss.solve(common.termination(feedback, seconds))
+            from ompl_field.compiling import compile_clock
+
+            with compile_clock() as compiling:
+                ss.solve(common.termination(feedback, seconds, compiling))
             if stopped():
                 raise common.Cancelled()
             if not ss.haveExactSolutionPath():
