@@ -62,7 +62,7 @@ import numpy as np
 from numba import njit
 
 from .lattice import DC, DR, STEP
-from .search import SearchResult
+from .search_result import SearchResult, timed_out
 
 if TYPE_CHECKING:
     from .physics import Physics
@@ -281,7 +281,7 @@ def paper_search(cost: np.ndarray, start: tuple[int, int], goal: tuple[int, int]
         return SearchResult("done", np.zeros(1), [(np.array([start[0]]), np.array([start[1]]), np.zeros(1, np.int64))],
                             0, time.perf_counter() - t0, extra)
     if should_stop is not None and should_stop():
-        return SearchResult("timeout", np.full(1, np.inf), [None], 0, time.perf_counter() - t0, extra)
+        return timed_out(1, time.perf_counter() - t0, 0, extra)
     cm = np.ascontiguousarray(cost.transpose(1, 2, 0), dtype=np.float64)
     n = rows * cols
     s0 = start[0] * cols + start[1]
@@ -308,8 +308,7 @@ def paper_search(cost: np.ndarray, start: tuple[int, int], goal: tuple[int, int]
             break
         if should_stop is not None and should_stop():
             extra["blocked_cells"] = int(blocked.sum())
-            return SearchResult("timeout", np.full(1, np.inf), [None], int(counters[2]),
-                                time.perf_counter() - t0, extra)
+            return timed_out(1, time.perf_counter() - t0, int(counters[2]), extra)
     extra["blocked_cells"] = int(blocked.sum())
     if code != _DONE:
         return SearchResult("exhausted", np.full(1, np.inf), [None], int(counters[2]), time.perf_counter() - t0,
@@ -350,8 +349,7 @@ def field_cell_search(physics: Physics, start: tuple[int, int], goal: tuple[int,
     lat = physics.lattice(objective, constraints, should_stop=build_stop, cache=reuse_lattice)
     info: dict[str, Any] = dict(lattice_built=bool(built), lattice_s=time.perf_counter() - t0)
     if lat is None:
-        return SearchResult("timeout", np.full(1, np.inf), [None], 0, info["lattice_s"],
-                            dict(info, stopped_in="lattice", search="cell", bend=bend))
+        return timed_out(1, info["lattice_s"], 0, dict(info, stopped_in="lattice", search="cell", bend=bend))
     allowed = None
     if turning:
         allowed = table if table is not None else physics.vehicle.allowed_turns(f.cell_size, path_width)

@@ -40,7 +40,7 @@ def _deg(x):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _max_nan(a, b):
+def max_nan(a, b):
     # np.maximum: NaN if either is NaN
     if a != a or b != b:
         return math.nan
@@ -115,7 +115,7 @@ def piece(d, dz, mu_p, mu_q, tp, tq, weight, uniform_mu, tan_asc, tan_desc, tan_
           terrain, move_cost):
     """``(cost, energy, slope_ok, alpha_deg, theta_deg, mu)`` of one piece: :func:`piece_cost`
     and the angles and mean friction it implies."""
-    t = _max_nan(tp, tq)
+    t = max_nan(tp, tq)
     cost, energy, slope_ok = piece_cost(d, dz, mu_p, mu_q, t, weight, uniform_mu, tan_asc, tan_desc, tan_cross,
                                         max_cross, uniform, terrain, move_cost)
     return cost, energy, slope_ok, _deg(math.atan2(dz, d)), _deg(math.atan(t)), 0.5 * (mu_p + mu_q)
@@ -166,7 +166,7 @@ def field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, d, ux, uy, gxp, gyp, gxq, 
     tp = cross_tan(gxp, gyp, ux, uy)
     tq = cross_tan(gxq, gyq, ux, uy)
     dz = np.float64(z[rq, cq]) - np.float64(z[r, c])
-    ce, _, s_ok = piece_cost(d, dz, mu_lut[ci[r, c]], mu_lut[ci[rq, cq]], _max_nan(tp, tq), prm[P_WEIGHT],
+    ce, _, s_ok = piece_cost(d, dz, mu_lut[ci[r, c]], mu_lut[ci[rq, cq]], max_nan(tp, tq), prm[P_WEIGHT],
                              prm[P_UMU], prm[P_TASC], prm[P_TDESC], prm[P_TCROSS], prm[P_MAXCROSS],
                              flg[F_UNIFORM] != 0, flg[F_TERRAIN] != 0, flg[F_MC])
     if flg[F_CONSTRAINTS] != 0:

@@ -1,10 +1,10 @@
 """The search kernel's queues (private; see :mod:`ompl_field._astar_kernel`).
 
-- A 4-ary min-heap of (key, state) pairs (:func:`_heap_push`, :func:`_heap_pop`): every
+- A 4-ary min-heap of (key, state) pairs (:func:`heap_push`, :func:`heap_pop`): every
   search but the full heading search.
 - The full heading search's calendar queue (Brown 1988), whose entries are (key, state,
-  cost) triples: the bucket being drained is a 4-ary heap of triples (:func:`_heap3_push`,
-  :func:`_heap3_pop`); the later entries wait, unsorted, in ``CAL_NB`` buckets of width
+  cost) triples: the bucket being drained is a 4-ary heap of triples (:func:`heap3_push`,
+  :func:`heap3_pop`); the later entries wait, unsorted, in ``CAL_NB`` buckets of width
   ``1 / inv`` by key. Each bucket is a slab of ``CAL_SLOT`` float64 in ``slab`` (up to
   ``CAL_CAP`` entries), bucket after bucket, so draining them in turn reads memory in
   order; its count is kept apart, in ``cal`` (from ``C_N``: 128 KB that stay in cache, so
@@ -16,19 +16,10 @@
   every 1024 buckets (or 8192 entries) it doubles when the buckets held fewer than 0.5
   entries each or a quarter of the entries wait in the far chain, and halves when they
   held more than ``CAL_CAP``; a current bucket past ``cal[C_BIG]`` entries is split
-  (:func:`_cal_split`). Pops come in key order, exactly as from the heap: the heap holds
+  (:func:`cal_split`). Pops come in key order, exactly as from the heap: the heap holds
   every entry of the current bucket and of none later. The entry's cost travels with it,
-  so a pop reads nothing from the state store.
-
-Measured on the demo at 30 m, the binding 0/45 degree table, relaxation off (alternated
-processes, best of 4 each): the search 0.69-0.79 s against 0.77-0.85 s with the heap of
-(key, state) pairs (and 0.84-0.90 s with a heap of triples: the gain is the small heap,
-not the cost carried). Replayed alone, on that search's 9.4 M pushes and pops, the
-calendar takes longer than the heap (0.56 against 0.31 s): there the 320 KB heap stays in
-cache, which the search's own memory traffic does not let it do. The counts apart from the
-slabs: 0.61-0.65 s against 0.64-0.66 s with each count at its slab's head (5 alternated
-pairs); in perf's samples the wait on that count's load fell from 12.7 % of the kernel's
-to 1.8 %.
+  so a pop reads nothing from the state store (the small current heap stays in cache; the
+  counts kept apart from the slabs spare a push the wait on its slab's load).
 """
 
 from __future__ import annotations
@@ -76,16 +67,16 @@ def _population_count(typingctx, x):
 
 
 # (numba intrinsics, called in compiled code with the one argument ``x``)
-_as_f64: Any = intrinsic(_f64_of_bits)
-_as_bits: Any = intrinsic(_bits_of_f64)
-_lowest_bit: Any = intrinsic(_trailing_zeros)
-_bit_count: Any = intrinsic(_population_count)
+as_f64: Any = intrinsic(_f64_of_bits)
+as_bits: Any = intrinsic(_bits_of_f64)
+lowest_bit: Any = intrinsic(_trailing_zeros)
+bit_count: Any = intrinsic(_population_count)
 
 
 # A 4-ary min-heap of (key, state) pairs interleaved in one float64 array (a state id is
 # exact in a float64 up to 2**53), with lazy deletion; sifts move a hole instead of swapping.
 @njit(cache=True, nogil=True, inline="always")
-def _heap_push(hp, n, f, s):
+def heap_push(hp, n, f, s):
     i = n
     while i > 0:
         p = (i - 1) >> 2
@@ -101,7 +92,7 @@ def _heap_push(hp, n, f, s):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _heap_pop(hp, n):
+def heap_pop(hp, n):
     """Remove the smallest entry: returns ``(key, state, new size)``."""
     f0 = hp[0]
     s = np.int64(hp[1])
@@ -143,8 +134,8 @@ CAL_LEN = C_N + CAL_NB
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _heap3_push(hp, n, f, s, v):
-    """:func:`_heap_push` for (key, state, cost) triples."""
+def heap3_push(hp, n, f, s, v):
+    """:func:`heap_push` for (key, state, cost) triples."""
     i = n
     while i > 0:
         p = (i - 1) >> 2
@@ -162,8 +153,8 @@ def _heap3_push(hp, n, f, s, v):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _heap3_pop(hp, n):
-    """:func:`_heap_pop` for (key, state, cost) triples: ``(key, state, cost, new size)``."""
+def heap3_pop(hp, n):
+    """:func:`heap_pop` for (key, state, cost) triples: ``(key, state, cost, new size)``."""
     f0 = hp[0]
     s = np.int64(hp[1])
     v0 = hp[2]
@@ -233,11 +224,11 @@ def _cal_place(cal, slab, pool, b, f, s, v):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _cal_push(hp, n, cal, slab, pool, f, s, v):
+def cal_push(hp, n, cal, slab, pool, f, s, v):
     """Queue (key f, state s, cost v): into the heap if its bucket is the current one."""
-    b = np.int64(f * _as_f64(cal[C_INV]))
+    b = np.int64(f * as_f64(cal[C_INV]))
     if b <= cal[C_CUR]:
-        return _heap3_push(hp, n, f, s, v)
+        return heap3_push(hp, n, f, s, v)
     _cal_place(cal, slab, pool, b, f, s, v)
     cal[C_CNT] += 1
     return n
@@ -247,7 +238,7 @@ def _cal_push(hp, n, cal, slab, pool, f, s, v):
 def _cal_spread_far(hp, n, cal, slab, pool):
     """Move the far chain's entries now within the window (or at the current bucket, into
     the heap)."""
-    inv = _as_f64(cal[C_INV])
+    inv = as_f64(cal[C_INV])
     cur = cal[C_CUR]
     j = cal[C_FAR]
     cal[C_FAR] = -1
@@ -258,7 +249,7 @@ def _cal_spread_far(hp, n, cal, slab, pool):
         b = np.int64(f * inv)
         if b <= cur or b - cur < CAL_NB:
             if b <= cur:
-                n = _heap3_push(hp, n, f, pool[4 * j + 1], pool[4 * j + 2])
+                n = heap3_push(hp, n, f, pool[4 * j + 1], pool[4 * j + 2])
                 cal[C_CNT] -= 1
             else:
                 _cal_place(cal, slab, pool, b, f, pool[4 * j + 1], pool[4 * j + 2])
@@ -278,7 +269,7 @@ def _cal_advance(hp, n, cal, slab, pool):
     m = CAL_NB - 1
     while n == 0:
         if cal[C_CNT] == cal[C_NFAR]:  # all in the far chain: the window moves to its least key
-            inv = _as_f64(cal[C_INV])
+            inv = as_f64(cal[C_INV])
             lo = np.int64(1) << 62
             j = cal[C_FAR]
             while j >= 0:
@@ -296,13 +287,13 @@ def _cal_advance(hp, n, cal, slab, pool):
         c = cal[C_N + i]
         for t in range(c):
             o = i * CAL_SLOT + 3 * t
-            n = _heap3_push(hp, n, slab[o], slab[o + 1], slab[o + 2])
+            n = heap3_push(hp, n, slab[o], slab[o + 1], slab[o + 2])
         cal[C_N + i] = 0
         j = cal[C_CH + i]
         cal[C_CH + i] = -1
         while j >= 0:
             nx = np.int64(pool[4 * j + 3])
-            n = _heap3_push(hp, n, pool[4 * j], pool[4 * j + 1], pool[4 * j + 2])
+            n = heap3_push(hp, n, pool[4 * j], pool[4 * j + 1], pool[4 * j + 2])
             pool[4 * j + 3] = cal[C_FREE]
             cal[C_FREE] = j
             c += 1
@@ -314,11 +305,11 @@ def _cal_advance(hp, n, cal, slab, pool):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _cal_next(hp, n, cal, slab):
-    """:func:`_cal_refill` (the heap empty) in its common case, inlined: the next bucket has
+def cal_next(hp, n, cal, slab):
+    """:func:`cal_refill` (the heap empty) in its common case, inlined: the next bucket has
     entries, all in its slab, is not the window's first (no far chain to spread) and does
     not end an adaptation period; returns the heap's new size, 0 when the case is not
-    that one (then call :func:`_cal_refill`)."""
+    that one (then call :func:`cal_refill`)."""
     cur = cal[C_CUR] + 1
     i = cur & (CAL_NB - 1)
     c = cal[C_N + i]
@@ -327,7 +318,7 @@ def _cal_next(hp, n, cal, slab):
     cal[C_CUR] = cur
     for t in range(c):
         o = i * CAL_SLOT + 3 * t
-        n = _heap3_push(hp, n, slab[o], slab[o + 1], slab[o + 2])
+        n = heap3_push(hp, n, slab[o], slab[o + 1], slab[o + 2])
     cal[C_N + i] = 0
     cal[C_CNT] -= c
     cal[C_STEPS] += 1
@@ -340,7 +331,7 @@ def _cal_rescale(hp, n, cal, slab, pool, factor):
     """Make the buckets ``factor`` times narrower: every entry (the heap's too) goes to the
     far chain, and the queue advances to the bucket of the least key at the new width.
     (The pool must have room for all of them.)"""
-    inv = _as_f64(cal[C_INV]) * factor
+    inv = as_f64(cal[C_INV]) * factor
     cal[C_RESCALES] += 1
     kmax = 0.0
     for i in range(n):
@@ -368,12 +359,12 @@ def _cal_rescale(hp, n, cal, slab, pool, factor):
     cal[C_STEPS] = 0
     cal[C_DRAINED] = 0
     if kmax * inv < 2.0 ** 60 and inv > 0.0:  # (else keep the width: bucket numbers must fit an int64)
-        cal[C_INV] = _as_bits(inv)
+        cal[C_INV] = as_bits(inv)
     return _cal_advance(hp, 0, cal, slab, pool)
 
 
 @njit(cache=True, nogil=True)
-def _cal_refill(hp, n, cal, slab, pool):
+def cal_refill(hp, n, cal, slab, pool):
     """Advance to the next bucket holding entries and move them into the (empty) heap.
     Every 1024 buckets (or 8192 entries), adapt the width: double it when the buckets
     held fewer than 0.5 entries each or a quarter of the entries wait in the far chain
@@ -397,7 +388,7 @@ def _cal_refill(hp, n, cal, slab, pool):
 
 
 @njit(cache=True, nogil=True)
-def _cal_split(hp, n, cal, slab, pool):
+def cal_split(hp, n, cal, slab, pool):
     """Split a current bucket that grew past ``cal[C_BIG]`` entries (buckets too wide for
     the keys): 4 times narrower; if that leaves it as large (equal keys), the limit
     doubles. (The pool must have room for every entry.)"""

@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from ._physics_kernel import _max_nan, cross_tan, horn, piece_cost, stance_ok
+from ._physics_kernel import max_nan, cross_tan, horn, piece_cost, stance_ok
 
 __all__ = ["move_cost", "move_costs", "dense_layout", "field_layout"]
 
@@ -152,7 +152,7 @@ def move_cost(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.nd
         dz = zv - zp  # in float64, as Physics takes it
         gx, gy = horn(z, rv, cv, cell_size)
         tq = cross_tan(gx, gy, ux, uy)
-        ce, _, s_ok = piece_cost(d, dz, mu_lut[ci[rp, cp]], mu_lut[ci[rv, cv]], _max_nan(tp, tq), weight, uniform_mu, tan_asc,
+        ce, _, s_ok = piece_cost(d, dz, mu_lut[ci[rp, cp]], mu_lut[ci[rv, cv]], max_nan(tp, tq), weight, uniform_mu, tan_asc,
                                  tan_desc, tan_cross, max_cross, uniform, terrain, move_cost_code)
         if constraints and not s_ok:
             return np.inf
@@ -285,7 +285,7 @@ def segments_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut
             dz = zb - za
             tp = cross_tan(gxa, gya, ux, uy)
             tq = cross_tan(gxb, gyb, ux, uy)
-            c, _, s_ok = piece_cost(d, dz, mua, mub, _max_nan(tp, tq), weight, uniform_mu, tan_asc, tan_desc,
+            c, _, s_ok = piece_cost(d, dz, mua, mub, max_nan(tp, tq), weight, uniform_mu, tan_asc, tan_desc,
                                     tan_cross, max_cross, uniform, terrain, move_cost_code)
             ok = oka and okb
             if constraints:

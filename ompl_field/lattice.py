@@ -45,6 +45,8 @@ from typing import NamedTuple, Optional, Protocol
 
 import numpy as np
 
+from .move_sets import MOVE_SET_SIZES, MOVE_SETS, PAPER_MOVES
+
 __all__ = ["N_HEADINGS", "HEADING_NAMES", "DR", "DC", "UX", "UY", "STEP", "PIECE_CELLS",
            "DUBINS_SAMPLE_CELLS", "wrap_yaw", "lattice_yaw", "heading_index", "heading_of_offset",
            "is_lattice_step", "subdivide", "turn_angle_deg", "turn_tangent", "path_rings",
@@ -272,16 +274,14 @@ class TurnRule:
 # shorter one), ordered counter-clockwise by angle from east. Index k of move_set(8) is
 # lattice heading k; the 8 paper moves are indices 0, n/8, 2n/8, ... of every set.
 
-#: The move-set sizes there are: 3x3, 5x5 and 7x7 neighbourhoods.
-MOVE_SET_SIZES = (8, 16, 32)
-_RADIUS = {8: 1, 16: 2, 32: 3}
+_RADIUS = {n: s.radius for n, s in MOVE_SETS.items()}
 
 
 @lru_cache(maxsize=None)
 def _move_set(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     if n not in _RADIUS:
-        raise ValueError(f"a move set has 8, 16 or 32 moves, got {n!r}")
-    if n == 8:
+        raise ValueError(f"a move set has {', '.join(map(str, MOVE_SET_SIZES))} moves, got {n!r}")
+    if n == PAPER_MOVES:
         arrs = [a.copy() for a in (DR, DC, UX, UY, STEP)]
     else:
         k = _RADIUS[n]

@@ -32,7 +32,8 @@ from .lattice import lattice_yaw, move_set, wrap_yaw
 from .turning import BEND_RUN_FACTOR
 from .objective_kinds import OBJECTIVES, objective_kind
 from .problem import problem_of
-from .search import MOVE_SETS, SearchResult, field_search
+from .move_sets import PAPER_MOVES, check_moves
+from .search import SearchResult, field_search
 
 if TYPE_CHECKING:
     from .refine import RefineResult
@@ -203,9 +204,8 @@ class EnergyAStar(ob.Planner):
                  reuse_lattice: bool = True, search: str = "heading", bend: str = "cell",
                  costs: str = "field", refine: bool = False, refine_time: float = 1.0,
                  refine_method: str = "numpy", moves: int = 8) -> None:
-        if moves not in MOVE_SETS:
-            raise FieldError(f"moves must be one of {', '.join(map(str, MOVE_SETS))}, got {moves!r}")
-        if moves != 8 and search == "cell":
+        check_moves(moves, FieldError)
+        if moves != PAPER_MOVES and search == "cell":
             raise FieldError("the paper's cell search (search='cell') runs on the 8 paper moves only")
         if search not in SEARCHES:
             raise FieldError(f"search must be one of {', '.join(SEARCHES)}, got {search!r}")

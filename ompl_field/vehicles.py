@@ -21,7 +21,8 @@ import numpy as np
 
 from .errors import VehicleError
 from .inputs import parse_json, parse_toml, read_bounded
-from .lattice import MOVE_SET_SIZES, allowed_turn_table, move_turn_table, path_rings, turn_allowed
+from .move_sets import PAPER_MOVES, check_moves
+from .lattice import allowed_turn_table, move_turn_table, path_rings, turn_allowed
 
 __all__ = ["Vehicle", "vehicle", "VEHICLES", "turn_allowed", "path_rings", "rings_from_production",
            "load_vehicle"]
@@ -103,9 +104,8 @@ class Vehicle:
             raise VehicleError(f"cell_size must be positive, got {cell_size}")
         if not (math.isfinite(path_width) and path_width > 0):
             raise VehicleError(f"path_width must be positive, got {path_width}")
-        if moves not in MOVE_SET_SIZES:
-            raise VehicleError(f"moves must be one of {', '.join(map(str, MOVE_SET_SIZES))}, got {moves!r}")
-        if moves == 8:
+        check_moves(moves, VehicleError)
+        if moves == PAPER_MOVES:
             return allowed_turn_table(self.inner_ring_m, self.outer_ring_m, cell_size, path_width)
         return move_turn_table(self.inner_ring_m, self.outer_ring_m, cell_size, path_width, int(moves))
 

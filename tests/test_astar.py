@@ -103,7 +103,7 @@ def test_full_heading_search_with_any_turn_table_vs_networkx(monkeypatch):
     # all taken (or will take): exact for any table, asymmetric and sparse ones included,
     # with the moves priced in the kernel (the vehicle's start) and stored (a random start).
     # On the field it keeps no parents: the route is read back from the costs (no search again)
-    import ompl_field._astar_kernel as K
+    import ompl_field._readback_kernel as K
 
     read = []
     real = K.descend_headings
@@ -133,8 +133,8 @@ def test_full_heading_search_from_both_ends_vs_networkx_and_one_way(monkeypatch)
     # route is joined from both halves (each move a real move of its heading, the turns
     # allowed); the meeting of the two sides, not only a goal settled by the forward
     # side, must be what ends many of them
-    import ompl_field._astar_kernel as K
-    import ompl_field.search as S
+    import ompl_field._readback_kernel as K
+    import ompl_field.search_bidir as S
 
     walks = []
     real = K.descend_headings
@@ -230,7 +230,7 @@ def test_costs_computed_in_the_kernel_equal_the_stored_lattice(vehicle, monkeypa
     # (forward and backward first), a binding table, several goals, the paper's heuristic.
     # (One way: on the field, a one-goal full heading search runs from both ends, a stored
     # lattice's keeps parents and one way; the two directions are compared elsewhere)
-    import ompl_field.search as S
+    import ompl_field.search_bidir as S
 
     monkeypatch.setattr(S, "BIDIRECTIONAL_HEADINGS", False)
     veh = of.vehicle(vehicle)
@@ -279,7 +279,7 @@ def test_costs_computed_in_the_kernel_equal_the_stored_lattice(vehicle, monkeypa
 
 def test_backward_first_relaxation_vs_networkx():
     # a table without 90 degree turns sends a single goal to the backward relaxation
-    # first (search._backward_first); the start's headings restricted at random
+    # first (search_strategy.backward_first); the start's headings restricted at random
     h = np.arange(8)
     no90 = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
     veh = of.vehicle("medium")
@@ -471,7 +471,7 @@ def test_multi_goal_search_with_fallback_equals_single_full_searches():
 def test_a_route_that_cannot_be_read_back_from_the_costs_is_searched_again_with_parents(monkeypatch):
     # K.descend and K.descend_headings give up on zero-cost loops (frictionless flat
     # ground): the search then runs again keeping parents, with the same costs
-    import ompl_field._astar_kernel as K
+    import ompl_field._readback_kernel as K
 
     f = random_field(3, n=9)
     phys = Physics(f, of.vehicle("medium"))
@@ -505,11 +505,11 @@ def _grid_graph(w, diag_len=math.sqrt(2)):
 
 @pytest.mark.parametrize("heuristic", ["admissible", "none"])
 def test_bidirectional_search_vs_networkx_and_the_one_sided_search(heuristic, monkeypatch):
-    # a one-goal search over cells runs from both ends (search._bidirectional): the same
+    # a one-goal search over cells runs from both ends (search_bidir.bidirectional): the same
     # cost as networkx's Dijkstra and as the one-sided search, and a route of real moves
     # that sums to it; thin and holed grids, free cells, neighbours, unreachable goals,
     # tiny turns
-    import ompl_field.search as S
+    import ompl_field.search_bidir as S
 
     both = S.BIDIRECTIONAL_SOURCES
     met = 0
@@ -549,7 +549,7 @@ def test_bidirectional_search_vs_networkx_and_the_one_sided_search(heuristic, mo
 
 
 def test_bidirectional_stops_between_turns_and_on_the_stored_lattice_equals_networkx(monkeypatch):
-    import ompl_field.search as S
+    import ompl_field.search_bidir as S
 
     w = np.random.default_rng(1).uniform(1.0, 10.0, (30, 30))
     calls = []
@@ -581,7 +581,7 @@ def test_bidirectional_stops_between_turns_and_on_the_stored_lattice_equals_netw
 def test_bidirectional_search_meets_in_the_middle():
     # the two sides meet (the flags of the pages each side wrote let them see each other's
     # costs): a corner-to-corner query closes well under all the cells a one-sided search does
-    import ompl_field.search as S
+    import ompl_field.search_bidir as S
 
     w = np.random.default_rng(5).uniform(1.0, 10.0, (120, 120))
     both = grid_search(w, (0, 0), [(119, 119)])
@@ -598,7 +598,7 @@ def test_bidirectional_search_meets_in_the_middle():
 def test_lazy_zeros_are_writable_zeros_of_the_type_asked():
     import mmap
 
-    from ompl_field.search import LAZY_ZEROS_MIN_BYTES, lazy_zeros
+    from ompl_field.search_store import LAZY_ZEROS_MIN_BYTES, lazy_zeros
 
     for n, dt in ((10, np.int64), (LAZY_ZEROS_MIN_BYTES // 4 + 3, np.uint32), (LAZY_ZEROS_MIN_BYTES, np.int64)):
         a = lazy_zeros(n, dt)
@@ -612,13 +612,13 @@ def test_lazy_zeros_are_writable_zeros_of_the_type_asked():
 def test_a_heading_search_store_puts_each_cells_costs_on_one_cache_line():
     # 8 int64 costs per cell: 64 bytes, on one line only if the array starts on one (a large
     # np.zeros starts 16 bytes past a page, so every cell's costs would span two lines)
-    from ompl_field.search import CACHE_LINE, _Store, aligned_zeros, lazy_zeros
+    from ompl_field.search_store import CACHE_LINE, Store, aligned_zeros, lazy_zeros
 
     for n, dt in ((8 * 300_000, np.int64), (1000, np.int32), (5, np.uint8)):
         for a in (aligned_zeros(n, dt), lazy_zeros(n, dt, small_pages=False), lazy_zeros(n, dt, small_pages=True)):
             assert a.ctypes.data % CACHE_LINE == 0
             assert a.shape == (n,) and a.dtype == dt and not a.any()
-    st = _Store(8 * 300_000 + 1, [8 * 300_000], track=False, cover_cells=300_000)
+    st = Store(8 * 300_000 + 1, [8 * 300_000], track=False, cover_cells=300_000)
     assert st.g.ctypes.data % CACHE_LINE == 0 and st.g.shape == (8 * 300_000 + 1,)
 
 

@@ -266,7 +266,7 @@ def test_memory_estimate_is_honest(tmp_path, relax, monkeypatch):
     heading search without it), and is not far above it."""
     import tracemalloc
 
-    import ompl_field.search as S
+    import ompl_field.search_store as S
     from ompl_field.memory import query_memory_bytes
     from ompl_field.planner import EnergyAStar
 

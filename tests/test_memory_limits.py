@@ -178,7 +178,7 @@ def test_tour_memory_estimate_covers_the_leg_searches(monkeypatch, costs):
     what they allocate (tracemalloc, the stores as np.zeros), and is not far above it."""
     import tracemalloc
 
-    import ompl_field.search as S
+    import ompl_field.search_store as S
     import ompl_field.tours as T
     from ompl_field.memory import tour_memory_bytes
 
@@ -229,7 +229,7 @@ def test_campaign_workers_are_refused_when_their_queries_cannot_fit(tmp_path, mo
         run_campaign(cfg, workers=3)
 
 
-STORE_GUARD = ("import sys, ompl_field.memory as M, ompl_field.search as S; S.STORE_CHECK_MIN_BYTES = 0; "
+STORE_GUARD = ("import sys, ompl_field.memory as M, ompl_field.search_store as S; S.STORE_CHECK_MIN_BYTES = 0; "
                "M.available_memory_bytes = lambda: 200 << 10; from ompl_field.cli import entry; "
                "sys.argv[0] = 'ompl-field'; entry(sys.argv[1:])")
 

@@ -23,15 +23,15 @@ def _drive(ops, keys, cal, slab, pool, heap):
     out_v = np.empty(ops.shape[0])
     for i in range(ops.shape[0]):
         if ops[i] == 1:
-            n = Q._cal_push(heap, n, cal, slab, pool, keys[i], float(i), -float(i))
+            n = Q.cal_push(heap, n, cal, slab, pool, keys[i], float(i), -float(i))
         else:
             if n == 0:  # as the kernel: the common next bucket inlined, else the refill
-                n = Q._cal_next(heap, n, cal, slab)
+                n = Q.cal_next(heap, n, cal, slab)
                 if n == 0:
-                    n = Q._cal_refill(heap, n, cal, slab, pool)
+                    n = Q.cal_refill(heap, n, cal, slab, pool)
             elif n > cal[Q.C_BIG]:
-                n = Q._cal_split(heap, n, cal, slab, pool)
-            f, s, v, n = Q._heap3_pop(heap, n)
+                n = Q.cal_split(heap, n, cal, slab, pool)
+            f, s, v, n = Q.heap3_pop(heap, n)
             out_k[m] = f
             out_s[m] = s
             out_v[m] = v

@@ -9,6 +9,7 @@ from typing import Any
 from ._common import (EXIT_OK, InputError, add_field_args, announce_compiling, check_positive, check_route_out,
                       field_info, field_line, info_points_crs, load_field, mute_planner_status, planner_arg, print_json, progress_bar,
                       quiet_ompl, read_point, stage, write_route_outputs)
+from ..move_sets import MOVE_SET_SIZES, PAPER_MOVES
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -27,7 +28,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                         "'ompl-field planners' lists them), optionally configured: NAME[param=value,...], "
                         "e.g. EnergyAStar[moves=16,refine=0.5]")
     p.add_argument("--time", type=float, default=60.0, help="time limit, s (default 60; inf: none)")
-    p.add_argument("--moves", type=int, default=8, choices=(8, 16, 32),
+    p.add_argument("--moves", type=int, default=PAPER_MOVES, choices=MOVE_SET_SIZES,
                    help="EnergyAStar's move set: 8 (the paper's, default), 16 (with knight moves) or 32 (7x7)")
     p.add_argument("--refine", action=argparse.BooleanOptionalAction, default=None,
                    help="after the lattice search, refine the route in continuous space (shortcuts, vertex "

@@ -1,0 +1,156 @@
+"""Where a search takes its move costs from (:class:`Source`) and its moves.
+
+A source wraps the kernel's :class:`~ompl_field._kernel_records.CostSource`: the field
+itself (the kernel computes each move's physics as it relaxes it), a stored cube of move
+costs, or an isotropic weight grid. Every array the kernel reads is handed to it
+read-only and every placeholder has the dtype of the real array, so that all searches of a
+kind run one compiled variant.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import TYPE_CHECKING, NamedTuple, Optional
+
+import numpy as np
+
+from ._kernel_records import SRC_CUBE, SRC_FIELD, SRC_WEIGHTS, CostSource, MoveSet, empty, read_only
+from ._physics_kernel import P_CELL
+from .lattice import DC, DR, move_table
+from .move_sets import MOVE_SETS, PAPER_MOVES
+from .turning import PRIMITIVE_MOVES, primitive_set
+
+if TYPE_CHECKING:
+    from .physics import Physics
+
+__all__ = ["Source", "cube_source", "field_source", "weights_source", "move_record", "primitive_cube",
+           "NO_ELEVATION"]
+
+#: The elevation of a source that has none (read-only float32, as a field's elevation).
+NO_ELEVATION = read_only(np.zeros((1, 1), dtype=np.float32))
+_NO_CUBE = read_only(np.zeros((1, 1, 1)))
+_NO_W = read_only(np.zeros((1, 1)))
+_NO_CI = read_only(np.zeros((1, 1), dtype=np.uint8))
+_NO_MU = read_only(np.zeros(1))
+_NO_PASS = read_only(np.zeros(1, dtype=np.bool_))
+_NO_FLG = read_only(np.zeros(4, dtype=np.int64))
+_NO_GEO = read_only(np.zeros(2))
+
+
+class Source(NamedTuple):
+    """A search's cost source: the kernel's record ``cost``, the move set (``moves``, or
+    the bend primitives' ``runs`` (n_s, n_d), :mod:`ompl_field.turning`) and ``parents``
+    (keep parents even where routes are read back from the costs)."""
+
+    cost: CostSource
+    moves: int = PAPER_MOVES
+    parents: bool = False
+    runs: tuple[int, ...] = ()
+
+    @property
+    def kind(self) -> int:
+        return self.cost.kind
+
+    @property
+    def rows(self) -> int:
+        return self.cost.rows
+
+    @property
+    def cols(self) -> int:
+        return self.cost.cols
+
+    @property
+    def z(self) -> np.ndarray:
+        return self.cost.z
+
+    @property
+    def cell_size(self) -> float:
+        return float(self.cost.prm[P_CELL])
+
+    @property
+    def lean(self) -> bool:
+        """Whether a search over cells keeps no parents and reads its route back from the
+        costs: the field and weight grids, unless ``parents``."""
+        return self.kind in (SRC_FIELD, SRC_WEIGHTS) and not self.parents
+
+    @property
+    def move_set(self) -> MoveSet:
+        """The kernel's record of the source's moves."""
+        return move_record(self.moves) if not self.runs else _primitive_record(self.runs[0], self.runs[1])
+
+
+def _prm(cell_size: float) -> np.ndarray:
+    prm = np.zeros(7)
+    prm[P_CELL] = cell_size
+    return read_only(prm)
+
+
+def cube_source(cost_cm: np.ndarray, z: Optional[np.ndarray], cell_size: float) -> Source:
+    """A stored cell-major (rows, cols, n) cube of move costs (``z``: the elevation of the
+    heuristic's climb term, or None)."""
+    rows, cols, n = cost_cm.shape
+    zz = NO_ELEVATION if z is None else read_only(z)
+    return Source(CostSource(SRC_CUBE, read_only(cost_cm), _NO_W, zz, _NO_CI, _NO_MU, _NO_PASS, _prm(cell_size),
+                             _NO_FLG, _NO_GEO, rows, cols), n)
+
+
+def field_source(physics: Physics, kind: str, constraints: bool, moves: int = PAPER_MOVES) -> Source:
+    """The field's own planning arrays (elevation with nodata filled, class index, friction
+    and passability lookup tables; no copies) and the vehicle's parameters: the kernel
+    computes each move's physics itself."""
+    f = physics.field
+    prm, flg = physics.kernel_params(kind, constraints)
+    rows, cols = f.z_filled.shape
+    left, _, _, top = f.bounds
+    return Source(CostSource(SRC_FIELD, _NO_CUBE, _NO_W, read_only(f.z_filled), read_only(f.class_index),
+                             read_only(f.mu_lut), read_only(f.pass_lut), read_only(prm), read_only(flg),
+                             read_only(np.array([left, top], dtype=np.float64)), rows, cols), moves)
+
+
+def weights_source(w: np.ndarray, cell_size: float) -> Source:
+    """An isotropic weight grid (float32 or float64, C-contiguous)."""
+    rows, cols = w.shape
+    return Source(CostSource(SRC_WEIGHTS, _NO_CUBE, read_only(w), NO_ELEVATION, _NO_CI, _NO_MU, _NO_PASS,
+                             _prm(cell_size), _NO_FLG, _NO_GEO, rows, cols))
+
+
+@functools.lru_cache(maxsize=None)
+def move_record(n: int) -> MoveSet:
+    """The kernel's record of the n-move set with its
+    :func:`ompl_field.lattice.move_table` (pieces per move, crossed cells)."""
+    tab = move_table(n)
+    spec = MOVE_SETS[n]
+    arrs = [read_only(np.ascontiguousarray(a)) for a in (tab.dr, tab.dc, tab.ux, tab.uy, tab.step)]
+    return MoveSet(*arrs, spec.shift, *(read_only(np.ascontiguousarray(a)) for a in (tab.pieces, tab.cross,
+                                                                                      tab.n_cross)), spec.octile)
+
+
+@functools.lru_cache(maxsize=None)
+def _primitive_record(n_s: int, n_d: int) -> MoveSet:
+    """The kernel's record of the bend primitives of :func:`ompl_field.turning.primitive_set`."""
+    p = primitive_set(n_s, n_d)
+    arrs = [read_only(np.ascontiguousarray(a)) for a in (p.dr, p.dc, p.ux, p.uy, p.step)]
+    return MoveSet(*arrs, PRIMITIVE_MOVES.bit_length() - 1,
+                   *(read_only(np.ascontiguousarray(a)) for a in (p.pieces, p.cross, p.n_cross)), False)
+
+
+def primitive_cube(cube: np.ndarray, runs: tuple[int, ...]) -> np.ndarray:
+    """The cell-major (rows, cols, 16) costs of the bend primitives from an 8-move one:
+    move ``2 h`` the single step's, ``2 h + 1`` the sum of the run's single steps (``inf``
+    where it leaves the raster or a step is not allowed)."""
+    rows, cols, _ = cube.shape
+    out = np.full((rows, cols, PRIMITIVE_MOVES), np.inf)
+    for h in range(8):
+        out[:, :, 2 * h] = cube[:, :, h]
+        n = runs[h % 2]
+        acc = np.zeros((rows, cols))
+        for i in range(n):
+            shifted = np.full((rows, cols), np.inf)
+            dr, dc = i * int(DR[h]), i * int(DC[h])
+            r0, r1 = max(0, -dr), min(rows, rows - dr)
+            c0, c1 = max(0, -dc), min(cols, cols - dc)
+            if r0 < r1 and c0 < c1:
+                shifted[r0:r1, c0:c1] = cube[r0 + dr:r1 + dr, c0 + dc:c1 + dc, h]
+            acc += shifted
+        out[:, :, 2 * h + 1] = acc
+    return out
