@@ -33,7 +33,7 @@ def read_only(a: np.ndarray) -> np.ndarray:
 
 def empty(dtype: type, ndim: int = 1, writable: bool = False) -> np.ndarray:
     """A placeholder: an empty C-contiguous array of ``dtype`` and ``ndim`` dimensions."""
-    a = np.zeros((0,) * ndim, dtype=dtype)
+    a: np.ndarray = np.zeros((0,) * ndim, dtype=dtype)
     return a if writable else read_only(a)
 
 

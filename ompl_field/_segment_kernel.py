@@ -161,8 +161,7 @@ def move_cost(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.nd
     return total
 
 
-# (no reference counting, as the search kernel: see ompl_field._astar_kernel.search_chunk;
-# measured: the demo's 16-move lattice at 90 m in 0.166 s instead of 0.265 s)
+# (no reference counting, as the search kernel: see ompl_field._astar_kernel.search_chunk)
 @njit(cache=True, nogil=True, _nrt=False)  # type: ignore[call-overload]
 def move_costs(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.ndarray, rows_idx: np.ndarray, cols_idx: np.ndarray,
                moves_idx: np.ndarray, t_dr: np.ndarray, t_dc: np.ndarray, t_ux: np.ndarray, t_uy: np.ndarray,

@@ -13,7 +13,7 @@ globals), so this module imports numpy and nothing else of the package but
 - Motions are sampled for the physics in pieces no longer than one diagonal lattice step
   (:data:`PIECE_CELLS` cells; a lattice move is exactly one piece), and Dubins curves at
   :data:`DUBINS_SAMPLE_CELLS` of a cell.
-- The turning rule (DESIGN section 4): a turn by ``phi`` between two consecutive moves
+- The turning rule: a turn by ``phi`` between two consecutive moves
   follows a circle tangent to both, of radius ``r = t * cot(phi / 2)``, ``t`` the diagonal
   move's length ``s * sqrt(2)`` when either move is diagonal, else the cell size ``s``. The
   path's rings are ``r - w/2`` and ``r + w/2`` (135 degree turns: ``r - w/4`` and
@@ -154,7 +154,7 @@ def path_rings(phi_deg: float, tangent: float, path_width: float) -> tuple[float
 
 def turn_allowed(phi_deg: float, tangent: float, path_width: float, inner: float, outer: float) -> bool:
     """Whether a turn by ``phi_deg`` with tangent length ``tangent`` is allowed for a
-    vehicle with ring radii ``inner`` and ``outer`` (metres; DESIGN section 4)."""
+    vehicle with ring radii ``inner`` and ``outer`` (metres; the turning rule of this module's docstring)."""
     phi_deg = abs(phi_deg)
     if phi_deg < 1e-6:
         return True
@@ -199,7 +199,7 @@ class TurnRule:
 
     ``table[a, b]`` says whether a move in heading ``b`` may follow one in heading ``a``.
     For general polylines the same ring rule applies with the tangent length ``t`` = the
-    longer of the two adjacent segments (on the lattice this is the DESIGN rule: the
+    longer of the two adjacent segments (on the lattice this is the turning rule of the module's docstring: the
     diagonal's length when either move is diagonal).
     """
 
@@ -365,7 +365,7 @@ def move_turn_angle_deg(n: int, a: int, b: int) -> float:
 
 def move_turn_tangent(n: int, a: int, b: int, cell_size: float) -> float:
     """Tangent length (m) of the turn from move ``a`` to move ``b`` of ``move_set(n)``:
-    the longer of the two moves (on the 8 headings, DESIGN section 4's rule: the
+    the longer of the two moves (on the 8 headings, the turning rule of the module's docstring: the
     diagonal's length when either move is diagonal, else the cell size)."""
     step = move_set(n)[4]
     return cell_size * float(max(step[a], step[b]))

@@ -46,7 +46,7 @@ def check_moves(moves: object, error: type[Exception] = ValueError) -> int:
     there are."""
     if moves not in MOVE_SET_SIZES:
         raise error(f"moves must be one of {', '.join(map(str, MOVE_SET_SIZES))}, got {moves!r}")
-    return int(moves)  # type: ignore[call-overload]
+    return int(moves)
 
 
 def spec(moves: int) -> MoveSetSpec:

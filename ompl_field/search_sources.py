@@ -120,18 +120,22 @@ def move_record(n: int) -> MoveSet:
     :func:`ompl_field.lattice.move_table` (pieces per move, crossed cells)."""
     tab = move_table(n)
     spec = MOVE_SETS[n]
-    arrs = [read_only(np.ascontiguousarray(a)) for a in (tab.dr, tab.dc, tab.ux, tab.uy, tab.step)]
-    return MoveSet(*arrs, spec.shift, *(read_only(np.ascontiguousarray(a)) for a in (tab.pieces, tab.cross,
-                                                                                      tab.n_cross)), spec.octile)
+    def ro(a: np.ndarray) -> np.ndarray:
+        return read_only(np.ascontiguousarray(a))
+
+    return MoveSet(ro(tab.dr), ro(tab.dc), ro(tab.ux), ro(tab.uy), ro(tab.step), spec.shift, ro(tab.pieces),
+                   ro(tab.cross), ro(tab.n_cross), spec.octile)
 
 
 @functools.lru_cache(maxsize=None)
 def _primitive_record(n_s: int, n_d: int) -> MoveSet:
     """The kernel's record of the bend primitives of :func:`ompl_field.turning.primitive_set`."""
     p = primitive_set(n_s, n_d)
-    arrs = [read_only(np.ascontiguousarray(a)) for a in (p.dr, p.dc, p.ux, p.uy, p.step)]
-    return MoveSet(*arrs, PRIMITIVE_MOVES.bit_length() - 1,
-                   *(read_only(np.ascontiguousarray(a)) for a in (p.pieces, p.cross, p.n_cross)), False)
+    def ro(a: np.ndarray) -> np.ndarray:
+        return read_only(np.ascontiguousarray(a))
+
+    return MoveSet(ro(p.dr), ro(p.dc), ro(p.ux), ro(p.uy), ro(p.step), PRIMITIVE_MOVES.bit_length() - 1,
+                   ro(p.pieces), ro(p.cross), ro(p.n_cross), False)
 
 
 def primitive_cube(cube: np.ndarray, runs: tuple[int, ...]) -> np.ndarray:
