@@ -328,7 +328,7 @@ def move_set(n: int = 8) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
 def paper_indices(n: int) -> np.ndarray:
     """Indices in ``move_set(n)`` of the 8 lattice headings E, NE, N, ... (0, n/8, 2n/8, ...)."""
     if n not in _RADIUS:
-        raise ValueError(f"a move set has 8, 16 or 32 moves, got {n!r}")
+        raise ValueError(f"a move set has {', '.join(map(str, MOVE_SET_SIZES))} moves, got {n!r}")
     return np.arange(N_HEADINGS) * (n // N_HEADINGS)
 
 

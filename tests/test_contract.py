@@ -27,7 +27,7 @@ from ompl_field.search import lattice_search
 
 
 def rough_field(seed, n=15, cell=10.0):
-    """Seeded terrain with water and steep bits, as tests/test_astar.py's random_field."""
+    """Seeded terrain with water and steep bits, as tests/test_search.py's random_field."""
     rng = np.random.default_rng(seed)
     z = np.cumsum(rng.normal(0, 1.5, (n, n)), axis=0) + np.cumsum(rng.normal(0, 1.5, (n, n)), axis=1)
     lc = rng.choice([1, 2, 3, 4, 5], size=(n, n))
@@ -36,7 +36,7 @@ def rough_field(seed, n=15, cell=10.0):
 
 
 def heading_distances(phys, table, start):
-    """networkx Dijkstra on the explicit (cell, heading) graph (as in tests/test_astar.py):
+    """networkx Dijkstra on the explicit (cell, heading) graph (as in tests/test_search.py):
     least energy from ``start`` (no arrival heading; its first move obeys the vehicle's
     stance there) to every cell, over its arrival headings."""
     G = heading_graph(phys, table, start)

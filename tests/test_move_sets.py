@@ -239,3 +239,35 @@ def test_move_of_offset_and_of_yaw(n):
     assert L.move_of_yaw(math.radians(10.0), n) is None
     with pytest.raises(ValueError):
         L.move_of_offset(0, 2, n)
+
+
+def test_the_move_set_registry_is_what_every_component_accepts(monkeypatch):
+    # one registry (ompl_field.move_sets): the CLI's --moves choices, and every component
+    # that takes a move-set size validates it there; its properties hold for every set
+    import argparse
+
+    from ompl_field import move_sets as MS
+    from ompl_field.cli import plan as cli_plan
+    from ompl_field.search import field_search
+
+    sub = argparse.ArgumentParser().add_subparsers()
+    cli_plan.add_parser(sub)
+    (moves_action,) = [a for a in sub.choices["plan"]._actions if "--moves" in a.option_strings]
+    assert tuple(moves_action.choices) == MS.MOVE_SET_SIZES
+    for n, spec in MS.MOVE_SETS.items():
+        dr, dc = L.move_set(n)[:2]
+        assert len(dr) == n == 1 << spec.shift and max(abs(dr).max(), abs(dc).max()) == spec.radius
+        assert spec.octile == (n == MS.PAPER_MOVES)
+    f = of.datasets.synthetic_field(6, 6, cell_size=30.0, seed=1)
+    phys = of.Physics(f, of.vehicle("medium"))
+    want = "moves must be one of 8, 16, 32, got 24"
+    with pytest.raises(ValueError, match=want):
+        field_search(phys, (0, 0), [(5, 5)], moves=24)
+    with pytest.raises(VehicleError, match=want):
+        of.vehicle("medium").allowed_turns(6.0, 6.0, moves=24)
+    # a registry of other sizes is what they all accept
+    monkeypatch.setattr(MS, "MOVE_SET_SIZES", (8, 16))
+    with pytest.raises(ValueError, match="moves must be one of 8, 16, got 32"):
+        field_search(phys, (0, 0), [(5, 5)], moves=32)
+    with pytest.raises(VehicleError, match="moves must be one of 8, 16, got 32"):
+        of.vehicle("medium").allowed_turns(6.0, 6.0, moves=32)

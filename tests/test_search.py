@@ -635,3 +635,39 @@ def test_turn_bits_hold_every_table_entry():
         back = (bits[:, None] >> np.arange(nd)) & 1
         assert np.array_equal(back.astype(bool), table)
     assert not turn_bits(None, 8).any()
+
+
+VARIANTS_SCRIPT = """
+import numpy as np, ompl_field as of
+import ompl_field._astar_kernel as K
+from ompl_field.physics import Physics
+from ompl_field.search import field_search, grid_search, lattice_search
+f = of.datasets.synthetic_field(40, 36, cell_size=4.0, seed=4, relief_m=20.0, smooth=6)
+cells = [tuple(map(int, c)) for c in np.argwhere(f.passable)]
+s, g, g2 = cells[0], cells[-1], cells[len(cells) // 2]
+phys = Physics(f, of.vehicle("large"))
+h = np.arange(8)
+tight = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
+field_search(phys, s, [g], turning=False)                   # cells, from both ends
+field_search(phys, s, [g], table=tight)                     # relaxation, cost-to-go, sparse heading search
+field_search(phys, s, [g], table=tight, relax=False)        # the full heading search, from both ends
+field_search(phys, s, [g, g2], costs="lattice")             # a tour's legs: several goals on a stored lattice
+field_search(phys, s, [g], moves=16, turning=False)         # a larger move set
+lat = phys.lattice("energy", True)
+lattice_search(lat.cost, s, [g], cell_size=f.cell_size, z=f.z_filled, allowed=tight, h_a=lat.h_a, h_b=lat.h_b)
+grid_search(np.random.default_rng(1).uniform(1, 5, (30, 30)), (0, 0), [(29, 29)])
+print(len(K.search_chunk.signatures))
+"""
+
+
+def test_every_kind_of_search_runs_one_compiled_kernel_variant():
+    # the kernel's inputs are never None (empty arrays stand for what a search does not use),
+    # so the searches of plan, demo and tours (over cells or (cell, heading), one way or from
+    # both ends, with a heuristic table, several goals, stored or computed costs, any move
+    # set) and a weight grid share one compiled machine code: a first run compiles it once
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", VARIANTS_SCRIPT], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split()[-1] == "1", out.stdout

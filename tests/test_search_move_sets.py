@@ -76,7 +76,7 @@ def test_search_on_larger_move_sets_equals_networkx(n, seeds):
 
 def test_larger_move_sets_never_cost_more_than_the_paper_moves():
     # the 16-set contains the 8 paper moves and its turn table restricted to them is the
-    # 8-move table (tests/test_moves.py): its optimum is never dearer; 32 contains 16
+    # 8-move table (tests/test_move_sets.py): its optimum is never dearer; 32 contains 16
     f = of.datasets.demo_field(300.0)
     pts = of.datasets.demo_points(f)
     phys = Physics(f, of.vehicle("medium"))
