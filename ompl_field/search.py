@@ -25,7 +25,7 @@ from ._kernel_records import SRC_CUBE
 from .move_sets import MOVE_SET_SIZES, PAPER_MOVES, check_moves
 from .search_core import cost_to_go
 from .search_driver import StopFn, stopped
-from .search_result import SearchResult, timed_out
+from .search_result import Cell, SearchResult, timed_out
 from .search_sources import NO_ELEVATION, Source, cube_source, field_source, primitive_cube, weights_source
 from .search_strategy import COST_TO_GO_SLACK, HEURISTICS, as_cell, plan_search
 from .turning import (PRIMITIVE_MOVES, bend_runs, expand_primitive_path, primitive_route, primitive_start_allowed,
@@ -36,9 +36,6 @@ if TYPE_CHECKING:
 
 __all__ = ["SearchResult", "lattice_search", "field_search", "grid_search", "relaxed_cost_to_go",
            "HEURISTICS", "COST_TO_GO_SLACK"]
-
-Cell = tuple[int, int]
-
 
 def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, objective: str = "energy",
                  constraints: bool = True, turning: bool = True, table: Optional[np.ndarray] = None,

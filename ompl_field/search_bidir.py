@@ -17,15 +17,13 @@ import numpy as np
 from . import _astar_kernel as K
 from . import memory as M
 from .search_driver import StopFn, runner, stopped
+from .search_result import Cell, Outcome
 from .search_routes import headings_of, route_from, route_headings, route_to
 from .search_sources import Source
 from .search_store import Store, calendar_width
 
 __all__ = ["bidirectional", "bidirectional_headings", "two_heading_stores_fit", "BIDIRECTIONAL_SOURCES",
            "BIDIRECTIONAL_HEADINGS", "BIDIR_HMODES", "BIDIR_CHUNK", "HEADING_BIDIR_CHUNK"]
-
-Cell = tuple[int, int]
-Outcome = tuple[str, np.ndarray, list, int]
 
 #: The cost sources whose one-goal searches over cells run from both ends.
 BIDIRECTIONAL_SOURCES = frozenset({K.SRC_WEIGHTS, K.SRC_CUBE, K.SRC_FIELD})

@@ -16,14 +16,12 @@ import numpy as np
 from . import _astar_kernel as K
 from . import search_bidir as B
 from .search_driver import StopFn, drive, runner, stopped
+from .search_result import Cell, Outcome
 from .search_routes import headings_of, route_headings, route_to
 from .search_sources import Source
 from .search_store import Store, calendar_width
 
-__all__ = ["run_search", "cost_to_go", "Outcome"]
-
-Cell = tuple[int, int]
-Outcome = tuple[str, np.ndarray, list, int]
+__all__ = ["run_search", "cost_to_go"]
 
 
 def run_search(source: Source, start: Cell, hmode: int, h_a: float, h_b: float, start_allowed: np.ndarray,

@@ -7,7 +7,12 @@ from typing import Any, Optional
 
 import numpy as np
 
-__all__ = ["SearchResult", "timed_out", "unreached"]
+__all__ = ["SearchResult", "timed_out", "unreached", "Cell", "Outcome"]
+
+#: A grid cell, (row, col).
+Cell = tuple[int, int]
+#: What one search gives the strategy above it: ``(status, costs, paths, expansions)``.
+Outcome = tuple[str, np.ndarray, list, int]
 
 
 @dataclass

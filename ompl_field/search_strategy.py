@@ -20,14 +20,13 @@ import numpy as np
 from . import _astar_kernel as K
 from .search_core import cost_to_go, run_search
 from .search_driver import StopFn, drive, runner, stopped
-from .search_result import SearchResult, timed_out, unreached
+from .search_result import Cell, SearchResult, timed_out, unreached
 from .search_routes import headings_of, route_from
 from .search_sources import Source
 from .search_store import Store
 
 __all__ = ["plan_search", "as_cell", "backward_first", "gentle_turns_allowed", "HEURISTICS", "COST_TO_GO_SLACK", "Relaxed"]
 
-Cell = tuple[int, int]
 #: The relaxation's own source and what makes one of its routes a route of the heading
 #: lattice (None when it is none).
 Relaxed = tuple[Source, Callable[[tuple], Optional[tuple]]]
