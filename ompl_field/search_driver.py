@@ -1,7 +1,8 @@
 """Running the compiled kernel in bounded chunks (:func:`runner`, :func:`drive`).
 
-A runner's ``step()`` is one call of :func:`ompl_field._astar_kernel.search_chunk`, which
-stops after at most ``chunk`` expansions or to ask for a larger array; between steps the
+A runner's ``step()`` is one call of :func:`ompl_field._astar_kernel.search_chunk` (the
+records of the source and the store unpacked into its arguments), which stops after at
+most ``chunk`` expansions or to ask for a larger array; between steps the
 caller checks its termination condition (``should_stop``) and the progress display is
 fed (:func:`ompl_field.progress.report`).
 """
@@ -13,7 +14,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import _astar_kernel as K
-from ._kernel_records import NO_MEETING, Meeting, Query, empty, read_only
+from ._kernel_records import SRC_CUBE, SRC_WEIGHTS, read_only
 from .progress import report
 from .search_sources import Source
 from .search_store import Store
@@ -22,11 +23,6 @@ __all__ = ["StopFn", "Step", "stopped", "drive", "runner"]
 
 StopFn = Optional[Callable[[], bool]]
 Step = Callable[[], int]
-
-_NO_ALLOWED = empty(np.bool_, 2)
-_NO_GOAL_ID = empty(np.int32)
-_NO_HT = empty(np.float64, 2)
-
 
 def stopped(should_stop: StopFn) -> bool:
     """Whether the termination condition (if any) says stop."""
@@ -60,19 +56,15 @@ def runner(source: Source, st: Store, *, allowed: Optional[np.ndarray], goal_id:
     label = "cost-to-go" if reverse and other is None else ("heading search" if heading else "search")
     total = source.rows * source.cols * (nd if heading else 1)
     count = done if done is not None else (lambda: int(st.counters[2]))
-    q = Query(heading, _NO_ALLOWED if allowed is None else read_only(np.ascontiguousarray(allowed, dtype=np.bool_)),
-              read_only(K.turn_bits(allowed, nd)), int(start_cell),
-              read_only(np.ascontiguousarray(start_allowed, dtype=np.bool_)), int(single),
-              _NO_GOAL_ID if goal_id is None else read_only(goal_id), int(n_goals), int(goal[0]), int(goal[1]),
-              int(hmode), float(h_a), float(h_b), _NO_HT if ht is None else read_only(ht), float(stop_key),
-              bool(reverse))
-    cost = source.cost
-
-    def meeting() -> Meeting:
-        if other is None:
-            return NO_MEETING
-        assert meet is not None and seen is not None
-        return Meeting(read_only(other.g), meet, seen)
+    c = source.cost
+    # what a search does not use is None: numba compiles a variant per pattern of Nones,
+    # each with the other modes' branches pruned
+    cube = c.cube if c.kind == SRC_CUBE else None
+    w = c.w if c.kind == SRC_WEIGHTS else None
+    allowed_ro = None if allowed is None else read_only(np.ascontiguousarray(allowed, dtype=np.bool_))
+    abits = K.turn_bits(allowed, nd)
+    start_ok = np.ascontiguousarray(start_allowed, dtype=np.bool_)
+    g_other = None if other is None else other.g
 
     def step() -> int:
         code = chunk_step()
@@ -83,7 +75,12 @@ def runner(source: Source, st: Store, *, allowed: Optional[np.ndarray], goal_id:
         while True:
             if st.counters[0] + nd > st.heap.shape[0] // st.entry_floats:
                 st.grow_heap()
-            code = int(K.search_chunk(cost, mv, q, st.arrays(), meeting(), settled, int(chunk)))
+            code = int(K.search_chunk(cube, w, c.z, c.ci, c.mu_lut, c.pass_lut, c.prm, c.flg, c.rows, c.cols, mv.dr,
+                                      mv.dc, mv.ux, mv.uy, mv.step, mv.shift, mv.pieces, mv.cross, mv.n_cross, c.geo,
+                                      allowed_ro, goal_id, n_goals, hmode, h_a, h_b, goal[0], goal[1], ht, stop_key,
+                                      st.keys, st.g, st.parent, st.heap, st.counters, settled, chunk, start_cell,
+                                      start_ok, single, reverse, st.cover, g_other, meet, seen, abits, st.cal, st.slab,
+                                      st.pool))
             if code == K.GROW:
                 st.grow_heap()
             elif code == K.GROW_POOL:

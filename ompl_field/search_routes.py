@@ -1,5 +1,6 @@
 """A finished search's routes read back: from the parents where it kept them, else from
-its costs (:mod:`ompl_field._readback_kernel`); and the arrival heading of each cell of
+its costs (:func:`ompl_field._astar_kernel.descend`,
+:func:`~ompl_field._astar_kernel.descend_headings`); and the arrival heading of each cell of
 a route of cells (:func:`headings_of`).
 
 Each reader returns None when the reading back failed (flat zero-cost ground can defeat
@@ -13,8 +14,8 @@ from typing import Optional
 
 import numpy as np
 
-from . import _readback_kernel as RK
-from ._kernel_records import empty, read_only
+from . import _astar_kernel as K
+from ._kernel_records import SRC_WEIGHTS
 from .lattice import move_set
 from .search_sources import Source
 from .search_store import Store
@@ -22,14 +23,14 @@ from .turning import primitive_set
 
 __all__ = ["route_to", "route_from", "route_headings", "headings_of"]
 
-_NO_KEYS = empty(np.int64, writable=True)
-
-
 def _descend(source: Source, g: np.ndarray, start_cell: int, start_allowed: np.ndarray, end_cell: int,
              backward: bool) -> Optional[np.ndarray]:
-    """:func:`ompl_field._readback_kernel.descend` on a field or weight-grid source."""
-    cells = RK.descend(source.cost, source.move_set, g, int(start_cell),
-                       read_only(np.ascontiguousarray(start_allowed, dtype=np.bool_)), int(end_cell), bool(backward))
+    """:func:`ompl_field._astar_kernel.descend` on a field or weight-grid source."""
+    c, mv = source.cost, source.move_set
+    w = c.w if c.kind == SRC_WEIGHTS else None
+    cells = K.descend(None, w, c.z, c.ci, c.mu_lut, c.pass_lut, c.prm, c.flg, c.rows, c.cols, mv.dr, mv.dc, mv.ux,
+                      mv.uy, mv.step, mv.pieces, mv.cross, mv.n_cross, c.geo, g, start_cell, start_allowed, end_cell,
+                      backward)
     return cells if len(cells) else None
 
 
@@ -44,7 +45,7 @@ def route_to(source: Source, st: Store, start_cell: int, start_allowed: np.ndarr
     if source.lean:
         return _descend(source, st.g, start_cell, start_allowed, state, backward=False)
     assert st.parent is not None
-    return np.concatenate([[start_cell], RK.trace(_NO_KEYS, st.parent, state, False, n_cells, 1)[1:]])
+    return np.concatenate([[start_cell], K.trace(None, st.parent, state, False, n_cells, 1)[1:]])
 
 
 def route_headings(source: Source, st: Store, allowed: np.ndarray, start_cell: int, start_allowed: np.ndarray,
@@ -59,12 +60,13 @@ def route_headings(source: Source, st: Store, allowed: np.ndarray, start_cell: i
     if state == n_cells * nd:
         return np.zeros(0, dtype=np.int64)
     if st.parent is not None:
-        keys = _NO_KEYS if st.keys is None else st.keys
-        return RK.trace(keys, st.parent, state, True, n_cells, nd)[1:]  # (the start slot dropped)
-    states = RK.descend_headings(source.cost, source.move_set, st.g,
-                                 read_only(np.ascontiguousarray(allowed, dtype=np.bool_)), int(start_cell),
-                                 read_only(np.ascontiguousarray(start_allowed, dtype=np.bool_)), int(state),
-                                 bool(backward))
+        return K.trace(st.keys, st.parent, state, True, n_cells, nd)[1:]  # (the start slot dropped)
+    c, mv = source.cost, source.move_set
+    w = c.w if c.kind == SRC_WEIGHTS else None
+    states = K.descend_headings(None, w, c.z, c.ci, c.mu_lut, c.pass_lut, c.prm, c.flg, c.rows, c.cols, mv.dr, mv.dc,
+                                mv.ux, mv.uy, mv.step, mv.pieces, mv.cross, mv.n_cross, c.geo, st.g, mv.shift,
+                                np.ascontiguousarray(allowed, dtype=np.bool_), start_cell, start_allowed, state,
+                                backward)
     return states if len(states) else None
 
 
@@ -75,7 +77,7 @@ def route_from(source: Source, st: Store, cell: int, goal_cell: int,
     if source.lean:
         return _descend(source, st.g, cell, start_allowed, goal_cell, backward=True)
     assert st.parent is not None
-    return RK.trace(_NO_KEYS, st.parent, cell, False, source.rows * source.cols, 1)[::-1].copy()
+    return K.trace(None, st.parent, cell, False, source.rows * source.cols, 1)[::-1].copy()
 
 
 def headings_of(cells: np.ndarray, cols: int, nd: int, runs: tuple[int, ...] = ()) -> np.ndarray:

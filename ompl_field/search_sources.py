@@ -3,8 +3,7 @@
 A source wraps the kernel's :class:`~ompl_field._kernel_records.CostSource`: the field
 itself (the kernel computes each move's physics as it relaxes it), a stored cube of move
 costs, or an isotropic weight grid. Every array the kernel reads is handed to it
-read-only and every placeholder has the dtype of the real array, so that all searches of a
-kind run one compiled variant.
+read-only (a read-only and a writable array are two types to numba: two compiled variants).
 """
 
 from __future__ import annotations

@@ -15,8 +15,7 @@ import numpy as np
 
 from . import _queue_kernel as Q
 from . import memory as M
-from ._kernel_records import StoreArrays, empty
-from ._store_kernel import INF_BITS, ZERO_BITS, rehash, slot_of
+from ._astar_kernel import INF_BITS, ZERO_BITS, rehash, slot_of
 
 __all__ = ["Store", "calendar_width", "lazy_zeros", "aligned_zeros", "check_alloc", "stored_cost", "CACHE_LINE",
            "LAZY_ZEROS_MIN_BYTES", "STORE_CHECK_MIN_BYTES"]
@@ -28,12 +27,6 @@ LAZY_ZEROS_MIN_BYTES = 1 << 20
 #: Stores smaller than this are not checked against the memory available (the check reads
 #: /proc/meminfo; small stores always fit once the grid itself was admitted).
 STORE_CHECK_MIN_BYTES = 64 << 20
-
-_NO_KEYS = empty(np.int64, writable=True)
-_NO_PARENT = empty(np.int32, writable=True)
-_NO_COVER = empty(np.uint32, writable=True)
-_NO_CAL = empty(np.int64, writable=True)
-_NO_SLAB = empty(np.float64, writable=True)
 
 
 def lazy_zeros(n: int, dtype: Any, small_pages: bool = True) -> np.ndarray:
@@ -75,7 +68,7 @@ def check_alloc(need: int, what: str) -> None:
 
 
 def stored_cost(bits: Any) -> float:
-    """A cost from its stored form (:data:`~ompl_field._store_kernel.INF_BITS`), the
+    """A cost from its stored form (:data:`~ompl_field._astar_kernel.INF_BITS`), the
     closed mark dropped."""
     return abs(float((np.int64(bits) ^ INF_BITS).view(np.float64)))
 
@@ -121,13 +114,6 @@ class Store:
         self.cover = lazy_zeros(cover_cells, np.uint32, small_pages) if cover_cells > 0 else None
         for s in seeds:
             self.g[self.slot(s)] = ZERO_BITS
-
-    def arrays(self) -> StoreArrays:
-        """The kernel's record of this store (what it does not use: empty arrays)."""
-        return StoreArrays(_NO_KEYS if self.keys is None else self.keys, self.g,
-                           _NO_PARENT if self.parent is None else self.parent, self.heap, self.counters,
-                           _NO_COVER if self.cover is None else self.cover, _NO_CAL if self.cal is None else self.cal,
-                           _NO_SLAB if self.slab is None else self.slab, _NO_SLAB if self.pool is None else self.pool)
 
     def slot(self, s: int) -> int:
         """The slot of state ``s`` (inserted when new, in the sparse table)."""
@@ -196,8 +182,7 @@ class Store:
         check_alloc(cap * (16 + pbytes), f"{cap} (cell, heading) states")
         keys, g = np.full(cap, -1, dtype=np.int64), np.zeros(cap, dtype=np.int64)
         parent = None if self.parent is None else np.zeros(cap, dtype=self.parent.dtype)
-        rehash(self.keys, self.g, _NO_PARENT if self.parent is None else self.parent, keys, g,
-               _NO_PARENT if parent is None else parent)
+        rehash(self.keys, self.g, self.parent, keys, g, parent)
         self.keys, self.g, self.parent = keys, g, parent
 
 

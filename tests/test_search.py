@@ -103,7 +103,7 @@ def test_full_heading_search_with_any_turn_table_vs_networkx(monkeypatch):
     # all taken (or will take): exact for any table, asymmetric and sparse ones included,
     # with the moves priced in the kernel (the vehicle's start) and stored (a random start).
     # On the field it keeps no parents: the route is read back from the costs (no search again)
-    import ompl_field._readback_kernel as K
+    import ompl_field._astar_kernel as K
 
     read = []
     real = K.descend_headings
@@ -133,7 +133,7 @@ def test_full_heading_search_from_both_ends_vs_networkx_and_one_way(monkeypatch)
     # route is joined from both halves (each move a real move of its heading, the turns
     # allowed); the meeting of the two sides, not only a goal settled by the forward
     # side, must be what ends many of them
-    import ompl_field._readback_kernel as K
+    import ompl_field._astar_kernel as K
     import ompl_field.search_bidir as S
 
     walks = []
@@ -471,7 +471,7 @@ def test_multi_goal_search_with_fallback_equals_single_full_searches():
 def test_a_route_that_cannot_be_read_back_from_the_costs_is_searched_again_with_parents(monkeypatch):
     # K.descend and K.descend_headings give up on zero-cost loops (frictionless flat
     # ground): the search then runs again keeping parents, with the same costs
-    import ompl_field._readback_kernel as K
+    import ompl_field._astar_kernel as K
 
     f = random_field(3, n=9)
     phys = Physics(f, of.vehicle("medium"))
@@ -636,38 +636,3 @@ def test_turn_bits_hold_every_table_entry():
         assert np.array_equal(back.astype(bool), table)
     assert not turn_bits(None, 8).any()
 
-
-VARIANTS_SCRIPT = """
-import numpy as np, ompl_field as of
-import ompl_field._astar_kernel as K
-from ompl_field.physics import Physics
-from ompl_field.search import field_search, grid_search, lattice_search
-f = of.datasets.synthetic_field(40, 36, cell_size=4.0, seed=4, relief_m=20.0, smooth=6)
-cells = [tuple(map(int, c)) for c in np.argwhere(f.passable)]
-s, g, g2 = cells[0], cells[-1], cells[len(cells) // 2]
-phys = Physics(f, of.vehicle("large"))
-h = np.arange(8)
-tight = np.abs((h[None, :] - h[:, None] + 4) % 8 - 4) <= 1
-field_search(phys, s, [g], turning=False)                   # cells, from both ends
-field_search(phys, s, [g], table=tight)                     # relaxation, cost-to-go, sparse heading search
-field_search(phys, s, [g], table=tight, relax=False)        # the full heading search, from both ends
-field_search(phys, s, [g, g2], costs="lattice")             # a tour's legs: several goals on a stored lattice
-field_search(phys, s, [g], moves=16, turning=False)         # a larger move set
-lat = phys.lattice("energy", True)
-lattice_search(lat.cost, s, [g], cell_size=f.cell_size, z=f.z_filled, allowed=tight, h_a=lat.h_a, h_b=lat.h_b)
-grid_search(np.random.default_rng(1).uniform(1, 5, (30, 30)), (0, 0), [(29, 29)])
-print(len(K.search_chunk.signatures))
-"""
-
-
-def test_every_kind_of_search_runs_one_compiled_kernel_variant():
-    # the kernel's inputs are never None (empty arrays stand for what a search does not use),
-    # so the searches of plan, demo and tours (over cells or (cell, heading), one way or from
-    # both ends, with a heuristic table, several goals, stored or computed costs, any move
-    # set) and a weight grid share one compiled machine code: a first run compiles it once
-    import subprocess
-    import sys
-
-    out = subprocess.run([sys.executable, "-c", VARIANTS_SCRIPT], capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.split()[-1] == "1", out.stdout
