@@ -1,12 +1,14 @@
-"""Compiled A* / Dijkstra kernel on plain arrays (private; see ompl_field.search).
+"""Compiled A* / Dijkstra kernel on plain arrays (private; the searches of
+:mod:`ompl_field.search` drive it).
 
-Grid rules: a move set of ``nd = 1 << sh`` moves ``(mdr[k], mdc[k])`` of length
-``mstep[k]`` cells and unit direction ``(mux[k], muy[k])`` (the 8 of
-:mod:`ompl_field.lattice`: 0..7 = E, NE, N, NW, W, SW, S, SE; row 0 is north; move ``k``
-reversed is move ``(k + nd / 2) % nd``). A state is a cell (``heading=False``) or
-``cell * nd + arrival heading`` (``heading=True``). The start is an extra state
-(``n_cells * nd``, resp. ``n_cells``) with no arrival heading: only its moves are limited
-by ``start_allowed``; the start cell reached again later is an ordinary state.
+Grid rules: a move set of ``nd = 1 << sh`` moves ``(mdr[k], mdc[k])`` (its sizes, all
+powers of two: :mod:`ompl_field.move_sets`) of length ``mstep[k]`` cells and unit
+direction ``(mux[k], muy[k])`` (the 8 of :mod:`ompl_field.lattice`: 0..7 = E, NE, N, NW,
+W, SW, S, SE; row 0 is north; move ``k`` reversed is move ``(k + nd / 2) % nd``). A state
+is a cell (``heading=False``) or ``cell * nd + arrival heading`` (``heading=True``). The
+start is an extra state (``n_cells * nd``, resp. ``n_cells``) with no arrival heading:
+only its moves are limited by ``start_allowed``; the start cell reached again later is an
+ordinary state.
 
 Move costs come from one of three sources (``src``), computed when a move is relaxed:
 
@@ -35,16 +37,15 @@ from numba import njit
 
 from . import _physics_kernel as _pk
 from . import _segment_kernel as _sk
-from ._queue_kernel import C_BIG, C_CNT, C_HW, _as_bits, _as_f64, _cal_next, _cal_push, _cal_refill, _cal_split
-from ._queue_kernel import _heap3_pop
-from ._queue_kernel import _bit_count, _heap_pop, _heap_push, _lowest_bit
+from ._queue_kernel import C_BIG, C_CNT, C_HW, as_bits, as_f64, bit_count, cal_next, cal_push, cal_refill, cal_split
+from ._queue_kernel import heap3_pop, heap_pop, heap_push, lowest_bit
+from ._kernel_records import H_BIDIR, H_EUCLID, H_LINEAR, H_NONE, H_PAPER, H_TABLE  # noqa: F401
+from ._kernel_records import SRC_CUBE, SRC_FIELD, SRC_WEIGHTS  # noqa: F401
 from .lattice import DC, DR, STEP  # noqa: F401  (re-exported: the 8-move set)
 
 RUNNING, DONE, EXHAUSTED, GROW, GROW_STORE, GROW_POOL = 0, 1, 2, 3, 4, 5
-H_NONE, H_LINEAR, H_PAPER, H_TABLE, H_EUCLID, H_BIDIR = 0, 1, 2, 3, 4, 5
 M_MU, M_TOP, M_FWD, M_BWD, M_OR, M_OC, M_XC, M_XB = range(8)  # the slots of a bidirectional search's ``meet``
 SEEN_SHIFT = 9  # a bidirectional search's ``seen`` has a flag per 2**9 states: a 4 KiB page of costs
-SRC_CUBE, SRC_FIELD, SRC_WEIGHTS = 0, 1, 2
 from ._physics_kernel import F_CONSTRAINTS, F_MC, F_TERRAIN, F_UNIFORM, P_CELL  # noqa: F401,E402
 from ._physics_kernel import P_MAXCROSS, P_TASC, P_TCROSS, P_TDESC, P_UMU, P_WEIGHT  # noqa: F401,E402
 _SQRT2M1 = math.sqrt(2.0) - 1.0
@@ -59,19 +60,18 @@ ZERO_BITS = INF_BITS  # the stored form of a cost of 0.0
 @njit(cache=True, nogil=True, inline="always")
 def _gload(g, i):
     """The cost stored at ``g[i]`` (``inf``: not reached; the sign bit set: closed)."""
-    return _as_f64(g[i] ^ INF_BITS)
+    return as_f64(g[i] ^ INF_BITS)
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _gstore(g, i, v):
-    g[i] = _as_bits(v) ^ INF_BITS
+    g[i] = as_bits(v) ^ INF_BITS
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _h(hmode, h_a, h_b, z, zg, r, c, gr, gc, cell_size, edge_cost, step_k):
-    """The heuristics other than ``H_LINEAR`` (:func:`_bound`, called in
-    :func:`search_chunk`'s loop itself, where going through this dispatch measured 17 %
-    slower), ``H_TABLE`` and ``H_BIDIR``: the straight-line bound (``H_EUCLID``), the
+    """The heuristics other than ``H_LINEAR`` (:func:`_bound`, written out in
+    :func:`search_chunk`'s loop: the hot case), ``H_TABLE`` and ``H_BIDIR``: the straight-line bound (``H_EUCLID``), the
     paper's eq. 5, or none."""
     if hmode == H_EUCLID:
         return _bound(False, h_a, h_b, z, zg, r, c, gr, gc, cell_size)
@@ -172,110 +172,56 @@ def rehash(keys, g, parent, new_keys, new_g, new_parent):
                 new_parent[j] = parent[i]
 
 
-# ``_nrt=False``: no reference counting in the kernel (it allocates nothing; the turn table's
-# bits come in as ``abits``). With it, numba wrapped each inlined helper that takes an array
-# (the heap, the physics, the bounds) in an atomic incref/decref pair its pruning pass left
-# in place: perf put a fifth of a heading search's samples in those two calls. Without them,
-# measured (best of alternated runs on the demo at 30 m and a 1024² weight grid): the heading
-# search 18 %, the search over cells 16 % and the weight grid 11 % faster. (The ignore:
-# numba's type stubs do not list ``_nrt``.)
+# ``_nrt=False``: no reference counting in the kernel (it allocates nothing; the turn
+# table's bits come in as ``abits``), so numba wraps no inlined helper that takes an array
+# in an atomic incref/decref pair. (The ignore: numba's type stubs do not list ``_nrt``.)
 @njit(cache=True, nogil=True, error_model="numpy", _nrt=False)  # type: ignore[call-overload]
 def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                  mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross, geo,
                  allowed, goal_id, n_goals, hmode, h_a, h_b, goal_r, goal_c, ht, stop_key,
                  keys, g, parent, heap, counters, settled, max_expansions, start_cell, start_allowed,
                  single_goal, reverse, cover, g_other, meet, seen, abits, cal, slab, pool):
-    """Advance the search by at most ``max_expansions`` expansions.
+    """Advance the search by at most ``max_expansions`` expansions; returns the status.
 
-    The cost source is ``w`` (SRC_WEIGHTS) if it is not None, else ``cube`` (SRC_CUBE)
-    if not None, else the field: ``z, ci, mu_lut, pass_lut, prm, flg`` (``z`` is also the
-    elevation of the ``H_LINEAR`` heuristic when ``h_b != 0``; ``prm[P_CELL]`` the cell
-    size in every mode). Arguments that are None select a variant at compile time (numba
-    prunes the branches on ``is None``): each combination is its own specialised machine
-    code, with no test of the mode per move.
+    Inputs that are None select a variant at compile time (numba prunes the branches on
+    ``is None``): each combination is its own machine code, with no test of the mode per
+    move. Cost source: ``w`` (weights) if not None, else ``cube`` if not None, else the
+    field (``z, ci, mu_lut, pass_lut, prm, flg``; ``geo`` the raster's left and top edges
+    for long moves, ``mpieces[k] > 1``). ``z`` is also the elevation of the heuristics'
+    climb term, ``prm[P_CELL]`` the cell size in every mode.
 
-    Long moves (the 16- and 32-move sets; ``mpieces[k] > 1``, with the crossed cells
-    ``mcross[k, :mncross[k]]``) are priced on the field by
-    :func:`ompl_field._segment_kernel.move_cost` (``geo`` = the raster's left and top
-    edges); the 8 paper moves by :func:`ompl_field._physics_kernel.field_move`.
-
-    ``allowed`` None: a search over cells; else the (nd, nd) turn table ``[arrival,
-    next]`` of a search over (cell, heading) states. ``start_allowed[k]`` says whether
-    the first move may go in heading k. ``ht`` (None unless ``H_TABLE``) is a per-cell
-    heuristic (``inf``: the goal cannot be reached from there, the state is pruned).
-    ``single_goal`` >= 0: the only goal's cell (its goal index is 0; ``goal_id`` may be
-    None), else -1 and ``goal_id`` is used. ``reverse`` searches the reversed lattice
-    (cells only, a backward search from the seeds): the move from v in heading k costs the
-    forward move into v from ``v + offset(k)``. ``stop_key``: a search whose next key
-    exceeds it stops (status DONE; every state not closed then costs more than
-    ``stop_key``); ``inf``: never.
-
-    State store: dense (``keys`` None: ``g`` and ``parent`` indexed by state) or an
-    open-addressing table (``keys`` of a power-of-two length, -1 = empty; ``g`` and
-    ``parent`` per slot; :func:`rehash`), which costs memory only for the states the
-    search reaches. ``parent`` holds each parent state plus one (zeros: none). ``g`` holds
-    each cost in its stored form (int64, :data:`INF_BITS`:
-    zero bits for a state not reached, so a dense store of zeros takes memory only where
-    the search goes). A closed state's cost has its sign bit set (``-g``; the start's
-    ``-0.0``): no closed array to read, and a closed state never passes ``ng < g``, so it
-    is never reopened; the caller reads costs as ``abs`` of them decoded. ``parent``
-    None: parents are not kept (a cost-to-go search needs none; the searches on the field
-    and on weight grids read their routes back from the costs: :func:`descend`,
-    :func:`descend_headings`).
-
-    ``cover`` (None, or with a dense store of heading states: uint32 per cell, zeros at
-    first): bit k of ``cover[cell]`` is set once an expanded state of the cell has
-    relaxed move k. A state (q, k) is entered only from the cell q - offset(k), whose
-    states share one heuristic value and so are expanded in the order of their costs:
-    the first arrival's cost is final (later ones are skipped before the move is priced),
-    and once the moves a state allows are all covered, expanding it can improve nothing.
-    Such a state is not pushed (its cost is kept for the route; a goal's states are
-    pushed all the same), or not expanded when it became so after its push. Costs are
-    those of the full search.
-
-    ``g_other`` (None, or with ``hmode == H_BIDIR``): the costs of the opposite search of
-    a bidirectional search over cells (one forward from the start, one with ``reverse``
-    from the goal; each is the other's ``g_other``), run alternately, in chunks, by the
-    caller, with ``meet`` (float64) = [the best route found through a cell closed by one
-    side and reached by the other (``M_MU``, ``inf`` at first), the opposite heap's least
-    key (``M_TOP``, set by the caller before each call), that route's forward and
-    backward states (``M_FWD``, ``M_BWD``), this side's own start cell (``M_OR``,
-    ``M_OC``)]. Both sides run A* on one potential, ``p = (pi_goal - pi_start) / 2`` with
-    the ``H_LINEAR`` bounds to the goal and from the start, forward ``+p``, backward
-    ``-p`` (both consistent: Ikeda et al.'s average potential). The search is over (DONE)
-    once the next key plus the opposite side's least key reaches ``meet[M_MU]``: no route
-    through a state open on both sides can then cost less (Goldberg & Harrelson's
-    stopping rule for A* with potentials). ``seen`` (uint8 (2, states >> SEEN_SHIFT), row 0
-    the forward side's, row 1 the backward's): a side flags each page of its costs it
-    writes, and reads the other side's cost of a state only on a page flagged so (a page
-    read is a page the operating system must give memory to, though all zeros).
-
-    With ``allowed`` (the full heading search from both ends, ``cover`` and ``cal`` on
-    both sides): the backward side runs on the reversed lattice with the reversed turn
-    table (its state (q, a): the route leaves q in heading ``a + nd / 2``). A state (q, k)
-    this side reaches joins the other side's state (q, y + nd / 2) for each move y that
-    ``abits[k]`` allows, and the other side's start (the cell ``meet[M_XC]``; the moves it
-    allows, in this side's headings, as the bits ``meet[M_XB]``) when q is its cell: each
-    pair is checked when the later of the two is reached, so ``meet`` holds the best of
-    them all (with this side's states that cheaper ones made needless, which are reached
-    and not pushed).
-
-    ``abits`` (int64, nd): ``allowed`` as bits, bit ``k2`` of ``abits[k]`` set when
-    ``allowed[k, k2]`` (:func:`turn_bits`; zeros for a search over cells).
-
-    ``cal``, ``slab``, ``pool`` (None, or with ``cover``): the full heading search's
-    calendar queue (:mod:`ompl_field._queue_kernel`), ``heap`` then holding its current
-    bucket as (key, state, cost) triples. A state of that search is pushed once, with its
-    final cost (the first arrival's), so no entry is ever stale: a pop takes the cost from
-    the entry and neither reads nor marks the state's stored cost (its sign bit stays
-    clear; costs are read as ``abs`` anyway).
+    - ``allowed`` None: a search over cells; else the (nd, nd) turn table ``[arrival,
+      next]`` of a search over (cell, heading), ``abits`` its rows as bits
+      (:func:`turn_bits`). ``start_allowed[k]``: whether the first move may go in k.
+    - Goals: ``single_goal`` >= 0 is the only goal's cell, else ``goal_id`` per cell
+      (``n_goals`` of them); ``settled[i]`` the state that settled goal i. ``hmode`` the
+      heuristic (``H_*``; ``ht`` the per-cell table of ``H_TABLE``, ``inf`` prunes).
+      ``stop_key``: a search whose next key exceeds it stops (DONE). ``reverse``: the
+      reversed lattice (a backward search from the seeds).
+    - Store: dense (``keys`` None) or an open-addressing table (:func:`rehash`); ``g`` the
+      costs in their stored form (:data:`INF_BITS`; a closed state's sign bit set, never
+      reopened); ``parent`` each parent state + 1 (None: not kept, the route is read back
+      from the costs by :func:`descend`, :func:`descend_headings`).
+    - ``cover`` (a dense heading store): bit k of ``cover[cell]`` set once an expanded
+      state of the cell relaxed move k. A state (q, k) is entered only from q - offset(k),
+      whose states share one heuristic value: the first arrival's cost is final, and a
+      state whose allowed moves are all covered is not pushed (a goal's are) or expanded.
+    - ``g_other`` (``H_BIDIR``): one side of a search from both ends, run in turns by the
+      caller; ``meet`` holds the best route through a state both sides reached (``M_MU``,
+      ``M_FWD``, ``M_BWD``), the opposite heap's least key (``M_TOP``), this side's start
+      (``M_OR``, ``M_OC``) and, over headings, the other side's start cell and the moves
+      it allows as bits (``M_XC``, ``M_XB``). Both sides run A* on the average potential
+      ``(pi_goal - pi_start) / 2``; DONE once the next key plus ``M_TOP`` reaches
+      ``M_MU``. ``seen``: a flag per page of costs each side wrote; the other side's cost
+      of a state is read only on a page flagged so.
+    - ``cal``, ``slab``, ``pool`` (with ``cover``): the calendar queue of
+      :mod:`ompl_field._queue_kernel`, the heap then its current bucket as (key, state,
+      cost) triples, each state pushed once with its final cost.
 
     ``counters`` = [heap size, settled goals, expansions, states in the sparse table].
-    Returns the status; ``GROW`` when the heap array may not hold the next expansion's
-    pushes (or, with ``cal``, a whole refill: the caller gives a larger one, same first
-    ``counters[0]`` entries, and calls again), ``GROW_STORE`` when the sparse table may
-    not (:func:`rehash` into one twice as large and call again), ``GROW_POOL`` when the
-    calendar's pool may not (the caller doubles it, same content).
+    Returns ``RUNNING``, ``DONE``, ``EXHAUSTED``, or asks the caller to grow an array and
+    call again: ``GROW`` (the heap, same first ``counters[0]`` entries), ``GROW_STORE``
+    (the sparse table: :func:`rehash`), ``GROW_POOL`` (the calendar's pool).
     """
     nd = 1 << sh
     mask = nd - 1
@@ -329,12 +275,12 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                 counters[2] += done
                 return GROW_POOL
             if n == 0:  # (the common next bucket inlined; the rest calls, not inlined: the loop's code stays small)
-                n = _cal_next(heap, n, cal, slab)
+                n = cal_next(heap, n, cal, slab)
                 if n == 0:
-                    n = _cal_refill(heap, n, cal, slab, pool)
+                    n = cal_refill(heap, n, cal, slab, pool)
             elif n > cal[C_BIG]:
-                n = _cal_split(heap, n, cal, slab, pool)
-            fk, s, gs, n = _heap3_pop(heap, n)
+                n = cal_split(heap, n, cal, slab, pool)
+            fk, s, gs, n = heap3_pop(heap, n)
             si = s
             if fk > stop_key:
                 counters[0] = n
@@ -359,7 +305,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     counters[0] = n
                     counters[2] += done
                     return GROW_STORE
-            fk, s, n = _heap_pop(heap, n)
+            fk, s, n = heap_pop(heap, n)
             if keys is not None:
                 si = _slot(keys, s)
             else:
@@ -428,9 +374,9 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
         # (no branch per move left out: the full search relaxes about 1.4 of 8 an expansion);
         # one over cells, all nd in turn
         mv = todo if cover is not None else (abits[hk] if hk >= 0 else sbits)
-        for it in range(_bit_count(mv) if heading else nd):
+        for it in range(bit_count(mv) if heading else nd):
             if heading:
-                k = _lowest_bit(mv)
+                k = lowest_bit(mv)
                 mv &= mv - 1
             else:
                 k = it
@@ -478,13 +424,18 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                 if not (p_ok and pass_lut[ci[rq, cq]]):
                     continue
                 gxq, gyq = _pk.horn(z, rq, cq, cell_size)
-                if reverse:  # the forward move (rq, cq) -> (r, c)
-                    kr = (k + half) & mask
-                    ce = _pk.field_move(z, ci, mu_lut, prm, flg, rq, cq, r, c, cell_size * mstep[kr], mux[kr],
-                                     muy[kr], gxq, gyq, gxp, gyp)
+                # one call site for both directions (the physics is inlined once): the
+                # reversed search prices the forward move (rq, cq) -> (r, c)
+                if reverse:
+                    kf = (k + half) & mask
+                    ar, ac, br, bc = rq, cq, r, c
+                    gxa, gya, gxb, gyb = gxq, gyq, gxp, gyp
                 else:
-                    ce = _pk.field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, cell_size * mstep[k], mux[k], muy[k],
-                                     gxp, gyp, gxq, gyq)
+                    kf = k
+                    ar, ac, br, bc = r, c, rq, cq
+                    gxa, gya, gxb, gyb = gxp, gyp, gxq, gyq
+                ce = _pk.field_move(z, ci, mu_lut, prm, flg, ar, ac, br, bc, cell_size * mstep[kf], mux[kf], muy[kf],
+                                    gxa, gya, gxb, gyb)
             if not (ce < np.inf):
                 continue
             ng = gs + ce
@@ -493,7 +444,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     hv = ht[rq, cq]
                     if not (hv < np.inf):
                         continue
-                elif hmode == H_LINEAR:  # (not through :func:`_h`: its dispatch measured 17 % slower)
+                elif hmode == H_LINEAR:  # (written out, not through :func:`_h`: the hot case)
                     hv = _bound(True, h_a, h_b, z, zg, rq, cq, goal_r, goal_c, cell_size)
                 elif meet is not None:  # (H_BIDIR: comes with meet, so this branch is compiled only then)
                     hv = _potential(nd, h_a, h_b, z, zg, zo, rq, cq, goal_r, goal_c, orr, occ, cell_size, reverse)
@@ -544,9 +495,9 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                         elif goal_id is None or goal_id[q] < 0:
                             continue
                 if cal is not None:
-                    n = _cal_push(heap, n, cal, slab, pool, ng + hv, ns, ng)
+                    n = cal_push(heap, n, cal, slab, pool, ng + hv, ns, ng)
                 else:
-                    n = _heap_push(heap, n, ng + hv, ns)
+                    n = heap_push(heap, n, ng + hv, ns)
     counters[0] = n
     counters[2] += done
     return RUNNING
@@ -597,11 +548,12 @@ def slot_of(keys, s):
     return _slot(keys, s)
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, rq, cq, k, mdr, mdc, mux, muy, mstep, mpieces, mcross,
            mncross, geo):
     """Cost of the forward move (r, c) -> (rq, cq) in heading k (``inf``: not allowed),
-    from the same source and by the same functions as :func:`search_chunk`."""
+    from the same source and by the same functions as :func:`search_chunk` (called, not
+    inlined: one copy of the physics for every read-back)."""
     cell_size = prm[P_CELL]
     if w is not None:
         return 0.5 * (np.float64(w[r, c]) + np.float64(w[rq, cq])) * mstep[k] * cell_size
@@ -779,5 +731,6 @@ def descend_headings(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr
 
 # numba's cache of this module's functions keyed to every source compiled into them
 # (ompl_field._kernel_cache: numba's own key is this file alone)
-from . import _kernel_cache, _queue_kernel, lattice  # noqa: E402
-_kernel_cache.key_to_sources(globals(), [__file__, _pk.__file__, _sk.__file__, _queue_kernel.__file__, lattice.__file__])
+from . import _kernel_cache, _kernel_records, _queue_kernel, lattice  # noqa: E402
+_kernel_cache.key_to_sources(globals(), [__file__, _pk.__file__, _sk.__file__, _queue_kernel.__file__,
+                                         _kernel_records.__file__, lattice.__file__])

@@ -33,6 +33,7 @@ from .params import ParamSet
 from .planner_settings import COSTS, PAPER_BASELINES, SEARCHES, PlannerSettings, as_settings, declare_params
 from .turning import BEND_RUN_FACTOR
 from .problem import problem_of
+from .move_sets import PAPER_MOVES
 from .search import SearchResult, field_search
 
 if TYPE_CHECKING:
@@ -285,9 +286,9 @@ class EnergyAStar(ob.Planner):
                                     heuristic=cfg.heuristic, bend=cfg.bend, should_stop=stop, chunk=cfg.chunk,
                                     reuse_lattice=cfg.reuse_lattice)
         else:
-            table: Optional[np.ndarray] = prob.turn_rule.table if cfg.moves == 8 else prob.vehicle.allowed_turns(
+            table: Optional[np.ndarray] = prob.turn_rule.table if cfg.moves == PAPER_MOVES else prob.vehicle.allowed_turns(
                 prob.turn_rule.cell_size, prob.turn_rule.path_width, moves=cfg.moves)
-            if cfg.moves == 8 and prob.turn_rule.primitives:
+            if cfg.moves == PAPER_MOVES and prob.turn_rule.primitives:
                 table = None  # the bend primitives of ompl_field.turning (field_search's default)
             res = field_search(prob.physics, start_cell, [goal_cell], objective=objective,
                                constraints=cfg.constraints, turning=cfg.turning, table=table,
@@ -311,7 +312,7 @@ class EnergyAStar(ob.Planner):
                 f"to goal ({gx:.6g}, {gy:.6g}){why}")
         rows, cols, heads = res.paths[0]
         xs, ys = field.cell_to_world(rows, cols)
-        if cfg.moves == 8:
+        if cfg.moves == PAPER_MOVES:
             yaws = [lattice_yaw(int(h)) for h in heads]
         else:
             mux, muy = move_set(cfg.moves)[2:4]

@@ -20,7 +20,7 @@ from .errors import FieldError
 from .objective_kinds import OBJECTIVES, objective_kind
 from .params import Param, ParamSet, Value
 from .refine import METHODS
-from .search import MOVE_SETS
+from .move_sets import MOVE_SET_SIZES, PAPER_MOVES, check_moves
 
 __all__ = ["PlannerSettings", "PAPER_BASELINES", "SEARCHES", "COSTS", "HEURISTICS", "declare_params",
            "as_settings"]
@@ -58,9 +58,8 @@ class PlannerSettings:
     refine_method: str = "numpy"
 
     def __post_init__(self) -> None:
-        if self.moves not in MOVE_SETS:
-            raise FieldError(f"moves must be one of {', '.join(map(str, MOVE_SETS))}, got {self.moves!r}")
-        if self.moves != 8 and self.search == "cell":
+        check_moves(self.moves, FieldError)
+        if self.moves != PAPER_MOVES and self.search == "cell":
             raise FieldError("the paper's cell search (search='cell') runs on the 8 paper moves only")
         if self.search not in SEARCHES:
             raise FieldError(f"search must be one of {', '.join(SEARCHES)}, got {self.search!r}")
@@ -170,7 +169,7 @@ def declare_params(owner: str, get: Callable[[], PlannerSettings],
         ("search", "str", _choices(SEARCHES), "the search: over (cell, heading) or the paper's over cells"),
         ("bend", "str", _choices(BENDS), "what a forbidden bend blocks in the cell search"),
         ("costs", "str", _choices(COSTS), "where move costs come from"),
-        ("moves", "int", _choices(MOVE_SETS), "move set of the heading search"),
+        ("moves", "int", _choices(MOVE_SET_SIZES), "move set of the heading search"),
         ("relax", "bool", "0,1", "solve the relaxation without headings first"),
         ("reuse_lattice", "bool", "0,1", "take stored move costs from the shared caches"),
         ("chunk", "int", "1:100000:10000000", "expansions between termination-condition checks"),
