@@ -7,7 +7,10 @@ the fillet of corner i takes ``r * tan(phi_i / 2)`` of each of its two segments.
 and the last segment are free (see :mod:`ompl_field.turning`). :func:`fillet_radii` gives,
 per corner, the largest radius with which the polyline can be driven so;
 :func:`tightest_turn_m` their least; :func:`bend_runs` the run of cells a 45 degree bend
-needs after it and :func:`uses_primitives` where the search runs on bend primitives.
+needs after it and :func:`uses_primitives` where the search runs on bend primitives;
+:func:`bend_pair_run_m` the straight run two bends need between them and
+:func:`counters_bind` where the paper's ring rule needs the run counters of
+:mod:`ompl_field.run_counters` to keep its routes drivable.
 """
 
 from __future__ import annotations
@@ -17,8 +20,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["BEND_RUN_FACTOR", "RING_RULE_MIN_CELL_M", "bend_runs", "uses_primitives", "fillet_radii",
-           "tightest_turn_m"]
+__all__ = ["BEND_RUN_FACTOR", "RING_RULE_MIN_CELL_M", "bend_runs", "uses_primitives", "bend_pair_run_m",
+           "counters_bind", "fillet_radii", "tightest_turn_m"]
 
 #: The straight run two 45 degree bends need between them, per metre of turning radius.
 BEND_RUN_FACTOR = 2.0 * math.tan(math.pi / 8.0)
@@ -51,6 +54,39 @@ def uses_primitives(min_radius_m: float, cell_size: float, moves: int = 8) -> bo
     if int(moves) != 8:
         return False
     return float(cell_size) < RING_RULE_MIN_CELL_M or bend_runs(min_radius_m, cell_size)[0] > 1
+
+
+def bend_pair_run_m(min_radius_m: float, phi1_deg: float, phi2_deg: float) -> float:
+    """The straight run (metres) two corners turning by ``phi1_deg`` and ``phi2_deg``
+    need between them: ``r * (tan(phi1 / 2) + tan(phi2 / 2))``, their fillets' share of it."""
+    return float(min_radius_m) * (math.tan(math.radians(float(phi1_deg)) / 2.0)
+                                  + math.tan(math.radians(float(phi2_deg)) / 2.0))
+
+
+def _bend_deg(h0: int, h1: int) -> int:
+    """The turn (degrees, 0..180) from lattice heading h0 to h1."""
+    d = (int(h1) - int(h0)) % 8
+    return 45 * min(d, 8 - d)
+
+
+def counters_bind(table: ArrayLike, min_radius_m: float, cell_size: float) -> bool:
+    """Whether two bends the 8-heading ring table ``table`` allows on successive cells can
+    fillet below ``min_radius_m``: some h0 -> h -> h' with both bends allowed whose
+    :func:`bend_pair_run_m` exceeds one step in h (``cell_size``, or its sqrt(2) on a
+    diagonal). Where none does, every route of the table is drivable by the fillet
+    measure (the first and last segments bound nothing) and the ring rule's search needs
+    no run counters."""
+    t = np.asarray(table, dtype=bool)
+    r, s = float(min_radius_m), float(cell_size)
+    for h in range(8):
+        run = s * (math.sqrt(2.0) if h % 2 else 1.0)
+        for h0 in range(8):
+            if h0 == h or not t[h0, h]:
+                continue
+            for h1 in range(8):
+                if h1 != h and t[h, h1] and bend_pair_run_m(r, _bend_deg(h0, h), _bend_deg(h, h1)) > run * (1 + 1e-9):
+                    return True
+    return False
 
 
 def _corners(xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -202,7 +202,7 @@ class TurnRule:
     """
 
     def __init__(self, vehicle: RingVehicle, cell_size: float, path_width: float = 6.0) -> None:
-        from .fillet import uses_primitives
+        from .fillet import counters_bind, uses_primitives
 
         self.vehicle = vehicle
         self.cell_size = float(cell_size)
@@ -211,6 +211,16 @@ class TurnRule:
         #: whether the bend primitives of :mod:`ompl_field.turning` apply at this cell size
         #: (else the ring rule of ``table``)
         self.primitives = uses_primitives(vehicle.min_turning_radius_m, self.cell_size)
+        #: whether the ring rule's search needs the run counters of :mod:`ompl_field.run_counters`
+        #: (two bends the table allows on successive cells could fillet below the radius):
+        #: then a turn counts as a violation where it breaks the ring rule or its fillet
+        self.counters = not self.primitives and counters_bind(self.table, vehicle.min_turning_radius_m,
+                                                              self.cell_size)
+
+    @property
+    def fillets(self) -> bool:
+        """Whether a route's fillets are judged on the whole route (bend primitives or run counters)."""
+        return self.primitives or self.counters
 
     def lattice_ok(self, arrival: int, nxt: int) -> bool:
         """Whether a lattice move in heading ``nxt`` may follow one in ``arrival``: the ring
@@ -244,25 +254,37 @@ class TurnRule:
         primitives, the corners whose fillet radius (:func:`ompl_field.fillet.fillet_radii`)
         is less than ``(1 - tolerance)`` times the vehicle's minimum turning radius
         (``tolerance`` > 0 for the samples of a curve: points every ``d`` metres on an arc of
-        radius r fillet at ``r cos(d / 2r)``); else the vertices that break the ring rule."""
+        radius r fillet at ``r cos(d / 2r)``); else the vertices that break the ring rule, and
+        with run counters (:attr:`counters`) those and the other corners whose fillet radius
+        is less than that."""
         xs, ys = np.asarray(xs, float), np.asarray(ys, float)
-        if self.primitives:
+        if self.fillets:
             from .fillet import fillet_radii
 
             r_min = float(self.vehicle.min_turning_radius_m)
-            return int(np.sum(fillet_radii(xs, ys) < r_min * (1.0 - max(float(tolerance), 1e-9))))
+            short = fillet_radii(xs, ys) < r_min * (1.0 - max(float(tolerance), 1e-9))
+            if self.primitives:
+                return int(np.sum(short))
+            ring = self._ring_violations(xs, ys)
+            turned = ring[1] > 1e-9  # the vertices that are corners, in the order of fillet_radii's
+            if int(turned.sum()) == len(short):
+                return int(np.sum(ring[0][turned] | short))
+            return int(ring[0].sum() + short.sum())
+        return int(self._ring_violations(xs, ys)[0].sum())
+
+    def _ring_violations(self, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per vertex (zero-length segments skipped): whether it breaks the ring rule, and its turn (degrees)."""
         dx, dy = np.diff(xs), np.diff(ys)
         lens = np.hypot(dx, dy)
         keep = lens > 1e-9
         lens = lens[keep]
         phis = self.turn_angles(xs, ys)
         v = self.vehicle
-        bad = 0
+        bad = np.zeros(len(phis), dtype=bool)
         for i, phi in enumerate(phis):
             t = max(lens[i], lens[i + 1])
-            if not turn_allowed(round(phi, 6), t, self.path_width, v.inner_ring_m, v.outer_ring_m):
-                bad += 1
-        return bad
+            bad[i] = not turn_allowed(round(phi, 6), t, self.path_width, v.inner_ring_m, v.outer_ring_m)
+        return bad, phis
 
 
 # ------------------------------------------------------------------ larger move sets

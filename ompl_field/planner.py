@@ -323,10 +323,11 @@ class EnergyAStar(ob.Planner):
         else:
             table: Optional[np.ndarray] = prob.turn_rule.table if self.moves == 8 else prob.vehicle.allowed_turns(
                 prob.turn_rule.cell_size, prob.turn_rule.path_width, moves=self.moves)
-            if self.moves == 8 and prob.turn_rule.primitives:
-                table = None  # the bend primitives of ompl_field.turning (field_search's default)
+            if self.moves == 8 and prob.turn_rule.fillets:
+                table = None  # the bend primitives or the run counters (field_search's default)
             res = field_search(prob.physics, start_cell, [goal_cell], objective=self.objective,
                                constraints=self.constraints, turning=self.turning, table=table,
+                               path_width=prob.turn_rule.path_width,
                                heuristic=self.heuristic, should_stop=stop, chunk=self.chunk,
                                relax=self.relax, reuse_lattice=self.reuse_lattice, costs=self.costs,
                                moves=self.moves)
@@ -340,7 +341,11 @@ class EnergyAStar(ob.Planner):
                 why = "; " + (turning_blocks(table, self.moves, prob.turn_rule.cell_size) if table is not None else
                               "a route exists without the turning rule, but none whose bends each have the "
                               f"straight run of {BEND_RUN_FACTOR * prob.vehicle.min_turning_radius_m:.3g} m "
-                              "between them that the vehicle's minimum turning radius needs")
+                              "between them that the vehicle's minimum turning radius needs"
+                              if prob.turn_rule.primitives else
+                              "a route exists without the turning rule, but none whose turns the ring rule "
+                              "allows with the straight run between them that the vehicle's minimum turning "
+                              "radius needs")
             return self._status(
                 ob.PlannerStatus.INFEASIBLE,
                 f"no route for vehicle {prob.vehicle.name} from start ({sx:.6g}, {sy:.6g}) "

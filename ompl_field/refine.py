@@ -233,7 +233,7 @@ class _Checker:
         return True
 
     def turns_ok(self, xs: np.ndarray, ys: np.ndarray) -> bool:
-        if self.turn_rule is not None and self.turn_rule.primitives and self.turn_rule.violations(xs, ys) > 0:
+        if self.turn_rule is not None and self.turn_rule.fillets and self.turn_rule.violations(xs, ys) > 0:
             return False
         return all(self.turn_ok(xs[i - 1], ys[i - 1], xs[i], ys[i], xs[i + 1], ys[i + 1])
                    for i in range(1, len(xs) - 1))

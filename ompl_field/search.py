@@ -27,6 +27,8 @@ from .progress import report
 from .lattice import DC, DR, STEP, UX, UY, move_set, move_table
 from .turning import (PRIMITIVE_MOVES, bend_runs, expand_primitive_path, primitive_route, primitive_set,
                       primitive_start_allowed, primitive_turn_table, uses_primitives)
+from .labelled_moves import LabelledMoves
+from .run_counters import turning_counters
 
 if TYPE_CHECKING:
     from .physics import Physics
@@ -71,6 +73,7 @@ class _Source(NamedTuple):
     geo: np.ndarray = np.zeros(2)  # the raster's left and top edges (long moves' midpoints)
     parents: bool = False  # keep parents even where routes are read back from the costs
     runs: tuple = ()  # the bend primitives' runs (n_s, n_d) when the moves are theirs (ompl_field.turning)
+    labels: Any = None  # the labelled move set (ompl_field.labelled_moves) when the moves are one's
 
     @property
     def lean(self) -> bool:
@@ -108,7 +111,10 @@ def _moves(n: int) -> tuple:
 
 
 def _source_moves(source: _Source) -> tuple:
-    """:func:`_moves` of the source's move set: its n-move set, or the bend primitives'."""
+    """:func:`_moves` of the source's move set: its n-move set, a labelled move set's, or the
+    bend primitives'."""
+    if source.labels is not None:
+        return source.labels.kernel_moves
     if not source.runs:
         return _moves(source.moves)
     return _primitive_moves(*source.runs)
@@ -243,6 +249,12 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
         return _primitive_search(source, start, goals, bend_runs(r_min, f.cell_size), heuristic=heuristic, h_a=h_a,
                                  h_b=h_b, start_headings=physics.start_headings(start, 8) if constraints else None,
                                  should_stop=should_stop, chunk=chunk, relax=relax, info=info)
+    if turning and table is None and moves == 8:  # the ring rule with run counters where they bind
+        labelled = turning_counters(physics.vehicle.allowed_turns(f.cell_size, path_width), r_min, f.cell_size)
+        if labelled is not None:
+            return _labelled_search(source, start, goals, labelled, heuristic=heuristic, h_a=h_a, h_b=h_b,
+                                    start_headings=physics.start_headings(start, 8) if constraints else None,
+                                    should_stop=should_stop, chunk=chunk, relax=relax, info=info)
     if turning:
         allowed = table if table is not None else physics.vehicle.allowed_turns(f.cell_size, path_width,
                                                                                 moves=moves)
@@ -274,6 +286,28 @@ def _primitive_search(source: _Source, start: Cell, goals: Sequence[Cell], runs:
                           relaxed=(single, lambda p: primitive_route(p, runs)))
     res.paths = [None if p is None else expand_primitive_path(p[0], p[1], p[2], runs) for p in res.paths]
     res.extra.update(info, primitives=tuple(runs))
+    return res
+
+
+def _labelled_search(source: _Source, start: Cell, goals: Sequence[Cell], labelled: LabelledMoves, *,
+                     heuristic: str, h_a: float, h_b: float, start_headings: Optional[np.ndarray],
+                     should_stop: StopFn, chunk: int, relax: bool, info: dict) -> SearchResult:
+    """:func:`field_search` on a labelled move set (:mod:`ompl_field.labelled_moves`) of an
+    8-move source: the search over (cell, arrival move) with its turn table, relaxed on the
+    8 single steps (its moves cost theirs), the routes given back with 8-move headings."""
+    single = source
+    if source.src == K.SRC_CUBE:
+        source = _cube_source(labelled.cube(source.cube), None if source.z is _NO_Z else source.z,
+                              source.cell_size)
+    source = source._replace(moves=labelled.n_moves, labels=labelled)
+    ones = np.ones(8, dtype=np.bool_)
+    res = _lattice_search(source, start, goals, allowed=labelled.turn_table, heuristic=heuristic, h_a=h_a,
+                          h_b=h_b, start_allowed=labelled.start_allowed(ones if start_headings is None
+                                                                        else start_headings),
+                          should_stop=should_stop, chunk=chunk, relax=relax, t0=time.perf_counter(),
+                          relaxed=(single, labelled.from_single))
+    res.paths = [None if p is None else labelled.expand(p) for p in res.paths]
+    res.extra.update(info, **labelled.info)
     return res
 
 
