@@ -51,9 +51,8 @@ def test_fig12_14_tours(tmp_path):
     assert (tmp_path / "fig13_14_slopes_turns.png").stat().st_size > 0 and "Fig. 14" in text
     assert out["only_u_turns_from_m"]["large"] == pytest.approx(8.39, abs=0.005)
     assert out["only_u_turns_from_m"]["medium"] == pytest.approx(7.33, abs=0.005)
-    tc = out["turning_case"]  # the 6 m window: the rule binds for the large vehicle only
-    assert tc["medium"]["turning_rule_costs_pct"] == pytest.approx(0.0, abs=1e-9)
-    assert tc["large"]["turning_rule_costs_pct"] > 0
+    tc = out["turning_case"]  # the 6 m window: the rule binds for the large vehicle, a little for the medium
+    assert 0 < tc["medium"]["turning_rule_costs_pct"] < 0.5 < tc["large"]["turning_rule_costs_pct"]
     assert tc["medium"]["energy-astar"]["short_90"] > 0 == tc["large"]["energy-astar"]["short_90"]
     assert (tmp_path / "fig14_turning_window.png").stat().st_size > 0
 

@@ -263,10 +263,13 @@ def test_demo_window_where_medium_and_large_differ_because_of_turning():
         w = of.vehicle(v).weight_n
         per_weight[v] = (ours.energy_j / w, relaxed.energy_j / w, ours)
         assert ours.turn_violations == ours.slope_violations == 0
+        assert ours.tightest_turn_m >= of.vehicle(v).min_turning_radius_m * (1 - 1e-9)  # drivable
     (m, m_free, mr), (la, la_free, lr) = per_weight["medium"], per_weight["large"]
     assert m_free == pytest.approx(la_free, rel=1e-9)  # without the rule: the same optimum (slopes do not bind)
-    assert m == pytest.approx(m_free, rel=1e-12)       # the medium's optimum obeys its rule
-    assert la > la_free * 1.005                        # the large's does not: it pays > 0.5 % to avoid 90s
+    # that optimum obeys the medium's ring rule bend by bend, but two of its 90 deg corners
+    # on successive cells fillet at 3 m < 5.28 m: with the run counters the medium pays a little
+    assert m_free * (1 + 1e-6) < m < m_free * 1.005
+    assert la > la_free * 1.005                        # the large pays > 0.5 % to avoid 90s
     assert mr.turn_counts["90"] > 0 and lr.turn_counts["90"] == 0
     with pytest.raises(NoRouteError):  # and the paper's cell search closes itself in
         plan_configs(f, "large", pts["S"], pts["T"], ["paper-astar"])

@@ -152,10 +152,10 @@ def test_every_route_drivable_on_crafted_fields(cell):
             found += 1
             xs, ys = _route_xy(f, res)
             assert rule.violations(xs, ys) == 0, (name, what)
-            if rule.primitives:
-                assert tightest_turn_m(xs, ys) >= v.min_turning_radius_m * (1 - 1e-9), (name, what)
-                rr, cc, _ = res.paths[0]  # the route is given cell by cell
-                assert (np.maximum(np.abs(np.diff(rr)), np.abs(np.diff(cc))) == 1).all()
+            # (at 6 m the ring rule with run counters: tests/test_run_counters.py)
+            assert tightest_turn_m(xs, ys) >= v.min_turning_radius_m * (1 - 1e-9), (name, what)
+            rr, cc, _ = res.paths[0]  # the route is given cell by cell
+            assert (np.maximum(np.abs(np.diff(rr)), np.abs(np.diff(cc))) == 1).all()
     assert found >= 2 * len(VEHICLES)
 
 
@@ -230,7 +230,8 @@ def _seeded_field(seed, n, cell):
     return of.FieldModel.from_arrays(z, lc, cell)
 
 
-@pytest.mark.parametrize("cell", [1.0, 2.0, 3.0, 6.0, 30.0])
+# (at 6 m, where the ring rule runs with run counters: tests/test_run_counters.py)
+@pytest.mark.parametrize("cell", [1.0, 2.0, 3.0, 30.0])
 def test_optimal_vs_networkx_primitive_graph(cell):
     from conftest import heading_graph
 
