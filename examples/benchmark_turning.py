@@ -6,7 +6,7 @@ and the search's time on fine cells. JSON lines on stdout.
     fields (a wall with a gap, a hairpin between two walls, two offset gaps), against the
     vehicle's minimum turning radius; and the same query under the paper's single-bend
     rule alone (``table=Vehicle.allowed_turns``), what the search did before the bend
-    primitives.
+    primitives and the run counters.
 (b) ``dubins``: energy and time of EnergyAStar against OMPL's RRT*, InformedRRT* and
     BIT* on ``DubinsStateSpace(r_min)`` (``make_setup(..., space="dubins")``), three
     queries on the demo's 900 m turning window at 1 m and 2 m; every route scored by the
@@ -29,7 +29,8 @@ import ompl_field as of
 from ompl_field.benchmark.scoring import score_solution
 from ompl_field.physics import Physics
 from ompl_field.search import field_search
-from ompl_field.turning import tightest_turn_m, uses_primitives
+from ompl_field.lattice import TurnRule
+from ompl_field.turning import tightest_turn_m
 
 QUERIES = {"ST": ((0.963, 0.963), (0.037, 0.037)), "NS": ((0.5, 0.95), (0.45, 0.05)),
            "WE": ((0.05, 0.4), (0.95, 0.6))}
@@ -63,8 +64,9 @@ def part_turns() -> None:
         for name, veh in of.VEHICLES.items():
             for what, f, s, g in crafted(cell):
                 phys = Physics(f, veh)
+                rule = TurnRule(veh, cell, 6.0)
                 rec = dict(bench="turns", cell_m=cell, vehicle=name, field=what, r_min_m=veh.min_turning_radius_m,
-                           model="primitives" if uses_primitives(veh.min_turning_radius_m, cell) else "rings")
+                           model="primitives" if rule.primitives else "run-counters" if rule.counters else "rings")
                 for label, kw in (("now", {}), ("single_bend_rule", dict(table=veh.allowed_turns(cell, 6.0)))):
                     res = field_search(phys, s, [g], **kw)
                     if np.isfinite(res.costs[0]):

@@ -57,6 +57,10 @@ class LabelledMoves(Protocol):
     def start_allowed(self, start_headings: np.ndarray) -> np.ndarray:
         """(nd,) the moves the start allows, from the 8 headings the vehicle may leave in."""
 
+    def cube(self, cube8: np.ndarray) -> np.ndarray:
+        """The (rows, cols, nd) move costs from the cell-major (rows, cols, 8) ones of the
+        single steps (a stored lattice's)."""
+
     def from_single(self, path: tuple) -> Optional[tuple]:
         """An 8-move route ``(rows, cols, headings)`` (every cell and its arrival heading,
         the first entry the start's) as ``(rows, cols, moves)`` of the labelled set, or None

@@ -30,7 +30,9 @@ The primitives are move indices ``2 h + t`` of a 16-move set (``t = 0`` the sing
 ``t = 1`` the bend and run; move ``k`` reversed is ``(k + 8) % 16``, as the search kernel
 wants) with the turn table :func:`primitive_turn_table` over them. Elsewhere (cells of 6 m
 and more with a run of one cell: the paper's resolutions) the paper's single-bend ring
-rule of :mod:`ompl_field.lattice` applies unchanged.
+rule of :mod:`ompl_field.lattice` applies, with the run counters of
+:mod:`ompl_field.run_counters` where two bends it allows on successive cells would fillet
+below ``r`` (at 6 m for every preset vehicle).
 
 >>> bend_runs(5.28, 1.0)           # medium vehicle at 1 m: 5 straight or 4 diagonal cells
 (5, 4)
