@@ -155,10 +155,10 @@ def test_every_preset_route_drivable_on_crafted_fields(cell):
 
 def test_planner_routes_drivable_at_6m():
     # the planner takes the vehicle's rule (run counters) and its path width
-    f = next(_crafted(6.0))[1]
+    _, f, s, g = next(_crafted(6.0))  # the wall with a gap
     for name in ("large", "antiriot-water-tank-truck"):
         v = of.vehicle(name)
-        ss = of.make_setup(f, v, start=f.cell_to_world(5, 5), goal=f.cell_to_world(55, 55))
+        ss = of.make_setup(f, v, start=f.cell_to_world(*s), goal=f.cell_to_world(*g))
         ss.setPlanner(of.EnergyAStar(ss.getSpaceInformation()))
         assert ss.solve(60.0).asString() == "Exact solution", name
         route = of.Route.from_setup(ss)
