@@ -246,3 +246,22 @@ def test_too_many_labels_leave_out_the_widest_bends():
     assert labels_needed(table, v.min_turning_radius_m, 7.0) == 8
     lat = turning_counters(table, v.min_turning_radius_m, 7.0)
     assert lat.n_moves <= 32 and lat.info["run_counters"]["dropped_turn_deg"] == [135]
+
+
+@pytest.mark.parametrize("cell", [30.0, 90.0])
+def test_where_counters_do_not_bind_routes_are_the_ring_rules(cell):
+    # the demo's legs from A: the same costs and cells as the ring table's own search
+    f = of.datasets.demo_field(cell)
+    pts = of.datasets.demo_points(f)
+    names = sorted(pts)
+    cells = [tuple(int(x[0]) for x in f.cells_of(np.array([pts[n][0]]), np.array([pts[n][1]]))[:2]) for n in names]
+    for name, v in of.VEHICLES.items():
+        phys = Physics(f, v)
+        if L.TurnRule(v, f.cell_size).counters:
+            continue  # (the large class at 30 m: test_optimal_vs_networkx_counter_graph)
+        a = field_search(phys, cells[0], cells[1:])
+        b = field_search(phys, cells[0], cells[1:], table=v.allowed_turns(f.cell_size, 6.0))
+        assert "run_counters" not in a.extra
+        assert np.array_equal(a.costs, b.costs), name
+        for pa, pb in zip(a.paths, b.paths):
+            assert all(np.array_equal(x, y) for x, y in zip(pa, pb)), name
