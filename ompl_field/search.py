@@ -189,7 +189,9 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
         the start, :meth:`Physics.start_headings`); False avoids only impassable cells.
     turning : search over (cell, arrival heading) with the turn ``table`` (default: the
         vehicle's, :meth:`Vehicle.allowed_turns` at the field's cell size and
-        ``path_width``); False searches cells only.
+        ``path_width``, on 8 moves with the bend primitives or the run counters of the
+        turning model where they apply, :mod:`ompl_field.turning`,
+        :mod:`ompl_field.run_counters`); False searches cells only.
     costs : ``"field"`` (default): the kernel computes each move's cost when it relaxes
         it, from the field's arrays, with the compiled physics every other component
         calls (nothing stored per move); ``"lattice"``: from the stored move costs of
