@@ -288,10 +288,11 @@ class EnergyAStar(ob.Planner):
         else:
             table: Optional[np.ndarray] = prob.turn_rule.table if cfg.moves == PAPER_MOVES else prob.vehicle.allowed_turns(
                 prob.turn_rule.cell_size, prob.turn_rule.path_width, moves=cfg.moves)
-            if cfg.moves == PAPER_MOVES and prob.turn_rule.primitives:
-                table = None  # the bend primitives of ompl_field.turning (field_search's default)
+            if cfg.moves == PAPER_MOVES and prob.turn_rule.fillets:
+                table = None  # the bend primitives or the run counters (field_search's default)
             res = field_search(prob.physics, start_cell, [goal_cell], objective=objective,
                                constraints=cfg.constraints, turning=cfg.turning, table=table,
+                               path_width=prob.turn_rule.path_width,
                                heuristic=cfg.heuristic, should_stop=stop, chunk=cfg.chunk,
                                relax=cfg.relax, reuse_lattice=cfg.reuse_lattice, costs=cfg.costs,
                                moves=cfg.moves)
@@ -305,7 +306,11 @@ class EnergyAStar(ob.Planner):
                 why = "; " + (turning_blocks(table, cfg.moves, prob.turn_rule.cell_size) if table is not None else
                               "a route exists without the turning rule, but none whose bends each have the "
                               f"straight run of {BEND_RUN_FACTOR * prob.vehicle.min_turning_radius_m:.3g} m "
-                              "between them that the vehicle's minimum turning radius needs")
+                              "between them that the vehicle's minimum turning radius needs"
+                              if prob.turn_rule.primitives else
+                              "a route exists without the turning rule, but none whose turns the ring rule "
+                              "allows with the straight run between them that the vehicle's minimum turning "
+                              "radius needs")
             return self._status(
                 ob.PlannerStatus.INFEASIBLE,
                 f"no route for vehicle {prob.vehicle.name} from start ({sx:.6g}, {sy:.6g}) "

@@ -27,6 +27,8 @@ from .search_core import cost_to_go
 from .search_driver import StopFn, stopped
 from .search_result import Cell, SearchResult, timed_out
 from .search_sources import NO_ELEVATION, Source, cube_source, field_source, primitive_cube, weights_source
+from .labelled_moves import LabelledMoves
+from .run_counters import turning_counters
 from .search_strategy import COST_TO_GO_SLACK, HEURISTICS, as_cell, plan_search
 from .turning import (PRIMITIVE_MOVES, bend_runs, expand_primitive_path, primitive_route, primitive_start_allowed,
                       primitive_turn_table, uses_primitives)
@@ -52,7 +54,9 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
         the start, :meth:`Physics.start_headings`); False avoids only impassable cells.
     turning : search over (cell, arrival heading) with the turn ``table`` (default: the
         vehicle's, :meth:`Vehicle.allowed_turns` at the field's cell size and
-        ``path_width``); False searches cells only.
+        ``path_width``, on 8 moves with the bend primitives or the run counters of the
+        turning model where they apply, :mod:`ompl_field.turning`,
+        :mod:`ompl_field.run_counters`); False searches cells only.
     costs : ``"field"`` (default): the kernel computes each move's cost when it relaxes
         it, from the field's arrays, with the compiled physics every other component
         calls (nothing stored per move); ``"lattice"``: from the stored move costs of
@@ -110,6 +114,13 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
                                  h_b=h_b, start_headings=(physics.start_headings(start, PAPER_MOVES) if constraints
                                                           else None),
                                  should_stop=should_stop, chunk=chunk, relax=relax, info=info)
+    if turning and table is None and moves == PAPER_MOVES:  # the ring rule with run counters where they bind
+        labelled = turning_counters(physics.vehicle.allowed_turns(f.cell_size, path_width), r_min, f.cell_size)
+        if labelled is not None:
+            return _labelled_search(source, start, goals, labelled, heuristic=heuristic, h_a=h_a, h_b=h_b,
+                                    start_headings=(physics.start_headings(start, PAPER_MOVES) if constraints
+                                                    else None),
+                                    should_stop=should_stop, chunk=chunk, relax=relax, info=info)
     if turning:
         allowed = table if table is not None else physics.vehicle.allowed_turns(f.cell_size, path_width,
                                                                                 moves=moves)
@@ -142,6 +153,28 @@ def _primitive_search(source: Source, start: Cell, goals: Sequence[Cell], runs: 
                       relaxed=(single, lambda p: primitive_route(p, runs)))
     res.paths = [None if p is None else expand_primitive_path(p[0], p[1], p[2], runs) for p in res.paths]
     res.extra.update(info, primitives=tuple(runs))
+    return res
+
+
+def _labelled_search(source: Source, start: Cell, goals: Sequence[Cell], labelled: LabelledMoves, *,
+                     heuristic: str, h_a: float, h_b: float, start_headings: Optional[np.ndarray],
+                     should_stop: StopFn, chunk: int, relax: bool, info: dict[str, Any]) -> SearchResult:
+    """:func:`field_search` on a labelled move set (:mod:`ompl_field.labelled_moves`) of an
+    8-move source: the search over (cell, arrival move) with its turn table, relaxed on the
+    8 single steps (its moves cost theirs), the routes given back with 8-move headings."""
+    single = source
+    if source.kind == SRC_CUBE:
+        z = source.z
+        source = cube_source(labelled.cube(source.cost.cube), None if z is NO_ELEVATION else z, source.cell_size)
+    source = source._replace(moves=labelled.n_moves, labels=labelled)
+    ones = np.ones(PAPER_MOVES, dtype=np.bool_)
+    res = plan_search(source, start, goals, allowed=labelled.turn_table, heuristic=heuristic, h_a=h_a,
+                      h_b=h_b, start_allowed=labelled.start_allowed(ones if start_headings is None
+                                                                    else start_headings),
+                      should_stop=should_stop, chunk=chunk, relax=relax, t0=time.perf_counter(),
+                      relaxed=(single, labelled.from_single))
+    res.paths = [None if p is None else labelled.expand(p) for p in res.paths]
+    res.extra.update(info, **labelled.info)
     return res
 
 

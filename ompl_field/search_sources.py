@@ -9,7 +9,7 @@ read-only (a read-only and a writable array are two types to numba: two compiled
 from __future__ import annotations
 
 import functools
-from typing import TYPE_CHECKING, NamedTuple, Optional
+from typing import TYPE_CHECKING, Any, NamedTuple, Optional
 
 import numpy as np
 
@@ -37,14 +37,16 @@ _NO_GEO = read_only(np.zeros(2))
 
 
 class Source(NamedTuple):
-    """A search's cost source: the kernel's record ``cost``, the move set (``moves``, or
-    the bend primitives' ``runs`` (n_s, n_d), :mod:`ompl_field.turning`) and ``parents``
-    (keep parents even where routes are read back from the costs)."""
+    """A search's cost source: the kernel's record ``cost``, the move set (``moves``, the
+    bend primitives' ``runs`` (n_s, n_d), :mod:`ompl_field.turning`, or a labelled move set
+    ``labels``, :mod:`ompl_field.labelled_moves`) and ``parents`` (keep parents even where
+    routes are read back from the costs)."""
 
     cost: CostSource
     moves: int = PAPER_MOVES
     parents: bool = False
     runs: tuple[int, ...] = ()
+    labels: Any = None
 
     @property
     def kind(self) -> int:
@@ -75,6 +77,8 @@ class Source(NamedTuple):
     @property
     def move_set(self) -> MoveSet:
         """The kernel's record of the source's moves."""
+        if self.labels is not None:  # single steps, labelled: the octile distance bounds their routes
+            return MoveSet(*self.labels.kernel_moves, True)
         return move_record(self.moves) if not self.runs else _primitive_record(self.runs[0], self.runs[1])
 
 
