@@ -21,6 +21,7 @@ import contextlib
 import functools
 import logging
 import threading
+import time
 from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from importlib import resources
 from typing import Any, AsyncIterator, Callable, Optional
@@ -101,7 +102,7 @@ def create_app(service: RouteService, workers: int = 2, queue: int = 64, process
     ``queue`` more requests may wait for them."""
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
-    route_fn: Callable[[dict[str, str]], Any] = service.route
+    route_fn: Callable[..., Any] = service.route
     if processes:
         from .workers import process_pool, route_in_worker
 
@@ -132,7 +133,9 @@ def create_app(service: RouteService, workers: int = 2, queue: int = 64, process
             out[k] = v
         return out
 
-    def endpoint(method: Callable[[dict[str, str]], Any], pool: Optional[_Pool]) -> Callable[..., Any]:
+    def endpoint(method: Callable[..., Any], pool: Optional[_Pool], timed: bool = False) -> Callable[..., Any]:
+        """``timed``: ``method`` takes the request's deadline (from its arrival: the time
+        it waited for a worker counts)."""
         async def handle(request: Request) -> Response:
             try:
                 q = query_of(request)
@@ -143,7 +146,9 @@ def create_app(service: RouteService, workers: int = 2, queue: int = 64, process
                     from .params import read_timeout
 
                     limit = read_timeout(q["timeout"], "timeout", service.time_limit)
-                return _json(await pool.run(functools.partial(method, q), limit))
+                call = (functools.partial(method, q, time.monotonic() + limit) if timed
+                        else functools.partial(method, q))
+                return _json(await pool.run(call, limit))
             except RequestError as exc:
                 return _error(exc)
             except Exception as exc:  # never the server's end: one JSON 500, the traceback logged
@@ -163,7 +168,8 @@ def create_app(service: RouteService, workers: int = 2, queue: int = 64, process
 
     def health(_q: dict[str, str]) -> dict[str, Any]:
         return {"status": "ok", "field": service.field.name, "workers": workers,
-                "processes": processes, "running_or_waiting": {"route": routes_pool.pending, "tour_matrix": batch_pool.pending}}
+                "processes": processes,
+                "running_or_waiting": {"route": routes_pool.pending, "tour_matrix": batch_pool.pending}}
 
     def reach(_q: dict[str, str]) -> dict[str, Any]:
         raise RequestError(501, None, "/reach (isochrones at energy budgets) is not served yet: it needs the "
@@ -185,7 +191,7 @@ def create_app(service: RouteService, workers: int = 2, queue: int = 64, process
     static = StaticFiles(packages=[("ompl_field.serve", "static")])
     app = Starlette(routes=[
         Route("/", page, methods=["GET"]),
-        Route("/route", endpoint(route_fn, routes_pool), methods=["GET"]),
+        Route("/route", endpoint(route_fn, routes_pool, timed=True), methods=["GET"]),
         Route("/tour", endpoint(service.tour, batch_pool), methods=["GET"]),
         Route("/matrix", endpoint(service.matrix, batch_pool), methods=["GET"]),
         Route("/reach", endpoint(reach, None), methods=["GET"]),

@@ -146,17 +146,19 @@ class RouteService:
         if self.before_solve is not None:
             self.before_solve(endpoint, query)
 
-    def route(self, query: Mapping[str, str]) -> dict[str, Any]:
+    def route(self, query: Mapping[str, str], deadline: Optional[float] = None) -> dict[str, Any]:
         """``/route``: a GeoJSON Feature, the LineString lon/lat (and elevation), the
         properties :meth:`ompl_field.Route.stats` (as ``plan --json``), ``seconds``, the
         ``profile`` and, with via points, ``legs``. Via points split the route into legs
-        planned one after another; the figures are those of the whole polyline."""
+        planned one after another; the figures are those of the whole polyline.
+        ``deadline`` (:func:`time.monotonic`): when the request's time is up, counted from
+        its arrival (default: ``timeout`` from now)."""
         from .. import Physics, Route
 
         check_known(query, ("start", "goal", "via", "vehicle", "planner", "timeout"))
         t0 = time.monotonic()
         timeout = read_timeout(query.get("timeout"), "timeout", self.time_limit)
-        deadline = t0 + timeout
+        deadline = min(t0 + timeout, deadline) if deadline is not None else t0 + timeout
         start = read_point(query.get("start"), "start")
         goal = read_point(query.get("goal"), "goal")
         via = read_points(query.get("via"), "via", 0, MAX_VIA)

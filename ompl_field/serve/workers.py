@@ -33,7 +33,8 @@ def process_pool(service: RouteService, workers: int) -> ProcessPoolExecutor:
     return pool
 
 
-def route_in_worker(query: Mapping[str, str]) -> dict[str, Any]:
-    """``/route`` in a worker process."""
+def route_in_worker(query: Mapping[str, str], deadline: Optional[float] = None) -> dict[str, Any]:
+    """``/route`` in a worker process (``deadline``: :func:`time.monotonic`, the same clock
+    in every process of the machine)."""
     assert _SERVICE is not None, "process_pool() sets the service before the workers are forked"
-    return _SERVICE.route(dict(query))
+    return _SERVICE.route(dict(query), deadline)
