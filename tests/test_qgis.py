@@ -138,12 +138,13 @@ def route_cases(data):
                        "EPSG:4326")}
 
 
-def check_route_equals_cli(qgis, case, out_geojson):
+def check_route_equals_cli(qgis, case, out_geojson, *cli_args):
     dem, lc, a, b, crs = case
     cli_dir = out_geojson.parent / f"cli-{out_geojson.stem}"
     cli_dir.mkdir()
     ref = cli(qgis, "plan", "--dem", dem, "--landcover", lc, "--start", f"{a[0]!r},{a[1]!r}", "--goal",
-              f"{b[0]!r},{b[1]!r}", "--crs", crs, "--refine-time", REFINE_S, "--out", cli_dir / "route.geojson")
+              f"{b[0]!r},{b[1]!r}", "--crs", crs, "--refine-time", REFINE_S, "--out", cli_dir / "route.geojson",
+              *cli_args)
     (feat,) = features(out_geojson)
     props = feat["properties"]
     assert props["energy_j"] == pytest.approx(ref["energy_j"], rel=1e-9, abs=0)
@@ -269,7 +270,9 @@ class Feedback(QgsProcessingFeedback):
         self.errors.append(error)
 
 
-records = []
+records = [{"id": "help", "missing": [
+    f"{alg_id}:{p.name()}" for alg_id in ("omplfield:energyroute", "omplfield:tour")
+    for p in QgsApplication.processingRegistry().algorithmById(alg_id).parameterDefinitions() if not p.help()]}]
 for job in json.load(open(sys.argv[2])):
     fb = Feedback(job.get("cancel", False))
     rec = {"id": job["id"]}
@@ -320,14 +323,19 @@ def processing_records(qgis, data, tmp_path_factory):
                      "params": {"DEM": dem, "LANDCOVER": lc, "START": f"{a[0]!r},{a[1]!r} [{crs}]",
                                 "GOAL": f"{b[0]!r},{b[1]!r} [{crs}]", "REFINE_TIME": float(REFINE_S),
                                 "OUTPUT": tmp / f"route-{case}.geojson"}})
+    # the enums by their index, as qgis_process takes them: the large vehicle, 16 moves, surface distance
+    import ompl_field as of
+
+    options = {"VEHICLE": list(of.VEHICLES).index("large"), "MOVES": 1,
+               "OBJECTIVE": list(of.OBJECTIVES).index("surface")}
+    jobs.append({"id": "route-options", "alg": "omplfield:energyroute",
+                 "params": dict(jobs[0]["params"], **options, OUTPUT=tmp / "route-options.geojson")})
     tour = {"DEM": d / "dem.tif", "LANDCOVER": d / "lc.tif", "TARGETS": d / "targets.geojson", "START": "A",
             "REFINE_TIME": float(REFINE_S)}
     jobs.append({"id": "tour", "alg": "omplfield:tour",
                  "params": dict(tour, LEGS=tmp / "legs.geojson", STOPS=tmp / "stops.geojson")})
     # cancelled at the first progress report; the same runs uncancelled counted their reports
     big = tmp / "dem90.tif", tmp / "lc90.tif"
-    import ompl_field as of
-
     field90 = of.datasets.demo_field(90.0)
     field90.to_geotiffs(*big)
     p90 = of.datasets.demo_points(field90)
@@ -363,6 +371,17 @@ def test_route_through_processing_run_equals_the_cli(qgis, data, processing_reco
 
 @needs_qgis
 @pytest.mark.slow
+def test_route_options_map_to_the_cli_flags(qgis, data, processing_records):
+    records, tmp = processing_records
+    assert "result" in records["route-options"], records["route-options"]
+    props = features(tmp / "route-options.geojson")[0]["properties"]
+    assert (props["vehicle"], props["objective"]) == ("large", "surface")
+    check_route_equals_cli(qgis, route_cases(data)["utm"], tmp / "route-options.geojson", "--vehicle", "large",
+                           "--moves", "16", "--objective", "surface")
+
+
+@needs_qgis
+@pytest.mark.slow
 def test_tour_through_processing_run_equals_the_cli(qgis, data, processing_records, tmp_path):
     records, tmp = processing_records
     assert "result" in records["tour"], records["tour"]
@@ -382,6 +401,12 @@ def test_cancel_stops_the_run(processing_records, alg):
     assert cancelled["after_cancel"] <= 2, cancelled
     out = tmp / ("route90-True.geojson" if alg == "route90" else "legs-True.geojson")
     assert not out.exists() or not features(out)
+
+
+@needs_qgis
+@pytest.mark.slow
+def test_every_parameter_has_a_help_text(processing_records):
+    assert processing_records[0]["help"]["missing"] == []
 
 
 @needs_qgis
