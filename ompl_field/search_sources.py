@@ -78,7 +78,8 @@ class Source(NamedTuple):
     def move_set(self) -> MoveSet:
         """The kernel's record of the source's moves."""
         if self.labels is not None:  # single steps, labelled: the octile distance bounds their routes
-            return MoveSet(*self.labels.kernel_moves, True)
+            dr, dc, ux, uy, step, shift, pieces, cross, n_cross = self.labels.kernel_moves
+            return MoveSet(dr, dc, ux, uy, step, shift, pieces, cross, n_cross, True)
         return move_record(self.moves) if not self.runs else _primitive_record(self.runs[0], self.runs[1])
 
 

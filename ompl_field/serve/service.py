@@ -18,6 +18,7 @@ from typing import Any, Callable, Mapping, Optional
 import numpy as np
 
 from ..errors import FieldError, ImpassablePointError, NoRouteError, OutOfBoundsError, TourError
+from ..planner_settings import PlannerSettings
 from .params import (MAX_POINTS, MAX_VIA, RequestError, check_known, read_bool, read_point, read_points,
                      read_timeout, read_vehicle)
 
@@ -101,11 +102,11 @@ class RouteService:
 
     # -- planning -------------------------------------------------------------------------
 
-    def planner_config(self, text: Optional[str]) -> tuple[str, dict[str, Any]]:
+    def planner_config(self, text: Optional[str]) -> tuple[str, PlannerSettings]:
         """The name and EnergyAStar arguments of a planner configuration, as ``plan``
         makes them from ``--planner`` (EnergyAStar refined by default; the paper's
         searches as written)."""
-        from ..benchmark.configs import energy_astar_options, parse_config
+        from ..benchmark.configs import field_settings, parse_config
         from ..benchmark.registry import PLAN_PLANNERS
         from ..planner import PAPER_BASELINES, PLAN_REFINE_TIME
 
@@ -115,16 +116,19 @@ class RouteService:
             msg = str(exc)
             raise RequestError(400, "planner", msg if msg.startswith("planner") else f"planner: {msg}") from None
         key = name = "energy-astar" if pc.planner == "EnergyAStar" else pc.planner
-        cfg = dict(PAPER_BASELINES[key])
-        if cfg.get("search", "heading") == "heading" and key == "energy-astar":
-            cfg.update(refine=True, refine_time=PLAN_REFINE_TIME)
+        cfg = PAPER_BASELINES[key]
+        if cfg.search == "heading" and key == "energy-astar":
+            cfg = cfg.replace(refine=True, refine_time=PLAN_REFINE_TIME)
             name = f"{name}+refine"
         if pc.params:
-            cfg.update(energy_astar_options(pc))
+            try:
+                cfg = field_settings(pc, cfg)
+            except FieldError as exc:
+                raise RequestError(400, "planner", f"planner: {exc}") from None
             name = pc.name
         return name, cfg
 
-    def _plan(self, veh: Any, a: tuple[float, float], b: tuple[float, float], name: str, cfg: dict[str, Any],
+    def _plan(self, veh: Any, a: tuple[float, float], b: tuple[float, float], name: str, cfg: PlannerSettings,
               deadline: float, what: str) -> Any:
         """One leg from ``a`` to ``b`` (working CRS), as ``plan`` plans it, within the deadline."""
         from ..planner import plan_configs
@@ -132,9 +136,8 @@ class RouteService:
         left = deadline - time.monotonic()
         if left <= 0:
             raise RequestError(504, None, f"{what}: the request's time limit ran out before it was planned", "timeout")
-        cfg = dict(cfg)
-        if "refine_time" in cfg:  # the refinement stays within what is left of the request's time
-            cfg["refine_time"] = min(float(cfg["refine_time"]), left)
+        if cfg.refine:  # the refinement stays within what is left of the request's time
+            cfg = cfg.replace(refine_time=min(cfg.refine_time, left))
         try:
             return plan_configs(self.field, veh, a, b, [(name, cfg)], left)[0][1]
         except TimeoutError:
@@ -178,7 +181,7 @@ class RouteService:
         else:  # the legs joined at the via points: the figures of the whole polyline
             xs = np.concatenate([legs[0].xs] + [r.xs[1:] for r in legs[1:]])
             ys = np.concatenate([legs[0].ys] + [r.ys[1:] for r in legs[1:]])
-            route = Route.from_points(Physics(self.field, veh), xs, ys, planner=name, objective=cfg["objective"])
+            route = Route.from_points(Physics(self.field, veh), xs, ys, planner=name, objective=cfg.objective or "energy")
         props = route.stats()
         props.update(seconds=time.monotonic() - t0, vehicle=veh.name,
                      profile=self._profile(route.xs, route.ys))
