@@ -1,4 +1,4 @@
-"""Command line: ompl-field demo | plan | tour | bench | planners | campaign | report | vehicles | serve |
+"""Command line: ompl-field compile | demo | plan | tour | bench | planners | campaign | report | vehicles | serve |
 qgis-plugin-path.
 
 One module per command (``add_parser(sub)`` and ``run(args)``); the library modules know
@@ -20,14 +20,14 @@ import threading
 import traceback
 from typing import Callable, Optional, Sequence
 
-from . import bench, campaign, demo, plan, qgis, report, serve, tour, vehicles
+from . import bench, campaign, compiling, demo, plan, qgis, report, serve, tour, vehicles
 from ._common import EXIT_ERROR, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_NOROUTE, EXIT_OK, InputError
 from ._common import ArgumentParser, add_verbose, normalise_argv
 
 __all__ = ["main", "entry", "build_parser", "InputError", "EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE",
            "EXIT_INTERRUPTED"]
 
-COMMANDS = (demo, plan, tour, bench, campaign, report, vehicles, serve, qgis)
+COMMANDS = (compiling, demo, plan, tour, bench, campaign, report, vehicles, serve, qgis)
 
 
 def build_parser() -> argparse.ArgumentParser:
