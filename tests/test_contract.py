@@ -18,7 +18,7 @@ import ompl.util as ou
 import pytest
 
 import ompl_field as of
-from conftest import heading_graph
+from conftest import counter_graph, heading_graph
 from ompl_field import physics as physics_mod
 from ompl_field import benchmark as bench
 from ompl_field.benchmark import run_benchmark
@@ -36,10 +36,18 @@ def rough_field(seed, n=15, cell=10.0):
 
 
 def heading_distances(phys, table, start):
-    """networkx Dijkstra on the explicit (cell, heading) graph (as in tests/test_search.py):
+    """networkx Dijkstra on the explicit (cell, heading) graph (as in tests/test_search.py),
+    with the run since the last bend in the state where the run counters bind:
     least energy from ``start`` (no arrival heading; its first move obeys the vehicle's
     stance there) to every cell, over its arrival headings."""
-    G = heading_graph(phys, table, start)
+    from ompl_field.fillet import counters_bind
+
+    # where two bends the ring table allows on successive cells fillet below r_min, the
+    # planner's lattice counts the straight run since the last bend (ompl_field.run_counters)
+    if counters_bind(table, phys.vehicle.min_turning_radius_m, phys.field.cell_size):
+        G = counter_graph(phys, table, start)
+    else:
+        G = heading_graph(phys, table, start)
     dist = nx.single_source_dijkstra_path_length(G, "S")
     out = {}
     for node, d in dist.items():

@@ -55,6 +55,17 @@ def big_pair(tmp_path_factory):
     return dem, lc
 
 
+@pytest.fixture(scope="module")
+def bigger_pair(tmp_path_factory):
+    """As ``big_pair``, 6000² (a query needs about 1 GB: more than the address space left
+    beside the modules, whatever they map)."""
+    d = tmp_path_factory.mktemp("bigger")
+    n = 6000
+    dem = _write(d / "dem.tif", n, "float32", lambda r0, r1: 100.0 + 0.001 * np.mgrid[r0:r1, 0:n][0], 10.0)
+    lc = _write(d / "lc.tif", n, "uint8", lambda r0, r1: np.full((r1 - r0, n), 2), 10.0)
+    return dem, lc
+
+
 def _plan(dem, lc, *extra, kib=None, code=None):
     """``ompl-field plan`` on the pair from near one corner to near the other, under a
     limit of ``kib`` KiB; ``code``: Python run instead of the console script first."""
@@ -90,11 +101,11 @@ def test_address_space_too_small_to_start_is_one_line(tif_pair, kib):
     assert "is too small to start" in lines[0], lines[0]
 
 
-def test_memory_error_while_allocating_is_one_line(big_pair):
+def test_memory_error_while_allocating_is_one_line(bigger_pair):
     """An allocation refused after the estimate let the grid through (the estimate told
     to see all the memory in the world) is one line naming the limit, exit 2."""
     # before: exit 1, "internal error: OSError: [Errno 12] Cannot allocate memory" / MemoryError
-    r = _plan(*big_pair, kib=800000, code="import ompl_field.memory as M\nM.available_memory_bytes = lambda: 2**62")
+    r = _plan(*bigger_pair, kib=800000, code="import ompl_field.memory as M\nM.available_memory_bytes = lambda: 2**62")
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr

@@ -364,7 +364,7 @@ def test_compilation_is_not_spent_from_the_time_limit(monkeypatch):
     want = refine_route(phys, xs, ys, rule, max_iterations=1, **NO_CLOCK)
     assert want.refined_energy < want.lattice_energy and want.iterations == 1
 
-    real = R._sk.segments_figures
+    real = R.segments_figures
     calls = []
 
     def slow_first(*a):  # the first call stands for numba compiling the kernel
@@ -373,7 +373,7 @@ def test_compilation_is_not_spent_from_the_time_limit(monkeypatch):
         calls.append(1)
         return real(*a)
 
-    monkeypatch.setattr(R._sk, "segments_figures", slow_first)
+    monkeypatch.setattr(R, "segments_figures", slow_first)
     got = refine_route(phys, xs, ys, rule, max_iterations=1, time_limit=0.5)
     assert got.iterations == 1
     assert got.refined_energy == want.refined_energy

@@ -16,55 +16,9 @@ from ompl_field.physics import Physics
 from ompl_field.search import field_search
 from ompl_field.turning import tightest_turn_m, uses_primitives
 
+from conftest import counter_graph
+
 VEHICLES = list(of.VEHICLES)
-
-
-def _fillet_need(r, phi1_deg, phi2_deg):
-    return r * (math.tan(math.radians(phi1_deg) / 2) + math.tan(math.radians(phi2_deg) / 2))
-
-
-def counter_graph(phys, table, start, cap=8):
-    """The oracle: the ring table's (cell, heading) lattice with the straight run since the
-    last bend in the state, as an explicit networkx graph. Node ``(r, c, h, phi, n)``: the
-    cell reached in heading h, ``phi`` the last bend's turn in degrees (None on the first
-    segment) and n the cells run since (capped at ``cap``, more than any pair needs here);
-    a bend of ``phi2`` after ``phi`` needs ``n`` steps of at least
-    ``r (tan(phi / 2) + tan(phi2 / 2))`` (the fillet measure), none on the first segment."""
-    rows, cols = phys.field.shape
-    s = phys.field.cell_size
-    r_min = phys.vehicle.min_turning_radius_m
-    lat = phys.lattice("energy").cost
-    G = nx.DiGraph()
-    r0, c0 = start
-    ok0 = phys.start_headings(start)
-    todo = []
-    for k in range(8):
-        if ok0[k] and np.isfinite(lat[k, r0, c0]):
-            node = (r0 + DR[k], c0 + DC[k], k, None, 1)
-            G.add_edge("S", node, weight=lat[k, r0, c0])
-            todo.append(node)
-    seen = set(todo)
-    while todo:
-        r, c, h, phi, n = node = todo.pop()
-        for k in range(8):
-            if not np.isfinite(lat[k, r, c]):
-                continue
-            if k == h:
-                nxt = (r + DR[k], c + DC[k], k, phi, min(n + 1, cap))
-            else:
-                d = (k - h) % 8
-                phi2 = 45 * min(d, 8 - d)
-                if not table[h, k]:
-                    continue
-                run = n * s * (math.sqrt(2) if h % 2 else 1.0)
-                if phi is not None and run < _fillet_need(r_min, phi, phi2) * (1 - 1e-9):
-                    continue
-                nxt = (r + DR[k], c + DC[k], k, phi2, 1)
-            G.add_edge(node, nxt, weight=lat[k, r, c])
-            if nxt not in seen:
-                seen.add(nxt)
-                todo.append(nxt)
-    return G
 
 
 def _seeded_field(seed, n, cell):
