@@ -35,12 +35,19 @@ CHILD = textwrap.dedent(r'''
             marked.append(True)
             os.write(mark_fd, (stage + "\n").encode())
 
+    def fresh(x):
+        """A copy of an array as the caller made it (read-only stays read-only: numba
+        compiles another variant for a writable array)."""
+        y = x.copy()
+        y.flags.writeable = x.flags.writeable
+        return y
+
     def repeat(fn, copy=False):
         """Announce the stage, then stay in it: run the real work again and again."""
         def wrapper(*a, **k):
             mark()
             while True:
-                fn(*[x.copy() if copy and isinstance(x, np.ndarray) else x for x in a], **k)
+                fn(*[fresh(x) if copy and isinstance(x, np.ndarray) else x for x in a], **k)
         return wrapper
 
     if stage == "raster-read":          # GDAL warping the DEM/landcover onto the grid
