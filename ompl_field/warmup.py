@@ -49,14 +49,15 @@ def _turning() -> None:
 
 
 def _sampler() -> None:
+    import ompl.geometric as og
+
     from . import datasets
-    from .benchmark.registry import make_planner
     from .problem import make_setup
 
     field = datasets.demo_field(90.0)
     pts = datasets.demo_points(field)
     ss = make_setup(field, "medium", pts["A"], pts["B"], objective="energy")
-    ss.setPlanner(make_planner("RRTstar", ss.getSpaceInformation()))
+    ss.setPlanner(og.RRTstar(ss.getSpaceInformation()))
     ss.solve(0.2)
 
 
