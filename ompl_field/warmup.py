@@ -12,7 +12,7 @@ from the cache. ``ompl-field compile`` runs it; README's setup command calls it.
 from __future__ import annotations
 
 import os
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, Optional
 
 __all__ = ["PARTS", "warm", "compile_kernels"]
@@ -80,25 +80,13 @@ def warm(part: str) -> float:
     return clock.seconds
 
 
-def _leave_at_exit() -> None:
-    """A worker's initializer: at its exit, leave at once (nanobind would report the OMPL
-    objects the planners' caches hold as leaked)."""
-    import atexit
-    import sys
-
-    def leave() -> None:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(0)
-
-    atexit.register(leave)
-
-
 def compile_kernels(jobs: Optional[int] = None,
                     progress: Optional[Callable[[str, float], None]] = None) -> dict[str, float]:
     """Compile every kernel the commands use into numba's cache, in ``jobs`` processes
     (default: the usable cores, at most one per part). Returns each part's compile
-    seconds; ``progress(part, seconds)`` is called as each one ends."""
+    seconds; ``progress(part, seconds)`` is called as each one ends. The workers are
+    fresh interpreters (``python -m ompl_field.warmup PART``), as a later command's,
+    registered as the command's children: an interrupt kills them with it."""
     n = jobs if jobs is not None else len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
     n = max(1, min(int(n), len(PARTS)))
     out: dict[str, float] = {}
@@ -108,14 +96,42 @@ def compile_kernels(jobs: Optional[int] = None,
             if progress is not None:
                 progress(part, out[part])
         return out
-    import multiprocessing
-
-    # spawned workers: a fresh interpreter each, as a later command's, loading what the others cached
-    with ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
-                             initializer=_leave_at_exit) as pool:
-        futures = {part: pool.submit(warm, part) for part in PARTS}
+    with ThreadPoolExecutor(max_workers=n) as pool:  # each thread waits on its worker process
+        futures = {part: pool.submit(_warm_in_worker, part) for part in PARTS}
         for part, fut in futures.items():
             out[part] = fut.result()
             if progress is not None:
                 progress(part, out[part])
     return out
+
+
+def _warm_in_worker(part: str) -> float:
+    import subprocess
+    import sys
+
+    from .outputs import registered_child
+
+    with registered_child([sys.executable, "-m", "ompl_field.warmup", part], stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True) as proc:
+        stdout, stderr = proc.communicate()
+    if proc.returncode != 0:
+        last = next((ln for ln in reversed(stderr.splitlines()) if ln.strip()), f"exit {proc.returncode}")
+        raise RuntimeError(f"compiling the kernels of the warm-up's {part!r} part failed: {last}")
+    return float(stdout.split()[-1])
+
+
+def _main(argv: list[str]) -> None:
+    """``python -m ompl_field.warmup PART``: run the part, print its compile seconds, and
+    leave at once (nanobind would report the OMPL objects the planners' caches hold)."""
+    import sys
+
+    seconds = warm(argv[0])
+    print(seconds, flush=True)
+    sys.stderr.flush()
+    os._exit(0)
+
+
+if __name__ == "__main__":
+    import sys
+
+    _main(sys.argv[1:])

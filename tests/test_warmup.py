@@ -40,3 +40,26 @@ def test_compile_refuses_a_bad_job_count(capsys):
     assert main(["compile", "--jobs", "0"]) == 2
     err = capsys.readouterr().err.strip()
     assert "--jobs must be a positive" in err and len(err.splitlines()) == 1
+
+
+def test_ctrl_c_while_compiling_is_one_line_and_leaves_no_worker(tmp_path):
+    import signal
+    import time
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nc"))
+    p = subprocess.Popen([sys.executable, "-m", "ompl_field.cli", "compile", "--jobs", "2"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    first = p.stderr.readline()  # written before the workers start
+    assert first.startswith("ompl-field compile: compiling the planning kernels")
+    time.sleep(3)  # the workers importing and compiling (an empty cache)
+    os.killpg(p.pid, signal.SIGINT)
+    out, err = p.communicate(timeout=120)
+    assert (p.returncode, out, err) == (130, "", "ompl-field: interrupted\n")
+    deadline = time.monotonic() + 30
+    while True:  # every process of its group (the workers) is gone
+        try:
+            os.killpg(p.pid, 0)
+        except ProcessLookupError:
+            break
+        assert time.monotonic() < deadline, "a warm-up worker outlived the command"
+        time.sleep(0.2)
