@@ -63,6 +63,9 @@ _LAZY = {
     "FieldModel": ".terrain",
     "LegMatrix": ".tours", "Tour": ".tours", "leg_matrix": ".tours", "plan_tour": ".tours",
     "VEHICLES": ".vehicles", "Vehicle": ".vehicles", "vehicle": ".vehicles",
+    "BarrierError": ".barriers", "read_barriers": ".barriers", "with_barriers": ".barriers",
+    "burn_barriers": ".barriers",
+    "CostSurface": ".surface", "cost_surface": ".surface",
 }
 
 __all__ = [
@@ -70,6 +73,7 @@ __all__ = [
     "problem_of", "EnergyAStar", "PAPER_BASELINES", "Route", "datasets", "progress",
     "FieldError", "RasterError", "FrictionError", "OutOfBoundsError", "ImpassablePointError", "VehicleError",
     "NoRouteError", "TourError", "plan_tour", "Tour", "leg_matrix", "LegMatrix", "__version__",
+    "BarrierError", "read_barriers", "with_barriers", "burn_barriers", "CostSurface", "cost_surface",
 ]
 
 
@@ -110,3 +114,5 @@ if TYPE_CHECKING:  # what the lazy names are, for type checkers and IDEs
     from .terrain import FieldModel
     from .tours import LegMatrix, Tour, leg_matrix, plan_tour
     from .vehicles import VEHICLES, Vehicle, vehicle
+    from .barriers import BarrierError, burn_barriers, read_barriers, with_barriers
+    from .surface import CostSurface, cost_surface

@@ -475,7 +475,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                     ce = _long_move(z, ci, mu_lut, pass_lut, prm, flg, r, c, k, mdr, mdc, mux, muy, mstep, mpieces,
                                     mcross, mncross, geo)
             else:
-                if not (p_ok and pass_lut[ci[rq, cq]]):
+                if not (p_ok and pass_lut[ci[rq, cq]]) or _pk.corner_cut(ci, pass_lut, r, c, mdr[k], mdc[k]):
                     continue
                 gxq, gyq = _pk.horn(z, rq, cq, cell_size)
                 if reverse:  # the forward move (rq, cq) -> (r, c)
@@ -610,7 +610,7 @@ def _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, rq, cq, k, mdr, mdc
     if mpieces[k] > 1:
         return _long_move(z, ci, mu_lut, pass_lut, prm, flg, r, c, k, mdr, mdc, mux, muy, mstep, mpieces, mcross,
                           mncross, geo)
-    if not (pass_lut[ci[r, c]] and pass_lut[ci[rq, cq]]):
+    if not (pass_lut[ci[r, c]] and pass_lut[ci[rq, cq]]) or _pk.corner_cut(ci, pass_lut, r, c, mdr[k], mdc[k]):
         return np.inf
     gxp, gyp = _pk.horn(z, r, c, cell_size)
     gxq, gyq = _pk.horn(z, rq, cq, cell_size)

@@ -147,6 +147,45 @@ def pieces_array(d, dz, mu_p, mu_q, tp, tq, pass_p, pass_q, weight, uniform_mu, 
         mu[i] = m
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _pinched(ci, pass_lut, r, c, dr, dc):
+    """Whether the straight move from the centre of cell (r, c) by (dr, dc), both odd,
+    passes at its midpoint between two impassable cells: the midpoint is a cell corner, and
+    the two cells round it that the move does not enter are both impassable."""
+    vr = r + (dr + 1) // 2  # the corner's row and column lines
+    vc = c + (dc + 1) // 2
+    if (dr > 0) == (dc > 0):  # down-right or up-left: the cells beside it are NE and SW of the corner
+        return not pass_lut[ci[vr - 1, vc]] and not pass_lut[ci[vr, vc - 1]]
+    return not pass_lut[ci[vr - 1, vc - 1]] and not pass_lut[ci[vr, vc]]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def corner_cut(ci, pass_lut, r, c, dr, dc):
+    """Whether the straight move from the centre of cell (r, c) to that of (r + dr, c + dc)
+    passes through a cell corner shared by two impassable cells (the corner-cutting rule:
+    such a move is not allowed, so a wall of impassable cells touching at their corners
+    stops every move). The move is ``g`` equal steps (a, b) (``g`` the greatest common
+    divisor of ``|dr|`` and ``|dc|``); a step passes through a corner, at its midpoint,
+    exactly when a and b are both odd (a diagonal step, a (1, 3) move, each cell of a
+    diagonal run), and through none otherwise. The cells checked lie within the move's
+    bounding box, inside the raster when its end cells are."""
+    if (dr & 1) != (dc & 1):  # (one odd, one even: so are its steps)
+        return False
+    a = abs(dr)
+    b = abs(dc)
+    while b != 0:
+        a, b = b, a % b
+    g = a
+    sr = dr // g
+    sc = dc // g
+    if (sr & 1) == 0 or (sc & 1) == 0:
+        return False
+    for i in range(g):
+        if _pinched(ci, pass_lut, r + i * sr, c + i * sc, sr, sc):
+            return True
+    return False
+
+
 @njit(cache=True, nogil=True)
 def stances_array(gx, gy, ux, uy, tan_asc, tan_desc, tan_cross, max_cross, out):
     """:func:`stance_ok` over 1-D arrays of equal length, into ``out``."""
@@ -197,7 +236,7 @@ def lattice_block(cost, k, r_lo, r_hi, z, ci, mu_lut, pass_lut, prm, flg):
             if rq < 0 or rq >= rows or cq < 0 or cq >= cols:
                 cost[r, c, k] = np.inf
                 continue
-            if not (pass_lut[ci[r, c]] and pass_lut[ci[rq, cq]]):
+            if not (pass_lut[ci[r, c]] and pass_lut[ci[rq, cq]]) or corner_cut(ci, pass_lut, r, c, dr, dc):
                 cost[r, c, k] = np.inf
                 continue
             gxp, gyp = horn(z, r, c, cell_size)

@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from ._physics_kernel import _max_nan, cross_tan, horn, piece_cost, stance_ok
+from ._physics_kernel import _max_nan, corner_cut, cross_tan, horn, piece_cost, stance_ok
 
 __all__ = ["move_cost", "move_costs", "dense_layout", "field_layout"]
 
@@ -133,6 +133,8 @@ def move_cost(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.nd
     for j in range(n_cross):
         if not pass_lut[ci[r + cross[j, 0], c + cross[j, 1]]]:
             return np.inf
+    if corner_cut(ci, pass_lut, r, c, dr, dc):  # no passing between two impassable cells that share a corner
+        return np.inf
     if constraints:
         for j in range(1, n_cross):
             rj = r + cross[j, 0]

@@ -197,6 +197,9 @@ def add_field_args(p: argparse.ArgumentParser) -> None:
                    help="CRS of the points given on the command line and in CSV targets, e.g. EPSG:4326 "
                         "(default: the DEM file's own CRS, lon/lat for a geographic DEM; GeoJSON targets "
                         "are RFC 7946 lon/lat unless the file names a crs)")
+    p.add_argument("--barriers", type=Path, default=None, metavar="FILE",
+                   help="GeoJSON (RFC 7946, lon/lat) of LineString and Polygon barriers: every cell they touch is "
+                        "impassable")
 
 
 def planner_arg(valid: Sequence[str], flag: str) -> Callable[[str], str]:
@@ -260,6 +263,16 @@ def _too_large(exc: GridTooLargeError, given: bool) -> str:
 
 
 def load_field(args: argparse.Namespace) -> FieldModel:
+    """The field of ``--demo`` or ``--dem``/``--landcover``, with ``--barriers`` burnt in."""
+    field = _load_field(args)
+    if getattr(args, "barriers", None) is not None:
+        from ..barriers import burn_barriers
+
+        field = burn_barriers(field, args.barriers)
+    return field
+
+
+def _load_field(args: argparse.Namespace) -> FieldModel:
     from ..errors import GridTooLargeError
     from ..terrain import FieldModel
 
@@ -308,7 +321,7 @@ def announce_compiling() -> None:
 
 
 #: The flags whose value may name an input file of the command.
-INPUT_FLAGS = ("dem", "landcover", "friction", "vehicle", "targets", "config")
+INPUT_FLAGS = ("dem", "landcover", "friction", "vehicle", "targets", "config", "barriers", "points")
 
 
 def input_files(args: argparse.Namespace) -> list[tuple[Path, str]]:
