@@ -280,6 +280,17 @@ class Physics:
         rows, cols = np.full(moves, r), np.full(moves, c)
         return self.field.passable_at(rows, cols) & self._state_ok_cells(rows, cols, ux, uy)
 
+    def start_headings_grid(self, moves: int = 8) -> np.ndarray:
+        """(rows, cols, moves) bool: :meth:`start_headings` of every cell (the same test)."""
+        rows, cols = self.field.shape
+        ux, uy = (UX, UY) if moves == 8 else move_set(moves)[2:4]
+        r, c = np.divmod(np.arange(rows * cols), cols)
+        ok = self.field.passable_at(r, c)
+        out = np.empty((rows * cols, moves), dtype=bool)
+        for k in range(moves):
+            out[:, k] = ok & self._state_ok_cells(r, c, np.full(rows * cols, ux[k]), np.full(rows * cols, uy[k]))
+        return out.reshape(rows, cols, moves)
+
     def move_lattice(self, moves: int, kind: str = "energy", constraints: bool = True) -> np.ndarray:
         """Cell-major ``(rows, cols, moves)`` costs of every move of the ``moves``-move set
         (:func:`ompl_field.lattice.move_set`) from every cell (``inf``: not allowed), by the

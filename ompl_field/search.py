@@ -31,7 +31,7 @@ from .turning import (PRIMITIVE_MOVES, bend_runs, expand_primitive_path, primiti
 if TYPE_CHECKING:
     from .physics import Physics
 
-__all__ = ["SearchResult", "lattice_search", "field_search", "grid_search", "relaxed_cost_to_go",
+__all__ = ["SearchResult", "lattice_search", "field_search", "grid_search", "relaxed_cost_to_go", "Sweep", "field_sweep",
            "HEURISTICS", "COST_TO_GO_SLACK"]
 
 Cell = tuple[int, int]
@@ -1198,3 +1198,190 @@ def _offset_moves(nd: int, runs: tuple = ()) -> tuple[int, np.ndarray]:
     table[idx[::-1]] = np.arange(nd)[::-1]  # (the last write wins: the lowest index)
     table.flags.writeable = False  # (shared by every call)
     return reach, table
+
+
+# ---------------------------------------------------------------- sweeps (cost surfaces)
+
+@dataclass
+class Sweep:
+    """A search from one cell to every cell it reaches, or from every cell to it
+    (``reverse``), with no goal (:func:`field_sweep`): the kernel's state costs kept in
+    its stored form, read as per-cell costs (:meth:`cell_costs`) and routes
+    (:meth:`route`) without searching again. ``moves`` is the search's move count (the
+    16 bend primitives when ``runs``), ``allowed`` its turn table (reversed with
+    ``reverse``; None: a search over cells, forward only)."""
+
+    source: _Source
+    store: _Store
+    allowed: Optional[np.ndarray]
+    cell: int
+    start_allowed: np.ndarray
+    reverse: bool
+    depart_ok: Optional[np.ndarray]  # reverse: (n_cells, moves) the first moves each cell's stance allows
+    status: str
+    expansions: int
+    seconds: float
+
+    @property
+    def moves(self) -> int:
+        return self.source.moves
+
+    def _bits(self, lo: int, hi: int) -> np.ndarray:
+        nd = self.moves if self.allowed is not None else 1
+        g = self.store.g[lo * nd:hi * nd]
+        v = np.abs((g ^ K.INF_BITS).view(np.float64))
+        return v.reshape(hi - lo, nd)
+
+    def cell_costs(self, block: int = 1 << 20) -> tuple[np.ndarray, np.ndarray]:
+        """``(cost, state)``: per cell (flat), the least cost over its states (``inf``: not
+        reached) and the best state's move index (the arrival move; with ``reverse`` the
+        first move out of the cell; -1 where not reached or at the sweep's own cell)."""
+        n_cells = self.source.rows * self.source.cols
+        half = self.moves // 2
+        cost = np.full(n_cells, np.inf)
+        arg = np.full(n_cells, -1, dtype=np.int64)
+        for lo in range(0, n_cells, block):
+            hi = min(n_cells, lo + block)
+            v = self._bits(lo, hi)
+            if self.reverse:
+                assert self.depart_ok is not None
+                dep = np.roll(self.depart_ok[lo:hi], -half, axis=1)  # state a leaves in a + half
+                v = np.where(dep, v, np.inf)
+            a = np.argmin(v, axis=1)
+            c = v[np.arange(hi - lo), a]
+            cost[lo:hi] = c
+            ok = np.isfinite(c)
+            arg[lo:hi] = np.where(ok, (a + half) % self.moves if self.reverse else a, -1)
+        if self.allowed is None:  # cells: the arrival move from the parent (kept: parent + 1)
+            assert self.store.parent is not None
+            par = self.store.parent[:n_cells].astype(np.int64) - 1
+            par = np.where(par == n_cells, self.cell, par)
+            q = np.arange(n_cells)
+            reach, table = _offset_moves(self.moves, self.source.runs)
+            cols = self.source.cols
+            dr, dc = q // cols - par // cols, q % cols - par % cols
+            idx = np.clip((dr + reach) * (2 * reach + 1) + dc + reach, 0, table.shape[0] - 1)
+            arg = np.where(np.isfinite(cost) & (par >= 0), table[idx], -1)
+        cost[self.cell] = 0.0
+        arg[self.cell] = -1
+        return cost, arg
+
+    def route(self, cell: int) -> Optional[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """The least-cost route between the sweep's cell and ``cell`` (from it, or with
+        ``reverse`` to it): ``(rows, cols, headings)`` with 8-move headings for the bend
+        primitives, as :func:`field_search` gives routes; None where ``cell`` is not reached."""
+        src = self.source
+        cols, nd = src.cols, src.moves
+        n_cells = src.rows * cols
+        if cell == self.cell:
+            r, c = divmod(cell, cols)
+            return np.array([r]), np.array([c]), np.array([0])
+        if self.allowed is None:
+            if not np.isfinite(self.store.value(cell)):
+                return None
+            cells = _route_to(src, self.store, self.cell, self.start_allowed, cell)
+            if cells is None:
+                return None
+            heads = _headings_of(cells, cols, nd, src.runs)
+        else:
+            v = self._bits(cell, cell + 1)[0]
+            if self.reverse:
+                assert self.depart_ok is not None
+                v = np.where(np.roll(self.depart_ok[cell], -(nd // 2)), v, np.inf)
+            a = int(np.argmin(v))
+            if not np.isfinite(v[a]):
+                return None
+            states = _route_headings(src, self.store, self.allowed, self.cell, self.start_allowed, cell * nd + a,
+                                     backward=self.reverse)
+            if states is None:
+                return None
+            sh = nd.bit_length() - 1
+            if self.reverse:  # from the cell towards the sweep's: each state entered by its reversed move
+                tk = [int(s) % nd for s in states]
+                tc = [int(s) >> sh for s in states]
+                cl, hl = [cell], []
+                for i in range(len(states) - 1, -1, -1):
+                    cl.append(tc[i - 1] if i > 0 else self.cell)
+                    hl.append((tk[i] + nd // 2) % nd)
+                cells = np.array(cl, dtype=np.int64)
+                heads = np.array([hl[0]] + hl, dtype=np.int64)
+            else:
+                cells = np.concatenate([[self.cell], states >> sh]).astype(np.int64)
+                hk = (states % nd).astype(np.int64)
+                heads = np.concatenate([[hk[0]], hk])
+        rows_, cols_ = cells // cols, cells % cols
+        if src.runs:
+            return expand_primitive_path(rows_, cols_, heads, src.runs)
+        return rows_, cols_, heads
+
+
+def field_sweep(physics: Physics, cell: Cell, *, objective: str = "energy", constraints: bool = True,
+                turning: bool = True, table: Optional[np.ndarray] = None, path_width: float = 6.0, moves: int = 8,
+                reverse: bool = False, budget: float = np.inf, should_stop: StopFn = None,
+                chunk: int = 1 << 20) -> Sweep:
+    """The least cost from ``cell`` to every cell (``reverse``: from every cell to ``cell``)
+    on the lattice of :func:`field_search` (the same moves, costs, slope and turning rules,
+    the bend primitives where it uses them), by one Dijkstra of the search kernel over
+    (cell, heading) states (over cells when ``turning`` is False and not ``reverse``) with
+    no goal, stopped once every state left costs more than ``budget``. A state's stored
+    cost is final once reached (:func:`K.search_chunk`), so the costs up to ``budget``
+    are exact. ``status``: ``"done"`` (the budget reached), ``"exhausted"`` (every
+    reachable state) or ``"timeout"`` (``should_stop``)."""
+    t0 = time.perf_counter()
+    if moves not in MOVE_SETS:
+        raise ValueError(f"moves must be one of {', '.join(map(str, MOVE_SETS))}, got {moves!r}")
+    f = physics.field
+    rows, cols = f.shape
+    r0, c0 = _cell(cell)
+    if not (0 <= r0 < rows and 0 <= c0 < cols):
+        raise ValueError(f"cell ({r0}, {c0}) is outside the {rows}x{cols} grid")
+    source = _field_source(physics, objective, constraints, moves)
+    r_min = physics.vehicle.min_turning_radius_m
+    nd = moves
+    start_allowed = physics.start_headings((r0, c0), moves) if constraints else np.ones(moves, dtype=np.bool_)
+    allowed: Optional[np.ndarray] = None
+    depart = None
+    if turning and table is None and uses_primitives(r_min, f.cell_size, moves):
+        runs = bend_runs(r_min, f.cell_size)
+        source = source._replace(moves=PRIMITIVE_MOVES, runs=tuple(runs))
+        allowed = primitive_turn_table()
+        nd = PRIMITIVE_MOVES
+        start_allowed = primitive_start_allowed(physics.start_headings((r0, c0), 8) if constraints
+                                                else np.ones(8, dtype=np.bool_))
+        if reverse:
+            d8 = (physics.start_headings_grid(8) if constraints else np.ones((rows, cols, 8), dtype=np.bool_))
+            depart = np.zeros((rows * cols, nd), dtype=np.bool_)
+            depart[:, 0::2] = d8.reshape(-1, 8)
+    elif turning:
+        allowed = table if table is not None else physics.vehicle.allowed_turns(f.cell_size, path_width, moves=moves)
+    elif reverse:
+        allowed = np.ones((moves, moves), dtype=np.bool_)  # (the first move's stance is read per cell)
+    if reverse and depart is None:
+        depart = (physics.start_headings_grid(moves).reshape(-1, moves) if constraints
+                  else np.ones((rows * cols, moves), dtype=np.bool_))
+    n_cells = rows * cols
+    heading = allowed is not None
+    if heading:
+        allowed = np.ascontiguousarray(allowed, dtype=np.bool_)
+        if reverse:
+            turn = (np.arange(nd) + nd // 2) % nd
+            allowed = np.ascontiguousarray(allowed[np.ix_(turn, turn)].T)
+    if not heading:  # over cells: parents kept (the routes and the directions come from them)
+        source = source._replace(parents=True)
+    n_states = n_cells * nd + 1 if heading else n_cells + 1
+    seed = n_cells * nd if heading else n_cells
+    # the cover mask and the calendar queue of the full heading search (forward only: they
+    # skip states whose moves cheaper states of the cell cover, which a reverse sweep's
+    # per-cell first-move rule may need)
+    full = heading and not reverse
+    st = _Store(n_states, [seed], track=not heading, cover_cells=n_cells if full else 0,
+                calendar=_calendar_width(source, physics.heuristic_params(objective)[0]) if full else 0.0)
+    step = _runner(source, st, allowed=allowed, goal_id=None, n_goals=1, hmode=K.H_NONE, h_a=0.0, h_b=0.0,
+                   goal=(0, 0), ht=None, stop_key=float(budget), settled=np.full(1, -1, dtype=np.int64),
+                   chunk=int(chunk), start_cell=r0 * cols + c0,
+                   start_allowed=np.ones(nd, dtype=np.bool_) if reverse else start_allowed, single=-1,
+                   reverse=reverse)
+    code = None if _stopped(should_stop) else _drive(step, should_stop)
+    status = "timeout" if code is None else "done" if code == K.DONE else "exhausted"
+    return Sweep(source, st, allowed, r0 * cols + c0, np.ones(nd, dtype=np.bool_) if reverse else start_allowed,
+                 reverse, depart, status, int(st.counters[2]), time.perf_counter() - t0)

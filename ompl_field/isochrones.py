@@ -1,0 +1,124 @@
+"""A cost surface's outputs: the cost and direction GeoTIFFs, isochrones as RFC 7946
+GeoJSON polygons, a PNG map; written as one output set (all replaced or none)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Optional, Sequence, Union
+
+import numpy as np
+
+from .outputs import atomic_write, output_set
+from .terrain import FieldModel
+
+if TYPE_CHECKING:
+    from .surface import CostSurface
+
+__all__ = ["level_features", "write_surface_outputs"]
+
+
+def _ring_area(ring: list) -> float:
+    a = np.asarray(ring, dtype=np.float64)
+    return 0.5 * float(np.sum(a[:-1, 0] * a[1:, 1] - a[1:, 0] * a[:-1, 1]))
+
+
+def _oriented(poly: list) -> list:
+    """A polygon's rings as RFC 7946 wants them: the outer ring counterclockwise, holes clockwise."""
+    out = []
+    for j, ring in enumerate(poly):
+        ccw = _ring_area(ring) > 0
+        out.append(ring if ccw == (j == 0) else ring[::-1])
+    return out
+
+
+def level_features(field: FieldModel, cost: np.ndarray, levels: Sequence[float]) -> dict:
+    """One MultiPolygon feature per level (lon/lat, RFC 7946): the union of the cells whose
+    ``cost`` is at most the level (``properties``: ``level``, ``cells``, ``area_m2``)."""
+    from rasterio.features import shapes
+    from rasterio.warp import transform_geom
+
+    if field.crs is None:
+        raise ValueError(f"{field.name}: a field without a CRS has no lon/lat isochrones")
+    feats = []
+    for lev in levels:
+        mask = np.isfinite(cost) & (cost <= lev)
+        polys = []
+        if mask.any():
+            for geom, _ in shapes(mask.astype(np.uint8), mask=mask, transform=field.transform, connectivity=4):
+                g = transform_geom(field.crs, "EPSG:4326", geom)
+                rings = [[[round(float(x), 8), round(float(y), 8)] for x, y in ring] for ring in g["coordinates"]]
+                polys.append(_oriented(rings))
+        n = int(mask.sum())
+        feats.append({"type": "Feature", "geometry": {"type": "MultiPolygon", "coordinates": polys},
+                      "properties": {"level": float(lev), "cells": n, "area_m2": n * field.cell_size ** 2}})
+    return {"type": "FeatureCollection", "features": feats}
+
+
+def _write_tif(field: FieldModel, dest: Path, arr: np.ndarray, nodata: float) -> None:
+    import rasterio
+
+    if field.crs is None:
+        raise ValueError(f"{field.name}: cannot write a GeoTIFF of a field without a CRS")
+    with atomic_write(dest) as tmp, rasterio.open(tmp, "w", driver="GTiff", width=arr.shape[1], height=arr.shape[0],
+                                                  count=1, dtype="float32", crs=field.crs, transform=field.transform,
+                                                  nodata=nodata, compress="deflate", tiled=True) as dst:
+        dst.write(arr.astype(np.float32), 1)
+
+
+def write_surface_outputs(surface: CostSurface, tif: Union[str, Path], direction: Optional[Union[str, Path]],
+                          isochrones: Optional[Union[str, Path]], levels: Sequence[float],
+                          png: Optional[Union[str, Path]]) -> list[str]:
+    """:meth:`CostSurface.write`: the files written, in order."""
+    from .surface import COST_NODATA, DIRECTION_NODATA
+
+    f = surface.field
+    written: list[str] = []
+    with output_set():
+        cost = np.where(np.isfinite(surface.energy), surface.energy, COST_NODATA)
+        _write_tif(f, Path(tif), cost, COST_NODATA)
+        del cost
+        written.append(str(tif))
+        if direction is not None:
+            _write_tif(f, Path(direction), surface.direction, DIRECTION_NODATA)
+            written.append(str(direction))
+        if isochrones is not None:
+            with atomic_write(Path(isochrones)) as tmp:
+                tmp.write_text(json.dumps(level_features(f, surface.energy, levels)))
+            written.append(str(isochrones))
+        if png is not None:
+            _write_png(surface, Path(png), levels)
+            written.append(str(png))
+    return written
+
+
+def _write_png(surface: CostSurface, dest: Path, levels: Sequence[float]) -> None:
+    """The surface over the field's extent (cells without a cost blank), the sources, and
+    the isochrones' outlines at ``levels``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    f = surface.field
+    left, bottom, right, top = f.bounds
+    e = np.ma.masked_invalid(surface.energy)
+    fig, ax = plt.subplots(figsize=(7, 6), dpi=110)
+    try:
+        im = ax.imshow(e, extent=(left, right, bottom, top), origin="upper", cmap="viridis", interpolation="nearest")
+        fig.colorbar(im, ax=ax, label="J" if surface.objective.startswith("energy") else surface.objective)
+        if len(levels) and np.isfinite(surface.energy).any():
+            xs = left + (np.arange(f.shape[1]) + 0.5) * f.cell_size
+            ys = top - (np.arange(f.shape[0]) + 0.5) * f.cell_size
+            filled = np.where(np.isfinite(surface.energy), surface.energy, np.nanmax(e.filled(np.nan)) * 10 + 1)
+            ax.contour(xs, ys, filled, levels=sorted(set(float(v) for v in levels)), colors="white", linewidths=0.8)
+        sx, sy = zip(*surface.sources)
+        ax.plot(sx, sy, "r*", markersize=12, label="sources")
+        ax.set_title(f"{f.name}: least {surface.objective} {'to' if surface.to else 'from'} the sources, "
+                     f"vehicle {surface.physics.vehicle.name}", fontsize=9)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        with atomic_write(dest) as tmp:
+            fig.savefig(tmp, format="png")
+    finally:
+        plt.close(fig)

@@ -1,0 +1,193 @@
+"""Cost surfaces: the least energy from one or several sources to every cell, or from every
+cell to them, with the vehicle's physics, slope and turning rules.
+
+:func:`cost_surface` runs one sweep of the search kernel per source
+(:func:`ompl_field.search.field_sweep`: Dijkstra over (cell, heading) states with no goal,
+the moves, costs and rules of EnergyAStar's lattice search) and keeps, per cell, the least
+cost over the cell's arrival headings and over the sources. The :class:`CostSurface` it
+returns holds the costs (``energy``, joules under the default objective; ``inf`` where
+unreachable or over the budget), the direction of each cell's least-cost route
+(``direction``) and the sweeps' state costs, from which :meth:`CostSurface.route_to` reads
+the least-cost route to (or from) any cell without searching again: EnergyAStar's lattice
+optimum between that cell and its best source.
+
+>>> import numpy as np, ompl_field as of
+>>> f = of.FieldModel.from_arrays(np.zeros((5, 5)), np.full((5, 5), 2), 10.0)
+>>> s = of.cost_surface(f, "medium", [(5.0, 45.0)])        # the north-west cell's centre
+>>> s.energy.shape, float(s.energy[0, 0]), bool(s.energy[4, 4] > s.energy[0, 1])
+((5, 5), 0.0, True)
+>>> r = s.route_to(45.0, 5.0)
+>>> abs(r.energy_j - float(s.energy[4, 4])) <= 1e-9 * r.energy_j
+True
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field as dc_field
+from pathlib import Path
+from typing import Any, Optional, Sequence, Union
+
+import numpy as np
+
+from .errors import FieldError
+from .physics import Physics
+from .problem import check_point
+from .route import Route
+from .search import MOVE_SETS, Sweep, field_sweep
+from .terrain import FieldModel
+from .vehicles import Vehicle, vehicle as get_vehicle
+
+__all__ = ["CostSurface", "cost_surface", "DIRECTION_NODATA", "COST_NODATA"]
+
+log = logging.getLogger("ompl_field")
+
+#: The direction raster's value where a cell has no route (unreachable, or a source).
+DIRECTION_NODATA = -1.0
+#: The cost raster's value where a cell is unreachable (or over the budget).
+COST_NODATA = -1.0
+
+
+@dataclass
+class CostSurface:
+    """What :func:`cost_surface` returns.
+
+    ``energy``: (rows, cols) float64, the least cost (the objective's unit: joules for
+    energy) between each cell and its nearest source (``inf``: unreachable, or over
+    ``budget``); ``source_index``: (rows, cols) int, which source that is (-1: none);
+    ``direction``: (rows, cols) float, the azimuth in degrees clockwise from north of the
+    last move into the cell on its least-cost route (``to``: of the first move out of it,
+    towards the sources), :data:`DIRECTION_NODATA` where there is none; ``sources``: the
+    source cells' centres (working CRS); ``status``: ``"exhausted"`` (every reachable cell),
+    ``"budget"`` (stopped at ``budget``) or ``"stopped"`` (``should_stop`` said so: the
+    sources swept until then)."""
+
+    field: FieldModel
+    physics: Physics
+    sources: list
+    to: bool
+    objective: str
+    energy: np.ndarray
+    source_index: np.ndarray
+    direction: np.ndarray
+    budget: float
+    status: str
+    seconds: float
+    expansions: int
+    sweeps: list = dc_field(repr=False, default_factory=list)
+
+    @property
+    def reached(self) -> int:
+        """Cells with a finite cost."""
+        return int(np.isfinite(self.energy).sum())
+
+    def route_to(self, x: float, y: float) -> Route:
+        """The least-cost route between (x, y) (working CRS) and its best source: from the
+        source to it, or with ``to`` from it to the source, as a :class:`Route` through
+        the cells' centres (its ``energy_j`` is the surface's cost there, to rounding).
+        :class:`ompl_field.NoRouteError` where the cell has no cost."""
+        from .errors import NoRouteError
+
+        f = self.field
+        r, c = check_point(f, (float(x), float(y)), "point")
+        i = int(self.source_index[r, c])
+        if i < 0:
+            raise NoRouteError(f"no route for vehicle {self.physics.vehicle.name} between ({x:g}, {y:g}) and the "
+                               f"sources{' within the budget' if math.isfinite(self.budget) else ''}")
+        path = self.sweeps[i].route(r * f.shape[1] + c)
+        if path is None:  # pragma: no cover - a reached cell always has its route
+            raise NoRouteError(f"the route to ({x:g}, {y:g}) could not be read back")
+        xs, ys = f.cell_to_world(path[0], path[1])
+        return Route.from_points(self.physics, np.atleast_1d(xs), np.atleast_1d(ys), planner="cost-surface",
+                                 objective=self.objective)
+
+    def isochrones(self, levels: Sequence[float]) -> dict:
+        """RFC 7946 GeoJSON (lon/lat): one MultiPolygon feature per level, the cells whose
+        cost is at most that level (``properties.level`` in the objective's unit)."""
+        from .isochrones import level_features
+
+        return level_features(self.field, self.energy, levels)
+
+    def write(self, tif: Union[str, Path], direction: Optional[Union[str, Path]] = None,
+              isochrones: Optional[Union[str, Path]] = None, levels: Sequence[float] = (),
+              png: Optional[Union[str, Path]] = None) -> list[str]:
+        """The cost GeoTIFF (float32, :data:`COST_NODATA` where there is no cost; the
+        working grid and CRS), and optionally the direction GeoTIFF, the isochrones'
+        GeoJSON at ``levels`` and a PNG map: all replaced or none."""
+        from .isochrones import write_surface_outputs
+
+        return write_surface_outputs(self, tif, direction, isochrones, levels, png)
+
+
+def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Sequence[tuple[float, float]], *,
+                 to: bool = False, objective: str = "energy", moves: int = 8, turning: bool = True,
+                 budget: Optional[float] = None, constraints: bool = True, path_width: float = 6.0,
+                 table: Optional[np.ndarray] = None, should_stop: Any = None) -> CostSurface:
+    """The least cost from the ``sources`` ((x, y) in the field's working CRS; each on a
+    passable cell, else :class:`ompl_field.ImpassablePointError` /
+    :class:`ompl_field.OutOfBoundsError`) to every cell, or with ``to`` from every cell to
+    the nearest source (up- and downhill costs differ), minimised over the arrival
+    headings, under the lattice of EnergyAStar: ``objective``, ``moves`` (8, 16, 32),
+    ``turning`` (the vehicle's turn table, or the bend primitives on fine cells),
+    ``constraints`` (the slope limits), ``path_width`` and ``table`` (a turn table
+    ``[arrival, next]`` instead of the vehicle's) as for
+    :func:`ompl_field.search.field_search`; ``should_stop()`` True ends the sweeps
+    (status ``"stopped"``). ``budget`` (> 0): the search stops once every
+    state left costs more; cells over it have no cost. One sweep per source (memory: one
+    search's state costs per source, 8 bytes per (cell, heading) state)."""
+    veh = get_vehicle(vehicle)
+    if moves not in MOVE_SETS:
+        raise FieldError(f"moves must be one of {', '.join(map(str, MOVE_SETS))}, got {moves!r}")
+    if budget is not None and not (budget > 0):
+        raise FieldError(f"budget must be a positive number, got {budget!r}")
+    if not sources:
+        raise FieldError("at least one source is needed")
+    cells = [check_point(field, (float(x), float(y)), f"source {i}") for i, (x, y) in enumerate(sources)]
+    phys = Physics(field, veh)
+    stop = math.inf if budget is None else float(budget)
+    rows, cols = field.shape
+    best = np.full(rows * cols, np.inf)
+    index = np.full(rows * cols, -1, dtype=np.int64)
+    move = np.full(rows * cols, -1, dtype=np.int64)
+    sweeps: list[Sweep] = []
+    vecs: list[np.ndarray] = []
+    expansions, seconds, status = 0, 0.0, "exhausted"
+    for i, cell in enumerate(cells):
+        sw = field_sweep(phys, cell, objective=objective, constraints=constraints, turning=turning, table=table,
+                         path_width=path_width, moves=moves, reverse=to, budget=stop, should_stop=should_stop)
+        if sw.status == "timeout":  # ``should_stop``: the sources swept so far
+            status = "stopped"
+            break
+        if sw.status == "done":
+            status = "budget"
+        cost, arg = sw.cell_costs()
+        better = cost < best
+        best[better] = cost[better]
+        index[better] = i
+        move[better] = arg[better]
+        sweeps.append(sw)
+        vecs.append(_azimuths(sw))
+        expansions += sw.expansions
+        seconds += sw.seconds
+        log.info("cost surface: source %d of %d, %d expansions, %.3f s", i + 1, len(cells), sw.expansions, sw.seconds)
+    best[best > stop] = np.inf
+    index[~np.isfinite(best)] = -1
+    direction = np.full(rows * cols, DIRECTION_NODATA)
+    for i, az in enumerate(vecs):
+        sel = (index == i) & (move >= 0)
+        direction[sel] = az[move[sel]]
+    srcs = [tuple(float(v) for v in field.cell_to_world(r, c)) for r, c in cells]
+    return CostSurface(field, phys, srcs, bool(to), objective, best.reshape(rows, cols),
+                       index.reshape(rows, cols), direction.reshape(rows, cols), stop, status, seconds, expansions,
+                       sweeps)
+
+
+def _azimuths(sw: Sweep) -> np.ndarray:
+    """The azimuth (degrees clockwise from north) of each of the sweep's moves."""
+    from .lattice import move_set
+    from .turning import primitive_set
+
+    runs = sw.source.runs
+    ux, uy = (primitive_set(*runs).ux, primitive_set(*runs).uy) if runs else move_set(sw.moves)[2:4]
+    return np.degrees(np.arctan2(np.asarray(ux, dtype=np.float64), np.asarray(uy, dtype=np.float64))) % 360.0

@@ -1,0 +1,165 @@
+"""Cost surfaces (issue 30): exact against networkx's Dijkstra on the explicit (cell,
+heading) graph, both directions, several sources, binding turn tables; routes read back
+from a surface cost what EnergyAStar's optimum costs."""
+
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+
+import ompl_field as of
+from ompl_field.lattice import DC, DR
+from ompl_field.planner import plan_configs
+
+from conftest import heading_graph, random_field
+
+
+def _tables():
+    gentle = np.zeros((8, 8), dtype=bool)  # straight on or 45 degrees: binds on every field
+    for h in range(8):
+        for d in (0, 1, 7):
+            gentle[h, (h + d) % 8] = True
+    return {"gentle": gentle, "straight-or-90": np.array([[(k - h) % 8 in (0, 2, 6) for k in range(8)]
+                                                          for h in range(8)])}
+
+
+def _graph(phys, table):
+    """The (cell, heading) states and their moves (no start node): the oracle's graph."""
+    G = heading_graph(phys, table, (0, 0))
+    G.remove_node("S")
+    return G
+
+
+def _forward(phys, table, sources):
+    """min over sources and arrival headings of networkx's Dijkstra from each source."""
+    rows, cols = phys.field.shape
+    lat = phys.lattice("energy").cost
+    G = _graph(phys, table)
+    out = np.full((rows, cols), np.inf)
+    for r0, c0 in sources:
+        H = G.copy()
+        ok0 = phys.start_headings((r0, c0))
+        for k in range(8):
+            if ok0[k] and np.isfinite(lat[k, r0, c0]):
+                H.add_edge("S", (r0 + DR[k], c0 + DC[k], k), weight=lat[k, r0, c0])
+        d = nx.single_source_dijkstra_path_length(H, "S") if "S" in H else {}
+        for node, v in d.items():
+            if node != "S":
+                out[node[0], node[1]] = min(out[node[0], node[1]], v)
+        out[r0, c0] = 0.0
+    return out
+
+
+def _backward(phys, table, sources):
+    """From every cell: its first move k (a heading it may stand in), then the graph to any
+    state of a source cell; networkx's Dijkstra on the reversed graph from a sink."""
+    rows, cols = phys.field.shape
+    lat = phys.lattice("energy").cost
+    G = _graph(phys, table)
+    for r0, c0 in sources:
+        for h in range(8):
+            G.add_edge((r0, c0, h), "T", weight=0.0)
+    d = nx.single_source_dijkstra_path_length(G.reverse(copy=True), "T")
+    out = np.full((rows, cols), np.inf)
+    for r in range(rows):
+        for c in range(cols):
+            ok = phys.start_headings((r, c))
+            for k in range(8):
+                q = (r + DR[k], c + DC[k], k)
+                if ok[k] and np.isfinite(lat[k, r, c]) and q in d:
+                    out[r, c] = min(out[r, c], lat[k, r, c] + d[q])
+    for r0, c0 in sources:
+        out[r0, c0] = 0.0
+    return out
+
+
+def _passable_cells(f, n, seed):
+    cells = [tuple(map(int, rc)) for rc in np.argwhere(f.passable)]
+    rng = np.random.default_rng(seed)
+    return [cells[i] for i in rng.choice(len(cells), n, replace=False)]
+
+
+@pytest.mark.parametrize("seed", [3, 7])
+@pytest.mark.parametrize("table", ["gentle", "straight-or-90"])
+@pytest.mark.parametrize("to", [False, True])
+def test_surfaces_equal_networkx_on_the_heading_graph(seed, table, to):
+    f = random_field(seed, n=7, water=0.15)
+    phys = of.Physics(f, of.vehicle("medium"))
+    t = _tables()[table]
+    for n_src in (1, 3):
+        srcs = _passable_cells(f, n_src, seed)
+        xy = [tuple(float(v) for v in f.cell_to_world(r, c)) for r, c in srcs]
+        s = of.cost_surface(f, "medium", xy, to=to, table=t)
+        ref = (_backward if to else _forward)(phys, t, srcs)
+        assert np.array_equal(np.isfinite(s.energy), np.isfinite(ref))
+        fin = np.isfinite(ref)
+        np.testing.assert_allclose(s.energy[fin], ref[fin], rtol=1e-12, atol=1e-6)
+        # the table binds: without it some cell costs less
+        free = of.cost_surface(f, "medium", xy, to=to, table=np.ones((8, 8), dtype=bool))
+        assert (free.energy[fin] < s.energy[fin] - 1e-6).any()
+
+
+@pytest.mark.parametrize("to", [False, True])
+def test_up_and_down_differ(to):
+    f = random_field(5, n=7, water=0.0)
+    a = of.cost_surface(f, "medium", [tuple(map(float, f.cell_to_world(3, 3)))], to=False)
+    b = of.cost_surface(f, "medium", [tuple(map(float, f.cell_to_world(3, 3)))], to=True)
+    assert not np.allclose(a.energy, b.energy)
+
+
+@pytest.mark.parametrize("moves", [8, 16])
+@pytest.mark.parametrize("to", [False, True])
+@pytest.mark.parametrize("turning", [True, False])
+def test_route_to_is_energy_astars_optimum(moves, to, turning):
+    """Every reached cell's cost is EnergyAStar's lattice optimum between it and the source
+    (planned on its own, unrefined), and route_to's route costs it, at 1e-9."""
+    f = of.datasets.synthetic_field(14, 14, cell_size=30.0, seed=4, relief_m=60.0)
+    src = tuple(float(v) for v in f.cell_to_world(*np.argwhere(f.passable)[0]))
+    s = of.cost_surface(f, "medium", [src], to=to, moves=moves, turning=turning)
+    cells = np.argwhere(np.isfinite(s.energy))
+    rng = np.random.default_rng(0)
+    checked = 0
+    for r, c in cells[rng.choice(len(cells), 6, replace=False)]:
+        xy = tuple(float(v) for v in f.cell_to_world(r, c))
+        if xy == src:
+            continue
+        a, b = (xy, src) if to else (src, xy)
+        cfg = dict(objective="energy", heuristic="admissible", turning=turning, moves=moves)
+        ref = plan_configs(f, "medium", a, b, [("energy-astar", cfg)])[0][1]
+        route = s.route_to(*xy)
+        assert math.isclose(s.energy[r, c], ref.energy_j, rel_tol=1e-9)
+        assert math.isclose(route.energy_j, ref.energy_j, rel_tol=1e-9)
+        assert (route.xs[0], route.ys[0]) == (a if to else src)
+        checked += 1
+    assert checked >= 5
+
+
+def test_the_turning_models_bend_primitives_on_fine_cells():
+    """At 2 m the search runs on the bend primitives: the surface still equals EnergyAStar's
+    optimum (forward and to), and the routes keep the vehicle's turning radius."""
+    f = of.datasets.synthetic_field(16, 16, cell_size=2.0, seed=2, relief_m=3.0)
+    src = tuple(float(v) for v in f.cell_to_world(8, 8))
+    for to in (False, True):
+        s = of.cost_surface(f, "medium", [src], to=to)
+        for r, c in [(1, 14), (15, 2), (8, 1)]:
+            xy = tuple(float(v) for v in f.cell_to_world(r, c))
+            a, b = (xy, src) if to else (src, xy)
+            ref = plan_configs(f, "medium", a, b, [("energy-astar", dict(objective="energy", turning=True))])[0][1]
+            route = s.route_to(*xy)
+            assert math.isclose(s.energy[r, c], ref.energy_j, rel_tol=1e-9)
+            assert math.isclose(route.energy_j, ref.energy_j, rel_tol=1e-9)
+            assert route.turn_violations == 0
+
+
+def test_budget_stops_the_sweep_and_keeps_the_costs_under_it():
+    f = of.datasets.synthetic_field(20, 20, cell_size=30.0, seed=1, relief_m=40.0)
+    src = tuple(float(v) for v in f.cell_to_world(10, 10))
+    full = of.cost_surface(f, "medium", [src])
+    b = float(np.nanmax(np.where(np.isfinite(full.energy), full.energy, np.nan))) / 4
+    part = of.cost_surface(f, "medium", [src], budget=b)
+    assert part.status == "budget" and full.status == "exhausted"
+    inside = np.isfinite(full.energy) & (full.energy <= b)
+    assert np.array_equal(np.isfinite(part.energy), inside)
+    np.testing.assert_array_equal(part.energy[inside], full.energy[inside])
+    assert part.expansions < full.expansions
