@@ -1,4 +1,4 @@
-"""Command line: ompl-field demo | plan | tour | bench | planners | campaign | report | vehicles.
+"""Command line: ompl-field demo | plan | tour | reach | matrix | bench | planners | campaign | report | vehicles.
 
 One module per command (``add_parser(sub)`` and ``run(args)``); the library modules know
 nothing of argparse. Exit codes: 0 success, 2 bad input (one line on stderr), 3 no route
@@ -19,14 +19,14 @@ import threading
 import traceback
 from typing import Callable, Optional, Sequence
 
-from . import bench, campaign, demo, plan, report, tour, vehicles
+from . import bench, campaign, demo, matrix, plan, reach, report, tour, vehicles
 from ._common import EXIT_ERROR, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_NOROUTE, EXIT_OK, InputError
 from ._common import ArgumentParser, add_verbose, normalise_argv
 
 __all__ = ["main", "entry", "build_parser", "InputError", "EXIT_OK", "EXIT_ERROR", "EXIT_INPUT", "EXIT_NOROUTE",
            "EXIT_INTERRUPTED"]
 
-COMMANDS = (demo, plan, tour, bench, campaign, report, vehicles)
+COMMANDS = (demo, plan, tour, reach, matrix, bench, campaign, report, vehicles)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -38,7 +38,7 @@ class ArgumentParser(argparse.ArgumentParser):
 
 
 #: Flags whose value is a point ``X,Y`` that may start with a minus sign.
-POINT_FLAGS = ("--start", "--goal")
+POINT_FLAGS = ("--start", "--goal", "--source", "--via")
 _NEGATIVE = re.compile(r"^-\s*(\d|\.\d)")
 
 
