@@ -172,7 +172,7 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
                  constraints: bool = True, turning: bool = True, table: Optional[np.ndarray] = None,
                  path_width: float = 6.0, heuristic: str = "admissible", should_stop: StopFn = None,
                  chunk: int = 200_000, relax: bool = True, reuse_lattice: bool = True,
-                 costs: str = "field", moves: int = 8) -> SearchResult:
+                 costs: str = "field", moves: int = 8, first_moves: Optional[np.ndarray] = None) -> SearchResult:
     """Least-cost lattice routes of ``physics.vehicle`` on ``physics.field`` from the cell
     ``start`` to every cell of ``goals`` (``(row, col)`` each).
 
@@ -199,6 +199,9 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
         crosses passable; the turn table is :meth:`Vehicle.allowed_turns` for that set.
     heuristic, should_stop, chunk, relax : as for :func:`lattice_search`; ``should_stop``
         is also called between the blocks of a lattice build.
+    first_moves : (moves,) bool, the headings the first move may take besides the start's
+        stance (a route continued from an arrival heading: the turn table's row); on the
+        bend primitives (8,) the headings of the single first step.
 
     Returns the :class:`SearchResult` of :func:`lattice_search`, with
     ``extra["lattice_built"]`` and ``extra["lattice_s"]`` (whether this call built the
@@ -240,14 +243,20 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
     allowed = None
     r_min = physics.vehicle.min_turning_radius_m
     if turning and table is None and uses_primitives(r_min, f.cell_size, moves):
+        sh8 = physics.start_headings(start, 8) if constraints else None
+        if first_moves is not None:
+            sh8 = np.asarray(first_moves, dtype=np.bool_) & (True if sh8 is None else sh8)
         return _primitive_search(source, start, goals, bend_runs(r_min, f.cell_size), heuristic=heuristic, h_a=h_a,
-                                 h_b=h_b, start_headings=physics.start_headings(start, 8) if constraints else None,
+                                 h_b=h_b, start_headings=sh8,
                                  should_stop=should_stop, chunk=chunk, relax=relax, info=info)
     if turning:
         allowed = table if table is not None else physics.vehicle.allowed_turns(f.cell_size, path_width,
                                                                                 moves=moves)
+    first = physics.start_headings(start, moves) if constraints else None
+    if first_moves is not None:
+        first = np.asarray(first_moves, dtype=np.bool_) & (True if first is None else first)
     res = _lattice_search(source, start, goals, allowed=allowed, heuristic=heuristic, h_a=h_a, h_b=h_b,
-                          start_allowed=physics.start_headings(start, moves) if constraints else None,
+                          start_allowed=first,
                           should_stop=should_stop, chunk=chunk, relax=relax, t0=time.perf_counter())
     res.extra.update(info)
     return res

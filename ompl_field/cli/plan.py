@@ -19,6 +19,10 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     add_field_args(p)
     p.add_argument("--start", required=True, help="X,Y in the DEM's CRS or --crs (with --demo also A..I)")
     p.add_argument("--goal", required=True, help="X,Y in the DEM's CRS or --crs (with --demo also A..I)")
+    p.add_argument("--via", action="append", default=None, metavar="X,Y",
+                   help="a point to pass through on the way, in order (repeat for several; EnergyAStar's lattice "
+                        "legs, joined, unrefined; each leg leaves a via point in a heading the turning model allows "
+                        "after the previous leg's arrival)")
     p.add_argument("--objective", default=None, choices=OBJECTIVES,
                    help="what the route minimises (default: the planner's; EnergyAStar: energy)")
     p.add_argument("--planner", default="EnergyAStar", type=planner_arg(PLAN_PLANNERS, "--planner"),
@@ -67,6 +71,14 @@ def run(args: argparse.Namespace) -> int:
                              f"moves only")
         cfg["moves"] = args.moves
         name = f"{name}[{args.moves} moves]"
+    if args.via:
+        if args.planner != "EnergyAStar" or pc.params:
+            raise InputError(f"--via: routes through via points are planned with EnergyAStar (its lattice legs), "
+                             f"not {pc.name}")
+        if args.refine:
+            raise InputError("--via: the legs through via points are not refined (a refinement could move the "
+                             "route off them); drop --refine")
+        args.refine = False
     if args.refine is None:  # the default: ours refined, the paper's searches as written
         args.refine = cfg.get("search", "heading") == "heading" and name.startswith("energy-astar")
     if args.refine:
@@ -86,13 +98,18 @@ def run(args: argparse.Namespace) -> int:
         pcrs = info_points_crs(args, field)  # for the summary's CRS names only
         start = read_point(args, field, args.start, "--start")
         goal = read_point(args, field, args.goal, "--goal")
-        if start == goal:
+        vias = [read_point(args, field, v, "--via") for v in args.via or []]
+        if start == goal and not vias:
             raise InputError(f"--start {args.start} and --goal {args.goal} are the same point "
                              f"({start[0]:.3f},{start[1]:.3f}): there is no route to plan")
         with stage("planning"):
-            routes = plan_configs(field, veh, start, goal, [(name, cfg)], args.time)
+            if vias:
+                routes = [_via_route(args, cfg, field, veh, [start, *vias, goal])]
+            else:
+                routes = plan_configs(field, veh, start, goal, [(name, cfg)], args.time)
         out = {"command": "plan", "field": field_info(field, pcrs), "vehicle": veh.name, "start": start,
-               "goal": goal, **routes[0][1].stats(), "seconds": routes[0][2]}
+               "goal": goal, **({"via": vias, "legs_energy_j": routes[0][1].extra["legs_energy_j"]} if vias else {}),
+               **routes[0][1].stats(), "seconds": routes[0][2]}
         text = _summary(args, key, veh.name, field, pcrs, routes)  # before anything is written: nothing fails after
         if args.out:
             with stage("writing"):  # the map adds the vehicle and energy
@@ -106,11 +123,25 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _via_route(args: argparse.Namespace, cfg: dict, field: Any, veh: Any, points: list) -> tuple[str, Any, float]:
+    """EnergyAStar's lattice legs through the via points, joined (:func:`ompl_field.via.plan_via`)."""
+    import time
+
+    from ..via import plan_via
+
+    t0 = time.perf_counter()
+    names = ["--start", *[f"--via {v}" for v in args.via], "--goal"]
+    route = plan_via(field, veh, points, objective=cfg["objective"], moves=args.moves, turning=cfg.get("turning", True),
+                     names=names)
+    return f"energy-astar+via[{len(args.via)}]", route, time.perf_counter() - t0
+
+
 def _summary(args: argparse.Namespace, key: str, vehicle_name: str, field: Any, pcrs: Any, routes: list) -> str:
     """The result lines of the text output (without the files written)."""
     from ..route import route_table
 
-    lines = [field_line(field, pcrs), f"{args.start} -> {args.goal}, vehicle {vehicle_name} ({args.planner})",
+    stops = " -> ".join([args.start, *(args.via or []), args.goal])
+    lines = [field_line(field, pcrs), f"{stops}, vehicle {vehicle_name} ({args.planner})",
              route_table(routes)]
     ex = routes[0][1].extra
     if "lattice_energy_j" in ex and key == "energy-astar":
