@@ -10,8 +10,8 @@ medium and the large vehicle.
 - ``mu`` of "without landcover" (Table 4b): the median of Table 1, 0.5; the paper's
   search for (b) with 0.4, 0.5 and 0.9, each route scored by the full model;
 - the standing-slope check: moves it alone refuses, and the routes' energy without it;
-- diagonal moves between two impassable cells: how many the lattice allows, and the
-  routes' energy without them.
+- diagonal moves between two impassable cells: how many the lattice allows (none since
+  the corner-cutting rule), and the routes' energy without them.
 
 Prints one JSON object per measurement.
 

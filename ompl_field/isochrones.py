@@ -15,7 +15,12 @@ from .terrain import FieldModel
 if TYPE_CHECKING:
     from .surface import CostSurface
 
-__all__ = ["level_features", "write_surface_outputs"]
+__all__ = ["level_features", "write_surface_outputs", "COST_NODATA", "DIRECTION_NODATA"]
+
+#: The cost raster's value where a cell is unreachable (or over the budget).
+COST_NODATA = -1.0
+#: The direction raster's value where a cell has no route (unreachable, or a source).
+DIRECTION_NODATA = -1.0
 
 
 def _ring_area(ring: list) -> float:
@@ -70,8 +75,6 @@ def write_surface_outputs(surface: CostSurface, tif: Union[str, Path], direction
                           isochrones: Optional[Union[str, Path]], levels: Sequence[float],
                           png: Optional[Union[str, Path]]) -> list[str]:
     """:meth:`CostSurface.write`: the files written, in order."""
-    from .surface import COST_NODATA, DIRECTION_NODATA
-
     f = surface.field
     written: list[str] = []
     with output_set():

@@ -239,8 +239,8 @@ class _Checker:
                    for i in range(1, len(xs) - 1))
 
     def lattice_move(self, xs: np.ndarray, ys: np.ndarray) -> bool:
-        """Whether the segment is one lattice move (which may pass between two impassable
-        cells that touch at a corner, README "Departures"): kept from the input as it is."""
+        """Whether the segment is one lattice move (valid by the lattice's own rules, the
+        corner-cutting rule among them): kept from the input as it is."""
         return is_lattice_step(math.hypot(xs[1] - xs[0], ys[1] - ys[0]), self.s)
 
     # ------------------------------------------------------------ whole routes

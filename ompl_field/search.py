@@ -32,6 +32,7 @@ if TYPE_CHECKING:
     from .physics import Physics
 
 __all__ = ["SearchResult", "lattice_search", "field_search", "grid_search", "relaxed_cost_to_go", "Sweep", "field_sweep",
+           "grid_sweep",
            "HEURISTICS", "COST_TO_GO_SLACK"]
 
 Cell = tuple[int, int]
@@ -1394,3 +1395,34 @@ def field_sweep(physics: Physics, cell: Cell, *, objective: str = "energy", cons
     status = "timeout" if code is None else "done" if code == K.DONE else "exhausted"
     return Sweep(source, st, allowed, r0 * cols + c0, np.ones(nd, dtype=np.bool_) if reverse else start_allowed,
                  reverse, depart, status, int(st.counters[2]), time.perf_counter() - t0)
+
+
+def grid_sweep(weights: np.ndarray, cell: Cell, *, cell_size: float = 1.0, budget: float = np.inf,
+               should_stop: StopFn = None, chunk: int = 1 << 20) -> tuple[np.ndarray, int]:
+    """The least cost from ``cell`` to every cell of an isotropic weight grid (the model of
+    :func:`grid_search`: a move costs ``(w_p + w_q) / 2 * length``, 8-connected, ``inf``
+    weights impassable), by one Dijkstra of the search kernel with no goal, stopped once
+    every cell left costs more than ``budget``. Returns ``(costs, expansions)``, costs a
+    (rows, cols) float64 array (``inf``: not reached, or over the budget)."""
+    w = np.asarray(weights)
+    w = np.ascontiguousarray(w, dtype=np.float32 if w.dtype == np.float32 else np.float64)
+    if w.ndim != 2:
+        raise ValueError(f"weights must be a 2-D array, got shape {w.shape}")
+    rows, cols = w.shape
+    r0, c0 = _cell(cell)
+    if not (0 <= r0 < rows and 0 <= c0 < cols):
+        raise ValueError(f"cell ({r0}, {c0}) is outside the {rows}x{cols} grid")
+    src = _Source(K.SRC_WEIGHTS, _D3F, _D2F, _D2U, _D1F, _D1B, w, _prm(float(cell_size)), _D1I, rows, cols)
+    n_cells = rows * cols
+    st = _Store(n_cells + 1, [n_cells], track=False)
+    step = _runner(src, st, allowed=None, goal_id=None, n_goals=1, hmode=K.H_NONE, h_a=0.0, h_b=0.0, goal=(0, 0),
+                   ht=None, stop_key=float(budget), settled=np.full(1, -1, dtype=np.int64), chunk=int(chunk),
+                   start_cell=r0 * cols + c0, start_allowed=np.ones(8, dtype=np.bool_), single=-1, reverse=False)
+    if _stopped(should_stop) or _drive(step, should_stop) is None:
+        raise InterruptedError("the sweep was stopped")
+    expansions = int(st.counters[2])
+    out = st.costs(n_cells).reshape(rows, cols)
+    out[r0, c0] = 0.0
+    if np.isfinite(budget):
+        out[out > budget] = np.inf
+    return out, expansions

@@ -32,6 +32,7 @@ from typing import Any, Optional, Sequence, Union
 import numpy as np
 
 from .errors import FieldError
+from .isochrones import COST_NODATA, DIRECTION_NODATA, level_features, write_surface_outputs
 from .physics import Physics
 from .problem import check_point
 from .route import Route
@@ -43,10 +44,6 @@ __all__ = ["CostSurface", "cost_surface", "DIRECTION_NODATA", "COST_NODATA"]
 
 log = logging.getLogger("ompl_field")
 
-#: The direction raster's value where a cell has no route (unreachable, or a source).
-DIRECTION_NODATA = -1.0
-#: The cost raster's value where a cell is unreachable (or over the budget).
-COST_NODATA = -1.0
 
 
 @dataclass
@@ -105,8 +102,6 @@ class CostSurface:
     def isochrones(self, levels: Sequence[float]) -> dict:
         """RFC 7946 GeoJSON (lon/lat): one MultiPolygon feature per level, the cells whose
         cost is at most that level (``properties.level`` in the objective's unit)."""
-        from .isochrones import level_features
-
         return level_features(self.field, self.energy, levels)
 
     def write(self, tif: Union[str, Path], direction: Optional[Union[str, Path]] = None,
@@ -115,8 +110,6 @@ class CostSurface:
         """The cost GeoTIFF (float32, :data:`COST_NODATA` where there is no cost; the
         working grid and CRS), and optionally the direction GeoTIFF, the isochrones'
         GeoJSON at ``levels`` and a PNG map: all replaced or none."""
-        from .isochrones import write_surface_outputs
-
         return write_surface_outputs(self, tif, direction, isochrones, levels, png)
 
 
@@ -147,9 +140,8 @@ def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Seque
     phys = Physics(field, veh)
     stop = math.inf if budget is None else float(budget)
     rows, cols = field.shape
-    best = np.full(rows * cols, np.inf)
-    index = np.full(rows * cols, -1, dtype=np.int64)
-    move = np.full(rows * cols, -1, dtype=np.int64)
+    best = move = np.empty(0)
+    index = np.full(rows * cols, -1, dtype=np.int32)
     sweeps: list[Sweep] = []
     vecs: list[np.ndarray] = []
     expansions, seconds, status = 0, 0.0, "exhausted"
@@ -162,10 +154,15 @@ def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Seque
         if sw.status == "done":
             status = "budget"
         cost, arg = sw.cell_costs()
-        better = cost < best
-        best[better] = cost[better]
-        index[better] = i
-        move[better] = arg[better]
+        if i == 0:  # (no copies: a large grid's one source)
+            best, move = cost, arg
+            index[np.isfinite(cost)] = 0
+        else:
+            better = cost < best
+            best[better] = cost[better]
+            index[better] = i
+            move[better] = arg[better]
+        del cost, arg
         sweeps.append(sw)
         vecs.append(_azimuths(sw))
         expansions += sw.expansions
@@ -173,10 +170,11 @@ def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Seque
         log.info("cost surface: source %d of %d, %d expansions, %.3f s", i + 1, len(cells), sw.expansions, sw.seconds)
     best[best > stop] = np.inf
     index[~np.isfinite(best)] = -1
-    direction = np.full(rows * cols, DIRECTION_NODATA)
+    direction = np.full(rows * cols, DIRECTION_NODATA, dtype=np.float32)
     for i, az in enumerate(vecs):
         sel = (index == i) & (move >= 0)
         direction[sel] = az[move[sel]]
+    del move
     srcs = [tuple(float(v) for v in field.cell_to_world(r, c)) for r, c in cells]
     return CostSurface(field, phys, srcs, bool(to), objective, best.reshape(rows, cols),
                        index.reshape(rows, cols), direction.reshape(rows, cols), stop, status, seconds, expansions,

@@ -206,3 +206,21 @@ def test_bad_barrier_files_are_one_line_exit_2_and_nothing_written(demo, tmp_pat
     lines = [ln for ln in r.stderr.splitlines() if ln.strip() and not ln.startswith(("nanobind", " - ", "See"))]
     assert r.returncode == 2 and len(lines) == 1 and text in lines[0], r.stderr
     assert sorted(x.name for x in tmp_path.iterdir()) == ["b.geojson"]
+
+
+def test_tour_and_bench_take_barriers(demo, tmp_path):
+    """A ring of fence round target C: the tour has legs it cannot drive (exit 3, naming C);
+    bench reads the same flag (a file that is not GeoJSON: exit 2)."""
+    f, pts = demo
+    cx, cy = pts["C"]
+    ring = [(cx + 400 * math.cos(a), cy + 400 * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 33)]
+    rp = tmp_path / "ring.geojson"
+    rp.write_text(json.dumps(_fc({"type": "LineString", "coordinates": _lonlat(f, *zip(*ring))})))
+    r = run_cli("tour", "--demo", "--targets", "A,C,E", "--barriers", rp, "--no-refine")
+    assert r.returncode == 3 and "C" in r.stderr, r.stderr
+    assert run_cli("tour", "--demo", "--targets", "A,C,E", "--no-refine").returncode == 0
+    bad = tmp_path / "bad.geojson"
+    bad.write_text('{"type": "FeatureCollection"}')
+    r = run_cli("bench", "--demo", "--start", "A", "--goal", "B", "--planners", "EnergyAStar", "--runs", "1",
+                "--barriers", bad)
+    assert r.returncode == 2 and "not GeoJSON" in r.stderr, r.stderr
