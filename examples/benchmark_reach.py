@@ -109,15 +109,15 @@ def grass_surface_job(dem: Path, lc: Path, a, out: Path, friction: dict) -> str:
         f"g.region raster=dem && r.mapcalc expression='{mapcalc_friction(friction)}'",
         f"r.walk elevation=dem friction=friction output=cost outdir=dir start_coordinates={a[0]!r},{a[1]!r} "
         f"walk_coeff={m['walk_coeff']} slope_factor={m['slope_factor']} lambda={m['lambda']}",
-        f"r.out.gdal input=cost output='{out}' format=GTiff type=Float32 createopt=COMPRESS=DEFLATE",
+        f"r.out.gdal -f input=cost output='{out}' format=GTiff type=Float32 createopt=COMPRESS=DEFLATE",
     ]) + "\n"
 
 
-def tile(size: int, keep: Path | None, skip_grass: bool) -> list[dict]:
+def tile(size: int, keep: Path | None, skip_grass: bool) -> None:
+    """Part 2 and 3, each record emitted as soon as it is measured."""
     from ompl_field.friction import load_friction
 
     friction = load_friction("paper")
-    records = []
     with tempfile.TemporaryDirectory(prefix="bench-reach-") as tmp:
         tmp = Path(tmp)
         d = keep or tmp / "tile"
@@ -138,7 +138,9 @@ def tile(size: int, keep: Path | None, skip_grass: bool) -> list[dict]:
 
         ours(["--no-turning"], "warm")  # numba's cache, the page cache
         cells = ours(["--no-turning"], "cells")
+        emit({"bench": "reach-tile-ours", "no_turning": cells})
         heading = ours([], "heading")
+        emit({"bench": "reach-tile-ours", "turning": heading})
         rec: dict = {"bench": "reach-tile", "size": size, "cells": size * size, "source": list(a),
                      "ours_no_turning": cells, "ours_turning": heading}
         grass = shutil.which("grass")
@@ -159,14 +161,13 @@ def tile(size: int, keep: Path | None, skip_grass: bool) -> list[dict]:
             rec["ratio_time_turning"] = heading["wall_s"] / g["wall_s"]
             rec["ratio_memory_turning"] = heading["peak_rss_mb"] / g["peak_rss_mb"]
             rec["target"] = {"ratio_time": 0.5, "ratio_memory": 1.0}
-        records.append(rec)
+        emit(rec)
         quarter = cells["result"]["max_cost"] / 4
         part = ours(["--no-turning", "--budget", repr(quarter)], "budget")
-        records.append({"bench": "reach-budget", "budget_j": quarter, "whole": cells, "budget": part,
+        emit({"bench": "reach-budget", "budget_j": quarter, "whole": cells, "budget": part,
                         "time_share": part["result"]["seconds"] / cells["result"]["seconds"],
                         "wall_share": part["wall_s"] / cells["wall_s"],
                         "cells_share": part["result"]["cells_reached"] / cells["result"]["cells_reached"]})
-    return records
 
 
 def main() -> int:
@@ -181,8 +182,7 @@ def main() -> int:
     if "isotropic" not in skip:
         emit(isotropic(args.grid, args.runs))
     if "tile" not in skip:
-        for rec in tile(args.size, args.keep, "grass" in skip):
-            emit(rec)
+        tile(args.size, args.keep, "grass" in skip)
     return 0
 
 

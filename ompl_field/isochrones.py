@@ -68,7 +68,7 @@ def _write_tif(field: FieldModel, dest: Path, arr: np.ndarray, nodata: float) ->
     with atomic_write(dest) as tmp, rasterio.open(tmp, "w", driver="GTiff", width=arr.shape[1], height=arr.shape[0],
                                                   count=1, dtype="float32", crs=field.crs, transform=field.transform,
                                                   nodata=nodata, compress="deflate", tiled=True) as dst:
-        dst.write(arr.astype(np.float32), 1)
+        dst.write(arr if arr.dtype == np.float32 else arr.astype(np.float32), 1)
 
 
 def write_surface_outputs(surface: CostSurface, tif: Union[str, Path], direction: Optional[Union[str, Path]],
@@ -78,7 +78,8 @@ def write_surface_outputs(surface: CostSurface, tif: Union[str, Path], direction
     f = surface.field
     written: list[str] = []
     with output_set():
-        cost = np.where(np.isfinite(surface.energy), surface.energy, COST_NODATA)
+        cost = surface.energy.astype(np.float32)
+        cost[~np.isfinite(cost)] = COST_NODATA
         _write_tif(f, Path(tif), cost, COST_NODATA)
         del cost
         written.append(str(tif))
@@ -95,6 +96,10 @@ def write_surface_outputs(surface: CostSurface, tif: Union[str, Path], direction
     return written
 
 
+#: The PNG map draws at most this many cells a side (a larger grid is drawn every n-th cell).
+PNG_CELLS = 1200
+
+
 def _write_png(surface: CostSurface, dest: Path, levels: Sequence[float]) -> None:
     """The surface over the field's extent (cells without a cost blank), the sources, and
     the isochrones' outlines at ``levels``."""
@@ -105,15 +110,16 @@ def _write_png(surface: CostSurface, dest: Path, levels: Sequence[float]) -> Non
 
     f = surface.field
     left, bottom, right, top = f.bounds
-    e = np.ma.masked_invalid(surface.energy)
+    step = max(1, -(-max(f.shape) // PNG_CELLS))  # every step-th cell: the map's pixels, not the grid's
+    e = np.ma.masked_invalid(surface.energy[::step, ::step])
     fig, ax = plt.subplots(figsize=(7, 6), dpi=110)
     try:
         im = ax.imshow(e, extent=(left, right, bottom, top), origin="upper", cmap="viridis", interpolation="nearest")
         fig.colorbar(im, ax=ax, label="J" if surface.objective.startswith("energy") else surface.objective)
         if len(levels) and np.isfinite(surface.energy).any():
-            xs = left + (np.arange(f.shape[1]) + 0.5) * f.cell_size
-            ys = top - (np.arange(f.shape[0]) + 0.5) * f.cell_size
-            filled = np.where(np.isfinite(surface.energy), surface.energy, np.nanmax(e.filled(np.nan)) * 10 + 1)
+            xs = left + (np.arange(0, f.shape[1], step) + 0.5) * f.cell_size
+            ys = top - (np.arange(0, f.shape[0], step) + 0.5) * f.cell_size
+            filled = e.filled(float(e.max()) * 10 + 1)
             ax.contour(xs, ys, filled, levels=sorted(set(float(v) for v in levels)), colors="white", linewidths=0.8)
         sx, sy = zip(*surface.sources)
         ax.plot(sx, sy, "r*", markersize=12, label="sources")

@@ -1249,9 +1249,22 @@ class Sweep:
         n_cells = self.source.rows * self.source.cols
         half = self.moves // 2
         cost = np.full(n_cells, np.inf)
-        arg = np.full(n_cells, -1, dtype=np.int64)
+        arg = np.full(n_cells, -1, dtype=np.int16)
+        reach, table = _offset_moves(self.moves, self.source.runs)
+        cols = self.source.cols
         for lo in range(0, n_cells, block):
             hi = min(n_cells, lo + block)
+            if self.allowed is None:  # cells: the arrival move from the parent (kept: parent + 1)
+                assert self.store.parent is not None
+                c = np.abs((self.store.g[lo:hi] ^ K.INF_BITS).view(np.float64))
+                cost[lo:hi] = c
+                par = self.store.parent[lo:hi].astype(np.int64) - 1
+                par[par == n_cells] = self.cell
+                q = np.arange(lo, hi)
+                idx = (q // cols - par // cols + reach) * (2 * reach + 1) + (q % cols - par % cols + reach)
+                np.clip(idx, 0, table.shape[0] - 1, out=idx)
+                arg[lo:hi] = np.where(np.isfinite(c) & (par >= 0), table[idx], -1)
+                continue
             v = self._bits(lo, hi)
             if self.reverse:
                 assert self.depart_ok is not None
@@ -1262,16 +1275,6 @@ class Sweep:
             cost[lo:hi] = c
             ok = np.isfinite(c)
             arg[lo:hi] = np.where(ok, (a + half) % self.moves if self.reverse else a, -1)
-        if self.allowed is None:  # cells: the arrival move from the parent (kept: parent + 1)
-            assert self.store.parent is not None
-            par = self.store.parent[:n_cells].astype(np.int64) - 1
-            par = np.where(par == n_cells, self.cell, par)
-            q = np.arange(n_cells)
-            reach, table = _offset_moves(self.moves, self.source.runs)
-            cols = self.source.cols
-            dr, dc = q // cols - par // cols, q % cols - par % cols
-            idx = np.clip((dr + reach) * (2 * reach + 1) + dc + reach, 0, table.shape[0] - 1)
-            arg = np.where(np.isfinite(cost) & (par >= 0), table[idx], -1)
         cost[self.cell] = 0.0
         arg[self.cell] = -1
         return cost, arg

@@ -92,6 +92,8 @@ class CostSurface:
         if i < 0:
             raise NoRouteError(f"no route for vehicle {self.physics.vehicle.name} between ({x:g}, {y:g}) and the "
                                f"sources{' within the budget' if math.isfinite(self.budget) else ''}")
+        if not self.sweeps:
+            raise ValueError("this surface was made with keep_routes=False: it keeps no routes")
         path = self.sweeps[i].route(r * f.shape[1] + c)
         if path is None:  # pragma: no cover - a reached cell always has its route
             raise NoRouteError(f"the route to ({x:g}, {y:g}) could not be read back")
@@ -116,7 +118,8 @@ class CostSurface:
 def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Sequence[tuple[float, float]], *,
                  to: bool = False, objective: str = "energy", moves: int = 8, turning: bool = True,
                  budget: Optional[float] = None, constraints: bool = True, path_width: float = 6.0,
-                 table: Optional[np.ndarray] = None, should_stop: Any = None) -> CostSurface:
+                 table: Optional[np.ndarray] = None, keep_routes: bool = True,
+                 should_stop: Any = None) -> CostSurface:
     """The least cost from the ``sources`` ((x, y) in the field's working CRS; each on a
     passable cell, else :class:`ompl_field.ImpassablePointError` /
     :class:`ompl_field.OutOfBoundsError`) to every cell, or with ``to`` from every cell to
@@ -126,7 +129,9 @@ def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Seque
     ``constraints`` (the slope limits), ``path_width`` and ``table`` (a turn table
     ``[arrival, next]`` instead of the vehicle's) as for
     :func:`ompl_field.search.field_search`; ``should_stop()`` True ends the sweeps
-    (status ``"stopped"``). ``budget`` (> 0): the search stops once every
+    (status ``"stopped"``). ``keep_routes`` False drops each sweep's state costs once its
+    cells are read (the memory of a surface that is only written out; :meth:`route_to`
+    then raises). ``budget`` (> 0): the search stops once every
     state left costs more; cells over it have no cost. One sweep per source (memory: one
     search's state costs per source, 8 bytes per (cell, heading) state)."""
     veh = get_vehicle(vehicle)
@@ -141,7 +146,7 @@ def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Seque
     stop = math.inf if budget is None else float(budget)
     rows, cols = field.shape
     best = move = np.empty(0)
-    index = np.full(rows * cols, -1, dtype=np.int32)
+    index = np.full(rows * cols, -1, dtype=np.int8 if len(cells) < 128 else np.int32)
     sweeps: list[Sweep] = []
     vecs: list[np.ndarray] = []
     expansions, seconds, status = 0, 0.0, "exhausted"
@@ -163,11 +168,13 @@ def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Seque
             index[better] = i
             move[better] = arg[better]
         del cost, arg
-        sweeps.append(sw)
         vecs.append(_azimuths(sw))
         expansions += sw.expansions
         seconds += sw.seconds
         log.info("cost surface: source %d of %d, %d expansions, %.3f s", i + 1, len(cells), sw.expansions, sw.seconds)
+        if keep_routes:
+            sweeps.append(sw)
+        del sw  # (without keep_routes its state costs go now)
     best[best > stop] = np.inf
     index[~np.isfinite(best)] = -1
     direction = np.full(rows * cols, DIRECTION_NODATA, dtype=np.float32)

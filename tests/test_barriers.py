@@ -224,3 +224,33 @@ def test_tour_and_bench_take_barriers(demo, tmp_path):
     r = run_cli("bench", "--demo", "--start", "A", "--goal", "B", "--planners", "EnergyAStar", "--runs", "1",
                 "--barriers", bad)
     assert r.returncode == 2 and "not GeoJSON" in r.stderr, r.stderr
+
+
+def test_a_campaign_fields_barriers(tmp_path):
+    """``barriers = FILE`` in a campaign's field: its tasks' fields have the cells burnt in,
+    the file is one of the campaign's inputs; a missing file names the key."""
+    from ompl_field.barriers import barrier_mask
+    from ompl_field.benchmark.campaign import CampaignConfigError, load_config
+    from ompl_field.benchmark.campaign.task import load_field
+
+    f = of.datasets.synthetic_field(12, 12, cell_size=30.0, seed=3)
+    f.to_geotiffs(tmp_path / "dem.tif", tmp_path / "lc.tif")
+    cells = np.argwhere(f.passable)
+    s, g = f.cell_to_world(*cells[0]), f.cell_to_world(*cells[-1])
+    x0, _, x1, _ = f.bounds
+    ym = (f.bounds[1] + f.bounds[3]) / 2
+    line = {"type": "LineString", "coordinates": _lonlat(f, [x0 + 30, x1 - 100], [ym, ym])}
+    (tmp_path / "b.geojson").write_text(json.dumps(_fc(line)))
+    text = ("seed = 1\nruns = 1\ntime_limits = [0.5]\nplanners = [\"EnergyAStar\"]\n"
+            "[fields.syn]\ndem = \"dem.tif\"\nlandcover = \"lc.tif\"\nbarriers = \"b.geojson\"\n\n"
+            f"[problems.d]\nfield = \"syn\"\nstart = [{s[0]}, {s[1]}]\ngoal = [{g[0]}, {g[1]}]\n")
+    (tmp_path / "c.toml").write_text(text)
+    cfg = load_config(tmp_path / "c.toml")
+    spec = cfg.tasks()[0]
+    burnt = load_field(spec["field"])
+    mask = barrier_mask(f, [line])
+    assert mask.any() and not burnt.passable[mask].any()
+    assert str((tmp_path / "b.geojson").resolve()) in cfg.inputs
+    (tmp_path / "c.toml").write_text(text.replace("b.geojson", "missing.geojson"))
+    with pytest.raises(CampaignConfigError, match="barriers"):
+        load_config(tmp_path / "c.toml")

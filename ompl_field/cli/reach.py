@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         sources = [read_point(args, field, s, "--source") for s in args.source]
         with stage("sweeping"):
             surf = cost_surface(field, veh, sources, to=args.to, objective=args.objective, moves=args.moves,
-                                turning=args.turning, budget=args.budget)
+                                turning=args.turning, budget=args.budget, keep_routes=False)
         with stage("writing"):
             files = surf.write(paths[0], paths[1], paths[3], levels, paths[2])
     finite = surf.energy[surf.source_index >= 0]

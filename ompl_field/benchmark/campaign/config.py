@@ -26,7 +26,7 @@ __all__ = ["CampaignConfigError", "CampaignConfig", "Problem", "load_config", "p
 
 _TOP_KEYS = {"seed", "runs", "time_limits", "planners", "vehicles", "objective", "space", "database",
              "timeout_margin", "setup_timeout", "fields", "problems"}
-_FIELD_KEYS = {"demo", "dem", "landcover", "friction", "cell_sizes", "crs"}
+_FIELD_KEYS = {"demo", "dem", "landcover", "friction", "cell_sizes", "crs", "barriers"}
 _PROBLEM_KEYS = {"field", "start", "goal", "points", "pairs", "vehicles", "crs"}
 _NAME = SIMPLE_NAME
 
@@ -47,7 +47,7 @@ class Problem:
     """One experiment's problem: a field at a cell size, a vehicle, a start and a goal."""
 
     name: str                 # <pair>/<field>@<cell size>m/<vehicle>
-    field: dict               # {"name", "demo" | "dem"+"landcover"(+"friction"), "cell_size"}
+    field: dict               # {"name", "demo" | "dem"+"landcover"(+"friction"), "cell_size"(, "barriers")}
     vehicle: str
     start: tuple              # map units of the field's working CRS, or a demo point name
     goal: tuple
@@ -66,7 +66,7 @@ class CampaignConfig:
     timeout_margin: float
     setup_timeout: float
     problems: list = dc_field(default_factory=list)
-    #: every file the tasks read (DEMs, landcovers, points, friction and vehicle files),
+    #: every file the tasks read (DEMs, landcovers, barriers, points, friction and vehicle files),
     #: absolute paths: the database keeps their content fingerprints (``input_fingerprints``)
     inputs: list = dc_field(default_factory=list)
 
@@ -291,6 +291,10 @@ def _check(data: dict, where: _Where, path: Optional[Path], database: Union[str,
                     raise where.error(("fields", name, k), f"no such file: {base / f[k]}")
             src = {"dem": str((base / f["dem"]).resolve()), "landcover": str((base / f["landcover"]).resolve()),
                    "friction": f.get("friction", "paper")}
+        if "barriers" in f:  # a GeoJSON of lines and polygons burnt in as impassable (ompl_field.barriers)
+            if not isinstance(f["barriers"], str) or not (base / f["barriers"]).is_file():
+                raise where.error(("fields", name, "barriers"), f"no such file: {base / str(f['barriers'])}")
+            src["barriers"] = str((base / f["barriers"]).resolve())
         fspecs[name] = (src, cs, _crs(where, ("fields", name, "crs"), f.get("crs")))
 
     problems_in = data.get("problems")
@@ -358,7 +362,7 @@ def _input_files(problems: list, problems_in: dict, base: Path) -> list:
     """The files the campaign's tasks read (and its points files), absolute, sorted."""
     out = set()
     for prob in problems:
-        for k in ("dem", "landcover"):
+        for k in ("dem", "landcover", "barriers"):
             if prob.field.get(k):
                 out.add(str(Path(prob.field[k]).resolve()))
         fr = prob.field.get("friction")

@@ -16,15 +16,22 @@ __all__ = ["load_field", "run_task"]
 
 
 def load_field(fspec: dict) -> Any:
-    """The field of a task's ``field`` spec (demo, or a DEM/landcover GeoTIFF pair)."""
+    """The field of a task's ``field`` spec (demo, or a DEM/landcover GeoTIFF pair), with its
+    ``barriers`` file burnt in."""
     from ... import datasets
     from ...terrain import FieldModel
 
     cs = fspec.get("cell_size")
     if fspec.get("demo"):
-        return datasets.demo_field(90.0 if cs is None else float(cs))
-    return FieldModel.from_files(fspec["dem"], fspec["landcover"], friction=fspec.get("friction", "paper"),
-                                 cell_size=None if cs is None else float(cs))
+        field = datasets.demo_field(90.0 if cs is None else float(cs))
+    else:
+        field = FieldModel.from_files(fspec["dem"], fspec["landcover"], friction=fspec.get("friction", "paper"),
+                                      cell_size=None if cs is None else float(cs))
+    if fspec.get("barriers"):
+        from ...barriers import burn_barriers
+
+        field = burn_barriers(field, fspec["barriers"])
+    return field
 
 
 def run_task(spec: dict, out: Path, field: Any = None) -> None:
