@@ -1242,22 +1242,30 @@ class Sweep:
         v = np.abs((g ^ K.INF_BITS).view(np.float64))
         return v.reshape(hi - lo, nd)
 
-    def cell_costs(self, block: int = 1 << 20) -> tuple[np.ndarray, np.ndarray]:
+    def cell_costs(self, block: int = 1 << 20, consume: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """``(cost, state)``: per cell (flat), the least cost over its states (``inf``: not
         reached) and the best state's move index (the arrival move; with ``reverse`` the
-        first move out of the cell; -1 where not reached or at the sweep's own cell)."""
+        first move out of the cell; -1 where not reached or at the sweep's own cell).
+        ``consume``: a sweep over cells decodes its costs in place and drops its parents
+        (no copy; :meth:`route` cannot be used after)."""
         n_cells = self.source.rows * self.source.cols
         half = self.moves // 2
-        cost = np.full(n_cells, np.inf)
         arg = np.full(n_cells, -1, dtype=np.int16)
+        if consume and self.allowed is None:
+            cost = self.store.costs(n_cells)  # (in place: the store's costs are used up)
+        else:
+            cost = np.full(n_cells, np.inf)
         reach, table = _offset_moves(self.moves, self.source.runs)
         cols = self.source.cols
         for lo in range(0, n_cells, block):
             hi = min(n_cells, lo + block)
             if self.allowed is None:  # cells: the arrival move from the parent (kept: parent + 1)
                 assert self.store.parent is not None
-                c = np.abs((self.store.g[lo:hi] ^ K.INF_BITS).view(np.float64))
-                cost[lo:hi] = c
+                if consume:
+                    c = cost[lo:hi]
+                else:
+                    c = np.abs((self.store.g[lo:hi] ^ K.INF_BITS).view(np.float64))
+                    cost[lo:hi] = c
                 par = self.store.parent[lo:hi].astype(np.int64) - 1
                 par[par == n_cells] = self.cell
                 q = np.arange(lo, hi)
@@ -1277,6 +1285,8 @@ class Sweep:
             arg[lo:hi] = np.where(ok, (a + half) % self.moves if self.reverse else a, -1)
         cost[self.cell] = 0.0
         arg[self.cell] = -1
+        if consume and self.allowed is None:
+            self.store.parent = None
         return cost, arg
 
     def route(self, cell: int) -> Optional[tuple[np.ndarray, np.ndarray, np.ndarray]]:

@@ -158,7 +158,7 @@ def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Seque
             break
         if sw.status == "done":
             status = "budget"
-        cost, arg = sw.cell_costs()
+        cost, arg = sw.cell_costs(consume=not keep_routes)
         if i == 0:  # (no copies: a large grid's one source)
             best, move = cost, arg
             index[np.isfinite(cost)] = 0
