@@ -26,12 +26,12 @@ from .move_sets import MOVE_SET_SIZES, PAPER_MOVES, check_moves
 from .search_core import cost_to_go
 from .search_driver import StopFn, stopped
 from .search_result import Cell, SearchResult, timed_out
-from .search_sources import NO_ELEVATION, Source, cube_source, field_source, primitive_cube, weights_source
+from .search_sources import (NO_ELEVATION, Source, cube_source, field_source, primitive_cube, turning_moves,
+                             weights_source)
 from .labelled_moves import LabelledMoves
-from .run_counters import turning_counters
 from .search_strategy import COST_TO_GO_SLACK, HEURISTICS, as_cell, plan_search
-from .turning import (PRIMITIVE_MOVES, bend_runs, expand_primitive_path, primitive_route, primitive_start_allowed,
-                      primitive_turn_table, uses_primitives)
+from .turning import (PRIMITIVE_MOVES, expand_primitive_path, primitive_route, primitive_start_allowed,
+                      primitive_turn_table)
 
 if TYPE_CHECKING:
     from .physics import Physics
@@ -43,7 +43,8 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
                  constraints: bool = True, turning: bool = True, table: Optional[np.ndarray] = None,
                  path_width: float = 6.0, heuristic: str = "admissible", should_stop: StopFn = None,
                  chunk: int = 200_000, relax: bool = True, reuse_lattice: bool = True,
-                 costs: str = "field", moves: int = PAPER_MOVES) -> SearchResult:
+                 costs: str = "field", moves: int = PAPER_MOVES,
+                 first_moves: Optional[np.ndarray] = None) -> SearchResult:
     """Least-cost lattice routes of ``physics.vehicle`` on ``physics.field`` from the cell
     ``start`` to every cell of ``goals`` (``(row, col)`` each).
 
@@ -72,6 +73,9 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
         table is :meth:`Vehicle.allowed_turns` for that set.
     heuristic, should_stop, chunk, relax : as for :func:`lattice_search`; ``should_stop``
         is also called between the blocks of a lattice build.
+    first_moves : (moves,) bool, the headings the first move may take besides the start's
+        stance (a route continued from an arrival heading: the turn table's row); on the
+        bend primitives and the run counters (8,) the headings of the first single step.
 
     Returns the :class:`SearchResult` of :func:`lattice_search`, with
     ``extra["lattice_built"]`` and ``extra["lattice_s"]`` (whether this call built the
@@ -107,28 +111,31 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
         source = field_source(physics, objective, constraints, moves)
         h_a, h_b = physics.heuristic_params(objective)
     info: dict[str, Any] = dict(lattice_built=bool(built), lattice_s=time.perf_counter() - t0, costs=costs)
-    allowed = None
-    r_min = physics.vehicle.min_turning_radius_m
-    if turning and table is None and uses_primitives(r_min, f.cell_size, moves):
-        return _primitive_search(source, start, goals, bend_runs(r_min, f.cell_size), heuristic=heuristic, h_a=h_a,
-                                 h_b=h_b, start_headings=(physics.start_headings(start, PAPER_MOVES) if constraints
-                                                          else None),
+    tm = turning_moves(physics, moves, turning, table, path_width)
+    if tm.runs:
+        return _primitive_search(source, start, goals, (tm.runs[0], tm.runs[1]), heuristic=heuristic, h_a=h_a,
+                                 h_b=h_b, start_headings=_first(physics, start, PAPER_MOVES, constraints, first_moves),
                                  should_stop=should_stop, chunk=chunk, relax=relax, info=info)
-    if turning and table is None and moves == PAPER_MOVES:  # the ring rule with run counters where they bind
-        labelled = turning_counters(physics.vehicle.allowed_turns(f.cell_size, path_width), r_min, f.cell_size)
-        if labelled is not None:
-            return _labelled_search(source, start, goals, labelled, heuristic=heuristic, h_a=h_a, h_b=h_b,
-                                    start_headings=(physics.start_headings(start, PAPER_MOVES) if constraints
-                                                    else None),
-                                    should_stop=should_stop, chunk=chunk, relax=relax, info=info)
-    if turning:
-        allowed = table if table is not None else physics.vehicle.allowed_turns(f.cell_size, path_width,
-                                                                                moves=moves)
-    res = plan_search(source, start, goals, allowed=allowed, heuristic=heuristic, h_a=h_a, h_b=h_b,
-                      start_allowed=physics.start_headings(start, moves) if constraints else None,
+    if tm.labels is not None:
+        return _labelled_search(source, start, goals, tm.labels, heuristic=heuristic, h_a=h_a, h_b=h_b,
+                                start_headings=_first(physics, start, PAPER_MOVES, constraints, first_moves),
+                                should_stop=should_stop, chunk=chunk, relax=relax, info=info)
+    res = plan_search(source, start, goals, allowed=tm.allowed, heuristic=heuristic, h_a=h_a, h_b=h_b,
+                      start_allowed=_first(physics, start, moves, constraints, first_moves),
                       should_stop=should_stop, chunk=chunk, relax=relax, t0=time.perf_counter())
     res.extra.update(info)
     return res
+
+
+def _first(physics: Physics, start: Cell, moves: int, constraints: bool,
+           first_moves: Optional[np.ndarray]) -> Optional[np.ndarray]:
+    """The (moves,) headings the first move may take: the start's stance (with
+    ``constraints``) and ``first_moves`` (None: any)."""
+    first = physics.start_headings(start, moves) if constraints else None
+    if first_moves is not None:
+        fm = np.asarray(first_moves, dtype=np.bool_)
+        first = fm.copy() if first is None else fm & first
+    return first
 
 
 def _primitive_search(source: Source, start: Cell, goals: Sequence[Cell], runs: tuple[int, int], *, heuristic: str,

@@ -21,7 +21,7 @@ from .search_sources import Source
 from .search_store import Store
 from .turning import primitive_set
 
-__all__ = ["route_to", "route_from", "route_headings", "headings_of"]
+__all__ = ["route_to", "route_from", "route_headings", "headings_of", "offset_moves"]
 
 def _descend(source: Source, g: np.ndarray, start_cell: int, start_allowed: np.ndarray, end_cell: int,
              backward: bool) -> Optional[np.ndarray]:
@@ -87,7 +87,7 @@ def headings_of(cells: np.ndarray, cols: int, nd: int, runs: tuple[int, ...] = (
         return np.zeros(len(cells), dtype=np.int64)
     r, c = cells // cols, cells % cols
     dr, dc = np.diff(r), np.diff(c)
-    reach, table = _offset_moves(nd, runs)
+    reach, table = offset_moves(nd, runs)
     side = 2 * reach + 1
     ok = (np.abs(dr) <= reach) & (np.abs(dc) <= reach)
     h = np.full(len(dr), -1, dtype=np.int64)
@@ -99,7 +99,7 @@ def headings_of(cells: np.ndarray, cols: int, nd: int, runs: tuple[int, ...] = (
 
 
 @functools.lru_cache(maxsize=None)
-def _offset_moves(nd: int, runs: tuple[int, ...] = ()) -> tuple[int, np.ndarray]:
+def offset_moves(nd: int, runs: tuple[int, ...] = ()) -> tuple[int, np.ndarray]:
     """``(reach, table)``: the move index of each offset (dr, dc) within ``reach`` cells at
     ``table[(dr + reach) * (2 reach + 1) + dc + reach]``, -1 for none (where a primitive's
     run is one cell, its offset is the single step's: the single step's index)."""

@@ -15,15 +15,17 @@ import numpy as np
 
 from ._kernel_records import SRC_CUBE, SRC_FIELD, SRC_WEIGHTS, CostSource, MoveSet, empty, read_only
 from ._physics_kernel import P_CELL
+from .labelled_moves import LabelledMoves
 from .lattice import DC, DR, move_table
 from .move_sets import MOVE_SETS, PAPER_MOVES
-from .turning import PRIMITIVE_MOVES, primitive_set
+from .run_counters import turning_counters
+from .turning import PRIMITIVE_MOVES, bend_runs, primitive_set, uses_primitives
 
 if TYPE_CHECKING:
     from .physics import Physics
 
-__all__ = ["Source", "cube_source", "field_source", "weights_source", "move_record", "primitive_cube",
-           "NO_ELEVATION"]
+__all__ = ["Source", "TurningMoves", "turning_moves", "cube_source", "field_source", "weights_source",
+           "move_record", "primitive_cube", "NO_ELEVATION"]
 
 #: The elevation of a source that has none (read-only float32, as a field's elevation).
 NO_ELEVATION = read_only(np.zeros((1, 1), dtype=np.float32))
@@ -161,3 +163,35 @@ def primitive_cube(cube: np.ndarray, runs: tuple[int, ...]) -> np.ndarray:
             acc += shifted
         out[:, :, 2 * h + 1] = acc
     return out
+
+
+class TurningMoves(NamedTuple):
+    """The lattice a field search runs on under the turning model (:func:`turning_moves`):
+    the bend primitives' ``runs`` (n_s, n_d), or the run-counter lattice ``labels``, or
+    the turn table ``allowed`` of the ``moves``-move set; all empty: a search over cells."""
+
+    allowed: Optional[np.ndarray] = None
+    runs: tuple[int, ...] = ()
+    labels: Optional[LabelledMoves] = None
+
+
+def turning_moves(physics: Physics, moves: int, turning: bool, table: Optional[np.ndarray],
+                  path_width: float) -> TurningMoves:
+    """Which lattice a field search of ``physics.vehicle`` runs on (the one decision, for
+    the searches to goals and the sweeps over every cell alike): without ``turning`` the
+    cells alone; with a turn ``table`` given, that table; else on fine cells the bend
+    primitives (:func:`ompl_field.turning.uses_primitives`), on the paper's 8 moves the
+    run counters where they bind (:func:`ompl_field.run_counters.turning_counters`), else
+    the vehicle's turn table for the move set (:meth:`Vehicle.allowed_turns`)."""
+    if not turning:
+        return TurningMoves()
+    f = physics.field
+    r_min = physics.vehicle.min_turning_radius_m
+    if table is None and uses_primitives(r_min, f.cell_size, moves):
+        return TurningMoves(runs=tuple(bend_runs(r_min, f.cell_size)))
+    if table is None and moves == PAPER_MOVES:  # the ring rule with run counters where they bind
+        labelled = turning_counters(physics.vehicle.allowed_turns(f.cell_size, path_width), r_min, f.cell_size)
+        if labelled is not None:
+            return TurningMoves(labels=labelled)
+    allowed = table if table is not None else physics.vehicle.allowed_turns(f.cell_size, path_width, moves=moves)
+    return TurningMoves(allowed=np.asarray(allowed, dtype=np.bool_))

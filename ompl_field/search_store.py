@@ -132,6 +132,13 @@ class Store:
         i = int(slot_of(self.keys, int(s)))
         return stored_cost(self.g[i]) if self.keys[i] == s else np.inf
 
+    def state_costs(self, lo: int, hi: int) -> np.ndarray:
+        """The costs of the states ``lo`` to ``hi - 1`` of a dense store as float64 (``inf``:
+        not reached), decoded into a new array (the store keeps its own)."""
+        out = (self.g[lo:hi] ^ INF_BITS).view(np.float64)
+        np.abs(out, out=out)  # closed states have the sign bit set
+        return out
+
     def costs(self, n: int) -> np.ndarray:
         """The first ``n`` costs as float64 (``inf``: not reached), decoded in place: the
         store's costs are used up."""
