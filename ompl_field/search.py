@@ -75,7 +75,9 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
         is also called between the blocks of a lattice build.
     first_moves : (moves,) bool, the headings the first move may take besides the start's
         stance (a route continued from an arrival heading: the turn table's row); on the
-        bend primitives and the run counters (8,) the headings of the first single step.
+        bend primitives (8,) the headings of the first single step; on the run counters
+        (8,) headings (each in its free label) or the labelled moves themselves (their
+        turn table's row after the arrival move; searched without the relaxation).
 
     Returns the :class:`SearchResult` of :func:`lattice_search`, with
     ``extra["lattice_built"]`` and ``extra["lattice_s"]`` (whether this call built the
@@ -117,9 +119,17 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
                                  h_b=h_b, start_headings=_first(physics, start, PAPER_MOVES, constraints, first_moves),
                                  should_stop=should_stop, chunk=chunk, relax=relax, info=info)
     if tm.labels is not None:
+        labels_first = first_moves is not None and len(first_moves) != PAPER_MOVES
+        if labels_first:
+            assert first_moves is not None
+            if len(first_moves) != tm.labels.n_moves:
+                raise ValueError(f"first_moves must have {PAPER_MOVES} headings or the run counters' "
+                                 f"{tm.labels.n_moves} moves, got {len(first_moves)}")
         return _labelled_search(source, start, goals, tm.labels, heuristic=heuristic, h_a=h_a, h_b=h_b,
-                                start_headings=_first(physics, start, PAPER_MOVES, constraints, first_moves),
-                                should_stop=should_stop, chunk=chunk, relax=relax, info=info)
+                                start_headings=_first(physics, start, PAPER_MOVES, constraints,
+                                                      None if labels_first else first_moves),
+                                first_labels=np.asarray(first_moves, dtype=np.bool_) if labels_first else None,
+                                should_stop=should_stop, chunk=chunk, relax=relax and not labels_first, info=info)
     res = plan_search(source, start, goals, allowed=tm.allowed, heuristic=heuristic, h_a=h_a, h_b=h_b,
                       start_allowed=_first(physics, start, moves, constraints, first_moves),
                       should_stop=should_stop, chunk=chunk, relax=relax, t0=time.perf_counter())
@@ -165,19 +175,24 @@ def _primitive_search(source: Source, start: Cell, goals: Sequence[Cell], runs: 
 
 def _labelled_search(source: Source, start: Cell, goals: Sequence[Cell], labelled: LabelledMoves, *,
                      heuristic: str, h_a: float, h_b: float, start_headings: Optional[np.ndarray],
-                     should_stop: StopFn, chunk: int, relax: bool, info: dict[str, Any]) -> SearchResult:
+                     should_stop: StopFn, chunk: int, relax: bool, info: dict[str, Any],
+                     first_labels: Optional[np.ndarray] = None) -> SearchResult:
     """:func:`field_search` on a labelled move set (:mod:`ompl_field.labelled_moves`) of an
     8-move source: the search over (cell, arrival move) with its turn table, relaxed on the
-    8 single steps (its moves cost theirs), the routes given back with 8-move headings."""
+    8 single steps (its moves cost theirs), the routes given back with 8-move headings.
+    ``first_labels`` (n_moves,): the labelled moves the first move may be (a route
+    continued from an arrival move: the turn table's row; the start's stance still
+    applies), instead of each heading's free label."""
     single = source
     if source.kind == SRC_CUBE:
         z = source.z
         source = cube_source(labelled.cube(source.cost.cube), None if z is NO_ELEVATION else z, source.cell_size)
     source = source._replace(moves=labelled.n_moves, labels=labelled)
-    ones = np.ones(PAPER_MOVES, dtype=np.bool_)
+    stance = np.ones(PAPER_MOVES, dtype=np.bool_) if start_headings is None else start_headings
+    first = (labelled.start_allowed(stance) if first_labels is None
+             else first_labels & np.asarray(stance, dtype=np.bool_)[labelled.heading])
     res = plan_search(source, start, goals, allowed=labelled.turn_table, heuristic=heuristic, h_a=h_a,
-                      h_b=h_b, start_allowed=labelled.start_allowed(ones if start_headings is None
-                                                                    else start_headings),
+                      h_b=h_b, start_allowed=first,
                       should_stop=should_stop, chunk=chunk, relax=relax, t0=time.perf_counter(),
                       relaxed=(single, labelled.from_single))
     res.paths = [None if p is None else labelled.expand(p) for p in res.paths]

@@ -5,9 +5,12 @@ Each leg is EnergyAStar's lattice search (:func:`ompl_field.search.field_search`
 point to the next. The first leg leaves the start in any heading the vehicle may stand in;
 every later leg's first move is limited to what the turning model allows after the heading
 the previous leg arrived in: on the paper's single-bend ring rule the turn table's row of
-that heading (``allowed[h]``), on the bend primitives (fine cells) a single step straight
-on in it, after which the primitives' own rule goes on (a bend needs a run behind it, which
-the arriving leg ends with or a later step gives). So the joined route is one the lattice
+that heading (``allowed[h]``); under the run counters (where bends must be kept apart,
+:mod:`ompl_field.run_counters`) the counter lattice's row of the labelled move the route
+so far arrived in (so the straight run before the via point counts towards the next bend);
+on the bend primitives (fine cells) a single step straight on in it, after which the
+primitives' own rule goes on (a bend needs a run behind it, which the arriving leg ends
+with or a later step gives). So the joined route is one the lattice
 search could itself drive through the via points, with no turn at a via point that the
 vehicle cannot make; each leg is the optimum given the heading the previous leg arrived in
 (legs are planned one after the other, not jointly, so the whole may cost more than the
@@ -27,8 +30,8 @@ from .physics import Physics
 from .problem import check_point
 from .route import Route
 from .search import field_search
+from .search_sources import turning_moves
 from .terrain import FieldModel
-from .turning import uses_primitives
 from .vehicles import Vehicle, vehicle as get_vehicle
 
 __all__ = ["plan_via"]
@@ -47,10 +50,12 @@ def plan_via(field: FieldModel, vehicle: Union[str, Vehicle], points: Sequence[t
     labels = list(names) if names is not None else [f"point {i}" for i in range(len(points))]
     cells = [check_point(field, (float(x), float(y)), labels[i]) for i, (x, y) in enumerate(points)]
     phys = Physics(field, veh)
-    primitives = turning and uses_primitives(veh.min_turning_radius_m, field.cell_size, moves)
-    table = veh.allowed_turns(field.cell_size, path_width, moves=moves) if turning and not primitives else None
+    tm = turning_moves(phys, moves, turning, None, path_width)
+    primitives = bool(tm.runs)
+    table = tm.allowed
     rows: list[int] = []
     cols: list[int] = []
+    heads: list[int] = []
     first: Optional[np.ndarray] = None
     legs: list[float] = []
     for i in range(len(cells) - 1):
@@ -63,6 +68,7 @@ def plan_via(field: FieldModel, vehicle: Union[str, Vehicle], points: Sequence[t
         skip = 0 if i == 0 else 1  # the via point is the previous leg's last cell
         rows += [int(v) for v in r[skip:]]
         cols += [int(v) for v in c[skip:]]
+        heads += [int(v) for v in h[skip:]]
         legs.append(float(res.costs[0]))
         last = int(h[-1])
         if not turning or len(r) < 2:
@@ -70,6 +76,11 @@ def plan_via(field: FieldModel, vehicle: Union[str, Vehicle], points: Sequence[t
         elif primitives:  # a single step straight on in the arrival heading
             first = np.zeros(8, dtype=np.bool_)
             first[last] = True
+        elif tm.labels is not None:  # the run counters: the labelled move the route so far arrived in
+            labelled = tm.labels.from_single((np.array(rows), np.array(cols), np.array(heads)))
+            if labelled is None:  # pragma: no cover - each leg continues the automaton
+                raise NoRouteError(f"the route to {labels[i + 1]} is not one of the run-counter lattice's")
+            first = np.ascontiguousarray(tm.labels.turn_table[int(labelled[2][-1])], dtype=np.bool_)
         else:
             assert table is not None
             first = np.ascontiguousarray(table[last], dtype=np.bool_)

@@ -183,6 +183,28 @@ def test_matrix_and_tour_are_the_library_s(server, field):
     assert t["properties"]["energy_j"] <= tour.energy_j * (1 + 1e-6)   # refined legs are never dearer
 
 
+@pytest.mark.parametrize("to", [False, True])
+def test_reach_is_the_library_s_isochrones(server, field, to):
+    """/reach's polygons are cost_surface's isochrones at the same budgets (the same cells
+    counted under each), from one source and towards two."""
+    base, _, _ = server
+    p = of.datasets.demo_points(field)
+    names = ["G", "F"] if to else ["G"]
+    full = of.cost_surface(field, "medium", [p[n] for n in names], to=to)
+    top = float(np.max(full.energy[np.isfinite(full.energy)]))
+    levels = [top / 8, top / 4]
+    q = ";".join(ll(field, p[n]) for n in names)
+    status, fc = get(base, f"/reach?source={q}&budgets={levels[1]!r},{levels[0]!r}&to={str(to).lower()}")
+    assert status == 200, fc
+    assert fc["type"] == "FeatureCollection" and fc["properties"]["budgets_j"] == levels
+    ref = of.cost_surface(field, "medium", [p[n] for n in names], to=to, budget=levels[1]).isochrones(levels)
+    assert [f["properties"]["cells"] for f in fc["features"]] == [f["properties"]["cells"] for f in ref["features"]]
+    for lev, f in zip(levels, fc["features"]):  # the cells under each level of the whole surface
+        assert f["properties"]["cells"] == int((full.energy <= lev).sum()) > 0
+        assert f["geometry"]["type"] == "MultiPolygon" and f["geometry"]["coordinates"]
+    assert fc["features"][0]["properties"]["cells"] < fc["features"][1]["properties"]["cells"]
+
+
 @pytest.fixture(scope="module")
 def water(field):
     """A water cell of the demo (impassable), as LON,LAT."""
@@ -211,7 +233,12 @@ def water(field):
     ("/matrix?points={G}", 400, "points", "bad_parameter", "at least 2"),
     ("/tour?points={G};{W}", 422, "points[1]", "impassable", "impassable"),
     ("/tour?points={G};{F}&closed=maybe", 400, "closed", "bad_parameter", "true or false"),
-    ("/reach?budget=1e6", 501, None, "not_implemented", "not served yet"),
+    ("/reach?budgets=1e6", 400, "source", "bad_parameter", "source is required"),
+    ("/reach?source={G}", 400, "budgets", "bad_parameter", "budgets is required"),
+    ("/reach?source={G}&budgets=1e6,-2", 400, "budgets", "bad_parameter", "positive"),
+    ("/reach?source={G}&budgets=" + ",".join(["1"] * 9), 400, "budgets", "bad_parameter", "at most 8"),
+    ("/reach?source={W}&budgets=1e6", 422, "source[0]", "impassable", "impassable"),
+    ("/reach?source={G}&budgets=1e6&budget=1", 400, "budget", "bad_parameter", "unknown parameter"),
     ("/route/../../etc/passwd", 404, None, "not_found", "no such endpoint"),
     ("/route?start={G}&goal={F}&x=" + "9" * 5000, 414, None, "too_large", "at most 4096"),
 ])

@@ -163,3 +163,25 @@ def test_budget_stops_the_sweep_and_keeps_the_costs_under_it():
     assert np.array_equal(np.isfinite(part.energy), inside)
     np.testing.assert_array_equal(part.energy[inside], full.energy[inside])
     assert part.expansions < full.expansions
+
+
+def test_the_run_counters_where_they_bind():
+    """At 6 m the medium vehicle's ring table needs the run counters (bends kept far enough
+    apart to drive, :mod:`ompl_field.run_counters`): the surface is swept on that lattice
+    too, so it equals EnergyAStar's optimum (forward and to) and its routes drive."""
+    from ompl_field.search_sources import turning_moves
+
+    f = of.datasets.synthetic_field(16, 16, cell_size=6.0, seed=3, relief_m=4.0)
+    phys = of.Physics(f, of.vehicle("medium"))
+    assert turning_moves(phys, 8, True, None, 6.0).labels is not None
+    src = tuple(float(v) for v in f.cell_to_world(8, 8))
+    for to in (False, True):
+        s = of.cost_surface(f, "medium", [src], to=to)
+        for r, c in [(1, 14), (15, 2), (8, 1), (2, 3)]:
+            xy = tuple(float(v) for v in f.cell_to_world(r, c))
+            a, b = (xy, src) if to else (src, xy)
+            ref = plan_configs(f, "medium", a, b, [("energy-astar", dict(objective="energy", turning=True))])[0][1]
+            route = s.route_to(*xy)
+            assert math.isclose(s.energy[r, c], ref.energy_j, rel_tol=1e-9)
+            assert math.isclose(route.energy_j, ref.energy_j, rel_tol=1e-9)
+            assert route.turn_violations == 0

@@ -73,3 +73,24 @@ def test_plan_via_on_the_command_line(tmp_path):
     assert bad.returncode == 2 and "--via" in bad.stderr and not (tmp_path / "w.geojson").exists()
     bad = run_cli("plan", "--demo", "--start", "A", "--goal", "B", "--via", "nowhere")
     assert bad.returncode == 2 and "--via" in bad.stderr
+
+
+def test_a_hairpin_under_the_run_counters_keeps_its_bends_apart():
+    """At 6 m (the run counters bind for the medium vehicle) the leg after a via point
+    goes on from the labelled move the route arrived in: the whole route has no turn
+    violation (the ring rule and the fillet between bends, counted by Route), where the
+    legs planned alone and joined reverse at the via point."""
+    from ompl_field.search_sources import turning_moves
+
+    n = 30
+    f = of.datasets.synthetic_field(n, n, cell_size=6.0, seed=5, relief_m=0.4)
+    ph = of.Physics(f, of.vehicle("medium"))
+    assert turning_moves(ph, 8, True, None, 6.0).labels is not None
+    a = tuple(float(v) for v in f.cell_to_world(n // 2, 2))
+    v = tuple(float(v) for v in f.cell_to_world(n // 2, n - 3))
+    b = tuple(float(v) for v in f.cell_to_world(n // 2 + 1, 2))
+    assert _naive(f, [a, v, b]).turn_violations > 0
+    r = plan_via(f, "medium", [a, v, b])
+    assert r.turn_violations == 0 and r.slope_violations == 0
+    assert any(math.isclose(x, v[0]) and math.isclose(y, v[1]) for x, y in zip(r.xs, r.ys))
+    assert math.isclose(r.energy_j, sum(r.extra["legs_energy_j"]), rel_tol=1e-9)

@@ -2,8 +2,9 @@
 its files, the OpenAPI description.
 
 Concurrency: each /route runs on a pool of ``workers`` threads (the compiled search
-releases the GIL), /tour and /matrix on a pool of their own (one thread: their
-searches cannot be stopped part way, so they never hold up the routes). A request
+releases the GIL), /tour, /matrix and /reach on a pool of their own (one thread: a
+tour's and a matrix's searches cannot be stopped part way, and a reach's sweeps over the
+field are large, so they never hold up the routes; a reach's sweep stops at its deadline). A request
 waits for a worker and plans within its time limit: one that has not started by then
 is answered 503 (busy), one that runs out of it 504 (the route's planner stops at the
 limit itself; a tour's or matrix's search finishes in the background and its result
@@ -171,10 +172,6 @@ def create_app(service: RouteService, workers: int = 2, queue: int = 64, process
                 "processes": processes,
                 "running_or_waiting": {"route": routes_pool.pending, "tour_matrix": batch_pool.pending}}
 
-    def reach(_q: dict[str, str]) -> dict[str, Any]:
-        raise RequestError(501, None, "/reach (isochrones at energy budgets) is not served yet: it needs the "
-                                      "library's cost surfaces", "not_implemented")
-
     async def page(request: Request) -> Response:
         html = resources.files("ompl_field.serve").joinpath("static/index.html").read_bytes()
         return Response(html, media_type="text/html; charset=utf-8")
@@ -194,7 +191,7 @@ def create_app(service: RouteService, workers: int = 2, queue: int = 64, process
         Route("/route", endpoint(route_fn, routes_pool, timed=True), methods=["GET"]),
         Route("/tour", endpoint(service.tour, batch_pool), methods=["GET"]),
         Route("/matrix", endpoint(service.matrix, batch_pool), methods=["GET"]),
-        Route("/reach", endpoint(reach, None), methods=["GET"]),
+        Route("/reach", endpoint(service.reach, batch_pool, timed=True), methods=["GET"]),
         Route("/vehicles", endpoint(lambda q: service.vehicles_info(), None), methods=["GET"]),
         Route("/planners", endpoint(lambda q: service.planners_info(), None), methods=["GET"]),
         Route("/health", endpoint(health, None), methods=["GET"]),

@@ -61,7 +61,17 @@ def openapi() -> dict[str, Any]:
             "/matrix": _get("the energy (J) of the least-energy lattice leg between every ordered pair of points",
                             [_param("points", _POINTS, True), _VEHICLE],
                             "energy_j[from][to], null where unreachable", planning),
-            "/reach": _get("isochrones at energy budgets: not served yet (501)", [], "", (501,)),
+            "/reach": _get("isochrones at energy budgets: the cells reached from the sources (or, with to, from "
+                           "which the sources are reached) within each budget, as ompl-field reach computes them",
+                           [_param("source", "the sources, LON,LAT;LON,LAT;... (1 to 4 points)", True),
+                            _param("budgets", "energy budgets in joules, J,J,... (1 to 8)", True, "2e6,5e6"),
+                            _VEHICLE,
+                            _param("to", "towards the sources instead of from them (default false)",
+                                   schema={"type": "boolean"}),
+                            _param("timeout", "seconds this request may take, at most the server's limit",
+                                   schema={"type": "number"})],
+                           "a GeoJSON FeatureCollection, one MultiPolygon (lon/lat) per budget: level, cells, "
+                           "area_m2 in its properties", planning),
             "/vehicles": _get("the vehicle presets and their parameters", [], "the vehicles", ()),
             "/planners": _get("the planners a route may use, with their parameters", [], "the planners", ()),
             "/field": _get("the field: size, cell size, CRS, lon/lat bounds, landcover classes", [], "the field", ()),
@@ -77,7 +87,7 @@ def openapi() -> dict[str, Any]:
                 "status": {"type": "integer"},
                 "kind": {"type": "string", "description": "bad_parameter, out_of_bounds, impassable, no_route, "
                                                           "same_point, unknown_vehicle, timeout, busy, too_large, "
-                                                          "not_found, method, not_implemented, internal"},
+                                                          "not_found, method, internal"},
                 "parameter": {"type": ["string", "null"], "description": "the query parameter at fault"},
                 "message": {"type": "string"}}}}}}},
     }

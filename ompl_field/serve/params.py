@@ -12,13 +12,17 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Optional
 
-__all__ = ["RequestError", "MAX_POINTS", "MAX_VIA", "read_point", "read_points", "read_vehicle", "read_bool",
-           "read_timeout", "check_known"]
+__all__ = ["RequestError", "MAX_POINTS", "MAX_VIA", "MAX_SOURCES", "MAX_LEVELS", "read_point", "read_points",
+           "read_vehicle", "read_bool", "read_timeout", "read_levels", "check_known"]
 
 #: Most points a /tour or /matrix request takes: each is one search over the field.
 MAX_POINTS = 12
 #: Most via points a /route request takes (each adds one leg).
 MAX_VIA = 8
+#: Most sources a /reach request takes (each is one sweep of the search over the field).
+MAX_SOURCES = 4
+#: Most budgets a /reach request takes (one isochrone each).
+MAX_LEVELS = 8
 
 
 @dataclass
@@ -91,6 +95,22 @@ def read_points(text: Optional[str], name: str, least: int, most: int) -> list[t
         raise RequestError(400, name, f"{name}: {len(items)} point{'s' if len(items) != 1 else ''}, "
                                       f"at least {least} are needed")
     return [read_point(t, f"{name}[{i}]") for i, t in enumerate(items)]
+
+
+def read_levels(text: Optional[str], name: str, most: int) -> list[float]:
+    """``J,J,...``: between 1 and ``most`` positive finite numbers, sorted."""
+    if text is None or not text.strip():
+        raise RequestError(400, name, f"{name} is required: J[,J...] (energy budgets in joules, at most {most})")
+    items = [t for t in text.split(",") if t.strip()]
+    if not items:
+        raise RequestError(400, name, f"{name} needs at least one budget, J[,J...]")
+    if len(items) > most:
+        raise RequestError(400, name, f"{name}: {len(items)} budgets, at most {most} are taken")
+    out = [_number(t, name, "budget") for t in items]
+    for v in out:
+        if not v > 0:
+            raise RequestError(400, name, f"{name}: a budget must be a positive number of joules, got {v:g}")
+    return sorted(out)
 
 
 def read_vehicle(text: Optional[str], name: str, known: Mapping[str, Any], default: str) -> Any:

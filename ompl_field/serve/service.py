@@ -18,8 +18,8 @@ from typing import Any, Callable, Mapping, Optional
 import numpy as np
 
 from ..errors import FieldError, ImpassablePointError, NoRouteError, OutOfBoundsError, TourError
-from .params import (MAX_POINTS, MAX_VIA, RequestError, check_known, read_bool, read_point, read_points,
-                     read_timeout, read_vehicle)
+from .params import (MAX_LEVELS, MAX_POINTS, MAX_SOURCES, MAX_VIA, RequestError, check_known, read_bool,
+                     read_levels, read_point, read_points, read_timeout, read_vehicle)
 
 __all__ = ["RouteService", "PROFILE_POINTS", "LONLAT"]
 
@@ -207,6 +207,36 @@ class RouteService:
         costs = [[float(c) if math.isfinite(c) else None for c in row] for row in M.costs]
         return {"vehicle": veh.name, "points": list(targets), "energy_j": costs,
                 "unit": "J, from row to column (lattice legs, not refined)", "seconds": time.monotonic() - t0}
+
+    def reach(self, query: Mapping[str, str], deadline: Optional[float] = None) -> dict[str, Any]:
+        """``/reach``: the isochrones at the energy ``budgets`` (J) from the ``source``
+        points (``to``: towards them), as a GeoJSON FeatureCollection of one MultiPolygon
+        (lon/lat) per budget, the cells whose least energy is at most it
+        (:func:`ompl_field.cost_surface`, swept up to the largest budget, and
+        :meth:`ompl_field.CostSurface.isochrones`); the sweep stops at the request's
+        deadline (504)."""
+        from .. import cost_surface
+
+        check_known(query, ("source", "budgets", "vehicle", "to", "timeout"))
+        t0 = time.monotonic()
+        timeout = read_timeout(query.get("timeout"), "timeout", self.time_limit)
+        deadline = min(t0 + timeout, deadline) if deadline is not None else t0 + timeout
+        sources = read_points(query.get("source"), "source", 1, MAX_SOURCES)
+        levels = read_levels(query.get("budgets"), "budgets", MAX_LEVELS)
+        veh = read_vehicle(query.get("vehicle"), "vehicle", self.vehicles, self.default_vehicle)
+        to = read_bool(query.get("to"), "to", False)
+        pts = [self.place(p, f"source[{i}]") for i, p in enumerate(sources)]
+        self._hook("reach", query)
+        end = deadline
+        surf = cost_surface(self.field, veh, pts, to=to, budget=levels[-1], keep_routes=False,
+                            should_stop=lambda: time.monotonic() >= end)
+        if surf.status == "stopped":
+            raise RequestError(504, None, "/reach: the sweep ran out of the request's time limit", "timeout")
+        out = surf.isochrones(levels)
+        out["properties"] = {"vehicle": veh.name, "to": to, "budgets_j": levels, "unit": "J",
+                             "reached_cells": surf.reached, "expansions": surf.expansions,
+                             "seconds": time.monotonic() - t0}
+        return out
 
     def tour(self, query: Mapping[str, str]) -> dict[str, Any]:
         """``/tour``: the least-energy order visiting ``points`` from the first
