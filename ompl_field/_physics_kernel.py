@@ -156,7 +156,7 @@ def pieces_array(d: Arr, dz: Arr, mu_p: Arr, mu_q: Arr, tp: Arr, tq: Arr, pass_p
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _pinched(ci, pass_lut, r, c, dr, dc):
+def _pinched(ci: Arr, pass_lut: Arr, r: int, c: int, dr: int, dc: int) -> bool:
     """Whether the straight move from the centre of cell (r, c) by (dr, dc), both odd,
     passes at its midpoint between two impassable cells: the midpoint is a cell corner, and
     the two cells round it that the move does not enter are both impassable."""
@@ -168,7 +168,7 @@ def _pinched(ci, pass_lut, r, c, dr, dc):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def corner_cut(ci, pass_lut, r, c, dr, dc):
+def corner_cut(ci: Arr, pass_lut: Arr, r: int, c: int, dr: int, dc: int) -> bool:
     """Whether the straight move from the centre of cell (r, c) to that of (r + dr, c + dc)
     passes through a cell corner shared by two impassable cells (the corner-cutting rule:
     such a move is not allowed, so a wall of impassable cells touching at their corners

@@ -235,6 +235,35 @@ def test_tour_through_qgis_process_equals_the_cli(qgis, data, tmp_path):
     assert json.loads(done.stdout)["results"]["ORDER"] == ",".join(ref["order"])
 
 
+@needs_qgis
+@pytest.mark.slow
+@pytest.mark.parametrize("to", [False, True])
+def test_cost_surface_through_qgis_process_equals_the_cli(qgis, data, tmp_path, to):
+    """Cost surface from demo point A (UTM DEM) with a budget: the same cost and direction
+    rasters (every cell, float32) and the same isochrones as ``ompl-field reach``."""
+    import rasterio
+
+    d = data["dir"]
+    a = data["utm"]["A"]
+    out, direction, iso = tmp_path / "s.tif", tmp_path / "s_dir.tif", tmp_path / "s.geojson"
+    done = qgis_process(qgis, "costsurface", {"DEM": d / "dem.tif", "LANDCOVER": d / "lc.tif",
+                                              "SOURCE": f"{a[0]!r},{a[1]!r} [EPSG:32616]", "TO": str(to).lower(),
+                                              "BUDGET": "2e8", "OUTPUT": out, "DIRECTION": direction,
+                                              "ISOCHRONES": iso})
+    assert done.returncode == 0, done.stderr
+    cli_dir = tmp_path / "cli"
+    cli_dir.mkdir()
+    ref = cli(qgis, "reach", "--dem", d / "dem.tif", "--landcover", d / "lc.tif", "--source", f"{a[0]!r},{a[1]!r}",
+              "--crs", "EPSG:32616", "--budget", "2e8", "--out", cli_dir / "s.tif", *(["--to"] if to else []))
+    assert json.loads(done.stdout)["results"]["REACHED_CELLS"] == ref["cells_reached"] > 1
+    for ours, theirs in ((out, cli_dir / "s.tif"), (direction, cli_dir / "s_direction.tif")):
+        with rasterio.open(ours) as x, rasterio.open(theirs) as y:
+            assert x.crs == y.crs and x.transform == y.transform and x.nodata == y.nodata
+            np.testing.assert_array_equal(x.read(1), y.read(1))
+    assert ([f["properties"] for f in features(iso)]
+            == [f["properties"] for f in features(cli_dir / "s_isochrones.geojson")])
+
+
 #: Runs jobs through processing.run (or runAndLoadResults) in QGIS's Python: argv[1] the
 #: folder holding the plugin, argv[2] the jobs (JSON), argv[3] where the records go.
 PROCESSING_SCRIPT = r"""
@@ -271,7 +300,7 @@ class Feedback(QgsProcessingFeedback):
 
 
 records = [{"id": "help", "missing": [
-    f"{alg_id}:{p.name()}" for alg_id in ("omplfield:energyroute", "omplfield:tour")
+    f"{alg_id}:{p.name()}" for alg_id in ("omplfield:energyroute", "omplfield:tour", "omplfield:costsurface")
     for p in QgsApplication.processingRegistry().algorithmById(alg_id).parameterDefinitions() if not p.help()]}]
 for job in json.load(open(sys.argv[2])):
     fb = Feedback(job.get("cancel", False))

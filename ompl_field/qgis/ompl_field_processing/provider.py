@@ -5,18 +5,21 @@ from __future__ import annotations
 from qgis.core import QgsProcessingProvider
 
 from .route import EnergyRouteAlgorithm
+from .surface import CostSurfaceAlgorithm
 from .tour import TourAlgorithm
 
-#: The provider's id: algorithms are ``omplfield:energyroute`` and ``omplfield:tour``.
+#: The provider's id: algorithms are ``omplfield:energyroute``, ``omplfield:tour`` and
+#: ``omplfield:costsurface``.
 PROVIDER_ID = "omplfield"
 
 
 class OmplFieldProvider(QgsProcessingProvider):
-    """Energy route and Tour."""
+    """Energy route, Tour and Cost surface."""
 
     def loadAlgorithms(self) -> None:  # noqa: N802 (QGIS's names)
         self.addAlgorithm(EnergyRouteAlgorithm())
         self.addAlgorithm(TourAlgorithm())
+        self.addAlgorithm(CostSurfaceAlgorithm())
 
     def id(self) -> str:
         return PROVIDER_ID

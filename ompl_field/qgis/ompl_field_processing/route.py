@@ -186,11 +186,11 @@ class EnergyRouteAlgorithm(QgsProcessingAlgorithm):
             if a == b:
                 raise QgsProcessingException(f"the start {start} and the goal {goal} are the same point: there is "
                                              f"no route to plan")
-            cfg = dict(of.PAPER_BASELINES["energy-astar"], objective=objective, moves=moves)
+            cfg = of.PAPER_BASELINES["energy-astar"].replace(objective=objective, moves=moves)
             if refine:
-                cfg.update(refine=True, refine_time=refine_time)
+                cfg = cfg.replace(refine=True, refine_time=refine_time)
             ss = of.make_setup(field, veh, a, b, objective=objective)
-            planner = of.EnergyAStar(ss.getSpaceInformation(), name="energy-astar", **cfg)
+            planner = of.EnergyAStar(ss.getSpaceInformation(), cfg, name="energy-astar")
             ss.setPlanner(planner)
             if stopped():
                 raise common.Cancelled()
