@@ -185,3 +185,34 @@ def test_the_run_counters_where_they_bind():
             assert math.isclose(s.energy[r, c], ref.energy_j, rel_tol=1e-9)
             assert math.isclose(route.energy_j, ref.energy_j, rel_tol=1e-9)
             assert route.turn_violations == 0
+
+
+def test_grid_sweep_equals_networkx_on_the_weight_grid():
+    """search_sweep.grid_sweep (benchmark_reach's isotropic sweep) against networkx's Dijkstra
+    on the 8-connected grid, a move costing (w_p + w_q) / 2 * length; inf weights impassable;
+    the budget keeps exactly the cells under it."""
+    from ompl_field.search_sweep import grid_sweep
+
+    rng = np.random.default_rng(1)
+    w = rng.uniform(1.0, 10.0, (9, 11))
+    w[rng.random(w.shape) < 0.15] = np.inf
+    w[4, 5] = 2.0
+    G = nx.DiGraph()
+    rows, cols = w.shape
+    for r in range(rows):
+        for c in range(cols):
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    q = (r + dr, c + dc)
+                    if (dr or dc) and 0 <= q[0] < rows and 0 <= q[1] < cols and np.isfinite(w[r, c] + w[q]):
+                        G.add_edge((r, c), q, weight=0.5 * (w[r, c] + w[q]) * math.hypot(dr, dc) * 3.0)
+    d = nx.single_source_dijkstra_path_length(G, (4, 5))
+    ref = np.full(w.shape, np.inf)
+    for node, v in d.items():
+        ref[node] = v
+    cost, _ = grid_sweep(w, (4, 5), cell_size=3.0)
+    assert np.array_equal(np.isfinite(cost), np.isfinite(ref))
+    np.testing.assert_allclose(cost[np.isfinite(ref)], ref[np.isfinite(ref)], rtol=1e-12)
+    b = float(np.median(ref[np.isfinite(ref)]))
+    part, _ = grid_sweep(w, (4, 5), cell_size=3.0, budget=b)
+    assert np.array_equal(np.isfinite(part), np.isfinite(ref) & (ref <= b))
