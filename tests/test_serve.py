@@ -461,6 +461,54 @@ def test_page_in_chromium_click_two_points_and_see_the_route_and_its_energy(serv
         drv.quit()
 
 
+@pytest.mark.skipif(CHROMIUM is None or CHROMEDRIVER is None,
+                    reason="Debian's chromium and chromium-driver are not installed here (.ci/run installs them)")
+def test_page_in_chromium_reach_mode_draws_the_isochrones(server, field, tmp_path):
+    """In reach mode a click at demo point G draws the isochrones at the page's budgets:
+    the cells the page lists under each are the API's for the clicked point; a screenshot
+    is kept in the test's tmp_path."""
+    webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed (the serve-test extra)")
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    base, _, _ = server
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1200,800", "--no-first-run",
+              "--disable-background-networking", "--disable-extensions", f"--user-data-dir={tmp_path / 'profile'}"):
+        opts.add_argument(a)
+    drv = webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
+    try:
+        drv.get(base + "/")
+        WebDriverWait(drv, 120).until(lambda d: d.find_element(By.TAG_NAME, "body").get_attribute("data-ready"))
+        drv.find_element(By.CSS_SELECTOR, "input[name=mode][value=reach]").click()
+        assert drv.find_element(By.ID, "reach-controls").is_displayed()
+        budgets = drv.find_element(By.ID, "budgets")
+        budgets.clear()
+        budgets.send_keys("20,60")
+        p = of.datasets.demo_points(field)
+        lon, lat = to_lonlat(field, [p["G"][0]], [p["G"][1]])
+        x, y = drv.execute_script("var q = window.omplMap.latLngToContainerPoint([arguments[0], arguments[1]]);"
+                                  "return [q.x, q.y];", float(lat[0]), float(lon[0]))
+        m = drv.find_element(By.ID, "map")
+        ActionChains(drv).move_to_element_with_offset(m, x - m.rect["width"] / 2, y - m.rect["height"] / 2).click().perform()
+        WebDriverWait(drv, 300).until(lambda d: d.find_element(By.ID, "order").get_attribute("data-reach-cells"))
+        shown = json.loads(drv.find_element(By.ID, "order").get_attribute("data-reach-cells"))
+        (clicked,) = drv.execute_script("return window.omplState.points.map(function (p) {"
+                                        "return p.lng.toFixed(6) + ',' + p.lat.toFixed(6); });")
+        s, fc = get(base, f"/reach?source={clicked}&budgets=2e7,6e7")
+        assert s == 200 and shown == [f["properties"]["cells"] for f in fc["features"]]
+        assert 0 < shown[0] < shown[1]
+        assert drv.find_elements(By.CSS_SELECTOR, "path.leaflet-interactive")  # the polygons drawn
+        drv.save_screenshot(str(tmp_path / "serve-reach.png"))
+        errors = [e for e in drv.get_log("browser") if e["level"] == "SEVERE"]
+        assert errors == [], errors
+    finally:
+        drv.quit()
+
+
 def test_every_file_of_the_page_is_package_data():
     """pyproject's package-data globs take every file under serve/static (an install
     without them would serve a page with no script)."""

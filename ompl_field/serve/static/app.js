@@ -1,6 +1,7 @@
 // The route service's web map: the field's terrain image (served by the server), clicks
-// for start, goal and via points (or a tour's targets), routes of one or two vehicles
-// with their figures and elevation profiles. Everything comes from this server.
+// for start, goal and via points (or a tour's targets, or the sources of isochrones),
+// routes of one or two vehicles with their figures and elevation profiles, isochrones at
+// energy budgets. Everything comes from this server.
 (function () {
   "use strict";
   var COLOURS = {A: "#e6194b", B: "#4363d8"};
@@ -42,6 +43,7 @@
     state.results = {};
     $("results").hidden = true;
     $("order").textContent = "";
+    $("order").removeAttribute("data-reach-cells");
     ["A", "B"].forEach(function (k) {
       ["energy", "length", "gain", "loss", "seconds"].forEach(function (f) {
         var td = $(f + "-" + k);
@@ -57,11 +59,13 @@
     state.markers = [];
     state.points = [];
     clearRoutes();
-    status(mode() === "route" ? "Click the map to set the start." : "Click the targets, then Plan tour.");
+    status(mode() === "route" ? "Click the map to set the start." :
+           mode() === "tour" ? "Click the targets, then Plan tour." : "Click the map to set a source.");
   }
 
   function label(i) {
     if (mode() === "tour") return "T" + (i + 1);
+    if (mode() === "reach") return "source " + (i + 1);
     return i === 0 ? "start" : i === 1 ? "goal" : "via " + (i - 1);
   }
 
@@ -147,6 +151,39 @@
       .catch(function (err) { status(err.message, true); drawProfile(); });
   }
 
+  function planReach() {
+    if (!state.points.length) return;
+    clearRoutes();
+    var mj = $("budgets").value.split(",").map(function (v) { return parseFloat(v); });
+    if (!mj.length || mj.some(function (v) { return !(v > 0); })) {
+      status("budgets: positive numbers of MJ, comma-separated (e.g. 20,50,100)", true);
+      return;
+    }
+    var q = "source=" + state.points.map(lonlat).join(";") + "&budgets=" +
+      mj.map(function (v) { return String(v * 1e6); }).join(",") + "&vehicle=" + encodeURIComponent($("vehicle-a").value);
+    status("sweeping the field ...");
+    getJSON("/reach?" + q).then(function (fc) {
+      var n = fc.features.length;
+      // the largest budget first, so that the smaller ones lie on top
+      var layer = L.geoJSON({type: "FeatureCollection", features: fc.features.slice().reverse()}, {
+        style: function (f) {
+          var i = fc.features.indexOf(f);
+          return {color: COLOURS.A, weight: 1, fillColor: COLOURS.A, fillOpacity: 0.08 + 0.3 * (n - i) / n};
+        }
+      }).addTo(map);
+      state.layers.push(layer);
+      var cells = fc.features.map(function (f) { return f.properties.cells; });
+      var o = $("order");
+      o.textContent = fc.features.map(function (f) {
+        return (f.properties.level / 1e6).toFixed(3) + " MJ: " + f.properties.cells + " cells (" +
+          (f.properties.area_m2 / 1e6).toFixed(2) + " km²)";
+      }).join("; ");
+      o.setAttribute("data-reach-cells", JSON.stringify(cells));
+      status("isochrones of " + fc.properties.vehicle + " at " + n + " budget" + (n > 1 ? "s" : "") + " (" +
+        fc.properties.seconds.toFixed(2) + " s)");
+    }).catch(function (err) { status(err.message, true); });
+  }
+
   function haversine(a, b) {
     var R = 6371008.8, r = Math.PI / 180;
     var dlat = (b[1] - a[1]) * r, dlon = (b[0] - a[0]) * r;
@@ -191,9 +228,12 @@
     var i = state.points.length;
     if (mode() === "route" && i >= 10) { status("at most 8 via points", true); return; }
     if (mode() === "tour" && i >= 12) { status("at most 12 targets", true); return; }
+    if (mode() === "reach" && i >= 4) { status("at most 4 sources", true); return; }
     state.points.push(ev.latlng);
     addMarker(ev.latlng, label(i));
-    if (mode() === "route") {
+    if (mode() === "reach") {
+      planReach();
+    } else if (mode() === "route") {
       if (state.points.length === 1) status("Now click the goal.");
       else planRoute();
     } else {
@@ -202,13 +242,21 @@
   });
 
   document.querySelectorAll("input[name=mode]").forEach(function (r) {
-    r.addEventListener("change", function () { $("tour-controls").hidden = mode() !== "tour"; clearAll(); });
+    r.addEventListener("change", function () {
+      $("tour-controls").hidden = mode() !== "tour";
+      $("reach-controls").hidden = mode() !== "reach";
+      clearAll();
+    });
   });
   $("clear").addEventListener("click", clearAll);
   $("plan-tour").addEventListener("click", planTour);
   ["vehicle-a", "vehicle-b", "planner"].forEach(function (id) {
-    $(id).addEventListener("change", function () { if (mode() === "route") planRoute(); });
+    $(id).addEventListener("change", function () {
+      if (mode() === "route") planRoute();
+      else if (mode() === "reach") planReach();
+    });
   });
+  $("budgets").addEventListener("change", function () { if (mode() === "reach") planReach(); });
 
   getJSON("/field").then(function (f) {
     state.field = f;
