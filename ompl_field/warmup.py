@@ -4,9 +4,9 @@ numba compiles each kernel on its first call after an install or upgrade and kee
 machine code in its on-disk cache (beside the package's modules, in ``__pycache__``).
 :func:`compile_kernels` makes those first calls now: it plans the demo's own queries (the
 A -> B routes of every paper configuration and EnergyAStar refined, the tours of both
-vehicles, the 6 m turning window, a sampling planner's route) in a few worker processes,
-so the compilations run on several cores at once and the next command loads the kernels
-from the cache. ``ompl-field compile`` runs it; README's setup command calls it.
+vehicles, the 6 m turning window, a sampling planner's route, cost surfaces from A within a
+budget) in a few worker processes, so the compilations run on several cores at once and
+the next command loads the kernels from the cache. ``ompl-field compile`` runs it; README's setup command calls it.
 """
 
 from __future__ import annotations
@@ -60,10 +60,21 @@ def _sampler() -> None:
     ss.solve(0.2)
 
 
+def _reach() -> None:
+    from . import datasets
+    from .surface import cost_surface
+
+    field = datasets.demo_field(90.0)
+    pts = datasets.demo_points(field)
+    for to in (False, True):  # the sweeps over (cell, heading) both ways, and over cells
+        for turning in (True, False):
+            cost_surface(field, "medium", [pts["A"]], to=to, turning=turning, budget=2e7, keep_routes=False)
+
+
 #: The parts of the warm-up, each the demo's calls of one kind; run in this order (the
 #: longest first, so that the others fill the second core).
 PARTS: dict[str, Callable[[], None]] = {"routes": _routes, "tours": _tours, "turning": _turning,
-                                         "sampler": _sampler}
+                                         "sampler": _sampler, "reach": _reach}
 
 
 def warm(part: str) -> float:
