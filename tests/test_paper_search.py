@@ -27,11 +27,19 @@ ROAD = [(6, c) for c in range(1, 8)]
 J, X, Y, GOAL, START = (6, 8), (5, 7), (4, 6), (3, 5), (6, 0)
 LOOP = ([(7, 0), (8, 0)] + [(9 + i, 1 + i) for i in range(7)] + [(15, c) for c in range(8, 15)]
         + [(14, 15), (13, 15), (12, 14)] + [(11 - i, 13 - i) for i in range(5)])  # ends at (7, 9)
+# Beside each diagonal step of the loop and the exit, one of the two cells round the corner
+# it passes is soil too (no move passes between two impassable cells that share a corner,
+# README "Departures"): the north-east side of the loop's south-east run, the north side of
+# its north-west run and of (7, 9) -> J; (4, 7) beside X -> Y and (4, 5) beside Y -> the goal,
+# each a dead end for anything but that step (from the road, X -> (4, 7) heads north and
+# (4, 7) -> Y would turn 90 degrees).
+SIDES = ([(8 + i, 1 + i) for i in range(7)] + [(15, 15)] + [(12 - i, 15 - i) for i in range(7)]
+         + [(4, 7), (4, 5)])
 
 
 def junction_field():
     lc = np.full((17, 18), 6)  # water
-    for cell in LOOP + [J, X, Y, GOAL, START]:
+    for cell in LOOP + SIDES + [J, X, Y, GOAL, START]:
         lc[cell] = 2  # soil
     for cell in ROAD:
         lc[cell] = 1  # road
@@ -44,7 +52,7 @@ def test_junction_fixture_is_what_it_says():
     assert [int(table[0, k]) for k in range(8)] == [1, 1, 0, 0, 0, 0, 0, 1]  # after E: E, NE, SE only
     passable = {tuple(c) for c in np.argwhere(f.passable)}
     near_x = {(X[0] + dr, X[1] + dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1)} & passable
-    assert near_x == {X, Y, J, (6, 6), (6, 7)}  # X: only J, Y and the road's last two cells
+    assert near_x == {X, Y, J, (6, 6), (6, 7), (4, 7)}  # X: only J, Y, the road's last two cells and Y's side
 
 
 def test_cheap_arrival_at_a_junction_forbids_the_only_exit():
