@@ -183,6 +183,28 @@ def test_matrix_and_tour_are_the_library_s(server, field):
     assert t["properties"]["energy_j"] <= tour.energy_j * (1 + 1e-6)   # refined legs are never dearer
 
 
+@pytest.mark.parametrize("to", [False, True])
+def test_reach_is_the_library_s_isochrones(server, field, to):
+    """/reach's polygons are cost_surface's isochrones at the same budgets (the same cells
+    counted under each), from one source and towards two."""
+    base, _, _ = server
+    p = of.datasets.demo_points(field)
+    names = ["G", "F"] if to else ["G"]
+    full = of.cost_surface(field, "medium", [p[n] for n in names], to=to)
+    top = float(np.max(full.energy[np.isfinite(full.energy)]))
+    levels = [top / 8, top / 4]
+    q = ";".join(ll(field, p[n]) for n in names)
+    status, fc = get(base, f"/reach?source={q}&budgets={levels[1]!r},{levels[0]!r}&to={str(to).lower()}")
+    assert status == 200, fc
+    assert fc["type"] == "FeatureCollection" and fc["properties"]["budgets_j"] == levels
+    ref = of.cost_surface(field, "medium", [p[n] for n in names], to=to, budget=levels[1]).isochrones(levels)
+    assert [f["properties"]["cells"] for f in fc["features"]] == [f["properties"]["cells"] for f in ref["features"]]
+    for lev, f in zip(levels, fc["features"]):  # the cells under each level of the whole surface
+        assert f["properties"]["cells"] == int((full.energy <= lev).sum()) > 0
+        assert f["geometry"]["type"] == "MultiPolygon" and f["geometry"]["coordinates"]
+    assert fc["features"][0]["properties"]["cells"] < fc["features"][1]["properties"]["cells"]
+
+
 @pytest.fixture(scope="module")
 def water(field):
     """A water cell of the demo (impassable), as LON,LAT."""
@@ -211,7 +233,12 @@ def water(field):
     ("/matrix?points={G}", 400, "points", "bad_parameter", "at least 2"),
     ("/tour?points={G};{W}", 422, "points[1]", "impassable", "impassable"),
     ("/tour?points={G};{F}&closed=maybe", 400, "closed", "bad_parameter", "true or false"),
-    ("/reach?budget=1e6", 501, None, "not_implemented", "not served yet"),
+    ("/reach?budgets=1e6", 400, "source", "bad_parameter", "source is required"),
+    ("/reach?source={G}", 400, "budgets", "bad_parameter", "budgets is required"),
+    ("/reach?source={G}&budgets=1e6,-2", 400, "budgets", "bad_parameter", "positive"),
+    ("/reach?source={G}&budgets=" + ",".join(["1"] * 9), 400, "budgets", "bad_parameter", "at most 8"),
+    ("/reach?source={W}&budgets=1e6", 422, "source[0]", "impassable", "impassable"),
+    ("/reach?source={G}&budgets=1e6&budget=1", 400, "budget", "bad_parameter", "unknown parameter"),
     ("/route/../../etc/passwd", 404, None, "not_found", "no such endpoint"),
     ("/route?start={G}&goal={F}&x=" + "9" * 5000, 414, None, "too_large", "at most 4096"),
 ])
@@ -428,6 +455,54 @@ def test_page_in_chromium_click_two_points_and_see_the_route_and_its_energy(serv
         shot = tmp_path / "serve-page.png"
         drv.save_screenshot(str(shot))
         assert shot.stat().st_size > 10_000
+        errors = [e for e in drv.get_log("browser") if e["level"] == "SEVERE"]
+        assert errors == [], errors
+    finally:
+        drv.quit()
+
+
+@pytest.mark.skipif(CHROMIUM is None or CHROMEDRIVER is None,
+                    reason="Debian's chromium and chromium-driver are not installed here (.ci/run installs them)")
+def test_page_in_chromium_reach_mode_draws_the_isochrones(server, field, tmp_path):
+    """In reach mode a click at demo point G draws the isochrones at the page's budgets:
+    the cells the page lists under each are the API's for the clicked point; a screenshot
+    is kept in the test's tmp_path."""
+    webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed (the serve-test extra)")
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    base, _, _ = server
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1200,800", "--no-first-run",
+              "--disable-background-networking", "--disable-extensions", f"--user-data-dir={tmp_path / 'profile'}"):
+        opts.add_argument(a)
+    drv = webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
+    try:
+        drv.get(base + "/")
+        WebDriverWait(drv, 120).until(lambda d: d.find_element(By.TAG_NAME, "body").get_attribute("data-ready"))
+        drv.find_element(By.CSS_SELECTOR, "input[name=mode][value=reach]").click()
+        assert drv.find_element(By.ID, "reach-controls").is_displayed()
+        budgets = drv.find_element(By.ID, "budgets")
+        budgets.clear()
+        budgets.send_keys("20,60")
+        p = of.datasets.demo_points(field)
+        lon, lat = to_lonlat(field, [p["G"][0]], [p["G"][1]])
+        x, y = drv.execute_script("var q = window.omplMap.latLngToContainerPoint([arguments[0], arguments[1]]);"
+                                  "return [q.x, q.y];", float(lat[0]), float(lon[0]))
+        m = drv.find_element(By.ID, "map")
+        ActionChains(drv).move_to_element_with_offset(m, x - m.rect["width"] / 2, y - m.rect["height"] / 2).click().perform()
+        WebDriverWait(drv, 300).until(lambda d: d.find_element(By.ID, "order").get_attribute("data-reach-cells"))
+        shown = json.loads(drv.find_element(By.ID, "order").get_attribute("data-reach-cells"))
+        (clicked,) = drv.execute_script("return window.omplState.points.map(function (p) {"
+                                        "return p.lng.toFixed(6) + ',' + p.lat.toFixed(6); });")
+        s, fc = get(base, f"/reach?source={clicked}&budgets=2e7,6e7")
+        assert s == 200 and shown == [f["properties"]["cells"] for f in fc["features"]]
+        assert 0 < shown[0] < shown[1]
+        assert drv.find_elements(By.CSS_SELECTOR, "path.leaflet-interactive")  # the polygons drawn
+        drv.save_screenshot(str(tmp_path / "serve-reach.png"))
         errors = [e for e in drv.get_log("browser") if e["level"] == "SEVERE"]
         assert errors == [], errors
     finally:
