@@ -17,7 +17,8 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     p = sub.add_parser("compile", help="compile the planning kernels for this machine now (once after an install "
                                        "or upgrade; otherwise the first command compiles them)")
     p.add_argument("--jobs", type=int, default=None,
-                   help="worker processes compiling at once (default: the usable cores, at most one per part of the warm-up: 4)")
+                   help="worker processes compiling at once (default: the usable cores, at most one per "
+                        "part of the warm-up)")
     p.set_defaults(func=run)
 
 
