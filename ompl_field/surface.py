@@ -31,6 +31,7 @@ from typing import Any, Optional, Sequence, Union
 
 import numpy as np
 
+from .compiling import compile_clock
 from .errors import FieldError
 from .isochrones import COST_NODATA, DIRECTION_NODATA, level_features, write_surface_outputs
 from .physics import Physics
@@ -57,7 +58,8 @@ class CostSurface:
     ``direction``: (rows, cols) float, the azimuth in degrees clockwise from north of the
     last move into the cell on its least-cost route (``to``: of the first move out of it,
     towards the sources), :data:`DIRECTION_NODATA` where there is none; ``sources``: the
-    source cells' centres (working CRS); ``status``: ``"exhausted"`` (every reachable cell),
+    source cells' centres (working CRS); ``seconds``: of sweeping (numba's compilation
+    on a first run left out); ``status``: ``"exhausted"`` (every reachable cell),
     ``"budget"`` (stopped at ``budget``) or ``"stopped"`` (``should_stop`` said so: the
     sources swept until then)."""
 
@@ -152,8 +154,10 @@ def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Seque
     vecs: list[np.ndarray] = []
     expansions, seconds, status = 0, 0.0, "exhausted"
     for i, cell in enumerate(cells):
-        sw = field_sweep(phys, cell, objective=objective, constraints=constraints, turning=turning, table=table,
-                         path_width=path_width, moves=moves, reverse=to, budget=stop, should_stop=should_stop)
+        with compile_clock() as compiling:  # a first run's compilation is not sweeping time
+            sw = field_sweep(phys, cell, objective=objective, constraints=constraints, turning=turning,
+                             table=table, path_width=path_width, moves=moves, reverse=to, budget=stop,
+                             should_stop=should_stop)
         if sw.status == "timeout":  # ``should_stop``: the sources swept so far
             status = "stopped"
             break
@@ -171,8 +175,9 @@ def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Seque
         del cost, arg
         vecs.append(_azimuths(sw))
         expansions += sw.expansions
-        seconds += sw.seconds
-        log.info("cost surface: source %d of %d, %d expansions, %.3f s", i + 1, len(cells), sw.expansions, sw.seconds)
+        swept = max(0.0, sw.seconds - compiling.seconds)
+        seconds += swept
+        log.info("cost surface: source %d of %d, %d expansions, %.3f s", i + 1, len(cells), sw.expansions, swept)
         if keep_routes:
             sweeps.append(sw)
         del sw  # (without keep_routes its state costs go now)
