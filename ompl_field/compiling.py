@@ -13,7 +13,7 @@ import threading
 from contextlib import contextmanager
 from typing import Any, Callable, Iterator
 
-__all__ = ["on_first_compile", "CompileClock", "compile_clock"]
+__all__ = ["on_first_compile", "CompileClock", "compile_clock", "compile_marker"]
 
 _first: dict[str, Any] = {}
 _lock = threading.Lock()
@@ -86,3 +86,37 @@ def compile_clock() -> Iterator[CompileClock]:
 
     with event.install_listener("numba:compile", _Listener()):
         yield clock
+
+
+@contextmanager
+def compile_marker(path: Any) -> Iterator[None]:
+    """While the block runs, the file ``path`` exists exactly while numba compiles (made
+    at a compilation's start, removed at its end; nested ones count once): a process
+    watching this one from outside can tell compiling from hanging."""
+    import os
+    from pathlib import Path
+
+    from numba.core import event
+
+    marker = Path(path)
+    depth = [0]
+    lock = threading.Lock()
+
+    class _Listener(event.Listener):
+        def on_start(self, ev: Any) -> None:
+            with lock:
+                depth[0] += 1
+                if depth[0] == 1:
+                    marker.touch()
+
+        def on_end(self, ev: Any) -> None:
+            with lock:
+                depth[0] -= 1
+                if depth[0] == 0:
+                    try:
+                        os.unlink(marker)
+                    except FileNotFoundError:
+                        pass
+
+    with event.install_listener("numba:compile", _Listener()):
+        yield

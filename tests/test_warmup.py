@@ -63,3 +63,27 @@ def test_ctrl_c_while_compiling_is_one_line_and_leaves_no_worker(tmp_path):
             break
         assert time.monotonic() < deadline, "a warm-up worker outlived the command"
         time.sleep(0.2)
+
+
+def test_the_compile_marker_exists_exactly_while_numba_compiles(tmp_path):
+    from numba import njit
+    from numba.core import event
+
+    from ompl_field.compiling import compile_marker
+
+    marker = tmp_path / "compiling"
+    seen = []
+
+    class Observer(event.Listener):  # installed first: told before the marker's listener
+        def on_start(self, ev):
+            pass
+
+        def on_end(self, ev):
+            seen.append(marker.exists())
+
+    with event.install_listener("numba:compile", Observer()):
+        with compile_marker(marker):
+            assert not marker.exists()
+            njit(lambda x: x + 1)(1)  # a function no cache holds: compiled here
+            assert not marker.exists()
+    assert seen and all(seen)

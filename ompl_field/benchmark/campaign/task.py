@@ -51,10 +51,13 @@ def run_task(spec: dict, out: Path, field: Any = None) -> None:
     ss = make_setup(field, spec["vehicle"], spec["start"], spec["goal"], objective=spec["objective"],
                     space=spec["space"])
     t1 = time.perf_counter()
+    from ...compiling import compile_marker
+
     (out / "planning").touch()
-    res = run_benchmark(ss, [spec["planner"]], time_limit=spec["time_limit"], runs=1, seed=int(spec["seed"]),
-                        log=out / "task.log", db=out / "task.db", name=spec["key"].replace(" ", "_"),
-                        convert_in_process=True)
+    with compile_marker(out / "compiling"):  # the watchdog does not count numba's first-run compiling
+        res = run_benchmark(ss, [spec["planner"]], time_limit=spec["time_limit"], runs=1, seed=int(spec["seed"]),
+                            log=out / "task.log", db=out / "task.db", name=spec["key"].replace(" ", "_"),
+                            convert_in_process=True)
     t2 = time.perf_counter()
     # run_benchmark may write the PRM proxy log beside the main one: the task has one planner, one log
     if res.logs and Path(res.logs[0]) != out / "task.log":

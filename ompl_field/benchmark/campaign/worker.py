@@ -9,7 +9,8 @@ already. That process seeds OMPL's generator before anything creates it
 :func:`ompl_field.benchmark.run_benchmark` (``runs=1``) into a temporary log and database
 (the wheel's ``ompl.tools.readBenchmarkLog``, in process) and writes its records. A
 crashed process, or one still running ``time_limit + timeout_margin`` seconds after
-planning began (or ``setup_timeout`` seconds before it began), is killed and the task is
+planning began (time numba spends compiling a kernel on a first run restarts that clock)
+or ``setup_timeout`` seconds before it began, is killed and the task is
 returned as failed with the reason; nothing of it reaches the next task. On Linux the
 server dies with its parent and the task's process with the server
 (``PR_SET_PDEATHSIG``): a killed Dask worker takes its runs in flight with it.
@@ -216,6 +217,8 @@ def _run_in_server(spec: dict, tmp: Path) -> tuple[Optional[int], str]:
                 continue  # killed: wait for the server to reap it
             if planning is None and (tmp / "planning").exists():
                 planning = now
+            if planning is not None and (tmp / "compiling").exists():
+                planning = now  # numba compiling a kernel on a first run: not planning, not hung
             if planning is not None and now - planning > spec["time_limit"] + spec["timeout_margin"]:
                 reason = (f"hung: still running {now - planning:.1f} s after planning began "
                           f"(time limit {spec['time_limit']:g} s + margin {spec['timeout_margin']:g} s); killed")
