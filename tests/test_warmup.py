@@ -11,7 +11,7 @@ import pytest
 from ompl_field import warmup
 from ompl_field.cli import main
 
-WARM = "from ompl_field.warmup import warm; print(warm('turning'))"
+WARM = "from ompl_field.warmup import warm; print(warm('sampler'))"  # the part that compiles least
 
 
 def _warm_in_fresh_process(cache_dir):
