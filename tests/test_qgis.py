@@ -112,6 +112,15 @@ def data(tmp_path_factory):
     (d / "targets.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": [
         {"type": "Feature", "properties": {"name": n}, "geometry": {"type": "Point", "coordinates": list(lonlat[n])}}
         for n in "ABCD"]}))
+    # a barrier line across the way from A to B (through its middle, square to it, 0.3 of
+    # its length either side) in lon/lat, and the same places as points (not a barrier)
+    (ax, ay), (bx, by) = pts["A"], pts["B"]
+    mx, my, dx, dy = (ax + bx) / 2, (ay + by) / 2, 0.3 * (by - ay), -0.3 * (bx - ax)
+    ends = [from_working(field, (mx - dx, my - dy), "EPSG:4326"), from_working(field, (mx + dx, my + dy), "EPSG:4326")]
+    (d / "barrier.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {}, "geometry": {"type": "LineString", "coordinates": [list(e) for e in ends]}}]}))
+    (d / "barrier-points.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {}, "geometry": {"type": "Point", "coordinates": list(e)}} for e in ends]}))
     # the same arrays on a geographic grid: 0.003 deg cells at 33 N (about 280 x 330 m)
     rows, cols = field.shape
     left, top, step = -98.5, 33.4, 0.003
@@ -181,6 +190,55 @@ def test_route_through_qgis_process_equals_the_cli(qgis, data, case, tmp_path):
     result = json.loads(done.stdout)["results"]
     ref = check_route_equals_cli(qgis, route_cases(data)[case], out)
     assert result["ENERGY_J"] == pytest.approx(ref["energy_j"], rel=1e-9, abs=0)
+
+
+@needs_qgis
+@pytest.mark.slow
+def test_route_with_a_barriers_layer_equals_the_cli_with_barriers(qgis, data, processing_records, tmp_path):
+    """A line across the way from A to B as the barriers layer: the route of ``plan
+    --barriers`` on the same GeoJSON file, and not the route without it."""
+    records, tmp = processing_records
+    dem, lc, a, b, crs = route_cases(data)["utm"]
+    out = tmp_path / "route.geojson"
+    barrier = data["dir"] / "barrier.geojson"
+    done = qgis_process(qgis, "energyroute", {"DEM": dem, "LANDCOVER": lc, "START": f"{a[0]!r},{a[1]!r} [{crs}]",
+                                              "GOAL": f"{b[0]!r},{b[1]!r} [{crs}]", "REFINE_TIME": REFINE_S,
+                                              "BARRIERS": barrier, "OUTPUT": out})
+    assert done.returncode == 0, done.stderr
+    ref = check_route_equals_cli(qgis, route_cases(data)["utm"], out, "--barriers", barrier)
+    free = records["route-utm"]["result"]["ENERGY_J"]
+    assert json.loads(done.stdout)["results"]["ENERGY_J"] == pytest.approx(ref["energy_j"], rel=1e-9, abs=0)
+    # the barrier only takes ways away: the lattice optimum is dearer than the free route's
+    free_props = features(tmp / "route-utm.geojson")[0]["properties"]
+    assert ref["lattice_energy_j"] > free_props["lattice_energy_j"] * (1 + 1e-6)
+    assert ref["energy_j"] != pytest.approx(free, rel=1e-6)
+
+
+@needs_qgis
+@pytest.mark.slow
+def test_cost_surface_with_a_barriers_layer_equals_the_cli(qgis, data, processing_records, tmp_path):
+    """The barrier line through processing.run's Cost surface: the cost raster of ``reach
+    --barriers``, unreachable (nodata) on every cell the line touches."""
+    import rasterio
+
+    import ompl_field as of
+    from ompl_field.barriers import barrier_mask, read_barriers
+
+    records, tmp = processing_records
+    assert "result" in records["surface-barriers"], records["surface-barriers"]
+    d = data["dir"]
+    a = data["utm"]["A"]
+    ref = cli(qgis, "reach", "--dem", d / "dem.tif", "--landcover", d / "lc.tif", "--source", f"{a[0]!r},{a[1]!r}",
+              "--crs", "EPSG:32616", "--barriers", d / "barrier.geojson", "--out", tmp_path / "s.tif")
+    assert records["surface-barriers"]["result"]["REACHED_CELLS"] == ref["cells_reached"] > 1
+    with rasterio.open(tmp / "surface-barriers.tif") as x, rasterio.open(tmp_path / "s.tif") as y:
+        ours = x.read(1)
+        assert x.crs == y.crs and x.transform == y.transform
+        np.testing.assert_array_equal(ours, y.read(1))
+    field = of.FieldModel.from_files(d / "dem.tif", d / "lc.tif")
+    touched = barrier_mask(field, read_barriers(d / "barrier.geojson"))
+    assert touched.sum() >= 3 and (ours[touched] == -1).all()
+    assert (ours[~touched & field.passable] >= 0).mean() > 0.5
 
 
 @needs_qgis
@@ -380,6 +438,10 @@ def processing_records(qgis, data, tmp_path_factory):
                  "params": dict(tour, LEGS="TEMPORARY_OUTPUT", STOPS="TEMPORARY_OUTPUT")})
     jobs.append({"id": "styled-route", "alg": "omplfield:energyroute", "load": True,
                  "params": dict(jobs[0]["params"], OUTPUT="TEMPORARY_OUTPUT")})
+    a = data["utm"]["A"]
+    jobs.append({"id": "surface-barriers", "alg": "omplfield:costsurface",
+                 "params": {"DEM": d / "dem.tif", "LANDCOVER": d / "lc.tif", "SOURCE": f"{a[0]!r},{a[1]!r} [EPSG:32616]",
+                            "BARRIERS": d / "barrier.geojson", "OUTPUT": tmp / "surface-barriers.tif"}})
     bad = bad_input_jobs(data, tmp)
     jobs += [dict(job, id=key) for key, (job, _) in bad.items()]
     records = processing_run(qgis, jobs, tmp)
@@ -493,6 +555,12 @@ def bad_input_jobs(data, tmp):
     twice.write_text(json.dumps({"type": "FeatureCollection", "features": [
         {"type": "Feature", "properties": {"name": "X"}, "geometry": {"type": "Point", "coordinates": [-98.3, y]}}
         for y in (33.2, 33.3)]}))
+    import ompl_field as of
+
+    bounds = ", ".join(f"{v:.1f}" for v in of.FieldModel.from_files(d / "dem.tif", d / "lc.tif").bounds)
+    twice_line = tmp / "twice-line.geojson"  # a line far from the raster (near the equator)
+    twice_line.write_text(json.dumps({"type": "Feature", "properties": {}, "geometry": {
+        "type": "LineString", "coordinates": [[-98.3, 1.0], [-98.2, 1.1]]}}))
     route = {"DEM": d / "dem.tif", "LANDCOVER": d / "lc.tif", "OUTPUT": tmp / "bad-route.geojson"}
     tour = {"DEM": d / "dem.tif", "LANDCOVER": d / "lc.tif", "LEGS": tmp / "bad-legs.geojson",
             "STOPS": tmp / "bad-stops.geojson"}
@@ -505,6 +573,14 @@ def bad_input_jobs(data, tmp):
                       "targets layer: two targets are named 'X' (name)"),
         "bad-start": ({"alg": "omplfield:tour", "params": dict(tour, TARGETS=d / "targets.geojson", START="Z")},
                       "start 'Z' is not a target (targets: A, B, C, D)"),
+        "bad-barriers-points": ({"alg": "omplfield:energyroute",
+                                 "params": dict(route, ENDS=three, BARRIERS=d / "barrier-points.geojson")},
+                                "barriers layer 'barrier-points': feature 0 is a Point; a barrier must be a line or "
+                                "a polygon"),
+        "bad-barriers-outside": ({"alg": "omplfield:tour",
+                                  "params": dict(tour, TARGETS=d / "targets.geojson", BARRIERS=twice_line)},
+                                 f"barriers layer 'twice-line': feature 0 (LineString) lies outside the raster "
+                                 f"(bounds {bounds} in the working CRS)"),
     }
 
 

@@ -19,8 +19,9 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator, Optional
 
-from qgis.core import (QgsCoordinateReferenceSystem, QgsFeature, QgsFeatureSink, QgsField, QgsFields,
-                       QgsGeometry, QgsPointXY, QgsProcessingException, QgsProcessingFeedback, QgsRasterLayer)
+from qgis.core import (QgsCoordinateReferenceSystem, QgsCoordinateTransform, QgsFeature, QgsFeatureSink, QgsField,
+                       QgsFields, QgsGeometry, QgsPointXY, QgsProcessingContext, QgsProcessingException,
+                       QgsProcessingFeedback, QgsRasterLayer, QgsWkbTypes)
 from qgis.PyQt.QtCore import QVariant
 
 #: The friction tables the library names (a .json/.toml file is the other choice).
@@ -72,6 +73,45 @@ def load_field(dem: Optional[QgsRasterLayer], landcover: Optional[QgsRasterLayer
     table: str = friction_file.strip() or friction
     return of.FieldModel.from_files(raster_file(dem, "DEM"), raster_file(landcover, "Landcover"), friction=table,
                                     cell_size=cell_size if cell_size > 0 else None)
+
+
+def barrier_geometries(source: Any, context: QgsProcessingContext) -> list[dict]:
+    """The features of a line or polygon layer as GeoJSON geometry dicts in lon/lat
+    (EPSG:4326, transformed by QGIS from the layer's CRS), as ``ompl_field.barriers``
+    takes them (``where`` names the feature); one line for a feature that is not a line or
+    a polygon, for an empty layer and for a layer without a CRS."""
+    name = source.sourceName()
+    crs = source.sourceCrs()
+    if not crs.isValid():
+        raise QgsProcessingException(f"barriers layer {name!r} has no CRS: give it one (barriers may be in any CRS)")
+    to_lonlat = QgsCoordinateTransform(crs, QgsCoordinateReferenceSystem("EPSG:4326"), context.transformContext())
+    out: list[dict] = []
+    for f in source.getFeatures():
+        g = QgsGeometry(f.geometry())
+        if g.isNull() or g.isEmpty():
+            raise QgsProcessingException(f"barriers layer {name!r}: feature {f.id()} has no geometry")
+        kind = QgsWkbTypes.geometryType(g.wkbType())
+        if kind not in (QgsWkbTypes.LineGeometry, QgsWkbTypes.PolygonGeometry):
+            raise QgsProcessingException(
+                f"barriers layer {name!r}: feature {f.id()} is a {QgsWkbTypes.displayString(g.wkbType())}; a "
+                f"barrier must be a line or a polygon")
+        if not to_lonlat.isShortCircuited():
+            g.transform(to_lonlat)
+
+        def xy(points: Any) -> list[list[float]]:
+            return [[p.x(), p.y()] for p in points]
+
+        if kind == QgsWkbTypes.LineGeometry:
+            geom = ({"type": "MultiLineString", "coordinates": [xy(line) for line in g.asMultiPolyline()]}
+                    if g.isMultipart() else {"type": "LineString", "coordinates": xy(g.asPolyline())})
+        else:
+            geom = ({"type": "MultiPolygon", "coordinates": [[xy(r) for r in poly] for poly in g.asMultiPolygon()]}
+                    if g.isMultipart() else {"type": "Polygon", "coordinates": [xy(r) for r in g.asPolygon()]})
+        geom["where"] = f"feature {f.id()}"
+        out.append(geom)
+    if not out:
+        raise QgsProcessingException(f"barriers layer {name!r} has no features")
+    return out
 
 
 def crs_text(crs: QgsCoordinateReferenceSystem) -> Optional[str]:

@@ -19,7 +19,7 @@ MOVES = ("8", "16", "32")
 
 
 def field_parameters(alg: QgsProcessingAlgorithm) -> None:
-    """The DEM, landcover, friction, cell size and vehicle parameters (both algorithms')."""
+    """The DEM, landcover, friction, cell size, vehicle and barriers parameters (every algorithm's)."""
     def add(p: Any, help_text: str) -> None:
         p.setHelp(help_text)
         alg.addParameter(p)
@@ -44,6 +44,11 @@ def field_parameters(alg: QgsProcessingAlgorithm) -> None:
     add(QgsProcessingParameterFile("VEHICLE_FILE", "Vehicle profile (.json/.toml, instead of the above)",
                                    optional=True, fileFilter="Vehicle profiles (*.json *.toml)"),
         "A vehicle profile file (see the README's 'Vehicle profiles').")
+    add(QgsProcessingParameterFeatureSource("BARRIERS", "Barriers (lines and polygons)", optional=True,
+                                            types=[QgsProcessing.TypeVectorLine, QgsProcessing.TypeVectorPolygon]),
+        "A line or polygon layer, in any CRS: every cell a line or a polygon (its inside and outline) touches is "
+        "impassable, as ompl-field's --barriers burns a GeoJSON file in (fences, walls, rivers, closed areas). "
+        "A geometry outside the raster is refused.")
 
 
 def refine_parameters(alg: QgsProcessingAlgorithm, what: str) -> None:
@@ -59,7 +64,8 @@ def refine_parameters(alg: QgsProcessingAlgorithm, what: str) -> None:
 
 
 def read_field(alg: QgsProcessingAlgorithm, parameters: dict, context: QgsProcessingContext) -> tuple[Any, Any]:
-    """The field of the DEM/landcover parameters and the vehicle (a Vehicle)."""
+    """The field of the DEM/landcover parameters, with the barriers layer's lines and
+    polygons burnt in as ``--barriers`` burns them, and the vehicle (a Vehicle)."""
     of = common.library()
     veh_file = alg.parameterAsFile(parameters, "VEHICLE_FILE", context)
     names = common.choices("vehicles")
@@ -69,6 +75,12 @@ def read_field(alg: QgsProcessingAlgorithm, parameters: dict, context: QgsProces
                               common.FRICTIONS[alg.parameterAsEnum(parameters, "FRICTION", context)],
                               alg.parameterAsFile(parameters, "FRICTION_FILE", context),
                               alg.parameterAsDouble(parameters, "CELL_SIZE", context))
+    barriers = alg.parameterAsSource(parameters, "BARRIERS", context)
+    if barriers is not None:
+        from ompl_field.barriers import GEOJSON_CRS, with_barriers
+
+        field = with_barriers(field, common.barrier_geometries(barriers, context), GEOJSON_CRS,
+                              f"barriers layer {barriers.sourceName()!r}")
     return field, veh
 
 
