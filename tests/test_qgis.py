@@ -542,6 +542,9 @@ def test_bad_inputs_are_one_line(qgis, data, tmp_path):
     # a landcover raster that does not overlap the DEM (the lon/lat one lies elsewhere)
     line = one_error_line(qgis_process(qgis, "energyroute", dict(base, LANDCOVER=d / "lc-lonlat.tif")))
     assert "lc-lonlat.tif" in line, line
+    # a points layer as barriers
+    line = one_error_line(qgis_process(qgis, "energyroute", dict(base, BARRIERS=d / "barrier-points.geojson")))
+    assert line == "barriers layer 'barrier-points': feature 0 is a Point; a barrier must be a line or a polygon", line
     assert not (tmp_path / "r.geojson").exists()
 
 

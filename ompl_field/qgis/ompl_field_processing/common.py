@@ -101,6 +101,7 @@ def barrier_geometries(source: Any, context: QgsProcessingContext) -> list[dict]
         def xy(points: Any) -> list[list[float]]:
             return [[p.x(), p.y()] for p in points]
 
+        geom: dict[str, Any]
         if kind == QgsWkbTypes.LineGeometry:
             geom = ({"type": "MultiLineString", "coordinates": [xy(line) for line in g.asMultiPolyline()]}
                     if g.isMultipart() else {"type": "LineString", "coordinates": xy(g.asPolyline())})
