@@ -84,6 +84,10 @@ def barrier_geometries(source: Any, context: QgsProcessingContext) -> list[dict]
     crs = source.sourceCrs()
     if not crs.isValid():
         raise QgsProcessingException(f"barriers layer {name!r} has no CRS: give it one (barriers may be in any CRS)")
+
+    def xy(points: Any) -> list[list[float]]:
+        return [[p.x(), p.y()] for p in points]
+
     to_lonlat = QgsCoordinateTransform(crs, QgsCoordinateReferenceSystem("EPSG:4326"), context.transformContext())
     out: list[dict] = []
     for f in source.getFeatures():
@@ -97,10 +101,6 @@ def barrier_geometries(source: Any, context: QgsProcessingContext) -> list[dict]
                 f"barrier must be a line or a polygon")
         if not to_lonlat.isShortCircuited():
             g.transform(to_lonlat)
-
-        def xy(points: Any) -> list[list[float]]:
-            return [[p.x(), p.y()] for p in points]
-
         geom: dict[str, Any]
         if kind == QgsWkbTypes.LineGeometry:
             geom = ({"type": "MultiLineString", "coordinates": [xy(line) for line in g.asMultiPolyline()]}
