@@ -29,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
         check_positive(args.jobs, "--jobs", "processes")
     t0 = time.perf_counter()
     print(f"ompl-field compile: compiling the planning kernels for this machine ({', '.join(PARTS)}), "
-          f"about a minute on 2 cores...", file=sys.stderr, flush=True)
+          f"one to two minutes on 2 cores...", file=sys.stderr, flush=True)
 
     def done(part: str, seconds: float) -> None:
         what = f"{seconds:.1f} s of compilation" if seconds > 0 else "all cached"
