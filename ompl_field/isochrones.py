@@ -5,15 +5,12 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Optional, Sequence, Union
+from typing import Any, Optional, Protocol, Sequence, Union
 
 import numpy as np
 
 from .outputs import atomic_write, output_set
 from .terrain import FieldModel
-
-if TYPE_CHECKING:
-    from .surface import CostSurface
 
 __all__ = ["level_features", "write_surface_outputs", "COST_NODATA", "DIRECTION_NODATA"]
 
@@ -21,6 +18,19 @@ __all__ = ["level_features", "write_surface_outputs", "COST_NODATA", "DIRECTION_
 COST_NODATA = -1.0
 #: The direction raster's value where a cell has no route (unreachable, or a source).
 DIRECTION_NODATA = -1.0
+
+
+class CostSurface(Protocol):
+    """What the outputs read of an :class:`ompl_field.surface.CostSurface` (defined there,
+    above this module)."""
+
+    field: FieldModel
+    physics: Any
+    sources: list
+    to: bool
+    objective: str
+    energy: np.ndarray
+    direction: np.ndarray
 
 
 def _ring_area(ring: list) -> float:
