@@ -159,3 +159,16 @@ def test_benchmark_points_avoid_small_islands(tmp_path):
     (ax, ay), _ = pick_points(tmp_path / "dem.tif", tmp_path / "lc.tif", load_friction("paper"))
     col, row = int((ax - 500000.0) // 10), int((4000400.0 - ay) // 10)
     assert lc[row, col] == 2 and not (row < 8 and col < 8), (row, col)
+
+
+def test_benchmark_overhead_reports_every_phase_of_its_runs():
+    """``examples/benchmark_overhead.py``: every run's logged time and every phase, none
+    negative (the figures themselves are not asserted)."""
+    p = subprocess.run([sys.executable, str(EX / "benchmark_overhead.py"), "--problems", "A-B", "--runs", "1",
+                        "--time", "0.1", "--planners", "RRTstar"], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    out = json.loads([ln for ln in p.stdout.splitlines() if ln.startswith("{")][-1])
+    assert out["runs"] == 1 and len(out["logged_times_s"]) == 1 and len(out["cpp_reference_times_s"]) == 4
+    phases = ("imports", "first_kernel_load", "setup_properties", "run_checks", "scoring", "log_and_db")
+    assert all(out[k] >= 0 for k in phases)
+    assert min(out["logged_times_s"] + out["cpp_reference_times_s"]) > 0
