@@ -51,6 +51,17 @@ def choices(kind: str) -> list[str]:
         return ["medium", "large"] if kind == "vehicles" else ["energy"]
 
 
+def parameter_adder(alg: Any) -> Callable[[Any, str], None]:
+    """``add(parameter, help_text)``: adds the parameter to algorithm ``alg`` with its help
+    text (every parameter of the provider has one)."""
+
+    def add(p: Any, help_text: str) -> None:
+        p.setHelp(help_text)
+        alg.addParameter(p)
+
+    return add
+
+
 def raster_file(layer: Optional[QgsRasterLayer], what: str) -> Path:
     """The file behind a raster layer; one line when the layer is not a raster file GDAL reads."""
     if layer is None:

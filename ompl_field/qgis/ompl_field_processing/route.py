@@ -20,9 +20,7 @@ MOVES = ("8", "16", "32")
 
 def field_parameters(alg: QgsProcessingAlgorithm) -> None:
     """The DEM, landcover, friction, cell size, vehicle and barriers parameters (every algorithm's)."""
-    def add(p: Any, help_text: str) -> None:
-        p.setHelp(help_text)
-        alg.addParameter(p)
+    add = common.parameter_adder(alg)
 
     add(QgsProcessingParameterRasterLayer("DEM", "DEM"),
         "Elevation raster (a GeoTIFF or another GDAL file, any CRS; a geographic DEM is planned on in its UTM "
@@ -113,9 +111,7 @@ class EnergyRouteAlgorithm(QgsProcessingAlgorithm):
     def initAlgorithm(self, config: Optional[dict] = None) -> None:  # noqa: N802
         field_parameters(self)
 
-        def add(p: Any, help_text: str) -> None:
-            p.setHelp(help_text)
-            self.addParameter(p)
+        add = common.parameter_adder(self)
 
         add(QgsProcessingParameterPoint("START", "Start", optional=True),
             "The start point, in any CRS (without one: the DEM file's CRS). Snaps to its cell's centre.")

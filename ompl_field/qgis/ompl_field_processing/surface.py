@@ -47,9 +47,7 @@ class CostSurfaceAlgorithm(QgsProcessingAlgorithm):
     def initAlgorithm(self, config: Optional[dict] = None) -> None:  # noqa: N802
         field_parameters(self)
 
-        def add(p: Any, help_text: str) -> None:
-            p.setHelp(help_text)
-            self.addParameter(p)
+        add = common.parameter_adder(self)
 
         add(QgsProcessingParameterPoint("SOURCE", "Source", optional=True),
             "The source point, in any CRS (without one: the DEM file's CRS). Snaps to its cell's centre.")

@@ -74,9 +74,7 @@ class TourAlgorithm(QgsProcessingAlgorithm):
     def initAlgorithm(self, config: Optional[dict] = None) -> None:  # noqa: N802
         field_parameters(self)
 
-        def add(p: Any, help_text: str) -> None:
-            p.setHelp(help_text)
-            self.addParameter(p)
+        add = common.parameter_adder(self)
 
         add(QgsProcessingParameterFeatureSource("TARGETS", "Targets", types=[QgsProcessing.TypeVectorPoint]),
             "A layer of single points, in any CRS: the targets to visit (at least two).")
