@@ -159,6 +159,19 @@ def heading_graph(phys, table, start):
     return G
 
 
+def seeded_field(seed, n, cell):
+    """A seeded n x n random-walk terrain of ``cell`` m cells with water spots and a wall
+    across its middle row to turn around (the turning tests' fields)."""
+    import ompl_field as of
+
+    rng = np.random.default_rng(seed)
+    z = np.cumsum(rng.normal(0, 0.04 * cell, (n, n)), axis=0) + np.cumsum(rng.normal(0, 0.04 * cell, (n, n)), axis=1)
+    lc = rng.choice([1, 2, 3, 4, 5], size=(n, n))
+    lc[rng.random((n, n)) < 0.12] = 6
+    lc[n // 2, 2:n - 2] = 6  # a wall to turn around
+    return of.FieldModel.from_arrays(z, lc, cell)
+
+
 def _fillet_need(r, phi1_deg, phi2_deg):
     import math
 

@@ -16,18 +16,9 @@ from ompl_field.physics import Physics
 from ompl_field.search import field_search
 from ompl_field.turning import tightest_turn_m, uses_primitives
 
-from conftest import counter_graph
+from conftest import counter_graph, seeded_field as _seeded_field
 
 VEHICLES = list(of.VEHICLES)
-
-
-def _seeded_field(seed, n, cell):
-    rng = np.random.default_rng(seed)
-    z = np.cumsum(rng.normal(0, 0.04 * cell, (n, n)), axis=0) + np.cumsum(rng.normal(0, 0.04 * cell, (n, n)), axis=1)
-    lc = rng.choice([1, 2, 3, 4, 5], size=(n, n))
-    lc[rng.random((n, n)) < 0.12] = 6
-    lc[n // 2, 2:n - 2] = 6  # a wall to turn around
-    return of.FieldModel.from_arrays(z, lc, cell)
 
 
 # (vehicle, cell): where the counters bind (every preset at 6 m, the large class at 30 m)

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 import ompl_field as of
+
+from conftest import seeded_field as _seeded_field
 from ompl_field import lattice as L
 from ompl_field.lattice import DC, DR
 from ompl_field.physics import Physics
@@ -219,15 +221,6 @@ def primitive_graph(phys, start, runs):
                     if np.isfinite(w):
                         G.add_edge((r, c, h), (r + n * DR[h2], c + n * DC[h2], h2), weight=w)
     return G
-
-
-def _seeded_field(seed, n, cell):
-    rng = np.random.default_rng(seed)
-    z = np.cumsum(rng.normal(0, 0.04 * cell, (n, n)), axis=0) + np.cumsum(rng.normal(0, 0.04 * cell, (n, n)), axis=1)
-    lc = rng.choice([1, 2, 3, 4, 5], size=(n, n))
-    lc[rng.random((n, n)) < 0.12] = 6
-    lc[n // 2, 2:n - 2] = 6  # a wall to turn around
-    return of.FieldModel.from_arrays(z, lc, cell)
 
 
 # (at 6 m, where the ring rule runs with run counters: tests/test_run_counters.py)
