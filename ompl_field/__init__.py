@@ -58,7 +58,7 @@ _LAZY = {
     "datasets": "", "progress": "",
     "OBJECTIVES": ".physics", "Physics": ".physics",
     "EnergyAStar": ".planner", "PAPER_BASELINES": ".planner", "PlannerSettings": ".planner",
-    "FieldProblem": ".problem", "make_setup": ".problem", "problem_of": ".problem",
+    "FieldProblem": ".problem", "make_setup": ".problem", "problem_of": ".problem", "release_setup": ".problem",
     "Route": ".route",
     "FieldModel": ".terrain",
     "LegMatrix": ".tours", "Tour": ".tours", "leg_matrix": ".tours", "plan_tour": ".tours",
@@ -70,7 +70,7 @@ _LAZY = {
 
 __all__ = [
     "FieldModel", "Vehicle", "vehicle", "VEHICLES", "Physics", "OBJECTIVES", "make_setup", "FieldProblem",
-    "problem_of", "EnergyAStar", "PlannerSettings", "PAPER_BASELINES", "Route", "datasets", "progress",
+    "problem_of", "release_setup", "EnergyAStar", "PlannerSettings", "PAPER_BASELINES", "Route", "datasets", "progress",
     "FieldError", "RasterError", "FrictionError", "OutOfBoundsError", "ImpassablePointError", "VehicleError",
     "NoRouteError", "TourError", "plan_tour", "Tour", "leg_matrix", "LegMatrix", "__version__",
     "BarrierError", "read_barriers", "with_barriers", "burn_barriers", "CostSurface", "cost_surface",
@@ -109,7 +109,7 @@ if TYPE_CHECKING:  # what the lazy names are, for type checkers and IDEs
     from . import datasets, progress
     from .physics import OBJECTIVES, Physics
     from .planner import PAPER_BASELINES, EnergyAStar, PlannerSettings
-    from .problem import FieldProblem, make_setup, problem_of
+    from .problem import FieldProblem, make_setup, problem_of, release_setup
     from .route import Route
     from .terrain import FieldModel
     from .tours import LegMatrix, Tour, leg_matrix, plan_tour

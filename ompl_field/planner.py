@@ -32,7 +32,7 @@ from .lattice import lattice_yaw, move_set, wrap_yaw
 from .params import ParamSet
 from .planner_settings import COSTS, PAPER_BASELINES, SEARCHES, PlannerSettings, as_settings, declare_params
 from .turning import BEND_RUN_FACTOR
-from .problem import problem_of
+from .problem import problem_of, release_setup
 from .move_sets import PAPER_MOVES
 from .search import SearchResult, field_search
 
@@ -360,10 +360,7 @@ def plan_configs(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequenc
     and given as ``Route.extra["compile_seconds"]``);
     raises NoRouteError when a configuration finds no route, TimeoutError when it runs
     out of time."""
-    from .compiling import compile_clock
-    from .errors import NoRouteError
     from .problem import make_setup
-    from .route import Route
 
     out = []
     for item in configs:
@@ -374,27 +371,39 @@ def plan_configs(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequenc
         else:
             name, cfg = item[0], as_settings(item[1])
         ss = make_setup(field, vehicle, start, goal, objective=cfg.objective or "energy")
-        planner = EnergyAStar(ss.getSpaceInformation(), cfg, name=name)
-        ss.setPlanner(planner)
-        t0 = time.perf_counter()
-        with compile_clock() as compiling:  # a first run's compilation is not planning time
-            # OMPL's timed condition overflows on inf (it stops at once): no limit is no condition
-            status = ss.solve(time_limit if math.isfinite(time_limit) else ob.plannerNonTerminatingCondition())
-        dt = time.perf_counter() - t0 - compiling.seconds
-        if not ss.haveExactSolutionPath():
-            if planner.last_result is not None and planner.last_result.status == "timeout":
-                raise TimeoutError(f"{name}: no route within the time limit of {time_limit:g} s")
-            raise NoRouteError(planner.last_message or f"{name}: {status}")
-        r = Route.from_setup(ss)
-        r.planner = name
-        if planner.lattice_path is not None:
-            # both in joules by the full energy model, whatever the objective: the search's
-            # route (optimal over the move set) and the route handed to OMPL (refined or not)
-            r.extra["lattice_energy_j"] = ss.field_problem.physics.cost(*planner.lattice_path, "energy")
-            r.extra["refined_energy_j"] = r.energy_j
-            r.extra["refined"] = planner.last_refine is not None and planner.refined_cost != planner.lattice_cost
-        r.extra["seconds"] = dt
-        r.extra["compile_seconds"] = compiling.seconds
-        r.extra["expansions"] = planner.last_result.expansions if planner.last_result is not None else 0
-        out.append((name, r, dt))
+        try:
+            out.append(_solve_config(ss, name, cfg, time_limit))
+        finally:  # the setup is this call's own: unlinked, it is freed with the call
+            release_setup(ss)
     return out
+
+
+def _solve_config(ss: og.SimpleSetup, name: str, cfg: PlannerSettings, time_limit: float) -> tuple[str, Route, float]:
+    """One configuration of :func:`plan_configs` on its setup ``ss``."""
+    from .compiling import compile_clock
+    from .errors import NoRouteError
+    from .route import Route
+
+    planner = EnergyAStar(ss.getSpaceInformation(), cfg, name=name)
+    ss.setPlanner(planner)
+    t0 = time.perf_counter()
+    with compile_clock() as compiling:  # a first run's compilation is not planning time
+        # OMPL's timed condition overflows on inf (it stops at once): no limit is no condition
+        status = ss.solve(time_limit if math.isfinite(time_limit) else ob.plannerNonTerminatingCondition())
+    dt = time.perf_counter() - t0 - compiling.seconds
+    if not ss.haveExactSolutionPath():
+        if planner.last_result is not None and planner.last_result.status == "timeout":
+            raise TimeoutError(f"{name}: no route within the time limit of {time_limit:g} s")
+        raise NoRouteError(planner.last_message or f"{name}: {status}")
+    r = Route.from_setup(ss)
+    r.planner = name
+    if planner.lattice_path is not None:
+        # both in joules by the full energy model, whatever the objective: the search's
+        # route (optimal over the move set) and the route handed to OMPL (refined or not)
+        r.extra["lattice_energy_j"] = ss.field_problem.physics.cost(*planner.lattice_path, "energy")
+        r.extra["refined_energy_j"] = r.energy_j
+        r.extra["refined"] = planner.last_refine is not None and planner.refined_cost != planner.lattice_cost
+    r.extra["seconds"] = dt
+    r.extra["compile_seconds"] = compiling.seconds
+    r.extra["expansions"] = planner.last_result.expansions if planner.last_result is not None else 0
+    return name, r, dt

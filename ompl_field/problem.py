@@ -27,7 +27,7 @@ from .terrain import FieldModel
 from .validators import FieldMotionValidator, FieldStateValidityChecker
 from .vehicles import Vehicle, vehicle as get_vehicle
 
-__all__ = ["make_setup", "check_point", "place_point", "FieldProblem", "problem_of", "SPACES", "OBJECTIVE_CLASSES", "lattice_yaw", "wrap_yaw"]
+__all__ = ["make_setup", "release_setup", "check_point", "place_point", "FieldProblem", "problem_of", "SPACES", "OBJECTIVE_CLASSES", "lattice_yaw", "wrap_yaw"]
 
 SPACES = ("lattice", "dubins")
 # OBJECTIVE_CLASSES (from ompl_field.objectives): the OMPL objective class of each objective
@@ -68,6 +68,49 @@ def problem_of(si: ob.SpaceInformation) -> FieldProblem:
     if prob is None:
         raise FieldError("this SpaceInformation was not built by ompl_field.make_setup")
     return prob
+
+
+def release_setup(ss: og.SimpleSetup) -> None:
+    """Free ``ss`` (made by :func:`make_setup`) and its Python-side objects once the caller
+    is done with it: it may not plan again afterwards. The SpaceInformation's C++ side
+    holds its motion validator's Python object, which holds the SpaceInformation back: a
+    loop through the bindings that Python's cycle collector cannot see. So the validators
+    are replaced by stand-ins built on a SpaceInformation of their own (one for the
+    process), and the record is unlinked. Without this every setup a long-running process makes (a
+    route service, a QGIS session) stays in memory with its validators."""
+    global _RELEASED
+    if _RELEASED is None:
+        space = ob.SE2StateSpace()
+        bounds = ob.RealVectorBounds(2)
+        bounds.setLow(0.0)
+        bounds.setHigh(1.0)
+        space.setBounds(bounds)
+        holder = ob.SpaceInformation(space)
+        _RELEASED = (holder, _NothingValid(holder), _NoMotion(holder))
+    si = ss.getSpaceInformation()
+    ss.setStateValidityChecker(_RELEASED[1])
+    si.setMotionValidator(_RELEASED[2])
+    for owner in (ss, si):
+        if getattr(owner, "field_problem", None) is not None:
+            del owner.field_problem
+
+
+class _NothingValid(ob.StateValidityChecker):
+    """The validity checker of a released setup: no state is valid."""
+
+    def isValid(self, state: Any) -> bool:
+        return False
+
+
+class _NoMotion(ob.MotionValidator):
+    """The motion validator of a released setup: no motion is valid."""
+
+    def checkMotion(self, *args: Any) -> bool:
+        return False
+
+
+#: the stand-ins :func:`release_setup` hands a released setup, made on first use
+_RELEASED: Optional[tuple[ob.SpaceInformation, _NothingValid, _NoMotion]] = None
 
 
 def check_point(field: FieldModel, xy: Sequence[float], what: str, crs: Any = None,

@@ -312,3 +312,90 @@ def test_quirk_benchmark_post_run_properties_are_a_copy_and_bitstar_renames(tmp_
     text = log.read_text()
     assert "field_mark" not in text
     assert "geometric_kBITstar" in text
+
+
+def _alive(*types):
+    """How many objects of ``types`` the cycle collector still finds, after a collection."""
+    import gc
+
+    gc.collect()
+    return sum(1 for o in gc.get_objects() if isinstance(o, types))
+
+
+def test_quirk_a_python_validator_that_holds_its_space_information_is_never_collected():
+    """The SpaceInformation's C++ side holds a reference to a Python-derived motion
+    validator it was given; a validator that holds the SpaceInformation back (as
+    FieldMotionValidator does, ``si_``) closes a loop through the bindings that the cycle
+    collector cannot see, so the dropped setup stays in memory: what release_setup breaks.
+    A validity checker that holds nothing of it is freed with its setup."""
+
+    class Checker(ob.StateValidityChecker):
+        def isValid(self, state):
+            return True
+
+    class Validator(ob.MotionValidator):
+        def __init__(self, si):
+            super().__init__(si)
+            self.si_ = si
+
+        def checkMotion(self, *args):
+            return True
+
+    def one(hold):
+        space = ob.SE2StateSpace()
+        bounds = ob.RealVectorBounds(2)
+        bounds.setLow(0.0)
+        bounds.setHigh(1.0)
+        space.setBounds(bounds)
+        ss = og.SimpleSetup(space)
+        si = ss.getSpaceInformation()
+        ss.setStateValidityChecker(Checker(si))
+        if hold:
+            si.setMotionValidator(Validator(si))
+        return ss
+
+    before = _alive(Checker, Validator)
+    for _ in range(3):
+        one(hold=False)
+    assert _alive(Checker, Validator) == before
+    for _ in range(3):
+        one(hold=True)
+    assert _alive(Checker, Validator) == before + 6
+    ss = one(hold=True)
+    of.release_setup(ss)
+    del ss
+    assert _alive(Checker, Validator) == before + 6
+
+
+def test_plan_configs_and_a_released_setup_leave_nothing_behind():
+    """Every setup plan_configs makes is freed with the call (a route service plans
+    thousands): no FieldProblem, validator, objective or SpaceInformation outlives it;
+    the routes it returns still give their figures. A setup of make_setup freed by
+    release_setup goes too, and no longer finds any state valid."""
+    from ompl_field.objectives import FieldObjective
+    from ompl_field.problem import FieldProblem
+    from ompl_field.validators import FieldMotionValidator, FieldStateValidityChecker
+
+    from ompl_field.planner import plan_configs
+
+    kinds = (FieldProblem, FieldStateValidityChecker, FieldMotionValidator, FieldObjective, ob.SpaceInformation)
+    field = of.datasets.synthetic_field(24, 24, cell_size=30.0, seed=7, relief_m=60.0)
+    a, b = _endpoints(field)
+    plan_configs(field, "medium", a, b, ["energy-astar"])  # what stays for the process (stand-ins, caches)
+    before = _alive(*kinds)
+    routes = [plan_configs(field, "medium", a, b, ["energy-astar", "paper-astar"])[0][1] for _ in range(3)]
+    assert _alive(*kinds) == before
+    assert all(r.stats()["energy_j"] == pytest.approx(routes[0].energy_j, rel=1e-12) for r in routes)
+    ss = of.make_setup(field, "medium", a, b)
+    si = ss.getSpaceInformation()
+    st = si.allocState()
+    st.setX(a[0])
+    st.setY(a[1])
+    st.setYaw(0.0)
+    assert si.isValid(st) == of.problem_of(si).physics.state_ok(a[0], a[1], 0.0)
+    of.release_setup(ss)
+    assert not si.isValid(st)
+    with pytest.raises(of.FieldError):
+        of.problem_of(si)
+    del ss, si, st
+    assert _alive(*kinds) == before

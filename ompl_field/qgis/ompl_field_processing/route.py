@@ -198,24 +198,27 @@ class EnergyRouteAlgorithm(QgsProcessingAlgorithm):
             if refine:
                 cfg = cfg.replace(refine=True, refine_time=refine_time)
             ss = of.make_setup(field, veh, a, b, objective=objective)
-            planner = of.EnergyAStar(ss.getSpaceInformation(), cfg, name="energy-astar")
-            ss.setPlanner(planner)
-            if stopped():
-                raise common.Cancelled()
-            feedback.setProgressText("planning")
-            from ompl_field.compiling import compile_clock
+            try:
+                planner = of.EnergyAStar(ss.getSpaceInformation(), cfg, name="energy-astar")
+                ss.setPlanner(planner)
+                if stopped():
+                    raise common.Cancelled()
+                feedback.setProgressText("planning")
+                from ompl_field.compiling import compile_clock
 
-            with compile_clock() as compiling:
-                ss.solve(common.termination(feedback, seconds, compiling))
-            if stopped():
-                raise common.Cancelled()
-            if not ss.haveExactSolutionPath():
-                if planner.last_result is not None and planner.last_result.status == "timeout":
-                    raise TimeoutError(f"no route within the time limit of {seconds:g} s")
-                raise of.NoRouteError(planner.last_message or "no route")
-            route = of.Route.from_setup(ss)
-            physics = of.problem_of(ss.getSpaceInformation()).physics
-            lattice = physics.cost(*planner.lattice_path, "energy") if planner.lattice_path is not None else None
+                with compile_clock() as compiling:
+                    ss.solve(common.termination(feedback, seconds, compiling))
+                if stopped():
+                    raise common.Cancelled()
+                if not ss.haveExactSolutionPath():
+                    if planner.last_result is not None and planner.last_result.status == "timeout":
+                        raise TimeoutError(f"no route within the time limit of {seconds:g} s")
+                    raise of.NoRouteError(planner.last_message or "no route")
+                route = of.Route.from_setup(ss)
+                physics = of.problem_of(ss.getSpaceInformation()).physics
+                lattice = physics.cost(*planner.lattice_path, "energy") if planner.lattice_path is not None else None
+            finally:  # this call's own setup: freed with the call (a QGIS session is long)
+                of.release_setup(ss)
             feedback.setProgressText("writing")
             sink, dest = self.parameterAsSink(parameters, "OUTPUT", context, common.fields_of(common.ROUTE_COLUMNS),
                                               QgsWkbTypes.LineString, common.working_crs(field))
