@@ -5,9 +5,13 @@ random passable points. Prints one JSON object per measurement:
 - ``load``: errors, client latency (median, p90), the server's own time per route
   (``properties.seconds``), requests per second, the server's peak memory (VmHWM) after
   the first ``--early`` requests and after all of them;
+- ``no_route``: the answers "no route" (422 ``no_route``: random points the vehicle cannot
+  join; not counted as errors) and how many of them the library gives in process too;
 - ``in_process``: the same queries solved in this process one at a time
   (:class:`ompl_field.serve.RouteService`, i.e. ``plan``'s EnergyAStar, refined), median,
   and the ratio of the service's medians to it;
+- ``latency_clients_eq_workers``: those queries again with 2 clients on 2 workers (no
+  request waits behind another), their latency median and its ratio to the in-process one;
 - ``throughput``: ``--throughput-requests`` requests with 1 worker and with 2 workers,
   requests per second and their ratio.
 
@@ -35,7 +39,7 @@ import numpy as np
 def start_server(cell_size: float, workers: int, processes: bool) -> tuple[subprocess.Popen, str]:
     proc = subprocess.Popen([sys.executable, "-m", "ompl_field.cli", "serve", "--demo", "--cell-size", f"{cell_size:g}",
                              "--port", "0", "--workers", str(workers), "--time-limit", "120", "--queue", "256",
-                             *(["--processes"] if processes else [])],
+                             "--processes" if processes else "--threads"],
                             stderr=subprocess.PIPE, text=True)
     assert proc.stderr is not None
     for line in proc.stderr:
@@ -111,11 +115,14 @@ def main() -> None:
     ap.add_argument("--throughput-requests", type=int, default=200)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--mode", choices=("processes", "threads"), default="processes",
-                    help="how the load run's server plans (serve --processes or threads; default processes)")
+                    help="how the load run's server plans (serve's default --processes, or --threads)")
     args = ap.parse_args()
 
     import ompl_field as of
+    from ompl_field.cli._common import quiet_ompl
     from ompl_field.serve import RequestError, RouteService
+
+    quiet_ompl()  # the in-process solves log as the server's do: not at all
 
     field = of.datasets.demo_field(args.cell_size)
     qs = queries(field, args.requests + args.clients, args.seed)
@@ -135,14 +142,15 @@ def main() -> None:
     got = first + rest
     ok = [g for g in got if g[0] == 200]
     errors: dict[str, int] = {}
+    no_route = [i for i, (s, body, _) in enumerate(got) if s == 422 and body.get("error", {}).get("kind") == "no_route"]
     for s, body, _ in got:
-        if s != 200:
+        if s != 200 and not (s == 422 and body.get("error", {}).get("kind") == "no_route"):
             kind = f"{s} {body.get('error', {}).get('kind', '')}"
             errors[kind] = errors.get(kind, 0) + 1
     lat = [dt for *_, dt in ok]
     served = [b["properties"]["seconds"] for _, b, _ in ok]
     print(json.dumps({"measurement": "load", **common, "mode": args.mode, "workers": 2, "requests": len(got), "answered": len(ok),
-                      "errors": errors, "latency_median_s": statistics.median(lat),
+                      "no_route": len(no_route), "errors": errors, "latency_median_s": statistics.median(lat),
                       "latency_p90_s": float(np.percentile(lat, 90)), "server_seconds_median": statistics.median(served),
                       "requests_per_s": len(got) / (t_first + t_rest),
                       "peak_rss_kib_after_early": early["VmHWM"], "peak_rss_kib_after_all": late["VmHWM"],
@@ -150,6 +158,15 @@ def main() -> None:
                       "early": args.early, "peak_ratio": late["VmHWM"] / early["VmHWM"]}), flush=True)
 
     service = RouteService(field, time_limit=120.0)
+    # a "no route" answer is the library's too: the same query in process finds none
+    agree = 0
+    for i in no_route:
+        try:
+            service.route(dict(kv.split("=", 1) for kv in qs[i].split("&")))
+        except RequestError as exc:
+            agree += exc.kind == "no_route"
+    print(json.dumps({"measurement": "no_route", **common, "answers": len(no_route), "library_agrees": agree}),
+          flush=True)
     sample = [i for i, g in enumerate(got) if g[0] == 200][:args.in_process]
     inproc, lat_s, srv_s = [], [], []
     for i in sample:
@@ -168,6 +185,20 @@ def main() -> None:
                       "service_server_seconds_median_s": statistics.median(srv_s),
                       "latency_ratio": statistics.median(lat_s) / med,
                       "server_seconds_ratio": statistics.median(srv_s) / med}), flush=True)
+
+    # latency when every client has a worker (clients = workers = 2): the service's own
+    # cost per request, without the queueing of more clients than cores
+    proc, base = start_server(args.cell_size, 2, args.mode == "processes")
+    try:
+        run_load(base, warm, 2)
+        paired, _ = run_load(base, [qs[i] for i in sample], 2)
+    finally:
+        proc.terminate()
+        proc.wait(60)
+    two = [dt for s, _, dt in paired if s == 200]
+    print(json.dumps({"measurement": "latency_clients_eq_workers", **common, "mode": args.mode, "clients": 2,
+                      "workers": 2, "queries": len(two), "latency_median_s": statistics.median(two),
+                      "latency_ratio": statistics.median(two) / med, "load_average": os.getloadavg()}), flush=True)
 
     tq = qs[:args.throughput_requests]
     for mode in ("processes", "threads"):

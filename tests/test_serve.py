@@ -408,6 +408,53 @@ def test_serve_command_listens_on_localhost_plans_in_processes_and_refuses_bad_f
             proc.wait()
 
 
+def _children(pid):
+    out = []
+    for f in Path(f"/proc/{pid}/task").glob("*/children"):
+        with contextlib.suppress(OSError):
+            out += [int(p) for p in f.read_text().split()]
+    return out
+
+
+def test_serve_plans_in_processes_by_default_and_goes_on_in_threads_when_a_worker_dies(server, pts):
+    """``serve`` plans routes in forked worker processes by default; a worker killed (as a
+    crash or the OOM killer would) costs at most the request it was planning: the next
+    routes are answered, the same as the threads' server's, planned in threads; the
+    workers die with the server."""
+    proc = subprocess.Popen([sys.executable, "-m", "ompl_field.cli", "serve", "--demo", "--port", "0", "--workers", "2"],
+                            stderr=subprocess.PIPE, text=True)
+    workers = []
+    try:
+        line = proc.stderr.readline()
+        while line and "serving" not in line:
+            line = proc.stderr.readline()
+        base = line.split(" on ", 1)[1].split("/ ", 1)[0]
+        assert get(base, "/health")[1]["processes"] is True
+        workers = _children(proc.pid)
+        assert len(workers) >= 2, workers
+        route = f"/route?start={pts['G']}&goal={pts['F']}&planner={EXACT}"
+        want = get(server[0], route)[1]["properties"]["energy_j"]
+        os.kill(workers[0], signal.SIGKILL)
+        answers = [get(base, route) for _ in range(3)]
+        assert [s for s, _ in answers[1:]] == [200, 200], answers
+        assert answers[0][0] == 200 or answers[0][1]["error"]["kind"] == "worker_died"
+        assert all(b["properties"]["energy_j"] == pytest.approx(want, rel=1e-9) for s, b in answers if s == 200)
+        assert get(base, "/health")[1]["processes"] is False
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(120) == 130
+        for pid in workers[1:]:  # the surviving worker ends with the server
+            for _ in range(100):
+                if not Path(f"/proc/{pid}").exists() or "Z" in Path(f"/proc/{pid}/stat").read_text().split()[2]:
+                    break
+                threading.Event().wait(0.1)
+            else:
+                pytest.fail(f"worker {pid} outlived the server")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
 @pytest.mark.skipif(CHROMIUM is None or CHROMEDRIVER is None,
                     reason="Debian's chromium and chromium-driver are not installed here (.ci/run installs them)")
 def test_page_in_chromium_click_two_points_and_see_the_route_and_its_energy(server, field, tmp_path):

@@ -21,10 +21,13 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help="address to listen on (default 127.0.0.1: this machine only; 0.0.0.0 for every interface)")
     p.add_argument("--port", type=int, default=8000, help="port (default 8000; 0: any free port)")
     p.add_argument("--workers", type=int, default=None,
-                   help="routes planned at once, one thread each (default: the cores, at most 8)")
-    p.add_argument("--processes", action="store_true",
-                   help="plan routes in --workers forked processes instead of threads (each shares the field; "
-                        "the Python parts of a route run in parallel too)")
+                   help="routes planned at once (default: the cores, at most 8)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--processes", dest="processes", action="store_true", default=True,
+                      help="plan routes in --workers processes forked once the field is loaded (the default: each "
+                           "shares the field, and the Python parts of a route run in parallel too)")
+    mode.add_argument("--threads", dest="processes", action="store_false",
+                      help="plan routes in --workers threads of the server's own process instead")
     p.add_argument("--time-limit", type=float, default=10.0,
                    help="seconds a request may wait and plan at most (default 10); past it 503 or 504")
     p.add_argument("--queue", type=int, default=64,
@@ -63,19 +66,20 @@ def run(args: argparse.Namespace) -> int:
         service = RouteService(field, time_limit=args.time_limit, default_vehicle=args.vehicle)
     except FieldError as exc:
         raise InputError(str(exc)) from None
-    app = create_app(service, workers=workers, queue=args.queue, processes=args.processes)
+    sock = _bind(args)  # before the workers are forked: a port in use is refused first
+    app = create_app(service, workers=workers, queue=args.queue, processes=args.processes,
+                     close_in_workers=(sock.fileno(),))
     config = uvicorn.Config(app, host=args.host, port=args.port, log_level="warning", access_log=False,
                             limit_concurrency=workers + args.queue + 64, h11_max_incomplete_event_size=16384,
                             timeout_keep_alive=5)
     server = uvicorn.Server(config)
-    sock = _bind(config, args)
     host, port = sock.getsockname()[:2]
     print(LISTENING.format(field=field.name, host=host, port=port), file=sys.stderr, flush=True)
     server.run(sockets=[sock])
     return EXIT_OK
 
 
-def _bind(config: object, args: argparse.Namespace) -> socket.socket:
+def _bind(args: argparse.Namespace) -> socket.socket:
     """The listening socket, bound before the server starts (a port in use is one line, exit 2)."""
     try:
         sock = socket.socket(socket.AF_INET6 if ":" in args.host else socket.AF_INET, socket.SOCK_STREAM)

@@ -2,7 +2,8 @@
 its files, the OpenAPI description.
 
 Concurrency: each /route runs on a pool of ``workers`` threads (the compiled search
-releases the GIL), /tour, /matrix and /reach on a pool of their own (one thread: a
+releases the GIL) or forked processes (``processes``: the Python parts of a route run in
+parallel too; if one dies, the pool goes on in threads), /tour, /matrix and /reach on a pool of their own (one thread: a
 tour's and a matrix's searches cannot be stopped part way, and a reach's sweeps over the
 field are large, so they never hold up the routes; a reach's sweep stops at its deadline). A request
 waits for a worker and plans within its time limit: one that has not started by then
@@ -23,9 +24,9 @@ import functools
 import logging
 import threading
 import time
-from concurrent.futures import Executor, Future, ThreadPoolExecutor
+from concurrent.futures import BrokenExecutor, Executor, Future, ThreadPoolExecutor
 from importlib import resources
-from typing import Any, AsyncIterator, Callable, Optional
+from typing import Any, AsyncIterator, Callable, Optional, Sequence
 from urllib.parse import parse_qsl
 
 from starlette.applications import Starlette
@@ -60,13 +61,34 @@ def _error(exc: RequestError) -> JSONResponse:
 
 class _Pool:
     """A pool of workers (threads, or ``executor``'s processes) with a bounded queue and
-    the request's time limit."""
+    the request's time limit. When a worker process dies (a crash, the kernel's OOM
+    killer), the process pool is broken for good: the request it was planning is
+    answered 500, and from then on the pool plans in ``workers`` threads, logged once,
+    so the server goes on answering."""
 
     def __init__(self, workers: int, queue: int, name: str, executor: Optional[Executor] = None) -> None:
         self.executor = executor or ThreadPoolExecutor(workers, thread_name_prefix=f"ompl-field-{name}")
+        self.processes = executor is not None
         self.workers, self.queue, self.name = workers, queue, name
         self.pending = 0
         self.lock = threading.Lock()
+
+    def _submit(self, fn: Callable[[], Any]) -> Future:
+        try:
+            return self.executor.submit(fn)
+        except BrokenExecutor:  # a worker died while idle: the pool noticed before this request
+            self._to_threads()
+            return self.executor.submit(fn)
+
+    def _to_threads(self) -> None:
+        with self.lock:
+            if not self.processes:
+                return
+            broken, self.processes = self.executor, False
+            self.executor = ThreadPoolExecutor(self.workers, thread_name_prefix=f"ompl-field-{self.name}")
+        broken.shutdown(wait=False, cancel_futures=True)
+        log.warning("a %s worker process died; %s requests are planned in %d threads from now on",
+                    self.name, self.name, self.workers)
 
     async def run(self, fn: Callable[[], Any], timeout: float) -> Any:
         with self.lock:
@@ -75,7 +97,7 @@ class _Pool:
                                               f"running or waiting; try again shortly", "busy")
             self.pending += 1
         try:
-            fut: Future = self.executor.submit(fn)
+            fut = self._submit(fn)
         except BaseException:
             self._done(None)
             raise
@@ -88,6 +110,10 @@ class _Pool:
                                               f"limit of {timeout:g} s", "busy") from None
             raise RequestError(504, None, f"the request ran out of its time limit of {timeout:g} s",
                                "timeout") from None
+        except BrokenExecutor:
+            self._to_threads()
+            raise RequestError(500, None, "the worker process planning this request died; the server plans in "
+                                          "threads from now on: ask again", "worker_died") from None
 
     def _done(self, fut: Optional[Future]) -> None:
         with self.lock:
@@ -97,9 +123,11 @@ class _Pool:
         self.executor.shutdown(wait=False, cancel_futures=True)
 
 
-def create_app(service: RouteService, workers: int = 2, queue: int = 64, processes: bool = False) -> Starlette:
+def create_app(service: RouteService, workers: int = 2, queue: int = 64, processes: bool = False,
+               close_in_workers: Sequence[int] = ()) -> Starlette:
     """The ASGI application serving ``service``: ``workers`` threads (with ``processes``,
-    worker processes forked now: :mod:`ompl_field.serve.workers`) plan routes at once,
+    worker processes forked now: :mod:`ompl_field.serve.workers`, which close the file
+    descriptors ``close_in_workers``, e.g. the listening socket) plan routes at once,
     ``queue`` more requests may wait for them."""
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
@@ -107,7 +135,7 @@ def create_app(service: RouteService, workers: int = 2, queue: int = 64, process
     if processes:
         from .workers import process_pool, route_in_worker
 
-        routes_pool = _Pool(workers, queue, "route", process_pool(service, workers))
+        routes_pool = _Pool(workers, queue, "route", process_pool(service, workers, close_in_workers))
         route_fn = route_in_worker
     else:
         routes_pool = _Pool(workers, queue, "route")
@@ -169,7 +197,7 @@ def create_app(service: RouteService, workers: int = 2, queue: int = 64, process
 
     def health(_q: dict[str, str]) -> dict[str, Any]:
         return {"status": "ok", "field": service.field.name, "workers": workers,
-                "processes": processes,
+                "processes": routes_pool.processes,
                 "running_or_waiting": {"route": routes_pool.pending, "tour_matrix": batch_pool.pending}}
 
     async def page(request: Request) -> Response:

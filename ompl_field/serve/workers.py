@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import sys
 from concurrent.futures import ProcessPoolExecutor
-from typing import Any, Mapping, Optional
+from typing import Any, Mapping, Optional, Sequence
 
 from .service import RouteService
 
@@ -23,12 +25,31 @@ def _pid(_: int) -> int:
     return os.getpid()
 
 
-def process_pool(service: RouteService, workers: int) -> ProcessPoolExecutor:
+def _start_worker(close: Sequence[int]) -> None:
+    """In each worker, once forked: die with the server (Linux ``PR_SET_PDEATHSIG``; a
+    killed server leaves no worker holding the field), and close the server's
+    descriptors ``close`` (the listening socket: the port is free once the server ends)."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)
+        except (OSError, AttributeError):
+            pass
+    for fd in close:
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+
+
+def process_pool(service: RouteService, workers: int, close: Sequence[int] = ()) -> ProcessPoolExecutor:
     """``workers`` processes forked now (before the server starts its threads), each
-    holding ``service``."""
+    holding ``service`` and closing the descriptors ``close``."""
     global _SERVICE
     _SERVICE = service
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"))
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
+                               initializer=_start_worker, initargs=(tuple(close),))
     list(pool.map(_pid, range(workers)))  # a fork pool starts all its workers on its first task
     return pool
 
