@@ -7,14 +7,15 @@ and the search's time on fine cells. JSON lines on stdout.
     vehicle's minimum turning radius; and the same query under the paper's single-bend
     rule alone (``table=Vehicle.allowed_turns``), what the search did before the bend
     primitives and the run counters.
-(b) ``dubins``: energy and time of EnergyAStar against OMPL's RRT*, InformedRRT* and
-    BIT* on ``DubinsStateSpace(r_min)`` (``make_setup(..., space="dubins")``), three
+(b) ``dubins``: energy and time of EnergyAStar (the lattice optimum, and refined as
+    ``plan`` refines it) against OMPL's RRT*, InformedRRT* and BIT* on
+    ``DubinsStateSpace(r_min)`` (``make_setup(..., space="dubins")``), three
     queries on the demo's 900 m turning window at 1 m and 2 m; every route scored by the
     same validators (``ompl_field.benchmark.scoring``).
 (c) ``window``: EnergyAStar's warm solve time on that window at 1 m (810,000 cells), and
     the search without headings (``turning=False``) in turn with it, in the same process.
 
-    python examples/benchmark_turning.py [--parts turns dubins window] [--time 10] [--vehicle medium]
+    python examples/benchmark_turning.py [--parts turns dubins window] [--time 10] [--cells 1 2] [--vehicle medium]
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import ompl.geometric as og
 from _common import emit, parser
 import ompl_field as of
 from ompl_field.benchmark.scoring import score_solution
+from ompl_field.planner import PLAN_REFINE_TIME
 from ompl_field.physics import Physics
 from ompl_field.search import field_search
 from ompl_field.lattice import TurnRule
@@ -79,18 +81,22 @@ def part_turns() -> None:
                 emit(rec)
 
 
-def part_dubins(vehicle: str, limit: float) -> None:
-    for cell in (1.0, 2.0):
+def part_dubins(vehicle: str, limit: float, cells: tuple[float, ...] = (1.0, 2.0)) -> None:
+    for cell in cells:
         field, _ = of.datasets.demo_turning_window(cell)
         left, bottom, right, top = field.bounds
         for q, ((sx, sy), (gx, gy)) in QUERIES.items():
             a = field.cell_to_world(*field.world_to_cell(left + sx * (right - left), bottom + sy * (top - bottom)))
             b = field.cell_to_world(*field.world_to_cell(left + gx * (right - left), bottom + gy * (top - bottom)))
-            for planner in ("EnergyAStar", "RRTstar", "InformedRRTstar", "BITstar"):
-                ss = of.make_setup(field, vehicle, start=a, goal=b, space="dubins" if planner != "EnergyAStar"
-                                   else "lattice")
+            for planner in ("EnergyAStar", "EnergyAStar+refine", "RRTstar", "InformedRRTstar", "BITstar"):
+                ours = planner.startswith("EnergyAStar")
+                ss = of.make_setup(field, vehicle, start=a, goal=b, space="lattice" if ours else "dubins")
                 si = ss.getSpaceInformation()
-                p = of.EnergyAStar(si) if planner == "EnergyAStar" else getattr(og, planner)(si)
+                if planner == "EnergyAStar+refine":  # as plan plans: refined, each fillet >= r_min kept
+                    p = of.EnergyAStar(si, of.PAPER_BASELINES["energy-astar"].replace(
+                        refine=True, refine_time=PLAN_REFINE_TIME))
+                else:
+                    p = of.EnergyAStar(si) if ours else getattr(og, planner)(si)
                 ss.setPlanner(p)
                 t0 = time.perf_counter()
                 st = ss.solve(limit)
@@ -141,13 +147,14 @@ def main() -> None:
     ap = parser(__doc__, "turning")
     ap.add_argument("--parts", nargs="+", default=["turns", "dubins", "window"], choices=("turns", "dubins", "window"))
     ap.add_argument("--time", type=float, default=10.0, help="OMPL planners' time limit per query, s")
+    ap.add_argument("--cells", type=float, nargs="+", default=[1.0, 2.0], help="cell sizes of the dubins part, m")
     args = ap.parse_args()
     if "turns" in args.parts:
         part_turns()
     if "window" in args.parts:
         part_window(args.vehicle)
     if "dubins" in args.parts:
-        part_dubins(args.vehicle, args.time)
+        part_dubins(args.vehicle, args.time, tuple(args.cells))
 
 
 if __name__ == "__main__":
