@@ -318,8 +318,8 @@ def _alive(*types):
     """How many objects of ``types`` the cycle collector still finds, after a collection."""
     import gc
 
-    gc.collect()
-    return sum(1 for o in gc.get_objects() if isinstance(o, types))
+    gc.collect()  # (by type: isinstance on a dead weak proxy raises)
+    return sum(1 for o in gc.get_objects() if issubclass(type(o), types))
 
 
 def test_quirk_a_python_validator_that_holds_its_space_information_is_never_collected():
