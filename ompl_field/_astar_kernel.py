@@ -138,8 +138,12 @@ def _record_meet(meet, mu, via, fwd_state, bwd_state):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _long_move(z, ci, mu_lut, pass_lut, prm, flg, r, c, k, mdr, mdc, mux, muy, mstep, mpieces, mcross, mncross, geo):
-    """:func:`ompl_field._segment_kernel.move_cost` of move k from cell (r, c)."""
+def _long_move(fa, mv, r, c, k):
+    """:func:`ompl_field._segment_kernel.move_cost` of move k from cell (r, c) (``fa`` a
+    :class:`ompl_field._kernel_records.FieldArrays`, ``mv`` a :class:`MoveSet`)."""
+    z, ci, mu_lut, pass_lut, prm, flg, geo = fa
+    mdr, mdc, mux, muy, mstep = mv.dr, mv.dc, mv.ux, mv.uy, mv.step
+    mpieces, mcross, mncross = mv.pieces, mv.cross, mv.n_cross
     return _sk.move_cost(z, ci, mu_lut, pass_lut, r, c, mdr[k], mdc[k], mux[k], muy[k], mstep[k], mpieces[k], mcross[k],
                          mncross[k], prm[P_CELL], geo[0], geo[1], prm[P_WEIGHT], prm[P_UMU], prm[P_TASC], prm[P_TDESC],
                          prm[P_TCROSS], prm[P_MAXCROSS], flg[F_UNIFORM] != 0, flg[F_TERRAIN] != 0, flg[F_MC],
@@ -176,19 +180,20 @@ def rehash(keys, g, parent, new_keys, new_g, new_parent):
 # table's bits come in as ``abits``), so numba wraps no inlined helper that takes an array
 # in an atomic incref/decref pair. (The ignore: numba's type stubs do not list ``_nrt``.)
 @njit(cache=True, nogil=True, error_model="numpy", _nrt=False)  # type: ignore[call-overload]
-def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
-                 mdr, mdc, mux, muy, mstep, sh, mpieces, mcross, mncross, geo,
-                 allowed, goal_id, n_goals, hmode, h_a, h_b, goal_r, goal_c, ht, stop_key,
-                 keys, g, parent, heap, counters, settled, max_expansions, start_cell, start_allowed,
-                 single_goal, reverse, cover, g_other, meet, seen, abits, cal, slab, pool):
+def search_chunk(cube, w, fa, move_set, query, allowed, goal_id, ht, keys, g, parent, heap, counters, settled,
+                 start_allowed, cover, g_other, meet, seen, abits, cal, slab, pool):
     """Advance the search by at most ``max_expansions`` expansions; returns the status.
 
+    ``query``: the query's scalars (a :class:`ompl_field._kernel_records.Query`): the grid's
+    ``rows``, ``cols``, ``n_goals``, ``hmode``, ``h_a``, ``h_b``, ``goal_r``, ``goal_c``,
+    ``stop_key``, ``max_expansions``, ``start_cell``, ``single_goal``, ``reverse``.
     Inputs that are None select a variant at compile time (numba prunes the branches on
     ``is None``): each combination is its own machine code, with no test of the mode per
     move. Cost source: ``w`` (weights) if not None, else ``cube`` if not None, else the
-    field (``z, ci, mu_lut, pass_lut, prm, flg``; ``geo`` the raster's left and top edges
-    for long moves, ``mpieces[k] > 1``). ``z`` is also the elevation of the heuristics'
-    climb term, ``prm[P_CELL]`` the cell size in every mode.
+    field's arrays ``fa`` (a :class:`ompl_field._kernel_records.FieldArrays`; ``geo`` the
+    raster's left and top edges for long moves, ``move_set.pieces[k] > 1``). ``fa.z`` is also
+    the elevation of the heuristics' climb term, ``fa.prm[P_CELL]`` the cell size in every
+    mode. ``move_set``: the move set (:class:`ompl_field._kernel_records.MoveSet`).
 
     - ``allowed`` None: a search over cells; else the (nd, nd) turn table ``[arrival,
       next]`` of a search over (cell, heading), ``abits`` its rows as bits
@@ -223,6 +228,11 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
     call again: ``GROW`` (the heap, same first ``counters[0]`` entries), ``GROW_STORE``
     (the sparse table: :func:`rehash`), ``GROW_POOL`` (the calendar's pool).
     """
+    z, ci, mu_lut, pass_lut, prm, flg, geo = fa
+    mdr, mdc, mux, muy, mstep = move_set.dr, move_set.dc, move_set.ux, move_set.uy, move_set.step
+    mpieces, mcross, mncross, sh = move_set.pieces, move_set.cross, move_set.n_cross, move_set.shift
+    (rows, cols, n_goals, hmode, h_a, h_b, goal_r, goal_c, stop_key, max_expansions, start_cell, single_goal,
+     reverse) = query
     nd = 1 << sh
     mask = nd - 1
     half = nd >> 1
@@ -415,11 +425,9 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
             elif mpieces[k] > 1:  # a long move: the continuous segment physics of its motion
                 if reverse:
                     kr = (k + half) & mask
-                    ce = _long_move(z, ci, mu_lut, pass_lut, prm, flg, rq, cq, kr, mdr, mdc, mux, muy, mstep, mpieces,
-                                    mcross, mncross, geo)
+                    ce = _long_move(fa, move_set, rq, cq, kr)
                 else:
-                    ce = _long_move(z, ci, mu_lut, pass_lut, prm, flg, r, c, k, mdr, mdc, mux, muy, mstep, mpieces,
-                                    mcross, mncross, geo)
+                    ce = _long_move(fa, move_set, r, c, k)
             else:
                 if not (p_ok and pass_lut[ci[rq, cq]]) or _pk.corner_cut(ci, pass_lut, r, c, mdr[k], mdc[k]):
                     continue
@@ -549,19 +557,20 @@ def slot_of(keys, s):
 
 
 @njit(cache=True, nogil=True)
-def _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, rq, cq, k, mdr, mdc, mux, muy, mstep, mpieces, mcross,
-           mncross, geo):
+def _price(cube, w, fa, mv, r, c, rq, cq, k):
     """Cost of the forward move (r, c) -> (rq, cq) in heading k (``inf``: not allowed),
     from the same source and by the same functions as :func:`search_chunk` (called, not
     inlined: one copy of the physics for every read-back)."""
+    z, ci, mu_lut, pass_lut, prm, flg, geo = fa
+    mdr, mdc, mux, muy, mstep = mv.dr, mv.dc, mv.ux, mv.uy, mv.step
+    mpieces, mcross, mncross = mv.pieces, mv.cross, mv.n_cross
     cell_size = prm[P_CELL]
     if w is not None:
         return 0.5 * (np.float64(w[r, c]) + np.float64(w[rq, cq])) * mstep[k] * cell_size
     if cube is not None:
         return cube[r, c, k]
     if mpieces[k] > 1:
-        return _long_move(z, ci, mu_lut, pass_lut, prm, flg, r, c, k, mdr, mdc, mux, muy, mstep, mpieces, mcross,
-                          mncross, geo)
+        return _long_move(fa, mv, r, c, k)
     if not (pass_lut[ci[r, c]] and pass_lut[ci[rq, cq]]) or _pk.corner_cut(ci, pass_lut, r, c, mdr[k], mdc[k]):
         return np.inf
     gxp, gyp = _pk.horn(z, r, c, cell_size)
@@ -571,8 +580,7 @@ def _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, rq, cq, k, mdr, mdc
 
 
 @njit(cache=True, nogil=True)
-def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mux, muy, mstep, mpieces, mcross,
-            mncross, geo, g, start_cell, start_allowed, end_cell, backward):
+def descend(cube, w, fa, rows, cols, mv, g, start_cell, start_allowed, end_cell, backward):
     """The cells of a least-cost route read back from the costs ``g`` of a finished search
     over cells, without parents: each step takes a neighbour whose cost plus the move's
     equals the cell's, bit for bit (the move is priced by the very functions the search
@@ -588,6 +596,9 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
     grids (``w``; there only moves costing more than 0 are taken). Returns the cells
     from start to goal (empty if the walk got stuck or looped: the caller then searches
     again keeping parents)."""
+    z, ci, mu_lut, pass_lut, prm, flg, geo = fa
+    mdr, mdc, mux, muy, mstep = mv.dr, mv.dc, mv.ux, mv.uy, mv.step
+    mpieces, mcross, mncross = mv.pieces, mv.cross, mv.n_cross
     nd = mdr.shape[0]
     n_cells = rows * cols
     out = np.empty(64, dtype=np.int64)
@@ -608,8 +619,7 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
             sc = start_cell - sr * cols
             for k in range(nd):
                 if start_allowed[k] and sr + mdr[k] == r and sc + mdc[k] == c:
-                    ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, sr, sc, r, c, k, mdr, mdc, mux, muy, mstep,
-                                mpieces, mcross, mncross, geo)
+                    ce = _price(cube, w, fa, mv, sr, sc, r, c, k)
                     if ce == gv:
                         nxt = -2
                     break
@@ -632,15 +642,13 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
             if backward:
                 if m == 1 and not start_allowed[k]:
                     continue
-                ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, r, c, ur, uc, k, mdr, mdc, mux, muy, mstep,
-                            mpieces, mcross, mncross, geo)
+                ce = _price(cube, w, fa, mv, r, c, ur, uc, k)
                 if w is not None:  # (a weight grid has no elevation: a move costing 0 ends the walk)
                     ok = gu + ce == gv and ce > 0.0
                 else:
                     ok = gu + ce == gv and (ce > 0.0 or np.float64(z[ur, uc]) < np.float64(z[r, c]))
             else:
-                ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, ur, uc, r, c, k, mdr, mdc, mux, muy, mstep,
-                            mpieces, mcross, mncross, geo)
+                ce = _price(cube, w, fa, mv, ur, uc, r, c, k)
                 if w is not None:
                     ok = gu + ce == gv and ce > 0.0
                 else:
@@ -661,8 +669,7 @@ def descend(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mu
 
 
 @njit(cache=True, nogil=True)
-def descend_headings(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr, mdc, mux, muy, mstep, mpieces,
-                     mcross, mncross, geo, g, sh, allowed, start_cell, start_allowed, state, backward):
+def descend_headings(cube, w, fa, rows, cols, mv, g, allowed, start_cell, start_allowed, state, backward):
     """The states of a least-cost route of a finished dense search over (cell, heading)
     states, read back from its costs ``g`` without parents, from the first move's state to
     ``state`` (a settled goal's): state (q, k) is entered only from the cell
@@ -680,6 +687,10 @@ def descend_headings(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr
     move from q in heading ``k + nd / 2``, and its turn table ``allowed`` is the reversed
     one; ``start_cell`` is the goal), so each move is priced forward from q to p and a
     zero-cost step walks down; the states come from the goal's end to ``state``."""
+    z, ci, mu_lut, pass_lut, prm, flg, geo = fa
+    mdr, mdc, mux, muy, mstep = mv.dr, mv.dc, mv.ux, mv.uy, mv.step
+    mpieces, mcross, mncross = mv.pieces, mv.cross, mv.n_cross
+    sh = mv.shift
     nd = 1 << sh
     mask = nd - 1
     n_cells = rows * cols
@@ -700,11 +711,9 @@ def descend_headings(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols, mdr
         gv = abs(_gload(g, s))
         if backward:
             kf = (k + (nd >> 1)) & mask
-            ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, qr, qc, pr, pc, kf, mdr, mdc, mux, muy, mstep,
-                        mpieces, mcross, mncross, geo)
+            ce = _price(cube, w, fa, mv, qr, qc, pr, pc, kf)
         else:
-            ce = _price(cube, w, z, ci, mu_lut, pass_lut, prm, flg, pr, pc, qr, qc, k, mdr, mdc, mux, muy, mstep,
-                        mpieces, mcross, mncross, geo)
+            ce = _price(cube, w, fa, mv, pr, pc, qr, qc, k)
         p = pr * cols + pc
         if p == start_cell and start_allowed[k] and ce == gv:
             return out[:m][::-1].copy()

@@ -2,11 +2,11 @@
 (:class:`CostSource`) and the move set (:class:`MoveSet`), with the kernel's mode
 constants.
 
-The searches hand these around; the driver (:mod:`ompl_field.search_driver`) unpacks them
-into :func:`ompl_field._astar_kernel.search_chunk`'s arguments, where an input a search
-does not use is None: numba compiles one variant per pattern of Nones, each with the
+The searches hand these around. The kernels take the field's arrays (:class:`FieldArrays`)
+and the move set as two records; each input a search may leave out is an argument of
+its own, None when unused: numba compiles one variant per pattern of Nones, each with the
 branches of the others pruned (numba prunes a branch on ``x is None`` only where ``x`` is
-an argument, not a field of a record, so the kernel takes its inputs unpacked). Each
+an argument, not a field of a record). Each
 array a kernel only reads is handed read-only (numba compiles a read-only array and a
 writable one as two types).
 """
@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["CostSource", "MoveSet", "read_only", "empty", "SRC_CUBE", "SRC_FIELD", "SRC_WEIGHTS", "H_NONE",
+__all__ = ["CostSource", "FieldArrays", "MoveSet", "Query", "read_only", "empty", "SRC_CUBE", "SRC_FIELD", "SRC_WEIGHTS", "H_NONE",
            "H_LINEAR", "H_PAPER", "H_TABLE", "H_EUCLID", "H_BIDIR"]
 
 SRC_CUBE, SRC_FIELD, SRC_WEIGHTS = 0, 1, 2
@@ -60,6 +60,23 @@ class CostSource(NamedTuple):
     rows: int
     cols: int
 
+    @property
+    def arrays(self) -> FieldArrays:
+        return FieldArrays(self.z, self.ci, self.mu_lut, self.pass_lut, self.prm, self.flg, self.geo)
+
+
+class FieldArrays(NamedTuple):
+    """The field's arrays a kernel prices moves with (the fields of :class:`CostSource`
+    of the same names), handed to it as one argument: none is ever None."""
+
+    z: np.ndarray
+    ci: np.ndarray
+    mu_lut: np.ndarray
+    pass_lut: np.ndarray
+    prm: np.ndarray
+    flg: np.ndarray
+    geo: np.ndarray
+
 
 class MoveSet(NamedTuple):
     """A move set's per-move arrays: offsets ``dr, dc`` (cells), unit direction ``ux,
@@ -79,3 +96,25 @@ class MoveSet(NamedTuple):
     cross: np.ndarray
     n_cross: np.ndarray
     octile: bool
+
+
+class Query(NamedTuple):
+    """The scalars of one search the kernel takes as one record: the grid's ``rows`` and
+    ``cols``; ``n_goals``; the heuristic ``hmode`` (``H_*``) and its coefficients ``h_a``,
+    ``h_b``; the goal cell ``goal_r``, ``goal_c`` it aims at; ``stop_key`` (stop once the
+    next key exceeds it); ``max_expansions`` per chunk; the ``start_cell``;
+    ``single_goal`` (the only goal's cell, or -1); ``reverse`` (the reversed lattice)."""
+
+    rows: int
+    cols: int
+    n_goals: int
+    hmode: int
+    h_a: float
+    h_b: float
+    goal_r: int
+    goal_c: int
+    stop_key: float
+    max_expansions: int
+    start_cell: int
+    single_goal: int
+    reverse: bool

@@ -1,7 +1,8 @@
 """Running the compiled kernel in bounded chunks (:func:`runner`, :func:`drive`).
 
 A runner's ``step()`` is one call of :func:`ompl_field._astar_kernel.search_chunk` (the
-records of the source and the store unpacked into its arguments), which stops after at
+field's arrays, the move set and the query's scalars as three records, the store's
+arrays and each optional input as arguments of their own), which stops after at
 most ``chunk`` expansions or to ask for a larger array; between steps the
 caller checks its termination condition (``should_stop``) and the progress display is
 fed (:func:`ompl_field.progress.report`).
@@ -14,7 +15,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import _astar_kernel as K
-from ._kernel_records import SRC_CUBE, SRC_WEIGHTS, read_only
+from ._kernel_records import SRC_CUBE, SRC_WEIGHTS, Query, read_only
 from .progress import report
 from .search_sources import Source
 from .search_store import Store
@@ -65,6 +66,9 @@ def runner(source: Source, st: Store, *, allowed: Optional[np.ndarray], goal_id:
     abits = K.turn_bits(allowed, nd)
     start_ok = np.ascontiguousarray(start_allowed, dtype=np.bool_)
     g_other = None if other is None else other.g
+    fa = c.arrays
+    q = Query(int(c.rows), int(c.cols), int(n_goals), int(hmode), float(h_a), float(h_b), int(goal[0]), int(goal[1]),
+              float(stop_key), int(chunk), int(start_cell), int(single), bool(reverse))
 
     def step() -> int:
         code = chunk_step()
@@ -75,12 +79,9 @@ def runner(source: Source, st: Store, *, allowed: Optional[np.ndarray], goal_id:
         while True:
             if st.counters[0] + nd > st.heap.shape[0] // st.entry_floats:
                 st.grow_heap()
-            code = int(K.search_chunk(cube, w, c.z, c.ci, c.mu_lut, c.pass_lut, c.prm, c.flg, c.rows, c.cols, mv.dr,
-                                      mv.dc, mv.ux, mv.uy, mv.step, mv.shift, mv.pieces, mv.cross, mv.n_cross, c.geo,
-                                      allowed_ro, goal_id, n_goals, hmode, h_a, h_b, goal[0], goal[1], ht, stop_key,
-                                      st.keys, st.g, st.parent, st.heap, st.counters, settled, chunk, start_cell,
-                                      start_ok, single, reverse, st.cover, g_other, meet, seen, abits, st.cal, st.slab,
-                                      st.pool))
+            code = int(K.search_chunk(cube, w, fa, mv, q, allowed_ro, goal_id, ht, st.keys, st.g, st.parent, st.heap,
+                                      st.counters, settled, start_ok, st.cover, g_other, meet, seen, abits, st.cal,
+                                      st.slab, st.pool))
             if code == K.GROW:
                 st.grow_heap()
             elif code == K.GROW_POOL:

@@ -28,9 +28,7 @@ def _descend(source: Source, g: np.ndarray, start_cell: int, start_allowed: np.n
     """:func:`ompl_field._astar_kernel.descend` on a field or weight-grid source."""
     c, mv = source.cost, source.move_set
     w = c.w if c.kind == SRC_WEIGHTS else None
-    cells = K.descend(None, w, c.z, c.ci, c.mu_lut, c.pass_lut, c.prm, c.flg, c.rows, c.cols, mv.dr, mv.dc, mv.ux,
-                      mv.uy, mv.step, mv.pieces, mv.cross, mv.n_cross, c.geo, g, start_cell, start_allowed, end_cell,
-                      backward)
+    cells = K.descend(None, w, c.arrays, c.rows, c.cols, mv, g, start_cell, start_allowed, end_cell, backward)
     return cells if len(cells) else None
 
 
@@ -63,8 +61,7 @@ def route_headings(source: Source, st: Store, allowed: np.ndarray, start_cell: i
         return K.trace(st.keys, st.parent, state, True, n_cells, nd)[1:]  # (the start slot dropped)
     c, mv = source.cost, source.move_set
     w = c.w if c.kind == SRC_WEIGHTS else None
-    states = K.descend_headings(None, w, c.z, c.ci, c.mu_lut, c.pass_lut, c.prm, c.flg, c.rows, c.cols, mv.dr, mv.dc,
-                                mv.ux, mv.uy, mv.step, mv.pieces, mv.cross, mv.n_cross, c.geo, st.g, mv.shift,
+    states = K.descend_headings(None, w, c.arrays, c.rows, c.cols, mv, st.g,
                                 np.ascontiguousarray(allowed, dtype=np.bool_), start_cell, start_allowed, state,
                                 backward)
     return states if len(states) else None
