@@ -35,7 +35,7 @@ from typing import Any, Callable, NamedTuple, Optional, Union
 
 import numpy as np
 
-from ._physics_kernel import MC_ENERGY, MC_PLANAR, MC_SURFACE, lattice_block, pieces_array, stances_array
+from ._physics_kernel import MC_ENERGY, MC_PLANAR, MC_SURFACE, horn_cells, lattice_block, pieces_array, stances_array
 from .lattice import DC, DR, STEP, UX, UY, move_set, move_table, subdivide
 from .objective_kinds import ENERGY_KINDS, OBJECTIVES, objective_kind
 from .terrain import FieldModel
@@ -219,6 +219,11 @@ class Physics:
             codes = np.where(no_class, np.asarray(f.landcover_at(er, ec)), codes)
         return Pieces(d, dz, fig.alpha_deg, fig.theta_deg, mu_mean, fig.energy, fig.passable, fig.slope_ok, codes)
 
+    def pieces_valid(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """``pieces(xs, ys).valid`` (passable and slopes within limits, per piece) without
+        the figures validity does not need (the midpoints' landcover classes)."""
+        return self._polyline(xs, ys, "energy")[0].ok
+
     def _polyline(self, xs: np.ndarray, ys: np.ndarray, kind: str) -> tuple[PieceFigures, np.ndarray, np.ndarray]:
         """The core figures of a polyline's consecutive pieces, their lengths ``d`` and rises ``dz``."""
         f = self.field
@@ -257,8 +262,29 @@ class Physics:
     # -------------------------------------------------------------- states
     def state_ok(self, x: float, y: float, yaw: float) -> bool:
         """A vehicle may stand at (x, y) facing ``yaw``: passable cell, slope along yaw and
-        cross slope (from the cell's gradient) within the vehicle's limits."""
-        return bool(self.states_ok(np.array([x]), np.array([y]), np.array([yaw]))[0])
+        cross slope (from the cell's gradient) within the vehicle's limits.
+
+        :meth:`states_ok` of one point, without its array work (OMPL asks this of every
+        sampled state): the same cell, passability and compiled stance test."""
+        if type(self)._state_ok_cells is not Physics._state_ok_cells:  # a subclass's own stance test
+            return bool(self.states_ok(np.array([x]), np.array([y]), np.array([yaw]))[0])
+        f = self.field
+        left, bottom, right, top = f.bounds
+        x, y = float(x), float(y)
+        if not (left <= x < right and bottom < y <= top):  # (NaN too) as cells_of's ``inside``
+            return False
+        rows, cols = f.shape
+        row = min(max(math.floor((top - y) / f.cell_size), 0), rows - 1)
+        col = min(max(math.floor((x - left) / f.cell_size), 0), cols - 1)
+        if not f.passable_at(row, col):
+            return False
+        gx, gy = np.empty(1), np.empty(1)
+        horn_cells(f.z_filled, np.array([row], dtype=np.int64), np.array([col], dtype=np.int64), f.cell_size, gx, gy)
+        yaws = np.array([yaw], dtype=np.float64)
+        out = np.empty(1, dtype=np.bool_)
+        stances_array(gx, gy, np.cos(yaws), np.sin(yaws), self.tan_asc, self.tan_desc, self.tan_cross,
+                      float(self.max_cross), out)
+        return bool(out[0])
 
     def states_ok(self, xs: ArrayLike, ys: ArrayLike, yaws: ArrayLike) -> np.ndarray:
         """Vectorised :meth:`state_ok` over arrays of points and yaws (the one definition:

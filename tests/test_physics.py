@@ -150,9 +150,14 @@ def test_vectorised_states_ok_equals_state_ok():
     xs = rng.uniform(left - 50, right + 50, 3000)
     ys = rng.uniform(bottom - 50, top + 50, 3000)
     yaws = rng.uniform(-math.pi, math.pi, 3000)
+    # points on the raster's edges and cell boundaries (state_ok has a one-point path of its own)
+    xs[:40], ys[40:80], xs[80:120], ys[120:160] = left, top, right, bottom
+    xs[160:200] = left + f.cell_size * rng.integers(0, f.shape[1], 40)
+    ys[200:240] = top - f.cell_size * rng.integers(0, f.shape[0], 40)
     want = np.array([ph.state_ok(x, y, w) for x, y, w in zip(xs, ys, yaws)])
     assert 0.2 < want.mean() < 0.95  # both outcomes are well represented
     assert np.array_equal(ph.states_ok(xs, ys, yaws), want)
+    assert not ph.state_ok(math.nan, ys[0], 0.0) and not ph.state_ok(xs[500], math.inf, 0.0)
     # and both follow the rule as stated: inside, passable, slope along the yaw and
     # across it within the large vehicle's limits (25 / 30 / < 30 degrees)
     gx, gy = f.gradient
@@ -165,6 +170,18 @@ def test_vectorised_states_ok_equals_state_ok():
     rule = (inside & f.passable[r, c] & (along <= math.tan(math.radians(25.0)) + 1e-12)
             & (-along <= math.tan(math.radians(30.0)) + 1e-12) & (cross < 30.0))
     assert np.mean(rule == want) > 0.999
+
+
+def test_pieces_valid_is_the_pieces_validity():
+    f = of.datasets.synthetic_field(30, 30, cell_size=30.0, seed=4, relief_m=150.0)
+    ph = Physics(f, of.vehicle("large"))
+    rng = np.random.default_rng(1)
+    left, bottom, right, top = f.bounds
+    for _ in range(200):
+        xs = rng.uniform(left - 30, right + 30, 2)
+        ys = rng.uniform(bottom - 30, top + 30, 2)
+        xs, ys = ph.subdivide(xs, ys)
+        assert np.array_equal(ph.pieces_valid(xs, ys), ph.pieces(xs, ys).valid)
 
 
 def test_lattice_is_shared_by_content_and_bounded(monkeypatch):

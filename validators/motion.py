@@ -83,7 +83,7 @@ class FieldMotionValidator(ob.MotionValidator):
     def valid_points(self, s1: ob.State, s2: ob.State) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The motion's vertices (xs, ys, yaws) and whether each piece between them is valid."""
         xs, ys, yaws = motion_points(self.si_, s1, s2, self.physics, self.dubins)
-        ok = self.physics.pieces(xs, ys).valid
+        ok = self.physics.pieces_valid(xs, ys)
         return xs, ys, yaws, ok
 
     def checkMotion(self, s1: ob.State, s2: ob.State, *last_valid: Any) -> bool:
