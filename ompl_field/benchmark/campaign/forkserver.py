@@ -45,16 +45,26 @@ def _warm() -> None:
     import ompl.geometric  # noqa: F401
     import ompl.tools  # noqa: F401
 
-    from ... import datasets
     from ...physics import Physics
+    from ...terrain import FieldModel
     from ...search import field_search
     from ...vehicles import vehicle
     from .. import run_benchmark  # noqa: F401  (the runner, scoring, registry)
 
-    f = datasets.synthetic_field(6, 6, cell_size=30.0, seed=1)
+    # a gentle 6 x 6 slope of grass (from arrays: a synthetic field would import scipy)
+    rr, cc = np.mgrid[0:6, 0:6]
+    f = FieldModel.from_arrays(200.0 + 2.0 * cc + rr, np.full((6, 6), 3), 30.0, "paper", name="warm-up")
     cells = [(int(r), int(c)) for r, c in np.argwhere(f.passable)]
+    ph = Physics(f, vehicle("medium"))
     if len(cells) >= 2:
-        field_search(Physics(f, vehicle("medium")), cells[0], [cells[-1]], objective="energy")
+        field_search(ph, cells[0], [cells[-1]], objective="energy")
+    # the kernels a sampling planner's validators, objective and scoring call (else each
+    # task's process would load them from numba's cache again)
+    (x0, y0), (x1, y1) = f.cell_to_world(0, 0), f.cell_to_world(5, 5)
+    ph.state_ok(x0, y0, 0.0)
+    ph.states_ok(np.array([x0, x1]), np.array([y0, y1]), np.zeros(2))
+    ph.pieces(np.array([x0, x1]), np.array([y0, y1]))
+    ph.cost(np.array([x0, x1]), np.array([y0, y1]))
 
 
 def serve() -> None:  # pragma: no cover - runs in the server process (tested through execute_task)

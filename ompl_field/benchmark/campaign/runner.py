@@ -128,6 +128,19 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
         if bad:
             raise FieldError(f"no task {bad[0]!r} in this campaign")
         tasks = [t for t in tasks if t["key"] in set(only)]
+    from .worker import close_server, start_server, sweep_leftovers
+
+    if workers == 0 and scheduler is None:
+        start_server()  # its imports overlap the checks below (ended below when nothing runs)
+    try:
+        return _run(cfg, tasks, scheduler, workers, retry_failed, progress)
+    finally:
+        if workers == 0 and scheduler is None:
+            close_server()
+
+
+def _run(cfg: CampaignConfig, tasks: list, scheduler: Optional[str], workers: int, retry_failed: bool,
+         progress: bool) -> CampaignResult:
     from .worker import sweep_leftovers
 
     sweep_leftovers()  # task folders of campaigns killed before they could remove them
@@ -162,13 +175,7 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
         why: list = []
         try:
             if pending and scheduler is None and workers == 0:
-                from .worker import close_server
-
-                try:
-                    for spec in pending:
-                        finished(spec, execute_task(spec))
-                finally:
-                    close_server()
+                _run_serial(pending, finished)
             elif pending:
                 _run_dask(pending, scheduler, workers, finished, counts, why)
         finally:
@@ -178,6 +185,24 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
                               counts["failed"], counts["lost"], rows=store.task_rows(), why_lost="".join(why[:1]))
     finally:
         store.close()
+
+
+def _run_serial(pending: list, finished: Callable[[dict, dict], None]) -> None:
+    """The tasks one after another through this process's fork server, each stored while
+    the next one runs (a thread hands them to the server in order)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .worker import close_server
+
+    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ompl-field-task")
+    try:
+        futures = [pool.submit(execute_task, spec) for spec in pending]
+        for spec, fut in zip(pending, futures):
+            finished(spec, fut.result())
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+        close_server()  # a task still running dies with its server
+        pool.shutdown(wait=True)
 
 
 def _grid_shapes(fields: list) -> list:
@@ -267,6 +292,10 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished: C
                 why.append(f"no workers connected to {scheduler} after {wait:g} s; start workers "
                            "(dask worker ADDRESS) or use --workers")
                 return
+        from .worker import start_server
+
+        with contextlib.suppress(Exception):  # each worker's fork server starts now, not on its first task
+            client.run(start_server)
         with contextlib.ExitStack() as stack:
             # the local workers' task folders in one of this process's, which an interrupt removes
             root = None if cluster is None else str(stack.enter_context(registered_directory(task_dir_prefix())))

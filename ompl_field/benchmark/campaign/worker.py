@@ -35,7 +35,7 @@ from .forkserver import SERVE_FLAG
 from .task import load_field, run_task
 
 __all__ = ["execute_task", "load_field", "main", "run_task", "sweep_leftovers", "task_dir_prefix", "TASK_DIR_PREFIX",
-           "close_server"]
+           "close_server", "start_server"]
 
 _POLL_S = 0.02
 
@@ -97,6 +97,7 @@ class _Server:
     lock = threading.Lock()
     proc: Optional[subprocess.Popen[str]] = None
     stack: Any = None
+    used = False  # a task was sent to it
 
 
 def _server() -> subprocess.Popen[str]:
@@ -115,15 +116,24 @@ def _server() -> subprocess.Popen[str]:
         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
         preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
         start_new_session=not sys.platform.startswith("linux")))
-    _Server.proc, _Server.stack = proc, stack
+    _Server.proc, _Server.stack, _Server.used = proc, stack, False
     return proc
+
+
+def start_server() -> None:
+    """Start this process's fork server now, without waiting for it: it imports and warms
+    up while the caller prepares (the first task then finds it ready, or nearly)."""
+    with _Server.lock:
+        _server()
 
 
 def close_server() -> None:
     """End this process's fork server (the next task starts a new one)."""
-    proc, stack = _Server.proc, _Server.stack
+    proc, stack, used = _Server.proc, _Server.stack, _Server.used
     _Server.proc = _Server.stack = None
     if proc is not None:
+        if not used:  # started ahead and never given a task: nothing of it to wait for
+            proc.kill()
         for f in (proc.stdin, proc.stdout):
             try:
                 if f is not None:
@@ -203,6 +213,7 @@ def _run_in_server(spec: dict, tmp: Path) -> tuple[Optional[int], str]:
     reason = ""
     try:
         assert proc.stdin is not None
+        _Server.used = True
         proc.stdin.write(json.dumps({"spec": str(tmp / "spec.json"), "out": str(tmp),
                                      "err": str(tmp / "stderr.txt")}) + "\n")
         proc.stdin.flush()
