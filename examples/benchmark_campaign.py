@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -102,10 +103,13 @@ def main() -> None:
             "throughput_2w_over_1w": c2["tasks_per_s"] / c1["tasks_per_s"],
             # a task's cost beyond its run: the one-process campaign's wall per task minus the limit
             "overhead_per_task_s": c0["wall_s"] / n - args.time,
+            # the same of the plain in-process Benchmark (its imports included, as the campaign's server start is)
+            "benchmark_overhead_per_run_s": one / n - args.time,
             "overhead_per_task_over_benchmark_s": (c0["wall_s"] - one) / n,
             "overhead_per_task_1w_over_benchmark_s": (c1["wall_s"] - one) / n,
             # of a task's own wall time, what is not the planning (fresh process, imports, field, setup)
             "task_overhead_median_s": c1["task_wall_median_s"] - c1["child_bench_median_s"],
+            "load_average": [round(x, 2) for x in os.getloadavg()],
         }), flush=True)
 
 

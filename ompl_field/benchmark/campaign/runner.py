@@ -278,7 +278,8 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished: C
                 # 8787, or another when a second campaign holds it, and warns of the move
                 warnings.filterwarnings("ignore", message=r"Port \d+ is already in use")
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=logging.ERROR)
+                                       dashboard_address=None, silence_logs=logging.ERROR,
+                                       preload=["ompl_field.benchmark.campaign.preload"])  # servers start at once
         if cluster is not None:
             client = Client(cluster, set_as_default=False)
         else:
@@ -292,10 +293,11 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished: C
                 why.append(f"no workers connected to {scheduler} after {wait:g} s; start workers "
                            "(dask worker ADDRESS) or use --workers")
                 return
-        from .worker import start_server
+        if cluster is None:
+            from .worker import start_server
 
-        with contextlib.suppress(Exception):  # each worker's fork server starts now, not on its first task
-            client.run(start_server)
+            with contextlib.suppress(Exception):  # each worker's fork server starts now, not on its first task
+                client.run(start_server)
         with contextlib.ExitStack() as stack:
             # the local workers' task folders in one of this process's, which an interrupt removes
             root = None if cluster is None else str(stack.enter_context(registered_directory(task_dir_prefix())))
