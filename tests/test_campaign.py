@@ -314,3 +314,67 @@ def test_campaign_plots_have_no_placeholders_and_the_ratio_plot_names_each_probl
     labels = ratio.axes[0].get_legend().get_texts()
     names = {p["problem"] for p in res.summary()}
     assert len(names) == 2 and all(any(t.get_text().startswith(n) for t in labels) for n in names)
+
+
+FAKE_SERVER = r"""
+import json, os, pathlib, sys, time
+events = sys.argv[1]
+for line in sys.stdin:
+    job = json.loads(line)
+    out, key = pathlib.Path(job["out"]), json.loads(pathlib.Path(job["spec"]).read_text())["key"]
+    pid = os.fork()
+    if pid == 0:
+        def note(what):
+            fd = os.open(events, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
+            os.write(fd, f"{what} {key}\n".encode())
+            os.close(fd)
+        (out / "planning").touch()
+        if job["gate"]:
+            note("ready")
+            (out / "ready").touch()
+            while not (out / "go").exists():
+                time.sleep(0.001)
+        note("start")
+        time.sleep(0.05)  # the run
+        note("end")
+        (out / "planned").touch()
+        time.sleep(0.05)  # its scoring, log and database
+        os._exit(0)
+    print(json.dumps({"pid": pid}), flush=True)
+    print(json.dumps({"exit": os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])}), flush=True)
+"""
+
+
+def test_serial_campaign_runs_one_planner_at_a_time(tmp_path, monkeypatch):
+    """workers = 0: two fork servers take the tasks in turn; a task sets up and waits for
+    its turn, and its run starts only after the previous run ended (a fake server logs
+    each run's start and end as its task's process would); every task comes back in order."""
+    import subprocess as sp
+
+    from ompl_field.benchmark.campaign import runner, worker
+
+    events = tmp_path / "events.txt"
+    real = sp.Popen
+
+    class FakeServer(real):
+        def __init__(self, args, *a, **k):
+            if isinstance(args, list) and worker.SERVE_FLAG in args:
+                args = [sys.executable, "-c", FAKE_SERVER, str(events)]
+            super().__init__(args, *a, **k)
+
+    monkeypatch.setattr(sp, "Popen", FakeServer)
+    specs = [dict(key=f"t{i}", seed=i, time_limit=5.0, timeout_margin=60.0, setup_timeout=60.0) for i in range(6)]
+    got = []
+    try:
+        worker.start_server(runner.SERIAL_SERVERS)
+        assert len(worker._Pool.everyone) == 2
+        runner._run_serial(specs, lambda spec, res: got.append((spec["key"], res["key"], res["status"])))
+    finally:
+        worker.close_server()
+    assert [(k, r) for k, r, _ in got] == [(s["key"], s["key"]) for s in specs]
+    lines = events.read_text().split()
+    runs = [(w, k) for w, k in zip(lines[::2], lines[1::2]) if w != "ready"]
+    assert len(runs) == 12
+    for (w0, k0), (w1, k1) in zip(runs[::2], runs[1::2]):  # start, end of one task, then the next
+        assert (w0, w1) == ("start", "end") and k0 == k1, runs
+    assert {k for _, k in runs} == {s["key"] for s in specs}

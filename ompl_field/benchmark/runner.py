@@ -7,7 +7,7 @@ from __future__ import annotations
 import logging
 import math
 from pathlib import Path
-from typing import Any, Optional, Sequence, Union
+from typing import Any, Callable, Optional, Sequence, Union
 
 import numpy as np
 import ompl.base as ob
@@ -66,7 +66,9 @@ def seed_ompl(seed: int) -> bool:
 
 def _experiment(ss: og.SimpleSetup, exp_name: str, names: list[str], req: ot.Request, objective: str,
                 records: list[dict[str, Any]], progress: dict[str, list[list[tuple[float, float]]]],
-                bar: Any) -> tuple[ot.Benchmark, list[ob.Planner], dict[str, list[float]]]:
+                bar: Any, before_run: Optional[Callable[[], None]] = None,
+                after_run: Optional[Callable[[], None]] = None
+                ) -> tuple[ot.Benchmark, list[ob.Planner], dict[str, list[float]]]:
     si = ss.getSpaceInformation()
     bm = ot.Benchmark(ss, exp_name)
     planners = [make_planner(n, si) for n in names]
@@ -82,12 +84,16 @@ def _experiment(ss: og.SimpleSetup, exp_name: str, names: list[str], req: ot.Req
 
     def post(_planner: ob.Planner, _run: Any) -> None:
         compiled.append(clock.seconds - mark[0])
+        if after_run is not None:
+            after_run()
         records.append(score_solution(ss, current(), objective))
         done[0] += 1
         if bar is not None:
             bar.update(1)
 
     def pre(_planner: ob.Planner) -> None:
+        if before_run is not None:
+            before_run()
         mark[0] = clock.seconds
         if bar is not None:
             bar.set_postfix_str(current())
@@ -114,7 +120,8 @@ def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = D
                   time_limit: float = 5.0, runs: int = 3, seed: Optional[int] = None, log: Union[str, Path] = "bench.log",
                   db: Union[str, Path, None] = None, simplify: bool = False, max_mem_mb: float = 4096.0,
                   progress: bool = False, name: Optional[str] = None,
-                  convert_in_process: bool = False) -> BenchResult:
+                  convert_in_process: bool = False, before_run: Optional[Callable[[], None]] = None,
+                  after_run: Optional[Callable[[], None]] = None) -> BenchResult:
     """Benchmark ``planners`` on ``setup`` (from :func:`ompl_field.make_setup`).
 
     Writes the OMPL log to ``log`` (and, when PRM/PRM* are chosen, their proxy
@@ -127,7 +134,9 @@ def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = D
     too late is logged as a warning and ``config["seed_applied"]`` is False. EnergyAStar
     is deterministic anyway. ``convert_in_process``: convert the logs with
     ``ompl.tools.readBenchmarkLog`` in this process (a campaign task does) instead of the
-    ``ompl_benchmark_statistics`` script in a child process. ``simplify=False`` keeps each planner's raw solution, which
+    ``ompl_benchmark_statistics`` script in a child process. ``before_run`` / ``after_run``:
+    called just before each run's clock starts (OMPL's pre-run event) and as soon as its
+    planner returned (the post-run event, before the scoring). ``simplify=False`` keeps each planner's raw solution, which
     is what gets scored. EnergyAStar and the paper configurations build their lattice
     inside every timed run (``reuse_lattice=False``), as OMPL's planners build theirs.
 
@@ -178,14 +187,14 @@ def run_benchmark(setup: og.SimpleSetup, planners: Union[str, Sequence[str]] = D
     timed: dict[str, list[float]] = {}
     try:
         if main:
-            bm, ps, t = _experiment(setup, exp, main, req, prob.objective, records, prog, bar)
+            bm, ps, t = _experiment(setup, exp, main, req, prob.objective, records, prog, bar, before_run, after_run)
             keep.append((bm, ps))
             timed.update(t)
             logs.append(save_log(bm, log, main, ps))
         if proxy:
             with proxy_problem(setup) as plen:
                 bm, ps, t = _experiment(setup, exp + "_prm-path-length-proxy", proxy, req, PROXY_OBJECTIVE,
-                                        records, prog, bar)
+                                        records, prog, bar, before_run, after_run)
                 keep.append((bm, ps, plen))
                 timed.update(t)
                 logs.append(save_log(bm, log.with_name(log.stem + ".proxy.log") if main else log, proxy, ps))

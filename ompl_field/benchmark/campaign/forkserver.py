@@ -5,7 +5,9 @@ process per task. A task's process is as separate as a fresh interpreter (its ow
 memory, OMPL generator and file descriptors; a crash or hang kills only it), without
 paying the interpreter start, the imports and the field load again.
 
-Protocol (JSON lines): the client writes ``{"spec": SPEC.json, "out": DIR}``; the server
+Protocol (JSON lines): the client writes ``{"spec": SPEC.json, "out": DIR, "err": FILE,
+"gate": BOOL}`` (``gate``: the task waits for its turn before its run, see
+:func:`~ompl_field.benchmark.campaign.task.run_task`); the server
 answers ``{"pid": PID}`` once the task's process runs, then ``{"exit": CODE}`` when it
 ended (``-N``: killed by signal N). The client kills a hung task by its PID.
 """
@@ -95,7 +97,7 @@ def serve() -> None:  # pragma: no cover - runs in the server process (tested th
                 os.dup2(devnull, 0)
                 os.dup2(os.open(job["err"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600), 2)
                 reply.close()
-                run_task(spec, Path(job["out"]), fields[key])  # leaves with os._exit(0)
+                run_task(spec, Path(job["out"]), fields[key], gated=bool(job.get("gate")))  # leaves with os._exit(0)
             except BaseException:
                 traceback.print_exc()
                 sys.stderr.flush()

@@ -131,7 +131,7 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
     from .worker import close_server, start_server, sweep_leftovers
 
     if workers == 0 and scheduler is None:
-        start_server()  # its imports overlap the checks below (ended below when nothing runs)
+        start_server(SERIAL_SERVERS)  # their imports overlap the checks below (ended below when nothing runs)
     try:
         return _run(cfg, tasks, scheduler, workers, retry_failed, progress)
     finally:
@@ -150,10 +150,20 @@ def _run(cfg: CampaignConfig, tasks: list, scheduler: Optional[str], workers: in
         store.check_writable()
         done = store.finished(retry_failed)
         pending = [t for t in tasks if t["key"] not in done]
+        overlap = False  # workers = 0: the next task sets up while one runs, and ends while the next runs
         if pending and scheduler is None:  # the task processes at once here (a scheduler's workers are elsewhere)
+            from ...errors import GridTooLargeError
             from ...memory import check_campaign_memory
 
-            check_campaign_memory(_grid_shapes([p.field for p in cfg.problems]), workers)
+            shapes = _grid_shapes([p.field for p in cfg.problems])
+            if workers == 0:
+                try:
+                    check_campaign_memory(shapes, SERIAL_SERVERS)
+                    overlap = True
+                except GridTooLargeError:
+                    pass
+            if not overlap:
+                check_campaign_memory(shapes, workers)
         counts = dict(ran=0, failed=0, lost=0)
         bar = None
         if progress:
@@ -175,7 +185,7 @@ def _run(cfg: CampaignConfig, tasks: list, scheduler: Optional[str], workers: in
         why: list = []
         try:
             if pending and scheduler is None and workers == 0:
-                _run_serial(pending, finished)
+                _run_serial(pending, finished, overlap)
             elif pending:
                 _run_dask(pending, scheduler, workers, finished, counts, why)
         finally:
@@ -187,16 +197,25 @@ def _run(cfg: CampaignConfig, tasks: list, scheduler: Optional[str], workers: in
         store.close()
 
 
-def _run_serial(pending: list, finished: Callable[[dict, dict], None]) -> None:
-    """The tasks one after another through this process's fork server, each stored while
-    the next one runs (a thread hands them to the server in order)."""
+#: Fork servers of a campaign with ``workers = 0``: one task's process sets up and waits
+#: while the other's planner runs, then scores and stores its run while the next one plans.
+SERIAL_SERVERS = 2
+
+
+def _run_serial(pending: list, finished: Callable[[dict, dict], None], overlap: bool = True) -> None:
+    """The tasks one run at a time, in order: with ``overlap``, two threads hand them to
+    this process's two fork servers and a gate lets one planner run at a time (a task's
+    setup and its scoring, log and database overlap its neighbours' runs); each task is
+    stored while the next one runs."""
+    import threading
     from concurrent.futures import ThreadPoolExecutor
 
     from .worker import close_server
 
-    pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ompl-field-task")
+    gate = threading.Semaphore(1) if overlap else None
+    pool = ThreadPoolExecutor(max_workers=SERIAL_SERVERS if overlap else 1, thread_name_prefix="ompl-field-task")
     try:
-        futures = [pool.submit(execute_task, spec) for spec in pending]
+        futures = [pool.submit(execute_task, spec, None, gate) for spec in pending]
         for spec, fut in zip(pending, futures):
             finished(spec, fut.result())
     finally:

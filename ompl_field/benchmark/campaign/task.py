@@ -34,9 +34,13 @@ def load_field(fspec: dict) -> Any:
     return field
 
 
-def run_task(spec: dict, out: Path, field: Any = None) -> None:
+def run_task(spec: dict, out: Path, field: Any = None, gated: bool = False) -> None:
     """Run task ``spec`` in this process (``field``: its field, already loaded), write its
-    records, log and database into ``out``, and end the process (``os._exit(0)``)."""
+    records, log and database into ``out``, and end the process (``os._exit(0)``).
+
+    ``gated``: once set up, just before its run, mark ``out/ready`` and wait for
+    ``out/go`` (the watcher's: the previous task's planner has returned), and mark
+    ``out/planned`` as soon as the planner returned."""
     t0 = time.perf_counter()
     from .. import run_benchmark, seed_ompl
 
@@ -53,11 +57,17 @@ def run_task(spec: dict, out: Path, field: Any = None) -> None:
     t1 = time.perf_counter()
     from ...compiling import compile_marker
 
+    def before_run() -> None:
+        (out / "ready").touch()
+        while not (out / "go").exists():
+            time.sleep(0.001)
+
     (out / "planning").touch()
     with compile_marker(out / "compiling"):  # the watchdog does not count numba's first-run compiling
         res = run_benchmark(ss, [spec["planner"]], time_limit=spec["time_limit"], runs=1, seed=int(spec["seed"]),
                             log=out / "task.log", db=out / "task.db", name=spec["key"].replace(" ", "_"),
-                            convert_in_process=True)
+                            convert_in_process=True, before_run=before_run if gated else None,
+                            after_run=(lambda: (out / "planned").touch()) if gated else None)
     t2 = time.perf_counter()
     # run_benchmark may write the PRM proxy log beside the main one: the task has one planner, one log
     if res.logs and Path(res.logs[0]) != out / "task.log":

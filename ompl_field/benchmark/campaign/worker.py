@@ -1,17 +1,22 @@
 """One campaign task in a process of its own.
 
 :func:`execute_task` (what a Dask worker, or the serial loop, calls) hands the task to
-this process's fork server (:mod:`~ompl_field.benchmark.campaign.forkserver`, started on
-the first task: ``python -m ompl_field.benchmark.campaign.worker --serve``), which forks
-a process for it from an interpreter that has imported everything and loaded the field
-already. That process seeds OMPL's generator before anything creates it
-(:func:`ompl_field.benchmark.seed_ompl`), builds the problem, runs one
-:func:`ompl_field.benchmark.run_benchmark` (``runs=1``) into a temporary log and database
-(the wheel's ``ompl.tools.readBenchmarkLog``, in process) and writes its records. A
-crashed process, or one still running ``time_limit + timeout_margin`` seconds after
-planning began (time numba spends compiling a kernel on a first run restarts that clock)
-or ``setup_timeout`` seconds before it began, is killed and the task is
-returned as failed with the reason; nothing of it reaches the next task. On Linux the
+an idle fork server of this process (:mod:`~ompl_field.benchmark.campaign.forkserver`,
+``python -m ompl_field.benchmark.campaign.worker --serve``; started ahead by
+:func:`start_server`, else on the task), which forks a process for it from an interpreter
+that has imported everything and loaded the field already. That process seeds OMPL's
+generator before anything creates it (:func:`ompl_field.benchmark.seed_ompl`), builds the
+problem, runs one :func:`ompl_field.benchmark.run_benchmark` (``runs=1``) into a
+temporary log and database (the wheel's ``ompl.tools.readBenchmarkLog``, in process) and
+writes its records. With a ``gate`` (a campaign with ``workers = 0``: two servers, two
+tasks at a time) the task's process waits before its run until the previous task's
+planner has returned, so one planner runs at a time while a task's setup and its end
+overlap its neighbours' runs. A crashed process, or one still running ``time_limit +
+timeout_margin`` seconds after planning began (time numba spends compiling a kernel on a
+first run restarts that clock; a gated task's clock starts at its turn) or
+``setup_timeout`` seconds before it began (not counting a gated task's wait for its
+turn), is killed and the task is returned as failed with the reason; nothing of it
+reaches the next task. On Linux the
 server dies with its parent and the task's process with the server
 (``PR_SET_PDEATHSIG``): a killed Dask worker takes its runs in flight with it.
 """
@@ -38,6 +43,7 @@ __all__ = ["execute_task", "load_field", "main", "run_task", "sweep_leftovers", 
            "close_server", "start_server"]
 
 _POLL_S = 0.02
+_GATE_POLL_S = 0.002  # while a task waits for its turn, or holds it: its start and its end are the next one's
 
 
 def _die_with_parent() -> None:  # pragma: no cover - runs in the child between fork and exec
@@ -92,47 +98,28 @@ def sweep_leftovers(parent: Optional[str] = None) -> int:
 
 
 class _Server:
-    """This process's fork server (one per process; tasks run one at a time through it)."""
+    """One fork server of this process and what it holds (it runs one task at a time)."""
 
-    lock = threading.Lock()
-    proc: Optional[subprocess.Popen[str]] = None
-    stack: Any = None
-    used = False  # a task was sent to it
+    def __init__(self) -> None:
+        import contextlib
 
+        from ...outputs import registered_child
 
-def _server() -> subprocess.Popen[str]:
-    import contextlib
+        self.stack = contextlib.ExitStack()
+        # registered for the interrupt cleanup as long as it runs (its task processes die with it)
+        self.proc: subprocess.Popen[str] = self.stack.enter_context(registered_child(
+            [sys.executable, "-m", "ompl_field.benchmark.campaign.worker", SERVE_FLAG], stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+            preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
+            start_new_session=not sys.platform.startswith("linux")))
+        self.used = False  # a task was sent to it
 
-    from ...outputs import registered_child
+    def alive(self) -> bool:
+        return self.proc.poll() is None
 
-    proc = _Server.proc
-    if proc is not None and proc.poll() is None:
-        return proc
-    close_server()
-    stack = contextlib.ExitStack()
-    # registered for the interrupt cleanup as long as it runs (its task processes die with it)
-    proc = stack.enter_context(registered_child(
-        [sys.executable, "-m", "ompl_field.benchmark.campaign.worker", SERVE_FLAG], stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
-        preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
-        start_new_session=not sys.platform.startswith("linux")))
-    _Server.proc, _Server.stack, _Server.used = proc, stack, False
-    return proc
-
-
-def start_server() -> None:
-    """Start this process's fork server now, without waiting for it: it imports and warms
-    up while the caller prepares (the first task then finds it ready, or nearly)."""
-    with _Server.lock:
-        _server()
-
-
-def close_server() -> None:
-    """End this process's fork server (the next task starts a new one)."""
-    proc, stack, used = _Server.proc, _Server.stack, _Server.used
-    _Server.proc = _Server.stack = None
-    if proc is not None:
-        if not used:  # started ahead and never given a task: nothing of it to wait for
+    def close(self) -> None:
+        proc = self.proc
+        if not self.used:  # started ahead and never given a task: nothing of it to wait for
             proc.kill()
         for f in (proc.stdin, proc.stdout):
             try:
@@ -145,8 +132,67 @@ def close_server() -> None:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
-    if stack is not None:
-        stack.close()
+        self.stack.close()
+
+
+class _Pool:
+    """This process's fork servers: a task takes an idle one (or starts one), and gives it
+    back when it ended; tasks in several threads of one process each have their own."""
+
+    lock = threading.Lock()
+    idle: list[_Server] = []
+    everyone: list[_Server] = []
+
+
+def _take() -> _Server:
+    with _Pool.lock:
+        while _Pool.idle:
+            srv = _Pool.idle.pop(0)
+            if srv.alive():
+                return srv
+            _drop(srv)
+        srv = _Server()
+        _Pool.everyone.append(srv)
+        return srv
+
+
+def _give_back(srv: _Server) -> None:
+    with _Pool.lock:
+        if srv in _Pool.everyone:
+            if srv.alive():
+                _Pool.idle.append(srv)
+            else:
+                _drop(srv)
+
+
+def _drop(srv: _Server) -> None:
+    """(with the pool's lock) forget ``srv`` and end it."""
+    if srv in _Pool.everyone:
+        _Pool.everyone.remove(srv)
+    if srv in _Pool.idle:
+        _Pool.idle.remove(srv)
+    srv.close()
+
+
+def start_server(count: int = 1) -> None:
+    """Have at least ``count`` fork servers in this process, starting the missing ones now
+    without waiting for them: they import and warm up while the caller prepares (the
+    first tasks then find them ready, or nearly)."""
+    with _Pool.lock:
+        for _ in range(count - len(_Pool.everyone)):
+            srv = _Server()
+            _Pool.everyone.append(srv)
+            _Pool.idle.append(srv)
+
+
+def close_server() -> None:
+    """End this process's fork servers (the next task starts a new one); a task still
+    running in one dies with it."""
+    with _Pool.lock:
+        for srv in list(_Pool.everyone):
+            if srv not in _Pool.idle:  # busy: its task would only hold up the end
+                srv.proc.kill()
+            _drop(srv)
 
 
 def _read(proc: subprocess.Popen[str], timeout: float) -> Optional[dict]:
@@ -162,11 +208,16 @@ def _read(proc: subprocess.Popen[str], timeout: float) -> Optional[dict]:
     return dict(json.loads(line))
 
 
-def execute_task(spec: dict, tmp_root: Optional[str] = None) -> dict:
+def execute_task(spec: dict, tmp_root: Optional[str] = None, gate: Optional[threading.Semaphore] = None) -> dict:
     """Run the task ``spec`` (from :meth:`CampaignConfig.tasks`) in a process of its own,
-    forked by this process's fork server, its files in a temporary folder (in ``tmp_root``
-    when that folder exists: the campaign's, which an interrupted campaign removes; else
-    in the temporary folder).
+    forked by one of this process's fork servers, its files in a temporary folder (in
+    ``tmp_root`` when that folder exists: the campaign's, which an interrupted campaign
+    removes; else in the temporary folder).
+
+    ``gate``: a semaphore shared by tasks in other threads; the task's process sets up
+    and then waits before its run until it holds the gate, which it gives back as soon as
+    its planner returned (its scoring, log and database then overlap the next task's
+    run, while only one planner runs at a time).
 
     Returns ``{"key", "status": "done" | "failed", "reason", "records", "log", "db"
     (bytes of the task's SQLite database), "wall_s", "host", "timing"}``."""
@@ -176,9 +227,13 @@ def execute_task(spec: dict, tmp_root: Optional[str] = None) -> dict:
     out = dict(key=spec["key"], seed=spec["seed"], status="failed", reason="", records=[], log="", db=b"",
                host=socket.gethostname(), timing={})
     parent = tmp_root if tmp_root is not None and os.path.isdir(tmp_root) else None
-    with _Server.lock, registered_directory(task_dir_prefix(), parent) as tmp:
+    with registered_directory(task_dir_prefix(), parent) as tmp:
         (tmp / "spec.json").write_text(json.dumps(spec))
-        code, reason = _run_in_server(spec, tmp)
+        srv = _take()
+        try:
+            code, reason = _run_in_server(srv, spec, tmp, gate)
+        finally:
+            _give_back(srv)
         res_path = tmp / "result.json"
         if not reason and code == 0 and res_path.exists():
             res = json.loads(res_path.read_text())
@@ -204,21 +259,24 @@ def execute_task(spec: dict, tmp_root: Optional[str] = None) -> dict:
     return out
 
 
-def _run_in_server(spec: dict, tmp: Path) -> tuple[Optional[int], str]:
-    """Run the task through the fork server and watch it; (exit code, reason it was killed)."""
-    proc = _server()
+def _run_in_server(srv: _Server, spec: dict, tmp: Path,
+                   gate: Optional[threading.Semaphore] = None) -> tuple[Optional[int], str]:
+    """Run the task through the fork server ``srv`` and watch it; (exit code, reason it was killed)."""
+    proc = srv.proc
     started = time.perf_counter()
     pid: Optional[int] = None
     planning = None
     reason = ""
+    holding = False  # the gate, from the task's go until its planner returned
+    go = gate is None
     try:
         assert proc.stdin is not None
-        _Server.used = True
+        srv.used = True
         proc.stdin.write(json.dumps({"spec": str(tmp / "spec.json"), "out": str(tmp),
-                                     "err": str(tmp / "stderr.txt")}) + "\n")
+                                     "err": str(tmp / "stderr.txt"), "gate": gate is not None}) + "\n")
         proc.stdin.flush()
         while True:
-            msg = _read(proc, _POLL_S)
+            msg = _read(proc, _GATE_POLL_S if holding or not go else _POLL_S)
             if msg is not None and "pid" in msg:
                 pid = int(msg["pid"])
             elif msg is not None and "exit" in msg:
@@ -226,7 +284,19 @@ def _run_in_server(spec: dict, tmp: Path) -> tuple[Optional[int], str]:
             now = time.perf_counter()
             if reason:
                 continue  # killed: wait for the server to reap it
-            if planning is None and (tmp / "planning").exists():
+            if not go and (tmp / "ready").exists():
+                assert gate is not None
+                if gate.acquire(blocking=False):  # the previous run's planner has returned
+                    holding = go = True
+                    (tmp / "go").touch()
+                    planning = now = time.perf_counter()
+                else:
+                    started = now  # set up and waiting for its turn: not hung
+            if holding and (tmp / "planned").exists():
+                assert gate is not None
+                gate.release()
+                holding = False
+            if go and planning is None and (tmp / "planning").exists():
                 planning = now
             if planning is not None and (tmp / "compiling").exists():
                 planning = now  # numba compiling a kernel on a first run: not planning, not hung
@@ -246,8 +316,11 @@ def _run_in_server(spec: dict, tmp: Path) -> tuple[Optional[int], str]:
     except (EOFError, BrokenPipeError, OSError, ValueError):
         # the server is gone (killed with its task, or it crashed): the task crashed with it
         proc.wait()
-        close_server()
         return (None if reason else proc.returncode), reason
+    finally:
+        if holding:
+            assert gate is not None
+            gate.release()
 
 
 def main(argv: Optional[list] = None) -> None:
