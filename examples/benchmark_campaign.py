@@ -5,9 +5,12 @@ conversion and merge).
 
 Prints one JSON object per measurement, then a summary: ``overhead_per_task_s`` is the
 one-process campaign's wall time per task minus the time limit (the default planners,
-RRT* and Informed RRT*, plan for the whole limit), ``..._over_benchmark_s`` the same
-against the plain Benchmark's wall time per run. The machine is shared and noisy:
-compare the ratios.
+RRT* and Informed RRT*, plan for the whole limit), ``benchmark_overhead_per_run_s`` the
+same of the plain Benchmark (its process's wall time per run minus the limit: its imports
+included, as the campaign's fork servers' start is), ``..._over_benchmark_s`` the
+difference, and ``throughput_2w_over_1w`` the 2-worker LocalCluster's tasks per second
+over the 1-worker one's. Dask's ``distributed`` is imported before any measurement. The
+machine is shared and noisy: compare the ratios.
 """
 
 from __future__ import annotations
@@ -60,6 +63,8 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=3, help="runs per planner and problem (default 3)")
     args = ap.parse_args()
     from ompl_field.benchmark.campaign import load_config, run_campaign
+
+    import distributed  # noqa: F401  (imported once here, not inside whichever campaign on a cluster runs first)
 
     problems = [tuple(p.split("-")) for p in args.problems.split(",")]
     planners = args.planners.split(",")
