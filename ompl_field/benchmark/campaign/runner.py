@@ -131,7 +131,7 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
     from .worker import close_server, start_server, sweep_leftovers
 
     if workers == 0 and scheduler is None:
-        start_server(SERIAL_SERVERS)  # their imports overlap the checks below (ended below when nothing runs)
+        start_server(min(SERIAL_SERVERS, len(tasks)))  # their imports overlap the checks below (ended if unused)
     try:
         return _run(cfg, tasks, scheduler, workers, retry_failed, progress)
     finally:
@@ -212,6 +212,7 @@ def _run_serial(pending: list, finished: Callable[[dict, dict], None], overlap: 
 
     from .worker import close_server
 
+    overlap = overlap and len(pending) > 1
     gate = threading.Semaphore(1) if overlap else None
     pool = ThreadPoolExecutor(max_workers=SERIAL_SERVERS if overlap else 1, thread_name_prefix="ompl-field-task")
     try:
