@@ -335,6 +335,8 @@ for line in sys.stdin:
             while not (out / "go").exists():
                 time.sleep(0.001)
         note("start")
+        if key == "t2":
+            os.kill(os.getpid(), 9)  # its planner crashes its process
         time.sleep(0.05)  # the run
         note("end")
         (out / "planned").touch()
@@ -348,7 +350,8 @@ for line in sys.stdin:
 def test_serial_campaign_runs_one_planner_at_a_time(tmp_path, monkeypatch):
     """workers = 0: two fork servers take the tasks in turn; a task sets up and waits for
     its turn, and its run starts only after the previous run ended (a fake server logs
-    each run's start and end as its task's process would); every task comes back in order."""
+    each run's start and end as its task's process would) or its process crashed; every
+    task comes back in order."""
     import subprocess as sp
 
     from ompl_field.benchmark.campaign import runner, worker
@@ -372,9 +375,15 @@ def test_serial_campaign_runs_one_planner_at_a_time(tmp_path, monkeypatch):
     finally:
         worker.close_server()
     assert [(k, r) for k, r, _ in got] == [(s["key"], s["key"]) for s in specs]
+    assert got[2][2] == "failed"
     lines = events.read_text().split()
     runs = [(w, k) for w, k in zip(lines[::2], lines[1::2]) if w != "ready"]
-    assert len(runs) == 12
-    for (w0, k0), (w1, k1) in zip(runs[::2], runs[1::2]):  # start, end of one task, then the next
-        assert (w0, w1) == ("start", "end") and k0 == k1, runs
-    assert {k for _, k in runs} == {s["key"] for s in specs}
+    assert len(runs) == 11 and {k for _, k in runs} == {s["key"] for s in specs}
+    inside = None  # the task whose run has started and not ended
+    for what, key in runs:
+        if what == "start":
+            assert inside in (None, "t2"), runs  # t2's process died in its run
+            inside = key
+        else:
+            assert (what, inside) == ("end", key), runs
+            inside = None
