@@ -93,12 +93,14 @@ def main() -> None:
             con = sqlite3.connect(d / f"w{workers}.db")
             tim = [json.loads(t) for (t,) in con.execute("SELECT timing FROM campaign_tasks")]
             task_wall = [w for (w,) in con.execute("SELECT wall_s FROM campaign_tasks")]
+            logged = [t for (t,) in con.execute("SELECT time FROM runs")]  # OMPL's own clock of each run
             con.close()
             rows[f"campaign_{workers}w"] = dict(
                 tasks=n, workers=workers, wall_s=wall, tasks_per_s=n / wall,
                 task_wall_median_s=statistics.median(task_wall),
                 child_setup_median_s=statistics.median(t["setup_s"] for t in tim),
-                child_bench_median_s=statistics.median(t["bench_s"] for t in tim))
+                child_bench_median_s=statistics.median(t["bench_s"] for t in tim),
+                logged_overrun_median_s=statistics.median(logged) - args.time)
             print(json.dumps({"measurement": f"campaign_{workers}_workers", **rows[f"campaign_{workers}w"]}),
                   flush=True)
         c0, c1, c2 = rows["campaign_0w"], rows["campaign_1w"], rows["campaign_2w"]
@@ -111,6 +113,8 @@ def main() -> None:
             # the same of the plain in-process Benchmark (its imports included, as the campaign's server start is)
             "benchmark_overhead_per_run_s": one / n - args.time,
             "overhead_per_task_over_benchmark_s": (c0["wall_s"] - one) / n,
+            # of the one-process campaign's overhead, what OMPL's Benchmark lets the planner run past the limit
+            "logged_overrun_median_s": c0["logged_overrun_median_s"],
             "overhead_per_task_1w_over_benchmark_s": (c1["wall_s"] - one) / n,
             # of a task's own wall time, what is not the planning (fresh process, imports, field, setup)
             "task_overhead_median_s": c1["task_wall_median_s"] - c1["child_bench_median_s"],
