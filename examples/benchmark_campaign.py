@@ -5,15 +5,19 @@ conversion and merge).
 
 Prints one JSON object per measurement, then a summary: ``overhead_per_task_s`` is the
 one-process campaign's wall time per task minus the time limit (the default planners,
-RRT* and Informed RRT*, plan for the whole limit), ``..._over_benchmark_s`` the same
-against the plain Benchmark's wall time per run. The machine is shared and noisy:
-compare the ratios.
+RRT* and Informed RRT*, plan for the whole limit), ``benchmark_overhead_per_run_s`` the
+same of the plain Benchmark (its process's wall time per run minus the limit: its imports
+included, as the campaign's fork servers' start is), ``..._over_benchmark_s`` the
+difference, and ``throughput_2w_over_1w`` the 2-worker LocalCluster's tasks per second
+over the 1-worker one's. Dask's ``distributed`` is imported before any measurement. The
+machine is shared and noisy: compare the ratios.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -60,6 +64,8 @@ def main() -> None:
     args = ap.parse_args()
     from ompl_field.benchmark.campaign import load_config, run_campaign
 
+    import distributed  # noqa: F401  (imported once here, not inside whichever campaign on a cluster runs first)
+
     problems = [tuple(p.split("-")) for p in args.problems.split(",")]
     planners = args.planners.split(",")
     with tempfile.TemporaryDirectory() as tmp:
@@ -87,12 +93,14 @@ def main() -> None:
             con = sqlite3.connect(d / f"w{workers}.db")
             tim = [json.loads(t) for (t,) in con.execute("SELECT timing FROM campaign_tasks")]
             task_wall = [w for (w,) in con.execute("SELECT wall_s FROM campaign_tasks")]
+            logged = [t for (t,) in con.execute("SELECT time FROM runs")]  # OMPL's own clock of each run
             con.close()
             rows[f"campaign_{workers}w"] = dict(
                 tasks=n, workers=workers, wall_s=wall, tasks_per_s=n / wall,
                 task_wall_median_s=statistics.median(task_wall),
                 child_setup_median_s=statistics.median(t["setup_s"] for t in tim),
-                child_bench_median_s=statistics.median(t["bench_s"] for t in tim))
+                child_bench_median_s=statistics.median(t["bench_s"] for t in tim),
+                logged_overrun_median_s=statistics.median(logged) - args.time)
             print(json.dumps({"measurement": f"campaign_{workers}_workers", **rows[f"campaign_{workers}w"]}),
                   flush=True)
         c0, c1, c2 = rows["campaign_0w"], rows["campaign_1w"], rows["campaign_2w"]
@@ -102,10 +110,15 @@ def main() -> None:
             "throughput_2w_over_1w": c2["tasks_per_s"] / c1["tasks_per_s"],
             # a task's cost beyond its run: the one-process campaign's wall per task minus the limit
             "overhead_per_task_s": c0["wall_s"] / n - args.time,
+            # the same of the plain in-process Benchmark (its imports included, as the campaign's server start is)
+            "benchmark_overhead_per_run_s": one / n - args.time,
             "overhead_per_task_over_benchmark_s": (c0["wall_s"] - one) / n,
+            # of the one-process campaign's overhead, what OMPL's Benchmark lets the planner run past the limit
+            "logged_overrun_median_s": c0["logged_overrun_median_s"],
             "overhead_per_task_1w_over_benchmark_s": (c1["wall_s"] - one) / n,
             # of a task's own wall time, what is not the planning (fresh process, imports, field, setup)
             "task_overhead_median_s": c1["task_wall_median_s"] - c1["child_bench_median_s"],
+            "load_average": [round(x, 2) for x in os.getloadavg()],
         }), flush=True)
 
 

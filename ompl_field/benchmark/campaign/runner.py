@@ -128,6 +128,19 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
         if bad:
             raise FieldError(f"no task {bad[0]!r} in this campaign")
         tasks = [t for t in tasks if t["key"] in set(only)]
+    from .worker import close_server, start_server, sweep_leftovers
+
+    if workers == 0 and scheduler is None:
+        start_server(min(SERIAL_SERVERS, len(tasks)))  # their imports overlap the checks below (ended if unused)
+    try:
+        return _run(cfg, tasks, scheduler, workers, retry_failed, progress)
+    finally:
+        if workers == 0 and scheduler is None:
+            close_server()
+
+
+def _run(cfg: CampaignConfig, tasks: list, scheduler: Optional[str], workers: int, retry_failed: bool,
+         progress: bool) -> CampaignResult:
     from .worker import sweep_leftovers
 
     sweep_leftovers()  # task folders of campaigns killed before they could remove them
@@ -137,10 +150,20 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
         store.check_writable()
         done = store.finished(retry_failed)
         pending = [t for t in tasks if t["key"] not in done]
+        overlap = False  # workers = 0: the next task sets up while one runs, and ends while the next runs
         if pending and scheduler is None:  # the task processes at once here (a scheduler's workers are elsewhere)
+            from ...errors import GridTooLargeError
             from ...memory import check_campaign_memory
 
-            check_campaign_memory(_grid_shapes([p.field for p in cfg.problems]), workers)
+            shapes = _grid_shapes([p.field for p in cfg.problems])
+            if workers == 0:
+                try:
+                    check_campaign_memory(shapes, SERIAL_SERVERS)
+                    overlap = True
+                except GridTooLargeError:
+                    pass
+            if not overlap:
+                check_campaign_memory(shapes, workers)
         counts = dict(ran=0, failed=0, lost=0)
         bar = None
         if progress:
@@ -162,13 +185,7 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
         why: list = []
         try:
             if pending and scheduler is None and workers == 0:
-                from .worker import close_server
-
-                try:
-                    for spec in pending:
-                        finished(spec, execute_task(spec))
-                finally:
-                    close_server()
+                _run_serial(pending, finished, overlap)
             elif pending:
                 _run_dask(pending, scheduler, workers, finished, counts, why)
         finally:
@@ -178,6 +195,34 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
                               counts["failed"], counts["lost"], rows=store.task_rows(), why_lost="".join(why[:1]))
     finally:
         store.close()
+
+
+#: Fork servers of a campaign with ``workers = 0``: one task's process sets up and waits
+#: while the other's planner runs, then scores and stores its run while the next one plans.
+SERIAL_SERVERS = 2
+
+
+def _run_serial(pending: list, finished: Callable[[dict, dict], None], overlap: bool = True) -> None:
+    """The tasks one run at a time, in order: with ``overlap``, two threads hand them to
+    this process's two fork servers and a gate lets one planner run at a time (a task's
+    setup and its scoring, log and database overlap its neighbours' runs); each task is
+    stored while the next one runs."""
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .worker import close_server
+
+    overlap = overlap and len(pending) > 1
+    gate = threading.Semaphore(1) if overlap else None
+    pool = ThreadPoolExecutor(max_workers=SERIAL_SERVERS if overlap else 1, thread_name_prefix="ompl-field-task")
+    try:
+        futures = [pool.submit(execute_task, spec, None, gate) for spec in pending]
+        for spec, fut in zip(pending, futures):
+            finished(spec, fut.result())
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+        close_server()  # a task still running dies with its server
+        pool.shutdown(wait=True)
 
 
 def _grid_shapes(fields: list) -> list:
@@ -253,7 +298,8 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished: C
                 # 8787, or another when a second campaign holds it, and warns of the move
                 warnings.filterwarnings("ignore", message=r"Port \d+ is already in use")
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=logging.ERROR)
+                                       dashboard_address=None, silence_logs=logging.ERROR,
+                                       preload=["ompl_field.benchmark.campaign.preload"])  # servers start at once
         if cluster is not None:
             client = Client(cluster, set_as_default=False)
         else:
@@ -267,6 +313,11 @@ def _run_dask(pending: list, scheduler: Optional[str], workers: int, finished: C
                 why.append(f"no workers connected to {scheduler} after {wait:g} s; start workers "
                            "(dask worker ADDRESS) or use --workers")
                 return
+        if cluster is None:
+            from .worker import start_server
+
+            with contextlib.suppress(Exception):  # each worker's fork server starts now, not on its first task
+                client.run(start_server)
         with contextlib.ExitStack() as stack:
             # the local workers' task folders in one of this process's, which an interrupt removes
             root = None if cluster is None else str(stack.enter_context(registered_directory(task_dir_prefix())))
