@@ -33,10 +33,11 @@ holds, judged by the same code the OMPL components use:
   table (the outgoing segment is one lattice step and both directions are lattice
   headings), that table (:meth:`FieldMotionValidator.checkMotion`);
 - with bend primitives (:attr:`TurnRule.primitives`, fine cells), instead of the ring
-  rule: every corner of the whole route has a fillet radius of at least the vehicle's
-  minimum turning radius (:meth:`TurnRule.violations`), judged on the result (a local
-  change is not judged alone: a fillet depends on the neighbouring corners), so a
-  refinement that would break it returns the input route;
+  rule: every corner of the route has a fillet radius of at least the vehicle's minimum
+  turning radius, judged for each change on the corners it can change (two on either
+  side: a fillet depends on the neighbouring corners, :meth:`_Checker.fillets_ok`) and on
+  the whole result (:meth:`TurnRule.violations`; a result that breaks it returns the input
+  route);
 - no new segment crosses an impassable cell (sampled every :data:`CROSS_SAMPLE_CELLS`
   of a cell; stricter than the validators, which see the pieces' end cells);
 - the cost is the objective's piece cost, the same pieces as :meth:`Physics.cost` and
@@ -232,6 +233,43 @@ class _Checker:
                 return self.turn_rule.lattice_ok(h1, h2)
         return True
 
+    def fillets_ok(self, xs: list, ys: list, c: int, jn: int, mid_x: tuple = (), mid_y: tuple = ()) -> bool:
+        """With bend primitives, whether the route with its vertices strictly between ``c``
+        and ``jn`` replaced by ``mid_x, mid_y`` keeps every corner it changes drivable:
+        a fillet radius (:func:`ompl_field.fillet.fillet_radii`) of at least the vehicle's
+        minimum turning radius. Only corners near the change can change (a corner's radius
+        depends on its two segments and its neighbours' turns), so the test reads a window
+        from two corners before ``c`` to two corners after ``jn`` (and one vertex more on
+        each side, so that those corners are corners of the window too); other rules: True."""
+        if self.turn_rule is None or not self.turn_rule.primitives:
+            return True
+        from .fillet import fillet_radii
+
+        n = len(xs)
+
+        def corner(v: int) -> bool:
+            a1 = math.atan2(ys[v] - ys[v - 1], xs[v] - xs[v - 1])
+            a2 = math.atan2(ys[v + 1] - ys[v], xs[v + 1] - xs[v])
+            return abs(math.remainder(a2 - a1, 2.0 * math.pi)) > 1e-9
+
+        a, found = c, 0
+        while a > 0 and found < 2:
+            a -= 1
+            found += a > 0 and corner(a)
+        a = max(a - 1, 0)
+        b, found = jn, 0
+        while b < n - 1 and found < 2:
+            b += 1
+            found += b < n - 1 and corner(b)
+        b = min(b + 1, n - 1)
+        r = fillet_radii(np.array(xs[a:c + 1] + list(mid_x) + xs[jn:b + 1]),
+                         np.array(ys[a:c + 1] + list(mid_y) + ys[jn:b + 1]))
+        if a > 0:  # the window's first corner: its outer segment is cut, and it did not change
+            r = r[1:]
+        if b < n - 1:
+            r = r[:-1]
+        return bool(np.all(r >= self.turn_rule.vehicle.min_turning_radius_m * (1.0 - 1e-9)))
+
     def turns_ok(self, xs: np.ndarray, ys: np.ndarray) -> bool:
         if self.turn_rule is not None and self.turn_rule.fillets and self.turn_rule.violations(xs, ys) > 0:
             return False
@@ -333,6 +371,8 @@ def _shortcut_pass(chk: _Checker, xs: list, ys: list, costs: list, window: int, 
                     continue
                 if not chk.crosses_ok(xs[c], ys[c], xs[jn], ys[jn]):
                     continue
+                if not chk.fillets_ok(xs, ys, c, jn):
+                    continue
                 del xs[c + 1:jn], ys[c + 1:jn]
                 costs[c:jn] = [float(cost[o])]
                 removed += jn - c - 1
@@ -395,6 +435,8 @@ def _slide_sweep(chk: _Checker, xs: list, ys: list, costs: list, h: float, deadl
                 if i + 1 < len(xs) - 1 and not chk.turn_ok(qx, qy, xs[i + 1], ys[i + 1], xs[i + 2], ys[i + 2]):
                     continue
                 if not (chk.crosses_ok(xs[i - 1], ys[i - 1], qx, qy) and chk.crosses_ok(qx, qy, xs[i + 1], ys[i + 1])):
+                    continue
+                if not chk.fillets_ok(xs, ys, i - 1, i + 1, (qx,), (qy,)):
                     continue
                 xs[i], ys[i] = qx, qy
                 costs[i - 1], costs[i] = float(c1[r * m + o]), float(c2[r * m + o])

@@ -131,9 +131,8 @@ def test_binding_turn_rule_holds():
     assert res.refined_energy < res.lattice_energy
     assert rule.violations(res.xs, res.ys) == 0
     assert_passes_validators(ss, res.xs, res.ys, res.yaws)
-    # the rule binds: without it the refinement is free to make turns the vehicle cannot
-    free = refine_route(ss.field_problem.physics, xs, ys, None, **NO_CLOCK)
-    assert free.refined_energy <= res.refined_energy * (1 + 1e-12)
+    # (no energy order against a refinement without the rule: both are greedy local
+    # searches from the same route, and neither's result bounds the other's)
 
 
 @pytest.mark.parametrize("seed", range(6))
