@@ -12,9 +12,10 @@ on an isotropic weight grid (the model of :func:`ompl_field.search.grid_search`)
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable, Optional
+from typing import TYPE_CHECKING, Any, Callable, Optional
 
 import numpy as np
 
@@ -247,14 +248,22 @@ def field_sweep(physics: Physics, cell: Cell, *, objective: str = "energy", cons
                  time.perf_counter() - t0)
 
 
+#: The isotropic sweep's ring of buckets holds at most this many (else the heap's Dijkstra runs).
+MAX_BUCKETS = 1024
+
+
 def grid_sweep(weights: np.ndarray, cell: Cell, *, cell_size: float = 1.0, budget: float = np.inf,
                should_stop: StopFn = None, chunk: int = 1 << 20) -> tuple[np.ndarray, int]:
     """The least cost from ``cell`` to every cell of an isotropic weight grid (the model of
     :func:`ompl_field.search.grid_search`: a move costs ``(w_p + w_q) / 2 * length``,
-    8-connected, ``inf`` weights impassable), by one Dijkstra of the search kernel with no
-    goal, stopped once every cell left costs more than ``budget``. Returns ``(costs,
-    expansions)``, costs a (rows, cols) float64 array (``inf``: not reached, or over the
-    budget)."""
+    8-connected, ``inf`` weights impassable), by one Dijkstra with no goal, stopped once
+    every cell left costs more than ``budget``. Returns ``(costs, expansions)``, costs a
+    (rows, cols) float64 array (``inf``: not reached, or over the budget).
+
+    Where every weight is positive and the largest over the smallest is at most about
+    :data:`MAX_BUCKETS` / 1.4, its queue is a ring of buckets as wide as the cheapest move
+    (:mod:`ompl_field._bucket_kernel`: every cell of the lowest bucket is final, no heap);
+    else it is the search kernel's heap. Both give the same costs, bit for bit."""
     w = np.asarray(weights)
     w = np.ascontiguousarray(w, dtype=np.float32 if w.dtype == np.float32 else np.float64)
     if w.ndim != 2:
@@ -263,18 +272,60 @@ def grid_sweep(weights: np.ndarray, cell: Cell, *, cell_size: float = 1.0, budge
     r0, c0 = as_cell(cell)
     if not (0 <= r0 < rows and 0 <= c0 < cols):
         raise ValueError(f"cell ({r0}, {c0}) is outside the {rows}x{cols} grid")
-    src = weights_source(w, float(cell_size))
     n_cells = rows * cols
-    st = Store(n_cells + 1, [n_cells], track=False)
-    step = runner(src, st, allowed=None, goal_id=None, n_goals=1, hmode=H_NONE, h_a=0.0, h_b=0.0, goal=(0, 0),
-                  ht=None, stop_key=float(budget), settled=np.full(1, -1, dtype=np.int64), chunk=int(chunk),
-                  start_cell=r0 * cols + c0, start_allowed=np.ones(src.moves, dtype=np.bool_), single=-1,
-                  reverse=False)
-    if stopped(should_stop) or drive(step, should_stop) is None:
-        raise InterruptedError("the sweep was stopped")
-    expansions = int(st.counters[2])
-    out = st.costs(n_cells).reshape(rows, cols)
+    src = weights_source(w, float(cell_size))
+    mv = src.move_set
+    fin = np.isfinite(w)
+    w_lo = float(np.min(w, where=fin, initial=np.inf))
+    w_hi = float(np.max(w, where=fin, initial=-np.inf))
+    del fin
+    delta = w_lo * float(cell_size) * (1.0 - 2.0 ** -20)  # the cheapest move, rounded down
+    n_buckets = int(math.ceil(w_hi * float(np.max(mv.step)) * float(cell_size) / delta)) + 3 if delta > 0 else 0
+    if 0 < n_buckets <= MAX_BUCKETS:
+        costs, expansions = _bucket_sweep(w, float(cell_size), r0 * cols + c0, n_buckets, delta, float(budget), mv,
+                                          should_stop, chunk)
+    else:
+        st = Store(n_cells + 1, [n_cells], track=False)
+        step = runner(src, st, allowed=None, goal_id=None, n_goals=1, hmode=H_NONE, h_a=0.0, h_b=0.0, goal=(0, 0),
+                      ht=None, stop_key=float(budget), settled=np.full(1, -1, dtype=np.int64), chunk=int(chunk),
+                      start_cell=r0 * cols + c0, start_allowed=np.ones(src.moves, dtype=np.bool_), single=-1,
+                      reverse=False)
+        if stopped(should_stop) or drive(step, should_stop) is None:
+            raise InterruptedError("the sweep was stopped")
+        expansions = int(st.counters[2])
+        costs = st.costs(n_cells)
+    out = costs.reshape(rows, cols)
     out[r0, c0] = 0.0
     if np.isfinite(budget):
         out[out > budget] = np.inf
     return out, expansions
+
+
+def _bucket_sweep(w: np.ndarray, cell_size: float, seed: int, n_buckets: int, delta: float, budget: float,
+                  mv: Any, should_stop: StopFn, chunk: int) -> tuple[np.ndarray, int]:
+    """:func:`grid_sweep` on :func:`ompl_field._bucket_kernel.bucket_sweep`: the costs (flat,
+    float64, ``inf`` not reached) and the expansions."""
+    from . import _bucket_kernel as B
+
+    nb = 1 << max(1, (n_buckets - 1).bit_length())
+    g = np.full(w.size, np.inf)
+    bk = np.empty((nb, max(16, (1 << 15) // nb)), dtype=np.int64)
+    cnt = np.zeros(nb, dtype=np.int64)
+    g[seed] = 0.0
+    bk[0, 0] = seed
+    cnt[0] = 1
+    stt = np.array([0, 1, 1, 0], dtype=np.int64)
+    inv = 1.0 / delta
+    while True:
+        if stopped(should_stop):
+            raise InterruptedError("the sweep was stopped")
+        code = B.bucket_sweep(w, cell_size, g, bk, cnt, stt, inv, nb - 1, mv.dr, mv.dc, mv.step, int(chunk), budget,
+                              delta)
+        if code == B.GROW:
+            wider = np.empty((nb, 2 * bk.shape[1]), dtype=np.int64)
+            wider[:, :bk.shape[1]] = bk
+            bk = wider
+        elif code != B.RUNNING:
+            break
+    np.abs(g, out=g)  # (closed costs carry the sign bit)
+    return g, int(stt[3])

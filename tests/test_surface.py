@@ -216,3 +216,45 @@ def test_grid_sweep_equals_networkx_on_the_weight_grid():
     b = float(np.median(ref[np.isfinite(ref)]))
     part, _ = grid_sweep(w, (4, 5), cell_size=3.0, budget=b)
     assert np.array_equal(np.isfinite(part), np.isfinite(ref) & (ref <= b))
+
+
+def _weight_grid_dijkstra(w, src, cell_size):
+    G = nx.DiGraph()
+    rows, cols = w.shape
+    for r in range(rows):
+        for c in range(cols):
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    q = (r + dr, c + dc)
+                    if (dr or dc) and 0 <= q[0] < rows and 0 <= q[1] < cols and np.isfinite(w[r, c] + w[q]):
+                        G.add_edge((r, c), q, weight=0.5 * (w[r, c] + w[q]) * math.hypot(dr, dc) * cell_size)
+    ref = np.full(w.shape, np.inf)
+    for node, v in nx.single_source_dijkstra_path_length(G, src).items():
+        ref[node] = v
+    return ref
+
+
+@pytest.mark.parametrize("spread", ["buckets", "heap"])
+def test_grid_sweeps_two_queues_equal_networkx_and_each_other(spread, monkeypatch):
+    """grid_sweep's ring of buckets (positive weights within MAX_BUCKETS of each other) and
+    its heap (a larger spread, or the buckets turned off) give networkx's costs, and the
+    same floats as each other, with budgets too."""
+    from ompl_field import search_sweep
+    from ompl_field.search_sweep import grid_sweep
+
+    rng = np.random.default_rng(8)
+    w = rng.uniform(1.0, 10.0, (10, 13)) if spread == "buckets" else rng.choice([0.5, 4000.0], (10, 13))
+    w[rng.random(w.shape) < 0.15] = np.inf
+    w[3, 4] = 2.0
+    ref = _weight_grid_dijkstra(w, (3, 4), 7.0)
+    fin = np.isfinite(ref)
+    cost, _ = grid_sweep(w, (3, 4), cell_size=7.0)
+    np.testing.assert_allclose(cost[fin], ref[fin], rtol=1e-12)
+    assert np.array_equal(np.isfinite(cost), fin)
+    for b in (np.inf, float(np.median(ref[fin])), float(ref[fin].max()) / 3):
+        part, _ = grid_sweep(w, (3, 4), cell_size=7.0, budget=b)
+        monkeypatch.setattr(search_sweep, "MAX_BUCKETS", 0)  # the heap on the same grid
+        heap, _ = grid_sweep(w, (3, 4), cell_size=7.0, budget=b)
+        monkeypatch.undo()
+        assert np.array_equal(part, heap)
+        assert np.array_equal(np.isfinite(part), fin & (ref <= b))
