@@ -33,7 +33,8 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from . import _physics_kernel as _pk
 from . import _segment_kernel as _sk
@@ -172,6 +173,25 @@ def rehash(keys, g, parent, new_keys, new_g, new_parent):
                 new_parent[j] = parent[i]
 
 
+def _keep_parent(parent: Any, i: int, s: int, k: int) -> None:
+    """``parent[i] = s + 1``, the parent state + 1; in an int8 or int16 ``parent`` (a
+    search over cells that keeps its arrival moves only: 1 or 2 bytes a cell, not 4)
+    ``k + 1``, the arrival move + 1. Chosen when the kernel is compiled (:func:`_keep_parent_impl`)."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(_keep_parent, inline="always")
+def _keep_parent_impl(parent: Any, i: Any, s: Any, k: Any) -> Any:
+    if isinstance(parent, types.Array) and isinstance(parent.dtype, types.Integer) and parent.dtype.bitwidth <= 16:
+        def moves(parent: Any, i: Any, s: Any, k: Any) -> None:
+            parent[i] = k + 1
+        return moves
+
+    def states(parent: Any, i: Any, s: Any, k: Any) -> None:
+        parent[i] = s + 1
+    return states
+
+
 # ``_nrt=False``: no reference counting in the kernel (it allocates nothing; the turn
 # table's bits come in as ``abits``), so numba wraps no inlined helper that takes an array
 # in an atomic incref/decref pair. (The ignore: numba's type stubs do not list ``_nrt``.)
@@ -200,7 +220,8 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
       reversed lattice (a backward search from the seeds).
     - Store: dense (``keys`` None) or an open-addressing table (:func:`rehash`); ``g`` the
       costs in their stored form (:data:`INF_BITS`; a closed state's sign bit set, never
-      reopened); ``parent`` each parent state + 1 (None: not kept, the route is read back
+      reopened); ``parent`` each parent state + 1 (int8 / int16, a search over cells: the
+      arrival move + 1; None: not kept, the route is read back
       from the costs by :func:`descend`, :func:`descend_headings`).
     - ``cover`` (a dense heading store): bit k of ``cover[cell]`` set once an expanded
       state of the cell relaxed move k. A state (q, k) is entered only from q - offset(k),
@@ -456,7 +477,7 @@ def search_chunk(cube, w, z, ci, mu_lut, pass_lut, prm, flg, rows, cols,
                         counters[3] += 1
                 _gstore(g, nsi, ng)
                 if parent is not None:
-                    parent[nsi] = s + 1  # (stored + 1: zeros = no parent)
+                    _keep_parent(parent, nsi, s, k)  # (stored + 1: zeros = no parent)
                 if g_other is not None:
                     seen[own_row, nsi >> SEEN_SHIFT] = 1
                     if heading:

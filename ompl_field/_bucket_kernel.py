@@ -15,8 +15,7 @@ largest bucket count since the current bucket began, expansions]. ``g`` holds fl
 costs (``inf`` not reached; a closed state's sign bit set: -0.0 for the seed). The kernel
 allocates nothing (``_nrt=False``: no reference counting in the loop); it returns
 ``GROW`` when a bucket might overflow before the next expansion (the caller doubles
-``bk``'s columns) and ``RUNNING`` after ``max_expansions``.
-"""
+``bk``'s columns) and ``RUNNING`` after ``max_expansions``."""
 
 from __future__ import annotations
 
@@ -103,3 +102,4 @@ def bucket_sweep(w, cell_size, g, bk, cnt, stt, inv, mask, mdr, mdc, mstep, max_
     stt[2] = mx
     stt[3] += done
     return code
+

@@ -77,7 +77,9 @@ class Store:
     """The kernel's per-state arrays: dense (indexed by state) or a sparse open-addressing
     table (memory for the states reached only), ``g`` (float64 costs in the kernel's
     stored form, the sign bit set once closed) and ``parent`` (the parent state + 1;
-    int32, int64 from 2**31 states; None when ``track`` is False), both zeros at first
+    int32, int64 from 2**31 states; with ``arrivals`` > 0, a search over cells with that
+    many moves, the arrival move + 1 instead, int8, int16 from 127 moves; None when
+    ``track`` is False), both zeros at first
     (:func:`lazy_zeros`: 2 MiB pages, or small ones with ``small_pages``); with the heap
     of (key, state) pairs, the kernel's counters and, for ``cover_cells`` > 0, its per-cell
     ``cover`` mask (uint32, zeros; else None). With ``calendar`` > 0 (the full heading
@@ -86,7 +88,7 @@ class Store:
     bucket as (key, state, cost) triples."""
 
     def __init__(self, n_states: int, seeds: Sequence[int], *, sparse: bool = False, track: bool = True,
-                 cover_cells: int = 0, small_pages: bool = False, calendar: float = 0.0) -> None:
+                 cover_cells: int = 0, small_pages: bool = False, calendar: float = 0.0, arrivals: int = 0) -> None:
         if sparse:
             cap = 1 << max(12, (4 * len(seeds)).bit_length())
             self.keys: Optional[np.ndarray] = np.full(cap, -1, dtype=np.int64)
@@ -94,7 +96,9 @@ class Store:
         else:
             self.keys = None
             n_slots = n_states
-        ptype = np.int64 if n_states >= 2**31 - 1 else np.int32
+        ptype: Any = np.int64 if n_states >= 2**31 - 1 else np.int32
+        if arrivals:  # a dense search over cells keeping each cell's arrival move + 1 (of ``arrivals`` moves)
+            ptype = np.int8 if arrivals < 127 else np.int16
         if not sparse:
             check_alloc(int(n_slots) * (8 + (np.dtype(ptype).itemsize if track else 0)) + int(cover_cells) * 4,
                         f"{n_slots} (cell, heading) states")

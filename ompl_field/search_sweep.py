@@ -12,9 +12,10 @@ on an isotropic weight grid (the model of :func:`ompl_field.search.grid_search`)
 
 from __future__ import annotations
 
+import functools
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field as dc_field
 from typing import TYPE_CHECKING, Any, Callable, Optional
 
 import numpy as np
@@ -58,6 +59,8 @@ class Sweep:
     status: str
     expansions: int
     seconds: float
+    redo: Optional[Callable[[], "Sweep"]] = None  # a sweep over cells without parents: the same one keeping them
+    _kept: Optional["Sweep"] = dc_field(default=None, repr=False)
 
     @property
     def moves(self) -> int:
@@ -69,35 +72,19 @@ class Sweep:
 
     def cell_costs(self, block: int = 1 << 20, consume: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """``(cost, state)``: per cell (flat), the least cost over its states (``inf``: not
-        reached) and the best state's move index (the arrival move; with ``reverse`` the
-        first move out of the cell; -1 where not reached or at the sweep's own cell).
-        ``consume``: a sweep over cells decodes its costs in place and drops its parents
-        (no copy; :meth:`route` cannot be used after)."""
+        reached) and the best state's move index (int8, int16 past 127 moves: the arrival
+        move; with ``reverse`` the first move out of the cell; -1 where not reached or at
+        the sweep's own cell). ``consume``: a sweep over cells decodes its costs and
+        arrival moves in place (no copies; :meth:`route` cannot be used after)."""
         n_cells = self.source.rows * self.source.cols
         half = self.moves // 2
-        arg = np.full(n_cells, -1, dtype=np.int16)
-        if consume and self.allowed is None:
-            cost = self.store.costs(n_cells)  # (in place: the store's costs are used up)
-        else:
-            cost = np.full(n_cells, np.inf)
-        cols = self.source.cols
+        mtype = np.int8 if self.moves <= 127 else np.int16
+        if self.allowed is None:
+            return self._cell_moves(n_cells, block, consume, mtype)
+        arg = np.full(n_cells, -1, dtype=mtype)
+        cost = np.full(n_cells, np.inf)
         for lo in range(0, n_cells, block):
             hi = min(n_cells, lo + block)
-            if self.allowed is None:  # cells: the arrival move from the parent (kept: parent + 1)
-                assert self.store.parent is not None
-                reach, table = offset_moves(self.moves, self.source.runs)
-                if consume:
-                    c = cost[lo:hi]
-                else:
-                    c = self.store.state_costs(lo, hi)
-                    cost[lo:hi] = c
-                par = self.store.parent[lo:hi].astype(np.int64) - 1
-                par[par == n_cells] = self.cell
-                q = np.arange(lo, hi)
-                idx = (q // cols - par // cols + reach) * (2 * reach + 1) + (q % cols - par % cols + reach)
-                np.clip(idx, 0, table.shape[0] - 1, out=idx)
-                arg[lo:hi] = np.where(np.isfinite(c) & (par >= 0), table[idx], -1)
-                continue
             v = self._bits(lo, hi)
             if self.reverse:
                 assert self.depart_ok is not None
@@ -110,8 +97,36 @@ class Sweep:
             arg[lo:hi] = np.where(ok, (a + half) % self.moves if self.reverse else a, -1)
         cost[self.cell] = 0.0
         arg[self.cell] = -1
-        if consume and self.allowed is None:
-            self.store.parent = None
+        return cost, arg
+
+    def _cell_moves(self, n_cells: int, block: int, consume: bool, mtype: Any) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`cell_costs` of a sweep over cells: the arrival moves it kept (+ 1), or
+        those of its parents (``parents``)."""
+        par = self.store.parent
+        assert par is not None
+        if par.dtype.itemsize <= 2:  # the arrival move + 1 (0: none)
+            if consume:  # (in place: the store's arrivals are used up)
+                arg = par[:n_cells]
+                arg -= 1
+                self.store.parent = None
+            else:
+                arg = np.empty(n_cells, dtype=mtype)
+                np.subtract(par[:n_cells], 1, out=arg, casting="unsafe")
+        else:  # the parent cell + 1 (the start slot's: n_cells + 1): the move from it
+            arg = np.full(n_cells, -1, dtype=mtype)
+            cols = self.source.cols
+            reach, table = offset_moves(self.moves, self.source.runs)
+            for lo in range(0, n_cells, block):
+                hi = min(n_cells, lo + block)
+                p = par[lo:hi].astype(np.int64) - 1
+                p[p == n_cells] = self.cell
+                q = np.arange(lo, hi)
+                idx = (q // cols - p // cols + reach) * (2 * reach + 1) + (q % cols - p % cols + reach)
+                np.clip(idx, 0, table.shape[0] - 1, out=idx)
+                arg[lo:hi] = np.where(p >= 0, table[idx], -1)
+        cost = self.store.costs(n_cells) if consume else self.store.state_costs(0, n_cells)
+        cost[self.cell] = 0.0
+        arg[self.cell] = -1
         return cost, arg
 
     def route(self, cell: int) -> Optional[Path3]:
@@ -128,8 +143,12 @@ class Sweep:
             if not np.isfinite(self.store.value(cell)):
                 return None
             cells = route_to(src, self.store, self.cell, self.start_allowed, cell)
-            if cells is None:
-                return None
+            if cells is None:  # (zero-cost ground can defeat reading it back) the same sweep keeping parents
+                if self.redo is None:
+                    return None
+                if self._kept is None:
+                    self._kept = self.redo()
+                return self._kept.route(cell)
             heads = headings_of(cells, cols, nd, src.runs)
         else:
             v = self._bits(cell, cell + 1)[0]
@@ -183,15 +202,17 @@ def _lifted(ok: np.ndarray, nd: int, lift: Optional[Callable[[np.ndarray], np.nd
 def field_sweep(physics: Physics, cell: Cell, *, objective: str = "energy", constraints: bool = True,
                 turning: bool = True, table: Optional[np.ndarray] = None, path_width: float = 6.0,
                 moves: int = PAPER_MOVES, reverse: bool = False, budget: float = np.inf, should_stop: StopFn = None,
-                chunk: int = 1 << 20) -> Sweep:
+                chunk: int = 1 << 20, parents: bool = False) -> Sweep:
     """The least cost from ``cell`` to every cell (``reverse``: from every cell to ``cell``)
     on the lattice of :func:`ompl_field.search.field_search` (the same moves, costs,
     slope and turning rules, :func:`ompl_field.search_sources.turning_moves`), by one
     Dijkstra of the search kernel over (cell, heading) states (over cells when
     ``turning`` is False and not ``reverse``) with no goal, stopped once every state left
     costs more than ``budget``. A state's stored cost is final once reached, so the costs
-    up to ``budget`` are exact. ``status``: ``"done"`` (the budget reached),
-    ``"exhausted"`` (every reachable state) or ``"timeout"`` (``should_stop``)."""
+    up to ``budget`` are exact. A sweep over cells keeps no parents (8 bytes a cell: its
+    routes and directions are read back from the costs) unless ``parents``. ``status``:
+    ``"done"`` (the budget reached), ``"exhausted"`` (every reachable state) or
+    ``"timeout"`` (``should_stop``)."""
     t0 = time.perf_counter()
     check_moves(moves)
     f = physics.field
@@ -228,7 +249,7 @@ def field_sweep(physics: Physics, cell: Cell, *, objective: str = "energy", cons
         if reverse:
             turn = (np.arange(nd) + nd // 2) % nd
             allowed = np.ascontiguousarray(allowed[np.ix_(turn, turn)].T)
-    else:  # over cells: parents kept (the routes and the directions come from them)
+    elif parents:  # over cells: routes read back from the costs, unless parents are asked for
         source = source._replace(parents=True)
     n_states = n_cells * nd + 1 if heading else n_cells + 1
     seed = n_cells * nd if heading else n_cells
@@ -236,7 +257,9 @@ def field_sweep(physics: Physics, cell: Cell, *, objective: str = "energy", cons
     # skip states whose moves cheaper states of the cell cover, which a reverse sweep's
     # per-cell first-move rule may need)
     full = heading and not reverse
-    st = Store(n_states, [seed], track=not heading, cover_cells=n_cells if full else 0,
+    # over cells: each cell's arrival move kept (its direction), 1 byte, or with ``parents`` the parent cell
+    st = Store(n_states, [seed], track=not heading, arrivals=0 if heading or parents else nd,
+               cover_cells=n_cells if full else 0,
                calendar=calendar_width(physics.heuristic_params(objective)[0], source.cell_size) if full else 0.0)
     first = np.ones(nd, dtype=np.bool_) if reverse else start_allowed
     step = runner(source, st, allowed=allowed, goal_id=None, n_goals=1, hmode=H_NONE, h_a=0.0, h_b=0.0,
@@ -244,8 +267,13 @@ def field_sweep(physics: Physics, cell: Cell, *, objective: str = "energy", cons
                   chunk=int(chunk), start_cell=r0 * cols + c0, start_allowed=first, single=-1, reverse=reverse)
     code = None if stopped(should_stop) else drive(step, should_stop)
     status = "timeout" if code is None else "done" if code == K.DONE else "exhausted"
+    redo: Optional[Callable[[], Sweep]] = None
+    if not heading and not parents:
+        redo = functools.partial(field_sweep, physics, cell, objective=objective, constraints=constraints,
+                                 turning=turning, table=table, path_width=path_width, moves=moves, reverse=reverse,
+                                 budget=budget, chunk=chunk, parents=True)
     return Sweep(source, st, allowed, r0 * cols + c0, first, reverse, depart, status, int(st.counters[2]),
-                 time.perf_counter() - t0)
+                 time.perf_counter() - t0, redo)
 
 
 #: The isotropic sweep's ring of buckets holds at most this many (else the heap's Dijkstra runs).
@@ -262,7 +290,7 @@ def grid_sweep(weights: np.ndarray, cell: Cell, *, cell_size: float = 1.0, budge
 
     Where every weight is positive and the largest over the smallest is at most about
     :data:`MAX_BUCKETS` / 1.4, its queue is a ring of buckets as wide as the cheapest move
-    (:mod:`ompl_field._bucket_kernel`: every cell of the lowest bucket is final, no heap);
+    (:func:`ompl_field._bucket_kernel.bucket_sweep`: every cell of the lowest bucket is final, no heap);
     else it is the search kernel's heap. Both give the same costs, bit for bit."""
     w = np.asarray(weights)
     w = np.ascontiguousarray(w, dtype=np.float32 if w.dtype == np.float32 else np.float64)

@@ -54,10 +54,13 @@ class CostSurface:
 
     ``energy``: (rows, cols) float64, the least cost (the objective's unit: joules for
     energy) between each cell and its nearest source (``inf``: unreachable, or over
-    ``budget``); ``source_index``: (rows, cols) int, which source that is (-1: none);
-    ``direction``: (rows, cols) float, the azimuth in degrees clockwise from north of the
+    ``budget``); ``source_index``: (rows, cols) int, which source that is (-1: none; made
+    from ``energy`` on each call for a single source, kept for several);
+    ``direction``: (rows, cols) float32, the azimuth in degrees clockwise from north of the
     last move into the cell on its least-cost route (``to``: of the first move out of it,
-    towards the sources), :data:`DIRECTION_NODATA` where there is none; ``sources``: the
+    towards the sources), :data:`DIRECTION_NODATA` where there is none (made on each call
+    from ``moves``, the index of that move, -1 for none, and ``azimuths``, each move's
+    azimuth: 1 or 2 bytes a cell are kept, not 4); ``sources``: the
     source cells' centres (working CRS); ``seconds``: of sweeping (numba's compilation
     on a first run left out); ``status``: ``"exhausted"`` (every reachable cell),
     ``"budget"`` (stopped at ``budget``) or ``"stopped"`` (``should_stop`` said so: the
@@ -69,8 +72,9 @@ class CostSurface:
     to: bool
     objective: str
     energy: np.ndarray
-    source_index: np.ndarray
-    direction: np.ndarray
+    nearest: Optional[np.ndarray] = dc_field(repr=False)  # (rows, cols) the source index; None: one source
+    moves: np.ndarray = dc_field(repr=False)  # (rows, cols) the move index behind ``direction``, -1: none
+    azimuths: np.ndarray = dc_field(repr=False)  # float32, each move's azimuth
     budget: float
     status: str
     seconds: float
@@ -80,7 +84,38 @@ class CostSurface:
     @property
     def reached(self) -> int:
         """Cells with a finite cost."""
-        return int(np.isfinite(self.energy).sum())
+        flat = self.energy.reshape(-1)
+        return sum(int(np.count_nonzero(np.isfinite(flat[lo:lo + _BLOCK]))) for lo in range(0, flat.size, _BLOCK))
+
+    @property
+    def source_index(self) -> np.ndarray:
+        """(rows, cols): the index of each cell's nearest source, -1 where none."""
+        if self.nearest is not None:
+            return self.nearest
+        return np.where(np.isfinite(self.energy), 0, -1).astype(np.int8)
+
+    @property
+    def direction(self) -> np.ndarray:
+        """(rows, cols) float32: the azimuth in degrees clockwise from north of the last move
+        into each cell on its least-cost route (``to``: of the first move out of it),
+        :data:`DIRECTION_NODATA` where there is none; made from ``moves`` on each call."""
+        return self.direction_rows(0, self.moves.shape[0])
+
+    def direction_rows(self, r0: int, r1: int) -> np.ndarray:
+        """:attr:`direction`'s rows ``r0`` to ``r1 - 1``."""
+        m = self.moves[r0:r1]
+        out = self.azimuths[np.maximum(m, 0)]
+        out[m < 0] = DIRECTION_NODATA
+        return out
+
+    def largest(self) -> Optional[float]:
+        """The largest cost of a reached cell (None: none), read without a copy of the costs."""
+        top = -math.inf
+        flat = self.energy.reshape(-1)
+        for lo in range(0, flat.size, _BLOCK):
+            blk = flat[lo:lo + _BLOCK]
+            top = max(top, float(np.max(blk, where=np.isfinite(blk), initial=-math.inf)))
+        return top if top > -math.inf else None
 
     def route_to(self, x: float, y: float) -> Route:
         """The least-cost route between (x, y) (working CRS) and its best source: from the
@@ -91,7 +126,7 @@ class CostSurface:
 
         f = self.field
         r, c = check_point(f, (float(x), float(y)), "point")
-        i = int(self.source_index[r, c])
+        i = int(self.nearest[r, c]) if self.nearest is not None else 0 if math.isfinite(self.energy[r, c]) else -1
         if i < 0:
             raise NoRouteError(f"no route for vehicle {self.physics.vehicle.name} between ({x:g}, {y:g}) and the "
                                f"sources{' within the budget' if math.isfinite(self.budget) else ''}")
@@ -111,11 +146,22 @@ class CostSurface:
 
     def write(self, tif: Union[str, Path], direction: Optional[Union[str, Path]] = None,
               isochrones: Optional[Union[str, Path]] = None, levels: Sequence[float] = (),
-              png: Optional[Union[str, Path]] = None) -> list[str]:
+              png: Optional[Union[str, Path]] = None, release: bool = False) -> list[str]:
         """The cost GeoTIFF (float32, :data:`COST_NODATA` where there is no cost; the
         working grid and CRS), and optionally the direction GeoTIFF, the isochrones'
-        GeoJSON at ``levels`` and a PNG map: all replaced or none."""
-        return write_surface_outputs(self, tif, direction, isochrones, levels, png)
+        GeoJSON at ``levels`` and a PNG map: all replaced or none. The rasters are
+        written window by window (no whole-grid copy). ``release``: the surface's
+        arrays are emptied once the rasters and isochrones are written, before the map
+        is drawn (the memory of a surface that is only written out; nothing can be read
+        of it after)."""
+        return write_surface_outputs(self, tif, direction, isochrones, levels, png,
+                                     self._release if release else None)
+
+    def _release(self) -> None:
+        self.energy = np.empty((0, 0))
+        self.nearest = None
+        self.moves = np.empty((0, 0), dtype=self.moves.dtype)
+        self.sweeps = []
 
 
 def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Sequence[tuple[float, float]], *,
@@ -148,10 +194,12 @@ def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Seque
     phys = Physics(field, veh)
     stop = math.inf if budget is None else float(budget)
     rows, cols = field.shape
+    n = rows * cols
     best = move = np.empty(0)
-    index = np.full(rows * cols, -1, dtype=np.int8 if len(cells) < 128 else np.int32)
+    # the nearest source of each cell, kept with several sources (one: every reached cell's is 0)
+    index = np.full(n, -1, dtype=np.int8 if len(cells) < 128 else np.int32) if len(cells) > 1 else None
     sweeps: list[Sweep] = []
-    vecs: list[np.ndarray] = []
+    azimuths = np.empty(0, dtype=np.float32)
     expansions, seconds, status = 0, 0.0, "exhausted"
     for i, cell in enumerate(cells):
         with compile_clock() as compiling:  # a first run's compilation is not sweeping time
@@ -166,14 +214,18 @@ def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Seque
         cost, arg = sw.cell_costs(consume=not keep_routes)
         if i == 0:  # (no copies: a large grid's one source)
             best, move = cost, arg
-            index[np.isfinite(cost)] = 0
-        else:
-            better = cost < best
-            best[better] = cost[better]
-            index[better] = i
-            move[better] = arg[better]
+            azimuths = _azimuths(sw)  # (the same moves for every source)
+        for lo in range(0, n if index is not None else 0, _BLOCK):  # (by blocks: no whole-grid temporaries)
+            hi = min(n, lo + _BLOCK)
+            c, b = cost[lo:hi], best[lo:hi]
+            if i == 0:
+                index[lo:hi][np.isfinite(c)] = 0
+                continue
+            better = c < b
+            b[better] = c[better]
+            index[lo:hi][better] = i
+            move[lo:hi][better] = arg[lo:hi][better]
         del cost, arg
-        vecs.append(_azimuths(sw))
         expansions += sw.expansions
         swept = max(0.0, sw.seconds - compiling.seconds)
         seconds += swept
@@ -181,20 +233,27 @@ def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Seque
         if keep_routes:
             sweeps.append(sw)
         del sw  # (without keep_routes its state costs go now)
-    best[best > stop] = np.inf
-    index[~np.isfinite(best)] = -1
-    direction = np.full(rows * cols, DIRECTION_NODATA, dtype=np.float32)
-    for i, az in enumerate(vecs):
-        sel = (index == i) & (move >= 0)
-        direction[sel] = az[move[sel]]
-    del move
+    if best.size == 0:  # (stopped before the first source was swept)
+        best, move = np.full(n, np.inf), np.full(n, -1, dtype=np.int8)
+    for lo in range(0, n, _BLOCK):  # over the budget: no cost, no source, no move
+        b = best[lo:lo + _BLOCK]
+        gone = ~(b <= stop)
+        b[gone] = np.inf
+        if index is not None:
+            index[lo:lo + _BLOCK][gone] = -1
+        move[lo:lo + _BLOCK][gone] = -1
     srcs = [tuple(float(v) for v in field.cell_to_world(r, c)) for r, c in cells]
     return CostSurface(field, phys, srcs, bool(to), objective, best.reshape(rows, cols),
-                       index.reshape(rows, cols), direction.reshape(rows, cols), stop, status, seconds, expansions,
-                       sweeps)
+                       index.reshape(rows, cols) if index is not None else None, move.reshape(rows, cols), azimuths,
+                       stop, status, seconds, expansions, sweeps)
+
+
+#: Cells per block of the whole-grid steps (a few MB of temporaries each).
+_BLOCK = 1 << 20
 
 
 def _azimuths(sw: Sweep) -> np.ndarray:
-    """The azimuth (degrees clockwise from north) of each of the sweep's moves."""
+    """The azimuth (degrees clockwise from north, float32) of each of the sweep's moves."""
     mv = sw.source.move_set
-    return np.degrees(np.arctan2(np.asarray(mv.ux, dtype=np.float64), np.asarray(mv.uy, dtype=np.float64))) % 360.0
+    az = np.degrees(np.arctan2(np.asarray(mv.ux, dtype=np.float64), np.asarray(mv.uy, dtype=np.float64))) % 360.0
+    return az.astype(np.float32)

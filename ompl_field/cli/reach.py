@@ -83,14 +83,13 @@ def run(args: argparse.Namespace) -> int:
         with stage("sweeping"):
             surf = cost_surface(field, veh, sources, to=args.to, objective=args.objective, moves=args.moves,
                                 turning=args.turning, budget=args.budget, keep_routes=False)
-        with stage("writing"):
-            files = surf.write(paths[0], paths[1], paths[3], levels, paths[2])
-    finite = surf.energy[surf.source_index >= 0]
+        reached, cells, largest = surf.reached, int(surf.energy.size), surf.largest()
+        with stage("writing"):  # (then the surface's arrays go, before the map is drawn)
+            files = surf.write(paths[0], paths[1], paths[3], levels, paths[2], release=True)
     out = {"command": "reach", "field": field_info(field, pcrs), "vehicle": veh.name, "sources": surf.sources,
            "direction": "to" if args.to else "from", "objective": args.objective, "status": surf.status,
-           "budget": args.budget, "cells_reached": surf.reached, "cells": int(surf.energy.size),
-           "max_cost": float(finite.max()) if finite.size else None, "isochrones": levels,
-           "expansions": surf.expansions, "seconds": surf.seconds, "files": files}
+           "budget": args.budget, "cells_reached": reached, "cells": cells, "max_cost": largest,
+           "isochrones": levels, "expansions": surf.expansions, "seconds": surf.seconds, "files": files}
     if args.json:
         print_json(out)
     else:
@@ -98,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
         within = f" within {args.budget:g}" if args.budget else ""
         largest = f", largest {out['max_cost']:.6g}" if out["max_cost"] is not None else ""
         print(f"{len(sources)} source(s), vehicle {veh.name}, least {args.objective} "
-              f"{'to' if args.to else 'from'} the sources: {surf.reached} of {surf.energy.size} cells reached"
+              f"{'to' if args.to else 'from'} the sources: {reached} of {cells} cells reached"
               f"{within}{largest} ({surf.seconds:.2f} s)")
         for f in files:
             print(f"wrote {f}")
