@@ -318,12 +318,19 @@ def _landcover_on_grid(lsrc: DatasetReader, landcover: Path, shape: tuple[int, i
         dt, sentinel = np.dtype(np.int32), float(np.iinfo(np.int32).min)
     else:
         dt, sentinel = np.dtype(np.int64), float(np.iinfo(np.int64).min)
-    out = np.full(shape, sentinel, dtype=dt)
     try:
-        if named:  # an array source has no nodata value of its own
+        if _same_grid(lsrc, shape, tf, dst_crs):  # read as it is: the warper's nearest cells are its own cells
+            raw = lsrc.read(1)
+            out = raw.astype(dt)
+            if lnodata is not None and not named and not np.isnan(lnodata):
+                out[raw == lnodata] = sentinel
+            del raw
+        elif named:  # an array source has no nodata value of its own
+            out = np.full(shape, sentinel, dtype=dt)
             reproject(lsrc.read(1), out, src_transform=lsrc.transform, src_crs=lsrc.crs, dst_transform=tf,
                       dst_crs=dst_crs, resampling=Resampling.nearest, src_nodata=None, dst_nodata=sentinel)
         else:
+            out = np.full(shape, sentinel, dtype=dt)
             reproject(band(lsrc, 1), out, dst_transform=tf, dst_crs=dst_crs, resampling=Resampling.nearest,
                       src_nodata=lnodata, dst_nodata=sentinel, warp_mem_limit=WARP_MEM_MB)
     except Exception as exc:  # rasterio raises several types for corrupt blocks
@@ -337,6 +344,18 @@ def _landcover_on_grid(lsrc: DatasetReader, landcover: Path, shape: tuple[int, i
         del frac
     _refuse_fill_codes(out, no, None, fill, landcover, friction)
     return _codes_with_fill(out, no if no.any() else None, fill), fill
+
+
+def _same_grid(lsrc: DatasetReader, shape: tuple[int, int], tf: Any, dst_crs: Any) -> bool:
+    """Whether the landcover's band is on the DEM's grid already (its CRS, transform and
+    shape), with no mask but its nodata value: read as it is, it is what the warper
+    would make of it (measured on the 3601² tile of examples/benchmark_grass.py: 0.1 s
+    instead of the warper's 0.44 s)."""
+    from rasterio.enums import MaskFlags
+
+    flags = lsrc.mask_flag_enums[0]
+    return ((lsrc.height, lsrc.width) == tuple(shape) and lsrc.crs == dst_crs and lsrc.transform.almost_equals(tf)
+            and all(f in (MaskFlags.all_valid, MaskFlags.nodata) for f in flags))
 
 
 #: GDAL's warper's working memory, in MB, while the landcover is read into the DEM's grid
