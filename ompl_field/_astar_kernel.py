@@ -182,7 +182,7 @@ def _keep_parent(parent: Any, i: int, s: int, k: int) -> None:
 
 @overload(_keep_parent, inline="always")
 def _keep_parent_impl(parent: Any, i: Any, s: Any, k: Any) -> Any:
-    if isinstance(parent, types.Array) and isinstance(parent.dtype, types.Integer) and parent.dtype.bitwidth <= 16:
+    if isinstance(parent, types.Array) and parent.dtype in (types.int8, types.int16):
         def moves(parent: Any, i: Any, s: Any, k: Any) -> None:
             parent[i] = k + 1
         return moves

@@ -216,6 +216,7 @@ def cost_surface(field: FieldModel, vehicle: Union[str, Vehicle], sources: Seque
             best, move = cost, arg
             azimuths = _azimuths(sw)  # (the same moves for every source)
         for lo in range(0, n if index is not None else 0, _BLOCK):  # (by blocks: no whole-grid temporaries)
+            assert index is not None
             hi = min(n, lo + _BLOCK)
             c, b = cost[lo:hi], best[lo:hi]
             if i == 0:

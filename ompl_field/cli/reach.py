@@ -95,10 +95,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(field_line(field, pcrs))
         within = f" within {args.budget:g}" if args.budget else ""
-        largest = f", largest {out['max_cost']:.6g}" if out["max_cost"] is not None else ""
+        top = f", largest {largest:.6g}" if largest is not None else ""
         print(f"{len(sources)} source(s), vehicle {veh.name}, least {args.objective} "
               f"{'to' if args.to else 'from'} the sources: {reached} of {cells} cells reached"
-              f"{within}{largest} ({surf.seconds:.2f} s)")
+              f"{within}{top} ({surf.seconds:.2f} s)")
         for f in files:
             print(f"wrote {f}")
     return EXIT_OK
