@@ -320,11 +320,9 @@ def _landcover_on_grid(lsrc: DatasetReader, landcover: Path, shape: tuple[int, i
         dt, sentinel = np.dtype(np.int64), float(np.iinfo(np.int64).min)
     try:
         if _same_grid(lsrc, shape, tf, dst_crs):  # read as it is: the warper's nearest cells are its own cells
-            raw = lsrc.read(1)
-            out = raw.astype(dt)
+            out = lsrc.read(1, out_dtype=dt)  # (GDAL converts while reading: no copy in the file's type)
             if lnodata is not None and not named and not np.isnan(lnodata):
-                out[raw == lnodata] = sentinel
-            del raw
+                out[out == lnodata] = sentinel
         elif named:  # an array source has no nodata value of its own
             out = np.full(shape, sentinel, dtype=dt)
             reproject(lsrc.read(1), out, src_transform=lsrc.transform, src_crs=lsrc.crs, dst_transform=tf,

@@ -58,14 +58,15 @@ def level_features(field: FieldModel, cost: np.ndarray, levels: Sequence[float])
         raise ValueError(f"{field.name}: a field without a CRS has no lon/lat isochrones")
     feats = []
     for lev in levels:
-        mask = np.isfinite(cost) & (cost <= lev)
+        mask = cost <= lev  # (inf, no cost, is above every level; one whole-grid array a level, no more)
         polys = []
         if mask.any():
-            for geom, _ in shapes(mask.astype(np.uint8), mask=mask, transform=field.transform, connectivity=4):
+            for geom, _ in shapes(mask.view(np.uint8), mask=mask, transform=field.transform, connectivity=4):
                 g = transform_geom(field.crs, "EPSG:4326", geom)
                 rings = [[[round(float(x), 8), round(float(y), 8)] for x, y in ring] for ring in g["coordinates"]]
                 polys.append(_oriented(rings))
-        n = int(mask.sum())
+        n = int(np.count_nonzero(mask))
+        del mask
         feats.append({"type": "Feature", "geometry": {"type": "MultiPolygon", "coordinates": polys},
                       "properties": {"level": float(lev), "cells": n, "area_m2": n * field.cell_size ** 2}})
     return {"type": "FeatureCollection", "features": feats}
