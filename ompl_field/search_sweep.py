@@ -209,8 +209,9 @@ def field_sweep(physics: Physics, cell: Cell, *, objective: str = "energy", cons
     Dijkstra of the search kernel over (cell, heading) states (over cells when
     ``turning`` is False and not ``reverse``) with no goal, stopped once every state left
     costs more than ``budget``. A state's stored cost is final once reached, so the costs
-    up to ``budget`` are exact. A sweep over cells keeps no parents (8 bytes a cell: its
-    routes and directions are read back from the costs) unless ``parents``. ``status``:
+    up to ``budget`` are exact. A sweep over cells keeps each cell's arrival move (1 byte:
+    its direction; its routes are read back from the costs) instead of its parent (4
+    bytes), unless ``parents``. ``status``:
     ``"done"`` (the budget reached), ``"exhausted"`` (every reachable state) or
     ``"timeout"`` (``should_stop``)."""
     t0 = time.perf_counter()
@@ -290,8 +291,9 @@ def grid_sweep(weights: np.ndarray, cell: Cell, *, cell_size: float = 1.0, budge
 
     Where every weight is positive and the largest over the smallest is at most about
     :data:`MAX_BUCKETS` / 1.4, its queue is a ring of buckets as wide as the cheapest move
-    (:func:`ompl_field._bucket_kernel.bucket_sweep`: every cell of the lowest bucket is final, no heap);
-    else it is the search kernel's heap. Both give the same costs, bit for bit."""
+    (:func:`ompl_field._bucket_kernel.bucket_sweep`: every cell of the lowest bucket is
+    final, no heap); else it is the search kernel's heap. Both give the same costs, bit
+    for bit."""
     w = np.asarray(weights)
     w = np.ascontiguousarray(w, dtype=np.float32 if w.dtype == np.float32 else np.float64)
     if w.ndim != 2:
