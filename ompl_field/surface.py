@@ -104,6 +104,8 @@ class CostSurface:
     def direction_rows(self, r0: int, r1: int) -> np.ndarray:
         """:attr:`direction`'s rows ``r0`` to ``r1 - 1``."""
         m = self.moves[r0:r1]
+        if self.azimuths.size == 0:  # (stopped before the first source was swept)
+            return np.full(m.shape, DIRECTION_NODATA, dtype=np.float32)
         out = self.azimuths[np.maximum(m, 0)]
         out[m < 0] = DIRECTION_NODATA
         return out
