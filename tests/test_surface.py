@@ -258,3 +258,20 @@ def test_grid_sweeps_two_queues_equal_networkx_and_each_other(spread, monkeypatc
         monkeypatch.undo()
         assert np.array_equal(part, heap)
         assert np.array_equal(np.isfinite(part), fin & (ref <= b))
+
+
+def test_route_to_where_the_costs_cannot_tell_the_route():
+    """A sweep over cells keeps each cell's arrival move, not its parent, and reads its
+    routes back from the costs; on flat ground of friction 0 every move costs 0, which
+    defeats that (no step lowers the cost or goes downhill), so route_to reads the route
+    from the same sweep run again keeping parents: a route of the grid's moves, from the
+    source to the cell, costing 0 as the surface says."""
+    f = of.FieldModel.from_arrays(np.zeros((6, 6)), np.full((6, 6), 2), 10.0, friction={2: 0.0})
+    s = of.cost_surface(f, "medium", [(5.0, 55.0)], turning=False)
+    assert s.reached == 36 and float(s.energy.max()) == 0.0
+    r = s.route_to(55.0, 5.0)
+    assert s.sweeps[0]._kept is not None  # (the read-back from the costs gave up)
+    assert (r.xs[0], r.ys[0]) == (5.0, 55.0) and (r.xs[-1], r.ys[-1]) == (55.0, 5.0)
+    steps = np.hypot(np.diff(r.xs), np.diff(r.ys))
+    assert np.all((np.isclose(steps, 10.0)) | np.isclose(steps, 10.0 * math.sqrt(2)))
+    assert r.energy_j == 0.0
