@@ -275,3 +275,24 @@ def test_route_to_where_the_costs_cannot_tell_the_route():
     steps = np.hypot(np.diff(r.xs), np.diff(r.ys))
     assert np.all((np.isclose(steps, 10.0)) | np.isclose(steps, 10.0 * math.sqrt(2)))
     assert r.energy_j == 0.0
+
+
+@pytest.mark.parametrize("moves", [8, 16])
+def test_a_sweeps_arrival_moves_are_its_parents_moves(moves):
+    """The arrival moves a sweep over cells keeps (1 byte a cell) are the moves from the
+    parents the same sweep keeps with ``parents`` (4 bytes a cell), and the costs equal."""
+    from ompl_field.search_sweep import field_sweep
+
+    f = of.datasets.synthetic_field(18, 15, cell_size=30.0, seed=6, relief_m=50.0)
+    phys = of.Physics(f, of.vehicle("medium"))
+    cell = tuple(int(v) for v in np.argwhere(f.passable)[7])
+    lean = field_sweep(phys, cell, turning=False, moves=moves)
+    kept = field_sweep(phys, cell, turning=False, moves=moves, parents=True)
+    assert lean.store.parent is not None and lean.store.parent.dtype == np.int8
+    assert kept.store.parent is not None and kept.store.parent.dtype.itemsize >= 4
+    c1, m1 = lean.cell_costs()
+    c2, m2 = kept.cell_costs()
+    assert np.array_equal(c1, c2) and np.array_equal(m1, m2)
+    assert ((m1 >= 0) == (np.isfinite(c1) & (np.arange(c1.size) != lean.cell))).all()
+    c3, m3 = lean.cell_costs(consume=True)  # (in place)
+    assert np.array_equal(c3, c1) and np.array_equal(m3, m1)
