@@ -216,3 +216,83 @@ def test_grid_sweep_equals_networkx_on_the_weight_grid():
     b = float(np.median(ref[np.isfinite(ref)]))
     part, _ = grid_sweep(w, (4, 5), cell_size=3.0, budget=b)
     assert np.array_equal(np.isfinite(part), np.isfinite(ref) & (ref <= b))
+
+
+def _weight_grid_dijkstra(w, src, cell_size):
+    G = nx.DiGraph()
+    rows, cols = w.shape
+    for r in range(rows):
+        for c in range(cols):
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    q = (r + dr, c + dc)
+                    if (dr or dc) and 0 <= q[0] < rows and 0 <= q[1] < cols and np.isfinite(w[r, c] + w[q]):
+                        G.add_edge((r, c), q, weight=0.5 * (w[r, c] + w[q]) * math.hypot(dr, dc) * cell_size)
+    ref = np.full(w.shape, np.inf)
+    for node, v in nx.single_source_dijkstra_path_length(G, src).items():
+        ref[node] = v
+    return ref
+
+
+@pytest.mark.parametrize("spread", ["buckets", "heap"])
+def test_grid_sweeps_two_queues_equal_networkx_and_each_other(spread, monkeypatch):
+    """grid_sweep's ring of buckets (positive weights within MAX_BUCKETS of each other) and
+    its heap (a larger spread, or the buckets turned off) give networkx's costs, and the
+    same floats as each other, with budgets too."""
+    from ompl_field import search_sweep
+    from ompl_field.search_sweep import grid_sweep
+
+    rng = np.random.default_rng(8)
+    w = rng.uniform(1.0, 10.0, (10, 13)) if spread == "buckets" else rng.choice([0.5, 4000.0], (10, 13))
+    w[rng.random(w.shape) < 0.15] = np.inf
+    w[3, 4] = 2.0
+    ref = _weight_grid_dijkstra(w, (3, 4), 7.0)
+    fin = np.isfinite(ref)
+    cost, _ = grid_sweep(w, (3, 4), cell_size=7.0)
+    np.testing.assert_allclose(cost[fin], ref[fin], rtol=1e-12)
+    assert np.array_equal(np.isfinite(cost), fin)
+    for b in (np.inf, float(np.median(ref[fin])), float(ref[fin].max()) / 3):
+        part, _ = grid_sweep(w, (3, 4), cell_size=7.0, budget=b)
+        monkeypatch.setattr(search_sweep, "MAX_BUCKETS", 0)  # the heap on the same grid
+        heap, _ = grid_sweep(w, (3, 4), cell_size=7.0, budget=b)
+        monkeypatch.undo()
+        assert np.array_equal(part, heap)
+        assert np.array_equal(np.isfinite(part), fin & (ref <= b))
+
+
+def test_route_to_where_the_costs_cannot_tell_the_route():
+    """A sweep over cells keeps each cell's arrival move, not its parent, and reads its
+    routes back from the costs; on flat ground of friction 0 every move costs 0, which
+    defeats that (no step lowers the cost or goes downhill), so route_to reads the route
+    from the same sweep run again keeping parents: a route of the grid's moves, from the
+    source to the cell, costing 0 as the surface says."""
+    f = of.FieldModel.from_arrays(np.zeros((6, 6)), np.full((6, 6), 2), 10.0, friction={2: 0.0})
+    s = of.cost_surface(f, "medium", [(5.0, 55.0)], turning=False)
+    assert s.reached == 36 and float(s.energy.max()) == 0.0
+    r = s.route_to(55.0, 5.0)
+    assert s.sweeps[0]._kept is not None  # (the read-back from the costs gave up)
+    assert (r.xs[0], r.ys[0]) == (5.0, 55.0) and (r.xs[-1], r.ys[-1]) == (55.0, 5.0)
+    steps = np.hypot(np.diff(r.xs), np.diff(r.ys))
+    assert np.all((np.isclose(steps, 10.0)) | np.isclose(steps, 10.0 * math.sqrt(2)))
+    assert r.energy_j == 0.0
+
+
+@pytest.mark.parametrize("moves", [8, 16])
+def test_a_sweeps_arrival_moves_are_its_parents_moves(moves):
+    """The arrival moves a sweep over cells keeps (1 byte a cell) are the moves from the
+    parents the same sweep keeps with ``parents`` (4 bytes a cell), and the costs equal."""
+    from ompl_field.search_sweep import field_sweep
+
+    f = of.datasets.synthetic_field(18, 15, cell_size=30.0, seed=6, relief_m=50.0)
+    phys = of.Physics(f, of.vehicle("medium"))
+    cell = tuple(int(v) for v in np.argwhere(f.passable)[7])
+    lean = field_sweep(phys, cell, turning=False, moves=moves)
+    kept = field_sweep(phys, cell, turning=False, moves=moves, parents=True)
+    assert lean.store.parent is not None and lean.store.parent.dtype == np.int8
+    assert kept.store.parent is not None and kept.store.parent.dtype.itemsize >= 4
+    c1, m1 = lean.cell_costs()
+    c2, m2 = kept.cell_costs()
+    assert np.array_equal(c1, c2) and np.array_equal(m1, m2)
+    assert ((m1 >= 0) == (np.isfinite(c1) & (np.arange(c1.size) != lean.cell))).all()
+    c3, m3 = lean.cell_costs(consume=True)  # (in place)
+    assert np.array_equal(c3, c1) and np.array_equal(m3, m1)
