@@ -2,8 +2,9 @@
 (:class:`CostSource`) and the move set (:class:`MoveSet`), with the kernel's mode
 constants.
 
-The searches hand these around. The kernels take the field's arrays (:class:`FieldArrays`)
-and the move set as two records; each input a search may leave out is an argument of
+The searches hand these around. The kernels take the field's arrays (:class:`FieldArrays`,
+carried by the :class:`CostSource`), the move set and (``search_chunk``) the query's
+scalars (:class:`Query`) as records; each input a search may leave out is an argument of
 its own, None when unused: numba compiles one variant per pattern of Nones, each with the
 branches of the others pruned (numba prunes a branch on ``x is None`` only where ``x`` is
 an argument, not a field of a record). Each
@@ -37,45 +38,36 @@ def empty(dtype: type, ndim: int = 1, writable: bool = False) -> np.ndarray:
     return a if writable else read_only(a)
 
 
-class CostSource(NamedTuple):
-    """Where a search's move costs come from (``kind``: ``SRC_*``). ``SRC_FIELD``: the
-    field's elevation ``z``, class index ``ci``, friction and passability tables
+class FieldArrays(NamedTuple):
+    """The field's arrays a kernel prices moves with, handed to it as one argument (none
+    is ever None): elevation ``z``, class index ``ci``, friction and passability tables
     ``mu_lut``, ``pass_lut``, the vehicle's parameters ``prm`` (``P_*``) and flags ``flg``
     (``F_*``) of :mod:`ompl_field._physics_kernel`, the raster's left and top edges
-    ``geo``; ``SRC_CUBE``: ``cube[r, c, k]`` (cell-major stored costs, ``inf`` = not
-    allowed); ``SRC_WEIGHTS``: the weight grid ``w``. The arrays of the other kinds are
-    1-element placeholders. ``z`` is also the elevation of the
-    heuristics' climb term and ``prm[P_CELL]`` the cell size for every kind."""
+    ``geo``."""
+
+    z: np.ndarray
+    ci: np.ndarray
+    mu_lut: np.ndarray
+    pass_lut: np.ndarray
+    prm: np.ndarray
+    flg: np.ndarray
+    geo: np.ndarray
+
+
+class CostSource(NamedTuple):
+    """Where a search's move costs come from (``kind``: ``SRC_*``). ``SRC_FIELD``: the
+    field's arrays ``arrays`` (:class:`FieldArrays`); ``SRC_CUBE``: ``cube[r, c, k]``
+    (cell-major stored costs, ``inf`` = not allowed); ``SRC_WEIGHTS``: the weight grid
+    ``w``. The arrays of the other kinds are 1-element placeholders. ``arrays.z`` is also
+    the elevation of the heuristics' climb term and ``arrays.prm[P_CELL]`` the cell size
+    for every kind."""
 
     kind: int
     cube: np.ndarray
     w: np.ndarray
-    z: np.ndarray
-    ci: np.ndarray
-    mu_lut: np.ndarray
-    pass_lut: np.ndarray
-    prm: np.ndarray
-    flg: np.ndarray
-    geo: np.ndarray
+    arrays: FieldArrays
     rows: int
     cols: int
-
-    @property
-    def arrays(self) -> FieldArrays:
-        return FieldArrays(self.z, self.ci, self.mu_lut, self.pass_lut, self.prm, self.flg, self.geo)
-
-
-class FieldArrays(NamedTuple):
-    """The field's arrays a kernel prices moves with (the fields of :class:`CostSource`
-    of the same names), handed to it as one argument: none is ever None."""
-
-    z: np.ndarray
-    ci: np.ndarray
-    mu_lut: np.ndarray
-    pass_lut: np.ndarray
-    prm: np.ndarray
-    flg: np.ndarray
-    geo: np.ndarray
 
 
 class MoveSet(NamedTuple):

@@ -66,7 +66,6 @@ def runner(source: Source, st: Store, *, allowed: Optional[np.ndarray], goal_id:
     abits = K.turn_bits(allowed, nd)
     start_ok = np.ascontiguousarray(start_allowed, dtype=np.bool_)
     g_other = None if other is None else other.g
-    fa = c.arrays
     q = Query(int(c.rows), int(c.cols), int(n_goals), int(hmode), float(h_a), float(h_b), int(goal[0]), int(goal[1]),
               float(stop_key), int(chunk), int(start_cell), int(single), bool(reverse))
 
@@ -79,7 +78,7 @@ def runner(source: Source, st: Store, *, allowed: Optional[np.ndarray], goal_id:
         while True:
             if st.counters[0] + nd > st.heap.shape[0] // st.entry_floats:
                 st.grow_heap()
-            code = int(K.search_chunk(cube, w, fa, mv, q, allowed_ro, goal_id, ht, st.keys, st.g, st.parent, st.heap,
+            code = int(K.search_chunk(cube, w, c.arrays, mv, q, allowed_ro, goal_id, ht, st.keys, st.g, st.parent, st.heap,
                                       st.counters, settled, start_ok, st.cover, g_other, meet, seen, abits, st.cal,
                                       st.slab, st.pool))
             if code == K.GROW:

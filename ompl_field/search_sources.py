@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple, Optional
 
 import numpy as np
 
-from ._kernel_records import SRC_CUBE, SRC_FIELD, SRC_WEIGHTS, CostSource, MoveSet, empty, read_only
+from ._kernel_records import SRC_CUBE, SRC_FIELD, SRC_WEIGHTS, CostSource, FieldArrays, MoveSet, empty, read_only
 from ._physics_kernel import P_CELL
 from .labelled_moves import LabelledMoves
 from .lattice import DC, DR, move_table
@@ -64,11 +64,11 @@ class Source(NamedTuple):
 
     @property
     def z(self) -> np.ndarray:
-        return self.cost.z
+        return self.cost.arrays.z
 
     @property
     def cell_size(self) -> float:
-        return float(self.cost.prm[P_CELL])
+        return float(self.cost.arrays.prm[P_CELL])
 
     @property
     def lean(self) -> bool:
@@ -96,8 +96,8 @@ def cube_source(cost_cm: np.ndarray, z: Optional[np.ndarray], cell_size: float) 
     heuristic's climb term, or None)."""
     rows, cols, n = cost_cm.shape
     zz = NO_ELEVATION if z is None else read_only(z)
-    return Source(CostSource(SRC_CUBE, read_only(cost_cm), _NO_W, zz, _NO_CI, _NO_MU, _NO_PASS, _prm(cell_size),
-                             _NO_FLG, _NO_GEO, rows, cols), n)
+    return Source(CostSource(SRC_CUBE, read_only(cost_cm), _NO_W,
+                             FieldArrays(zz, _NO_CI, _NO_MU, _NO_PASS, _prm(cell_size), _NO_FLG, _NO_GEO), rows, cols), n)
 
 
 def field_source(physics: Physics, kind: str, constraints: bool, moves: int = PAPER_MOVES) -> Source:
@@ -108,16 +108,17 @@ def field_source(physics: Physics, kind: str, constraints: bool, moves: int = PA
     prm, flg = physics.kernel_params(kind, constraints)
     rows, cols = f.z_filled.shape
     left, _, _, top = f.bounds
-    return Source(CostSource(SRC_FIELD, _NO_CUBE, _NO_W, read_only(f.z_filled), read_only(f.class_index),
-                             read_only(f.mu_lut), read_only(f.pass_lut), read_only(prm), read_only(flg),
-                             read_only(np.array([left, top], dtype=np.float64)), rows, cols), moves)
+    arrays = FieldArrays(read_only(f.z_filled), read_only(f.class_index), read_only(f.mu_lut), read_only(f.pass_lut),
+                         read_only(prm), read_only(flg), read_only(np.array([left, top], dtype=np.float64)))
+    return Source(CostSource(SRC_FIELD, _NO_CUBE, _NO_W, arrays, rows, cols), moves)
 
 
 def weights_source(w: np.ndarray, cell_size: float) -> Source:
     """An isotropic weight grid (float32 or float64, C-contiguous)."""
     rows, cols = w.shape
-    return Source(CostSource(SRC_WEIGHTS, _NO_CUBE, read_only(w), NO_ELEVATION, _NO_CI, _NO_MU, _NO_PASS,
-                             _prm(cell_size), _NO_FLG, _NO_GEO, rows, cols))
+    return Source(CostSource(SRC_WEIGHTS, _NO_CUBE, read_only(w),
+                             FieldArrays(NO_ELEVATION, _NO_CI, _NO_MU, _NO_PASS, _prm(cell_size), _NO_FLG, _NO_GEO),
+                             rows, cols))
 
 
 @functools.lru_cache(maxsize=None)
