@@ -23,6 +23,7 @@ alone for figures worth comparing.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import statistics
@@ -32,20 +33,28 @@ import time
 import urllib.error
 import urllib.request
 from concurrent.futures import ThreadPoolExecutor
+from typing import Iterator
 
 import numpy as np
 
 
-def start_server(cell_size: float, workers: int, processes: bool) -> tuple[subprocess.Popen, str]:
+@contextlib.contextmanager
+def serving(cell_size: float, workers: int, processes: bool) -> Iterator[tuple[subprocess.Popen, str]]:
+    """``serve --demo`` in a subprocess: (its process, its base URL), ended on leaving."""
     proc = subprocess.Popen([sys.executable, "-m", "ompl_field.cli", "serve", "--demo", "--cell-size", f"{cell_size:g}",
                              "--port", "0", "--workers", str(workers), "--time-limit", "120", "--queue", "256",
                              "--processes" if processes else "--threads"],
                             stderr=subprocess.PIPE, text=True)
     assert proc.stderr is not None
-    for line in proc.stderr:
-        if " on http://" in line:
-            return proc, line.split(" on ", 1)[1].split("/ ", 1)[0]
-    raise SystemExit(f"the server did not start (exit {proc.wait()})")
+    try:
+        for line in proc.stderr:
+            if " on http://" in line:
+                yield proc, line.split(" on ", 1)[1].split("/ ", 1)[0]
+                return
+        raise SystemExit(f"the server did not start (exit {proc.wait()})")
+    finally:
+        proc.terminate()
+        proc.wait(60)
 
 
 def vm(pid: int) -> dict[str, int]:
@@ -129,22 +138,18 @@ def main() -> None:
     warm, qs = qs[:args.clients], qs[args.clients:]
     common = {"field": field.name, "clients": args.clients, "seed": args.seed}
 
-    proc, base = start_server(args.cell_size, 2, args.mode == "processes")
-    try:
+    with serving(args.cell_size, 2, args.mode == "processes") as (proc, base):
         run_load(base, warm, args.clients)  # compiled kernels loaded, lattice built
         first, t_first = run_load(base, qs[:args.early], args.clients)
         early = memory(proc.pid)
         rest, t_rest = run_load(base, qs[args.early:], args.clients)
         late = memory(proc.pid)
-    finally:
-        proc.terminate()
-        proc.wait(60)
     got = first + rest
     ok = [g for g in got if g[0] == 200]
     errors: dict[str, int] = {}
     no_route = [i for i, (s, body, _) in enumerate(got) if s == 422 and body.get("error", {}).get("kind") == "no_route"]
-    for s, body, _ in got:
-        if s != 200 and not (s == 422 and body.get("error", {}).get("kind") == "no_route"):
+    for i, (s, body, _) in enumerate(got):
+        if s != 200 and i not in no_route:
             kind = f"{s} {body.get('error', {}).get('kind', '')}"
             errors[kind] = errors.get(kind, 0) + 1
     lat = [dt for *_, dt in ok]
@@ -188,13 +193,9 @@ def main() -> None:
 
     # latency when every client has a worker (clients = workers = 2): the service's own
     # cost per request, without the queueing of more clients than cores
-    proc, base = start_server(args.cell_size, 2, args.mode == "processes")
-    try:
+    with serving(args.cell_size, 2, args.mode == "processes") as (proc, base):
         run_load(base, warm, 2)
         paired, _ = run_load(base, [qs[i] for i in sample], 2)
-    finally:
-        proc.terminate()
-        proc.wait(60)
     two = [dt for s, _, dt in paired if s == 200]
     print(json.dumps({"measurement": "latency_clients_eq_workers", **common, "mode": args.mode, "clients": 2,
                       "workers": 2, "queries": len(two), "latency_median_s": statistics.median(two),
@@ -204,13 +205,9 @@ def main() -> None:
     for mode in ("processes", "threads"):
         rates = {}
         for workers in (1, 2):
-            proc, base = start_server(args.cell_size, workers, mode == "processes")
-            try:
+            with serving(args.cell_size, workers, mode == "processes") as (proc, base):
                 run_load(base, warm, args.clients)
                 got_t, dt = run_load(base, tq, args.clients)
-            finally:
-                proc.terminate()
-                proc.wait(60)
             rates[workers] = len(tq) / dt
             print(json.dumps({"measurement": "throughput", **common, "mode": mode, "workers": workers,
                               "requests": len(tq), "errors": sum(1 for g in got_t if g[0] != 200), "seconds": dt,
