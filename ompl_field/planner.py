@@ -20,7 +20,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from typing import TYPE_CHECKING, Any, Mapping, Optional, Sequence, Union
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional, Sequence, Union
 
 import numpy as np
 import ompl.base as ob
@@ -43,7 +43,7 @@ if TYPE_CHECKING:
     from .vehicles import Vehicle
 
 __all__ = ["EnergyAStar", "PlannerSettings", "PAPER_BASELINES", "PLAN_REFINE_TIME", "SEARCHES", "COSTS",
-           "plan_configs"]
+           "plan_configs", "solve_config"]
 
 log = logging.getLogger("ompl_field")
 
@@ -372,14 +372,24 @@ def plan_configs(field: FieldModel, vehicle: Union[str, Vehicle], start: Sequenc
             name, cfg = item[0], as_settings(item[1])
         ss = make_setup(field, vehicle, start, goal, objective=cfg.objective or "energy")
         try:
-            out.append(_solve_config(ss, name, cfg, time_limit))
+            r = solve_config(ss, cfg, time_limit, name)
+            out.append((name, r, float(r.extra["seconds"])))
         finally:  # the setup is this call's own: unlinked, it is freed with the call
             release_setup(ss)
     return out
 
 
-def _solve_config(ss: og.SimpleSetup, name: str, cfg: PlannerSettings, time_limit: float) -> tuple[str, Route, float]:
-    """One configuration of :func:`plan_configs` on its setup ``ss``."""
+def solve_config(ss: og.SimpleSetup, cfg: PlannerSettings, time_limit: float = 60.0, name: str = "energy-astar",
+                 stop: Optional[Callable[[], bool]] = None) -> Route:
+    """Solve the setup ``ss`` with EnergyAStar under the settings ``cfg`` (named ``name``):
+    its route, with ``extra`` holding ``seconds`` (of planning), ``compile_seconds``,
+    ``expansions`` and, for a route of the lattice, its energy (``lattice_energy_j``) beside
+    the refined one's. The search ends after ``time_limit`` seconds of planning (inf:
+    none), numba's compilation of the kernels on a first run not counted (it would else use
+    up the limit and cut the refinement), or when ``stop()`` says so (a caller's
+    cancellation: the solve then ends as a timeout). Raises NoRouteError when there is no
+    route, TimeoutError when the time ran out (or ``stop`` ended it) first. The setup stays
+    the caller's to free (:func:`ompl_field.problem.release_setup`)."""
     from .compiling import compile_clock
     from .errors import NoRouteError
     from .route import Route
@@ -387,9 +397,13 @@ def _solve_config(ss: og.SimpleSetup, name: str, cfg: PlannerSettings, time_limi
     planner = EnergyAStar(ss.getSpaceInformation(), cfg, name=name)
     ss.setPlanner(planner)
     t0 = time.perf_counter()
-    with compile_clock() as compiling:  # a first run's compilation is not planning time
-        # OMPL's timed condition overflows on inf (it stops at once): no limit is no condition
-        status = ss.solve(time_limit if math.isfinite(time_limit) else ob.plannerNonTerminatingCondition())
+    with compile_clock() as compiling:
+        def ended() -> bool:
+            return ((stop is not None and bool(stop()))
+                    or time.perf_counter() - t0 - compiling.seconds > time_limit)
+
+        status = ss.solve(ob.PlannerTerminationCondition(ended) if math.isfinite(time_limit) or stop is not None
+                          else ob.plannerNonTerminatingCondition())
     dt = time.perf_counter() - t0 - compiling.seconds
     if not ss.haveExactSolutionPath():
         if planner.last_result is not None and planner.last_result.status == "timeout":
@@ -406,4 +420,4 @@ def _solve_config(ss: og.SimpleSetup, name: str, cfg: PlannerSettings, time_limi
     r.extra["seconds"] = dt
     r.extra["compile_seconds"] = compiling.seconds
     r.extra["expansions"] = planner.last_result.expansions if planner.last_result is not None else 0
-    return name, r, dt
+    return r

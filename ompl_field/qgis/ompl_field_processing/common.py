@@ -14,7 +14,6 @@ from __future__ import annotations
 import logging
 import math
 import threading
-import time
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator, Optional
@@ -237,22 +236,6 @@ def feedback_reporting(feedback: QgsProcessingFeedback, raise_on_cancel: bool) -
     finally:
         log.removeHandler(handler)
         log.setLevel(old_level)
-
-
-def termination(feedback: QgsProcessingFeedback, seconds: float, compiling: Any = None) -> Any:
-    """An OMPL termination condition: the user cancelled, or ``seconds`` of planning passed
-    (inf: never), not counting what numba spent compiling (``compiling``, a
-    ``ompl_field.compiling.CompileClock``): a first run after an install compiles the
-    kernels for minutes, which would else use up the time limit and cut the refinement."""
-    import ompl.base as ob
-
-    t0 = time.monotonic()
-
-    def stop() -> bool:
-        spent = time.monotonic() - t0 - (compiling.seconds if compiling is not None else 0.0)
-        return bool(feedback.isCanceled()) or spent > seconds
-
-    return ob.PlannerTerminationCondition(stop)
 
 
 def one_line(exc: BaseException) -> QgsProcessingException:

@@ -199,24 +199,20 @@ class EnergyRouteAlgorithm(QgsProcessingAlgorithm):
                 cfg = cfg.replace(refine=True, refine_time=refine_time)
             ss = of.make_setup(field, veh, a, b, objective=objective)
             try:
-                planner = of.EnergyAStar(ss.getSpaceInformation(), cfg, name="energy-astar")
-                ss.setPlanner(planner)
                 if stopped():
                     raise common.Cancelled()
                 feedback.setProgressText("planning")
-                from ompl_field.compiling import compile_clock
+                from ompl_field.planner import solve_config
 
-                with compile_clock() as compiling:
-                    ss.solve(common.termination(feedback, seconds, compiling))
+                try:
+                    route = solve_config(ss, cfg, seconds, "energy-astar", stop=feedback.isCanceled)
+                except TimeoutError:
+                    if stopped():
+                        raise common.Cancelled() from None
+                    raise TimeoutError(f"no route within the time limit of {seconds:g} s") from None
                 if stopped():
                     raise common.Cancelled()
-                if not ss.haveExactSolutionPath():
-                    if planner.last_result is not None and planner.last_result.status == "timeout":
-                        raise TimeoutError(f"no route within the time limit of {seconds:g} s")
-                    raise of.NoRouteError(planner.last_message or "no route")
-                route = of.Route.from_setup(ss)
-                physics = of.problem_of(ss.getSpaceInformation()).physics
-                lattice = physics.cost(*planner.lattice_path, "energy") if planner.lattice_path is not None else None
+                lattice = route.extra.get("lattice_energy_j")
             finally:  # this call's own setup: freed with the call (a QGIS session is long)
                 of.release_setup(ss)
             feedback.setProgressText("writing")
