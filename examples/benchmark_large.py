@@ -18,7 +18,7 @@ seconds, peak resident set size, CPU seconds. One untimed warm-up run first (num
 on-disk cache, the page cache) unless ``--no-warmup``.
 
     python examples/benchmark_large.py [--size 10000] [--keep DIR] [--vehicle medium]
-                                       [--runs 1] [--no-warmup] [--seed 0] [--obstacle lake]
+                                       [--runs 1] [--no-warmup] [--seed 0] [--obstacle lake] [--breakdown]
 
 ``--obstacle lake`` makes the route turn: it adds ``lc-lake.tif`` beside ``lc.tif``, the same
 landcover with an elongated lake (water, impassable) across the diagonal at the centre,
@@ -34,6 +34,12 @@ Prints one JSON line per run: ``size``, ``wall_s``, ``peak_rss_gb``, ``cpu_s``,
 ``energy_j``, ``status`` (``ok``, ``refused``: the command's memory estimate refused the
 grid, its line in ``refusal``; ``no route``; ``error``), the target (120 s, 6 GB) and
 whether the run met it. A refusal is a result, not a crash.
+
+``--breakdown`` then runs the same query's search in this process (warm), over cells alone
+and with the turning model, and prints one more line: both costs, expansions and seconds,
+and the share of the grid's (cell, heading) states that the heading search expanded
+(its heuristic is the search over cells' cost-to-go, so that share grows with the gap
+between the two costs).
 """
 
 from __future__ import annotations
@@ -251,6 +257,9 @@ def main() -> int:
                     help="lake: water (impassable) across the diagonal, an ellipse of 60 %% x 5 %% of the side "
                          "at the centre, so that the route must turn round one end of it (default none)")
     ap.add_argument("--time", default="inf", help="the plan's --time limit (default inf: the search's own time)")
+    ap.add_argument("--breakdown", action="store_true",
+                    help="also run the search in this process, with and without the turning model, and print where "
+                         "its work goes (one JSON line: costs, expansions, the share of (cell, heading) states expanded)")
     args = ap.parse_args()
     if args.size < 16 or args.runs < 1:
         ap.error("--size must be >= 16 and --runs >= 1")
@@ -294,7 +303,39 @@ def main() -> int:
                   and peak_gb <= TARGET["peak_rss_gb"],
                   "command": f"ompl-field plan --dem dem.tif --landcover {lc.name} --start X,Y --goal X,Y "
                              f"--vehicle {args.vehicle} --time {args.time} --json"})
+        if args.breakdown:
+            emit(breakdown(dem, lc, a, b, args.vehicle))
     return 0
+
+
+def breakdown(dem: Path, lc: Path, a, b, vehicle: str) -> dict:
+    """Where the lattice search's work goes on this query, in this process (warm): the
+    search over cells alone (no turning model: a lower bound of the turning lattice's
+    cost, and the heuristic it is guided by) against the search with the turning model
+    (bend primitives at 1 m), their costs, expansions and seconds, and the share of the
+    grid's (cell, heading) states the heading search expanded."""
+    import ompl_field as of
+    from ompl_field.search import field_search
+
+    field = of.FieldModel.from_files(dem, lc)
+    ph = of.Physics(field, of.vehicle(vehicle))
+    s, g = field.world_to_cell(*a), field.world_to_cell(*b)
+    out: dict = {"bench": "large-lidar-breakdown", "grid_cells": int(field.shape[0] * field.shape[1])}
+    for name, turning in (("cells", False), ("turning", True)):
+        field_search(ph, s, [g], turning=turning)  # warm: compiled, pages touched once
+        t = time.perf_counter()
+        r = field_search(ph, s, [g], turning=turning)
+        out[name] = {"seconds": round(time.perf_counter() - t, 3), "status": r.status,
+                     "energy_j": float(r.costs[0]), "expansions": int(r.expansions),
+                     **{k: v for k, v in r.extra.items() if k.endswith("expansions") or k in ("relaxation", "primitives")}}
+    turn = out["turning"]
+    heading_exp = turn["expansions"] - turn.get("cost_to_go_expansions", 0)
+    out["turning_over_cells_energy"] = turn["energy_j"] / out["cells"]["energy_j"]
+    out["heading_expansions"] = heading_exp
+    out["heading_states_expanded_share"] = heading_exp / (8 * out["grid_cells"])
+    # the turning search's whole time (its relaxation over cells included) per heading expansion
+    out["turning_seconds_per_heading_expansion_us"] = 1e6 * turn["seconds"] / max(heading_exp, 1)
+    return out
 
 
 if __name__ == "__main__":

@@ -73,11 +73,16 @@ def test_generated_tiles_join_without_seams(tmp_path, monkeypatch):
 
 def test_benchmark_large_runs_end_to_end(tmp_path):
     p = subprocess.run([sys.executable, str(EX / "benchmark_large.py"), "--size", "64", "--keep", str(tmp_path),
-                        "--no-warmup"], capture_output=True, text=True, timeout=600)
+                        "--no-warmup", "--breakdown"], capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     recs = [json.loads(ln) for ln in p.stdout.splitlines()]
-    assert [r["bench"] for r in recs] == ["large-lidar-make", "large-lidar"]
-    r = recs[-1]
+    assert [r["bench"] for r in recs] == ["large-lidar-make", "large-lidar", "large-lidar-breakdown"]
+    br = recs[-1]
+    # the search over cells is a relaxation of the turning lattice: never dearer
+    assert br["cells"]["energy_j"] <= br["turning"]["energy_j"] * (1 + 1e-12)
+    assert br["turning_over_cells_energy"] >= 1.0 - 1e-12 and 0.0 < br["heading_states_expanded_share"] <= 1.0
+    assert br["heading_expansions"] == br["turning"]["expansions"] - br["turning"].get("cost_to_go_expansions", 0)
+    r = recs[-2]
     assert r["status"] == "ok" and r["energy_j"] > 0 and r["size"] == 64, r
     assert r["target"] == {"wall_s": 120.0, "peak_rss_gb": 6.0}
     assert {"wall_s", "peak_rss_gb", "cpu_s", "meets_target", "refusal"} <= set(r)
