@@ -51,6 +51,10 @@ class FieldObjective(ob.OptimizationObjective):
         return ob.Cost(0.0)
 
     def motionCost(self, s1: ob.State, s2: ob.State) -> ob.Cost:
+        if not self.dubins:  # a straight motion: one compiled call (Physics.segment)
+            seg = self.physics.segment(s1.getX(), s1.getY(), s2.getX(), s2.getY(), self.kind)
+            if seg is not None:
+                return ob.Cost(seg[0])
         xs, ys, _ = motion_points(self.si_, s1, s2, self.physics, self.dubins)
         return ob.Cost(self.physics.cost(xs, ys, self.kind, subdivide=False))
 

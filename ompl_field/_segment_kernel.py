@@ -244,61 +244,73 @@ def _point_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: 
 
 
 @njit(cache=True, nogil=True)
+def segment_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.ndarray, left: float,
+                    bottom: float, right: float, top: float, cell_size: float, x0: float, y0: float, x1: float,
+                    y1: float, step: float, weight: float, uniform_mu: float, tan_asc: float, tan_desc: float,
+                    tan_cross: float, max_cross: float, uniform: bool, terrain: bool, move_cost_code: int,
+                    constraints: bool) -> tuple[float, int]:
+    """(cost, faults) of the straight segment (x0, y0) -> (x1, y1), cut into
+    ``max(1, ceil(length / step - 1e-9))`` equal pieces: the sum of its pieces' costs under
+    the objective codes (as :func:`move_cost`), and the number of its pieces that are
+    impassable, out of slope limits (with ``constraints``) or of no finite cost, plus (with
+    ``constraints``) the points after the first where the vehicle may not stand facing the
+    segment. One segment of :func:`segments_figures`; also a sampling planner's straight
+    motion (``motionCost`` and ``checkMotion`` on the SE2 space)."""
+    dx = x1 - x0
+    dy = y1 - y0
+    n = max(1, int(math.ceil(math.hypot(dx, dy) / step - 1e-9)))
+    yaw = math.atan2(dy, dx)
+    sux, suy = math.cos(yaw), math.sin(yaw)  # the stance direction (Physics.states_ok's)
+    total = 0.0
+    faults = 0
+    xa, ya = x0, y0
+    za, oka, mua, gxa, gya = _point_figures(z, ci, mu_lut, pass_lut, xa, ya, left, bottom, right, top, cell_size,
+                                            uniform_mu)
+    for j in range(1, n + 1):
+        t = j / n
+        xb = x0 + dx * t
+        yb = y0 + dy * t
+        zb, okb, mub, gxb, gyb = _point_figures(z, ci, mu_lut, pass_lut, xb, yb, left, bottom, right, top,
+                                                cell_size, uniform_mu)
+        ex = xb - xa
+        ey = yb - ya
+        d = math.hypot(ex, ey)
+        if d > 0.0:
+            ux = ex / d
+            uy = ey / d
+        else:
+            ux = 1.0
+            uy = 0.0
+        dz = zb - za
+        tp = cross_tan(gxa, gya, ux, uy)
+        tq = cross_tan(gxb, gyb, ux, uy)
+        c, _, s_ok = piece_cost(d, dz, mua, mub, max_nan(tp, tq), weight, uniform_mu, tan_asc, tan_desc,
+                                tan_cross, max_cross, uniform, terrain, move_cost_code)
+        ok = oka and okb
+        if constraints:
+            ok = ok and s_ok
+        if not ok or not np.isfinite(c):
+            faults += 1
+        if constraints and not (okb and stance_ok(gxb, gyb, sux, suy, tan_asc, tan_desc, tan_cross, max_cross)):
+            faults += 1
+        total += c
+        xa, ya, za, oka, mua, gxa, gya = xb, yb, zb, okb, mub, gxb, gyb
+    return total, faults
+
+
+@njit(cache=True, nogil=True)
 def segments_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.ndarray, bounds: np.ndarray,
                      cell_size: float, px: np.ndarray, py: np.ndarray, qx: np.ndarray, qy: np.ndarray,
                      step: float, weight: float, uniform_mu: float, tan_asc: float, tan_desc: float,
                      tan_cross: float, max_cross: float, uniform: bool, terrain: bool, move_cost_code: int,
                      constraints: bool, cost: np.ndarray, bad: np.ndarray) -> None:
-    """Cost and faults of each straight segment p -> q (1-D arrays), cut into
-    ``max(1, ceil(length / step - 1e-9))`` equal pieces: ``cost[i]`` the sum of its
-    pieces' costs under the objective codes (as :func:`move_cost`), ``bad[i]`` the number
-    of its pieces that are impassable, out of slope limits (with ``constraints``) or of no
-    finite cost, plus (with ``constraints``) the points after the first where the vehicle
-    may not stand facing the segment. ``bounds`` = (left, bottom, right, top)."""
+    """:func:`segment_figures` of each straight segment p -> q (1-D arrays): ``cost[i]``,
+    ``bad[i]`` its cost and faults. ``bounds`` = (left, bottom, right, top)."""
     left, bottom, right, top = bounds[0], bounds[1], bounds[2], bounds[3]
     for i in range(px.shape[0]):
-        x0, y0 = px[i], py[i]
-        dx = qx[i] - x0
-        dy = qy[i] - y0
-        n = max(1, int(math.ceil(math.hypot(dx, dy) / step - 1e-9)))
-        yaw = math.atan2(dy, dx)
-        sux, suy = math.cos(yaw), math.sin(yaw)  # the stance direction (Physics.states_ok's)
-        total = 0.0
-        faults = 0
-        xa, ya = x0, y0
-        za, oka, mua, gxa, gya = _point_figures(z, ci, mu_lut, pass_lut, xa, ya, left, bottom, right, top, cell_size,
-                                                uniform_mu)
-        for j in range(1, n + 1):
-            t = j / n
-            xb = x0 + dx * t
-            yb = y0 + dy * t
-            zb, okb, mub, gxb, gyb = _point_figures(z, ci, mu_lut, pass_lut, xb, yb, left, bottom, right, top,
-                                                    cell_size, uniform_mu)
-            ex = xb - xa
-            ey = yb - ya
-            d = math.hypot(ex, ey)
-            if d > 0.0:
-                ux = ex / d
-                uy = ey / d
-            else:
-                ux = 1.0
-                uy = 0.0
-            dz = zb - za
-            tp = cross_tan(gxa, gya, ux, uy)
-            tq = cross_tan(gxb, gyb, ux, uy)
-            c, _, s_ok = piece_cost(d, dz, mua, mub, max_nan(tp, tq), weight, uniform_mu, tan_asc, tan_desc,
-                                    tan_cross, max_cross, uniform, terrain, move_cost_code)
-            ok = oka and okb
-            if constraints:
-                ok = ok and s_ok
-            if not ok or not np.isfinite(c):
-                faults += 1
-            if constraints and not (okb and stance_ok(gxb, gyb, sux, suy, tan_asc, tan_desc, tan_cross, max_cross)):
-                faults += 1
-            total += c
-            xa, ya, za, oka, mua, gxa, gya = xb, yb, zb, okb, mub, gxb, gyb
-        cost[i] = total
-        bad[i] = faults
+        cost[i], bad[i] = segment_figures(z, ci, mu_lut, pass_lut, left, bottom, right, top, cell_size, px[i], py[i],
+                                          qx[i], qy[i], step, weight, uniform_mu, tan_asc, tan_desc, tan_cross,
+                                          max_cross, uniform, terrain, move_cost_code, constraints)
 
 
 @njit(cache=True, nogil=True)

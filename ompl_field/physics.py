@@ -36,7 +36,8 @@ from typing import Any, Callable, NamedTuple, Optional, Union
 import numpy as np
 
 from ._physics_kernel import MC_ENERGY, MC_PLANAR, MC_SURFACE, horn_cells, lattice_block, pieces_array, stances_array
-from .lattice import DC, DR, STEP, UX, UY, move_set, move_table, subdivide
+from ._segment_kernel import segment_figures
+from .lattice import DC, DR, PIECE_CELLS, STEP, UX, UY, move_set, move_table, subdivide
 from .objective_kinds import ENERGY_KINDS, OBJECTIVES, objective_kind
 from .terrain import FieldModel
 from .vehicles import Vehicle
@@ -152,6 +153,7 @@ class Physics:
         self.tan_cross = math.tan(math.radians(self.max_cross)) if self.max_cross < 90.0 else math.inf
         self._lattice: dict = {}
         self._move_lattices: dict = {}  # move_lattice's, by (moves, kind, constraints)
+        self._segment_args: dict = {}  # segment's arguments by (kind, constraints), read once
 
     # -------------------------------------------------------------- core formula
     def _objective_codes(self, kind: str) -> tuple[bool, bool, int]:
@@ -253,6 +255,32 @@ class Physics:
         if subdivide:
             xs, ys = self.subdivide(xs, ys)
         return float(self._polyline(xs, ys, kind)[0].cost.sum())
+
+    def segment(self, x0: float, y0: float, x1: float, y1: float, kind: str = "energy",
+                constraints: bool = True) -> Optional[tuple[float, int]]:
+        """``(cost, faults)`` of the straight motion (x0, y0) -> (x1, y1) cut as
+        :meth:`subdivide` cuts it, in one compiled call
+        (:func:`ompl_field._segment_kernel.segment_figures`): its :meth:`cost` under
+        ``kind`` (the same pieces summed in order), and how many of its pieces are not
+        valid (:meth:`pieces_valid`; with ``constraints``) plus the points after the first
+        where the vehicle may not stand facing the motion (:meth:`states_ok`): 0 for a
+        valid motion. What a sampling planner asks of every straight motion on the SE2
+        space. None for a subclass with its own polyline or stance physics (the caller
+        then uses those)."""
+        args = self._segment_args.get((kind, constraints))
+        if args is None:
+            if not _compiled_segments(type(self)):
+                return None
+            f = self.field
+            left, bottom, right, top = (float(v) for v in f.bounds)
+            cell = float(f.cell_size)
+            uniform, terrain, mc = self._objective_codes(kind)
+            args = self._segment_args[(kind, constraints)] = (
+                (f.z_filled, f.class_index, f.mu_lut, f.pass_lut, left, bottom, right, top, cell),
+                (cell * PIECE_CELLS, self.weight, self.uniform_mu, self.tan_asc, self.tan_desc, self.tan_cross,
+                 float(self.max_cross), uniform, terrain, mc, bool(constraints)))
+        compiled: Any = segment_figures  # (numba's dispatcher: mypy cannot see its signature)
+        return compiled(*args[0], float(x0), float(y0), float(x1), float(y1), *args[1])
 
     def segment_valid(self, xs: np.ndarray, ys: np.ndarray, subdivide: bool = True) -> bool:
         if subdivide:
@@ -421,6 +449,21 @@ class Physics:
         h_a, h_b = self.heuristic_params(kind)
         cost.flags.writeable = False  # shared: nobody may edit it
         return LatticeArrays(cost, h_a, h_b, kind, constraints)
+
+
+_COMPILED_SEGMENTS: dict[type, bool] = {}
+
+
+def _compiled_segments(cls: type) -> bool:
+    """Whether :meth:`Physics.segment` may run the compiled segment for objects of ``cls``:
+    the class keeps Physics' own polyline and stance physics (a subclass that changes them
+    is asked through them)."""
+    known = _COMPILED_SEGMENTS.get(cls)
+    if known is None:
+        names = ("subdivide", "_polyline", "_core", "pieces", "pieces_valid", "cost", "states_ok",
+                 "_state_ok_cells", "_objective_codes")
+        known = _COMPILED_SEGMENTS[cls] = all(getattr(cls, n) is getattr(Physics, n) for n in names)
+    return known
 
 
 def physics_move_costs(physics: "Physics", rows: Any, cols: Any, moves: Any, n: int = 16, kind: str = "energy",

@@ -74,6 +74,37 @@ def test_energy_astar_solution_passes_validators(gentle_pair):
     assert r.passable
 
 
+def test_straight_motions_cost_and_check_as_their_sampled_vertices_do():
+    # on the SE2 space motionCost and checkMotion run one compiled call per motion
+    # (Physics.segment); they must say what the sampled vertices' physics says
+    f = of.datasets.demo_field(300.0)
+    pts = of.datasets.demo_points(f)
+    ss = of.make_setup(f, "medium", pts["A"], pts["B"])
+    si = ss.getSpaceInformation()
+    obj, mv, ph = ss.getOptimizationObjective(), si.getMotionValidator(), of.problem_of(si).physics
+    left, bottom, right, top = f.bounds
+    rng = np.random.default_rng(3)
+    a, b = si.allocState(), si.allocState()
+    outcomes = set()
+    for _ in range(400):
+        for st in (a, b):
+            st.setX(float(rng.uniform(left, right)))
+            st.setY(float(rng.uniform(bottom, top)))
+            st.setYaw(float(rng.uniform(-math.pi, math.pi)))
+        if rng.random() < 0.5:  # short motions, many of them valid
+            b.setX(a.getX() + float(rng.uniform(-900, 900)))
+            b.setY(a.getY() + float(rng.uniform(-900, 900)))
+        xs, ys, yaws = motion_points(si, a, b, ph, False)
+        want_cost = ph.cost(xs, ys, "energy", subdivide=False)
+        got = obj.motionCost(a, b).value()
+        assert got == pytest.approx(want_cost, rel=1e-12) or (math.isinf(got) and math.isinf(want_cost))
+        want_ok = mv._turn_ok(a, b) and bool(ph.pieces_valid(xs, ys).all()) and bool(
+            ph.states_ok(xs[1:], ys[1:], yaws[1:]).all())
+        assert mv.checkMotion(a, b) == want_ok
+        outcomes.add(want_ok)
+    assert outcomes == {True, False}
+
+
 def test_bad_start_goal_and_options():
     field = of.datasets.synthetic_field(12, 12, seed=1)
     left, bottom, right, top = field.bounds

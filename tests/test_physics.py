@@ -184,6 +184,47 @@ def test_pieces_valid_is_the_pieces_validity():
         assert np.array_equal(ph.pieces_valid(xs, ys), ph.pieces(xs, ys).valid)
 
 
+@pytest.mark.parametrize("cell", [1.0, 30.0])
+def test_compiled_segment_is_cost_and_validity_of_the_subdivided_motion(cell):
+    # Physics.segment (what a sampler's straight motions cost and whether they are valid)
+    # against the numpy path it stands for: cost(subdivide=True) under every objective,
+    # and faults == 0 exactly when every piece is valid and every later vertex a stance
+    f = of.datasets.synthetic_field(30, 30, cell_size=cell, seed=4, relief_m=5.0 * cell)
+    left, bottom, right, top = f.bounds
+    rng = np.random.default_rng(int(cell))
+    seen = set()
+    for vname in ("medium", "large"):
+        ph = Physics(f, of.vehicle(vname))
+        for kind in of.OBJECTIVES:
+            for _ in range(150):
+                x0, x1 = rng.uniform(left - 2 * cell, right + 2 * cell, 2)
+                y0, y1 = rng.uniform(bottom - 2 * cell, top + 2 * cell, 2)
+                if rng.random() < 0.2:  # along a lattice heading from a cell centre
+                    x0, y0 = f.cell_to_world(int(rng.integers(0, 30)), int(rng.integers(0, 30)))
+                    k = int(rng.integers(0, 8))
+                    x1, y1 = x0 + cell * DC[k] * 3, y0 - cell * DR[k] * 3
+                cost, faults = ph.segment(x0, y0, x1, y1, kind)
+                xs, ys = ph.subdivide(np.array([x0, x1]), np.array([y0, y1]))
+                want = ph.cost(xs, ys, kind, subdivide=False)
+                assert cost == pytest.approx(want, rel=1e-12, abs=1e-9) or (math.isinf(cost) and math.isinf(want))
+                yaw = math.atan2(y1 - y0, x1 - x0)
+                ok = bool(ph.pieces_valid(xs, ys).all()) and bool(ph.states_ok(xs[1:], ys[1:],
+                                                                               np.full(len(xs) - 1, yaw)).all())
+                assert (faults == 0) == ok, (vname, kind, x0, y0, x1, y1)
+                seen.add(ok)
+    assert seen == {True, False}
+
+
+def test_a_physics_subclass_keeps_its_own_segment_physics():
+    class Steeper(Physics):  # a stance rule of its own: the compiled segment would not know it
+        def _state_ok_cells(self, row, col, ux, uy):
+            return np.zeros(np.shape(row), dtype=bool)
+
+    f = plane_field()
+    assert Steeper(f, veh()).segment(5.0, 5.0, 25.0, 5.0) is None
+    assert Physics(f, veh()).segment(5.0, 5.0, 25.0, 5.0) is not None
+
+
 def test_lattice_is_shared_by_content_and_bounded(monkeypatch):
     import pickle
 

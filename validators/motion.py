@@ -89,6 +89,10 @@ class FieldMotionValidator(ob.MotionValidator):
     def checkMotion(self, s1: ob.State, s2: ob.State, *last_valid: Any) -> bool:
         if not self._turn_ok(s1, s2):
             return False
+        if not self.dubins:  # a straight motion: one compiled call (Physics.segment) when it is valid
+            seg = self.physics.segment(s1.getX(), s1.getY(), s2.getX(), s2.getY())
+            if seg is not None and (seg[1] == 0 or not last_valid):
+                return seg[1] == 0
         xs, ys, yaws, ok = self.valid_points(s1, s2)
         # the vehicle faces its driving direction along the motion: each vertex after the
         # first must be a valid stance in that direction (on the lattice: the arrival state)

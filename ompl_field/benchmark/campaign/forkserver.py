@@ -67,6 +67,7 @@ def _warm() -> None:
     ph.states_ok(np.array([x0, x1]), np.array([y0, y1]), np.zeros(2))
     ph.pieces(np.array([x0, x1]), np.array([y0, y1]))
     ph.cost(np.array([x0, x1]), np.array([y0, y1]))
+    ph.segment(x0, y0, x1, y1)  # a straight motion's motionCost and checkMotion
 
 
 def serve() -> None:  # pragma: no cover - runs in the server process (tested through execute_task)
