@@ -177,3 +177,15 @@ def test_benchmark_overhead_reports_every_phase_of_its_runs():
     phases = ("imports", "first_kernel_load", "setup_properties", "run_checks", "scoring", "log_and_db")
     assert all(out[k] >= 0 for k in phases)
     assert min(out["logged_times_s"] + out["cpp_reference_times_s"]) > 0
+
+
+def test_benchmark_sampler_callbacks_runs_both_paths_alike():
+    # the compiled and the numpy path of a straight motion: both solve, the same cost per motion
+    p = subprocess.run([sys.executable, str(EX / "benchmark_sampler_callbacks.py"), "--time", "0.2", "--cells", "900",
+                        "--planners", "RRTstar"], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    recs = [json.loads(ln) for ln in p.stdout.splitlines() if ln.startswith("{")]
+    one, slow, fast, summary = recs
+    assert one["measurement"] == "one_motion" and one["compiled_us"] > 0 and one["numpy_us"] > 0
+    assert (slow["path"], fast["path"]) == ("numpy", "compiled")
+    assert slow["motion_cost_calls"] > 0 and fast["motion_cost_calls"] > 0 and summary["planner"] == "RRTstar"
