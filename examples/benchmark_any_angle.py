@@ -39,7 +39,6 @@ and OMPL's PathSimplifier) on the demo queries at several budgets.
 from __future__ import annotations
 
 import argparse
-import inspect
 import json
 import math
 import shutil
@@ -196,7 +195,12 @@ def queries(args: argparse.Namespace, tmp: Path) -> list:
 # ------------------------------------------------------------------ runs
 
 def astar_params() -> set:
-    return set(inspect.signature(of.EnergyAStar.__init__).parameters)
+    """EnergyAStar's settings: the fields of its PlannerSettings (its keyword arguments)."""
+    import dataclasses
+
+    from ompl_field.planner_settings import PlannerSettings
+
+    return {f.name for f in dataclasses.fields(PlannerSettings)}
 
 
 def run_astar(q: dict, vehicle: str, moves: int, refine: bool, refine_time: float, limit: float) -> dict:

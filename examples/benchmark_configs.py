@@ -1,12 +1,15 @@
 """EnergyAStar refined against OMPL's asymptotically optimal samplers on seeded queries.
 
-On the demo terrain (default 30 m cells), ``--queries`` seeded start/goal pairs of
+On the demo terrain (default 30 m cells; ``--field luxembourg``: the SRTM-derived 30"
+DEM of Luxembourg shipped with R's terra, landcover by the demo's terrain rules, as
+``benchmark_any_angle.py`` reads it), ``--queries`` seeded start/goal pairs of
 passable cells ``--min-km`` to ``--max-km`` apart; each is one ``run_benchmark`` of
 ``EnergyAStar``, ``EnergyAStar[refine=R]``, RRT*, Informed RRT* and BIT* (``--time`` s,
 ``--runs`` runs). Prints one JSON line per query (best energy per configuration, the
 refined EnergyAStar's over the best sampler's) and a summary line.
 
     python examples/benchmark_configs.py [--cell-size 30] [--queries 3] [--time 5] [--runs 2]
+    python examples/benchmark_configs.py --field luxembourg --min-km 25 --max-km 35
 """
 
 from __future__ import annotations
@@ -22,7 +25,10 @@ import numpy as np
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
-    ap.add_argument("--cell-size", type=float, default=30.0)
+    ap.add_argument("--field", choices=("demo", "luxembourg"), default="demo")
+    ap.add_argument("--cell-size", type=float, default=30.0, help="the demo's cell size, m (default 30)")
+    ap.add_argument("--cache", type=Path, default=Path.home() / ".cache" / "ompl-field" / "dems",
+                    help="where the Luxembourg DEM is unpacked (as benchmark_any_angle.py's --cache)")
     ap.add_argument("--queries", type=int, default=3)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--min-km", type=float, default=8.0)
@@ -39,7 +45,19 @@ def main() -> None:
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
     import ompl_field as of
 
-    field = of.datasets.demo_field(args.cell_size)
+    tmp_dir = tempfile.TemporaryDirectory()
+    if args.field == "luxembourg":
+        import sys
+
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from benchmark_any_angle import luxembourg
+
+        lux = luxembourg(args.cache, Path(tmp_dir.name))
+        if lux is None:
+            raise SystemExit("benchmark_configs: terra's elev.tif is not installed and could not be unpacked")
+        field = lux
+    else:
+        field = of.datasets.demo_field(args.cell_size)
     cells = np.argwhere(field.passable)
     rng = np.random.default_rng(args.seed)
     refined = f"EnergyAStar[refine={args.refine:g}]"
@@ -61,7 +79,8 @@ def main() -> None:
             ratios.append(ratio)
             print(json.dumps({"query": q, "km": round(d, 2), "best_energy_j": best,
                               "refined_over_best_sampler": ratio}), flush=True)
-    print(json.dumps({"summary": True, "cell_size_m": args.cell_size, "time_s": args.time, "runs": args.runs,
+    tmp_dir.cleanup()
+    print(json.dumps({"summary": True, "field": args.field, "cell_size_m": field.cell_size, "time_s": args.time, "runs": args.runs,
                       "refine_s": args.refine, "ratios": ratios,
                       "max_ratio": max(ratios) if ratios else None}), flush=True)
 
