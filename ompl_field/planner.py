@@ -290,8 +290,10 @@ class EnergyAStar(ob.Planner):
                 prob.turn_rule.cell_size, prob.turn_rule.path_width, moves=cfg.moves)
             if cfg.moves == PAPER_MOVES and prob.turn_rule.fillets:
                 table = None  # the bend primitives or the run counters (field_search's default)
+            # (the larger sets: field_search's default is their table, refused where it cannot keep routes drivable)
             res = field_search(prob.physics, start_cell, [goal_cell], objective=objective,
-                               constraints=cfg.constraints, turning=cfg.turning, table=table,
+                               constraints=cfg.constraints, turning=cfg.turning,
+                               table=table if cfg.moves == PAPER_MOVES else None,
                                path_width=prob.turn_rule.path_width,
                                heuristic=cfg.heuristic, should_stop=stop, chunk=cfg.chunk,
                                relax=cfg.relax, reuse_lattice=cfg.reuse_lattice, costs=cfg.costs,

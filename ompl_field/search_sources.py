@@ -19,7 +19,7 @@ from .labelled_moves import LabelledMoves
 from .lattice import DC, DR, move_table
 from .move_sets import MOVE_SETS, PAPER_MOVES
 from .run_counters import turning_counters
-from .turning import PRIMITIVE_MOVES, bend_runs, primitive_set, uses_primitives
+from .turning import PRIMITIVE_MOVES, bend_runs, check_move_set, primitive_set, uses_primitives
 
 if TYPE_CHECKING:
     from .physics import Physics
@@ -184,11 +184,15 @@ def turning_moves(physics: Physics, moves: int, turning: bool, table: Optional[n
     cells alone; with a turn ``table`` given, that table; else on fine cells the bend
     primitives (:func:`ompl_field.turning.uses_primitives`), on the paper's 8 moves the
     run counters where they bind (:func:`ompl_field.run_counters.turning_counters`), else
-    the vehicle's turn table for the move set (:meth:`Vehicle.allowed_turns`)."""
+    the vehicle's turn table for the move set (:meth:`Vehicle.allowed_turns`). The 16- and
+    32-move sets are refused (FieldError, :func:`ompl_field.turning.check_move_set`) where
+    their ring rule cannot keep routes drivable (wherever the 8 moves use the primitives)."""
     if not turning:
         return TurningMoves()
     f = physics.field
     r_min = physics.vehicle.min_turning_radius_m
+    if table is None:
+        check_move_set(moves, r_min, f.cell_size)
     if table is None and uses_primitives(r_min, f.cell_size, moves):
         return TurningMoves(runs=tuple(bend_runs(r_min, f.cell_size)))
     if table is None and moves == PAPER_MOVES:  # the ring rule with run counters where they bind

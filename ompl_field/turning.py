@@ -57,7 +57,7 @@ from .lattice import DC, DR, N_HEADINGS, STEP, UX, UY
 # (the measure and the regime rule live in ompl_field.fillet, which ompl_field.lattice uses)
 __all__ = ["BEND_RUN_FACTOR", "RING_RULE_MIN_CELL_M", "PRIMITIVE_MOVES", "bend_runs", "uses_primitives",
            "PrimitiveSet", "primitive_set", "primitive_turn_table", "primitive_start_allowed", "primitive_route",
-           "expand_primitive_path", "fillet_radii", "tightest_turn_m", "leaves_start"]
+           "expand_primitive_path", "fillet_radii", "tightest_turn_m", "leaves_start", "check_move_set"]
 
 #: Moves of the bend-primitive set: 8 single steps and 8 bends with their runs.
 PRIMITIVE_MOVES = 16
@@ -184,6 +184,20 @@ def primitive_route(path: tuple, runs: tuple[int, int]) -> Optional[tuple[np.nda
     if len(mv) > 1:
         mv[0] = mv[1]
     return np.asarray(rows)[k], np.asarray(cols)[k], mv
+
+
+def check_move_set(moves: int, min_radius_m: float, cell_size: float) -> None:
+    """Refuse (:class:`ompl_field.errors.FieldError`, one line) the 16- and 32-move sets
+    where they cannot keep routes drivable: wherever the 8 moves run on bend primitives
+    (:func:`uses_primitives`), the larger sets' single-bend ring rule lets bends on
+    successive cells compound into turns tighter than ``min_radius_m`` (or allows none)."""
+    from .errors import FieldError
+
+    if int(moves) != 8 and uses_primitives(min_radius_m, cell_size):
+        raise FieldError(f"moves={int(moves)} at {float(cell_size):g} m cells: the {int(moves)}-move set's "
+                         f"single-bend turning rule cannot keep routes drivable for a minimum turning radius of "
+                         f"{float(min_radius_m):.3g} m (its bends on successive cells compound into tighter turns); "
+                         f"use moves=8, whose bend primitives keep routes drivable at this cell size")
 
 
 def leaves_start(x: float, y: float, start_xy: Optional[tuple[float, float]], cell_size: float) -> bool:

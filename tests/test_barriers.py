@@ -35,6 +35,10 @@ def test_a_one_cell_diagonal_wall_stops_every_move_set(cell_size, anti, moves, t
     their midpoint) slipped between the wall's cells: a route was found."""
     f, (s, g) = _wall_field(12, cell_size, anti)
     ph = of.Physics(f, of.vehicle("medium"))
+    if turning and moves != 8 and cell_size < 6.0:  # refused where they cannot keep routes drivable
+        with pytest.raises(of.FieldError, match=f"moves={moves} at 2 m cells"):
+            field_search(ph, s, [g], moves=moves, turning=turning)
+        return
     for costs in ("field", "lattice"):
         res = field_search(ph, s, [g], moves=moves, turning=turning, costs=costs)
         assert res.status == "exhausted" and not np.isfinite(res.costs[0]), (costs, res.costs)

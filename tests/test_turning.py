@@ -1,6 +1,7 @@
 """The turning model at every cell size (ompl_field.turning): bend primitives on fine
 cells, the paper's ring rule at its cell sizes, one turn measure for every component."""
 
+import dataclasses
 import math
 
 import networkx as nx
@@ -278,3 +279,58 @@ def test_motion_validator_allows_45_degree_lattice_bends_on_fine_cells():
     rule = L.TurnRule(of.vehicle("medium"), 1.0)
     assert rule.lattice_ok(0, 1) and rule.lattice_ok(0, 7) and rule.lattice_ok(0, 0)
     assert not rule.lattice_ok(0, 2)
+
+
+# ------------------------------------------------------------------ the larger move sets
+
+@pytest.mark.parametrize("moves", [16, 32])
+def test_larger_move_sets_refused_where_their_ring_rule_cannot_keep_routes_drivable(moves):
+    # (issue 26) wherever the 8 moves run on bend primitives, the 16- and 32-move sets'
+    # single-bend ring rule compounds bends on successive cells into turns the vehicle
+    # cannot make (before: tightest turns of 1.2-6.4 m for r = 4.76-6.95 m at 1-4 m)
+    from ompl_field.search_sweep import field_sweep
+
+    for cell in (1.0, 2.0, 3.0, 4.0):
+        f = _wall_field(20, cell, 10)
+        for name in VEHICLES:
+            phys = Physics(f, of.vehicle(name))
+            with pytest.raises(of.FieldError, match=rf"^moves={moves} at {cell:g} m cells: .*use moves=8") as exc:
+                field_search(phys, (3, 3), [(16, 3)], moves=moves)
+            assert "\n" not in str(exc.value)
+            with pytest.raises(of.FieldError, match=rf"^moves={moves} at {cell:g} m cells"):
+                field_sweep(phys, (3, 3), moves=moves)
+        # without the turning rule the search runs on cells, as before
+        assert np.isfinite(field_search(Physics(f, of.vehicle("medium")), (3, 3), [(16, 3)], moves=moves,
+                                        turning=False).costs[0])
+    # a vehicle that needs bend primitives at 6 m (0.83 r > 6 m) is refused there too
+    big = dataclasses.replace(of.vehicle("medium"), min_turning_radius_m=9.0)
+    assert uses_primitives(9.0, 6.0)
+    with pytest.raises(of.FieldError, match=rf"^moves={moves} at 6 m cells"):
+        field_search(Physics(_wall_field(20, 6.0, 10), big), (3, 3), [(16, 3)], moves=moves)
+    # the paper's cell sizes keep the ring rule of the larger sets (the paper's tables and figures)
+    for cell in (6.0, 30.0):
+        for name in VEHICLES:
+            res = field_search(Physics(_wall_field(20, cell, 10), of.vehicle(name)), (3, 3), [(16, 3)], moves=moves)
+            assert np.isfinite(res.costs[0]), (name, cell)
+
+
+def test_energy_astar_and_the_cli_refuse_the_larger_sets_on_fine_cells(tmp_path):
+    from conftest import run_cli
+
+    f = of.FieldModel.from_arrays(np.zeros((12, 12)), np.full((12, 12), 2), 2.0, crs="EPSG:32616")
+    a, b = f.cell_to_world(1, 1), f.cell_to_world(10, 9)
+    ss = of.make_setup(f, of.vehicle("medium"), start=a, goal=b)
+    try:
+        ss.setPlanner(of.EnergyAStar(ss.getSpaceInformation(), moves=16))
+        with pytest.raises(of.FieldError, match=r"^moves=16 at 2 m cells: .*use moves=8"):
+            ss.solve(10.0)
+        ss.setPlanner(of.EnergyAStar(ss.getSpaceInformation()))  # 8 moves: the bend primitives
+        assert ss.solve(10.0).asString() == "Exact solution"
+    finally:
+        of.release_setup(ss)
+    f.to_geotiffs(tmp_path / "d.tif", tmp_path / "l.tif")
+    r = run_cli("plan", "--dem", tmp_path / "d.tif", "--landcover", tmp_path / "l.tif", "--start", f"{a[0]},{a[1]}",
+                "--goal", f"{b[0]},{b[1]}", "--moves", "32")
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("ompl-field")]
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert len(lines) == 1 and lines[0].startswith("ompl-field: error: moves=32 at 2 m cells: "), lines
