@@ -37,6 +37,8 @@ feed it through :func:`dense_layout` (each cell its own class). The physics para
 and objective codes are those of ``lattice_block``. Nothing is allocated per call.
 Every move set is symmetric: move ``k`` reversed is move ``(k + n/2) % n``, so a
 backward search prices the forward move by calling :func:`move_cost` from the other end.
+A move whose offsets have a common divisor ``g > 1`` (a bend primitive's run of ``g``
+single moves, :mod:`ompl_field.turning`) costs its single moves' costs summed.
 """
 
 from __future__ import annotations
@@ -123,7 +125,43 @@ def move_cost(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.nd
     Per move (:class:`ompl_field.lattice.MoveTable`, row m): ``dr, dc`` offsets, ``ux, uy``
     unit vector, ``step`` length in cells, ``pieces`` its number of pieces, ``cross`` the
     ``(k, 2)`` offsets of its crossed cells of which the first ``n_cross`` count. ``left``
-    and ``top``: the raster's bounds in map units (see the module docstring)."""
+    and ``top``: the raster's bounds in map units (see the module docstring).
+
+    A move whose offsets have a common divisor ``g > 1`` is a run of ``g`` equal single
+    moves (a bend primitive's, :mod:`ompl_field.turning`: its pieces and crossed cells
+    those of its single moves in turn): it costs its single moves' costs summed, each
+    priced as the single move is, and is allowed where each of them is."""
+    a = abs(dr)
+    b = abs(dc)
+    while b != 0:
+        a, b = b, a % b
+    g = a
+    if g <= 1:
+        return _single_move_cost(z, ci, mu_lut, pass_lut, r, c, dr, dc, ux, uy, step, pieces, cross, n_cross,
+                                 cell_size, left, top, weight, uniform_mu, tan_asc, tan_desc, tan_cross, max_cross,
+                                 uniform, terrain, move_cost_code, constraints)
+    dr1 = dr // g
+    dc1 = dc // g
+    step1 = math.sqrt(dr1 * dr1 + dc1 * dc1)  # (the move table's length, bit for bit)
+    c1 = (n_cross - 1) // g + 1  # the single move's crossed cells: the first c1 of the run's
+    total = 0.0
+    for i in range(g):
+        ce = _single_move_cost(z, ci, mu_lut, pass_lut, r + i * dr1, c + i * dc1, dr1, dc1, ux, uy, step1, pieces // g,
+                               cross, c1, cell_size, left, top, weight, uniform_mu, tan_asc, tan_desc, tan_cross,
+                               max_cross, uniform, terrain, move_cost_code, constraints)
+        if not (ce < np.inf):
+            return np.inf
+        total += ce
+    return total
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _single_move_cost(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: np.ndarray, r: int, c: int, dr: int,
+                      dc: int, ux: float, uy: float, step: float, pieces: int, cross: np.ndarray, n_cross: int,
+                      cell_size: float, left: float, top: float, weight: float, uniform_mu: float, tan_asc: float,
+                      tan_desc: float, tan_cross: float, max_cross: float, uniform: bool, terrain: bool,
+                      move_cost_code: int, constraints: bool) -> float:
+    """:func:`move_cost` of one move whose offsets have no common divisor."""
     rows, cols = z.shape
     rq = r + dr
     cq = c + dc

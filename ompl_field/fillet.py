@@ -44,15 +44,13 @@ RING_RULE_MIN_CELL_M = 6.0
 
 
 def uses_primitives(min_radius_m: float, cell_size: float, moves: int = 8) -> bool:
-    """Whether the search runs on bend primitives: 8 moves, and cells finer than
-    :data:`RING_RULE_MIN_CELL_M` or a bend that needs a run longer than one straight cell
-    (``BEND_RUN_FACTOR * r > cell_size``). Else the paper's ring rule: on cells of 6 m
-    and more where two 45 degree bends on successive cells fillet at radius ``r`` or more
-    (the ring rule checks each bend on its own; on finer cells its 90 degree turns would
-    compound with their neighbours even where its 45 degree bends do not), and on the 16-
-    and 32-move sets, which keep the ring rule."""
-    if int(moves) != 8:
-        return False
+    """Whether the search runs on bend primitives (on every move set, ``moves`` 8, 16 or
+    32 alike): cells finer than :data:`RING_RULE_MIN_CELL_M` or a 45 degree bend that
+    needs a run longer than one straight cell (``BEND_RUN_FACTOR * r > cell_size``). Else
+    the paper's ring rule: on cells of 6 m and more where two 45 degree bends on
+    successive cells fillet at radius ``r`` or more (the ring rule checks each bend on its
+    own; on finer cells its 90 degree turns would compound with their neighbours even
+    where its 45 degree bends do not)."""
     return float(cell_size) < RING_RULE_MIN_CELL_M or bend_runs(min_radius_m, cell_size)[0] > 1
 
 

@@ -288,12 +288,10 @@ class EnergyAStar(ob.Planner):
         else:
             table: Optional[np.ndarray] = prob.turn_rule.table if cfg.moves == PAPER_MOVES else prob.vehicle.allowed_turns(
                 prob.turn_rule.cell_size, prob.turn_rule.path_width, moves=cfg.moves)
-            if cfg.moves == PAPER_MOVES and prob.turn_rule.fillets:
-                table = None  # the bend primitives or the run counters (field_search's default)
-            # (the larger sets: field_search's default is their table, refused where it cannot keep routes drivable)
+            if prob.turn_rule.primitives or (cfg.moves == PAPER_MOVES and prob.turn_rule.fillets):
+                table = None  # the bend primitives (every move set) or the run counters (field_search's default)
             res = field_search(prob.physics, start_cell, [goal_cell], objective=objective,
-                               constraints=cfg.constraints, turning=cfg.turning,
-                               table=table if cfg.moves == PAPER_MOVES else None,
+                               constraints=cfg.constraints, turning=cfg.turning, table=table,
                                path_width=prob.turn_rule.path_width,
                                heuristic=cfg.heuristic, should_stop=stop, chunk=cfg.chunk,
                                relax=cfg.relax, reuse_lattice=cfg.reuse_lattice, costs=cfg.costs,
@@ -307,8 +305,9 @@ class EnergyAStar(ob.Planner):
                 # the relaxation reached the goal: the turning rule alone blocks it
                 why = "; " + (turning_blocks(table, cfg.moves, prob.turn_rule.cell_size) if table is not None else
                               "a route exists without the turning rule, but none whose bends each have the "
-                              f"straight run of {BEND_RUN_FACTOR * prob.vehicle.min_turning_radius_m:.3g} m "
-                              "between them that the vehicle's minimum turning radius needs"
+                              + (f"straight run of {BEND_RUN_FACTOR * prob.vehicle.min_turning_radius_m:.3g} m "
+                                 if cfg.moves == PAPER_MOVES else "straight run ")
+                              + "between them that the vehicle's minimum turning radius needs"
                               if prob.turn_rule.primitives else
                               "a route exists without the turning rule, but none whose turns the ring rule "
                               "allows with the straight run between them that the vehicle's minimum turning "

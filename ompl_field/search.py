@@ -30,8 +30,8 @@ from .search_sources import (NO_ELEVATION, Source, cube_source, field_source, pr
                              weights_source)
 from .labelled_moves import LabelledMoves
 from .search_strategy import COST_TO_GO_SLACK, HEURISTICS, as_cell, plan_search
-from .turning import (PRIMITIVE_MOVES, expand_primitive_path, primitive_route, primitive_start_allowed,
-                      primitive_turn_table)
+from .turning import (expand_primitive_path, primitive_headings, primitive_moves, primitive_route,
+                      primitive_start_allowed, primitive_turn_table)
 
 if TYPE_CHECKING:
     from .physics import Physics
@@ -55,9 +55,9 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
         the start, :meth:`Physics.start_headings`); False avoids only impassable cells.
     turning : search over (cell, arrival heading) with the turn ``table`` (default: the
         vehicle's, :meth:`Vehicle.allowed_turns` at the field's cell size and
-        ``path_width``, on 8 moves with the bend primitives or the run counters of the
-        turning model where they apply, :mod:`ompl_field.turning`,
-        :mod:`ompl_field.run_counters`); False searches cells only.
+        ``path_width``; the turning model's bend primitives of the move set's headings on
+        fine cells, :mod:`ompl_field.turning`, and on 8 moves the run counters where
+        they bind, :mod:`ompl_field.run_counters`); False searches cells only.
     costs : ``"field"`` (default): the kernel computes each move's cost when it relaxes
         it, from the field's arrays, with the compiled physics every other component
         calls (nothing stored per move); ``"lattice"``: from the stored move costs of
@@ -70,12 +70,13 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
         move costs the continuous segment physics of its motion
         (:mod:`ompl_field._segment_kernel`; with ``costs="lattice"`` stored,
         :meth:`Physics.move_lattice`) and needs every cell it crosses passable; the turn
-        table is :meth:`Vehicle.allowed_turns` for that set.
+        table is :meth:`Vehicle.allowed_turns` for that set, or on fine cells the set's
+        bend primitives (:func:`ompl_field.turning.primitive_runs`).
     heuristic, should_stop, chunk, relax : as for :func:`lattice_search`; ``should_stop``
         is also called between the blocks of a lattice build.
     first_moves : (moves,) bool, the headings the first move may take besides the start's
         stance (a route continued from an arrival heading: the turn table's row); on the
-        bend primitives (8,) the headings of the first single step; on the run counters
+        bend primitives (moves,) the headings of the first single move; on the run counters
         (8,) headings (each in its free label) or the labelled moves themselves (their
         turn table's row after the arrival move; searched without the relaxation).
 
@@ -115,8 +116,8 @@ def field_search(physics: Physics, start: Cell, goals: Sequence[Cell], *, object
     info: dict[str, Any] = dict(lattice_built=bool(built), lattice_s=time.perf_counter() - t0, costs=costs)
     tm = turning_moves(physics, moves, turning, table, path_width)
     if tm.runs:
-        return _primitive_search(source, start, goals, (tm.runs[0], tm.runs[1]), heuristic=heuristic, h_a=h_a,
-                                 h_b=h_b, start_headings=_first(physics, start, PAPER_MOVES, constraints, first_moves),
+        return _primitive_search(source, start, goals, tuple(tm.runs), heuristic=heuristic, h_a=h_a,
+                                 h_b=h_b, start_headings=_first(physics, start, moves, constraints, first_moves),
                                  should_stop=should_stop, chunk=chunk, relax=relax, info=info)
     if tm.labels is not None:
         labels_first = first_moves is not None and len(first_moves) != PAPER_MOVES
@@ -148,22 +149,24 @@ def _first(physics: Physics, start: Cell, moves: int, constraints: bool,
     return first
 
 
-def _primitive_search(source: Source, start: Cell, goals: Sequence[Cell], runs: tuple[int, int], *, heuristic: str,
+def _primitive_search(source: Source, start: Cell, goals: Sequence[Cell], runs: tuple[int, ...], *, heuristic: str,
                       h_a: float, h_b: float, start_headings: Optional[np.ndarray], should_stop: StopFn, chunk: int,
                       relax: bool, info: dict[str, Any]) -> SearchResult:
-    """:func:`field_search` on the bend primitives (:mod:`ompl_field.turning`) of an 8-move
-    source: the search over (cell, arrival primitive) with their turn table, the routes
-    given back cell by cell with 8-move headings (``extra["primitives"]`` the runs)."""
+    """:func:`field_search` on the bend primitives (:mod:`ompl_field.turning`) of an N-move
+    source (N = 8, 16 or 32): the search over (cell, arrival primitive) with their turn
+    table, the routes given back single move by single move with N-move headings
+    (``extra["primitives"]`` the runs)."""
+    nh = primitive_headings(runs)
     single = source
     if source.kind == SRC_CUBE:  # a run costs its single moves' stored costs, summed
         z = source.z
         source = cube_source(primitive_cube(source.cost.cube, runs), None if z is NO_ELEVATION else z,
                              source.cell_size)
-    source = source._replace(moves=PRIMITIVE_MOVES, runs=tuple(runs))
-    ones = np.ones(PAPER_MOVES, dtype=np.bool_)
+    source = source._replace(moves=primitive_moves(runs), runs=tuple(runs))
+    ones = np.ones(nh, dtype=np.bool_)
     # the relaxation runs on the single steps alone (a run costs its steps), its route kept
     # where its bends have their runs (primitive_route)
-    res = plan_search(source, start, goals, allowed=primitive_turn_table(), heuristic=heuristic, h_a=h_a,
+    res = plan_search(source, start, goals, allowed=primitive_turn_table(nh), heuristic=heuristic, h_a=h_a,
                       h_b=h_b, start_allowed=primitive_start_allowed(ones if start_headings is None
                                                                      else start_headings),
                       should_stop=should_stop, chunk=chunk, relax=relax, t0=time.perf_counter(),

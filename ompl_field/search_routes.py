@@ -100,7 +100,7 @@ def offset_moves(nd: int, runs: tuple[int, ...] = ()) -> tuple[int, np.ndarray]:
     """``(reach, table)``: the move index of each offset (dr, dc) within ``reach`` cells at
     ``table[(dr + reach) * (2 reach + 1) + dc + reach]``, -1 for none (where a primitive's
     run is one cell, its offset is the single step's: the single step's index)."""
-    mdr, mdc = move_set(nd)[:2] if not runs else primitive_set(runs[0], runs[1])[:2]
+    mdr, mdc = move_set(nd)[:2] if not runs else primitive_set(*runs)[:2]
     reach = int(max(np.abs(mdr).max(), np.abs(mdc).max()))
     side = 2 * reach + 1
     table = np.full(side * side, -1, dtype=np.int64)

@@ -16,10 +16,10 @@ import numpy as np
 from ._kernel_records import SRC_CUBE, SRC_FIELD, SRC_WEIGHTS, CostSource, FieldArrays, MoveSet, empty, read_only
 from ._physics_kernel import P_CELL
 from .labelled_moves import LabelledMoves
-from .lattice import DC, DR, move_table
+from .lattice import move_set, move_table
 from .move_sets import MOVE_SETS, PAPER_MOVES
 from .run_counters import turning_counters
-from .turning import PRIMITIVE_MOVES, bend_runs, check_move_set, primitive_set, uses_primitives
+from .turning import primitive_headings, primitive_moves, primitive_runs, primitive_set, uses_primitives
 
 if TYPE_CHECKING:
     from .physics import Physics
@@ -40,7 +40,8 @@ _NO_GEO = read_only(np.zeros(2))
 
 class Source(NamedTuple):
     """A search's cost source: the kernel's record ``cost``, the move set (``moves``, the
-    bend primitives' ``runs`` (n_s, n_d), :mod:`ompl_field.turning`, or a labelled move set
+    bend primitives' ``runs`` ((n_s, n_d) on 8 headings, one a heading on 16 or 32),
+    :mod:`ompl_field.turning`, or a labelled move set
     ``labels``, :mod:`ompl_field.labelled_moves`) and ``parents`` (keep parents even where
     routes are read back from the costs)."""
 
@@ -82,7 +83,7 @@ class Source(NamedTuple):
         if self.labels is not None:  # single steps, labelled: the octile distance bounds their routes
             dr, dc, ux, uy, step, shift, pieces, cross, n_cross = self.labels.kernel_moves
             return MoveSet(dr, dc, ux, uy, step, shift, pieces, cross, n_cross, True)
-        return move_record(self.moves) if not self.runs else _primitive_record(self.runs[0], self.runs[1])
+        return move_record(self.moves) if not self.runs else _primitive_record(tuple(self.runs))
 
 
 def _prm(cell_size: float) -> np.ndarray:
@@ -135,29 +136,33 @@ def move_record(n: int) -> MoveSet:
 
 
 @functools.lru_cache(maxsize=None)
-def _primitive_record(n_s: int, n_d: int) -> MoveSet:
+def _primitive_record(runs: tuple[int, ...]) -> MoveSet:
     """The kernel's record of the bend primitives of :func:`ompl_field.turning.primitive_set`."""
-    p = primitive_set(n_s, n_d)
+    p = primitive_set(*runs)
     def ro(a: np.ndarray) -> np.ndarray:
         return read_only(np.ascontiguousarray(a))
 
-    return MoveSet(ro(p.dr), ro(p.dc), ro(p.ux), ro(p.uy), ro(p.step), PRIMITIVE_MOVES.bit_length() - 1,
+    return MoveSet(ro(p.dr), ro(p.dc), ro(p.ux), ro(p.uy), ro(p.step), primitive_moves(runs).bit_length() - 1,
                    ro(p.pieces), ro(p.cross), ro(p.n_cross), False)
 
 
 def primitive_cube(cube: np.ndarray, runs: tuple[int, ...]) -> np.ndarray:
-    """The cell-major (rows, cols, 16) costs of the bend primitives from an 8-move one:
-    move ``2 h`` the single step's, ``2 h + 1`` the sum of the run's single steps (``inf``
-    where it leaves the raster or a step is not allowed)."""
-    rows, cols, _ = cube.shape
-    out = np.full((rows, cols, PRIMITIVE_MOVES), np.inf)
-    for h in range(8):
+    """The cell-major (rows, cols, 2N) costs of the bend primitives of ``runs`` from an
+    N-move one: move ``2 h`` the single move's, ``2 h + 1`` the sum of the run's single
+    moves (``inf`` where it leaves the raster or a move is not allowed)."""
+    rows, cols, nh = cube.shape
+    if nh != primitive_headings(tuple(runs)):
+        raise ValueError(f"a cube of {nh} moves for primitives of {primitive_headings(tuple(runs))} headings")
+    per = primitive_set(*runs)
+    mdr, mdc = move_set(nh)[:2]
+    out = np.full((rows, cols, 2 * nh), np.inf)
+    for h in range(nh):
         out[:, :, 2 * h] = cube[:, :, h]
-        n = runs[h % 2]
+        n = int(per.dr[2 * h + 1]) // int(mdr[h]) if mdr[h] != 0 else int(per.dc[2 * h + 1]) // int(mdc[h])
         acc = np.zeros((rows, cols))
         for i in range(n):
             shifted = np.full((rows, cols), np.inf)
-            dr, dc = i * int(DR[h]), i * int(DC[h])
+            dr, dc = i * int(mdr[h]), i * int(mdc[h])
             r0, r1 = max(0, -dr), min(rows, rows - dr)
             c0, c1 = max(0, -dc), min(cols, cols - dc)
             if r0 < r1 and c0 < c1:
@@ -169,7 +174,7 @@ def primitive_cube(cube: np.ndarray, runs: tuple[int, ...]) -> np.ndarray:
 
 class TurningMoves(NamedTuple):
     """The lattice a field search runs on under the turning model (:func:`turning_moves`):
-    the bend primitives' ``runs`` (n_s, n_d), or the run-counter lattice ``labels``, or
+    the bend primitives' ``runs`` (:func:`ompl_field.turning.primitive_runs`), or the run-counter lattice ``labels``, or
     the turn table ``allowed`` of the ``moves``-move set; all empty: a search over cells."""
 
     allowed: Optional[np.ndarray] = None
@@ -184,17 +189,15 @@ def turning_moves(physics: Physics, moves: int, turning: bool, table: Optional[n
     cells alone; with a turn ``table`` given, that table; else on fine cells the bend
     primitives (:func:`ompl_field.turning.uses_primitives`), on the paper's 8 moves the
     run counters where they bind (:func:`ompl_field.run_counters.turning_counters`), else
-    the vehicle's turn table for the move set (:meth:`Vehicle.allowed_turns`). The 16- and
-    32-move sets are refused (FieldError, :func:`ompl_field.turning.check_move_set`) where
-    their ring rule cannot keep routes drivable (wherever the 8 moves use the primitives)."""
+    the vehicle's turn table for the move set (:meth:`Vehicle.allowed_turns`). The bend
+    primitives are those of the move set's headings (8, 16 or 32:
+    :func:`ompl_field.turning.primitive_runs`), on the same cells for every set."""
     if not turning:
         return TurningMoves()
     f = physics.field
     r_min = physics.vehicle.min_turning_radius_m
-    if table is None:
-        check_move_set(moves, r_min, f.cell_size)
     if table is None and uses_primitives(r_min, f.cell_size, moves):
-        return TurningMoves(runs=tuple(bend_runs(r_min, f.cell_size)))
+        return TurningMoves(runs=primitive_runs(r_min, f.cell_size, moves))
     if table is None and moves == PAPER_MOVES:  # the ring rule with run counters where they bind
         labelled = turning_counters(physics.vehicle.allowed_turns(f.cell_size, path_width), r_min, f.cell_size)
         if labelled is not None:

@@ -29,7 +29,7 @@ from .search_routes import headings_of, offset_moves, route_headings, route_to
 from .search_sources import Source, field_source, turning_moves, weights_source
 from .search_store import Store, calendar_width
 from .search_strategy import as_cell
-from .turning import PRIMITIVE_MOVES, expand_primitive_path, primitive_start_allowed, primitive_turn_table
+from .turning import expand_primitive_path, primitive_headings, primitive_moves, primitive_start_allowed, primitive_turn_table
 
 if TYPE_CHECKING:
     from .physics import Physics
@@ -45,7 +45,7 @@ class Sweep:
     (``reverse``), with no goal (:func:`field_sweep`): the kernel's state costs kept in
     its stored form, read as per-cell costs (:meth:`cell_costs`) and routes
     (:meth:`route`) without searching again. ``moves`` is the search's move count (the
-    16 bend primitives when ``source.runs``, the labelled moves of the run counters when
+    bend primitives (twice the headings) when ``source.runs``, the labelled moves of the run counters when
     ``source.labels``), ``allowed`` its turn table (reversed with ``reverse``; None: a
     search over cells, forward only)."""
 
@@ -131,8 +131,8 @@ class Sweep:
 
     def route(self, cell: int) -> Optional[Path3]:
         """The least-cost route between the sweep's cell and ``cell`` (from it, or with
-        ``reverse`` to it): ``(rows, cols, headings)`` with 8-move headings for the bend
-        primitives and the run counters, as :func:`ompl_field.search.field_search` gives
+        ``reverse`` to it): ``(rows, cols, headings)`` with the move set's headings for
+        the bend primitives and 8-move headings for the run counters, as :func:`ompl_field.search.field_search` gives
         routes; None where ``cell`` is not reached."""
         src = self.source
         cols, nd = src.cols, src.moves
@@ -178,7 +178,7 @@ class Sweep:
                 heads = np.concatenate([[hk[0]], hk])
         rows_, cols_ = cells // cols, cells % cols
         if src.runs:
-            return expand_primitive_path(rows_, cols_, heads, (src.runs[0], src.runs[1]))
+            return expand_primitive_path(rows_, cols_, heads, tuple(src.runs))
         if src.labels is not None:
             out: Path3 = src.labels.expand((rows_, cols_, heads))
             return out
@@ -228,8 +228,8 @@ def field_sweep(physics: Physics, cell: Cell, *, objective: str = "energy", cons
     base = moves  # the headings a stance is read in
     allowed: Optional[np.ndarray] = tm.allowed
     if tm.runs:
-        source = source._replace(moves=PRIMITIVE_MOVES, runs=tm.runs)
-        allowed, lift, base = primitive_turn_table(), primitive_start_allowed, PAPER_MOVES
+        source = source._replace(moves=primitive_moves(tm.runs), runs=tm.runs)
+        allowed, lift, base = primitive_turn_table(primitive_headings(tm.runs)), primitive_start_allowed, moves
     elif tm.labels is not None:
         source = source._replace(moves=tm.labels.n_moves, labels=tm.labels)
         allowed, lift, base = tm.labels.turn_table, tm.labels.start_allowed, PAPER_MOVES

@@ -73,8 +73,8 @@ def plan_via(field: FieldModel, vehicle: Union[str, Vehicle], points: Sequence[t
         last = int(h[-1])
         if not turning or len(r) < 2:
             first = None
-        elif primitives:  # a single step straight on in the arrival heading
-            first = np.zeros(8, dtype=np.bool_)
+        elif primitives:  # a single step straight on in the arrival heading (of the move set's headings)
+            first = np.zeros(moves, dtype=np.bool_)
             first[last] = True
         elif tm.labels is not None:  # the run counters: the labelled move the route so far arrived in
             labelled = tm.labels.from_single((np.array(rows), np.array(cols), np.array(heads)))

@@ -26,7 +26,7 @@ def _wall_field(n, cell_size, anti):
     return f, ((0, 0), (n - 1, n - 1)) if anti else ((0, n - 1), (n - 1, 0))
 
 
-@pytest.mark.parametrize("cell_size", [10.0, 2.0])  # 2 m: the turning model's bend primitives
+@pytest.mark.parametrize("cell_size", [10.0, 2.0])  # 2 m: the turning model's bend primitives (of every move set)
 @pytest.mark.parametrize("anti", [True, False])
 @pytest.mark.parametrize("moves", [8, 16, 32])
 @pytest.mark.parametrize("turning", [False, True])
@@ -35,10 +35,6 @@ def test_a_one_cell_diagonal_wall_stops_every_move_set(cell_size, anti, moves, t
     their midpoint) slipped between the wall's cells: a route was found."""
     f, (s, g) = _wall_field(12, cell_size, anti)
     ph = of.Physics(f, of.vehicle("medium"))
-    if turning and moves != 8 and cell_size < 6.0:  # refused where they cannot keep routes drivable
-        with pytest.raises(of.FieldError, match=f"moves={moves} at 2 m cells"):
-            field_search(ph, s, [g], moves=moves, turning=turning)
-        return
     for costs in ("field", "lattice"):
         res = field_search(ph, s, [g], moves=moves, turning=turning, costs=costs)
         assert res.status == "exhausted" and not np.isfinite(res.costs[0]), (costs, res.costs)

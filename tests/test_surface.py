@@ -135,27 +135,30 @@ def test_route_to_is_energy_astars_optimum(moves, to, turning):
     assert checked >= 5
 
 
-def _assert_surface_is_energy_astar(f, source, cells):
+def _assert_surface_is_energy_astar(f, source, cells, moves=8):
     """From and to the source cell, the medium vehicle's surface at each cell and its
     route_to equal EnergyAStar's optimum (turning on) at 1e-9, and the route drives."""
     src = tuple(float(v) for v in f.cell_to_world(*source))
     for to in (False, True):
-        s = of.cost_surface(f, "medium", [src], to=to)
+        s = of.cost_surface(f, "medium", [src], to=to, moves=moves)
         for r, c in cells:
             xy = tuple(float(v) for v in f.cell_to_world(r, c))
             a, b = (xy, src) if to else (src, xy)
-            ref = plan_configs(f, "medium", a, b, [("energy-astar", dict(objective="energy", turning=True))])[0][1]
+            cfg = dict(objective="energy", turning=True, moves=moves)
+            ref = plan_configs(f, "medium", a, b, [("energy-astar", cfg)])[0][1]
             route = s.route_to(*xy)
             assert math.isclose(s.energy[r, c], ref.energy_j, rel_tol=1e-9)
             assert math.isclose(route.energy_j, ref.energy_j, rel_tol=1e-9)
             assert route.turn_violations == 0
 
 
-def test_the_turning_models_bend_primitives_on_fine_cells():
-    """At 2 m the search runs on the bend primitives: the surface still equals EnergyAStar's
-    optimum (forward and to), and the routes keep the vehicle's turning radius."""
+@pytest.mark.parametrize("moves", [8, 16, 32])
+def test_the_turning_models_bend_primitives_on_fine_cells(moves):
+    """At 2 m the search runs on the bend primitives (of the move set's headings): the
+    surface still equals EnergyAStar's optimum (forward and to), and the routes keep the
+    vehicle's turning radius."""
     f = of.datasets.synthetic_field(16, 16, cell_size=2.0, seed=2, relief_m=3.0)
-    _assert_surface_is_energy_astar(f, (8, 8), [(1, 14), (15, 2), (8, 1)])
+    _assert_surface_is_energy_astar(f, (8, 8), [(1, 14), (15, 2), (8, 1)], moves)
 
 
 def test_budget_stops_the_sweep_and_keeps_the_costs_under_it():

@@ -1,7 +1,6 @@
 """The turning model at every cell size (ompl_field.turning): bend primitives on fine
 cells, the paper's ring rule at its cell sizes, one turn measure for every component."""
 
-import dataclasses
 import math
 
 import networkx as nx
@@ -15,7 +14,9 @@ from ompl_field import lattice as L
 from ompl_field.lattice import DC, DR
 from ompl_field.physics import Physics
 from ompl_field.search import field_search
-from ompl_field.turning import (BEND_RUN_FACTOR, bend_runs, fillet_radii, tightest_turn_m, uses_primitives)
+from ompl_field.fillet import bend_pair_run_m
+from ompl_field.turning import (BEND_RUN_FACTOR, bend_runs, fillet_radii, primitive_runs, tightest_turn_m,
+                               uses_primitives)
 
 VEHICLES = list(of.VEHICLES)
 
@@ -82,7 +83,7 @@ def test_regimes_and_runs():
             assert uses_primitives(r, cs) == (cs < 6.0 or BEND_RUN_FACTOR * r > cs * (1 + 1e-12)), (name, cs)
             if not uses_primitives(r, cs):
                 assert tightest_turn_m([0, cs, 2 * cs, 3 * cs], [0, 0, cs, cs]) >= r * (1 - 1e-9)
-    assert not uses_primitives(5.28, 1.0, moves=16)
+    assert uses_primitives(5.28, 1.0, moves=16) and uses_primitives(5.28, 1.0, moves=32)  # (every move set)
     assert uses_primitives(4.76, 4.0) and bend_runs(4.76, 4.0) == (1, 1)  # Rover Evoque at 4 m: 45 deg a cell
     assert uses_primitives(9.0, 6.0) and bend_runs(9.0, 6.0) == (2, 1)  # a user's wide vehicle at 6 m
 
@@ -283,54 +284,154 @@ def test_motion_validator_allows_45_degree_lattice_bends_on_fine_cells():
 
 # ------------------------------------------------------------------ the larger move sets
 
+def test_primitive_runs_of_the_larger_sets():
+    # by hand, 16 moves, the medium vehicle (r = 5.28 m) at 1 m: E's neighbours (the
+    # knight moves ENE, ESE) are 26.57 deg away, 2 r tan(13.28 deg) = 2.49 m: 3 cells; a
+    # knight move (sqrt 5 = 2.24 m) has 26.57 deg on one side: 2; NE, 18.43 deg either
+    # side, 2 r tan(9.22 deg) = 1.71 m over 1.41 m: 2
+    runs = primitive_runs(5.28, 1.0, 16)
+    assert runs[:4] == (3, 2, 2, 2) and runs == runs[:4] * 4
+    assert primitive_runs(5.28, 1.0, 8) == bend_runs(5.28, 1.0)
+    for moves in (16, 32):
+        ux, uy, step = L.move_set(moves)[2:]
+        for name, v in of.VEHICLES.items():
+            r = v.min_turning_radius_m
+            for cell in (1.0, 2.0, 3.0, 4.0):
+                runs = primitive_runs(r, cell, moves)
+                assert len(runs) == moves
+                for h in range(moves):
+                    turns = [math.degrees(math.acos(min(1.0, ux[h] * ux[j] + uy[h] * uy[j])))
+                             for j in ((h + 1) % moves, (h - 1) % moves)]
+                    # the run holds the fillets of the bend into h and of the next, either way
+                    need = max(bend_pair_run_m(r, a, b) for a in turns for b in turns)
+                    have = runs[h] * step[h] * cell
+                    assert have >= need * (1 - 1e-12), (name, cell, h)
+                    assert runs[h] == 1 or have - step[h] * cell < need, (name, cell, h)
+
+
 @pytest.mark.parametrize("moves", [16, 32])
-def test_larger_move_sets_refused_where_their_ring_rule_cannot_keep_routes_drivable(moves):
-    # (issue 26) wherever the 8 moves run on bend primitives, the 16- and 32-move sets'
-    # single-bend ring rule compounds bends on successive cells into turns the vehicle
-    # cannot make (before: tightest turns of 1.2-6.4 m for r = 4.76-6.95 m at 1-4 m)
-    from ompl_field.search_sweep import field_sweep
-
-    for cell in (1.0, 2.0, 3.0, 4.0):
-        f = _wall_field(20, cell, 10)
-        for name in VEHICLES:
-            phys = Physics(f, of.vehicle(name))
-            with pytest.raises(of.FieldError, match=rf"^moves={moves} at {cell:g} m cells: .*use moves=8") as exc:
-                field_search(phys, (3, 3), [(16, 3)], moves=moves)
-            assert "\n" not in str(exc.value)
-            with pytest.raises(of.FieldError, match=rf"^moves={moves} at {cell:g} m cells"):
-                field_sweep(phys, (3, 3), moves=moves)
-        # without the turning rule the search runs on cells, as before
-        assert np.isfinite(field_search(Physics(f, of.vehicle("medium")), (3, 3), [(16, 3)], moves=moves,
-                                        turning=False).costs[0])
-    # a vehicle that needs bend primitives at 6 m (0.83 r > 6 m) is refused there too
-    big = dataclasses.replace(of.vehicle("medium"), min_turning_radius_m=9.0)
-    assert uses_primitives(9.0, 6.0)
-    with pytest.raises(of.FieldError, match=rf"^moves={moves} at 6 m cells"):
-        field_search(Physics(_wall_field(20, 6.0, 10), big), (3, 3), [(16, 3)], moves=moves)
-    # the paper's cell sizes keep the ring rule of the larger sets (the paper's tables and figures)
-    for cell in (6.0, 30.0):
-        for name in VEHICLES:
-            res = field_search(Physics(_wall_field(20, cell, 10), of.vehicle(name)), (3, 3), [(16, 3)], moves=moves)
-            assert np.isfinite(res.costs[0]), (name, cell)
+@pytest.mark.parametrize("cell", [1.0, 2.0, 3.0, 4.0])
+def test_larger_sets_routes_drivable_on_crafted_fields(cell, moves):
+    # (issue 26) before: the 16- and 32-move sets kept the single-bend ring rule on fine
+    # cells, whose bends on successive cells compound: tightest turns of 1.2-6.4 m for
+    # r = 4.76-6.95 m at 1-4 m. On their bend primitives every route drives.
+    found = 0
+    dr, dc = L.move_set(moves)[:2]
+    for name in VEHICLES:
+        v = of.vehicle(name)
+        rule = L.TurnRule(v, cell, 6.0)
+        for what, f, s, g in _crafted(cell):
+            res = field_search(Physics(f, v), s, [g], moves=moves)
+            assert res.extra["primitives"] == primitive_runs(v.min_turning_radius_m, cell, moves)
+            if not np.isfinite(res.costs[0]):
+                continue
+            found += 1
+            xs, ys = _route_xy(f, res)
+            assert tightest_turn_m(xs, ys) >= v.min_turning_radius_m * (1 - 1e-9), (name, what)
+            assert rule.violations(xs, ys) == 0, (name, what)
+            rr, cc, hh = res.paths[0]  # single move by single move, with the set's headings
+            assert (np.diff(rr) == dr[hh[1:]]).all() and (np.diff(cc) == dc[hh[1:]]).all()
+    assert found >= 2 * len(VEHICLES)
 
 
-def test_energy_astar_and_the_cli_refuse_the_larger_sets_on_fine_cells(tmp_path):
+def primitive_graph_n(phys, start, runs, moves):
+    """The (cell, heading) bend-primitive lattice of the ``moves``-heading set as an
+    explicit networkx graph: a single move on in the heading, or a bend to an angularly
+    adjacent heading followed by the run of runs[h'] single moves (each allowed: its stored
+    cost finite), costing their stored costs summed; the start's first move a single move
+    in any heading the vehicle may stand in there."""
+    rows, cols = phys.field.shape
+    cube = phys.move_lattice(moves, "energy", True)  # (rows, cols, moves)
+    dr, dc = L.move_set(moves)[:2]
+    G = nx.DiGraph()
+    ok0 = phys.start_headings(start, moves)
+    r0, c0 = start
+    for k in range(moves):
+        if ok0[k] and np.isfinite(cube[r0, c0, k]):
+            G.add_edge("S", (r0 + dr[k], c0 + dc[k], k), weight=cube[r0, c0, k])
+
+    def run_cost(r, c, h, n):
+        tot = 0.0
+        for i in range(n):
+            rr, cc = r + i * dr[h], c + i * dc[h]
+            if not (0 <= rr < rows and 0 <= cc < cols) or not np.isfinite(cube[rr, cc, h]):
+                return math.inf
+            tot += cube[rr, cc, h]
+        return tot
+
+    for r in range(rows):
+        for c in range(cols):
+            for h in range(moves):
+                if np.isfinite(cube[r, c, h]):
+                    G.add_edge((r, c, h), (r + dr[h], c + dc[h], h), weight=cube[r, c, h])
+                for h2 in ((h + 1) % moves, (h - 1) % moves):
+                    n = runs[h2]
+                    w = run_cost(r, c, h2, n)
+                    if np.isfinite(w):
+                        G.add_edge((r, c, h), (r + n * dr[h2], c + n * dc[h2], h2), weight=w)
+    return G
+
+
+@pytest.mark.parametrize("moves", [16, 32])
+@pytest.mark.parametrize("cell", [1.0, 2.0, 4.0])
+def test_larger_sets_optimal_vs_networkx_primitive_graph(cell, moves):
+    veh = of.vehicle("medium")
+    runs = primitive_runs(veh.min_turning_radius_m, cell, moves)
+    compared = 0
+    for seed in range(10):
+        f = _seeded_field(seed, 16, cell)
+        phys = Physics(f, veh)
+        cells = np.argwhere(f.passable)
+        rng = np.random.default_rng(seed)
+        s, g = (tuple(int(v) for v in x) for x in cells[rng.choice(len(cells), 2, replace=False)])
+        G = primitive_graph_n(phys, s, runs, moves)
+        for h in range(moves):
+            G.add_edge((g[0], g[1], h), "T", weight=0.0)
+        try:
+            want = nx.dijkstra_path_length(G, "S", "T")
+        except (nx.NetworkXNoPath, nx.NodeNotFound):
+            want = math.inf
+        for kw in (dict(), dict(relax=False), dict(costs="lattice")):
+            res = field_search(phys, s, [g], moves=moves, **kw)
+            if math.isinf(want):
+                assert math.isinf(res.costs[0]), (seed, kw)
+                continue
+            assert res.costs[0] == pytest.approx(want, rel=1e-9), (seed, kw)
+            xs, ys = f.cell_to_world(*res.paths[0][:2])
+            assert phys.cost(xs, ys) == pytest.approx(want, rel=1e-9)
+            assert tightest_turn_m(xs, ys) >= veh.min_turning_radius_m * (1 - 1e-9)
+        compared += not math.isinf(want)
+    assert compared >= 3
+
+
+def test_energy_astar_and_the_cli_on_the_larger_sets_on_fine_cells(tmp_path):
+    import json
+
+    from ompl_field.via import plan_via
+
     from conftest import run_cli
 
-    f = of.FieldModel.from_arrays(np.zeros((12, 12)), np.full((12, 12), 2), 2.0, crs="EPSG:32616")
-    a, b = f.cell_to_world(1, 1), f.cell_to_world(10, 9)
-    ss = of.make_setup(f, of.vehicle("medium"), start=a, goal=b)
-    try:
-        ss.setPlanner(of.EnergyAStar(ss.getSpaceInformation(), moves=16))
-        with pytest.raises(of.FieldError, match=r"^moves=16 at 2 m cells: .*use moves=8"):
-            ss.solve(10.0)
-        ss.setPlanner(of.EnergyAStar(ss.getSpaceInformation()))  # 8 moves: the bend primitives
-        assert ss.solve(10.0).asString() == "Exact solution"
-    finally:
-        of.release_setup(ss)
+    z = np.zeros((30, 30))
+    lc = np.full((30, 30), 2)
+    lc[15, :24] = 6  # a wall with a gap at its east end: the route turns through it
+    f = of.FieldModel.from_arrays(z, lc, 2.0, crs="EPSG:32616")
+    v = of.vehicle("medium")
+    a, b = f.cell_to_world(5, 5), f.cell_to_world(25, 5)
+    for moves in (16, 32):
+        ss = of.make_setup(f, v, start=a, goal=b)
+        try:
+            ss.setPlanner(of.EnergyAStar(ss.getSpaceInformation(), moves=moves))
+            assert ss.solve(30.0).asString() == "Exact solution"
+            route = of.Route.from_setup(ss)
+            assert route.turn_violations == 0 and route.tightest_turn_m >= v.min_turning_radius_m * (1 - 1e-9)
+        finally:
+            of.release_setup(ss)
+    # through a via point: the next leg leaves it straight on (a single move in the arrival heading)
+    via = plan_via(f, v, [a, f.cell_to_world(8, 15), b], moves=16)
+    assert via.tightest_turn_m >= v.min_turning_radius_m * (1 - 1e-9) and via.turn_violations == 0
     f.to_geotiffs(tmp_path / "d.tif", tmp_path / "l.tif")
     r = run_cli("plan", "--dem", tmp_path / "d.tif", "--landcover", tmp_path / "l.tif", "--start", f"{a[0]},{a[1]}",
-                "--goal", f"{b[0]},{b[1]}", "--moves", "32")
-    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("ompl-field")]
-    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
-    assert len(lines) == 1 and lines[0].startswith("ompl-field: error: moves=32 at 2 m cells: "), lines
+                "--goal", f"{b[0]},{b[1]}", "--moves", "16", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["turn_violations"] == 0 and out["tightest_turn_m"] >= v.min_turning_radius_m * (1 - 1e-9)
