@@ -262,11 +262,12 @@ def test_optimal_vs_networkx_primitive_graph(cell):
 
 # ------------------------------------------------------------------ the other components
 
-def test_refinement_keeps_fillets():
+@pytest.mark.parametrize("moves", [8, 16, 32])
+def test_refinement_keeps_fillets(moves):
     f = _wall_field(40, 2.0, 28)
     v = of.vehicle("medium")
     phys = Physics(f, v)
-    res = field_search(phys, (6, 6), [(34, 6)])
+    res = field_search(phys, (6, 6), [(34, 6)], moves=moves)
     xs, ys = _route_xy(f, res)
     from ompl_field.refine import refine_route
 
