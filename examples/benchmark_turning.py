@@ -6,7 +6,9 @@ and the search's time on fine cells. JSON lines on stdout.
     fields (a wall with a gap, a hairpin between two walls, two offset gaps), against the
     vehicle's minimum turning radius; and the same query under the paper's single-bend
     rule alone (``table=Vehicle.allowed_turns``), what the search did before the bend
-    primitives and the run counters.
+    primitives and the run counters; with ``--moves 16 32`` also on those move sets (their
+    bend primitives on fine cells, against their single-bend rule alone: what they did
+    before issue 26).
 (b) ``dubins``: energy and time of EnergyAStar (the lattice optimum, and refined as
     ``plan`` refines it) against OMPL's RRT*, InformedRRT* and BIT* on
     ``DubinsStateSpace(r_min)`` (``make_setup(..., space="dubins")``), three
@@ -16,6 +18,7 @@ and the search's time on fine cells. JSON lines on stdout.
     the search without headings (``turning=False``) in turn with it, in the same process.
 
     python examples/benchmark_turning.py [--parts turns dubins window] [--time 10] [--cells 1 2] [--vehicle medium]
+        [--moves 8 16 32]
 """
 
 from __future__ import annotations
@@ -61,24 +64,33 @@ def crafted(cell: float, n: int = 60):
     yield "two-gaps", field(lc), (5, n // 2), (n - 5, n // 2)
 
 
-def part_turns() -> None:
-    for cell in (1.0, 2.0, 3.0, 4.0, 6.0):
-        for name, veh in of.VEHICLES.items():
-            for what, f, s, g in crafted(cell):
-                phys = Physics(f, veh)
-                rule = TurnRule(veh, cell, 6.0)
-                rec = dict(bench="turns", cell_m=cell, vehicle=name, field=what, r_min_m=veh.min_turning_radius_m,
-                           model="primitives" if rule.primitives else "run-counters" if rule.counters else "rings")
-                for label, kw in (("now", {}), ("single_bend_rule", dict(table=veh.allowed_turns(cell, 6.0)))):
-                    res = field_search(phys, s, [g], **kw)
-                    if np.isfinite(res.costs[0]):
-                        xs, ys = f.cell_to_world(*res.paths[0][:2])
-                        t = tightest_turn_m(xs, ys)
-                        rec[label] = dict(energy_j=float(res.costs[0]), tightest_turn_m=t if np.isfinite(t) else None,
-                                          drivable=bool(t >= veh.min_turning_radius_m * (1 - 1e-9)))
-                    else:
-                        rec[label] = None
-                emit(rec)
+def part_turns(move_sets: tuple[int, ...] = (8,)) -> None:
+    for moves in move_sets:
+        for cell in (1.0, 2.0, 3.0, 4.0, 6.0):
+            for name, veh in of.VEHICLES.items():
+                for what, f, s, g in crafted(cell):
+                    _turns_record(moves, cell, name, veh, what, f, s, g)
+
+
+def _turns_record(moves: int, cell: float, name: str, veh: of.Vehicle, what: str, f: of.FieldModel, s: tuple,
+                  g: tuple) -> None:
+    phys = Physics(f, veh)
+    rule = TurnRule(veh, cell, 6.0)
+    rec = dict(bench="turns", cell_m=cell, vehicle=name, field=what, r_min_m=veh.min_turning_radius_m,
+               moves=moves,
+               model="primitives" if rule.primitives else "run-counters" if rule.counters and moves == 8
+               else "rings")
+    for label, kw in (("now", {}), ("single_bend_rule", dict(table=veh.allowed_turns(cell, 6.0,
+                                                                                     moves=moves)))):
+        res = field_search(phys, s, [g], moves=moves, **kw)
+        if np.isfinite(res.costs[0]):
+            xs, ys = f.cell_to_world(*res.paths[0][:2])
+            t = tightest_turn_m(xs, ys)
+            rec[label] = dict(energy_j=float(res.costs[0]), tightest_turn_m=t if np.isfinite(t) else None,
+                              drivable=bool(t >= veh.min_turning_radius_m * (1 - 1e-9)))
+        else:
+            rec[label] = None
+    emit(rec)
 
 
 def part_dubins(vehicle: str, limit: float, cells: tuple[float, ...] = (1.0, 2.0)) -> None:
@@ -148,9 +160,11 @@ def main() -> None:
     ap.add_argument("--parts", nargs="+", default=["turns", "dubins", "window"], choices=("turns", "dubins", "window"))
     ap.add_argument("--time", type=float, default=10.0, help="OMPL planners' time limit per query, s")
     ap.add_argument("--cells", type=float, nargs="+", default=[1.0, 2.0], help="cell sizes of the dubins part, m")
+    ap.add_argument("--moves", type=int, nargs="+", default=[8], choices=(8, 16, 32),
+                    help="move sets of the turns part (default 8)")
     args = ap.parse_args()
     if "turns" in args.parts:
-        part_turns()
+        part_turns(tuple(args.moves))
     if "window" in args.parts:
         part_window(args.vehicle)
     if "dubins" in args.parts:
