@@ -26,7 +26,7 @@ def _wall_field(n, cell_size, anti):
     return f, ((0, 0), (n - 1, n - 1)) if anti else ((0, n - 1), (n - 1, 0))
 
 
-@pytest.mark.parametrize("cell_size", [10.0, 2.0])  # 2 m: the turning model's bend primitives
+@pytest.mark.parametrize("cell_size", [10.0, 2.0])  # 2 m: the turning model's bend primitives (of every move set)
 @pytest.mark.parametrize("anti", [True, False])
 @pytest.mark.parametrize("moves", [8, 16, 32])
 @pytest.mark.parametrize("turning", [False, True])
