@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = ["BEND_RUN_FACTOR", "RING_RULE_MIN_CELL_M", "bend_runs", "uses_primitives", "bend_pair_run_m",
+           "ring_pairs_bind", "drivable_ring_table",
            "counters_bind", "fillet_radii", "tightest_turn_m"]
 
 #: The straight run two 45 degree bends need between them, per metre of turning radius.
@@ -85,6 +86,45 @@ def counters_bind(table: ArrayLike, min_radius_m: float, cell_size: float) -> bo
                 if h1 != h and t[h, h1] and bend_pair_run_m(r, _bend_deg(h0, h), _bend_deg(h, h1)) > run * (1 + 1e-9):
                     return True
     return False
+
+
+def _half_turn_tans(ux: np.ndarray, uy: np.ndarray) -> np.ndarray:
+    """[h0, h]: tan of half the turn from heading h0 to h (unit vectors ``ux, uy``)."""
+    cos = np.clip(np.outer(ux, ux) + np.outer(uy, uy), -1.0, 1.0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return np.tan(np.arccos(cos) / 2.0)
+
+
+def ring_pairs_bind(table: ArrayLike, ux: ArrayLike, uy: ArrayLike, lengths_m: ArrayLike,
+                    min_radius_m: float) -> bool:
+    """:func:`counters_bind` for any move set: whether some h0 -> h -> h1 with both bends
+    allowed by the ring ``table`` (n x n) needs more run between them
+    (:func:`bend_pair_run_m`) than one move in h (``lengths_m[h]``); ``(ux, uy)`` the
+    headings' unit vectors."""
+    t = np.asarray(table, dtype=bool)
+    ux, uy, length = (np.asarray(a, dtype=np.float64) for a in (ux, uy, lengths_m))
+    half_tan = _half_turn_tans(ux, uy)
+    bends = t & ~np.eye(len(ux), dtype=bool)  # allowed turns that change the heading
+    with np.errstate(invalid="ignore", over="ignore"):
+        need = float(min_radius_m) * (half_tan[:, :, None] + half_tan[None, :, :])  # [h0, h, h1]
+    pairs = bends[:, :, None] & bends[None, :, :]
+    return bool(np.any(pairs & (need > length[None, :, None] * (1 + 1e-9))))
+
+
+def drivable_ring_table(table: ArrayLike, ux: ArrayLike, uy: ArrayLike, lengths_m: ArrayLike,
+                        min_radius_m: float) -> np.ndarray:
+    """The ring ``table`` without the bends whose fillet takes more than half of either
+    move beside it: a turn by ``phi`` from h to h' stays when ``r tan(phi / 2)`` is at most
+    half of ``lengths_m[h]`` and of ``lengths_m[h']``. Two bends on successive moves then
+    never need more run than the move between them (:func:`ring_pairs_bind` is False), so
+    every route of the table drives with fillets of radius ``r``. The ring rule of the 16-
+    and 32-move sets on cells of 6 m and more, which have no run counters."""
+    t = np.array(table, dtype=bool)
+    ux, uy, length = (np.asarray(a, dtype=np.float64) for a in (ux, uy, lengths_m))
+    fillet = float(min_radius_m) * _half_turn_tans(ux, uy)
+    room = 0.5 * np.minimum(length[:, None], length[None, :]) * (1 + 1e-9)
+    keep = np.eye(len(ux), dtype=bool) | (fillet <= room)
+    return t & keep
 
 
 def _corners(xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

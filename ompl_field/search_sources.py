@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple, Optional
 import numpy as np
 
 from ._kernel_records import SRC_CUBE, SRC_FIELD, SRC_WEIGHTS, CostSource, FieldArrays, MoveSet, empty, read_only
+from .fillet import drivable_ring_table
 from ._physics_kernel import P_CELL
 from .labelled_moves import LabelledMoves
 from .lattice import move_set, move_table
@@ -189,7 +190,9 @@ def turning_moves(physics: Physics, moves: int, turning: bool, table: Optional[n
     cells alone; with a turn ``table`` given, that table; else on fine cells the bend
     primitives (:func:`ompl_field.turning.uses_primitives`), on the paper's 8 moves the
     run counters where they bind (:func:`ompl_field.run_counters.turning_counters`), else
-    the vehicle's turn table for the move set (:meth:`Vehicle.allowed_turns`). The bend
+    the vehicle's turn table for the move set (:meth:`Vehicle.allowed_turns`; on 16 and
+    32 moves without the bends whose fillet needs more than half a move,
+    :func:`ompl_field.fillet.drivable_ring_table`, as they have no run counters). The bend
     primitives are those of the move set's headings (8, 16 or 32:
     :func:`ompl_field.turning.primitive_runs`), on the same cells for every set."""
     if not turning:
@@ -203,4 +206,7 @@ def turning_moves(physics: Physics, moves: int, turning: bool, table: Optional[n
         if labelled is not None:
             return TurningMoves(labels=labelled)
     allowed = table if table is not None else physics.vehicle.allowed_turns(f.cell_size, path_width, moves=moves)
+    if table is None and moves != PAPER_MOVES:  # the larger sets have no run counters: no bend that would need one
+        ux, uy, step = move_set(moves)[2:5]
+        allowed = drivable_ring_table(allowed, ux, uy, step * f.cell_size, r_min)
     return TurningMoves(allowed=np.asarray(allowed, dtype=np.bool_))

@@ -335,6 +335,45 @@ def test_larger_sets_routes_drivable_on_crafted_fields(cell, moves):
     assert found >= 2 * len(VEHICLES)
 
 
+def test_ring_pairs_bind_is_counters_bind_on_8_moves_and_the_pruned_tables_never_bind():
+    from ompl_field.fillet import counters_bind, drivable_ring_table, ring_pairs_bind
+
+    for name, v in of.VEHICLES.items():
+        r = v.min_turning_radius_m
+        for cell in (6.0, 10.0, 30.0, 90.0):
+            t8 = v.allowed_turns(cell, 6.0)
+            assert ring_pairs_bind(t8, L.UX, L.UY, np.asarray(L.STEP) * cell, r) == counters_bind(t8, r, cell)
+            for moves in (16, 32):
+                ux, uy, step = L.move_set(moves)[2:]
+                t = v.allowed_turns(cell, 6.0, moves=moves)
+                d = drivable_ring_table(t, ux, uy, step * cell, r)
+                assert not ring_pairs_bind(d, ux, uy, step * cell, r), (name, cell, moves)
+                assert (d <= t).all() and d.diagonal().all()  # only bends removed, straight on kept
+                # by hand: a kept turn's fillet fits in half of each move beside it
+                for h0, h1 in zip(*np.nonzero(d & ~np.eye(moves, dtype=bool))):
+                    phi = math.acos(max(-1.0, min(1.0, ux[h0] * ux[h1] + uy[h0] * uy[h1])))
+                    assert r * math.tan(phi / 2) <= 0.5 * cell * min(step[h0], step[h1]) * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("moves", [16, 32])
+@pytest.mark.parametrize("cell", [6.0, 10.0])
+def test_larger_sets_ring_rule_routes_drivable_on_crafted_fields(cell, moves):
+    # on the ring rule's cells the 16- and 32-move sets have no run counters: their table
+    # keeps no bend whose fillet needs more than half a move (before: 6.00 and 6.86 m turns
+    # for r = 6.95 m on the hairpin at 6 m)
+    found = 0
+    for name in VEHICLES:
+        v = of.vehicle(name)
+        for what, f, s, g in _crafted(cell):
+            res = field_search(Physics(f, v), s, [g], moves=moves)
+            if not np.isfinite(res.costs[0]):
+                continue
+            found += 1
+            xs, ys = _route_xy(f, res)
+            assert tightest_turn_m(xs, ys) >= v.min_turning_radius_m * (1 - 1e-9), (name, what)
+    assert found >= 2 * len(VEHICLES)
+
+
 def primitive_graph_n(phys, start, runs, moves):
     """The (cell, heading) bend-primitive lattice of the ``moves``-heading set as an
     explicit networkx graph: a single move on in the heading, or a bend to an angularly
