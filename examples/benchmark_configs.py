@@ -36,6 +36,9 @@ def main() -> None:
     ap.add_argument("--time", type=float, default=5.0)
     ap.add_argument("--runs", type=int, default=2)
     ap.add_argument("--refine", type=float, default=1.0, help="EnergyAStar[refine=R]'s seconds (default 1)")
+    ap.add_argument("--also", nargs="*", default=[],
+                    help="more EnergyAStar configurations to run beside them, e.g. 'EnergyAStar[moves=16,refine=1]' "
+                         "(each gets its own ratio to the best sampler)")
     args = ap.parse_args()
     from ompl_field.benchmark import run_benchmark, seed_ompl
 
@@ -63,6 +66,7 @@ def main() -> None:
     refined = f"EnergyAStar[refine={args.refine:g}]"
     samplers = ["RRTstar", "InformedRRTstar", "BITstar"]
     ratios = []
+    also_ratios: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
         for q in range(args.queries):
             while True:
@@ -71,18 +75,22 @@ def main() -> None:
                 if args.min_km <= d <= args.max_km:
                     break
             ss = of.make_setup(field, "medium", field.cell_to_world(*a), field.cell_to_world(*b))
-            res = run_benchmark(ss, ["EnergyAStar", refined, *samplers], time_limit=args.time, runs=args.runs,
-                                log=Path(tmp) / f"q{q}.log")
+            res = run_benchmark(ss, ["EnergyAStar", refined, *args.also, *samplers], time_limit=args.time,
+                                runs=args.runs, log=Path(tmp) / f"q{q}.log")
             best = {r["planner"]: r["best_energy_j"] for r in res.summary()}
             sampled = [best[s] for s in samplers if math.isfinite(best[s])]
             ratio = best[refined] / min(sampled) if sampled else math.nan
             ratios.append(ratio)
+            also = {c: best[c] / min(sampled) if sampled else math.nan for c in args.also}
+            for c, v in also.items():
+                also_ratios.setdefault(c, []).append(v)
             print(json.dumps({"query": q, "km": round(d, 2), "best_energy_j": best,
-                              "refined_over_best_sampler": ratio}), flush=True)
+                              "refined_over_best_sampler": ratio, "also_over_best_sampler": also}), flush=True)
     tmp_dir.cleanup()
     print(json.dumps({"summary": True, "field": args.field, "cell_size_m": field.cell_size, "time_s": args.time, "runs": args.runs,
                       "refine_s": args.refine, "ratios": ratios,
-                      "max_ratio": max(ratios) if ratios else None}), flush=True)
+                      "max_ratio": max(ratios) if ratios else None,
+                      "also_max_ratio": {c: max(v) for c, v in also_ratios.items()}}), flush=True)
 
 
 if __name__ == "__main__":

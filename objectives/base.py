@@ -62,7 +62,7 @@ class FieldObjective(ob.OptimizationObjective):
         d = math.hypot(x2 - x1, y2 - y1)
         if self.h_b == 0.0:
             return self.h_a * d
-        dz = float(self.physics.field.elevation_at(x2, y2) - self.physics.field.elevation_at(x1, y1))
+        dz = self.physics.rise(x1, y1, x2, y2)
         return max(0.0, self.h_a * d + self.h_b * dz)
 
     def motionCostHeuristic(self, s1: ob.State, s2: ob.State) -> ob.Cost:

@@ -36,7 +36,7 @@ from typing import Any, Callable, NamedTuple, Optional, Union
 import numpy as np
 
 from ._physics_kernel import MC_ENERGY, MC_PLANAR, MC_SURFACE, horn_cells, lattice_block, pieces_array, stances_array
-from ._segment_kernel import segment_figures
+from ._segment_kernel import point_elevation, rise, segment_figures
 from .lattice import DC, DR, PIECE_CELLS, STEP, UX, UY, move_set, move_table, subdivide
 from .objective_kinds import ENERGY_KINDS, OBJECTIVES, objective_kind
 from .terrain import FieldModel
@@ -153,7 +153,7 @@ class Physics:
         self.tan_cross = math.tan(math.radians(self.max_cross)) if self.max_cross < 90.0 else math.inf
         self._lattice: dict = {}
         self._move_lattices: dict = {}  # move_lattice's, by (moves, kind, constraints)
-        self._segment_args: dict = {}  # segment's arguments by (kind, constraints), read once
+        self._segment_args: dict = {}  # the compiled one-motion and one-point calls' arguments, read once
 
     # -------------------------------------------------------------- core formula
     def _objective_codes(self, kind: str) -> tuple[bool, bool, int]:
@@ -281,6 +281,26 @@ class Physics:
                  float(self.max_cross), uniform, terrain, mc, bool(constraints)))
         compiled: Any = segment_figures  # (numba's dispatcher: mypy cannot see its signature)
         return compiled(*args[0], float(x0), float(y0), float(x1), float(y1), *args[1])
+
+    def point_elevation(self, x: float, y: float) -> float:
+        """``field.elevation_at(x, y)`` of one point as a float, in one compiled call."""
+        z, left, top, cell = self._point_args()
+        compiled: Any = point_elevation  # (numba's dispatcher: mypy cannot see its signature)
+        return float(compiled(z, float(x), float(y), left, top, cell))
+
+    def rise(self, x0: float, y0: float, x1: float, y1: float) -> float:
+        """``point_elevation(x1, y1) - point_elevation(x0, y0)``, in one compiled call."""
+        z, left, top, cell = self._point_args()
+        compiled: Any = rise
+        return float(compiled(z, float(x0), float(y0), float(x1), float(y1), left, top, cell))
+
+    def _point_args(self) -> tuple[np.ndarray, float, float, float]:
+        args = self._segment_args.get("point")
+        if args is None:
+            f = self.field
+            left, _, _, top = f.bounds
+            args = self._segment_args["point"] = (f.z_filled, float(left), float(top), float(f.cell_size))
+        return args
 
     def segment_valid(self, xs: np.ndarray, ys: np.ndarray, subdivide: bool = True) -> bool:
         if subdivide:
