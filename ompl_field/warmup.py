@@ -59,6 +59,14 @@ def _sampler() -> None:
     ss = make_setup(field, "medium", pts["A"], pts["B"], objective="energy")
     ss.setPlanner(og.RRTstar(ss.getSpaceInformation()))
     ss.solve(0.2)
+    # the one-motion and one-point calls every sampler makes (RRT* may not weigh a bound)
+    from .problem import problem_of, release_setup
+
+    ph = problem_of(ss.getSpaceInformation()).physics
+    (x0, y0), (x1, y1) = pts["A"], pts["B"]
+    ph.segment(x0, y0, x1, y1)
+    ph.rise(x0, y0, x1, y1)
+    release_setup(ss)
 
 
 def _reach() -> None:

@@ -68,6 +68,7 @@ def _warm() -> None:
     ph.pieces(np.array([x0, x1]), np.array([y0, y1]))
     ph.cost(np.array([x0, x1]), np.array([y0, y1]))
     ph.segment(x0, y0, x1, y1)  # a straight motion's motionCost and checkMotion
+    ph.rise(x0, y0, x1, y1)  # the objective's cost-to-go bound
 
 
 def serve() -> None:  # pragma: no cover - runs in the server process (tested through execute_task)
