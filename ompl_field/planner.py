@@ -286,10 +286,11 @@ class EnergyAStar(ob.Planner):
                                     heuristic=cfg.heuristic, bend=cfg.bend, should_stop=stop, chunk=cfg.chunk,
                                     reuse_lattice=cfg.reuse_lattice)
         else:
-            table: Optional[np.ndarray] = prob.turn_rule.table if cfg.moves == PAPER_MOVES else prob.vehicle.allowed_turns(
-                prob.turn_rule.cell_size, prob.turn_rule.path_width, moves=cfg.moves)
-            if prob.turn_rule.primitives or (cfg.moves == PAPER_MOVES and prob.turn_rule.fillets):
-                table = None  # the bend primitives (every move set) or the run counters (field_search's default)
+            # the paper's ring table where it alone keeps routes drivable; else field_search's
+            # default: the bend primitives (every move set), the run counters (8 moves) or the
+            # larger sets' ring table without the bends that would need counters
+            table: Optional[np.ndarray] = (prob.turn_rule.table if cfg.moves == PAPER_MOVES
+                                           and not prob.turn_rule.fillets else None)
             res = field_search(prob.physics, start_cell, [goal_cell], objective=objective,
                                constraints=cfg.constraints, turning=cfg.turning, table=table,
                                path_width=prob.turn_rule.path_width,
@@ -303,7 +304,12 @@ class EnergyAStar(ob.Planner):
             why = ""
             if cfg.turning and res.extra.get("heading_goals", 0) > 0 and cfg.search != "cell":
                 # the relaxation reached the goal: the turning rule alone blocks it
-                why = "; " + (turning_blocks(table, cfg.moves, prob.turn_rule.cell_size) if table is not None else
+                shown = table
+                if shown is None and cfg.moves != PAPER_MOVES and not prob.turn_rule.primitives:
+                    from .search_sources import turning_moves  # the larger set's table as searched
+
+                    shown = turning_moves(prob.physics, cfg.moves, True, None, prob.turn_rule.path_width).allowed
+                why = "; " + (turning_blocks(shown, cfg.moves, prob.turn_rule.cell_size) if shown is not None else
                               "a route exists without the turning rule, but none whose bends each have the "
                               + (f"straight run of {BEND_RUN_FACTOR * prob.vehicle.min_turning_radius_m:.3g} m "
                                  if cfg.moves == PAPER_MOVES else "straight run ")

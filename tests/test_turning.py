@@ -371,6 +371,14 @@ def test_larger_sets_ring_rule_routes_drivable_on_crafted_fields(cell, moves):
             found += 1
             xs, ys = _route_xy(f, res)
             assert tightest_turn_m(xs, ys) >= v.min_turning_radius_m * (1 - 1e-9), (name, what)
+            if what == "hairpin":  # the planner searches the same table (its setup at that cell)
+                ss = of.make_setup(f, v, f.cell_to_world(*s), f.cell_to_world(*g))
+                ss.setPlanner(of.EnergyAStar(ss.getSpaceInformation(), moves=moves))
+                ss.solve(60.0)
+                r = of.Route.from_setup(ss)
+                assert r.energy_j == pytest.approx(res.costs[0], rel=1e-9), name
+                assert r.tightest_turn_m >= v.min_turning_radius_m * (1 - 1e-9), name
+                of.release_setup(ss)
     assert found >= 2 * len(VEHICLES)
 
 
