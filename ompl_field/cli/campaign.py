@@ -30,13 +30,28 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..benchmark.campaign import CampaignDB, load_config, run_campaign
+    from ..benchmark.campaign import load_config
 
     if args.workers < 0:
         raise InputError(f"--workers must be 0 or more, got {args.workers}")
     if args.scheduler is not None and not args.scheduler.strip():
         raise InputError("--scheduler must be an address such as tcp://host:8786")
-    cfg = load_config(args.config, database=args.db)
+    serial = args.workers == 0 and args.scheduler is None and not args.list
+    if serial:  # the fork servers' imports and warm-up overlap reading and checking the config
+        from ..benchmark.campaign.runner import SERIAL_SERVERS
+        from ..benchmark.campaign.worker import close_server, start_server
+
+        start_server(SERIAL_SERVERS)
+        try:
+            return _run(args, load_config(args.config, database=args.db))
+        finally:
+            close_server()
+    return _run(args, load_config(args.config, database=args.db))
+
+
+def _run(args: argparse.Namespace, cfg: Any) -> int:
+    from ..benchmark.campaign import CampaignDB, run_campaign
+
     if args.list:
         done = set()
         if cfg.database.exists():

@@ -116,26 +116,27 @@ def run_campaign(config: Union[str, Path, CampaignConfig], scheduler: Optional[s
     another from this process (no Dask; each still in a fresh process). Tasks already in
     the database (``db``, default the config's) are not run again (``retry_failed``: the
     failed ones are). ``only``: run just these task keys. ``progress``: a tqdm bar."""
-    cfg = config if isinstance(config, CampaignConfig) else load_config(config, database=db)
-    if db is not None:
-        cfg.database = Path(db)
-    if not (isinstance(workers, int) and not isinstance(workers, bool) and workers >= 0):
-        raise FieldError(f"workers must be a non-negative integer, got {workers!r}")
-    tasks = cfg.tasks()
-    if only is not None:
-        keys = {t["key"] for t in tasks}
-        bad = [k for k in only if k not in keys]
-        if bad:
-            raise FieldError(f"no task {bad[0]!r} in this campaign")
-        tasks = [t for t in tasks if t["key"] in set(only)]
-    from .worker import close_server, start_server, sweep_leftovers
+    from .worker import close_server, start_server
 
-    if workers == 0 and scheduler is None:
-        start_server(min(SERIAL_SERVERS, len(tasks)))  # their imports overlap the checks below (ended if unused)
+    serial = workers == 0 and scheduler is None
+    if serial:  # the fork servers' imports and warm-up overlap the config's checks (ended if unused)
+        start_server(SERIAL_SERVERS)
     try:
+        cfg = config if isinstance(config, CampaignConfig) else load_config(config, database=db)
+        if db is not None:
+            cfg.database = Path(db)
+        if not (isinstance(workers, int) and not isinstance(workers, bool) and workers >= 0):
+            raise FieldError(f"workers must be a non-negative integer, got {workers!r}")
+        tasks = cfg.tasks()
+        if only is not None:
+            keys = {t["key"] for t in tasks}
+            bad = [k for k in only if k not in keys]
+            if bad:
+                raise FieldError(f"no task {bad[0]!r} in this campaign")
+            tasks = [t for t in tasks if t["key"] in set(only)]
         return _run(cfg, tasks, scheduler, workers, retry_failed, progress)
     finally:
-        if workers == 0 and scheduler is None:
+        if serial:
             close_server()
 
 
