@@ -271,6 +271,17 @@ def search_chunk(cube, w, fa, move_set, query, allowed, goal_id, ht, keys, g, pa
     for k in range(nd):
         if start_allowed[k]:
             sbits |= 1 << k
+    # the moves the corner-cutting rule (:func:`ompl_field._physics_kernel.corner_cut`) is
+    # checked for, as bits: the unit diagonals (the corner they pass is that of the two
+    # cells beside them, (r, c + dc) and (r + dr, c)) and the other moves whose offsets are
+    # both odd or both even (corner_cut is False for every other move)
+    diag_bits = 0
+    cut_bits = 0
+    for k in range(nd):
+        if abs(mdr[k]) == 1 and abs(mdc[k]) == 1:
+            diag_bits |= 1 << k
+        elif (mdr[k] & 1) == (mdc[k] & 1):
+            cut_bits |= 1 << k
     mu = np.inf  # a bidirectional side's meet, in locals (written back when it improves)
     top_o = np.inf
     orr = 0
@@ -450,8 +461,14 @@ def search_chunk(cube, w, fa, move_set, query, allowed, goal_id, ht, keys, g, pa
                 else:
                     ce = _long_move(fa, move_set, r, c, k)
             else:
-                if not (p_ok and pass_lut[ci[rq, cq]]) or _pk.corner_cut(ci, pass_lut, r, c, mdr[k], mdc[k]):
+                if not (p_ok and pass_lut[ci[rq, cq]]):
                     continue
+                if (diag_bits >> k) & 1:
+                    if not pass_lut[ci[r, cq]] and not pass_lut[ci[rq, c]]:
+                        continue
+                elif (cut_bits >> k) & 1:
+                    if _pk.corner_cut(ci, pass_lut, r, c, mdr[k], mdc[k]):
+                        continue
                 gxq, gyq = _pk.horn(z, rq, cq, cell_size)
                 # one call site for both directions (the physics is inlined once): the
                 # reversed search prices the forward move (rq, cq) -> (r, c)
