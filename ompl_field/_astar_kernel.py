@@ -470,18 +470,13 @@ def search_chunk(cube, w, fa, move_set, query, allowed, goal_id, ht, keys, g, pa
                     if _pk.corner_cut(ci, pass_lut, r, c, mdr[k], mdc[k]):
                         continue
                 gxq, gyq = _pk.horn(z, rq, cq, cell_size)
-                # one call site for both directions (the physics is inlined once): the
-                # reversed search prices the forward move (rq, cq) -> (r, c)
-                if reverse:
+                if reverse:  # the forward move (rq, cq) -> (r, c)
                     kf = (k + half) & mask
-                    ar, ac, br, bc = rq, cq, r, c
-                    gxa, gya, gxb, gyb = gxq, gyq, gxp, gyp
+                    ce = _pk.field_move(z, ci, mu_lut, prm, flg, rq, cq, r, c, cell_size * mstep[kf], mux[kf],
+                                        muy[kf], gxq, gyq, gxp, gyp)
                 else:
-                    kf = k
-                    ar, ac, br, bc = r, c, rq, cq
-                    gxa, gya, gxb, gyb = gxp, gyp, gxq, gyq
-                ce = _pk.field_move(z, ci, mu_lut, prm, flg, ar, ac, br, bc, cell_size * mstep[kf], mux[kf], muy[kf],
-                                    gxa, gya, gxb, gyb)
+                    ce = _pk.field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, cell_size * mstep[k], mux[k], muy[k],
+                                        gxp, gyp, gxq, gyq)
             if not (ce < np.inf):
                 continue
             ng = gs + ce
