@@ -196,6 +196,14 @@ def _keep_parent_impl(parent: Any, i: Any, s: Any, k: Any) -> Any:
     return states
 
 
+@njit(cache=True, nogil=True)
+def _corner_cut(ci, pass_lut, r, c, dr, dc):
+    """:func:`ompl_field._physics_kernel.corner_cut`, called (not inlined: the moves other
+    than the unit diagonals that may pass a corner are rare, their loop stays out of the
+    kernel's)."""
+    return _pk.corner_cut(ci, pass_lut, r, c, dr, dc)
+
+
 # ``_nrt=False``: no reference counting in the kernel (it allocates nothing; the turn
 # table's bits come in as ``abits``), so numba wraps no inlined helper that takes an array
 # in an atomic incref/decref pair. (The ignore: numba's type stubs do not list ``_nrt``.)
@@ -467,7 +475,7 @@ def search_chunk(cube, w, fa, move_set, query, allowed, goal_id, ht, keys, g, pa
                     if not pass_lut[ci[r, cq]] and not pass_lut[ci[rq, c]]:
                         continue
                 elif (cut_bits >> k) & 1:
-                    if _pk.corner_cut(ci, pass_lut, r, c, mdr[k], mdc[k]):
+                    if _corner_cut(ci, pass_lut, r, c, mdr[k], mdc[k]):
                         continue
                 gxq, gyq = _pk.horn(z, rq, cq, cell_size)
                 if reverse:  # the forward move (rq, cq) -> (r, c)
