@@ -196,6 +196,14 @@ def _keep_parent_impl(parent: Any, i: Any, s: Any, k: Any) -> Any:
     return states
 
 
+@njit(cache=True, nogil=True)
+def _corner_cut(ci, pass_lut, r, c, dr, dc):
+    """:func:`ompl_field._physics_kernel.corner_cut`, called (not inlined: the moves other
+    than the unit diagonals that may pass a corner are rare, their loop stays out of the
+    kernel's)."""
+    return _pk.corner_cut(ci, pass_lut, r, c, dr, dc)
+
+
 # ``_nrt=False``: no reference counting in the kernel (it allocates nothing; the turn
 # table's bits come in as ``abits``), so numba wraps no inlined helper that takes an array
 # in an atomic incref/decref pair. (The ignore: numba's type stubs do not list ``_nrt``.)
@@ -271,6 +279,17 @@ def search_chunk(cube, w, fa, move_set, query, allowed, goal_id, ht, keys, g, pa
     for k in range(nd):
         if start_allowed[k]:
             sbits |= 1 << k
+    # the moves the corner-cutting rule (:func:`ompl_field._physics_kernel.corner_cut`) is
+    # checked for, as bits: the unit diagonals (the corner they pass is that of the two
+    # cells beside them, (r, c + dc) and (r + dr, c)) and the other moves whose offsets are
+    # both odd or both even (corner_cut is False for every other move)
+    diag_bits = 0
+    cut_bits = 0
+    for k in range(nd):
+        if abs(mdr[k]) == 1 and abs(mdc[k]) == 1:
+            diag_bits |= 1 << k
+        elif (mdr[k] & 1) == (mdc[k] & 1):
+            cut_bits |= 1 << k
     mu = np.inf  # a bidirectional side's meet, in locals (written back when it improves)
     top_o = np.inf
     orr = 0
@@ -450,21 +469,22 @@ def search_chunk(cube, w, fa, move_set, query, allowed, goal_id, ht, keys, g, pa
                 else:
                     ce = _long_move(fa, move_set, r, c, k)
             else:
-                if not (p_ok and pass_lut[ci[rq, cq]]) or _pk.corner_cut(ci, pass_lut, r, c, mdr[k], mdc[k]):
+                if not (p_ok and pass_lut[ci[rq, cq]]):
                     continue
+                if (diag_bits >> k) & 1:
+                    if not pass_lut[ci[r, cq]] and not pass_lut[ci[rq, c]]:
+                        continue
+                elif (cut_bits >> k) & 1:
+                    if _corner_cut(ci, pass_lut, r, c, mdr[k], mdc[k]):
+                        continue
                 gxq, gyq = _pk.horn(z, rq, cq, cell_size)
-                # one call site for both directions (the physics is inlined once): the
-                # reversed search prices the forward move (rq, cq) -> (r, c)
-                if reverse:
+                if reverse:  # the forward move (rq, cq) -> (r, c)
                     kf = (k + half) & mask
-                    ar, ac, br, bc = rq, cq, r, c
-                    gxa, gya, gxb, gyb = gxq, gyq, gxp, gyp
+                    ce = _pk.field_move(z, ci, mu_lut, prm, flg, rq, cq, r, c, cell_size * mstep[kf], mux[kf],
+                                        muy[kf], gxq, gyq, gxp, gyp)
                 else:
-                    kf = k
-                    ar, ac, br, bc = r, c, rq, cq
-                    gxa, gya, gxb, gyb = gxp, gyp, gxq, gyq
-                ce = _pk.field_move(z, ci, mu_lut, prm, flg, ar, ac, br, bc, cell_size * mstep[kf], mux[kf], muy[kf],
-                                    gxa, gya, gxb, gyb)
+                    ce = _pk.field_move(z, ci, mu_lut, prm, flg, r, c, rq, cq, cell_size * mstep[k], mux[k], muy[k],
+                                        gxp, gyp, gxq, gyq)
             if not (ce < np.inf):
                 continue
             ng = gs + ce
