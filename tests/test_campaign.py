@@ -151,12 +151,14 @@ def test_local_cluster_gives_the_serial_database(campaign_dir):
 
 
 def test_hung_run_is_killed_and_recorded_failed(campaign_dir):
-    """RRT* runs its whole 0.5 s, then scores and converts its log: with a margin of 10 ms
-    it is still running at its deadline and is killed; the next task (EnergyAStar, which
-    ends on its solution, with 20 s) still runs and finishes."""
+    """RRT* with a limit of 0.41 s runs to about 0.5 s (OMPL's Benchmark looks at its clock
+    only every 0.1 s), then scores and converts its log: with a margin of 10 ms it is still
+    running at its deadline and is killed; the next task (EnergyAStar, which ends on its
+    solution, with 20 s) still runs and finishes. (A limit of 0.5 s itself would end on one
+    of those checks, and the task could finish within the margin on a fast machine.)"""
     cfg = campaign_dir(runs=1, planners=("RRTstar", "EnergyAStar"), extra="timeout_margin = 0.01")
-    cfg.write_text(cfg.read_text().replace("time_limits = [0.5]", "time_limits = [0.5, 20]"))
-    keys = ["diag/syn@30m/medium/0.5s/RRTstar/run0", "diag/syn@30m/medium/20s/EnergyAStar/run0"]
+    cfg.write_text(cfg.read_text().replace("time_limits = [0.5]", "time_limits = [0.41, 20]"))
+    keys = ["diag/syn@30m/medium/0.41s/RRTstar/run0", "diag/syn@30m/medium/20s/EnergyAStar/run0"]
     db = campaign_dir.dir / "hang.db"
     res = run_campaign(cfg, workers=0, db=db, only=keys)
     rows = {r["planner"]: r for r in res.rows}
