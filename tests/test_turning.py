@@ -11,7 +11,6 @@ import ompl_field as of
 
 from conftest import seeded_field as _seeded_field
 from ompl_field import lattice as L
-from ompl_field.lattice import DC, DR
 from ompl_field.physics import Physics
 from ompl_field.search import field_search
 from ompl_field.fillet import bend_pair_run_m
@@ -190,41 +189,6 @@ def test_turn_violations_count_compounded_bends():
 
 # ------------------------------------------------------------------ optimality
 
-def primitive_graph(phys, start, runs):
-    """The (cell, heading) bend-primitive lattice as an explicit networkx graph: a single
-    step on in the heading, or a 45 degree bend followed by the run of n(h') cells; the
-    start's first move a single step in any heading the vehicle may stand in there."""
-    rows, cols = phys.field.shape
-    lat = phys.lattice("energy").cost
-    G = nx.DiGraph()
-    ok0 = phys.start_headings(start)
-    r0, c0 = start
-    for k in range(8):
-        if ok0[k] and np.isfinite(lat[k, r0, c0]):
-            G.add_edge("S", (r0 + DR[k], c0 + DC[k], k), weight=lat[k, r0, c0])
-
-    def run_cost(r, c, h, n):
-        tot = 0.0
-        for i in range(n):
-            rr, cc = r + i * DR[h], c + i * DC[h]
-            if not (0 <= rr < rows and 0 <= cc < cols):
-                return math.inf
-            tot += lat[h, rr, cc]
-        return tot
-
-    for r in range(rows):
-        for c in range(cols):
-            for h in range(8):
-                if np.isfinite(lat[h, r, c]):
-                    G.add_edge((r, c, h), (r + DR[h], c + DC[h], h), weight=lat[h, r, c])
-                for h2 in ((h + 1) % 8, (h - 1) % 8):
-                    n = runs[h2 % 2]
-                    w = run_cost(r, c, h2, n)
-                    if np.isfinite(w):
-                        G.add_edge((r, c, h), (r + n * DR[h2], c + n * DC[h2], h2), weight=w)
-    return G
-
-
 # (at 6 m, where the ring rule runs with run counters: tests/test_run_counters.py)
 @pytest.mark.parametrize("cell", [1.0, 2.0, 3.0, 30.0])
 def test_optimal_vs_networkx_primitive_graph(cell):
@@ -382,12 +346,15 @@ def test_larger_sets_ring_rule_routes_drivable_on_crafted_fields(cell, moves):
     assert found >= 2 * len(VEHICLES)
 
 
-def primitive_graph_n(phys, start, runs, moves):
+def primitive_graph(phys, start, runs, moves=8):
     """The (cell, heading) bend-primitive lattice of the ``moves``-heading set as an
     explicit networkx graph: a single move on in the heading, or a bend to an angularly
-    adjacent heading followed by the run of runs[h'] single moves (each allowed: its stored
-    cost finite), costing their stored costs summed; the start's first move a single move
-    in any heading the vehicle may stand in there."""
+    adjacent heading (45 degrees on 8) followed by the run of n(h') single moves (each
+    allowed: its stored cost finite), costing their stored costs summed; the start's first
+    move a single move in any heading the vehicle may stand in there. ``runs``: one per
+    heading, or (n_s, n_d) on 8 moves."""
+    if len(runs) == 2 and moves == 8:
+        runs = tuple(runs[h % 2] for h in range(8))
     rows, cols = phys.field.shape
     cube = phys.move_lattice(moves, "energy", True)  # (rows, cols, moves)
     dr, dc = L.move_set(moves)[:2]
@@ -432,7 +399,7 @@ def test_larger_sets_optimal_vs_networkx_primitive_graph(cell, moves):
         cells = np.argwhere(f.passable)
         rng = np.random.default_rng(seed)
         s, g = (tuple(int(v) for v in x) for x in cells[rng.choice(len(cells), 2, replace=False)])
-        G = primitive_graph_n(phys, s, runs, moves)
+        G = primitive_graph(phys, s, runs, moves)
         for h in range(moves):
             G.add_edge((g[0], g[1], h), "T", weight=0.0)
         try:
