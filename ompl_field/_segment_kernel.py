@@ -282,15 +282,9 @@ def _point_figures(z: np.ndarray, ci: np.ndarray, mu_lut: np.ndarray, pass_lut: 
 
 
 @njit(cache=True, nogil=True)
-def point_elevation(z: np.ndarray, x: float, y: float, left: float, top: float, cell_size: float) -> float:
-    """:meth:`FieldModel.elevation_at` of one point, compiled."""
-    return _point_z(z, x, y, left, top, cell_size)
-
-
-@njit(cache=True, nogil=True)
 def rise(z: np.ndarray, x0: float, y0: float, x1: float, y1: float, left: float, top: float,
          cell_size: float) -> float:
-    """``elevation_at(x1, y1) - elevation_at(x0, y0)`` in one call (a sampler's cost-to-go
+    """``elevation_at(x1, y1) - elevation_at(x0, y0)`` (:meth:`FieldModel.elevation_at`) in one call (a sampler's cost-to-go
     bound asks it of every pair of states it weighs)."""
     return _point_z(z, x1, y1, left, top, cell_size) - _point_z(z, x0, y0, left, top, cell_size)
 

@@ -36,7 +36,7 @@ from typing import Any, Callable, NamedTuple, Optional, Union
 import numpy as np
 
 from ._physics_kernel import MC_ENERGY, MC_PLANAR, MC_SURFACE, horn_cells, lattice_block, pieces_array, stances_array
-from ._segment_kernel import point_elevation, rise, segment_figures
+from ._segment_kernel import rise, segment_figures
 from .lattice import DC, DR, PIECE_CELLS, STEP, UX, UY, move_set, move_table, subdivide
 from .objective_kinds import ENERGY_KINDS, OBJECTIVES, objective_kind
 from .terrain import FieldModel
@@ -282,14 +282,9 @@ class Physics:
         compiled: Any = segment_figures  # (numba's dispatcher: mypy cannot see its signature)
         return compiled(*args[0], float(x0), float(y0), float(x1), float(y1), *args[1])
 
-    def point_elevation(self, x: float, y: float) -> float:
-        """``field.elevation_at(x, y)`` of one point as a float, in one compiled call."""
-        z, left, top, cell = self._point_args()
-        compiled: Any = point_elevation  # (numba's dispatcher: mypy cannot see its signature)
-        return float(compiled(z, float(x), float(y), left, top, cell))
-
     def rise(self, x0: float, y0: float, x1: float, y1: float) -> float:
-        """``point_elevation(x1, y1) - point_elevation(x0, y0)``, in one compiled call."""
+        """``field.elevation_at(x1, y1) - field.elevation_at(x0, y0)`` as a float, in one
+        compiled call (a sampler's cost-to-go bound asks it of every pair of states)."""
         z, left, top, cell = self._point_args()
         compiled: Any = rise
         return float(compiled(z, float(x0), float(y0), float(x1), float(y1), left, top, cell))

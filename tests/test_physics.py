@@ -215,9 +215,9 @@ def test_compiled_segment_is_cost_and_validity_of_the_subdivided_motion(cell):
     assert seen == {True, False}
 
 
-def test_point_elevation_is_elevation_at():
-    # the compiled one-point path (a sampler's cost-to-go bound) against the vectorised one:
-    # inside, at the edges and outside (clamped), at cell centres (exact)
+def test_rise_is_the_difference_of_elevation_at():
+    # the compiled one-pair path (a sampler's cost-to-go bound) against the vectorised
+    # elevations: inside, at the edges and outside (clamped), at cell centres, bit for bit
     f = of.datasets.synthetic_field(30, 40, cell_size=30.0, seed=4, relief_m=150.0)
     ph = Physics(f, of.vehicle("medium"))
     left, bottom, right, top = f.bounds
@@ -226,10 +226,11 @@ def test_point_elevation_is_elevation_at():
     ys = rng.uniform(bottom - 100, top + 100, 2000)
     xs[:40], ys[:40] = f.cell_to_world(rng.integers(0, 30, 40), rng.integers(0, 40, 40))
     xs[40:60], ys[60:80] = left, top
-    got = np.array([ph.point_elevation(x, y) for x, y in zip(xs, ys)])
-    assert np.array_equal(got, f.elevation_at(xs, ys))
+    z = f.elevation_at(xs, ys)
+    got = np.array([ph.rise(xs[i], ys[i], xs[i + 1], ys[i + 1]) for i in range(len(xs) - 1)])
+    assert np.array_equal(got, z[1:] - z[:-1])
     r, c = f.world_to_cell(xs[0], ys[0])
-    assert got[0] == float(f.z_filled[r, c])
+    assert z[0] == float(f.z_filled[r, c])  # exact at a centre
 
 
 def test_a_physics_subclass_keeps_its_own_segment_physics():
