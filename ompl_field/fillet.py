@@ -62,12 +62,6 @@ def bend_pair_run_m(min_radius_m: float, phi1_deg: float, phi2_deg: float) -> fl
                                   + math.tan(math.radians(float(phi2_deg)) / 2.0))
 
 
-def _bend_deg(h0: int, h1: int) -> int:
-    """The turn (degrees, 0..180) from lattice heading h0 to h1."""
-    d = (int(h1) - int(h0)) % 8
-    return 45 * min(d, 8 - d)
-
-
 def counters_bind(table: ArrayLike, min_radius_m: float, cell_size: float) -> bool:
     """Whether two bends the 8-heading ring table ``table`` allows on successive cells can
     fillet below ``min_radius_m``: some h0 -> h -> h' with both bends allowed whose
@@ -75,17 +69,9 @@ def counters_bind(table: ArrayLike, min_radius_m: float, cell_size: float) -> bo
     diagonal). Where none does, every route of the table is drivable by the fillet
     measure (the first and last segments bound nothing) and the ring rule's search needs
     no run counters."""
-    t = np.asarray(table, dtype=bool)
-    r, s = float(min_radius_m), float(cell_size)
-    for h in range(8):
-        run = s * (math.sqrt(2.0) if h % 2 else 1.0)
-        for h0 in range(8):
-            if h0 == h or not t[h0, h]:
-                continue
-            for h1 in range(8):
-                if h1 != h and t[h, h1] and bend_pair_run_m(r, _bend_deg(h0, h), _bend_deg(h, h1)) > run * (1 + 1e-9):
-                    return True
-    return False
+    ang = np.arange(8) * (math.pi / 4.0)  # the lattice headings E, NE, N, ... (ompl_field.lattice's)
+    length = float(cell_size) * np.where(np.arange(8) % 2 == 1, math.sqrt(2.0), 1.0)
+    return ring_pairs_bind(table, np.cos(ang), np.sin(ang), length, min_radius_m)
 
 
 def _half_turn_tans(ux: np.ndarray, uy: np.ndarray) -> np.ndarray:

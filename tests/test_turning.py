@@ -302,11 +302,24 @@ def test_larger_sets_routes_drivable_on_crafted_fields(cell, moves):
 def test_ring_pairs_bind_is_counters_bind_on_8_moves_and_the_pruned_tables_never_bind():
     from ompl_field.fillet import counters_bind, drivable_ring_table, ring_pairs_bind
 
+    def by_hand(t, r, cell):  # some h0 -> h -> h1, both bends allowed, needing more than one step in h
+        for h in range(8):
+            run = cell * (math.sqrt(2.0) if h % 2 else 1.0)
+            for h0 in range(8):
+                for h1 in range(8):
+                    turns = [45 * min((b - a) % 8, 8 - (b - a) % 8) for a, b in ((h0, h), (h, h1))]
+                    if (h0 != h != h1 and t[h0, h] and t[h, h1]
+                            and bend_pair_run_m(r, *turns) > run * (1 + 1e-9)):
+                        return True
+        return False
+
+    binds = set()
     for name, v in of.VEHICLES.items():
         r = v.min_turning_radius_m
         for cell in (6.0, 10.0, 30.0, 90.0):
             t8 = v.allowed_turns(cell, 6.0)
-            assert ring_pairs_bind(t8, L.UX, L.UY, np.asarray(L.STEP) * cell, r) == counters_bind(t8, r, cell)
+            assert counters_bind(t8, r, cell) == by_hand(t8, r, cell), (name, cell)
+            binds.add(by_hand(t8, r, cell))
             for moves in (16, 32):
                 ux, uy, step = L.move_set(moves)[2:]
                 t = v.allowed_turns(cell, 6.0, moves=moves)
@@ -317,6 +330,7 @@ def test_ring_pairs_bind_is_counters_bind_on_8_moves_and_the_pruned_tables_never
                 for h0, h1 in zip(*np.nonzero(d & ~np.eye(moves, dtype=bool))):
                     phi = math.acos(max(-1.0, min(1.0, ux[h0] * ux[h1] + uy[h0] * uy[h1])))
                     assert r * math.tan(phi / 2) <= 0.5 * cell * min(step[h0], step[h1]) * (1 + 1e-9)
+    assert binds == {True, False}  # both outcomes among the presets and cells
 
 
 @pytest.mark.parametrize("moves", [16, 32])
