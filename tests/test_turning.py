@@ -337,8 +337,7 @@ def test_ring_pairs_bind_is_counters_bind_on_8_moves_and_the_pruned_tables_never
 @pytest.mark.parametrize("cell", [6.0, 10.0])
 def test_larger_sets_ring_rule_routes_drivable_on_crafted_fields(cell, moves):
     # on the ring rule's cells the 16- and 32-move sets have no run counters: their table
-    # keeps no bend whose fillet needs more than half a move (before: 6.00 and 6.86 m turns
-    # for r = 6.95 m on the hairpin at 6 m)
+    # keeps no bend whose fillet needs more than half a move, so their hairpins drive too
     found = 0
     for name in VEHICLES:
         v = of.vehicle(name)
